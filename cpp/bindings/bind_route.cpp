@@ -1,0 +1,222 @@
+// Bindings of the global route planner: solve_grid, GridSolution, Route.
+
+#include "bindings.hpp"
+
+#include "offroad/route_planner.hpp"
+
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+namespace py = pybind11;
+
+namespace offroad::python {
+
+namespace {
+
+// A solution owns the grid and graph it was computed on, so routes can be
+// followed from it at any time.
+struct GridSolution {
+  std::unique_ptr<GridGraph> graph;
+  Solution solution;
+};
+
+Method parse_method(const std::string& method) {
+  if (method == "value_iteration") return Method::ValueIteration;
+  if (method == "dijkstra") return Method::Dijkstra;
+  throw std::invalid_argument("method must be 'value_iteration' or 'dijkstra', got '" + method + "'");
+}
+
+WeightSpec parse_weights(const std::string& rule, double alpha_m, double alpha_d) {
+  if (rule == "paper") return {WeightRule::Paper, {}};
+  if (rule == "balanced") return {WeightRule::Balanced, {}};
+  if (rule == "explicit") return {WeightRule::Explicit, {alpha_m, alpha_d}};
+  throw std::invalid_argument("weights must be 'paper', 'balanced' or a pair (alpha_m, alpha_d), got '" + rule + "'");
+}
+
+template <class T>
+py::array readonly_view(const T* data, Index rows, Index cols, py::handle owner) {
+  py::array a(py::dtype::of<T>(), {rows, cols}, {static_cast<Index>(sizeof(T)) * cols, static_cast<Index>(sizeof(T))},
+              data, owner);
+  a.attr("setflags")(py::arg("write") = false);
+  return a;
+}
+
+py::tuple cell_tuple(const Cell& c) { return py::make_tuple(c.row, c.col); }
+
+py::array_t<std::int64_t> cells_array(const std::vector<Cell>& cells) {
+  py::array_t<std::int64_t> a({static_cast<py::ssize_t>(cells.size()), py::ssize_t{2}});
+  auto v = a.mutable_unchecked<2>();
+  for (std::size_t k = 0; k < cells.size(); ++k) {
+    v(static_cast<py::ssize_t>(k), 0) = cells[k].row;
+    v(static_cast<py::ssize_t>(k), 1) = cells[k].col;
+  }
+  return a;
+}
+
+const char* method_name(Method m) { return m == Method::ValueIteration ? "value_iteration" : "dijkstra"; }
+
+}  // namespace
+
+void bind_route(py::module_& m) {
+  m.attr("DRY_SLOPE_LIMIT") = kDrySlopeLimit;
+  m.attr("WET_SLOPE_LIMIT") = kWetSlopeLimit;
+
+  py::class_<Route>(m, "Route", R"doc(
+A route from a start cell to the goal along the optimal policy, with the
+paper's Table I metrics. Unreachable routes have ``reachable == False``, a
+``reason`` and no cells.)doc")
+      .def_property_readonly("reachable", &Route::reachable, "True when the goal can be reached from the start.")
+      .def_property_readonly(
+          "reason", [](const Route& r) -> py::object { return r.reachable() ? py::none() : py::cast(r.reason); },
+          "None when reachable, else why not (start blocked, goal blocked, no connection under this limit).")
+      .def_property_readonly("status", [](const Route& r) { return std::string(to_string(r.status)); },
+                             "'reachable', 'start_blocked', 'goal_blocked' or 'no_connection'.")
+      .def_property_readonly("cells", [](const Route& r) { return cells_array(r.cells); },
+                             "(N, 2) int64 array of (row, col), start first, goal last; (0, 2) when unreachable.")
+      .def_property_readonly(
+          "actions",
+          [](const Route& r) {
+            py::array_t<std::uint8_t> a(static_cast<py::ssize_t>(r.actions.size()));
+            std::copy(r.actions.begin(), r.actions.end(), a.mutable_data());
+            return a;
+          },
+          "(N - 1,) uint8 array: the action (1..8 = E, NE, N, NW, W, SW, S, SE) taken at each cell but the goal.")
+      .def_readonly("cost", &Route::cost, "Sum of the move costs alpha_m * slope + alpha_d * d; equals V(start).")
+      .def_readonly("length_m", &Route::length_m, "Length of the route [m].")
+      .def_readonly("mean_slope_deg", &Route::mean_slope_deg,
+                    "Length-weighted mean of the move slopes atan(|dz| / d) [deg]; 0 for a one-cell route.")
+      .def_readonly("max_slope_deg", &Route::max_slope_deg, "Steepest move, atan(|dz| / d) [deg].")
+      .def_readonly("elevation_gain_m", &Route::elevation_gain_m, "Sum of the rises along the route [m].")
+      .def_readonly("elevation_loss_m", &Route::elevation_loss_m, "Sum of the drops along the route, positive [m].")
+      .def_property_readonly("cell_count", [](const Route& r) { return r.cells.size(); },
+                             "Number of cells on the route, start and goal included (0 when unreachable).")
+      .def(
+          "to_dict",
+          [](const Route& r) {
+            py::dict d;
+            d["reachable"] = r.reachable();
+            d["status"] = to_string(r.status);
+            d["reason"] = r.reachable() ? py::none() : py::cast(r.reason);
+            d["length_m"] = r.length_m;
+            d["mean_slope_deg"] = r.mean_slope_deg;
+            d["max_slope_deg"] = r.max_slope_deg;
+            d["cost"] = r.cost;
+            d["elevation_gain_m"] = r.elevation_gain_m;
+            d["elevation_loss_m"] = r.elevation_loss_m;
+            d["cell_count"] = r.cells.size();
+            return d;
+          },
+          "The metrics as a dict (no cells), for tables and JSON.")
+      .def("__repr__", [](const Route& r) {
+        if (!r.reachable()) return "<Route unreachable: " + r.reason + ">";
+        return "<Route " + std::to_string(r.cells.size()) + " cells, " + std::to_string(r.length_m) + " m, max slope " +
+               std::to_string(r.max_slope_deg) + " deg>";
+      });
+
+  py::class_<GridSolution, std::shared_ptr<GridSolution>>(m, "GridSolution", R"doc(
+Cost-to-go V of every cell towards one goal, and the optimal policy.
+Returned by :func:`offroad.solve_grid`; keeps the grid it was solved on, so
+:meth:`route` can be called for any number of starts.)doc")
+      .def_property_readonly(
+          "values",
+          [](py::object self) {
+            const auto& s = self.cast<const GridSolution&>();
+            return readonly_view(s.solution.values.data(), s.graph->rows(), s.graph->cols(), self);
+          },
+          "(rows, cols) float64, read-only: cost-to-go V; inf where the goal cannot be reached.")
+      .def_property_readonly(
+          "policy",
+          [](py::object self) {
+            const auto& s = self.cast<const GridSolution&>();
+            return readonly_view(s.solution.policy.data(), s.graph->rows(), s.graph->cols(), self);
+          },
+          "(rows, cols) uint8, read-only: optimal action, 1..8 = E, NE, N, NW, W, SW, S, SE, 9 = stay "
+          "(the goal), 0 where unreachable or blocked. Ties go to the lowest action.")
+      .def_property_readonly("iterations", [](const GridSolution& s) { return s.solution.iterations; },
+                             "Value iteration: Gauss-Seidel sweeps counted in whole-grid sweeps (cell updates / "
+                             "cells, rounded up), the final full pass that changed nothing included. Dijkstra: "
+                             "cells settled.")
+      .def_property_readonly("cell_updates", [](const GridSolution& s) { return s.solution.cell_updates; },
+                             "Bellman updates evaluated (value iteration) or moves relaxed (Dijkstra).")
+      .def_property_readonly("alpha_m", [](const GridSolution& s) { return s.solution.weights.alpha_m; },
+                             "Slope weight of the move cost.")
+      .def_property_readonly("alpha_d", [](const GridSolution& s) { return s.solution.weights.alpha_d; },
+                             "Distance weight of the move cost [per metre].")
+      .def_property_readonly("goal", [](const GridSolution& s) { return cell_tuple(s.solution.goal); },
+                             "The goal (row, col).")
+      .def_property_readonly("slope_limit", [](const GridSolution& s) { return s.solution.slope_limit; },
+                             "Largest allowed |dz| / d of a move.")
+      .def_property_readonly("method", [](const GridSolution& s) { return std::string(method_name(s.solution.method)); },
+                             "'value_iteration' or 'dijkstra'.")
+      .def_property_readonly("shape", [](const GridSolution& s) { return py::make_tuple(s.graph->rows(), s.graph->cols()); },
+                             "(rows, cols) of the grid.")
+      .def_property_readonly("cell_size", [](const GridSolution& s) { return py::make_tuple(s.graph->dx(), s.graph->dy()); },
+                             "(dx, dy) in metres.")
+      .def_property_readonly(
+          "edge_stats",
+          [](const GridSolution& s) {
+            const EdgeStats& e = s.graph->edge_stats();
+            py::dict d;
+            d["count"] = e.count;
+            d["mean_slope"] = e.mean_slope;
+            d["mean_length_m"] = e.mean_length;
+            return d;
+          },
+          "The paper's averages over all allowed moves: count, mean_slope (mbar), mean_length_m (dbar).")
+      .def(
+          "route",
+          [](const GridSolution& s, std::pair<Index, Index> start) {
+            return follow_policy(*s.graph, s.solution, Cell{start.first, start.second});
+          },
+          py::arg("start"),
+          "Route from ``start`` (row, col) to the goal. Raises ValueError if start is off the grid; an "
+          "unreachable start gives a Route with reachable False and the reason.")
+      .def("__repr__", [](const GridSolution& s) {
+        return "<GridSolution " + std::to_string(s.graph->rows()) + "x" + std::to_string(s.graph->cols()) + " goal " +
+               to_string(s.solution.goal) + " " + method_name(s.solution.method) + ", " +
+               std::to_string(s.solution.iterations) + " iterations>";
+      });
+
+  m.def(
+      "solve_grid",
+      [](const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy, std::pair<Index, Index> goal,
+         double slope_limit, const py::object& obstacles, const std::string& rule, double alpha_m, double alpha_d,
+         const std::string& method) {
+        auto out = std::make_shared<GridSolution>();
+        const Method how = parse_method(method);
+        const WeightSpec spec = parse_weights(rule, alpha_m, alpha_d);
+        RowMatrixXu8 mask;
+        if (!obstacles.is_none()) mask = obstacles.cast<RowMatrixXu8>();
+        {
+          py::gil_scoped_release release;
+          out->graph = std::make_unique<GridGraph>(elevation, dx, dy, mask, slope_limit);
+          const CostWeights w = resolve_weights(*out->graph, spec);
+          out->solution = solve(*out->graph, Cell{goal.first, goal.second}, w, how);
+        }
+        return out;
+      },
+      py::arg("elevation"), py::arg("dx"), py::arg("dy"), py::arg("goal"), py::arg("slope_limit"),
+      py::arg("obstacles"), py::arg("rule"), py::arg("alpha_m"), py::arg("alpha_d"), py::arg("method"),
+      "Low-level solver behind offroad.solve_grid (which normalises and checks the arguments). Releases the GIL.");
+
+  m.def(
+      "cost_weights",
+      [](const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy, double slope_limit,
+         const py::object& obstacles, const std::string& rule) {
+        RowMatrixXu8 mask;
+        if (!obstacles.is_none()) mask = obstacles.cast<RowMatrixXu8>();
+        py::gil_scoped_release release;
+        const GridGraph graph(elevation, dx, dy, mask, slope_limit);
+        const CostWeights w = resolve_weights(graph, parse_weights(rule, 0.0, 1.0));
+        return std::make_pair(w.alpha_m, w.alpha_d);
+      },
+      py::arg("elevation"), py::arg("dx"), py::arg("dy"), py::arg("slope_limit"), py::arg("obstacles"),
+      py::arg("rule"), "Low-level: (alpha_m, alpha_d) of a weight rule on a grid.");
+}
+
+}  // namespace offroad::python

@@ -1,0 +1,9 @@
+#pragma once
+// One binding function per area of the library; module.cpp calls them all.
+
+#include <pybind11/pybind11.h>
+
+namespace offroad::python {
+void bind_info(pybind11::module_& m);
+void bind_route(pybind11::module_& m);
+}  // namespace offroad::python

@@ -1,0 +1,100 @@
+#pragma once
+/// \file grid_graph.hpp
+/// The implicit 8-connected grid graph: which moves are allowed, their slope
+/// and length. No edge list is stored: the graph keeps the elevations, with
+/// blocked cells and a one-cell border set to NaN, and decides each move from
+/// the two elevations when it is needed.
+
+#include "offroad/terrain_grid.hpp"
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace offroad {
+
+/// tan(6.90 deg): the paper's slope limit in dry weather (a 12.10 % grade).
+extern const double kDrySlopeLimit;
+/// tan(2.77 deg): the paper's slope limit in wet weather (a 4.84 % grade).
+extern const double kWetSlopeLimit;
+
+/// Averages over all allowed moves (the paper's mbar and dbar); each move is
+/// counted once per direction, "stay" is not counted.
+struct EdgeStats {
+  std::int64_t count{0};    ///< number of allowed directed moves
+  double mean_slope{0.0};   ///< mean |dz| / d over them [-]
+  double mean_length{0.0};  ///< mean d over them [m]
+};
+
+/// Allowed moves of a terrain grid under a slope limit.
+///
+/// A move from s to its neighbour s' is allowed when both cells are free
+/// (no obstacle, finite elevation) and |z(s') - z(s)| / d(s, s') <= slope_limit.
+/// Moves are symmetric: s -> s' is allowed exactly when s' -> s is.
+/// The graph copies what it needs; the grid may go away after construction.
+class GridGraph {
+ public:
+  /// Throws std::invalid_argument for an invalid grid (see validate()) or a
+  /// slope limit that is negative or NaN (+inf means no limit).
+  GridGraph(const TerrainGrid& grid, double slope_limit);
+  /// The same from the parts of a grid, without copying them into a
+  /// TerrainGrid first; `obstacles` may be an empty (0 x 0) matrix.
+  GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,
+            const Eigen::Ref<const RowMatrixXu8>& obstacles, double slope_limit);
+
+  Index rows() const { return rows_; }
+  Index cols() const { return cols_; }
+  Index size() const { return rows_ * cols_; }
+  double dx() const { return dx_; }
+  double dy() const { return dy_; }
+  double slope_limit() const { return slope_limit_; }
+  Cell cell(Index i) const { return Cell{i / cols_, i % cols_}; }
+  Index index(const Cell& c) const { return c.row * cols_ + c.col; }
+  bool contains(const Cell& c) const { return c.row >= 0 && c.row < rows_ && c.col >= 0 && c.col < cols_; }
+
+  /// A cell the vehicle may occupy: not an obstacle, finite elevation.
+  bool is_free(Index i) const { return !std::isnan(z_[static_cast<std::size_t>(padded(i))]); }
+  /// The obstacle code of cell i (0 = none).
+  std::uint8_t obstacle(Index i) const { return obstacle_.empty() ? 0 : obstacle_[static_cast<std::size_t>(i)]; }
+  /// Elevation of cell i [m]; NaN where the cell is not free.
+  double elevation(Index i) const { return z_[static_cast<std::size_t>(padded(i))]; }
+
+  /// Whether move `action` (1..8) is allowed from cell i.
+  bool allowed(Index i, int action) const {
+    const Index p = padded(i);
+    const auto k = static_cast<std::size_t>(action - 1);
+    return std::abs(z_[static_cast<std::size_t>(p + padded_offset_[k])] - z_[static_cast<std::size_t>(p)]) <= rise_limit_[k];
+  }
+  /// Bit (action - 1) set for each allowed move of cell i.
+  std::uint8_t moves(Index i) const;
+  /// Linear index offset (unpadded) of move `action` (1..8).
+  Index offset(int action) const { return offset_[static_cast<std::size_t>(action - 1)]; }
+  /// Length of move `action` (1..8) [m].
+  double length(int action) const { return length_[static_cast<std::size_t>(action - 1)]; }
+  /// Slope |dz| / d of an allowed move `action` from cell i.
+  double slope(Index i, int action) const {
+    return std::abs(elevation(i + offset(action)) - elevation(i)) / length(action);
+  }
+
+  /// The paper's averages over all allowed moves.
+  const EdgeStats& edge_stats() const { return stats_; }
+
+  // For the solvers' hot loops.
+  Index padded(Index i) const { return (i / cols_ + 1) * (cols_ + 2) + i % cols_ + 1; }
+  const double* padded_elevation() const { return z_.data(); }
+  Index padded_offset(int action) const { return padded_offset_[static_cast<std::size_t>(action - 1)]; }
+  /// The largest |dz| of an allowed move `action`: |dz| <= rise_limit exactly
+  /// when the rounded |dz| / d <= slope_limit.
+  double rise_limit(int action) const { return rise_limit_[static_cast<std::size_t>(action - 1)]; }
+
+ private:
+  Index rows_{0}, cols_{0};
+  double dx_{1.0}, dy_{1.0}, slope_limit_{0.0};
+  std::vector<double> z_;  // (rows + 2) x (cols + 2), NaN on the border and on blocked cells
+  std::vector<std::uint8_t> obstacle_;
+  std::array<Index, 8> offset_{}, padded_offset_{};
+  std::array<double, 8> length_{}, rise_limit_{};
+  EdgeStats stats_;
+};
+
+}  // namespace offroad

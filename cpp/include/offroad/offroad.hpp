@@ -1,0 +1,9 @@
+#pragma once
+/// \file offroad.hpp
+/// Umbrella header: everything offroad's C++ library offers.
+
+#include "offroad/build_info.hpp"
+#include "offroad/errors.hpp"
+#include "offroad/grid_graph.hpp"
+#include "offroad/route_planner.hpp"
+#include "offroad/terrain_grid.hpp"

@@ -1,0 +1,42 @@
+// Label-setting solver (Dijkstra) on the implicit grid graph: the option for
+// sparse reachable sets and the test oracle of value iteration.
+
+#include "detail/bellman.hpp"
+
+#include <functional>
+#include <queue>
+#include <utility>
+
+namespace offroad::detail {
+
+void dijkstra(const MoveCosts& mc, Index goal, double* v, std::int64_t& settled, std::int64_t& relaxed) {
+  using Entry = std::pair<double, Index>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
+  heap.emplace(0.0, goal);
+  settled = 0;
+  relaxed = 0;
+  while (!heap.empty()) {
+    const auto [d, i] = heap.top();
+    heap.pop();
+    if (d > v[i]) continue;  // stale entry
+    ++settled;
+    const Index p = mc.padded(i / mc.cols, i % mc.cols);
+    const double zi = mc.zp[p];
+    for (int k = 0; k < 8; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      const double rise = std::abs(mc.zp[p + mc.padded_offset[kk]] - zi);
+      if (!(rise <= mc.rise_limit[kk])) continue;
+      const Index j = i + mc.offset[kk];
+      ++relaxed;
+      // C(j, i) == C(i, j): moves and costs are symmetric. Written as in the
+      // Bellman update (cost + V(next)) so both solvers round alike.
+      const double candidate = mc.cost(rise, k) + d;
+      if (candidate < v[j]) {
+        v[j] = candidate;
+        heap.emplace(candidate, j);
+      }
+    }
+  }
+}
+
+}  // namespace offroad::detail

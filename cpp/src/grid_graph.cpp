@@ -1,0 +1,116 @@
+#include "offroad/grid_graph.hpp"
+
+#include "detail/format.hpp"
+#include "detail/select.hpp"
+
+#include <limits>
+#include <stdexcept>
+
+namespace offroad {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Neumaier's compensated sum: the paper's weights come from averages over
+// millions of moves, and a plain running sum would lose digits there.
+struct CompensatedSum {
+  double sum{0.0}, carry{0.0};
+  void add(double v) {
+    const double t = sum + v;
+    carry += std::abs(sum) >= std::abs(v) ? (sum - t) + v : (v - t) + sum;
+    sum = t;
+  }
+  double value() const { return sum + carry; }
+};
+
+// The largest x >= 0 with fl(x / d) <= limit. Division is monotonic in x, so
+// |dz| <= rise_limit(d) decides |dz| / d <= limit exactly, without a division.
+double rise_limit(double d, double limit) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  if (std::isinf(limit)) return inf;
+  double x = limit * d;
+  while (x > 0.0 && x / d > limit) x = std::nextafter(x, 0.0);
+  for (double up = std::nextafter(x, inf); up / d <= limit; up = std::nextafter(x, inf)) x = up;
+  return x;
+}
+}  // namespace
+
+const double kDrySlopeLimit = std::tan(6.90 * kPi / 180.0);
+const double kWetSlopeLimit = std::tan(2.77 * kPi / 180.0);
+
+GridGraph::GridGraph(const TerrainGrid& grid, double slope_limit)
+    : GridGraph(grid.elevation, grid.dx, grid.dy, grid.obstacles, slope_limit) {}
+
+GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,
+                     const Eigen::Ref<const RowMatrixXu8>& obstacles, double slope_limit)
+    : rows_(elevation.rows()), cols_(elevation.cols()), dx_(dx), dy_(dy), slope_limit_(slope_limit) {
+  validate(elevation, dx, dy, obstacles);
+  if (std::isnan(slope_limit) || slope_limit < 0.0) {
+    throw std::invalid_argument("slope_limit must be a number >= 0 (a tangent, |dz| / d; +inf for none), got " +
+                                detail::num(slope_limit));
+  }
+  const Index pc = cols_ + 2;
+  for (int a = 1; a <= 8; ++a) {
+    const auto k = static_cast<std::size_t>(a - 1);
+    offset_[k] = kMoveRow[k] * cols_ + kMoveCol[k];
+    padded_offset_[k] = kMoveRow[k] * pc + kMoveCol[k];
+    length_[k] = kMoveRow[k] == 0 ? dx : kMoveCol[k] == 0 ? dy : std::hypot(dx, dy);
+    rise_limit_[k] = offroad::rise_limit(length_[k], slope_limit);
+  }
+  z_.assign(static_cast<std::size_t>((rows_ + 2) * pc), kNaN);
+  const bool has_obstacles = obstacles.size() != 0;
+  if (has_obstacles) obstacle_.assign(obstacles.data(), obstacles.data() + obstacles.size());
+  for (Index r = 0; r < rows_; ++r) {
+    double* out = z_.data() + (r + 1) * pc + 1;
+    for (Index c = 0; c < cols_; ++c) {
+      const double v = elevation(r, c);
+      out[c] = (has_obstacles && obstacles(r, c) != 0) || !std::isfinite(v) ? kNaN : v;
+    }
+  }
+
+  // The paper's averages: each move tested once, towards E, SW, S and SE.
+  // Sums of |dz| per direction, row by row, then compensated across rows.
+  constexpr std::array<int, 4> forward{kEast, kSouthWest, kSouth, kSouthEast};
+  CompensatedSum rise[4];
+  std::int64_t count[4] = {0, 0, 0, 0};
+  for (Index r = 0; r < rows_; ++r) {
+    const double* row = z_.data() + (r + 1) * pc + 1;
+    for (int f = 0; f < 4; ++f) {
+      const Index off = padded_offset(forward[static_cast<std::size_t>(f)]);
+      const double limit = rise_limit(forward[static_cast<std::size_t>(f)]);
+      double sum = 0.0;
+      std::int64_t n = 0;
+      for (Index c = 0; c < cols_; ++c) {
+        const double dz = std::abs(row[c + off] - row[c]);
+        const bool ok = dz <= limit;  // false for NaN: blocked or off the grid
+        sum += detail::select(ok, dz, 0.0);
+        n += ok;
+      }
+      rise[f].add(sum);
+      count[f] += n;
+    }
+  }
+  CompensatedSum slope_sum, length_sum;
+  std::int64_t total = 0;
+  for (int f = 0; f < 4; ++f) {
+    const double d = length(forward[static_cast<std::size_t>(f)]);
+    slope_sum.add(rise[f].value() / d);
+    length_sum.add(static_cast<double>(count[f]) * d);
+    total += count[f];
+  }
+  stats_.count = 2 * total;  // each allowed move is allowed both ways
+  if (total > 0) {
+    stats_.mean_slope = slope_sum.value() / static_cast<double>(total);
+    stats_.mean_length = length_sum.value() / static_cast<double>(total);
+  }
+}
+
+std::uint8_t GridGraph::moves(Index i) const {
+  unsigned bits = 0;
+  for (int a = 1; a <= 8; ++a)
+    if (allowed(i, a)) bits |= 1u << (a - 1);
+  return static_cast<std::uint8_t>(bits);
+}
+
+}  // namespace offroad

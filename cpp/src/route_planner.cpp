@@ -1,0 +1,195 @@
+#include "offroad/route_planner.hpp"
+
+#include "offroad/errors.hpp"
+
+#include "detail/bellman.hpp"
+#include "detail/format.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace offroad {
+
+using detail::num;
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+std::string limit_text(double slope_limit) {
+  return "slope limit " + num(slope_limit) + " (" + num(std::atan(slope_limit) * kRadToDeg) + " deg)";
+}
+}  // namespace
+
+void validate(const CostWeights& w) {
+  if (!(std::isfinite(w.alpha_m) && w.alpha_m >= 0.0)) {
+    throw std::invalid_argument("alpha_m (slope weight) must be finite and >= 0, got " + num(w.alpha_m) +
+                                "; a negative slope weight rewards climbing");
+  }
+  if (!(std::isfinite(w.alpha_d) && w.alpha_d > 0.0)) {
+    throw std::invalid_argument("alpha_d (distance weight) must be finite and > 0, got " + num(w.alpha_d) +
+                                "; without a positive distance cost, flat moves are free and routes can cycle");
+  }
+}
+
+CostWeights resolve_weights(const GridGraph& graph, const WeightSpec& spec) {
+  if (spec.rule == WeightRule::Explicit) {
+    validate(spec.weights);
+    return spec.weights;
+  }
+  const EdgeStats& st = graph.edge_stats();
+  const char* rule = spec.rule == WeightRule::Paper ? "paper" : "balanced";
+  if (st.count == 0) {
+    throw Error(std::string("weights='") + rule + "' averages over the allowed moves, and no move is allowed anywhere on " +
+                "the grid under " + limit_text(graph.slope_limit()) + "; give explicit weights");
+  }
+  CostWeights w;
+  if (spec.rule == WeightRule::Balanced) {
+    // alpha_m * mbar = alpha_d * dbar = 1/2. On a grid whose allowed moves are
+    // all level the slope term is zero anyway; alpha_m = 0 then.
+    w.alpha_m = st.mean_slope > 0.0 ? 0.5 / st.mean_slope : 0.0;
+    w.alpha_d = 0.5 / st.mean_length;
+    validate(w);
+    return w;
+  }
+  // The paper: [mbar dbar; 1 1] [alpha_m; alpha_d] = [1; 1].
+  const double mbar = st.mean_slope, dbar = st.mean_length;
+  if (dbar == mbar) {
+    throw Error("weights='paper' is singular here: mean slope equals mean move length (" + num(dbar) +
+                "); use weights='balanced' or explicit weights");
+  }
+  w.alpha_m = (dbar - 1.0) / (dbar - mbar);
+  w.alpha_d = 1.0 - w.alpha_m;
+  if (!(w.alpha_m >= 0.0 && w.alpha_d > 0.0)) {
+    throw Error("weights='paper' gives alpha_m = " + num(w.alpha_m) + ", alpha_d = " + num(w.alpha_d) +
+                " on this grid (mean allowed move " + num(dbar) + " m, mean slope " + num(mbar) +
+                "). The paper's rule depends on the length unit: with a mean move under 1 m it rewards slope, "
+                "and it never gives both weights > 0 unless the mean move exceeds 1 m. Use weights='balanced' "
+                "(unit-free) or explicit (alpha_m, alpha_d)");
+  }
+  return w;
+}
+
+
+Solution solve(const GridGraph& graph, const Cell& goal, const CostWeights& weights, Method method) {
+  if (!graph.contains(goal)) {
+    throw std::invalid_argument("goal " + to_string(goal) + " is off the grid: rows 0.." +
+                                std::to_string(graph.rows() - 1) + ", cols 0.." + std::to_string(graph.cols() - 1));
+  }
+  const Index g = graph.index(goal);
+  if (graph.obstacle(g) != 0) {
+    throw std::invalid_argument("goal " + to_string(goal) + " is on an obstacle cell (code " +
+                                std::to_string(int(graph.obstacle(g))) + "); choose a free cell");
+  }
+  if (!graph.is_free(g)) throw std::invalid_argument("goal " + to_string(goal) + " has no finite elevation");
+  validate(weights);
+
+  const detail::MoveCosts mc(graph, weights);
+  Solution s;
+  s.values.setConstant(graph.rows(), graph.cols(), kInf);
+  s.values.data()[g] = 0.0;
+  s.policy.setZero(graph.rows(), graph.cols());
+  double* values = s.values.data();
+  std::uint8_t* policy = s.policy.data();
+  if (method == Method::ValueIteration) {
+    detail::value_iteration(mc, g, values, policy, s.iterations, s.cell_updates);
+  } else {
+    detail::dijkstra(mc, g, values, s.iterations, s.cell_updates);
+    std::vector<Index> improved;
+    detail::policy_pass(mc, g, values, policy, improved);
+    if (!improved.empty()) {
+      throw std::logic_error("internal error: Dijkstra left " + std::to_string(improved.size()) +
+                             " cells off the Bellman fixed point, first " + to_string(graph.cell(improved.front())));
+    }
+  }
+  s.weights = weights;
+  s.goal = goal;
+  s.slope_limit = graph.slope_limit();
+  s.method = method;
+  return s;
+}
+
+const char* to_string(RouteStatus status) {
+  switch (status) {
+    case RouteStatus::Reachable: return "reachable";
+    case RouteStatus::StartBlocked: return "start_blocked";
+    case RouteStatus::GoalBlocked: return "goal_blocked";
+    case RouteStatus::NoConnection: return "no_connection";
+  }
+  return "unknown";
+}
+
+Route follow_policy(const GridGraph& graph, const Solution& solution, const Cell& start) {
+  if (!graph.contains(start)) {
+    throw std::invalid_argument("start " + to_string(start) + " is off the grid: rows 0.." +
+                                std::to_string(graph.rows() - 1) + ", cols 0.." + std::to_string(graph.cols() - 1));
+  }
+  if (solution.values.rows() != graph.rows() || solution.values.cols() != graph.cols()) {
+    throw std::invalid_argument("solution is for a " + std::to_string(solution.values.rows()) + " x " +
+                                std::to_string(solution.values.cols()) + " grid, the graph is " +
+                                std::to_string(graph.rows()) + " x " + std::to_string(graph.cols()));
+  }
+  Route route;
+  const Index s = graph.index(start), g = graph.index(solution.goal);
+  const double* v = solution.values.data();
+  const std::uint8_t* policy = solution.policy.data();
+  auto no_move = [&](const char* what, const Cell& cell) {
+    return std::string(what) + " " + to_string(cell) + " has no allowed move: every neighbour is an obstacle, off " +
+           "the grid or steeper than the " + limit_text(graph.slope_limit());
+  };
+  if (!std::isfinite(v[s])) {
+    if (graph.obstacle(s) != 0) {
+      route.status = RouteStatus::StartBlocked;
+      route.reason = "start " + to_string(start) + " is on an obstacle cell (code " +
+                     std::to_string(int(graph.obstacle(s))) + ")";
+    } else if (!graph.is_free(s)) {
+      route.status = RouteStatus::StartBlocked;
+      route.reason = "start " + to_string(start) + " has no finite elevation";
+    } else if (graph.moves(s) == 0) {
+      route.status = RouteStatus::StartBlocked;
+      route.reason = no_move("start", start);
+    } else if (graph.moves(g) == 0) {
+      route.status = RouteStatus::GoalBlocked;
+      route.reason = no_move("goal", solution.goal);
+    } else {
+      route.status = RouteStatus::NoConnection;
+      route.reason = "no connection from start " + to_string(start) + " to goal " + to_string(solution.goal) +
+                     " under the " + limit_text(graph.slope_limit()) +
+                     ": they lie in different regions of the allowed moves";
+    }
+    return route;
+  }
+
+  route.status = RouteStatus::Reachable;
+  const detail::MoveCosts mc(graph, solution.weights);
+  double slope_length = 0.0;
+  Index i = s;
+  route.cells.push_back(start);
+  while (i != g) {
+    const std::uint8_t a = policy[i];
+    if (a < 1 || a > 8 || !graph.allowed(i, a)) {
+      throw std::logic_error("internal error: policy " + std::to_string(int(a)) + " at " + to_string(graph.cell(i)) +
+                             " on a route with finite value");
+    }
+    const Index j = i + graph.offset(a);
+    if (!(v[j] < v[i]) || route.cells.size() > static_cast<std::size_t>(graph.size())) {
+      throw std::logic_error("internal error: the policy does not descend at " + to_string(graph.cell(i)));
+    }
+    const double dz = graph.elevation(j) - graph.elevation(i), d = graph.length(a);
+    const double deg = std::atan(std::abs(dz) / d) * kRadToDeg;
+    route.cost += mc.cost(std::abs(dz), a - 1);
+    route.length_m += d;
+    slope_length += deg * d;
+    route.max_slope_deg = std::max(route.max_slope_deg, deg);
+    if (dz > 0) route.elevation_gain_m += dz; else route.elevation_loss_m -= dz;
+    route.actions.push_back(a);
+    route.cells.push_back(graph.cell(j));
+    i = j;
+  }
+  route.mean_slope_deg = route.length_m > 0.0 ? slope_length / route.length_m : 0.0;
+  return route;
+}
+
+}  // namespace offroad

@@ -1,0 +1,30 @@
+"""offroad: data-driven route planning, path planning and control for off-road driving.
+
+The global route planner of Rastgoftar, Zhang and Atkins (ACC 2018): value
+iteration over an 8-connected grid built from a DEM, with obstacles, a slope
+limit set by the weather and a cost that mixes slope and distance.
+"""
+from ._core import OffroadError, __version__, eigen_version, sundials_version
+from .planning import (
+    DRY_SLOPE_LIMIT,
+    WET_SLOPE_LIMIT,
+    GridSolution,
+    Route,
+    cost_weights,
+    plan_route,
+    solve_grid,
+)
+
+__all__ = [
+    "DRY_SLOPE_LIMIT",
+    "WET_SLOPE_LIMIT",
+    "GridSolution",
+    "OffroadError",
+    "Route",
+    "__version__",
+    "cost_weights",
+    "eigen_version",
+    "plan_route",
+    "solve_grid",
+    "sundials_version",
+]

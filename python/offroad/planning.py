@@ -1,0 +1,218 @@
+"""Global route planning (the paper's GRP) from NumPy arrays.
+
+The work is done by the compiled core (:mod:`offroad._core`); this module turns
+what a user passes into what the core expects, with errors that name the
+argument and the value.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _core
+
+__all__ = [
+    "DRY_SLOPE_LIMIT",
+    "WET_SLOPE_LIMIT",
+    "GridSolution",
+    "Route",
+    "cost_weights",
+    "plan_route",
+    "solve_grid",
+]
+
+#: tan(6.90 deg): the paper's slope limit |dz| / d in dry weather (a 12.10 % grade).
+DRY_SLOPE_LIMIT: float = _core.DRY_SLOPE_LIMIT
+#: tan(2.77 deg): the paper's slope limit |dz| / d in wet weather (a 4.84 % grade).
+WET_SLOPE_LIMIT: float = _core.WET_SLOPE_LIMIT
+
+GridSolution = _core.GridSolution
+Route = _core.Route
+
+CellSize = Union[float, Tuple[float, float]]
+Weights = Union[str, Tuple[float, float]]
+_METHODS = ("value_iteration", "dijkstra")
+
+
+def _elevation(elevation) -> np.ndarray:
+    a = np.asarray(elevation)
+    if a.ndim != 2:
+        raise ValueError(f"elevation must be a 2-D array (rows, cols); got a {a.ndim}-D array of shape {a.shape}")
+    if a.size == 0:
+        raise ValueError(f"elevation is empty (shape {a.shape}); it needs at least one row and one column")
+    if a.dtype.kind not in "biuf":
+        raise ValueError(f"elevation must hold real numbers (metres), got dtype {a.dtype}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _cell_size(cell_size) -> Tuple[float, float]:
+    if isinstance(cell_size, numbers.Real) and not isinstance(cell_size, bool):
+        dx = dy = float(cell_size)
+    else:
+        try:
+            dx, dy = (float(v) for v in cell_size)
+        except (TypeError, ValueError):
+            raise ValueError(f"cell_size must be a number or a pair (dx, dy) in metres, got {cell_size!r}") from None
+    for name, v in (("dx", dx), ("dy", dy)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"cell_size {name} must be a finite number > 0 m, got {v!r} (cell_size={cell_size!r})")
+    return dx, dy
+
+
+def _cell(value, name: str, shape: Tuple[int, int]) -> Tuple[int, int]:
+    try:
+        r, c = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r}") from None
+    out = []
+    for v in (r, c):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (numbers.Integral, np.integer)):
+            if isinstance(v, numbers.Real) and float(v).is_integer():
+                v = int(v)
+            else:
+                raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r}")
+        out.append(int(v))
+    rows, cols = shape
+    if not (0 <= out[0] < rows and 0 <= out[1] < cols):
+        raise ValueError(f"{name} {tuple(out)} is off the grid: rows 0..{rows - 1}, cols 0..{cols - 1}")
+    return out[0], out[1]
+
+
+def _obstacles(obstacles, shape) -> Optional[np.ndarray]:
+    if obstacles is None:
+        return None
+    a = np.asarray(obstacles)
+    if a.shape != tuple(shape):
+        raise ValueError(f"obstacles must have the shape of elevation {tuple(shape)}, got {a.shape}")
+    if a.dtype == np.uint8:
+        return np.ascontiguousarray(a)
+    if a.dtype.kind in "iu" and a.size and a.min() >= 0 and a.max() <= 255:
+        return np.ascontiguousarray(a, dtype=np.uint8)  # keep reason codes
+    return np.ascontiguousarray(a != 0, dtype=np.uint8)
+
+
+def _weights(weights) -> Tuple[str, float, float]:
+    if isinstance(weights, str):
+        if weights not in ("paper", "balanced"):
+            raise ValueError(f"weights must be 'paper', 'balanced' or a pair (alpha_m, alpha_d), got {weights!r}")
+        return weights, 0.0, 1.0
+    try:
+        alpha_m, alpha_d = (float(v) for v in weights)
+    except (TypeError, ValueError):
+        raise ValueError(f"weights must be 'paper', 'balanced' or a pair (alpha_m, alpha_d), got {weights!r}") from None
+    return "explicit", alpha_m, alpha_d
+
+
+def _slope_limit(slope_limit) -> float:
+    try:
+        v = float(slope_limit)
+    except (TypeError, ValueError):
+        raise ValueError(f"slope_limit must be a number (a tangent |dz| / d), got {slope_limit!r}") from None
+    if math.isnan(v) or v < 0:
+        raise ValueError(
+            f"slope_limit must be >= 0: it is a tangent |dz| / d, e.g. offroad.DRY_SLOPE_LIMIT = tan(6.90 deg); got {v!r}"
+        )
+    return v
+
+
+def solve_grid(
+    elevation,
+    cell_size: CellSize,
+    goal: Tuple[int, int],
+    *,
+    slope_limit: float,
+    obstacles=None,
+    weights: Weights = "paper",
+    method: str = "value_iteration",
+) -> GridSolution:
+    """Cost-to-go of every cell towards ``goal`` on an 8-connected grid.
+
+    Parameters
+    ----------
+    elevation : (rows, cols) array_like of float
+        Elevation in metres, row 0 = north. Non-finite cells must be marked in
+        ``obstacles``.
+    cell_size : float or (dx, dy)
+        Spacing of column centres (dx, east-west) and row centres (dy,
+        north-south) in metres.
+    goal : (row, col)
+        The destination cell; it must be on the grid and free.
+    slope_limit : float
+        Largest allowed |dz| / d of a move (a tangent): ``DRY_SLOPE_LIMIT``,
+        ``WET_SLOPE_LIMIT`` or your own; ``math.inf`` for none.
+    obstacles : (rows, cols) array_like, optional
+        Nonzero = blocked (reason codes are kept).
+    weights : 'paper', 'balanced' or (alpha_m, alpha_d)
+        Move cost ``alpha_m * |dz| / d + alpha_d * d``. ``'paper'`` solves the
+        paper's 2 x 2 system over all allowed moves (alpha_m * mean slope +
+        alpha_d * mean length = 1, alpha_m + alpha_d = 1); it depends on the
+        length unit and is refused (OffroadError, a ValueError) where it gives a
+        negative weight, i.e. with a mean move under 1 m. ``'balanced'`` is
+        unit-free: alpha_m * mean slope = alpha_d * mean length = 1/2, so each
+        term is half of the average move cost. An explicit pair needs
+        alpha_m >= 0 and alpha_d > 0.
+    method : 'value_iteration' or 'dijkstra'
+        Value iteration (Gauss-Seidel sweeps over tiles in alternating orders,
+        run until a full pass changes nothing) or label-setting Dijkstra on the
+        same implicit graph. Both give the same values.
+
+    Returns
+    -------
+    GridSolution
+        ``.values`` (inf where the goal cannot be reached), ``.policy``
+        (actions 1..9, 0 where unreachable), ``.iterations``, ``.alpha_m``,
+        ``.alpha_d`` and ``.route(start)``.
+
+    Raises
+    ------
+    ValueError
+        For a bad argument, naming it and its value. The solver releases the GIL.
+    """
+    z = _elevation(elevation)
+    dx, dy = _cell_size(cell_size)
+    g = _cell(goal, "goal", z.shape)
+    mask = _obstacles(obstacles, z.shape)
+    rule, alpha_m, alpha_d = _weights(weights)
+    limit = _slope_limit(slope_limit)
+    if method not in _METHODS:
+        raise ValueError(f"method must be 'value_iteration' or 'dijkstra', got {method!r}")
+    return _core.solve_grid(z, dx, dy, g, limit, mask, rule, alpha_m, alpha_d, method)
+
+
+def plan_route(
+    elevation,
+    cell_size: CellSize,
+    start: Tuple[int, int],
+    goal: Tuple[int, int],
+    *,
+    slope_limit: float,
+    obstacles=None,
+    weights: Weights = "paper",
+    method: str = "value_iteration",
+) -> Route:
+    """One route from ``start`` to ``goal``: :func:`solve_grid` then ``.route(start)``.
+
+    Takes the arguments of :func:`solve_grid`; to plan from many starts to one
+    goal, call :func:`solve_grid` once and ``.route()`` for each start.
+    """
+    z = _elevation(elevation)
+    s = _cell(start, "start", z.shape)
+    solution = solve_grid(
+        z, cell_size, goal, slope_limit=slope_limit, obstacles=obstacles, weights=weights, method=method
+    )
+    return solution.route(s)
+
+
+def cost_weights(
+    elevation, cell_size: CellSize, *, slope_limit: float, obstacles=None, rule: str = "paper"
+) -> Tuple[float, float]:
+    """(alpha_m, alpha_d) that the weight rule ``'paper'`` or ``'balanced'`` gives on this grid."""
+    z = _elevation(elevation)
+    dx, dy = _cell_size(cell_size)
+    r, _, _ = _weights(rule)
+    if r == "explicit":
+        raise ValueError(f"rule must be 'paper' or 'balanced', got {rule!r}")
+    return _core.cost_weights(z, dx, dy, _slope_limit(slope_limit), _obstacles(obstacles, z.shape), r)
