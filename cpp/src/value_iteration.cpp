@@ -36,12 +36,16 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
   const Index tile_rows = (rows + kTileRows - 1) / kTileRows;
   std::vector<std::uint64_t> marks(static_cast<std::size_t>(rows * words), 0);  // cells to update again
   std::vector<double> queued_key(static_cast<std::size_t>(tile_rows * words), kInf);
+  // Where the lowest waking change came from: bit 0 = from above (sweep down
+  // first), bit 1 = from the left (sweep right first).
+  std::vector<std::uint8_t> queued_from(static_cast<std::size_t>(tile_rows * words), 3);
   using Entry = std::pair<double, Index>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> awake;
 
-  auto wake = [&](Index tile, double key) {
+  auto wake = [&](Index tile, double key, unsigned from) {
     if (key < queued_key[static_cast<std::size_t>(tile)]) {
       queued_key[static_cast<std::size_t>(tile)] = key;
+      queued_from[static_cast<std::size_t>(tile)] = static_cast<std::uint8_t>(from);
       awake.emplace(key, tile);
     }
   };
@@ -72,7 +76,7 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
       const Index rj = r + kMoveRow[kk], cj = c + kMoveCol[kk];
       marks[static_cast<std::size_t>(rj * words + (cj >> 6))] |= std::uint64_t{1} << (cj & 63);
       const Index tile = (rj / kTileRows) * words + (cj >> 6);
-      if (tile != own_tile) wake(tile, value);
+      if (tile != own_tile) wake(tile, value, (kMoveRow[kk] >= 0 ? 1u : 0u) | (kMoveCol[kk] >= 0 ? 2u : 0u));
     }
   };
 
@@ -95,6 +99,7 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
       awake.pop();
       if (key != queued_key[static_cast<std::size_t>(tile)]) continue;  // superseded entry
       queued_key[static_cast<std::size_t>(tile)] = kInf;
+      const unsigned from = queued_from[static_cast<std::size_t>(tile)];
 
       const Index r0 = (tile / words) * kTileRows, r1 = std::min(rows, r0 + kTileRows);
       const Index w = tile % words, c0 = w * 64;
@@ -104,7 +109,8 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
         return any != 0;
       };
       for (int sweep = 0; pending(); ++sweep) {
-        const bool down = (sweep & 1) == 0, right = (sweep & 2) == 0;
+        const bool down = ((sweep & 1) == 0) == ((from & 1u) != 0);
+        const bool right = ((sweep & 2) == 0) == ((from & 2u) != 0);
         for (Index rr = 0; rr < r1 - r0; ++rr) {
           const Index r = down ? r0 + rr : r1 - 1 - rr;
           std::uint64_t& word = marks[static_cast<std::size_t>(r * words + w)];

@@ -1,0 +1,71 @@
+"""The command line, driven as a user would: a subprocess on the embedded real DEM."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import offroad
+from offroad.demo import DEMO_GOALS, DEMO_START, embedded_dem_path, read_projected_dem
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "offroad", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_demo_prints_the_route_table():
+    p = run("demo")
+    assert p.returncode == 0, p.stderr
+    assert "| red |" in p.stdout and "| green |" in p.stdout and "| blue |" in p.stdout
+    assert "minnesota_lidar_1m.tif" in p.stdout
+
+
+def test_demo_json_matches_a_direct_solve():
+    p = run("demo", "--json")
+    assert p.returncode == 0, p.stderr
+    result = json.loads(p.stdout)
+    assert result["shape"] == [400, 400]
+    assert result["cell_size_m"] == [1.0, 1.0]
+    routes = {(r["condition"], r["path"]): r for r in result["routes"]}
+    assert len(routes) == 6
+    dem = read_projected_dem(embedded_dem_path())
+    for (condition, name), row in routes.items():
+        limit = offroad.DRY_SLOPE_LIMIT if condition == "dry" else offroad.WET_SLOPE_LIMIT
+        direct = offroad.plan_route(dem.elevation, dem.cell_size, DEMO_START, DEMO_GOALS[name], slope_limit=limit,
+                                    obstacles=dem.nodata, method="dijkstra")
+        assert row["reachable"] == direct.reachable
+        if direct.reachable:
+            assert row["length_m"] == pytest.approx(direct.length_m, rel=1e-12)
+            assert row["max_slope_deg"] <= math.degrees(math.atan(limit)) + 1e-9
+    # dry reaches everything; the wet limit cuts blue off and lengthens the others
+    assert all(routes[("dry", n)]["reachable"] for n in DEMO_GOALS)
+    assert not routes[("wet", "blue")]["reachable"]
+    assert routes[("wet", "blue")]["status"] == "no_connection"
+    for n in ("red", "green"):
+        assert routes[("wet", n)]["length_m"] >= routes[("dry", n)]["length_m"]
+
+
+def test_embedded_dem_is_read_with_its_crs():
+    dem = read_projected_dem(embedded_dem_path())
+    assert dem.crs == "EPSG:26915"
+    assert dem.elevation.dtype == np.float64
+    assert not dem.nodata.any()
+    assert 379 < np.nanmin(dem.elevation) < np.nanmax(dem.elevation) < 411
+
+
+def test_bad_dem_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / "not_a_dem.tif"
+    bad.write_text("this is not a raster\n")
+    p = run("demo", "--dem", str(bad))
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and "not_a_dem.tif" in p.stderr
+
+
+def test_help_and_version():
+    assert run("--help").returncode == 0
+    assert "demo" in run("--help").stdout
+    v = run("--version")
+    assert v.returncode == 0 and offroad.__version__ in v.stdout
+    assert run().returncode == 2
