@@ -28,7 +28,8 @@ struct CompensatedSum {
 // |dz| <= rise_limit(d) decides |dz| / d <= limit exactly, without a division.
 double rise_limit(double d, double limit) {
   constexpr double inf = std::numeric_limits<double>::infinity();
-  if (std::isinf(limit)) return inf;
+  // No limit: any finite rise (a rise that overflows to inf is never allowed).
+  if (std::isinf(limit)) return std::numeric_limits<double>::max();
   double x = limit * d;
   while (x > 0.0 && x / d > limit) x = std::nextafter(x, 0.0);
   for (double up = std::nextafter(x, inf); up / d <= limit; up = std::nextafter(x, inf)) x = up;

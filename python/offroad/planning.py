@@ -49,7 +49,11 @@ def _elevation(elevation) -> np.ndarray:
 
 
 def _cell_size(cell_size) -> Tuple[float, float]:
-    if isinstance(cell_size, numbers.Real) and not isinstance(cell_size, bool):
+    if isinstance(cell_size, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"cell_size must be a number or a pair (dx, dy) in metres, got {cell_size!r}")
+    if isinstance(cell_size, np.ndarray) and cell_size.ndim == 0:
+        cell_size = cell_size.item()
+    if isinstance(cell_size, numbers.Real):
         dx = dy = float(cell_size)
     else:
         try:
@@ -69,7 +73,9 @@ def _cell(value, name: str, shape: Tuple[int, int]) -> Tuple[int, int]:
         raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r}") from None
     out = []
     for v in (r, c):
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (numbers.Integral, np.integer)):
+        if isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r}")
+        if not isinstance(v, (numbers.Integral, np.integer)):
             if isinstance(v, numbers.Real) and float(v).is_integer():
                 v = int(v)
             else:

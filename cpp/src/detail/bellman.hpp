@@ -92,7 +92,7 @@ inline double best_move(const MoveCosts& mc, const double* v, Index r, Index c, 
   if (best == std::numeric_limits<double>::infinity()) return best;
   unsigned ties = 0;
   for (int k = 0; k < 8; ++k) ties |= static_cast<unsigned>(m[k] == best) << k;
-  action = static_cast<std::uint8_t>(__builtin_ctz(ties) + 1);
+  action = ties != 0 ? static_cast<std::uint8_t>(__builtin_ctz(ties) + 1) : 0;
   return best;
 }
 
