@@ -49,15 +49,9 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
       awake.emplace(key, tile);
     }
   };
-  // Cell (r, c) changed to `value`: mark its connected neighbours for update.
-  auto touch_neighbours = [&](Index r, Index c, double value, Index own_tile) {
-    const Index p = mc.padded(r, c);
-    const double zi = mc.zp[p];
-    unsigned moves = 0;  // bit k: move k + 1 allowed (branch-free: the pattern is data)
-    for (int k = 0; k < 8; ++k) {
-      const auto kk = static_cast<std::size_t>(k);
-      moves |= static_cast<unsigned>(std::abs(mc.zp[p + mc.padded_offset[kk]] - zi) <= mc.rise_limit[kk]) << k;
-    }
+  // Cell (r, c) changed to `value`: mark its connected neighbours for update
+  // (`moves`: bit k set when move k + 1 is allowed).
+  auto touch_neighbours = [&](Index r, Index c, unsigned moves, double value, Index own_tile) {
     const Index rt = r % kTileRows, bit = c & 63;
     if (rt > 0 && rt + 1 < kTileRows && r + 1 < rows && bit > 0 && bit < 63) {
       // All neighbours lie in this tile and in one word per row. Actions:
@@ -84,15 +78,21 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
   std::vector<Index> improved;
   auto update = [&](Index r, Index c, Index tile) {
     ++updates;
-    const double best = bellman_value(mc, v, r, c);
+    unsigned moves;
+    const double best = bellman_value(mc, v, r, c, moves);
     const Index i = r * cols + c;
     if (best < v[i]) {
       v[i] = best;
-      touch_neighbours(r, c, best, tile);
+      touch_neighbours(r, c, moves, best, tile);
     }
   };
 
-  touch_neighbours(goal / cols, goal % cols, 0.0, -1);
+  auto allowed_moves = [&](Index i) {
+    unsigned moves;
+    bellman_value(mc, v, i / cols, i % cols, moves);
+    return moves;
+  };
+  touch_neighbours(goal / cols, goal % cols, allowed_moves(goal), 0.0, -1);
   for (;;) {
     while (!awake.empty()) {
       const auto [key, tile] = awake.top();
@@ -144,7 +144,7 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
     if (improved.empty()) break;
     // The wake rule leaves nothing to improve here; should a cell improve all
     // the same, its neighbours are updated again rather than returning a wrong V.
-    for (Index i : improved) touch_neighbours(i / cols, i % cols, v[i], -1);
+    for (Index i : improved) touch_neighbours(i / cols, i % cols, allowed_moves(i), v[i], -1);
   }
   cell_updates = updates;
   // Tile sweeps counted in whole-grid sweeps, plus the full passes.

@@ -47,26 +47,32 @@ struct MoveCosts {
 
 /// C(s, a) + V(s_a) of the eight moves of cell (r, c), +inf for a move that
 /// is not allowed. False (and nothing written) when the cell is blocked.
-inline bool move_values(const MoveCosts& mc, const double* v, Index r, Index c, double* out) {
+inline bool move_values(const MoveCosts& mc, const double* v, Index r, Index c, double* out, unsigned* allowed = nullptr) {
   const Index i = r * mc.cols + c, p = mc.padded(r, c);
   const double zi = mc.zp[p];
   if (zi != zi) return false;  // NaN: a blocked cell
   constexpr double inf = std::numeric_limits<double>::infinity();
+  unsigned bits = 0;
   if (r > 0 && c > 0 && r + 1 < mc.rows && c + 1 < mc.cols) {
     // Every neighbour exists: all eight without branches.
     for (int k = 0; k < 8; ++k) {
       const auto kk = static_cast<std::size_t>(k);
       const double rise = std::abs(mc.zp[p + mc.padded_offset[kk]] - zi);
       const double candidate = mc.cost(rise, k) + v[i + mc.offset[kk]];
-      out[k] = select(rise <= mc.rise_limit[kk], candidate, inf);  // NaN rise (blocked neighbour) fails
+      const bool ok = rise <= mc.rise_limit[kk];  // NaN rise (blocked neighbour) fails
+      out[k] = select(ok, candidate, inf);
+      bits |= static_cast<unsigned>(ok) << k;
     }
   } else {
     for (int k = 0; k < 8; ++k) {
       const auto kk = static_cast<std::size_t>(k);
       const double rise = std::abs(mc.zp[p + mc.padded_offset[kk]] - zi);
-      out[k] = rise <= mc.rise_limit[kk] ? mc.cost(rise, k) + v[i + mc.offset[kk]] : inf;  // off the grid: NaN
+      const bool ok = rise <= mc.rise_limit[kk];  // off the grid: NaN
+      out[k] = ok ? mc.cost(rise, k) + v[i + mc.offset[kk]] : inf;
+      bits |= static_cast<unsigned>(ok) << k;
     }
   }
+  if (allowed) *allowed = bits;
   return true;
 }
 
@@ -78,9 +84,11 @@ inline double min8(const double* x) {
 
 /// The Bellman update of cell (r, c): min over its moves of C(s, a) + V(s_a)
 /// (+inf for a blocked cell or one with no move to a finite value).
-inline double bellman_value(const MoveCosts& mc, const double* v, Index r, Index c) {
+/// `allowed` receives the allowed moves (bit k for action k + 1).
+inline double bellman_value(const MoveCosts& mc, const double* v, Index r, Index c, unsigned& allowed) {
   double m[8];
-  return move_values(mc, v, r, c, m) ? min8(m) : std::numeric_limits<double>::infinity();
+  allowed = 0;
+  return move_values(mc, v, r, c, m, &allowed) ? min8(m) : std::numeric_limits<double>::infinity();
 }
 
 /// The update and its action: 1..8, the lowest on ties; 0 when the value is +inf.
