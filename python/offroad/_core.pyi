@@ -1,0 +1,126 @@
+"""Type stubs of offroad's compiled core (pybind11 module ``offroad._core``)."""
+from typing import Optional, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+DRY_SLOPE_LIMIT: float
+WET_SLOPE_LIMIT: float
+
+class OffroadError(ValueError):
+    """A domain failure: well-formed input the method cannot serve (e.g. the paper's rule gives a negative weight)."""
+
+def sundials_version() -> str:
+    """Version of the SUNDIALS library offroad was built and linked against."""
+
+def eigen_version() -> str:
+    """Version of Eigen offroad was compiled with."""
+
+class Route:
+    """A route from a start cell to the goal along the optimal policy, with the paper's Table I metrics."""
+
+    @property
+    def reachable(self) -> bool:
+        """True when the goal can be reached from the start."""
+    @property
+    def reason(self) -> Optional[str]:
+        """None when reachable, else why not (start blocked, goal blocked, no connection under this limit)."""
+    @property
+    def status(self) -> str:
+        """'reachable', 'start_blocked', 'goal_blocked' or 'no_connection'."""
+    @property
+    def cells(self) -> npt.NDArray[np.int64]:
+        """(N, 2) array of (row, col), start first, goal last; (0, 2) when unreachable."""
+    @property
+    def actions(self) -> npt.NDArray[np.uint8]:
+        """(N - 1,) actions 1..8 = E, NE, N, NW, W, SW, S, SE taken at each cell but the goal."""
+    @property
+    def cost(self) -> float:
+        """Sum of the move costs; equals V(start)."""
+    @property
+    def length_m(self) -> float:
+        """Length of the route [m]."""
+    @property
+    def mean_slope_deg(self) -> float:
+        """Length-weighted mean of the move slopes atan(|dz| / d) [deg]."""
+    @property
+    def max_slope_deg(self) -> float:
+        """Steepest move [deg]."""
+    @property
+    def elevation_gain_m(self) -> float:
+        """Sum of the rises [m]."""
+    @property
+    def elevation_loss_m(self) -> float:
+        """Sum of the drops, positive [m]."""
+    @property
+    def cell_count(self) -> int:
+        """Cells on the route, start and goal included (0 when unreachable)."""
+    def to_dict(self) -> dict:
+        """The metrics as a dict (no cells), for tables and JSON."""
+
+class GridSolution:
+    """Cost-to-go of every cell towards one goal, the optimal policy, and routes from any start."""
+
+    @property
+    def values(self) -> npt.NDArray[np.float64]:
+        """(rows, cols), read-only: cost-to-go V; inf where the goal cannot be reached."""
+    @property
+    def policy(self) -> npt.NDArray[np.uint8]:
+        """(rows, cols), read-only: action 1..8, 9 at the goal, 0 where unreachable or blocked."""
+    @property
+    def iterations(self) -> int:
+        """Value iteration: sweeps in whole-grid equivalents incl. the final check pass; Dijkstra: cells settled."""
+    @property
+    def cell_updates(self) -> int:
+        """Bellman updates evaluated (value iteration) or moves relaxed (Dijkstra)."""
+    @property
+    def alpha_m(self) -> float:
+        """Slope weight of the move cost."""
+    @property
+    def alpha_d(self) -> float:
+        """Distance weight of the move cost [per metre]."""
+    @property
+    def goal(self) -> Tuple[int, int]:
+        """The goal (row, col)."""
+    @property
+    def slope_limit(self) -> float:
+        """Largest allowed |dz| / d of a move."""
+    @property
+    def method(self) -> str:
+        """'value_iteration' or 'dijkstra'."""
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """(rows, cols) of the grid."""
+    @property
+    def cell_size(self) -> Tuple[float, float]:
+        """(dx, dy) in metres."""
+    @property
+    def edge_stats(self) -> dict:
+        """count, mean_slope (mbar) and mean_length_m (dbar) over all allowed moves."""
+    def route(self, start: Tuple[int, int]) -> Route:
+        """Route from start (row, col) to the goal; ValueError if start is off the grid."""
+
+def solve_grid(
+    elevation: npt.NDArray[np.float64],
+    dx: float,
+    dy: float,
+    goal: Tuple[int, int],
+    slope_limit: float,
+    obstacles: Optional[npt.NDArray[np.uint8]],
+    rule: str,
+    alpha_m: float,
+    alpha_d: float,
+    method: str,
+) -> GridSolution:
+    """Low-level solver behind offroad.solve_grid. Releases the GIL."""
+
+def cost_weights(
+    elevation: npt.NDArray[np.float64],
+    dx: float,
+    dy: float,
+    slope_limit: float,
+    obstacles: Optional[npt.NDArray[np.uint8]],
+    rule: str,
+) -> Tuple[float, float]:
+    """Low-level: (alpha_m, alpha_d) of a weight rule on a grid."""
