@@ -12,7 +12,10 @@ void bind_info(py::module_& m) {
   m.def("sundials_version", &offroad::sundials_version,
         "Version of the SUNDIALS library offroad was built and linked against (creates and frees a SUNContext).");
   m.def("eigen_version", &offroad::eigen_version, "Version of Eigen offroad was compiled with.");
-  py::register_exception<offroad::Error>(m, "OffroadError", PyExc_ValueError);
+  auto& error = py::register_exception<offroad::Error>(m, "OffroadError", PyExc_ValueError);
+  error.attr("__doc__") =
+      "A domain failure (a ValueError): well-formed input the method cannot serve, e.g. the paper's weight "
+      "rule giving a negative weight.";
 }
 
 }  // namespace offroad::python

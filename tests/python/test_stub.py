@@ -1,0 +1,40 @@
+"""The type stub of the compiled module names what the module has, and no more."""
+import ast
+from importlib import resources
+
+import offroad._core as core
+
+
+def _stub_names():
+    tree = ast.parse((resources.files("offroad") / "_core.pyi").read_text())
+    top, members = set(), {}
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            top.add(node.name)
+        elif isinstance(node, ast.AnnAssign):
+            top.add(node.target.id)
+        if isinstance(node, ast.ClassDef):
+            members[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef)}
+    return top, members
+
+
+def test_stub_matches_module():
+    top, members = _stub_names()
+    public = {n for n in dir(core) if not n.startswith("_")} | {"__version__"}
+    assert top == public
+    for cls in ("Route", "GridSolution"):
+        have = {n for n in dir(getattr(core, cls)) if not n.startswith("_")}
+        assert members[cls] == have, cls
+
+
+def test_public_items_have_docstrings():
+    for name in dir(core):
+        if name.startswith("_"):
+            continue
+        obj = getattr(core, name)
+        if callable(obj):
+            assert obj.__doc__, name
+    for cls in (core.Route, core.GridSolution):
+        for name, attr in vars(cls).items():
+            if not name.startswith("_"):
+                assert attr.__doc__, f"{cls.__name__}.{name}"
