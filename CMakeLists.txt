@@ -27,7 +27,12 @@ endif()
 
 # ---- dependencies (Debian: libeigen3-dev, libsundials-dev) -----------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(SUNDIALS 6 REQUIRED CONFIG)
+# No version in the call: SUNDIALS' version file may accept only its own major
+# version, and we support 6 (Debian 12) and 7 (Debian 13).
+find_package(SUNDIALS REQUIRED CONFIG)
+if(SUNDIALS_VERSION VERSION_LESS 6)
+  message(FATAL_ERROR "offroad needs SUNDIALS 6 or newer, found ${SUNDIALS_VERSION}")
+endif()
 # SUNDIALS 6 names its targets SUNDIALS::<lib>_shared; 7 adds SUNDIALS::<lib>
 # and a SUNDIALS::core library.
 set(OFFROAD_SUNDIALS_TARGETS "")
