@@ -56,7 +56,7 @@ GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, 
     const auto k = static_cast<std::size_t>(a - 1);
     offset_[k] = kMoveRow[k] * cols_ + kMoveCol[k];
     padded_offset_[k] = kMoveRow[k] * pc + kMoveCol[k];
-    length_[k] = kMoveRow[k] == 0 ? dx : kMoveCol[k] == 0 ? dy : std::hypot(dx, dy);
+    length_[k] = move_length(a, dx, dy);
     rise_limit_[k] = offroad::rise_limit(length_[k], slope_limit);
   }
   z_.assign(static_cast<std::size_t>((rows_ + 2) * pc), kNaN);

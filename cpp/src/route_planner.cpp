@@ -18,6 +18,13 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
+void require_on_grid(const GridGraph& graph, const Cell& cell, const char* name) {
+  if (!graph.contains(cell)) {
+    throw std::invalid_argument(std::string(name) + " " + to_string(cell) + " is off the grid: rows 0.." +
+                                std::to_string(graph.rows() - 1) + ", cols 0.." + std::to_string(graph.cols() - 1));
+  }
+}
+
 std::string limit_text(double slope_limit) {
   return "slope limit " + num(slope_limit) + " (" + num(std::atan(slope_limit) * kRadToDeg) + " deg)";
 }
@@ -74,10 +81,7 @@ CostWeights resolve_weights(const GridGraph& graph, const WeightSpec& spec) {
 
 
 Solution solve(const GridGraph& graph, const Cell& goal, const CostWeights& weights, Method method) {
-  if (!graph.contains(goal)) {
-    throw std::invalid_argument("goal " + to_string(goal) + " is off the grid: rows 0.." +
-                                std::to_string(graph.rows() - 1) + ", cols 0.." + std::to_string(graph.cols() - 1));
-  }
+  require_on_grid(graph, goal, "goal");
   const Index g = graph.index(goal);
   if (graph.obstacle(g) != 0) {
     throw std::invalid_argument("goal " + to_string(goal) + " is on an obstacle cell (code " +
@@ -122,10 +126,7 @@ const char* to_string(RouteStatus status) {
 }
 
 Route follow_policy(const GridGraph& graph, const Solution& solution, const Cell& start) {
-  if (!graph.contains(start)) {
-    throw std::invalid_argument("start " + to_string(start) + " is off the grid: rows 0.." +
-                                std::to_string(graph.rows() - 1) + ", cols 0.." + std::to_string(graph.cols() - 1));
-  }
+  require_on_grid(graph, start, "start");
   if (solution.values.rows() != graph.rows() || solution.values.cols() != graph.cols()) {
     throw std::invalid_argument("solution is for a " + std::to_string(solution.values.rows()) + " x " +
                                 std::to_string(solution.values.cols()) + " grid, the graph is " +

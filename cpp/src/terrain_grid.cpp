@@ -10,13 +10,14 @@ std::string to_string(const Cell& cell) {
   return "(" + std::to_string(cell.row) + ", " + std::to_string(cell.col) + ")";
 }
 
-double TerrainGrid::move_length(int action) const {
-  const int dr = kMoveRow[static_cast<std::size_t>(action - 1)];
-  const int dc = kMoveCol[static_cast<std::size_t>(action - 1)];
-  if (dr == 0) return dx;
-  if (dc == 0) return dy;
+double move_length(int action, double dx, double dy) {
+  const auto k = static_cast<std::size_t>(action - 1);
+  if (kMoveRow[k] == 0) return dx;
+  if (kMoveCol[k] == 0) return dy;
   return std::hypot(dx, dy);
 }
+
+double TerrainGrid::move_length(int action) const { return offroad::move_length(action, dx, dy); }
 
 void validate(const TerrainGrid& grid) { validate(grid.elevation, grid.dx, grid.dy, grid.obstacles); }
 

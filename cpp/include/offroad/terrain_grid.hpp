@@ -46,6 +46,9 @@ enum Action : std::uint8_t {
 inline constexpr std::array<int, 8> kMoveRow{0, -1, -1, -1, 0, 1, 1, 1};
 inline constexpr std::array<int, 8> kMoveCol{1, 1, 0, -1, -1, -1, 0, 1};
 
+/// Length of move `action` (1..8) on a grid with cell sizes dx (east-west) and dy (north-south) [m].
+double move_length(int action, double dx, double dy);
+
 /// A digital elevation model on a regular grid.
 ///
 /// Cell (row, col) has its centre at map x = x0 + col * dx, y = y0 - row * dy.
