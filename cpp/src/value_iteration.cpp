@@ -63,6 +63,8 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
       row[-words] |= up << (bit - 1);
       row[0] |= mid << (bit - 1);
       row[words] |= down << (bit - 1);
+      const Index tile = (r / kTileRows) * words + (c >> 6);
+      if (tile != own_tile) wake(tile, value, 3u);  // a change from outside the tile sweeps (the goal, the final pass)
       return;
     }
     for (unsigned b = moves; b != 0; b &= b - 1) {
