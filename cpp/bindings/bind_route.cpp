@@ -143,6 +143,9 @@ Returned by :func:`offroad.solve_grid`; keeps the grid it was solved on, so
                              "cells settled.")
       .def_property_readonly("cell_updates", [](const GridSolution& s) { return s.solution.cell_updates; },
                              "Bellman updates evaluated (value iteration) or moves relaxed (Dijkstra).")
+      .def_property_readonly("full_passes", [](const GridSolution& s) { return s.solution.full_passes; },
+                             "Full Bellman passes over the grid at the end of the solve; 1 when the solver had "
+                             "already reached the fixed point (the pass changed nothing).")
       .def_property_readonly("alpha_m", [](const GridSolution& s) { return s.solution.weights.alpha_m; },
                              "Slope weight of the move cost.")
       .def_property_readonly("alpha_d", [](const GridSolution& s) { return s.solution.weights.alpha_d; },

@@ -18,13 +18,6 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
-void require_on_grid(const GridGraph& graph, const Cell& cell, const char* name) {
-  if (!graph.contains(cell)) {
-    throw std::invalid_argument(std::string(name) + " " + to_string(cell) + " is off the grid: rows 0.." +
-                                std::to_string(graph.rows() - 1) + ", cols 0.." + std::to_string(graph.cols() - 1));
-  }
-}
-
 std::string limit_text(double slope_limit) {
   return "slope limit " + num(slope_limit) + " (" + num(std::atan(slope_limit) * kRadToDeg) + " deg)";
 }
@@ -81,7 +74,7 @@ CostWeights resolve_weights(const GridGraph& graph, const WeightSpec& spec) {
 
 
 Solution solve(const GridGraph& graph, const Cell& goal, const CostWeights& weights, Method method) {
-  require_on_grid(graph, goal, "goal");
+  validate_cell(graph.rows(), graph.cols(), goal, "goal");
   const Index g = graph.index(goal);
   if (graph.obstacle(g) != 0) {
     throw std::invalid_argument("goal " + to_string(goal) + " is on an obstacle cell (code " +
@@ -98,11 +91,12 @@ Solution solve(const GridGraph& graph, const Cell& goal, const CostWeights& weig
   double* values = s.values.data();
   std::uint8_t* policy = s.policy.data();
   if (method == Method::ValueIteration) {
-    detail::value_iteration(mc, g, values, policy, s.iterations, s.cell_updates);
+    detail::value_iteration(mc, g, values, policy, s.iterations, s.cell_updates, s.full_passes);
   } else {
     detail::dijkstra(mc, g, values, s.iterations, s.cell_updates);
     std::vector<Index> improved;
     detail::policy_pass(mc, g, values, policy, improved);
+    s.full_passes = 1;
     if (!improved.empty()) {
       throw std::logic_error("internal error: Dijkstra left " + std::to_string(improved.size()) +
                              " cells off the Bellman fixed point, first " + to_string(graph.cell(improved.front())));
@@ -126,7 +120,7 @@ const char* to_string(RouteStatus status) {
 }
 
 Route follow_policy(const GridGraph& graph, const Solution& solution, const Cell& start) {
-  require_on_grid(graph, start, "start");
+  validate_cell(graph.rows(), graph.cols(), start, "start");
   if (solution.values.rows() != graph.rows() || solution.values.cols() != graph.cols()) {
     throw std::invalid_argument("solution is for a " + std::to_string(solution.values.rows()) + " x " +
                                 std::to_string(solution.values.cols()) + " grid, the graph is " +

@@ -57,9 +57,13 @@ void validate(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double 
 }
 
 void validate_cell(const TerrainGrid& grid, const Cell& cell, const char* name) {
-  if (!grid.contains(cell)) {
+  validate_cell(grid.rows(), grid.cols(), cell, name);
+}
+
+void validate_cell(Index rows, Index cols, const Cell& cell, const char* name) {
+  if (cell.row < 0 || cell.row >= rows || cell.col < 0 || cell.col >= cols) {
     throw std::invalid_argument(std::string(name) + " " + to_string(cell) + " is off the grid: rows 0.." +
-                                std::to_string(grid.rows() - 1) + ", cols 0.." + std::to_string(grid.cols() - 1));
+                                std::to_string(rows - 1) + ", cols 0.." + std::to_string(cols - 1));
   }
 }
 

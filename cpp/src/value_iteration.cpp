@@ -30,7 +30,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 }  // namespace
 
 void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::int64_t& iterations,
-                     std::int64_t& cell_updates) {
+                     std::int64_t& cell_updates, std::int64_t& full_passes) {
   const Index rows = mc.rows, cols = mc.cols, n = rows * cols;
   const Index words = (cols + 63) / 64;  // per row, = tiles per tile row
   const Index tile_rows = (rows + kTileRows - 1) / kTileRows;
@@ -149,6 +149,7 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
     for (Index i : improved) touch_neighbours(i / cols, i % cols, allowed_moves(i), v[i], -1);
   }
   cell_updates = updates;
+  full_passes = passes;
   // Tile sweeps counted in whole-grid sweeps, plus the full passes.
   iterations = (swept + n - 1) / n + passes;
 }

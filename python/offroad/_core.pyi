@@ -75,6 +75,9 @@ class GridSolution:
     def cell_updates(self) -> int:
         """Bellman updates evaluated (value iteration) or moves relaxed (Dijkstra)."""
     @property
+    def full_passes(self) -> int:
+        """Full Bellman passes at the end of the solve; 1 when the solver had already reached the fixed point."""
+    @property
     def alpha_m(self) -> float:
         """Slope weight of the move cost."""
     @property

@@ -46,8 +46,8 @@ def embedded_dem_path() -> Path:
 def read_projected_dem(path) -> DemoDem:
     """Band 1 of a north-up raster in a projected CRS with metre units, via rasterio.
 
-    Nodata cells come back in ``nodata`` (and as NaN in ``elevation``). Full
-    ingestion (geographic grids, ASCII grids, LiDAR) is ``offroad.load_terrain``.
+    Nodata cells come back in ``nodata`` (and as NaN in ``elevation``). Geographic
+    grids, feet, ASCII grids and LiDAR are beyond this reader.
     """
     import rasterio
 
@@ -60,14 +60,16 @@ def read_projected_dem(path) -> DemoDem:
         t = ds.transform
         if t.b != 0 or t.d != 0 or t.e >= 0:
             raise ValueError(f"{path}: the raster is rotated or not north-up (transform {tuple(t)[:6]})")
+        unit, metres = ds.crs.linear_units_factor
+        if metres != 1.0:
+            raise ValueError(f"{path}: CRS unit is {unit!r}; this reader needs metres")
         band = ds.read(1, masked=True)
-        unit = ds.crs.linear_units_factor[1] if hasattr(ds.crs, "linear_units_factor") else 1.0
         crs = ds.crs.to_string()
     nodata = np.ma.getmaskarray(band)
-    z = np.asarray(band.filled(np.nan), dtype=np.float64) * 1.0
+    z = band.astype(np.float64).filled(np.nan)  # integer DEMs too
     nodata |= ~np.isfinite(z)
     z[nodata] = np.nan
-    return DemoDem(path, z, nodata, (abs(t.a) * unit, abs(t.e) * unit), crs)
+    return DemoDem(path, z, nodata, (abs(t.a), abs(t.e)), crs)
 
 
 def run_demo(dem_path=None) -> dict:

@@ -40,6 +40,7 @@ TEST_CASE("flat ground: V is the octile distance to the goal") {
         const double expected = 2.0 * (std::max(a, b) - std::min(a, b)) + 2.0 * std::sqrt(2.0) * std::min(a, b);
         CHECK(s.values(r, c) == doctest::Approx(expected).epsilon(1e-12));
       }
+    CHECK(s.full_passes == 1);
     CHECK(s.policy(goal.row, goal.col) == kStay);
     CHECK(s.policy(goal.row, goal.col + 5) == kWest);
     CHECK(s.policy(goal.row + 3, goal.col - 3) == kNorthEast);
@@ -65,6 +66,7 @@ TEST_CASE("value iteration equals Dijkstra and Bellman-Ford on random terrains")
         std::vector<double> dv(dj.values.data(), dj.values.data() + dj.values.size());
         CHECK(same_values(vi.values, dv, 1e-12));
         CHECK(vi.iterations >= 1);
+        CHECK(vi.full_passes == 1);  // the tile sweeps reach the fixed point themselves
         // every finite cell but the goal has a move; infinite cells none
         for (Index i = 0; i < g.size(); ++i) {
           const bool finite = std::isfinite(vi.values.data()[i]);

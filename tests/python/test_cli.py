@@ -69,3 +69,35 @@ def test_help_and_version():
     v = run("--version")
     assert v.returncode == 0 and offroad.__version__ in v.stdout
     assert run().returncode == 2
+
+
+def _write_tif(path, data, crs, nodata=None):
+    import rasterio
+    from affine import Affine  # rasterio's from_origin warns (affine's * deprecation)
+
+    with rasterio.open(path, "w", driver="GTiff", height=data.shape[0], width=data.shape[1], count=1,
+                       dtype=data.dtype, crs=crs, transform=Affine(5, 0, 500000, 0, -5, 4000000), nodata=nodata) as ds:
+        ds.write(data, 1)
+
+
+def test_integer_dem_with_nodata_is_read(tmp_path):
+    data = np.arange(12, dtype=np.int16).reshape(3, 4) + 100
+    data[1, 2] = -32768
+    path = tmp_path / "int16.tif"
+    _write_tif(path, data, "EPSG:32615", nodata=-32768)
+    dem = read_projected_dem(path)
+    assert dem.cell_size == (5.0, 5.0)
+    assert dem.nodata.sum() == 1 and dem.nodata[1, 2]
+    assert np.isnan(dem.elevation[1, 2]) and dem.elevation[0, 0] == 100.0
+
+
+def test_feet_and_geographic_crs_are_refused(tmp_path):
+    data = np.ones((3, 3), dtype=np.float32)
+    feet = tmp_path / "feet.tif"
+    _write_tif(feet, data, "EPSG:2272")  # Pennsylvania South, US survey feet
+    with pytest.raises(ValueError, match="feet.tif.*needs metres"):
+        read_projected_dem(feet)
+    geo = tmp_path / "geo.tif"
+    _write_tif(geo, data, "EPSG:4326")
+    with pytest.raises(ValueError, match="geo.tif.*not projected"):
+        read_projected_dem(geo)

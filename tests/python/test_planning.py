@@ -345,6 +345,8 @@ def test_multi_tile_grids_match_scipy(case, weights):
         sol = case.solve(weights=weights, method=method)
         assert_same_values(sol.values, expected)
         check_policy(sol, e, *weights)
+        # the tile sweeps reach the fixed point: the closing full pass changes nothing
+        assert sol.full_passes == 1
 
 
 def serpentine(rows, cols):

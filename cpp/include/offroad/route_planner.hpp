@@ -59,6 +59,7 @@ struct Solution {
   RowMatrixXu8 policy;           ///< optimal action 1..9, 0 where unreachable or blocked
   std::int64_t iterations{0};    ///< value iteration: full-grid sweep equivalents incl. the final check pass; Dijkstra: settled cells
   std::int64_t cell_updates{0};  ///< Bellman updates evaluated (value iteration) or edges relaxed (Dijkstra)
+  std::int64_t full_passes{0};   ///< full Bellman passes over the grid; 1 when the tile sweeps already reached the fixed point
   CostWeights weights{};
   Cell goal{};
   double slope_limit{0.0};

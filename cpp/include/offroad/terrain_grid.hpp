@@ -83,5 +83,7 @@ void validate(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double 
 /// Throws std::invalid_argument if `cell` is off the grid; `name` is the
 /// argument's name in the message ("start", "goal").
 void validate_cell(const TerrainGrid& grid, const Cell& cell, const char* name);
+/// The same on a grid of `rows` x `cols` cells.
+void validate_cell(Index rows, Index cols, const Cell& cell, const char* name);
 
 }  // namespace offroad

@@ -111,7 +111,7 @@ void policy_pass(const MoveCosts& mc, Index goal, double* values, std::uint8_t* 
 
 /// The solvers; `values` comes in as +inf everywhere but 0 at the goal.
 void value_iteration(const MoveCosts& mc, Index goal, double* values, std::uint8_t* policy, std::int64_t& iterations,
-                     std::int64_t& cell_updates);
+                     std::int64_t& cell_updates, std::int64_t& full_passes);
 void dijkstra(const MoveCosts& mc, Index goal, double* values, std::int64_t& settled, std::int64_t& relaxed);
 
 }  // namespace offroad::detail
