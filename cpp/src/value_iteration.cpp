@@ -20,6 +20,7 @@
 #include <functional>
 #include <limits>
 #include <queue>
+#include <thread>
 #include <utility>
 
 namespace offroad::detail {
@@ -27,6 +28,22 @@ namespace offroad::detail {
 namespace {
 constexpr Index kTileRows = 32;  // tile columns: one 64-bit word of marks
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The Bellman update of cell (r, c) in place. Returns the moves towards the
+// neighbours whose own update this change lowers (bit k for action k + 1; 0
+// when V(r, c) did not change): only those need updating again.
+inline unsigned update_cell(const MoveCosts& mc, double* v, Index r, Index c) {
+  double cost[8], next[8], candidate[8];
+  const unsigned allowed = gather_moves(mc, v, r, c, cost, next);
+  for (int k = 0; k < 8; ++k) candidate[k] = cost[k] + next[k];
+  const double best = min8(candidate);
+  const Index i = r * mc.cols + c;
+  if (!(best < v[i])) return 0;
+  v[i] = best;
+  unsigned lowered = 0;  // C(j, i) + V(i) < V(j): the same sum j's own update forms
+  for (int k = 0; k < 8; ++k) lowered |= static_cast<unsigned>(cost[k] + best < next[k]) << k;
+  return lowered & allowed;
+}
 }  // namespace
 
 void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::int64_t& iterations,
@@ -49,8 +66,8 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
       awake.emplace(key, tile);
     }
   };
-  // Cell (r, c) changed to `value`: mark its connected neighbours for update
-  // (`moves`: bit k set when move k + 1 is allowed).
+  // Cell (r, c) changed to `value`: mark for update the neighbours in `moves`
+  // (bit k for action k + 1).
   auto touch_neighbours = [&](Index r, Index c, unsigned moves, double value, Index own_tile) {
     const Index rt = r % kTileRows, bit = c & 63;
     if (rt > 0 && rt + 1 < kTileRows && r + 1 < rows && bit > 0 && bit < 63) {
@@ -80,19 +97,13 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
   std::vector<Index> improved;
   auto update = [&](Index r, Index c, Index tile) {
     ++updates;
-    unsigned moves;
-    const double best = bellman_value(mc, v, r, c, moves);
-    const Index i = r * cols + c;
-    if (best < v[i]) {
-      v[i] = best;
-      touch_neighbours(r, c, moves, best, tile);
-    }
+    const unsigned lowered = update_cell(mc, v, r, c);
+    if (lowered != 0) touch_neighbours(r, c, lowered, v[r * cols + c], tile);
   };
 
   auto allowed_moves = [&](Index i) {
-    unsigned moves;
-    bellman_value(mc, v, i / cols, i % cols, moves);
-    return moves;
+    double cost[8], next[8];
+    return gather_moves(mc, v, i / cols, i % cols, cost, next);
   };
   touch_neighbours(goal / cols, goal % cols, allowed_moves(goal), 0.0, -1);
   for (;;) {
@@ -154,20 +165,77 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
   iterations = (swept + n - 1) / n + passes;
 }
 
-void policy_pass(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::vector<Index>& improved) {
-  improved.clear();
-  for (Index r = 0; r < mc.rows; ++r) {
-    for (Index c = 0; c < mc.cols; ++c) {
-      const Index i = r * mc.cols + c;
-      std::uint8_t action;
-      const double best = best_move(mc, v, r, c, action);
-      policy[i] = action;
-      if (best < v[i]) {
-        v[i] = best;
-        improved.push_back(i);
-      }
+namespace {
+
+// Bellman values and greedy actions of cells [c0, c1) of interior row r
+// (0 < r < rows - 1, 0 < c0, c1 < cols), one move at a time over the whole
+// stretch so that the loops vectorise. Moves are taken in action order with a
+// strict <, so ties go to the lowest action, as in best_move.
+void interior_row(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* __restrict best,
+                  double* __restrict action) {
+  const Index n = c1 - c0;
+  const double* zc = mc.zp + mc.padded(r, c0);
+  for (Index c = 0; c < n; ++c) {
+    best[c] = kInf;
+    action[c] = 0.0;
+  }
+  for (int k = 0; k < 8; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    const double* __restrict zn = zc + mc.padded_offset[kk];
+    const double* __restrict vn = v + r * mc.cols + c0 + mc.offset[kk];
+    const double limit = mc.rise_limit[kk], slope_cost = mc.slope_cost[kk], distance_cost = mc.distance_cost[kk];
+    const double a = k + 1;
+    for (Index c = 0; c < n; ++c) {
+      const double rise = std::abs(zn[c] - zc[c]);
+      const double candidate = rise * slope_cost + distance_cost + vn[c];  // = MoveCosts::cost(rise, k) + V
+      const bool take = (rise <= limit) & (candidate < best[c]);           // NaN rise (blocked) fails
+      best[c] = take ? candidate : best[c];
+      action[c] = take ? a : action[c];
     }
   }
+}
+
+// The policy of rows [r0, r1), and the cells a move would still improve.
+void policy_rows(const MoveCosts& mc, const double* v, std::uint8_t* policy, Index r0, Index r1,
+                 std::vector<std::pair<Index, double>>& improvements) {
+  std::vector<double> best(static_cast<std::size_t>(mc.cols)), action(static_cast<std::size_t>(mc.cols));
+  for (Index r = r0; r < r1; ++r) {
+    const bool interior = r > 0 && r + 1 < mc.rows && mc.cols > 2;
+    if (interior) interior_row(mc, v, r, 1, mc.cols - 1, best.data() + 1, action.data() + 1);
+    for (Index c = 0; c < mc.cols; ++c) {
+      if (!interior || c == 0 || c + 1 == mc.cols) {
+        std::uint8_t a;
+        best[static_cast<std::size_t>(c)] = best_move(mc, v, r, c, a);
+        action[static_cast<std::size_t>(c)] = a;
+      }
+      const Index i = r * mc.cols + c;
+      policy[i] = static_cast<std::uint8_t>(action[static_cast<std::size_t>(c)]);
+      if (best[static_cast<std::size_t>(c)] < v[i]) improvements.emplace_back(i, best[static_cast<std::size_t>(c)]);
+    }
+  }
+}
+
+}  // namespace
+
+void policy_pass(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::vector<Index>& improved) {
+  // A Jacobi pass: V is only read, and improvements are applied after it, so
+  // large grids are split between two threads.
+  std::vector<std::pair<Index, double>> parts[2];
+  const bool split = mc.rows * mc.cols >= (Index{1} << 18) && std::thread::hardware_concurrency() > 1;
+  if (split) {
+    const Index mid = mc.rows / 2;
+    std::thread other([&] { policy_rows(mc, v, policy, 0, mid, parts[0]); });
+    policy_rows(mc, v, policy, mid, mc.rows, parts[1]);
+    other.join();
+  } else {
+    policy_rows(mc, v, policy, 0, mc.rows, parts[0]);
+  }
+  improved.clear();
+  for (const auto& part : parts)
+    for (const auto& [i, value] : part) {
+      v[i] = value;
+      improved.push_back(i);
+    }
   policy[goal] = kStay;
 }
 

@@ -45,35 +45,41 @@ struct MoveCosts {
   }
 };
 
-/// C(s, a) + V(s_a) of the eight moves of cell (r, c), +inf for a move that
-/// is not allowed. False (and nothing written) when the cell is blocked.
-inline bool move_values(const MoveCosts& mc, const double* v, Index r, Index c, double* out, unsigned* allowed = nullptr) {
+/// The eight moves of cell (r, c): cost[k] = C(s, a) and next[k] = V(s_a)
+/// for action a = k + 1, with next = +inf and cost = 0 for a move that is not
+/// allowed. Returns the allowed moves (bit k for action k + 1); 0 for a
+/// blocked cell.
+inline unsigned gather_moves(const MoveCosts& mc, const double* v, Index r, Index c, double* cost, double* next) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
   const Index i = r * mc.cols + c, p = mc.padded(r, c);
   const double zi = mc.zp[p];
-  if (zi != zi) return false;  // NaN: a blocked cell
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  unsigned bits = 0;
+  unsigned allowed = 0;
+  if (zi != zi) {  // NaN: a blocked cell
+    for (int k = 0; k < 8; ++k) cost[k] = 0.0, next[k] = inf;
+    return 0;
+  }
   if (r > 0 && c > 0 && r + 1 < mc.rows && c + 1 < mc.cols) {
-    // Every neighbour exists: all eight without branches.
+    // Every neighbour exists: all eight without branches (a data-dependent
+    // branch here is mispredicted on every other move near the slope limit).
     for (int k = 0; k < 8; ++k) {
       const auto kk = static_cast<std::size_t>(k);
       const double rise = std::abs(mc.zp[p + mc.padded_offset[kk]] - zi);
-      const double candidate = mc.cost(rise, k) + v[i + mc.offset[kk]];
       const bool ok = rise <= mc.rise_limit[kk];  // NaN rise (blocked neighbour) fails
-      out[k] = select(ok, candidate, inf);
-      bits |= static_cast<unsigned>(ok) << k;
+      cost[k] = select(ok, mc.cost(rise, k), 0.0);
+      next[k] = select(ok, v[i + mc.offset[kk]], inf);
+      allowed |= static_cast<unsigned>(ok) << k;
     }
   } else {
     for (int k = 0; k < 8; ++k) {
       const auto kk = static_cast<std::size_t>(k);
       const double rise = std::abs(mc.zp[p + mc.padded_offset[kk]] - zi);
-      const bool ok = rise <= mc.rise_limit[kk];  // off the grid: NaN
-      out[k] = ok ? mc.cost(rise, k) + v[i + mc.offset[kk]] : inf;
-      bits |= static_cast<unsigned>(ok) << k;
+      const bool ok = rise <= mc.rise_limit[kk];  // off the grid: NaN, and V is not read
+      cost[k] = ok ? mc.cost(rise, k) : 0.0;
+      next[k] = ok ? v[i + mc.offset[kk]] : inf;
+      allowed |= static_cast<unsigned>(ok) << k;
     }
   }
-  if (allowed) *allowed = bits;
-  return true;
+  return allowed;
 }
 
 /// The smallest of eight values, as a tree (no serial dependency chain).
@@ -82,25 +88,18 @@ inline double min8(const double* x) {
   return std::min(std::min(a, b), std::min(c, d));
 }
 
-/// The Bellman update of cell (r, c): min over its moves of C(s, a) + V(s_a)
-/// (+inf for a blocked cell or one with no move to a finite value).
-/// `allowed` receives the allowed moves (bit k for action k + 1).
-inline double bellman_value(const MoveCosts& mc, const double* v, Index r, Index c, unsigned& allowed) {
-  double m[8];
-  allowed = 0;
-  return move_values(mc, v, r, c, m, &allowed) ? min8(m) : std::numeric_limits<double>::infinity();
-}
-
-/// The update and its action: 1..8, the lowest on ties; 0 when the value is +inf.
+/// The Bellman update of cell (r, c), min_a C(s, a) + V(s_a), and its action:
+/// 1..8, the lowest on ties; +inf and 0 when no move leads to a finite value.
 inline double best_move(const MoveCosts& mc, const double* v, Index r, Index c, std::uint8_t& action) {
-  double m[8];
+  double cost[8], next[8], candidate[8];
+  gather_moves(mc, v, r, c, cost, next);
+  for (int k = 0; k < 8; ++k) candidate[k] = cost[k] + next[k];
+  const double best = min8(candidate);
   action = 0;
-  if (!move_values(mc, v, r, c, m)) return std::numeric_limits<double>::infinity();
-  const double best = min8(m);
   if (best == std::numeric_limits<double>::infinity()) return best;
   unsigned ties = 0;
-  for (int k = 0; k < 8; ++k) ties |= static_cast<unsigned>(m[k] == best) << k;
-  action = ties != 0 ? static_cast<std::uint8_t>(__builtin_ctz(ties) + 1) : 0;
+  for (int k = 0; k < 8; ++k) ties |= static_cast<unsigned>(candidate[k] == best) << k;
+  action = static_cast<std::uint8_t>(__builtin_ctz(ties) + 1);  // best is one of the candidates
   return best;
 }
 
