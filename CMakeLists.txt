@@ -27,6 +27,7 @@ endif()
 
 # ---- dependencies (Debian: libeigen3-dev, libsundials-dev) -----------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)  # the closing Bellman pass runs on two threads
 # No version in the call: SUNDIALS' version file may accept only its own major
 # version, and we support 6 (Debian 12) and 7 (Debian 13).
 find_package(SUNDIALS REQUIRED CONFIG)
@@ -74,7 +75,7 @@ set_target_properties(offroad PROPERTIES
 target_include_directories(offroad
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/cpp/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
-target_link_libraries(offroad PUBLIC Eigen3::Eigen PRIVATE ${OFFROAD_SUNDIALS_TARGETS})
+target_link_libraries(offroad PUBLIC Eigen3::Eigen PRIVATE Threads::Threads ${OFFROAD_SUNDIALS_TARGETS})
 target_compile_definitions(offroad PRIVATE OFFROAD_VERSION="${PROJECT_VERSION}")
 # Same rounding on every machine: no fused multiply-add contraction, so the two
 # solvers and the NumPy oracle compute each move cost identically.

@@ -3,16 +3,17 @@
 // Synchronous (Jacobi) value iteration needs as many sweeps as the longest
 // optimal route has cells, and a plain raster Gauss-Seidel sweep helps only
 // routes that run along the sweep direction. Here the grid is cut into tiles
-// of 32 rows x 64 columns. A tile is swept in alternating raster orders (the
-// four orders of the fast sweeping method) until a sweep changes nothing in it.
-// A sweep skips the cells none of whose neighbours changed since their last
-// update (their Bellman update would return the same value); one bit per cell
-// marks the others. A change next to another tile wakes that tile; awake tiles
-// are taken lowest value first, so values spread out from the goal roughly in
-// Dijkstra order and few tiles are swept twice. Every update is the full
-// Bellman update V(s) <- min_a C(s, a) + V(s_a), so this is (asynchronous,
-// Gauss-Seidel) value iteration. It ends with a full pass over the grid that
-// changes nothing, which also reads off the policy.
+// of 32 rows x 64 columns, swept in alternating raster orders (the four orders
+// of the fast sweeping method, the first one running away from the side the
+// change came from) until no cell of the tile is marked. One bit per cell marks
+// the cells to update: when V(s) drops, the neighbours s' with
+// C(s', s) + V(s) < V(s') are marked; no other cell's Bellman update can have
+// changed. A mark in another tile wakes that tile; awake tiles are taken lowest
+// value first, so values spread out from the goal roughly in Dijkstra order.
+// Every update is the full Bellman update V(s) <- min_a C(s, a) + V(s_a), so
+// this is (asynchronous, Gauss-Seidel) value iteration. It ends with a full
+// (Jacobi) pass over the grid that must change nothing, and reads off the
+// policy; should it change something, the changed cells are swept again.
 
 #include "detail/bellman.hpp"
 

@@ -190,3 +190,28 @@ TEST_CASE("wet values are never below dry values under the same weights") {
   for (Index i = 0; i < grid.size(); ++i) CHECK(sw.values.data()[i] >= sd.values.data()[i]);
   CHECK((sw.values.array() == kInf).count() > (sd.values.array() == kInf).count());
 }
+
+TEST_CASE("a grid large enough for the two-thread closing pass") {
+  // >= 2^18 cells: the closing Bellman pass splits the rows between two threads.
+  auto g = testing::random_grid(520, 530, 2.0, 1.5, 0.1, 0.05, 77);
+  const Cell goal{260, 100};
+  g.obstacles(goal.row, goal.col) = 0;
+  const GridGraph graph(g, kWetSlopeLimit);
+  const CostWeights w = resolve_weights(graph, {WeightRule::Balanced, {}});
+  const Solution vi = solve(graph, goal, w, Method::ValueIteration);
+  const Solution dj = solve(graph, goal, w, Method::Dijkstra);
+  CHECK(vi.full_passes == 1);
+  std::vector<double> dv(dj.values.data(), dj.values.data() + dj.values.size());
+  CHECK(same_values(vi.values, dv, 1e-12));
+  CHECK((vi.values.array() < kInf).count() > g.size() / 10);
+  CHECK(vi.policy(goal.row, goal.col) == kStay);
+  // every reachable cell's policy leads one step down the value function
+  Index checked = 0;
+  for (Index i = 0; i < g.size(); ++i) {
+    const std::uint8_t a = vi.policy.data()[i];
+    if (a < 1 || a > 8) continue;
+    CHECK(vi.values.data()[i + graph.offset(a)] < vi.values.data()[i]);
+    ++checked;
+  }
+  CHECK(checked > g.size() / 10);
+}
