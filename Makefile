@@ -1,8 +1,8 @@
 # offroad: the README's two commands.
 #   make demo   set everything up, then run `offroad demo` on the embedded real data
-#   make test   set everything up, then run all tests: CTest (plain, and with
-#               AddressSanitizer + UndefinedBehaviorSanitizer), the installed-package
-#               consumer, and pytest
+#   make test   set everything up, then run all tests: CTest (plain, with
+#               AddressSanitizer + UndefinedBehaviorSanitizer, and with ThreadSanitizer),
+#               the installed-package consumer, and pytest
 # Both install the missing Debian packages (as root directly, else with sudo) and
 # build into a local virtual environment (.venv).
 
@@ -18,7 +18,7 @@ CMAKE := $(VBIN)/cmake
 DEB_PACKAGES := g++ make libeigen3-dev libsundials-dev doctest-dev
 PY_PACKAGES := scikit-build-core pybind11 cmake ninja numpy scipy rasterio matplotlib pytest hypothesis
 
-.PHONY: all deps venv install cpp-test cpp-sanitize cpp-consumer py-test test demo bench clean
+.PHONY: all deps venv install cpp-test cpp-sanitize cpp-tsan cpp-consumer py-test test demo bench clean
 
 all: test
 
@@ -64,6 +64,11 @@ cpp-sanitize: venv
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  $(VBIN)/ctest --test-dir $(BUILD)/asan --output-on-failure
 
+cpp-tsan: venv
+	$(CMAKE) -S . -B $(BUILD)/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOFFROAD_BUILD_TESTS=ON -DOFFROAD_SANITIZE=thread
+	$(CMAKE) --build $(BUILD)/tsan -j $(JOBS)
+	TSAN_OPTIONS=halt_on_error=1 $(VBIN)/ctest --test-dir $(BUILD)/tsan --output-on-failure
+
 # Install the C++ package to a prefix and build a separate project against it.
 cpp-consumer: cpp-test
 	rm -rf $(BUILD)/prefix $(BUILD)/consumer
@@ -75,7 +80,7 @@ cpp-consumer: cpp-test
 py-test: install
 	$(VPY) -m pytest
 
-test: cpp-test cpp-sanitize cpp-consumer py-test
+test: cpp-test cpp-sanitize cpp-tsan cpp-consumer py-test
 
 demo: install
 	$(VBIN)/offroad demo
