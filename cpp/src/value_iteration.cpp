@@ -20,6 +20,10 @@
 #include <algorithm>
 #include <functional>
 #include <limits>
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
 #include <queue>
 #include <thread>
 #include <utility>
@@ -47,123 +51,239 @@ inline unsigned update_cell(const MoveCosts& mc, double* v, Index r, Index c) {
 }
 }  // namespace
 
-void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::int64_t& iterations,
-                     std::int64_t& cell_updates, std::int64_t& full_passes) {
-  const Index rows = mc.rows, cols = mc.cols, n = rows * cols;
-  const Index words = (cols + 63) / 64;  // per row, = tiles per tile row
-  const Index tile_rows = (rows + kTileRows - 1) / kTileRows;
-  std::vector<std::uint64_t> marks(static_cast<std::size_t>(rows * words), 0);  // cells to update again
-  std::vector<double> queued_key(static_cast<std::size_t>(tile_rows * words), kInf);
-  // Where the lowest waking change came from: bit 0 = from above (sweep down
-  // first), bit 1 = from the left (sweep right first).
-  std::vector<std::uint8_t> queued_from(static_cast<std::size_t>(tile_rows * words), 3);
-  using Entry = std::pair<double, Index>;
-  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> awake;
+namespace {
 
-  auto wake = [&](Index tile, double key, unsigned from) {
-    if (key < queued_key[static_cast<std::size_t>(tile)]) {
-      queued_key[static_cast<std::size_t>(tile)] = key;
-      queued_from[static_cast<std::size_t>(tile)] = static_cast<std::uint8_t>(from);
-      awake.emplace(key, tile);
+// The tile sweeps, on one thread or two. Two tiles may be swept at once when
+// they are not neighbours: a sweep writes V only in its own tile and reads it
+// only there and in the neighbouring tiles, so such sweeps touch disjoint
+// values. Marks in a neighbouring tile are set with an atomic OR, since two
+// sweeps may share a neighbour; the tile queue is guarded by a mutex.
+class TileSweeps {
+ public:
+  TileSweeps(const MoveCosts& mc, double* v)
+      : mc_(mc), v_(v), rows_(mc.rows), cols_(mc.cols), words_((mc.cols + 63) / 64),
+        tile_rows_((mc.rows + kTileRows - 1) / kTileRows),
+        marks_(new std::atomic<std::uint64_t>[static_cast<std::size_t>(rows_ * words_)]),
+        queued_key_(static_cast<std::size_t>(tile_rows_ * words_), kInf),
+        queued_from_(static_cast<std::size_t>(tile_rows_ * words_), 3),
+        busy_(static_cast<std::size_t>(tile_rows_ * words_), 0) {
+    for (Index i = 0; i < rows_ * words_; ++i) marks_[static_cast<std::size_t>(i)].store(0, std::memory_order_relaxed);
+  }
+
+  /// Cell i changed outside the sweeps (the goal, a full pass): mark its neighbours.
+  void touch_from_outside(Index i) {
+    double cost[8], next[8];
+    const Index r = i / cols_, c = i % cols_;
+    const unsigned moves = gather_moves(mc_, v_, r, c, cost, next);
+    std::vector<Wake> wakes;
+    touch(r, c, moves, v_[i], -1, wakes);
+    std::lock_guard<std::mutex> guard(lock_);
+    for (const Wake& w : wakes) wake(w);
+  }
+
+  /// Sweeps until no tile is marked, on `threads` threads (1 or 2).
+  void run(int threads) {
+    if (threads > 1) {
+      std::thread other([this] { work(); });
+      work();
+      other.join();
+    } else {
+      work();
     }
+  }
+
+  std::int64_t updates() const { return updates_; }
+  std::int64_t swept() const { return swept_; }
+
+ private:
+  struct Wake {
+    Index tile;
+    double key;
+    unsigned from;  // bit 0: the change came from above (sweep down first); bit 1: from the left
   };
-  // Cell (r, c) changed to `value`: mark for update the neighbours in `moves`
-  // (bit k for action k + 1).
-  auto touch_neighbours = [&](Index r, Index c, unsigned moves, double value, Index own_tile) {
+  using Entry = std::pair<double, Index>;
+
+  Index tile_of(Index r, Index c) const { return (r / kTileRows) * words_ + (c >> 6); }
+
+  // Under lock_.
+  void wake(const Wake& w) {
+    if (w.key < queued_key_[static_cast<std::size_t>(w.tile)]) {
+      queued_key_[static_cast<std::size_t>(w.tile)] = w.key;
+      queued_from_[static_cast<std::size_t>(w.tile)] = static_cast<std::uint8_t>(w.from);
+      awake_.emplace(w.key, w.tile);
+    }
+  }
+  // Under lock_: a tile being swept, or next to one, cannot be swept now.
+  bool conflicts(Index tile) const {
+    const Index tr = tile / words_, tc = tile % words_;
+    for (Index r = std::max<Index>(0, tr - 1); r <= std::min(tile_rows_ - 1, tr + 1); ++r)
+      for (Index c = std::max<Index>(0, tc - 1); c <= std::min(words_ - 1, tc + 1); ++c)
+        if (busy_[static_cast<std::size_t>(r * words_ + c)]) return true;
+    return false;
+  }
+
+  void mark_own(Index word, std::uint64_t bits) {  // only the tile's own sweep writes its words
+    std::atomic<std::uint64_t>& m = marks_[static_cast<std::size_t>(word)];
+    m.store(m.load(std::memory_order_relaxed) | bits, std::memory_order_relaxed);
+  }
+
+  // Cell (r, c) changed: mark the neighbours in `moves` (bit k for action k + 1).
+  void touch(Index r, Index c, unsigned moves, double value, Index own_tile, std::vector<Wake>& wakes) {
     const Index rt = r % kTileRows, bit = c & 63;
-    if (rt > 0 && rt + 1 < kTileRows && r + 1 < rows && bit > 0 && bit < 63) {
-      // All neighbours lie in this tile and in one word per row. Actions:
+    if (own_tile >= 0 && rt > 0 && rt + 1 < kTileRows && r + 1 < rows_ && bit > 0 && bit < 63) {
+      // All neighbours lie in this tile, in one word per row. Actions:
       // E=1 NE=2 N=3 NW=4 W=5 SW=6 S=7 SE=8, bit k for action k + 1.
       const std::uint64_t up = ((moves >> 3) & 1u) | (((moves >> 2) & 1u) << 1) | (((moves >> 1) & 1u) << 2);
       const std::uint64_t mid = ((moves >> 4) & 1u) | ((moves & 1u) << 2);
       const std::uint64_t down = ((moves >> 5) & 1u) | (((moves >> 6) & 1u) << 1) | (((moves >> 7) & 1u) << 2);
-      std::uint64_t* row = marks.data() + r * words + (c >> 6);
-      row[-words] |= up << (bit - 1);
-      row[0] |= mid << (bit - 1);
-      row[words] |= down << (bit - 1);
-      const Index tile = (r / kTileRows) * words + (c >> 6);
-      if (tile != own_tile) wake(tile, value, 3u);  // a change from outside the tile sweeps (the goal, the final pass)
+      const Index word = r * words_ + (c >> 6);
+      mark_own(word - words_, up << (bit - 1));
+      mark_own(word, mid << (bit - 1));
+      mark_own(word + words_, down << (bit - 1));
       return;
     }
     for (unsigned b = moves; b != 0; b &= b - 1) {
       const auto kk = static_cast<std::size_t>(__builtin_ctz(b));
       const Index rj = r + kMoveRow[kk], cj = c + kMoveCol[kk];
-      marks[static_cast<std::size_t>(rj * words + (cj >> 6))] |= std::uint64_t{1} << (cj & 63);
-      const Index tile = (rj / kTileRows) * words + (cj >> 6);
-      if (tile != own_tile) wake(tile, value, (kMoveRow[kk] >= 0 ? 1u : 0u) | (kMoveCol[kk] >= 0 ? 2u : 0u));
-    }
-  };
-
-  std::int64_t updates = 0, swept = 0, passes = 0;
-  std::vector<Index> improved;
-  auto update = [&](Index r, Index c, Index tile) {
-    ++updates;
-    const unsigned lowered = update_cell(mc, v, r, c);
-    if (lowered != 0) touch_neighbours(r, c, lowered, v[r * cols + c], tile);
-  };
-
-  auto allowed_moves = [&](Index i) {
-    double cost[8], next[8];
-    return gather_moves(mc, v, i / cols, i % cols, cost, next);
-  };
-  touch_neighbours(goal / cols, goal % cols, allowed_moves(goal), 0.0, -1);
-  for (;;) {
-    while (!awake.empty()) {
-      const auto [key, tile] = awake.top();
-      awake.pop();
-      if (key != queued_key[static_cast<std::size_t>(tile)]) continue;  // superseded entry
-      queued_key[static_cast<std::size_t>(tile)] = kInf;
-      const unsigned from = queued_from[static_cast<std::size_t>(tile)];
-
-      const Index r0 = (tile / words) * kTileRows, r1 = std::min(rows, r0 + kTileRows);
-      const Index w = tile % words, c0 = w * 64;
-      auto pending = [&] {
-        std::uint64_t any = 0;
-        for (Index r = r0; r < r1; ++r) any |= marks[static_cast<std::size_t>(r * words + w)];
-        return any != 0;
-      };
-      for (int sweep = 0; pending(); ++sweep) {
-        const bool down = ((sweep & 1) == 0) == ((from & 1u) != 0);
-        const bool right = ((sweep & 2) == 0) == ((from & 2u) != 0);
-        for (Index rr = 0; rr < r1 - r0; ++rr) {
-          const Index r = down ? r0 + rr : r1 - 1 - rr;
-          std::uint64_t& word = marks[static_cast<std::size_t>(r * words + w)];
-          // Marked cells of this row in sweep order; cells marked behind the
-          // sweep wait for the next sweep, cells marked ahead are taken now.
-          if (right) {
-            for (int pos = -1;;) {
-              const std::uint64_t ahead = pos >= 63 ? 0 : word & (~std::uint64_t{0} << (pos + 1));
-              if (ahead == 0) break;
-              pos = __builtin_ctzll(ahead);
-              word &= ~(std::uint64_t{1} << pos);
-              update(r, c0 + pos, tile);
-            }
-          } else {
-            for (int pos = 64;;) {
-              const std::uint64_t ahead = pos <= 0 ? 0 : pos == 64 ? word : word & ((std::uint64_t{1} << pos) - 1);
-              if (ahead == 0) break;
-              pos = 63 - __builtin_clzll(ahead);
-              word &= ~(std::uint64_t{1} << pos);
-              update(r, c0 + pos, tile);
-            }
-          }
-        }
-        swept += (r1 - r0) * std::min<Index>(64, cols - c0);
+      const Index word = rj * words_ + (cj >> 6), tile = tile_of(rj, cj);
+      const std::uint64_t m = std::uint64_t{1} << (cj & 63);
+      if (tile == own_tile) {
+        mark_own(word, m);
+      } else {
+        marks_[static_cast<std::size_t>(word)].fetch_or(m, std::memory_order_relaxed);
+        wakes.push_back({tile, value, (kMoveRow[kk] >= 0 ? 1u : 0u) | (kMoveCol[kk] >= 0 ? 2u : 0u)});
       }
     }
+  }
+
+  void sweep(Index tile, unsigned from, std::vector<Wake>& wakes, std::int64_t& updates, std::int64_t& swept) {
+    const Index r0 = (tile / words_) * kTileRows, r1 = std::min(rows_, r0 + kTileRows);
+    const Index w = tile % words_, c0 = w * 64;
+    auto word = [&](Index r) -> std::atomic<std::uint64_t>& { return marks_[static_cast<std::size_t>(r * words_ + w)]; };
+    auto pending = [&] {
+      std::uint64_t any = 0;
+      for (Index r = r0; r < r1; ++r) any |= word(r).load(std::memory_order_relaxed);
+      return any != 0;
+    };
+    auto update = [&](Index r, Index c) {
+      ++updates;
+      const unsigned lowered = update_cell(mc_, v_, r, c);
+      if (lowered != 0) touch(r, c, lowered, v_[r * cols_ + c], tile, wakes);
+    };
+    for (int pass = 0; pending(); ++pass) {
+      const bool down = ((pass & 1) == 0) == ((from & 1u) != 0);
+      const bool right = ((pass & 2) == 0) == ((from & 2u) != 0);
+      for (Index rr = 0; rr < r1 - r0; ++rr) {
+        const Index r = down ? r0 + rr : r1 - 1 - rr;
+        std::atomic<std::uint64_t>& marks = word(r);
+        // Marked cells of this row in sweep order; cells marked behind the
+        // sweep wait for the next pass, cells marked ahead are taken now.
+        if (right) {
+          for (int pos = -1;;) {
+            const std::uint64_t m = marks.load(std::memory_order_relaxed);
+            const std::uint64_t ahead = pos >= 63 ? 0 : m & (~std::uint64_t{0} << (pos + 1));
+            if (ahead == 0) break;
+            pos = __builtin_ctzll(ahead);
+            marks.store(m & ~(std::uint64_t{1} << pos), std::memory_order_relaxed);
+            update(r, c0 + pos);
+          }
+        } else {
+          for (int pos = 64;;) {
+            const std::uint64_t m = marks.load(std::memory_order_relaxed);
+            const std::uint64_t ahead = pos <= 0 ? 0 : pos == 64 ? m : m & ((std::uint64_t{1} << pos) - 1);
+            if (ahead == 0) break;
+            pos = 63 - __builtin_clzll(ahead);
+            marks.store(m & ~(std::uint64_t{1} << pos), std::memory_order_relaxed);
+            update(r, c0 + pos);
+          }
+        }
+      }
+      swept += (r1 - r0) * std::min<Index>(64, cols_ - c0);
+    }
+  }
+
+  // Takes the lowest awake tile that may be swept now, sweeps it, repeats;
+  // returns when no tile is awake and none is being swept.
+  void work() {
+    std::vector<Wake> wakes;
+    std::vector<Entry> held;
+    std::int64_t updates = 0, swept = 0;
+    std::unique_lock<std::mutex> guard(lock_);
+    for (;;) {
+      Index tile = -1;
+      held.clear();
+      while (!awake_.empty()) {
+        const Entry e = awake_.top();
+        awake_.pop();
+        if (e.first != queued_key_[static_cast<std::size_t>(e.second)]) continue;  // superseded entry
+        if (conflicts(e.second)) {
+          held.push_back(e);
+          continue;
+        }
+        tile = e.second;
+        break;
+      }
+      for (const Entry& e : held) awake_.push(e);
+      if (tile < 0) {
+        if (running_ == 0) break;  // nothing awake, nothing being swept: done
+        changed_.wait(guard);
+        continue;
+      }
+      const unsigned from = queued_from_[static_cast<std::size_t>(tile)];
+      queued_key_[static_cast<std::size_t>(tile)] = kInf;
+      busy_[static_cast<std::size_t>(tile)] = 1;
+      ++running_;
+      guard.unlock();
+      sweep(tile, from, wakes, updates, swept);
+      guard.lock();
+      busy_[static_cast<std::size_t>(tile)] = 0;
+      --running_;
+      for (const Wake& w : wakes) wake(w);
+      wakes.clear();
+      changed_.notify_all();
+    }
+    updates_ += updates;
+    swept_ += swept;
+    changed_.notify_all();
+  }
+
+  const MoveCosts& mc_;
+  double* v_;
+  const Index rows_, cols_, words_, tile_rows_;
+  std::unique_ptr<std::atomic<std::uint64_t>[]> marks_;  // one bit per cell: update again
+  std::mutex lock_;                                      // guards everything below
+  std::condition_variable changed_;
+  std::vector<double> queued_key_;
+  std::vector<std::uint8_t> queued_from_, busy_;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> awake_;
+  int running_{0};
+  std::int64_t updates_{0}, swept_{0};
+};
+
+}  // namespace
+
+void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::int64_t& iterations,
+                     std::int64_t& cell_updates, std::int64_t& full_passes) {
+  const Index n = mc.rows * mc.cols;
+  const int threads = n >= (Index{1} << 18) && std::thread::hardware_concurrency() > 1 ? 2 : 1;
+  TileSweeps sweeps(mc, v);
+  sweeps.touch_from_outside(goal);
+  std::int64_t passes = 0;
+  std::vector<Index> improved;
+  for (;;) {
+    sweeps.run(threads);
     // A full pass: the Bellman check on every cell, and the policy.
     ++passes;
     policy_pass(mc, goal, v, policy, improved);
-    updates += n;
     if (improved.empty()) break;
-    // The wake rule leaves nothing to improve here; should a cell improve all
-    // the same, its neighbours are updated again rather than returning a wrong V.
-    for (Index i : improved) touch_neighbours(i / cols, i % cols, allowed_moves(i), v[i], -1);
+    // The marks leave nothing to improve here; should a cell improve all the
+    // same, its neighbours are updated again rather than returning a wrong V.
+    for (Index i : improved) sweeps.touch_from_outside(i);
   }
-  cell_updates = updates;
+  cell_updates = sweeps.updates() + passes * n;
   full_passes = passes;
   // Tile sweeps counted in whole-grid sweeps, plus the full passes.
-  iterations = (swept + n - 1) / n + passes;
+  iterations = (sweeps.swept() + n - 1) / n + passes;
 }
 
 namespace {

@@ -397,6 +397,29 @@ def test_long_winding_paths_match_scipy(layout, goal_corner, shape):
     assert longest.reachable and longest.cell_count > 100
 
 
+@pytest.mark.parametrize("limit", [DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT])
+def test_two_thread_grids_match_scipy(limit):
+    """Grids of >= 2**18 cells are swept on two threads, tiles chosen concurrently."""
+    rng = np.random.default_rng(11)
+    rows, cols = 530, 520
+    from scipy.ndimage import gaussian_filter
+
+    z = gaussian_filter(rng.standard_normal((rows, cols)), 3.0)
+    gy, gx = np.gradient(z, 2.0)
+    z *= 0.06 / np.sqrt(np.mean(gx**2 + gy**2))  # RMS slope 0.06: near both limits
+    blocked = rng.random((rows, cols)) < 0.03
+    goal = (200, 333)
+    blocked[goal] = False
+    e = build_edges(z, 2.0, 2.0, limit, blocked)
+    am, ad, _, _ = paper_rule(e)
+    expected = reference_values(e, (rows, cols), goal, am, ad)
+    assert np.isfinite(expected).mean() > 0.2
+    sol = solve_grid(z, 2.0, goal, slope_limit=limit, obstacles=blocked)
+    assert_same_values(sol.values, expected)
+    assert sol.full_passes == 1
+    check_policy(sol, e, sol.alpha_m, sol.alpha_d)
+
+
 # --------------------------------------------------------------------------------------
 # 2. Routes
 # --------------------------------------------------------------------------------------
