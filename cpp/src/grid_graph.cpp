@@ -3,7 +3,9 @@
 #include "detail/format.hpp"
 #include "detail/select.hpp"
 
+#include <functional>
 #include <limits>
+#include <thread>
 #include <stdexcept>
 
 namespace offroad {
@@ -71,26 +73,64 @@ GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, 
   }
 
   // The paper's averages: each move tested once, towards E, SW, S and SE.
-  // Sums of |dz| per direction, row by row, then compensated across rows.
+  // Sums of |dz| per direction, row by row, compensated across rows; the rows
+  // are split in two halves (summed on two threads for large grids) whose sums
+  // are then added, the same way whatever the thread count.
   constexpr std::array<int, 4> forward{kEast, kSouthWest, kSouth, kSouthEast};
-  CompensatedSum rise[4];
-  std::int64_t count[4] = {0, 0, 0, 0};
-  for (Index r = 0; r < rows_; ++r) {
-    const double* row = z_.data() + (r + 1) * pc + 1;
-    for (int f = 0; f < 4; ++f) {
-      const Index off = padded_offset(forward[static_cast<std::size_t>(f)]);
-      const double limit = rise_limit(forward[static_cast<std::size_t>(f)]);
-      double sum = 0.0;
-      std::int64_t n = 0;
-      for (Index c = 0; c < cols_; ++c) {
-        const double dz = std::abs(row[c + off] - row[c]);
-        const bool ok = dz <= limit;  // false for NaN: blocked or off the grid
-        sum += detail::select(ok, dz, 0.0);
-        n += ok;
+  struct Sums {
+    CompensatedSum rise[4];
+    std::int64_t count[4] = {0, 0, 0, 0};
+  };
+  auto sum_rows = [&](Index r0, Index r1, Sums& out) {
+    for (Index r = r0; r < r1; ++r) {
+      const double* row = z_.data() + (r + 1) * pc + 1;
+      for (int f = 0; f < 4; ++f) {
+        const Index off = padded_offset(forward[static_cast<std::size_t>(f)]);
+        const double limit = rise_limit(forward[static_cast<std::size_t>(f)]);
+        // The allowed rise, or -1 for a move that is not allowed; four running
+        // sums (cell c into sum c % 4) make independent chains, in a fixed order.
+        auto allowed_rise = [&](Index c) {
+          const double dz = std::abs(row[c + off] - row[c]);
+          return detail::select(dz <= limit, dz, -1.0);  // false for NaN: blocked or off the grid
+        };
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        std::int64_t n = 0;
+        Index c = 0;
+        for (; c + 4 <= cols_; c += 4) {
+          const double a = allowed_rise(c), b = allowed_rise(c + 1), e = allowed_rise(c + 2), g = allowed_rise(c + 3);
+          s0 += std::max(a, 0.0);
+          s1 += std::max(b, 0.0);
+          s2 += std::max(e, 0.0);
+          s3 += std::max(g, 0.0);
+          n += (a >= 0.0) + (b >= 0.0) + (e >= 0.0) + (g >= 0.0);
+        }
+        for (; c < cols_; ++c) {
+          const double a = allowed_rise(c);
+          s0 += std::max(a, 0.0);
+          n += a >= 0.0;
+        }
+        out.rise[f].add((s0 + s1) + (s2 + s3));
+        out.count[f] += n;
       }
-      rise[f].add(sum);
-      count[f] += n;
     }
+  };
+  Sums halves[2];
+  const Index mid = rows_ / 2;
+  if (size() >= (Index{1} << 18) && std::thread::hardware_concurrency() > 1) {
+    std::thread other(sum_rows, Index{0}, mid, std::ref(halves[0]));
+    sum_rows(mid, rows_, halves[1]);
+    other.join();
+  } else {
+    sum_rows(0, mid, halves[0]);
+    sum_rows(mid, rows_, halves[1]);
+  }
+  CompensatedSum rise[4];
+  std::int64_t count[4];
+  for (int f = 0; f < 4; ++f) {
+    rise[f] = halves[0].rise[f];
+    rise[f].add(halves[1].rise[f].sum);
+    rise[f].add(halves[1].rise[f].carry);
+    count[f] = halves[0].count[f] + halves[1].count[f];
   }
   CompensatedSum slope_sum, length_sum;
   std::int64_t total = 0;
