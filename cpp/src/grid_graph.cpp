@@ -37,6 +37,18 @@ double rise_limit(double d, double limit) {
   for (double up = std::nextafter(x, inf); up / d <= limit; up = std::nextafter(x, inf)) x = up;
   return x;
 }
+// Adds the allowed rises of one row's moves (offset `off` in the padded grid)
+// to per-column sums and counts.
+OFFROAD_VECTOR_CLONES
+void column_sums(const double* __restrict row, Index off, double limit, Index cols, double* __restrict sum,
+                 std::int64_t* __restrict count) {
+  for (Index c = 0; c < cols; ++c) {
+    const double dz = std::abs(row[c + off] - row[c]);
+    const bool ok = dz <= limit;  // false for NaN: blocked or off the grid
+    sum[c] += ok ? dz : 0.0;
+    count[c] += ok;
+  }
+}
 }  // namespace
 
 const double kDrySlopeLimit = std::tan(6.90 * kPi / 180.0);
@@ -73,46 +85,23 @@ GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, 
   }
 
   // The paper's averages: each move tested once, towards E, SW, S and SE.
-  // Sums of |dz| per direction, row by row, compensated across rows; the rows
-  // are split in two halves (summed on two threads for large grids) whose sums
-  // are then added, the same way whatever the thread count.
+  // Per column and direction, the allowed rises |dz| are summed down the rows
+  // (a loop over columns that vectorises), then the column sums are added with
+  // compensation. The rows are split in two halves, summed on two threads for
+  // large grids and then added: the same sums whatever the thread count.
   constexpr std::array<int, 4> forward{kEast, kSouthWest, kSouth, kSouthEast};
   struct Sums {
-    CompensatedSum rise[4];
-    std::int64_t count[4] = {0, 0, 0, 0};
+    std::vector<double> rise;          // [f * cols + c]
+    std::vector<std::int64_t> count;  // [f * cols + c]
   };
   auto sum_rows = [&](Index r0, Index r1, Sums& out) {
-    for (Index r = r0; r < r1; ++r) {
-      const double* row = z_.data() + (r + 1) * pc + 1;
-      for (int f = 0; f < 4; ++f) {
-        const Index off = padded_offset(forward[static_cast<std::size_t>(f)]);
-        const double limit = rise_limit(forward[static_cast<std::size_t>(f)]);
-        // The allowed rise, or -1 for a move that is not allowed; four running
-        // sums (cell c into sum c % 4) make independent chains, in a fixed order.
-        auto allowed_rise = [&](Index c) {
-          const double dz = std::abs(row[c + off] - row[c]);
-          return detail::select(dz <= limit, dz, -1.0);  // false for NaN: blocked or off the grid
-        };
-        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-        std::int64_t n = 0;
-        Index c = 0;
-        for (; c + 4 <= cols_; c += 4) {
-          const double a = allowed_rise(c), b = allowed_rise(c + 1), e = allowed_rise(c + 2), g = allowed_rise(c + 3);
-          s0 += std::max(a, 0.0);
-          s1 += std::max(b, 0.0);
-          s2 += std::max(e, 0.0);
-          s3 += std::max(g, 0.0);
-          n += (a >= 0.0) + (b >= 0.0) + (e >= 0.0) + (g >= 0.0);
-        }
-        for (; c < cols_; ++c) {
-          const double a = allowed_rise(c);
-          s0 += std::max(a, 0.0);
-          n += a >= 0.0;
-        }
-        out.rise[f].add((s0 + s1) + (s2 + s3));
-        out.count[f] += n;
-      }
-    }
+    out.rise.assign(static_cast<std::size_t>(4 * cols_), 0.0);
+    out.count.assign(static_cast<std::size_t>(4 * cols_), 0);
+    for (Index r = r0; r < r1; ++r)
+      for (int f = 0; f < 4; ++f)
+        column_sums(z_.data() + (r + 1) * pc + 1, padded_offset(forward[static_cast<std::size_t>(f)]),
+                    rise_limit(forward[static_cast<std::size_t>(f)]), cols_, out.rise.data() + f * cols_,
+                    out.count.data() + f * cols_);
   };
   Sums halves[2];
   const Index mid = rows_ / 2;
@@ -125,13 +114,13 @@ GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, 
     sum_rows(mid, rows_, halves[1]);
   }
   CompensatedSum rise[4];
-  std::int64_t count[4];
-  for (int f = 0; f < 4; ++f) {
-    rise[f] = halves[0].rise[f];
-    rise[f].add(halves[1].rise[f].sum);
-    rise[f].add(halves[1].rise[f].carry);
-    count[f] = halves[0].count[f] + halves[1].count[f];
-  }
+  std::int64_t count[4] = {0, 0, 0, 0};
+  for (const Sums& h : halves)
+    for (int f = 0; f < 4; ++f)
+      for (Index c = 0; c < cols_; ++c) {
+        rise[f].add(h.rise[static_cast<std::size_t>(f * cols_ + c)]);
+        count[f] += h.count[static_cast<std::size_t>(f * cols_ + c)];
+      }
   CompensatedSum slope_sum, length_sum;
   std::int64_t total = 0;
   for (int f = 0; f < 4; ++f) {

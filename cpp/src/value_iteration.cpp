@@ -292,6 +292,7 @@ namespace {
 // (0 < r < rows - 1, 0 < c0, c1 < cols), one move at a time over the whole
 // stretch so that the loops vectorise. Moves are taken in action order with a
 // strict <, so ties go to the lowest action, as in best_move.
+OFFROAD_VECTOR_CLONES
 void interior_row(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* __restrict best,
                   double* __restrict action) {
   const Index n = c1 - c0;

@@ -1,8 +1,19 @@
 #pragma once
-// A branch-free select for hot loops.
+// Helpers for hot loops: a branch-free select, and per-CPU clones of loops
+// that vectorise.
 
 #include <cstdint>
 #include <cstring>
+
+// OFFROAD_VECTOR_CLONES before a function: an AVX2 clone beside the baseline
+// one, picked when the library loads (GCC on x86-64). Left out under the
+// sanitizers, whose runtimes are not ready when the clones are resolved.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_THREAD__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define OFFROAD_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define OFFROAD_VECTOR_CLONES
+#endif
 
 namespace offroad::detail {
 
