@@ -1,7 +1,6 @@
 #include "offroad/grid_graph.hpp"
 
 #include "detail/format.hpp"
-#include "detail/buffer.hpp"
 #include "detail/select.hpp"
 
 #include <functional>
@@ -74,10 +73,7 @@ GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, 
     length_[k] = move_length(a, dx, dy);
     rise_limit_[k] = offroad::rise_limit(length_[k], slope_limit);
   }
-  const auto padded_size = static_cast<std::size_t>((rows_ + 2) * pc);
-  z_.reserve(padded_size);  // allocated, not yet touched: ask for huge pages first
-  detail::prefer_huge_pages(z_.data(), padded_size * sizeof(double));
-  z_.assign(padded_size, kNaN);
+  z_.assign(static_cast<std::size_t>((rows_ + 2) * pc), kNaN);
   const bool has_obstacles = obstacles.size() != 0;
   if (has_obstacles) obstacle_.assign(obstacles.data(), obstacles.data() + obstacles.size());
   for (Index r = 0; r < rows_; ++r) {

@@ -3,7 +3,6 @@
 #include "offroad/errors.hpp"
 
 #include "detail/bellman.hpp"
-#include "detail/buffer.hpp"
 #include "detail/format.hpp"
 
 #include <algorithm>
@@ -86,9 +85,7 @@ Solution solve(const GridGraph& graph, const Cell& goal, const CostWeights& weig
 
   const detail::MoveCosts mc(graph, weights);
   Solution s;
-  s.values.resize(graph.rows(), graph.cols());
-  detail::prefer_huge_pages(s.values.data(), static_cast<std::size_t>(s.values.size()) * sizeof(double));
-  s.values.setConstant(kInf);
+  s.values.setConstant(graph.rows(), graph.cols(), kInf);
   s.values.data()[g] = 0.0;
   s.policy.setZero(graph.rows(), graph.cols());
   double* values = s.values.data();
