@@ -16,7 +16,7 @@ VPY := $(VENV)/bin/python
 VBIN := $(abspath $(VENV))/bin
 CMAKE := $(VBIN)/cmake
 DEB_PACKAGES := g++ make libeigen3-dev libsundials-dev doctest-dev
-PY_PACKAGES := scikit-build-core pybind11 cmake ninja numpy scipy rasterio matplotlib pytest hypothesis
+PY_PACKAGES := scikit-build-core pybind11 cmake ninja numpy scipy rasterio "laspy[lazrs]" pyproj matplotlib pytest hypothesis
 
 .PHONY: all deps venv install cpp-test cpp-sanitize cpp-tsan cpp-consumer py-test test demo bench clean
 

@@ -8,6 +8,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -56,6 +57,33 @@ py::array_t<std::int64_t> cells_array(const std::vector<Cell>& cells) {
     v(static_cast<py::ssize_t>(k), 1) = cells[k].col;
   }
   return a;
+}
+
+// A (row, col) pair from Python: two integers (Python or NumPy), or floats with
+// integral values; anything else is a ValueError that shows what was given.
+Cell parse_cell(const py::object& value, const char* name) {
+  const auto fail = [&]() {
+    return std::invalid_argument(std::string(name) + " must be a (row, col) pair of integers, got " +
+                                 py::repr(value).cast<std::string>());
+  };
+  if (py::isinstance<py::str>(value) || !py::isinstance<py::sequence>(value)) throw fail();
+  const auto seq = py::reinterpret_borrow<py::sequence>(value);
+  if (seq.size() != 2) throw fail();
+  Index out[2];
+  for (int k = 0; k < 2; ++k) {
+    py::object v = seq[static_cast<std::size_t>(k)];
+    if (py::isinstance<py::bool_>(v) || py::str(py::type::of(v).attr("__name__")).cast<std::string>() == "bool_") throw fail();
+    if (PyObject* i = PyNumber_Index(v.ptr())) {
+      out[k] = py::reinterpret_steal<py::int_>(i).cast<Index>();
+      continue;
+    }
+    PyErr_Clear();
+    if (!py::isinstance<py::float_>(v)) throw fail();
+    const double d = v.cast<double>();
+    if (!std::isfinite(d) || d != std::floor(d) || std::fabs(d) > 9.0e15) throw fail();
+    out[k] = static_cast<Index>(d);
+  }
+  return Cell{out[0], out[1]};
 }
 
 const char* method_name(Method m) { return m == Method::ValueIteration ? "value_iteration" : "dijkstra"; }
@@ -173,8 +201,8 @@ Returned by :func:`offroad.solve_grid`; keeps the grid it was solved on, so
           "The paper's averages over all allowed moves: count, mean_slope (mbar), mean_length_m (dbar).")
       .def(
           "route",
-          [](const GridSolution& s, std::pair<Index, Index> start) {
-            return follow_policy(*s.graph, s.solution, Cell{start.first, start.second});
+          [](const GridSolution& s, const py::object& start) {
+            return follow_policy(*s.graph, s.solution, parse_cell(start, "start"));
           },
           py::arg("start"),
           "Route from ``start`` (row, col) to the goal. Raises ValueError if start is off the grid; an "

@@ -5,6 +5,7 @@ iteration over an 8-connected grid built from a DEM, with obstacles, a slope
 limit set by the weather and a cost that mixes slope and distance.
 """
 from ._core import OffroadError, __version__, eigen_version, sundials_version
+from .lidar import grid_lidar, lidar_info
 from .planning import (
     DRY_SLOPE_LIMIT,
     WET_SLOPE_LIMIT,
@@ -14,9 +15,18 @@ from .planning import (
     plan_route,
     solve_grid,
 )
+from .terrain import NLCD_OBSTACLES, OBSTACLE_CODES, OBSTACLE_REASONS, OffroadWarning, Terrain, load_terrain
 
 __all__ = [
     "DRY_SLOPE_LIMIT",
+    "NLCD_OBSTACLES",
+    "OBSTACLE_CODES",
+    "OBSTACLE_REASONS",
+    "OffroadWarning",
+    "Terrain",
+    "grid_lidar",
+    "lidar_info",
+    "load_terrain",
     "WET_SLOPE_LIMIT",
     "GridSolution",
     "OffroadError",

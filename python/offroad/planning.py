@@ -113,6 +113,8 @@ def _weights(weights) -> Tuple[str, float, float]:
 
 
 def _slope_limit(slope_limit) -> float:
+    if hasattr(slope_limit, "slope_limit") and not isinstance(slope_limit, numbers.Real):
+        slope_limit = slope_limit.slope_limit  # a weather Condition
     try:
         v = float(slope_limit)
     except (TypeError, ValueError):
@@ -124,10 +126,34 @@ def _slope_limit(slope_limit) -> float:
     return v
 
 
+def _from_terrain(elevation, cell_size, goal, obstacles, what: str):
+    """(elevation, cell_size, goal, obstacles) when ``elevation`` is a Terrain (its grid, its obstacles)."""
+    from .terrain import Terrain
+
+    if not isinstance(elevation, Terrain):  # the argument checks name what is missing
+        return elevation, cell_size, goal, obstacles
+    t = elevation
+    if goal is None:
+        goal, cell_size = cell_size, None
+    if cell_size is not None:
+        raise ValueError(f"{what}: a Terrain carries its cell size; pass the terrain and the cells only, "
+                         f"got an extra argument {cell_size!r}")
+    if goal is None:
+        raise ValueError(f"{what}: the goal is missing")
+    obst = t.obstacles
+    if obstacles is not None:
+        extra = _obstacles(obstacles, t.shape)
+        from .terrain import OBSTACLE_CODES
+
+        user = np.uint8(OBSTACLE_CODES["user"])
+        obst = np.where(obst != 0, obst, np.where(extra != 0, user, np.uint8(0))).astype(np.uint8)
+    return t.elevation, t.cell_size, goal, obst
+
+
 def solve_grid(
     elevation,
-    cell_size: CellSize,
-    goal: Tuple[int, int],
+    cell_size: Optional[CellSize] = None,
+    goal: Optional[Tuple[int, int]] = None,
     *,
     slope_limit: float,
     obstacles=None,
@@ -136,9 +162,13 @@ def solve_grid(
 ) -> GridSolution:
     """Cost-to-go of every cell towards ``goal`` on an 8-connected grid.
 
+    Call as ``solve_grid(elevation, cell_size, goal, ...)`` or
+    ``solve_grid(terrain, goal, ...)`` with an :class:`offroad.Terrain`, whose
+    obstacles are used (plus any given in ``obstacles``).
+
     Parameters
     ----------
-    elevation : (rows, cols) array_like of float
+    elevation : (rows, cols) array_like of float, or Terrain
         Elevation in metres, row 0 = north. Non-finite cells must be marked in
         ``obstacles``.
     cell_size : float or (dx, dy)
@@ -146,9 +176,10 @@ def solve_grid(
         north-south) in metres.
     goal : (row, col)
         The destination cell; it must be on the grid and free.
-    slope_limit : float
+    slope_limit : float or Condition
         Largest allowed |dz| / d of a move (a tangent): ``DRY_SLOPE_LIMIT``,
-        ``WET_SLOPE_LIMIT`` or your own; ``math.inf`` for none.
+        ``WET_SLOPE_LIMIT`` or your own; ``math.inf`` for none. A weather
+        condition (:meth:`offroad.WeatherRecord.classify`) gives its own limit.
     obstacles : (rows, cols) array_like, optional
         Nonzero = blocked (reason codes are kept).
     weights : 'paper', 'balanced' or (alpha_m, alpha_d)
@@ -177,6 +208,7 @@ def solve_grid(
     ValueError
         For a bad argument, naming it and its value. The solver releases the GIL.
     """
+    elevation, cell_size, goal, obstacles = _from_terrain(elevation, cell_size, goal, obstacles, "solve_grid")
     z = _elevation(elevation)
     dx, dy = _cell_size(cell_size)
     g = _cell(goal, "goal", z.shape)
@@ -190,9 +222,9 @@ def solve_grid(
 
 def plan_route(
     elevation,
-    cell_size: CellSize,
-    start: Tuple[int, int],
-    goal: Tuple[int, int],
+    cell_size: Optional[CellSize] = None,
+    start: Optional[Tuple[int, int]] = None,
+    goal: Optional[Tuple[int, int]] = None,
     *,
     slope_limit: float,
     obstacles=None,
@@ -201,9 +233,16 @@ def plan_route(
 ) -> Route:
     """One route from ``start`` to ``goal``: :func:`solve_grid` then ``.route(start)``.
 
-    Takes the arguments of :func:`solve_grid`; to plan from many starts to one
-    goal, call :func:`solve_grid` once and ``.route()`` for each start.
+    Takes the arguments of :func:`solve_grid`, as ``plan_route(elevation,
+    cell_size, start, goal, ...)`` or ``plan_route(terrain, start, goal, ...)``;
+    to plan from many starts to one goal, call :func:`solve_grid` once and
+    ``.route()`` for each start.
     """
+    from .terrain import Terrain
+
+    if isinstance(elevation, Terrain) and goal is None:
+        cell_size, start, goal = None, cell_size, start
+    elevation, cell_size, goal, obstacles = _from_terrain(elevation, cell_size, goal, obstacles, "plan_route")
     z = _elevation(elevation)
     s = _cell(start, "start", z.shape)
     solution = solve_grid(
@@ -213,9 +252,15 @@ def plan_route(
 
 
 def cost_weights(
-    elevation, cell_size: CellSize, *, slope_limit: float, obstacles=None, rule: str = "paper"
+    elevation, cell_size: Optional[CellSize] = None, *, slope_limit: float, obstacles=None, rule: str = "paper"
 ) -> Tuple[float, float]:
-    """(alpha_m, alpha_d) that the weight rule ``'paper'`` or ``'balanced'`` gives on this grid."""
+    """(alpha_m, alpha_d) that the weight rule ``'paper'`` or ``'balanced'`` gives on this grid (or Terrain)."""
+    from .terrain import Terrain
+
+    if isinstance(elevation, Terrain):
+        elevation, cell_size, _, obstacles = _from_terrain(elevation, None, (0, 0), obstacles, "cost_weights")
+    elif cell_size is None:
+        raise ValueError("cost_weights needs cell_size with an elevation array")
     z = _elevation(elevation)
     dx, dy = _cell_size(cell_size)
     r, _, _ = _weights(rule)

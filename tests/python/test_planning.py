@@ -724,15 +724,16 @@ def test_nan_masked_by_obstacles_is_fine():
         ((0, -3), r"start \(0, -3\) is off the grid"),
         ((1.5, 2), r"start must be a \(row, col\) pair of integers, got \(1\.5, 2\)"),
         ("ab", r"start must be a \(row, col\) pair of integers, got 'ab'"),
+        ((True, 1), r"start must be a \(row, col\) pair of integers, got \(True, 1\)"),
+        ((1,), r"start must be a \(row, col\) pair of integers, got \(1,\)"),
     ],
 )
 def test_bad_start(start, pattern):
     with pytest.raises(ValueError, match=pattern):
         plan_route(Z, 1.0, start, (0, 0), slope_limit=DRY_SLOPE_LIMIT, weights=(1.0, 1.0))
-    if isinstance(start[0], int):
-        sol = solve_z()
-        with pytest.raises(ValueError, match=pattern):
-            sol.route(start)
+    sol = solve_z()  # GridSolution.route checks the same way (ValueError, not TypeError)
+    with pytest.raises(ValueError, match=pattern):
+        sol.route(start)
 
 
 def test_integral_cell_indices_of_any_type_are_accepted():

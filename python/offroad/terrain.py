@@ -1,0 +1,729 @@
+"""Terrain: an elevation grid in metres with its georeference and obstacle reasons.
+
+One convention throughout offroad: the centre of cell ``(row, col)`` is at map
+coordinates ``x = x0 + col * sx``, ``y = y0 - row * sy`` (row 0 north), where
+``(x0, y0)`` is the centre of the north-west cell and ``(sx, sy)`` the cell
+size in CRS units (``map_cell_size``). ``cell_size`` is the same spacing in
+metres, which is what slopes are computed with: on a geographic grid (degrees)
+it is the geodesic length of one cell at the grid's centre, on a grid in feet
+it is the size in feet times the foot's length. A terrain made from arrays
+without a transform has ``(x0, y0) = (0, 0)`` and metre map units.
+
+Obstacles are ``uint8`` reason codes, 0 = free; :data:`OBSTACLE_REASONS` names
+them. Where several reasons apply to a cell the lowest code is kept (nodata
+before water before building, and so on).
+"""
+from __future__ import annotations
+
+import math
+import numbers
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+from affine import Affine
+
+from ._core import OffroadError
+
+__all__ = [
+    "OBSTACLE_CODES",
+    "OBSTACLE_REASONS",
+    "NLCD_OBSTACLES",
+    "OffroadWarning",
+    "Terrain",
+    "load_terrain",
+]
+
+
+class OffroadWarning(UserWarning):
+    """Something in a user's data looks wrong but does not stop the work (e.g. a suspicious CRS)."""
+
+
+#: Obstacle reason code -> name. 0 means free. Lower codes win where several apply.
+OBSTACLE_REASONS: Dict[int, str] = {
+    1: "nodata",
+    2: "water",
+    3: "building",
+    4: "vegetation",
+    5: "wetland",
+    6: "developed",
+    7: "steep",
+    8: "user",
+}
+#: Obstacle name -> code, the inverse of :data:`OBSTACLE_REASONS`.
+OBSTACLE_CODES: Dict[str, int] = {v: k for k, v in OBSTACLE_REASONS.items()}
+
+#: NLCD land-cover class -> obstacle reason, the default for ``landcover=``:
+#: open water (11), developed land (21-24), forest (41-43) and wetlands (90, 95).
+NLCD_OBSTACLES: Dict[int, str] = {
+    11: "water",
+    21: "developed", 22: "developed", 23: "developed", 24: "developed",
+    41: "vegetation", 42: "vegetation", 43: "vegetation",
+    90: "wetland", 95: "wetland",
+}
+
+_LOCAL = "local"  # crs="local": metres in an unknown projected CRS
+
+
+def _to_crs(crs):
+    """A pyproj CRS from what a user gives (EPSG code, string, rasterio or pyproj CRS)."""
+    if crs is None:
+        return None
+    import pyproj
+
+    if isinstance(crs, pyproj.CRS):
+        return crs
+    if isinstance(crs, str) and crs.lower() in ("lonlat", "latlon", "wgs84", "geographic"):
+        return pyproj.CRS.from_epsg(4326)
+    if hasattr(crs, "to_wkt"):  # rasterio.crs.CRS
+        return pyproj.CRS.from_wkt(crs.to_wkt())
+    try:
+        return pyproj.CRS.from_user_input(crs)
+    except pyproj.exceptions.CRSError as exc:
+        raise OffroadError(f"crs {crs!r} is not a coordinate reference system pyproj knows ({exc})") from None
+
+
+def _crs_label(crs) -> Optional[str]:
+    if crs is None:
+        return None
+    epsg = crs.to_epsg(min_confidence=70)
+    return f"EPSG:{epsg} ({crs.name})" if epsg else crs.name
+
+
+def _unit_factor(value, what: str) -> float:
+    """Metres per unit for 'm', 'ft', 'us-ft' or a number."""
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        f = float(value)
+    else:
+        names = {"m": 1.0, "metre": 1.0, "meter": 1.0, "ft": 0.3048, "foot": 0.3048, "feet": 0.3048,
+                 "us-ft": 1200.0 / 3937.0, "us survey foot": 1200.0 / 3937.0, "ftus": 1200.0 / 3937.0}
+        key = str(value).strip().lower()
+        if key not in names:
+            raise OffroadError(f"{what} must be 'm', 'ft', 'us-ft' or metres per unit as a number, got {value!r}")
+        f = names[key]
+    if not (math.isfinite(f) and f > 0):
+        raise OffroadError(f"{what} must be > 0 metres per unit, got {value!r}")
+    return f
+
+
+def _horizontal_factor(crs) -> float:
+    """Metres per horizontal unit of a projected CRS."""
+    axis = crs.axis_info[0]
+    f = axis.unit_conversion_factor
+    if not f or axis.unit_name in ("degree", "radian"):
+        raise OffroadError(f"CRS {_crs_label(crs)} has angular axes; expected a projected CRS")
+    return float(f)
+
+
+def _vertical_factor(crs) -> Optional[float]:
+    """Metres per vertical unit when the CRS has a vertical axis, else None."""
+    if crs is None:
+        return None
+    for sub in crs.sub_crs_list if crs.is_compound else [crs]:
+        for axis in sub.axis_info:
+            if axis.direction in ("up", "down") and axis.unit_conversion_factor:
+                return float(axis.unit_conversion_factor)
+    return None
+
+
+def geodesic_cell_size(crs, x_centre: float, y_centre: float, sx: float, sy: float) -> Tuple[float, float]:
+    """Metric (dx, dy) of a geographic cell of (sx, sy) degrees centred at (lon, lat), on the CRS's ellipsoid.
+
+    dx is the geodesic between the centres of two cells side by side on the
+    centre's parallel, dy between two cells one above the other on its meridian.
+    """
+    import pyproj
+
+    ellipsoid = crs.ellipsoid
+    geod = pyproj.Geod(a=ellipsoid.semi_major_metre, rf=ellipsoid.inverse_flattening) if ellipsoid else pyproj.Geod(ellps="WGS84")
+    _, _, dx = geod.inv(x_centre - sx / 2, y_centre, x_centre + sx / 2, y_centre)
+    _, _, dy = geod.inv(x_centre, y_centre - sy / 2, x_centre, y_centre + sy / 2)
+    return float(dx), float(dy)
+
+
+def _apply(t, x, y):
+    """Affine ``t`` applied to (x, y) (scalars or arrays), written out to avoid the deprecated ``t * xy``."""
+    return t.a * x + t.b * y + t.c, t.d * x + t.e * y + t.f
+
+
+def _combine(obstacles: np.ndarray, mask: np.ndarray, code: int) -> None:
+    """Sets ``code`` where ``mask`` holds and no lower code is set (in place)."""
+    replace = mask & ((obstacles == 0) | (obstacles > code))
+    obstacles[replace] = code
+
+
+@dataclass
+class Terrain:
+    """An elevation grid in metres, its metric cell size, georeference and obstacles.
+
+    Parameters
+    ----------
+    elevation : (rows, cols) array_like
+        Elevation in metres, row 0 = north. Non-finite cells become ``nodata``
+        obstacles.
+    cell_size : float or (dx, dy)
+        Spacing of column centres (dx) and row centres (dy) in metres.
+    obstacles : (rows, cols) array_like, optional
+        uint8 reason codes (see :data:`OBSTACLE_REASONS`) or a boolean mask
+        (True = blocked, reason ``"user"``).
+    crs : optional
+        Anything pyproj accepts (``"EPSG:26915"``, a WKT string, a CRS object).
+    transform : affine.Affine, optional
+        GDAL-style transform from (col, row) of cell corners to map x, y. Without
+        it the centre of the north-west cell is at (0, 0) and map units are metres.
+    """
+
+    elevation: np.ndarray
+    cell_size: Tuple[float, float]
+    obstacles: Optional[np.ndarray] = None
+    crs: object = None
+    transform: object = None
+    source: Optional[str] = None
+    warnings: Tuple[str, ...] = ()
+    info: Dict[str, object] = field(default_factory=dict)
+    obstacle_reasons: Dict[int, str] = field(default_factory=lambda: dict(OBSTACLE_REASONS))
+
+    def __post_init__(self) -> None:
+
+        from .planning import _cell_size, _elevation
+
+        z = _elevation(self.elevation)
+        self.elevation = z.copy() if z is self.elevation else z
+        self.cell_size = _cell_size(self.cell_size)
+        self.crs = _to_crs(self.crs)
+        rows, cols = z.shape
+        if self.obstacles is None:
+            obst = np.zeros(z.shape, dtype=np.uint8)
+        else:
+            a = np.asarray(self.obstacles)
+            if a.shape != z.shape:
+                raise OffroadError(f"obstacles must have the shape of elevation {z.shape}, got {a.shape}")
+            if a.dtype == np.bool_:
+                obst = np.where(a, np.uint8(OBSTACLE_CODES["user"]), np.uint8(0))
+            elif a.dtype.kind in "iu":
+                if a.size and (a.min() < 0 or a.max() > 255):
+                    raise OffroadError(f"obstacle codes must be 0..255, got {a.min()}..{a.max()}")
+                obst = a.astype(np.uint8, copy=True)
+            else:
+                raise OffroadError(f"obstacles must be uint8 reason codes or booleans, got dtype {a.dtype}")
+        _combine(obst, ~np.isfinite(z), OBSTACLE_CODES["nodata"])
+        self.obstacles = obst
+        for code in np.unique(obst):
+            if code and int(code) not in self.obstacle_reasons:
+                self.obstacle_reasons[int(code)] = f"code {int(code)}"
+        if self.transform is None:
+            dx, dy = self.cell_size
+            self.transform = Affine(dx, 0.0, -dx / 2, 0.0, -dy, dy / 2)
+        elif not isinstance(self.transform, Affine):
+            self.transform = Affine(*tuple(self.transform)[:6])
+        t = self.transform
+        if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
+            raise OffroadError(f"transform must be north-up without rotation (a > 0, e < 0, b = d = 0), got {tuple(t)[:6]}")
+        self.warnings = tuple(self.warnings)
+
+    # --- geometry -----------------------------------------------------------------
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """(rows, cols)."""
+        return self.elevation.shape  # type: ignore[return-value]
+
+    @property
+    def map_cell_size(self) -> Tuple[float, float]:
+        """(sx, sy): the cell size in CRS units (degrees, feet or metres)."""
+        return float(self.transform.a), float(-self.transform.e)
+
+    @property
+    def origin(self) -> Tuple[float, float]:
+        """(x0, y0): map coordinates of the centre of the north-west cell."""
+        x, y = _apply(self.transform, 0.5, 0.5)
+        return float(x), float(y)
+
+    @property
+    def bounds(self) -> Tuple[float, float, float, float]:
+        """(west, south, east, north) outer edges in map coordinates."""
+        rows, cols = self.shape
+        w, n = _apply(self.transform, 0, 0)
+        e, s = _apply(self.transform, cols, rows)
+        return float(w), float(s), float(e), float(n)
+
+    @property
+    def free(self) -> np.ndarray:
+        """Boolean mask of the free cells."""
+        return self.obstacles == 0
+
+    def xy_of(self, row, col) -> Tuple[np.ndarray, np.ndarray]:
+        """Map x, y of cell centres (arrays or scalars)."""
+        x0, y0 = self.origin
+        sx, sy = self.map_cell_size
+        return x0 + np.asarray(col, dtype=float) * sx, y0 - np.asarray(row, dtype=float) * sy
+
+    def metric_xy_of(self, row, col) -> Tuple[np.ndarray, np.ndarray]:
+        """x, y in metres in the planner's local frame: (0, 0) at the NW cell centre, y north."""
+        dx, dy = self.cell_size
+        rows = self.shape[0]
+        return np.asarray(col, dtype=float) * dx, (rows - 1 - np.asarray(row, dtype=float)) * dy
+
+    def _transformer(self, crs, to_terrain: bool):
+        import pyproj
+
+        src = _to_crs(crs)
+        if self.crs is None:
+            raise OffroadError(
+                f"the terrain{' ' + self.source if self.source else ''} has no CRS, so coordinates in {_crs_label(src)} "
+                "cannot be placed on it; give map coordinates or (row, col)"
+            )
+        a, b = (src, self.crs) if to_terrain else (self.crs, src)
+        return pyproj.Transformer.from_crs(a, b, always_xy=True)
+
+    def lonlat_of(self, row, col) -> Tuple[np.ndarray, np.ndarray]:
+        """Longitude and latitude (WGS84) of cell centres."""
+        x, y = self.xy_of(row, col)
+        lon, lat = self._transformer("EPSG:4326", to_terrain=False).transform(x, y)
+        return np.asarray(lon), np.asarray(lat)
+
+    def cell_of(self, x, y, crs=None) -> Tuple[int, int]:
+        """(row, col) of the cell containing map point (x, y).
+
+        Parameters
+        ----------
+        x, y : float
+            Map coordinates in the terrain's CRS, or in ``crs`` when given
+            (``crs="lonlat"`` or ``"EPSG:4326"``: x = longitude, y = latitude).
+
+        Raises
+        ------
+        OffroadError
+            When the point is off the grid, naming the point and the bounds.
+        """
+        px, py = float(x), float(y)
+        if not (math.isfinite(px) and math.isfinite(py)):
+            raise OffroadError(f"point ({x!r}, {y!r}) is not finite")
+        if crs is not None:
+            px, py = (float(v) for v in self._transformer(crs, to_terrain=True).transform(px, py))
+        col_f, row_f = _apply(~self.transform, px, py)
+        rows, cols = self.shape
+        if not (0 <= row_f < rows and 0 <= col_f < cols):
+            w, s, e, n = self.bounds
+            where = f"({x}, {y})" + (f" in {crs}" if crs is not None else "")
+            raise OffroadError(
+                f"point {where} is off the terrain: map ({px:.6g}, {py:.6g}) is outside "
+                f"x {w:.6g}..{e:.6g}, y {s:.6g}..{n:.6g}"
+            )
+        return int(math.floor(row_f)), int(math.floor(col_f))
+
+    def to_cell(self, point, coords: str = "cell") -> Tuple[int, int]:
+        """A start or goal as (row, col): ``coords`` 'cell' (row, col), 'map' (x, y) or 'lonlat' (lon, lat)."""
+        if coords == "cell":
+            from .planning import _cell
+
+            return _cell(point, "point", self.shape)
+        try:
+            a, b = point
+        except (TypeError, ValueError):
+            raise OffroadError(f"point must be a pair, got {point!r}") from None
+        if coords == "map":
+            return self.cell_of(a, b)
+        if coords == "lonlat":
+            return self.cell_of(a, b, crs="EPSG:4326")
+        raise OffroadError(f"coords must be 'cell', 'map' or 'lonlat', got {coords!r}")
+
+    # --- derived terrains -------------------------------------------------------------
+    def _derive(self, elevation, obstacles, transform, cell_size, note: str) -> "Terrain":
+        info = dict(self.info)
+        info.setdefault("history", [])
+        info["history"] = list(info["history"]) + [note]
+        return Terrain(elevation, cell_size, obstacles=obstacles, crs=self.crs, transform=transform,
+                       source=self.source, warnings=self.warnings, info=info,
+                       obstacle_reasons=dict(self.obstacle_reasons))
+
+    def crop(self, rows: Optional[Tuple[int, int]] = None, cols: Optional[Tuple[int, int]] = None, *,
+             bounds: Optional[Tuple[float, float, float, float]] = None, crs=None) -> "Terrain":
+        """A window of the terrain: ``rows=(r0, r1)``, ``cols=(c0, c1)`` (half-open) or map ``bounds``.
+
+        ``bounds`` is (west, south, east, north) in the terrain's CRS or in ``crs``;
+        the cells whose centres fall inside are kept.
+        """
+        nr, nc = self.shape
+        if bounds is not None:
+            if rows is not None or cols is not None:
+                raise OffroadError("give either rows/cols or bounds to crop, not both")
+            w, s, e, n = (float(v) for v in bounds)
+            if crs is not None:
+                tr = self._transformer(crs, to_terrain=True)
+                xs, ys = tr.transform([w, e, w, e], [s, s, n, n])
+                w, e, s, n = min(xs), max(xs), min(ys), max(ys)
+            x, _ = self.xy_of(0, np.arange(nc))
+            _, y = self.xy_of(np.arange(nr), 0)
+            cs, rs = np.flatnonzero((x >= w) & (x <= e)), np.flatnonzero((y >= s) & (y <= n))
+            if cs.size == 0 or rs.size == 0:
+                raise OffroadError(f"crop bounds {tuple(bounds)} hold no cell centre of the terrain (bounds {self.bounds})")
+            rows, cols = (int(rs[0]), int(rs[-1]) + 1), (int(cs[0]), int(cs[-1]) + 1)
+        r0, r1 = rows if rows is not None else (0, nr)
+        c0, c1 = cols if cols is not None else (0, nc)
+        if not (0 <= r0 < r1 <= nr and 0 <= c0 < c1 <= nc):
+            raise OffroadError(f"crop window rows {r0}..{r1}, cols {c0}..{c1} is empty or off the grid {nr} x {nc}")
+        t0 = self.transform
+        t = Affine(t0.a, 0.0, t0.c + c0 * t0.a, 0.0, t0.e, t0.f + r0 * t0.e)
+        return self._derive(self.elevation[r0:r1, c0:c1].copy(), self.obstacles[r0:r1, c0:c1].copy(), t,
+                            self.cell_size, f"crop rows {r0}:{r1} cols {c0}:{c1}")
+
+    def resample(self, shape: Optional[Tuple[int, int]] = None, resolution=None) -> "Terrain":
+        """The terrain on another grid over the same north-west corner.
+
+        Give ``shape=(rows, cols)`` (the grid spans the same extent) or
+        ``resolution`` in metres (a number or (dx, dy); the grid holds the whole
+        cells that fit). Along an axis made coarser, elevations are area-weighted
+        means of the cells covered; along an axis made finer, linear
+        interpolation between cell centres. A new cell is an obstacle when any
+        cell it draws on is one (the lowest code wins), so nothing blocked is lost.
+        """
+        nr, nc = self.shape
+        dx, dy = self.cell_size
+        if (shape is None) == (resolution is None):
+            raise OffroadError("give exactly one of shape=(rows, cols) or resolution= (metres) to resample")
+        if shape is not None:
+            try:
+                mr, mc = (int(v) for v in shape)
+            except (TypeError, ValueError):
+                raise OffroadError(f"shape must be (rows, cols), got {shape!r}") from None
+            if mr < 1 or mc < 1:
+                raise OffroadError(f"shape must be positive, got {shape!r}")
+            fy, fx = nr / mr, nc / mc  # new cell in old cells
+        else:
+            from .planning import _cell_size
+
+            rx, ry = _cell_size(resolution)
+            fx, fy = rx / dx, ry / dy
+            mc, mr = int(math.floor(nc / fx + 1e-9)), int(math.floor(nr / fy + 1e-9))
+            if mr < 1 or mc < 1:
+                raise OffroadError(f"resolution {resolution!r} m is coarser than the whole terrain ({nc * dx:g} x {nr * dy:g} m)")
+        wy, wx = _axis_weights(nr, mr, fy), _axis_weights(nc, mc, fx)
+        valid = np.isfinite(self.elevation)
+        z = np.where(valid, self.elevation, 0.0)
+        num = wy @ (wx @ z.T).T
+        obst = np.zeros((mr, mc), dtype=np.uint8)
+        for code in np.unique(self.obstacles):
+            if code == 0:
+                continue
+            hit = (wy @ (wx @ (self.obstacles == code).astype(float).T).T) > 0
+            _combine(obst, hit, int(code))
+        den = wy @ (wx @ np.ones_like(z).T).T
+        bad = (wy @ (wx @ (~valid).astype(float).T).T) > 0
+        elev = np.where(bad, np.nan, num / den)
+        t0 = self.transform
+        t = Affine(t0.a * fx, 0.0, t0.c, 0.0, t0.e * fy, t0.f)
+        return self._derive(elev, obst, t, (dx * fx, dy * fy), f"resample to {mr} x {mc}")
+
+    def with_steep(self, slope_limit: float) -> "Terrain":
+        """A copy with the locally steep cells marked ``"steep"``.
+
+        The gradient is Horn's 3 x 3 estimate (the one GDAL's slope uses,
+        linear extrapolation at the border); a free cell whose gradient magnitude exceeds
+        ``slope_limit`` (a tangent) is marked. Cells next to nodata are not judged.
+        """
+        from .planning import _slope_limit
+
+        limit = _slope_limit(slope_limit)
+        g = horn_gradient(self.elevation, self.cell_size)
+        steep = np.isfinite(g) & (g > limit)
+        obst = self.obstacles.copy()
+        _combine(obst, steep, OBSTACLE_CODES["steep"])
+        t = self._derive(self.elevation.copy(), obst, self.transform, self.cell_size, f"steep > {limit:.6g}")
+        return t
+
+    def with_obstacles(self, mask, reason: str = "user") -> "Terrain":
+        """A copy with the cells of a boolean ``mask`` blocked for ``reason``."""
+        m = np.asarray(mask)
+        if m.shape != self.shape:
+            raise OffroadError(f"mask must have the terrain's shape {self.shape}, got {m.shape}")
+        if reason not in OBSTACLE_CODES:
+            raise OffroadError(f"reason must be one of {sorted(OBSTACLE_CODES)}, got {reason!r}")
+        obst = self.obstacles.copy()
+        _combine(obst, m.astype(bool), OBSTACLE_CODES[reason])
+        return self._derive(self.elevation.copy(), obst, self.transform, self.cell_size, f"{reason} mask")
+
+    # --- reporting ----------------------------------------------------------------------
+    def obstacle_counts(self) -> Dict[str, int]:
+        """Number of cells per obstacle reason (reasons with no cell are left out)."""
+        codes, counts = np.unique(self.obstacles, return_counts=True)
+        return {self.obstacle_reasons.get(int(c), f"code {int(c)}"): int(n) for c, n in zip(codes, counts) if c}
+
+    def summary(self) -> dict:
+        """A JSON-ready description: grid, CRS, cell size, elevation range, obstacles, warnings."""
+        z = self.elevation[np.isfinite(self.elevation)]
+        rows, cols = self.shape
+        out = {
+            "source": self.source,
+            "shape": [rows, cols],
+            "crs": _crs_label(self.crs),
+            "cell_size_m": [round(v, 6) for v in self.cell_size],
+            "map_cell_size": [float(v) for v in self.map_cell_size],
+            "origin": list(self.origin),
+            "bounds": list(self.bounds),
+            "extent_m": [cols * self.cell_size[0], rows * self.cell_size[1]],
+            "elevation_m": {"min": float(z.min()), "max": float(z.max()), "mean": float(z.mean())} if z.size else None,
+            "obstacles": self.obstacle_counts(),
+            "free_fraction": float(np.count_nonzero(self.obstacles == 0) / self.obstacles.size),
+            "warnings": list(self.warnings),
+        }
+        if self.crs is not None:
+            try:
+                lon, lat = self.lonlat_of((rows - 1) / 2, (cols - 1) / 2)
+                out["centre_lonlat"] = [float(lon), float(lat)]
+            except Exception:  # noqa: BLE001 - an odd CRS must not stop a summary
+                pass
+        out.update({k: v for k, v in self.info.items() if k not in out})
+        return out
+
+    def __repr__(self) -> str:
+        rows, cols = self.shape
+        dx, dy = self.cell_size
+        blocked = int(np.count_nonzero(self.obstacles))
+        return (f"Terrain({rows} x {cols} cells of {dx:.4g} x {dy:.4g} m, crs={_crs_label(self.crs)!r}, "
+                f"{blocked} blocked{', source=' + repr(self.source) if self.source else ''})")
+
+
+def _axis_weights(n_old: int, n_new: int, f: float):
+    """Sparse (n_new, n_old) weights along one axis; new cell j spans old cells [j f, (j + 1) f)."""
+    from scipy import sparse
+
+    j = np.arange(n_new)
+    if f >= 1.0:  # coarser: overlap lengths (box filter)
+        lo, hi = j * f, np.minimum((j + 1) * f, n_old)
+        first, last = np.floor(lo).astype(int), np.minimum(np.ceil(hi).astype(int), n_old) - 1
+        width = int((last - first).max()) + 1
+        k = first[:, None] + np.arange(width)[None, :]
+        w = np.clip(np.minimum(hi[:, None], k + 1) - np.maximum(lo[:, None], k), 0.0, None)
+        keep = (k <= last[:, None]) & (w > 0)
+        rows, cols, vals = np.broadcast_to(j[:, None], k.shape)[keep], k[keep], w[keep]
+    else:  # finer: linear interpolation between old centres, clamped at the edges
+        centre = (j + 0.5) * f - 0.5
+        c = np.clip(centre, 0, n_old - 1)
+        k0 = np.minimum(np.floor(c).astype(int), n_old - 1)
+        k1 = np.minimum(k0 + 1, n_old - 1)
+        t = c - k0
+        rows = np.concatenate([j, j])
+        cols = np.concatenate([k0, k1])
+        vals = np.concatenate([1 - t, t])
+        keep = vals > 0
+        rows, cols, vals = rows[keep], cols[keep], vals[keep]
+    return sparse.csr_matrix((vals, (rows, cols)), shape=(n_new, n_old))
+
+
+def horn_gradient(elevation: np.ndarray, cell_size: Tuple[float, float]) -> np.ndarray:
+    """|grad z| by Horn's 3 x 3 formula; NaN where a neighbour is missing.
+
+    At the border the grid is extended by linear extrapolation (odd reflection),
+    so a plane's gradient is exact on every cell.
+    """
+    dx, dy = cell_size
+    p = np.pad(np.asarray(elevation, dtype=float), 1, mode="reflect", reflect_type="odd")
+    a, b, c = p[:-2, :-2], p[:-2, 1:-1], p[:-2, 2:]
+    d, f = p[1:-1, :-2], p[1:-1, 2:]
+    g, h, i = p[2:, :-2], p[2:, 1:-1], p[2:, 2:]
+    gx = ((c + 2 * f + i) - (a + 2 * d + g)) / (8 * dx)
+    gy = ((g + 2 * h + i) - (a + 2 * b + c)) / (8 * dy)
+    return np.hypot(gx, gy)
+
+
+# --- loading ------------------------------------------------------------------------------
+_LIDAR_SUFFIXES = (".las", ".laz")
+
+
+def load_terrain(
+    path,
+    *,
+    resolution=None,
+    crs=None,
+    z_unit=None,
+    band: int = 1,
+    obstacles=None,
+    landcover=None,
+    landcover_classes: Optional[Mapping[int, str]] = None,
+    steep_slope: Optional[float] = None,
+    vegetation_height: float = 1.0,
+    fill_holes: bool = True,
+    bounds: Optional[Tuple[float, float, float, float]] = None,
+) -> Terrain:
+    """Reads a DEM raster (GeoTIFF, ESRI ASCII grid, anything GDAL opens) or a LiDAR ``.las``/``.laz`` tile.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file. ``.las``/``.laz`` are gridded from their points (see
+        :func:`offroad.lidar.grid_lidar`); everything else is opened with rasterio.
+    resolution : float or (dx, dy), optional
+        Cell size in metres: for LiDAR the grid spacing (default: about two
+        ground points per cell); for rasters a resampling (default: as stored).
+    crs : optional
+        The CRS when the file has none (an ASCII grid without ``.prj``), e.g.
+        ``"EPSG:4326"``; ``"local"`` for metre coordinates in an unknown
+        projected CRS (no lon/lat conversions then). A file that has a CRS keeps it.
+    z_unit : 'm', 'ft', 'us-ft' or float, optional
+        Unit of the elevations; default: the CRS's vertical unit when it has one,
+        else metres for rasters and the horizontal unit for LiDAR.
+    band : int
+        Raster band holding elevation.
+    obstacles : (rows, cols) bool array, optional
+        A user mask of blocked cells on the loaded grid (reason ``"user"``).
+    landcover : path, optional
+        A land-cover raster (NLCD classes by default) reprojected onto the grid
+        by nearest neighbour; its classes in ``landcover_classes`` (default
+        :data:`NLCD_OBSTACLES`) become obstacles.
+    steep_slope : float, optional
+        Mark cells whose 3 x 3 gradient exceeds this tangent as ``"steep"``
+        (default: none; the planner's slope limit applies to every move anyway).
+    vegetation_height : float
+        LiDAR: vegetation points (classes 3-5) standing more than this many
+        metres above the ground block their cell. 1 m by default: higher growth
+        is brush or trees a car cannot push through.
+    fill_holes : bool
+        LiDAR: fill cells with no ground point by linear interpolation inside
+        the points' convex hull (outside it they are nodata).
+    bounds : (west, south, east, north), optional
+        LiDAR: grid only this map window (in the file's CRS units).
+
+    Returns
+    -------
+    Terrain
+
+    Raises
+    ------
+    OffroadError
+        A missing or unreadable file, no CRS, a rotated raster, an empty area,
+        naming the file and the problem.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise OffroadError(f"{p}: no such file")
+    if p.is_dir():
+        raise OffroadError(f"{p}: is a directory, expected a DEM or LiDAR file")
+    if p.stat().st_size == 0:
+        raise OffroadError(f"{p}: the file is empty")
+    if p.suffix.lower() in _LIDAR_SUFFIXES:
+        from .lidar import grid_lidar
+
+        t = grid_lidar(p, resolution=resolution, crs=crs, z_unit=z_unit, vegetation_height=vegetation_height,
+                       fill_holes=fill_holes, bounds=bounds)
+    else:
+        if bounds is not None:
+            raise OffroadError("bounds= applies to LiDAR; crop a raster terrain with Terrain.crop(bounds=...)")
+        t = _read_raster(p, crs=crs, z_unit=z_unit, band=band)
+        if resolution is not None:
+            t = t.resample(resolution=resolution)
+    if landcover is not None:
+        t = _apply_landcover(t, Path(landcover), landcover_classes)
+    if obstacles is not None:
+        t = t.with_obstacles(obstacles, "user")
+    if steep_slope is not None:
+        t = t.with_steep(steep_slope)
+    for w in t.warnings:
+        warnings.warn(w, OffroadWarning, stacklevel=2)
+    return t
+
+
+def _open_raster(p: Path):
+    import rasterio
+    from rasterio.errors import RasterioIOError
+
+    try:
+        return rasterio.open(p)
+    except RasterioIOError as exc:
+        raise OffroadError(f"{p}: not a raster GDAL can read ({str(exc).strip()})") from None
+
+
+def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
+    from rasterio.errors import RasterioError
+
+    with _open_raster(p) as ds:
+        if not (1 <= band <= ds.count):
+            raise OffroadError(f"{p}: band {band} requested, the raster has {ds.count}")
+        t = ds.transform
+        if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
+            raise OffroadError(f"{p}: the raster is rotated or not north-up (transform {tuple(t)[:6]}); warp it first")
+        try:
+            data = ds.read(band, masked=True)
+        except RasterioError as exc:
+            raise OffroadError(f"{p}: the raster could not be read whole; is it truncated? ({str(exc).strip()})") from None
+        file_crs = _to_crs(ds.crs) if ds.crs is not None else None
+        rows, cols = ds.height, ds.width
+        driver = ds.driver
+    notes = []
+    if file_crs is None:
+        if crs is None:
+            hint = ""
+            w, n = _apply(t, 0, 0)
+            e, s = _apply(t, cols, rows)
+            if -180 <= w <= 180 and -180 <= e <= 180 and -90 <= s <= 90 and -90 <= n <= 90 and t.a < 0.1:
+                hint = " Its coordinates look like degrees: pass crs='EPSG:4326' if they are WGS84 lon/lat."
+            raise OffroadError(
+                f"{p}: the raster has no CRS (no .prj or georeference), so its cell size in metres is unknown; "
+                f"pass crs= (e.g. 'EPSG:26915', or 'local' for metre coordinates with no known CRS).{hint}"
+            )
+        if isinstance(crs, str) and crs.lower() == _LOCAL:
+            the_crs = None
+            notes.append("crs='local': coordinates taken as metres in an unknown projected CRS")
+        else:
+            the_crs = _to_crs(crs)
+            notes.append(f"CRS {_crs_label(the_crs)} given by the caller")
+    else:
+        the_crs = file_crs
+        if crs is not None and not (isinstance(crs, str) and crs.lower() == _LOCAL) and _to_crs(crs) != file_crs:
+            raise OffroadError(f"{p}: the file's CRS is {_crs_label(file_crs)}; crs={crs!r} disagrees (reproject the file instead)")
+    zf = _unit_factor(z_unit, "z_unit") if z_unit is not None else (_vertical_factor(the_crs) or 1.0)
+    z = data.astype(np.float64).filled(np.nan)
+    if zf != 1.0:
+        z *= zf
+    warn = []
+    sx, sy = t.a, -t.e
+    if the_crs is None:
+        cell = (sx, sy)
+    elif the_crs.is_geographic:
+        lon_c, lat_c = _apply(t, cols / 2, rows / 2)
+        cell = geodesic_cell_size(the_crs, lon_c, lat_c, sx, sy)
+        _, lat_n = _apply(t, 0, 0.5)
+        _, lat_s = _apply(t, 0, rows - 0.5)
+        dxs = [geodesic_cell_size(the_crs, lon_c, lat, sx, sy)[0] for lat in (lat_n, lat_s)]
+        spread = (max(dxs) - min(dxs)) / cell[0]
+        notes.append(f"geographic grid: dx {min(dxs):.3f}..{max(dxs):.3f} m over the rows, "
+                     f"{cell[0]:.3f} m at the centre latitude {lat_c:.4f} is used")
+        if spread > 0.01:
+            warn.append(f"{p}: the east-west cell size varies by {100 * spread:.1f}% between the north and south rows; "
+                        "slopes use the centre value. Reproject to a projected CRS for exact slopes.")
+    else:
+        f = _horizontal_factor(the_crs)
+        cell = (sx * f, sy * f)
+    info = {"format": driver, "z_unit_m": zf, "notes": notes}
+    return Terrain(z, cell, crs=the_crs, transform=t, source=str(p), warnings=tuple(warn), info=info)
+
+
+def _apply_landcover(t: Terrain, p: Path, classes: Optional[Mapping[int, str]]) -> Terrain:
+    from rasterio.warp import Resampling, reproject
+
+    mapping = dict(NLCD_OBSTACLES if classes is None else classes)
+    for k, v in mapping.items():
+        if v not in OBSTACLE_CODES:
+            raise OffroadError(f"landcover_classes[{k}] = {v!r} is not an obstacle reason; use one of {sorted(OBSTACLE_CODES)}")
+    with _open_raster(p) as ds:
+        lc_crs = ds.crs
+        if lc_crs is None or t.crs is None:
+            if (ds.height, ds.width) != t.shape:
+                raise OffroadError(f"{p}: the land cover or the terrain has no CRS, so it must have the terrain's shape "
+                                   f"{t.shape}; it has {(ds.height, ds.width)}")
+            lc = ds.read(1)
+        else:
+            import rasterio.crs
+
+            lc = np.zeros(t.shape, dtype=np.int32)
+            reproject(ds.read(1).astype(np.int32), lc, src_transform=ds.transform, src_crs=lc_crs,
+                      dst_transform=t.transform, dst_crs=rasterio.crs.CRS.from_wkt(t.crs.to_wkt()),
+                      resampling=Resampling.nearest, src_nodata=ds.nodata, dst_nodata=0)
+    out = t
+    for reason in sorted(set(mapping.values()), key=lambda r: OBSTACLE_CODES[r]):
+        mask = np.isin(lc, [k for k, v in mapping.items() if v == reason])
+        if mask.any():
+            out = out.with_obstacles(mask, reason)
+    out.info["landcover"] = str(p)
+    return out

@@ -1,0 +1,175 @@
+"""LiDAR tiles to DEMs: ground gridding, units, obstacles per class, holes, CRS checks, bad files."""
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import laspy
+import numpy as np
+import pytest
+
+import offroad
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "lidar"
+NEBRASKA = DATA / "nebraska_classes_2-7.laz"  # lossless LAZ copy of nebraska_classes_2-7.las
+MVK = DATA / "mvk_thin_water_class9.las"
+US_FOOT = 1200 / 3937  # metres per US survey foot (exact by definition)
+
+
+def reference_cells(path: Path, t: offroad.Terrain, z_factor: float):
+    """Per cell (row, col): lists of (class, z in metres), binned point by point in plain Python."""
+    las = laspy.read(path)
+    sx, sy = t.map_cell_size
+    west, north = t.transform.c, t.transform.f
+    cells = defaultdict(list)
+    for x, y, z, c in zip(np.asarray(las.x).tolist(), np.asarray(las.y).tolist(), np.asarray(las.z).tolist(),
+                          np.asarray(las.classification).tolist()):
+        r, k = int((north - y) // sy), int((x - west) // sx)
+        cells[(min(r, t.shape[0] - 1), min(k, t.shape[1] - 1))].append((c, z * z_factor))
+    return cells
+
+
+@pytest.fixture(scope="module")
+def nebraska():
+    return offroad.load_terrain(NEBRASKA, resolution=1.0)
+
+
+def test_nebraska_units_and_ground_elevations(nebraska):
+    t = nebraska
+    assert t.crs.to_epsg() == 6880
+    assert t.cell_size == (1.0, 1.0)
+    assert t.map_cell_size == pytest.approx((1 / US_FOOT, 1 / US_FOOT))  # feet in the map, metres in the planner
+    cells = reference_cells(NEBRASKA, t, US_FOOT)
+    ground = {rc: [z for c, z in pts if c == 2] for rc, pts in cells.items()}
+    measured = {rc: np.mean(v) for rc, v in ground.items() if v}
+    for (r, c), z in measured.items():
+        assert t.elevation[r, c] == pytest.approx(z, rel=1e-12)
+    all_ground = np.concatenate([v for v in ground.values() if v])
+    zmin, zmax = np.nanmin(t.elevation), np.nanmax(t.elevation)
+    assert all_ground.min() <= zmin and zmax <= all_ground.max()
+    assert 412.0 < zmin < zmax < 413.5  # metres: the tile's ground is 1354-1355 US ft
+    assert t.info["ground_source"].startswith("class 2")
+    assert t.info["points_per_class"] == {2: 9808, 3: 158, 4: 724, 5: 10956, 6: 3737, 7: 25}
+    assert t.info["measured_fraction"] == pytest.approx(len(measured) / t.elevation.size)
+
+
+def test_nebraska_obstacles_per_class(nebraska):
+    t = nebraska
+    cells = reference_cells(NEBRASKA, t, US_FOOT)
+    nodata = {tuple(rc) for rc in np.argwhere(t.obstacles == offroad.OBSTACLE_CODES["nodata"])}
+    building = {rc for rc, pts in cells.items() if any(c == 6 for c, _ in pts)} - nodata
+    veg = {rc for rc, pts in cells.items()
+           if any(c in (3, 4, 5) and z - t.elevation[rc] > 1.0 for c, z in pts)} - nodata - building
+    counts = t.obstacle_counts()
+    assert counts["building"] == len(building) > 0
+    assert counts["vegetation"] == len(veg) > 0
+    assert "water" not in counts
+    for rc in building:
+        assert t.obstacles[rc] == offroad.OBSTACLE_CODES["building"]
+    # a higher vegetation threshold blocks fewer cells, never more
+    tall = offroad.load_terrain(NEBRASKA, resolution=1.0, vegetation_height=5.0).obstacle_counts()
+    assert tall.get("vegetation", 0) < counts["vegetation"]
+    assert tall["building"] == counts["building"]
+
+
+def test_same_points_from_las_and_laz(tmp_path):
+    las = laspy.read(NEBRASKA)
+    plain = tmp_path / "nebraska.las"
+    las.write(plain)
+    a = offroad.load_terrain(NEBRASKA, resolution=2.0)
+    b = offroad.load_terrain(plain, resolution=2.0)
+    np.testing.assert_array_equal(a.elevation, b.elevation)
+    np.testing.assert_array_equal(a.obstacles, b.obstacles)
+
+
+def test_mvk_suspicious_crs_is_reported_and_water_found():
+    with pytest.warns(offroad.OffroadWarning, match=r"suspicious CRS.*Mississippi West.*lon -74\.6.*lat 39\.8"):
+        t = offroad.load_terrain(MVK, resolution=20.0)
+    assert any("suspicious CRS" in w for w in t.warnings)
+    assert any("suspicious CRS" in w for w in t.summary()["warnings"])
+    info = offroad.lidar_info(MVK)
+    assert any("suspicious CRS" in w for w in info["warnings"])
+    assert info["classes"]["9 water"] == 37 and info["points"] == 6280
+    cells = reference_cells(MVK, t, 1.0)
+    water = {rc for rc, pts in cells.items() if any(c == 9 for c, _ in pts)}
+    nodata = {tuple(rc) for rc in np.argwhere(t.obstacles == offroad.OBSTACLE_CODES["nodata"])}
+    assert t.obstacle_counts()["water"] == len(water - nodata) > 0
+
+
+def test_a_correct_crs_given_by_the_caller_silences_the_warning(recwarn):
+    # The coordinates fit NAD83 / Mississippi West in US survey feet (EPSG:2255): the tag lost the unit.
+    t = offroad.load_terrain(MVK, resolution=20.0, crs="EPSG:2255")
+    assert not [w for w in recwarn if issubclass(w.category, offroad.OffroadWarning)]
+    assert t.info["crs_source"] == "given by the caller"
+    lon, lat = t.summary()["centre_lonlat"]
+    assert -91.65 < lon < -89.37 and 31.0 < lat < 35.01  # inside the zone now
+    assert t.map_cell_size[0] == pytest.approx(20.0 / US_FOOT)
+
+
+def test_tile_without_ground_class_uses_lowest_return(tmp_path):
+    las = laspy.read(NEBRASKA)
+    keep = np.asarray(las.classification) != 2
+    no_ground = laspy.LasData(las.header)
+    no_ground.points = las.points[keep]
+    path = tmp_path / "no_ground.las"
+    no_ground.write(path)
+    with pytest.warns(offroad.OffroadWarning, match="no ground class"):
+        t = offroad.load_terrain(path, resolution=1.0, fill_holes=False)
+    assert "lowest return" in t.info["ground_source"]
+    cells = reference_cells(path, t, US_FOOT)
+    for rc, pts in cells.items():
+        usable = [z for c, z in pts if c not in (7, 18)]
+        if usable:
+            assert t.elevation[rc] == pytest.approx(min(usable), rel=1e-12)
+
+
+def test_holes_are_filled_inside_the_hull_and_reported(tmp_path):
+    las = laspy.read(NEBRASKA)
+    x, y, cls = np.asarray(las.x), np.asarray(las.y), np.asarray(las.classification)
+    xm, ym = np.median(x[cls == 2]), np.median(y[cls == 2])
+    hole = (cls == 2) & (np.abs(x - xm) < 8) & (np.abs(y - ym) < 8)  # a 16 ft square of ground removed
+    cut = laspy.LasData(las.header)
+    cut.points = las.points[~hole]
+    path = tmp_path / "hole.las"
+    cut.write(path)
+    raw = offroad.load_terrain(path, resolution=1.0, fill_holes=False)
+    filled = offroad.load_terrain(path, resolution=1.0)
+    gaps = np.isnan(raw.elevation)
+    newly = gaps & np.isfinite(filled.elevation)
+    assert newly.sum() >= 9
+    assert filled.info["filled_fraction"] == pytest.approx(newly.mean())
+    assert raw.info["filled_fraction"] == 0.0
+    lo, hi = np.nanmin(raw.elevation), np.nanmax(raw.elevation)
+    assert ((filled.elevation[newly] >= lo) & (filled.elevation[newly] <= hi)).all()  # linear: no overshoot
+    np.testing.assert_array_equal(filled.elevation[~gaps], raw.elevation[~gaps])
+
+
+def test_default_resolution_gives_about_two_ground_points_per_cell():
+    t = offroad.load_terrain(NEBRASKA)
+    res = t.cell_size[0]
+    assert res in (0.1, 0.2, 0.5, 1.0, 2.0, 5.0)
+    assert "about 2 ground points per cell" in t.info["resolution_note"]
+
+
+def test_bad_lidar_input(tmp_path):
+    with pytest.raises(ValueError, match=r"no points in the requested area"):
+        offroad.load_terrain(NEBRASKA, bounds=(0, 0, 10, 10))
+    cut = tmp_path / "cut.las"
+    data = MVK.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ValueError, match=r"cut\.las: .*(truncated|not a LAS/LAZ)"):
+        offroad.load_terrain(cut)
+    junk = tmp_path / "junk.laz"
+    junk.write_bytes(b"not a point cloud at all" * 10)
+    with pytest.raises(ValueError, match=r"junk\.laz: not a LAS/LAZ file"):
+        offroad.load_terrain(junk)
+    with pytest.raises(ValueError, match="cell_size dx must be"):
+        offroad.load_terrain(NEBRASKA, resolution=-1.0)
+
+
+def test_lidar_terrain_plans_a_route(nebraska):
+    t = nebraska
+    free = np.argwhere(t.obstacles == 0)
+    sol = offroad.solve_grid(t, tuple(free[0]), slope_limit=offroad.DRY_SLOPE_LIMIT)
+    assert np.isfinite(sol.values[tuple(free[0])])
+    assert np.isinf(sol.values[t.obstacles != 0]).all()
