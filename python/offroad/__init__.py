@@ -15,18 +15,24 @@ from .planning import (
     plan_route,
     solve_grid,
 )
+from .weather import Condition, WeatherDataMissing, WeatherRecord, WeatherRules, load_weather
 from .terrain import NLCD_OBSTACLES, OBSTACLE_CODES, OBSTACLE_REASONS, OffroadWarning, Terrain, load_terrain
 
 __all__ = [
+    "Condition",
     "DRY_SLOPE_LIMIT",
     "NLCD_OBSTACLES",
     "OBSTACLE_CODES",
     "OBSTACLE_REASONS",
     "OffroadWarning",
     "Terrain",
+    "WeatherDataMissing",
+    "WeatherRecord",
+    "WeatherRules",
     "grid_lidar",
     "lidar_info",
     "load_terrain",
+    "load_weather",
     "WET_SLOPE_LIMIT",
     "GridSolution",
     "OffroadError",

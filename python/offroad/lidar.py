@@ -56,7 +56,7 @@ def _file_crs(path: Path, las, crs):
     if parsed is None:
         raise OffroadError(
             f"{path}: the LiDAR file has no CRS record{f' ({err})' if err else ''}; pass crs= "
-            "(e.g. 'EPSG:6339', or 'local' for metre coordinates with no known CRS)"
+            "(--crs on the command line; e.g. 'EPSG:6339', or 'local' for metre coordinates with no known CRS)"
         )
     return _to_crs(parsed), "from the file"
 

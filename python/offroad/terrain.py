@@ -260,7 +260,7 @@ class Terrain:
         return x0 + np.asarray(col, dtype=float) * sx, y0 - np.asarray(row, dtype=float) * sy
 
     def metric_xy_of(self, row, col) -> Tuple[np.ndarray, np.ndarray]:
-        """x, y in metres in the planner's local frame: (0, 0) at the NW cell centre, y north."""
+        """x, y in metres in the planner's local frame: (0, 0) at the south-west cell centre, x east, y north."""
         dx, dy = self.cell_size
         rows = self.shape[0]
         return np.asarray(col, dtype=float) * dx, (rows - 1 - np.asarray(row, dtype=float)) * dy
@@ -660,7 +660,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
                 hint = " Its coordinates look like degrees: pass crs='EPSG:4326' if they are WGS84 lon/lat."
             raise OffroadError(
                 f"{p}: the raster has no CRS (no .prj or georeference), so its cell size in metres is unknown; "
-                f"pass crs= (e.g. 'EPSG:26915', or 'local' for metre coordinates with no known CRS).{hint}"
+                f"pass crs= (--crs on the command line; e.g. 'EPSG:26915', or 'local' for metre coordinates with no known CRS).{hint}"
             )
         if isinstance(crs, str) and crs.lower() == _LOCAL:
             the_crs = None

@@ -101,3 +101,66 @@ def test_feet_and_geographic_crs_are_refused(tmp_path):
     _write_tif(geo, data, "EPSG:4326")
     with pytest.raises(ValueError, match="geo.tif.*not projected"):
         read_projected_dem(geo)
+
+
+# --- offroad info / offroad weather on the committed real data ----------------------------------
+from pathlib import Path  # noqa: E402
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def test_info_on_a_dem_lidar_and_weather_file_as_json():
+    p = run("info", str(DATA / "terrain" / "fort_worth_tx_srtm3_crop.tif"), "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["kind"] == "raster" and d["shape"] == [120, 120] and d["crs"].startswith("EPSG:4326")
+    assert 70 < d["cell_size_m"][0] < 80 < d["cell_size_m"][1] < 95  # metres, not degrees
+    p = run("info", str(DATA / "lidar" / "mvk_thin_water_class9.las"), "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["points"] == 6280 and d["classes"]["9 water"] == 37
+    assert any("suspicious CRS" in w for w in d["warnings"])
+    p = run("info", str(DATA / "lidar" / "nebraska_classes_2-7.laz"), "--resolution", "2", "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["grid"]["cell_size_m"] == [2.0, 2.0] and "building" in d["grid"]["obstacles"]
+    p = run("info", str(DATA / "weather" / "ghcnd_cdo_USW00024233_2015.csv"), "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["kind"] == "weather" and d["station"] == "USW00024233"
+
+
+def test_info_text_output_and_missing_crs():
+    p = run("info", str(DATA / "terrain" / "st_helens_wa_10m.asc"))
+    assert p.returncode == 2
+    assert "no CRS" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    p = run("info", str(DATA / "terrain" / "st_helens_wa_10m.asc"), "--crs", "local")
+    assert p.returncode == 0, p.stderr
+    assert "nodata: 122" in p.stdout
+
+
+def test_weather_decides_wet_and_dry_with_reasons():
+    f = str(DATA / "weather" / "ghcnd_cdo_USW00024233_2015.csv")
+    p = run("weather", f, "--date", "2015-03-15")
+    assert p.returncode == 0, p.stderr
+    assert "WET" in p.stdout and "PRCP 74.9 mm" in p.stdout
+    p = run("weather", f, "--date", "2015-07-15", "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["label"] == "dry" and d["slope_limit"] == pytest.approx(offroad.DRY_SLOPE_LIMIT)
+    p = run("weather", f, "--date", "2019-07-15")
+    assert p.returncode == 2 and "outside the weather record" in p.stderr
+    p = run("weather", f, "--date", "not-a-date")
+    assert p.returncode == 2 and "not-a-date" in p.stderr
+
+
+def test_readme_file_to_route_example_runs_and_prints_what_it_says(monkeypatch, capsys):
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "README.md").read_text()
+    start = text.index("From files to a route")
+    block = text[text.index("```python", start) + len("```python"): text.index("```", text.index("```python", start) + 9)]
+    monkeypatch.chdir(root)
+    exec(compile(block, "README.md", "exec"), {})
+    out = capsys.readouterr().out.splitlines()
+    assert out[:2] == ["2015-03-15 wet 117.3 m, max 2.76 deg", "2015-07-15 dry 79.5 m, max 6.82 deg"]
+    assert out[2] == "{'nodata': 13, 'building': 62, 'vegetation': 89}"
