@@ -61,8 +61,10 @@ add_library(offroad
   cpp/src/build_info.cpp
   cpp/src/dijkstra.cpp
   cpp/src/grid_graph.cpp
+  cpp/src/local_path.cpp
   cpp/src/route_planner.cpp
   cpp/src/terrain_grid.cpp
+  cpp/src/trajectory.cpp
   cpp/src/value_iteration.cpp
 )
 add_library(offroad::offroad ALIAS offroad)
@@ -98,6 +100,7 @@ if(OFFROAD_BUILD_PYTHON)
   pybind11_add_module(_core MODULE
     cpp/bindings/module.cpp
     cpp/bindings/bind_info.cpp
+    cpp/bindings/bind_local_path.cpp
     cpp/bindings/bind_route.cpp)
   target_link_libraries(_core PRIVATE offroad::offroad)
   target_compile_options(_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)

@@ -6,6 +6,7 @@ limit set by the weather and a cost that mixes slope and distance.
 """
 from ._core import OffroadError, __version__, eigen_version, sundials_version
 from .lidar import grid_lidar, lidar_info
+from .local_path import TPSMConfig, Trajectory, plan_local_path, route_waypoints, trajectory_from_route
 from .planning import (
     DRY_SLOPE_LIMIT,
     WET_SLOPE_LIMIT,
@@ -25,7 +26,9 @@ __all__ = [
     "OBSTACLE_CODES",
     "OBSTACLE_REASONS",
     "OffroadWarning",
+    "TPSMConfig",
     "Terrain",
+    "Trajectory",
     "WeatherDataMissing",
     "WeatherRecord",
     "WeatherRules",
@@ -40,7 +43,10 @@ __all__ = [
     "__version__",
     "cost_weights",
     "eigen_version",
+    "plan_local_path",
     "plan_route",
+    "route_waypoints",
     "solve_grid",
     "sundials_version",
+    "trajectory_from_route",
 ]

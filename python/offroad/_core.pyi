@@ -1,5 +1,5 @@
 """Type stubs of offroad's compiled core (pybind11 module ``offroad._core``)."""
-from typing import Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -127,3 +127,79 @@ def cost_weights(
     rule: str,
 ) -> Tuple[float, float]:
     """Low-level: (alpha_m, alpha_d) of a weight rule on a grid."""
+
+def merge_straight_moves(cells: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    """Route cells (N, 2) reduced to the first, the last and those where the move direction changes."""
+
+def segment_feasible(
+    elevation: npt.NDArray[np.float64], dx: float, dy: float, obstacles: Optional[npt.NDArray[np.uint8]],
+    a: Tuple[int, int], b: Tuple[int, int], slope_limit: float,
+) -> bool:
+    """Whether the segment between the centres of cells a and b touches only free cells and stays within slope_limit."""
+
+def shortcut_route(
+    elevation: npt.NDArray[np.float64], dx: float, dy: float, obstacles: Optional[npt.NDArray[np.uint8]],
+    cells: npt.NDArray[np.int64], slope_limit: float,
+) -> npt.NDArray[np.int64]:
+    """Greedy line-of-sight shortcuts of a route; every segment of the result is feasible."""
+
+class FilletPath:
+    """Straight segments joined by circular arcs tangent to both (the paper's fillets)."""
+
+    def __init__(
+        self, waypoints: npt.NDArray[np.float64], rho: float, obstacles: Optional[npt.NDArray[np.uint8]] = None,
+        dx: float = 1.0, dy: float = 1.0, sample_step: float = 0.1,
+    ) -> None: ...
+    @property
+    def length(self) -> float:
+        """Path length [m]."""
+    @property
+    def nominal_radius(self) -> float:
+        """The rho asked for [m]."""
+    @property
+    def breakpoints(self) -> List[float]:
+        """Arc length at the end of each piece [m]."""
+    @property
+    def corner_radii(self) -> List[float]:
+        """Fillet radius at each interior waypoint [m]; 0 where the path does not turn."""
+    @property
+    def waypoints(self) -> npt.NDArray[np.float64]:
+        """The waypoints (N, 2) [m]."""
+    @property
+    def pieces(self) -> List[Dict[str, Any]]:
+        """The pieces as dicts: kind, s0, length, start, heading, curvature, radius, corner."""
+    def evaluate(self, s: npt.ArrayLike) -> Tuple[npt.NDArray[np.float64], ...]:
+        """(positions, unit tangents, signed curvature, heading) at arc lengths s."""
+
+class Trajectory:
+    """A fillet path with the TPSM's speed profile: r_d(t) and its derivatives."""
+
+    def __init__(
+        self, path: FilletPath, v0: float, psi_dot_max: float, accel_max: float, decel_max: float,
+        lateral_accel_max: float, v_start: float, v_end: float, mass: float, gravity: float,
+        normal_force_margin: float, normal_force_step: float, surface: Any = None,
+    ) -> None: ...
+    @property
+    def path(self) -> FilletPath:
+        """The fillet path (a copy)."""
+    @property
+    def length(self) -> float:
+        """Path length [m]."""
+    @property
+    def duration(self) -> float:
+        """Time to drive the path [s]."""
+    @property
+    def breakpoints_t(self) -> List[float]:
+        """Times where the acceleration of r_d jumps [s]."""
+    @property
+    def phases(self) -> List[Dict[str, Any]]:
+        """The TPSM phases as dicts."""
+    @property
+    def caps(self) -> List[Tuple[float, float, float, str]]:
+        """Speed cap along s as (s0, s1, cap, source)."""
+    def normal_force(self, s: float, v: float) -> float:
+        """Normal force [N] at arc length s and speed v."""
+    def time_at(self, s: npt.ArrayLike) -> Any:
+        """Time at which arc length s is reached [s]."""
+    def sample(self, t: npt.ArrayLike) -> Tuple[npt.NDArray[np.float64], ...]:
+        """(position, velocity, acceleration, s, speed, ds2/dt2) at times t."""

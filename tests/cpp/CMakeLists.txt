@@ -5,6 +5,7 @@ add_executable(offroad_tests
   main.cpp
   test_build_info.cpp
   test_grid_graph.cpp
+  test_local_path.cpp
   test_route_planner.cpp
   test_terrain_grid.cpp)
 target_link_libraries(offroad_tests PRIVATE offroad::offroad doctest::doctest)

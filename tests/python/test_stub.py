@@ -14,7 +14,7 @@ def _stub_names():
         elif isinstance(node, ast.AnnAssign):
             top.add(node.target.id)
         if isinstance(node, ast.ClassDef):
-            members[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef)}
+            members[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")}
     return top, members
 
 
@@ -22,7 +22,7 @@ def test_stub_matches_module():
     top, members = _stub_names()
     public = {n for n in dir(core) if not n.startswith("_")} | {"__version__"}
     assert top == public
-    for cls in ("Route", "GridSolution"):
+    for cls in ("Route", "GridSolution", "FilletPath", "Trajectory"):
         have = {n for n in dir(getattr(core, cls)) if not n.startswith("_")}
         assert members[cls] == have, cls
 
@@ -34,7 +34,7 @@ def test_public_items_have_docstrings():
         obj = getattr(core, name)
         if callable(obj):
             assert obj.__doc__, name
-    for cls in (core.Route, core.GridSolution):
+    for cls in (core.Route, core.GridSolution, core.FilletPath, core.Trajectory):
         for name, attr in vars(cls).items():
             if not name.startswith("_"):
                 assert attr.__doc__, f"{cls.__name__}.{name}"

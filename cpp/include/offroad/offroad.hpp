@@ -5,5 +5,7 @@
 #include "offroad/build_info.hpp"
 #include "offroad/errors.hpp"
 #include "offroad/grid_graph.hpp"
+#include "offroad/local_path.hpp"
 #include "offroad/route_planner.hpp"
 #include "offroad/terrain_grid.hpp"
+#include "offroad/trajectory.hpp"

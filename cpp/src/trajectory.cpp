@@ -1,0 +1,268 @@
+// The speed profile along a fillet path, its TPSM reading, and r_d(t).
+
+#include "offroad/trajectory.hpp"
+
+#include "offroad/errors.hpp"
+
+#include "detail/format.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace offroad {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+void require(bool ok, const char* name, double value, const char* what) {
+  if (!ok) throw std::invalid_argument(std::string(name) + " must be " + what + ", got " + detail::num(value));
+}
+
+// Length of the stretch in which the speed goes from v to w at constant |a|.
+double phase_length(double v, double w, double a) { return std::fabs(w * w - v * v) / (2 * a); }
+
+}  // namespace
+
+const char* to_string(TpsmOutput output) {
+  switch (output) {
+    case TpsmOutput::ACC: return "ACC";
+    case TpsmOutput::DEC: return "DEC";
+    case TpsmOutput::CV: return "CV";
+  }
+  return "?";
+}
+
+const char* to_string(SpeedCap cap) {
+  switch (cap) {
+    case SpeedCap::Nominal: return "nominal";
+    case SpeedCap::Turn: return "turn";
+    case SpeedCap::NormalForce: return "normal_force";
+    case SpeedCap::End: return "end";
+  }
+  return "?";
+}
+
+int tpsm_rule(TpsmOutput output, SpeedCap cap) {
+  if (output == TpsmOutput::DEC) return cap == SpeedCap::NormalForce ? 1 : cap == SpeedCap::Turn ? 2 : 3;
+  return output == TpsmOutput::ACC ? 4 : 5;
+}
+
+void validate(const ProfileLimits& l) {
+  require(std::isfinite(l.v0) && l.v0 > 0, "v0", l.v0, "a finite speed > 0 m/s");
+  require(l.psi_dot_max > 0, "psi_dot_max", l.psi_dot_max, "> 0 rad/s (inf for no limit)");
+  require(std::isfinite(l.accel_max) && l.accel_max > 0, "accel_max", l.accel_max, "a finite acceleration > 0 m/s^2");
+  require(std::isfinite(l.decel_max) && l.decel_max > 0, "decel_max", l.decel_max, "a finite deceleration > 0 m/s^2");
+  require(l.lateral_accel_max > 0, "lateral_accel_max", l.lateral_accel_max, "> 0 m/s^2 (inf for no limit)");
+  require(std::isnan(l.v_start) || (std::isfinite(l.v_start) && l.v_start >= 0), "v_start", l.v_start,
+          ">= 0 m/s (NaN: start at v0)");
+  require(std::isnan(l.v_end) || (std::isfinite(l.v_end) && l.v_end >= 0), "v_end", l.v_end, ">= 0 m/s (NaN: free)");
+  require(std::isfinite(l.mass) && l.mass > 0, "mass", l.mass, "a finite mass > 0 kg");
+  require(std::isfinite(l.gravity) && l.gravity > 0, "gravity", l.gravity, "> 0 m/s^2");
+  require(l.normal_force_margin >= 0 && l.normal_force_margin < 1, "normal_force_margin", l.normal_force_margin,
+          "in [0, 1) (a fraction of m g)");
+  require(std::isfinite(l.normal_force_step) && l.normal_force_step > 0, "normal_force_step", l.normal_force_step,
+          "a finite length > 0 m");
+}
+
+double Trajectory::normal_force(double s, double v) const {
+  const double mg = limits_.mass * limits_.gravity;
+  if (!surface_) return mg;
+  const PathPoint p = path_.at(s);
+  const auto d = surface_(p.position.x(), p.position.y());
+  const double tx = p.tangent.x(), ty = p.tangent.y();
+  const double k = d[2] * tx * tx + 2 * d[3] * tx * ty + d[4] * ty * ty;
+  const double n = std::sqrt(1 + d[0] * d[0] + d[1] * d[1]);
+  return limits_.mass * (limits_.gravity + v * v * k) / n;
+}
+
+Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const SurfaceDerivatives& surface)
+    : path_(std::move(path)), limits_(limits), surface_(surface) {
+  validate(limits_);
+  const ProfileLimits& L = limits_;
+  const double g = L.gravity, margin = L.normal_force_margin;
+
+  // 1. Speed caps, constant on intervals: v0, the turn on arcs, the normal force.
+  const auto fn_cap = [&](double s) {
+    const PathPoint p = path_.at(s);
+    const auto d = surface_(p.position.x(), p.position.y());
+    const double tx = p.tangent.x(), ty = p.tangent.y();
+    const double k = d[2] * tx * tx + 2 * d[3] * tx * ty + d[4] * ty * ty;  // t'Ht
+    const double n = std::sqrt(1 + d[0] * d[0] + d[1] * d[1]);
+    const double room = g * (1 - margin * n);  // g + v^2 k >= margin g n  <=>  v^2 (-k) <= room
+    if (!std::isfinite(k) || !std::isfinite(n))
+      throw Error("the surface has no finite derivatives at s = " + detail::num(s) + " m (x = " +
+                  detail::num(p.position.x()) + ", y = " + detail::num(p.position.y()) + ")");
+    if (room <= 0)
+      throw Error("the normal force cannot stay above " + detail::num(margin) + " m g at s = " + detail::num(s) +
+                  " m: the ground is too steep there (|grad z| = " + detail::num(std::sqrt(n * n - 1)) + ")");
+    return k >= 0 ? kInf : std::sqrt(room / -k);
+  };
+  for (const PathPiece& piece : path_.pieces()) {
+    double cap = L.v0;
+    SpeedCap source = SpeedCap::Nominal;
+    if (piece.kind == PathPiece::Kind::Arc) {
+      const double r = 1.0 / std::fabs(piece.curvature);
+      const double turn = std::min(L.psi_dot_max * r, std::sqrt(L.lateral_accel_max * r));
+      if (turn < cap) cap = turn, source = SpeedCap::Turn;
+    }
+    const int m = surface_ ? std::max(1, static_cast<int>(std::ceil(piece.length / L.normal_force_step))) : 1;
+    for (int i = 0; i < m; ++i) {
+      const double a = piece.s0 + piece.length * i / m, b = piece.s0 + piece.length * (i + 1) / m;
+      double c = cap;
+      SpeedCap src = source;
+      if (surface_) {
+        const double f = std::min({fn_cap(a), fn_cap(0.5 * (a + b)), fn_cap(b)});
+        if (f < c) c = f, src = SpeedCap::NormalForce;
+      }
+      if (!caps_.empty() && caps_.back().cap == c && caps_.back().source == src)
+        caps_.back().s1 = b;
+      else
+        caps_.push_back({a, b, c, src});
+    }
+  }
+  const std::size_t m = caps_.size();
+
+  // 2. Speeds at the interval boundaries: braking limits backwards, then
+  // acceleration limits forwards; `why` is the cap each boundary brakes for.
+  std::vector<double> w(m + 1);
+  std::vector<SpeedCap> why(m + 1, SpeedCap::Nominal);
+  const double v_end_cap = std::isnan(L.v_end) ? kInf : L.v_end;
+  w[m] = std::min(caps_[m - 1].cap, v_end_cap);
+  why[m] = v_end_cap < caps_[m - 1].cap ? SpeedCap::End : caps_[m - 1].source;
+  for (std::size_t j = m - 1; j >= 1; --j) {
+    const double here = std::min(caps_[j - 1].cap, caps_[j].cap);
+    const SpeedCap src = caps_[j].cap <= caps_[j - 1].cap ? caps_[j].source : caps_[j - 1].source;
+    const double reach = std::sqrt(w[j + 1] * w[j + 1] + 2 * L.decel_max * (caps_[j].s1 - caps_[j].s0));
+    if (here <= reach) {
+      w[j] = here;
+      why[j] = src;
+    } else {
+      w[j] = reach;
+      why[j] = why[j + 1];
+    }
+  }
+  const double start = std::isnan(L.v_start) ? std::min(L.v0, caps_[0].cap) : L.v_start;
+  const double start_room = std::sqrt(w[1] * w[1] + 2 * L.decel_max * (caps_[0].s1 - caps_[0].s0));
+  if (start > caps_[0].cap * (1 + 1e-12) || start > start_room * (1 + 1e-12))
+    throw Error("v_start " + detail::num(start) + " m/s is above what the path allows at its start (" +
+                detail::num(std::min(caps_[0].cap, start_room)) + " m/s with braking at " + detail::num(L.decel_max) +
+                " m/s^2)");
+  w[0] = start;
+  for (std::size_t j = 1; j <= m; ++j)
+    w[j] = std::min(w[j], std::sqrt(w[j - 1] * w[j - 1] + 2 * L.accel_max * (caps_[j - 1].s1 - caps_[j - 1].s0)));
+
+  // 3. Phases in each interval: accelerate to the cap, hold it, brake to the next boundary.
+  std::vector<TrajectoryPhase> raw;
+  const auto add = [&](double s0, double s1, double v0, double v1, double a, TpsmOutput out, SpeedCap cap) {
+    if (s1 - s0 <= 1e-12 * (1.0 + std::fabs(s1))) return;
+    TrajectoryPhase p;
+    p.s0 = s0, p.s1 = s1, p.v0 = v0, p.v1 = v1, p.accel = a, p.output = out, p.cap = cap;
+    raw.push_back(p);
+  };
+  for (std::size_t j = 0; j < m; ++j) {
+    const double a = caps_[j].s0, b = caps_[j].s1, c = caps_[j].cap;
+    const double va = std::min(w[j], c), vb = std::min(w[j + 1], c);
+    double acc_end = a + phase_length(va, c, L.accel_max);
+    double dec_start = b - phase_length(c, vb, L.decel_max);
+    if (acc_end <= dec_start) {
+      add(a, acc_end, va, c, L.accel_max, TpsmOutput::ACC, SpeedCap::Nominal);
+      if (c <= 0) throw Error("the speed cap is 0 m/s at s = " + detail::num(a) + " m; the path cannot be driven");
+      add(acc_end, dec_start, c, c, 0.0, TpsmOutput::CV, caps_[j].source);
+      add(dec_start, b, c, vb, -L.decel_max, TpsmOutput::DEC, why[j + 1]);
+    } else {  // the two meet below the cap
+      const double s_star = std::clamp(
+          (vb * vb - va * va + 2 * L.decel_max * b + 2 * L.accel_max * a) / (2 * (L.accel_max + L.decel_max)), a, b);
+      const double v_star = std::sqrt(std::max(0.0, va * va + 2 * L.accel_max * (s_star - a)));
+      add(a, s_star, va, v_star, L.accel_max, TpsmOutput::ACC, SpeedCap::Nominal);
+      add(s_star, b, v_star, vb, -L.decel_max, TpsmOutput::DEC, why[j + 1]);
+    }
+  }
+  // Merge neighbours of the same kind (same acceleration, output and cause).
+  for (const TrajectoryPhase& p : raw) {
+    if (!phases_.empty()) {
+      TrajectoryPhase& q = phases_.back();
+      if (q.output == p.output && q.cap == p.cap && q.accel == p.accel) {
+        q.s1 = p.s1;
+        q.v1 = p.v1;
+        continue;
+      }
+    }
+    phases_.push_back(p);
+  }
+  // Times, with end speeds recomputed from the kinematics so s(t) is exact.
+  double t = 0.0;
+  for (TrajectoryPhase& p : phases_) {
+    p.t0 = t;
+    const double len = p.s1 - p.s0;
+    if (p.accel == 0.0) {
+      p.v1 = p.v0;
+      t += len / p.v0;
+    } else {
+      p.v1 = std::sqrt(std::max(0.0, p.v0 * p.v0 + 2 * p.accel * len));
+      t += 2 * len / (p.v0 + p.v1);  // = (v1 - v0) / a, without cancellation
+    }
+    p.t1 = t;
+  }
+  for (std::size_t k = 1; k < phases_.size(); ++k) phases_[k].v0 = phases_[k - 1].v1;
+
+  // 4. The TPSM's reading of each phase: propositions at its start, table row.
+  for (TrajectoryPhase& p : phases_) {
+    const std::size_t k = path_.piece_at(p.s0);
+    const bool on_arc = path_.pieces()[k].kind == PathPiece::Kind::Arc;
+    const auto cap_it = std::upper_bound(caps_.begin(), caps_.end(), p.s0,
+                                         [](double v, const CapInterval& c) { return v < c.s0; });
+    const double allowed = (cap_it == caps_.begin() ? caps_.front() : *(cap_it - 1)).cap;
+    const bool dec_fn = p.output == TpsmOutput::DEC && p.cap == SpeedCap::NormalForce;
+    const bool dec_turn = p.output == TpsmOutput::DEC && p.cap == SpeedCap::Turn;
+    const bool cv_turn = p.output == TpsmOutput::CV && p.cap == SpeedCap::Turn;
+    const double eps = 1e-9 * (1.0 + allowed);
+    p.p[0] = !dec_fn;                          // F_N stays positive ahead at this speed
+    p.p[1] = !on_arc && !dec_turn;             // straight: no turn under way or braked for
+    p.p[2] = p.v0 < allowed - eps;             // below the allowed speed
+    p.p[3] = std::fabs(p.v0 - allowed) <= eps; // at the allowed speed
+    p.p[4] = !dec_turn && !cv_turn;            // every turn in reach is feasible at v0
+    p.rule = tpsm_rule(p.output, p.cap);
+  }
+
+  // 5. Breakpoints in time: phase changes and joints between path pieces.
+  for (const TrajectoryPhase& p : phases_) breakpoints_t_.push_back(p.t1);
+  const auto& pieces = path_.pieces();
+  for (std::size_t k = 0; k + 1 < pieces.size(); ++k) breakpoints_t_.push_back(time_at(pieces[k].s0 + pieces[k].length));
+  std::sort(breakpoints_t_.begin(), breakpoints_t_.end());
+  std::vector<double> unique;
+  for (double b : breakpoints_t_)
+    if (unique.empty() || b - unique.back() > 1e-9 * (1.0 + b)) unique.push_back(b);
+  breakpoints_t_ = std::move(unique);
+}
+
+double Trajectory::time_at(double s) const {
+  s = std::clamp(s, 0.0, path_.length());
+  auto it = std::upper_bound(phases_.begin(), phases_.end(), s, [](double v, const TrajectoryPhase& p) { return v < p.s0; });
+  const TrajectoryPhase& p = it == phases_.begin() ? phases_.front() : *(it - 1);
+  const double ds = std::clamp(s - p.s0, 0.0, p.s1 - p.s0);
+  if (p.accel == 0.0) return p.t0 + ds / p.v0;
+  const double v = std::sqrt(std::max(0.0, p.v0 * p.v0 + 2 * p.accel * ds));
+  return p.t0 + (v + p.v0 > 0 ? 2 * ds / (p.v0 + v) : 0.0);
+}
+
+TrajectorySample Trajectory::at(double t) const {
+  t = std::clamp(t, 0.0, duration());
+  auto it = std::upper_bound(phases_.begin(), phases_.end(), t, [](double v, const TrajectoryPhase& p) { return v < p.t0; });
+  const TrajectoryPhase& p = it == phases_.begin() ? phases_.front() : *(it - 1);
+  const double tau = std::clamp(t - p.t0, 0.0, p.t1 - p.t0);
+  TrajectorySample out;
+  out.s = std::min(p.s0 + p.v0 * tau + 0.5 * p.accel * tau * tau, p.s1);
+  out.speed = std::max(0.0, p.v0 + p.accel * tau);
+  out.accel = p.accel;
+  const PathPoint q = path_.at(out.s);
+  const Vec2 normal(-q.tangent.y(), q.tangent.x());
+  out.position = q.position;
+  out.velocity = out.speed * q.tangent;
+  out.acceleration = out.accel * q.tangent + out.speed * out.speed * q.curvature * normal;
+  return out;
+}
+
+}  // namespace offroad

@@ -1,0 +1,378 @@
+"""Local path planning (the paper's LPP): fillets, the TPSM and trajectories.
+
+The geometry and the speed profile are computed by the compiled core; this
+module holds the TPSM's configuration (:class:`TPSMConfig`, also from TOML),
+turns routes into waypoints and wraps the result as a :class:`Trajectory`.
+
+The TPSM's transition table (NOTES section 5; the paper's figure is missing, so
+this is our reading). Inputs: the speed v_T and the directions mu_{k-1,k},
+mu_{k,k+1} of the legs around the next corner. Propositions at the start of a
+phase:
+
+- p0: the normal force stays above ``normal_force_margin * m g`` ahead at this speed;
+- p1: straight: no turn under way or braked for;
+- p2: v_T below the allowed speed (v0, or a turn's or the normal force's limit);
+- p3: v_T at the allowed speed;
+- p4: every turn within reach is feasible at v0 (v0 / rho <= psi_dot_max and,
+  when set, v0^2 / rho <= a_lat_max).
+
+========  =======================================================  ======
+rule      condition                                                output
+========  =======================================================  ======
+1         not p0: the normal force would fail ahead                DEC
+2         p0, not p4: a turn ahead or under way needs a lower      DEC
+          speed than v_T
+3         p0, the end of the path ahead with a lower end speed     DEC
+4         p0, p2, nothing ahead to brake for                        ACC
+5         p0, p3 (at v0, a turn's speed or the normal force's)      CV
+========  =======================================================  ======
+
+ACC is +accel_max, DEC is -decel_max and CV is 0: the profile is the fastest
+one under the limits, so every phase has constant acceleration and the
+trajectory's breakpoints are where a phase or a path piece ends.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+import sys
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _core
+from ._core import OffroadError
+
+__all__ = [
+    "TPSMConfig",
+    "Trajectory",
+    "TrajectorySample",
+    "plan_local_path",
+    "route_waypoints",
+    "trajectory_from_route",
+]
+
+_INF = math.inf
+
+
+@dataclass(frozen=True)
+class TPSMConfig:
+    """Configuration of the trajectory planning state machine and the vehicle it plans for.
+
+    Parameters
+    ----------
+    v0 : float
+        Nominal speed [m/s]. Default 2 m/s, the paper's example.
+    rho : float
+        Fillet radius at the corners [m] (lowered where corners are close or an
+        arc would enter an obstacle). Default 6 m, which reproduces the paper's
+        printed breakpoints.
+    psi_dot_max : float
+        Yaw-rate limit [rad/s]: on an arc of radius r the speed is at most
+        ``psi_dot_max * r``. Default 1 rad/s (the paper's).
+    accel_max, decel_max : float
+        Acceleration and braking limits [m/s^2]. Defaults 1.0 and 2.0, gentle
+        values for an off-road car (about 0.1 g and 0.2 g).
+    lateral_accel_max : float or None
+        Optional limit on v^2 / r [m/s^2]; None for none (the paper has only the yaw rate).
+    mass : float
+        Vehicle mass [kg] for the normal force (default 1500 kg); the speed
+        limits do not depend on it, the reported forces do.
+    normal_force_margin : float
+        The normal force must stay >= this fraction of m g (default 0.1: a car
+        near zero normal force can neither steer nor brake; 0 is the paper's F_N > 0).
+    normal_force_step : float
+        Spacing [m] of the normal-force checks along the path on a surface (default 0.25 m).
+    v_start : float or None
+        Speed at the start [m/s]; None starts at v0 (or the first limit if lower).
+    v_end : float or None
+        Highest speed at the end [m/s] (0 stops at the goal); None leaves the end free.
+    gravity : float
+        [m/s^2], default 9.80665.
+    """
+
+    v0: float = 2.0
+    rho: float = 6.0
+    psi_dot_max: float = 1.0
+    accel_max: float = 1.0
+    decel_max: float = 2.0
+    lateral_accel_max: Optional[float] = None
+    mass: float = 1500.0
+    normal_force_margin: float = 0.1
+    normal_force_step: float = 0.25
+    v_start: Optional[float] = None
+    v_end: Optional[float] = None
+    gravity: float = 9.80665
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            optional = f.name in ("lateral_accel_max", "v_start", "v_end")
+            if v is None and optional:
+                continue
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                raise OffroadError(f"TPSMConfig.{f.name} must be a number, got {v!r}")
+            v = float(v)
+            object.__setattr__(self, f.name, v)
+            if math.isnan(v):
+                raise OffroadError(f"TPSMConfig.{f.name} must not be NaN")
+        positive = ("v0", "rho", "psi_dot_max", "accel_max", "decel_max", "mass", "normal_force_step", "gravity")
+        for name in positive:
+            v = getattr(self, name)
+            if not (v > 0 and (math.isfinite(v) or name == "psi_dot_max")):
+                raise OffroadError(f"TPSMConfig.{name} must be > 0, got {v!r}")
+        if self.lateral_accel_max is not None and not self.lateral_accel_max > 0:
+            raise OffroadError(f"TPSMConfig.lateral_accel_max must be > 0 or None, got {self.lateral_accel_max!r}")
+        for name in ("v_start", "v_end"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                raise OffroadError(f"TPSMConfig.{name} must be >= 0 m/s or None, got {v!r}")
+        if not 0 <= self.normal_force_margin < 1:
+            raise OffroadError(f"TPSMConfig.normal_force_margin must be in [0, 1), got {self.normal_force_margin!r}")
+
+    @classmethod
+    def from_toml(cls, path, table: Optional[str] = "tpsm") -> "TPSMConfig":
+        """Reads the ``[tpsm]`` table (or ``table``; None for the top level) of a TOML file.
+
+        Unknown keys are refused, naming the key and the file.
+        """
+        if sys.version_info >= (3, 11):
+            import tomllib
+        else:  # pragma: no cover - Python 3.9/3.10
+            import tomli as tomllib
+        p = Path(path)
+        try:
+            data = tomllib.loads(p.read_text())
+        except FileNotFoundError:
+            raise OffroadError(f"{p}: no such file") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise OffroadError(f"{p}: not valid TOML ({exc})") from None
+        if table is not None:
+            if table not in data:
+                raise OffroadError(f"{p}: no [{table}] table (found {sorted(data) or 'nothing'})")
+            data = data[table]
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise OffroadError(f"{p}: unknown TPSM setting(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        try:
+            return cls(**data)
+        except OffroadError as exc:
+            raise OffroadError(f"{p}: {exc}") from None
+
+    def to_dict(self) -> dict:
+        """The settings as a dict (the keys of :meth:`from_toml`)."""
+        return asdict(self)
+
+    def _core_args(self):
+        nan = math.nan
+        return dict(
+            v0=self.v0, psi_dot_max=self.psi_dot_max, accel_max=self.accel_max, decel_max=self.decel_max,
+            lateral_accel_max=_INF if self.lateral_accel_max is None else self.lateral_accel_max,
+            v_start=nan if self.v_start is None else self.v_start, v_end=nan if self.v_end is None else self.v_end,
+            mass=self.mass, gravity=self.gravity, normal_force_margin=self.normal_force_margin,
+            normal_force_step=self.normal_force_step,
+        )
+
+
+class TrajectorySample(NamedTuple):
+    """r_d(t) and its derivatives at the times asked for (arrays)."""
+
+    t: np.ndarray
+    position: np.ndarray  # (n, 2) [m]
+    velocity: np.ndarray  # (n, 2) [m/s]
+    acceleration: np.ndarray  # (n, 2) [m/s^2]
+    s: np.ndarray  # arc length [m]
+    speed: np.ndarray  # [m/s]
+    tangential_acceleration: np.ndarray  # ds2/dt2 [m/s^2]
+
+
+class Trajectory:
+    """A time-parameterised trajectory along a fillet path (see :func:`plan_local_path`)."""
+
+    def __init__(self, core, config: TPSMConfig, waypoints: np.ndarray, terrain=None, surface=None):
+        self._core = core
+        self.config = config
+        self.waypoints = waypoints
+        self.terrain = terrain
+        self.surface = surface
+
+    @property
+    def length(self) -> float:
+        """Path length [m]."""
+        return self._core.length
+
+    @property
+    def duration(self) -> float:
+        """Time to drive the path [s]."""
+        return self._core.duration
+
+    @property
+    def breakpoints_s(self) -> np.ndarray:
+        """Arc length at the end of each piece (line or arc) [m]; the last is the length."""
+        return np.asarray(self._core.path.breakpoints)
+
+    @property
+    def breakpoints_t(self) -> np.ndarray:
+        """Times where the acceleration of r_d jumps (phase changes and piece joints) [s]."""
+        return np.asarray(self._core.breakpoints_t)
+
+    @property
+    def corner_radii(self) -> np.ndarray:
+        """Fillet radius at each interior waypoint [m] (0 where the path does not turn)."""
+        return np.asarray(self._core.path.corner_radii)
+
+    @property
+    def pieces(self) -> List[dict]:
+        """The path's pieces: kind ('line'/'arc'), s0, length, start, heading, curvature, radius, corner."""
+        return self._core.path.pieces
+
+    @property
+    def tpsm_trace(self) -> List[dict]:
+        """The TPSM states along the path, one dict per phase.
+
+        Keys: output ('ACC', 'DEC', 'CV'), rule (row of the table in this
+        module's docstring), cap (what the phase brakes for or holds: 'nominal',
+        'turn', 'normal_force', 'end'), s0, s1, t0, t1, v0, v1, accel and
+        propositions {'p0': ..., 'p4': ...}.
+        """
+        return self._core.phases
+
+    @property
+    def speed_caps(self) -> List[Tuple[float, float, float, str]]:
+        """The speed limit along s as (s0, s1, cap [m/s], source) intervals."""
+        return self._core.caps
+
+    def sample(self, t) -> TrajectorySample:
+        """r_d, its first and second derivatives, s, speed and ds2/dt2 at times ``t`` (clamped to [0, duration])."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        if tt.ndim != 1 or not np.isfinite(tt).all():
+            raise OffroadError(f"t must be a finite number or 1-D array of times, got {t!r}")
+        r, v, a, s, speed, acc = self._core.sample(tt)
+        return TrajectorySample(tt, r, v, a, s, speed, acc)
+
+    def evaluate(self, s) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions (n, 2), unit tangents (n, 2) and signed curvatures at arc lengths ``s``."""
+        pos, tan, kappa, _ = self._core.path.evaluate(np.atleast_1d(np.asarray(s, dtype=float)))
+        return pos, tan, kappa
+
+    def time_at(self, s) -> np.ndarray:
+        """Time at which arc length ``s`` is reached."""
+        return np.asarray(self._core.time_at(np.asarray(s, dtype=float)))
+
+    def normal_force(self, s, v) -> float:
+        """Normal force [N] at arc length s and speed v (m g without a surface)."""
+        return self._core.normal_force(float(s), float(v))
+
+    def __repr__(self) -> str:
+        outs = "/".join(p["output"] for p in self.tpsm_trace)
+        return f"<Trajectory {self.length:.3f} m in {self.duration:.3f} s, {len(self.pieces)} pieces, TPSM {outs}>"
+
+
+def _waypoints(waypoints) -> np.ndarray:
+    w = np.asarray(waypoints, dtype=float) if not isinstance(waypoints, str) else None
+    if w is None or w.ndim != 2 or w.shape[1] != 2:
+        raise OffroadError(f"waypoints must be an (N, 2) array of x, y in metres, got {waypoints!r}"[:300])
+    if w.shape[0] < 2:
+        raise OffroadError(f"waypoints must hold at least two points, got {w.shape[0]}")
+    bad = ~np.isfinite(w).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise OffroadError(f"waypoint {k} ({float(w[k, 0])}, {float(w[k, 1])}) is not finite")
+    return np.ascontiguousarray(w)
+
+
+class _SurfaceAdapter:
+    """Gives the core (fx, fy, fxx, fxy, fyy) from an offroad.Surface or a callable."""
+
+    def __init__(self, surface):
+        self.surface = surface
+
+    def derivatives(self, x, y):
+        s = self.surface
+        if hasattr(s, "gradient") and hasattr(s, "hessian"):
+            fx, fy = s.gradient(x, y)
+            fxx, fxy, fyy = s.hessian(x, y)
+            return float(fx), float(fy), float(fxx), float(fxy), float(fyy)
+        return tuple(float(v) for v in s(x, y))
+
+
+def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None, *, surface=None) -> Trajectory:
+    """Fillet path and TPSM trajectory through ``waypoints``.
+
+    Parameters
+    ----------
+    waypoints : (N, 2) array_like
+        x, y in metres (x east, y north); with a terrain, in its local metric
+        frame (:meth:`offroad.Terrain.metric_xy_of`: (0, 0) at the centre of the
+        south-west cell).
+    config : TPSMConfig, optional
+        Defaults to ``TPSMConfig()`` (the paper's example values).
+    terrain : offroad.Terrain, optional
+        Arcs are kept out of its obstacle cells (radii lowered), and, unless
+        ``surface`` is given, the normal force is checked on the terrain's
+        surface when :class:`offroad.Surface` is available.
+    surface : optional
+        A surface z = f(x, y) for the normal-force check: an ``offroad.Surface``
+        (``gradient`` and ``hessian`` methods) or a callable
+        ``f(x, y) -> (fx, fy, fxx, fxy, fyy)``.
+
+    Returns
+    -------
+    Trajectory
+    """
+    w = _waypoints(waypoints)
+    config = TPSMConfig() if config is None else config
+    if not isinstance(config, TPSMConfig):
+        raise OffroadError(f"config must be an offroad.TPSMConfig, got {type(config).__name__}")
+    obstacles, dx, dy = None, 1.0, 1.0
+    if terrain is not None:
+        obstacles = np.ascontiguousarray(terrain.obstacles != 0, dtype=np.uint8)
+        dx, dy = terrain.cell_size
+        if surface is None and hasattr(_core, "Surface"):
+            from .surface import Surface
+
+            surface = Surface.from_terrain(terrain)
+    step = 0.25 * min(dx, dy) if terrain is not None else 0.1
+    path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step)
+    adapter = None if surface is None else (surface if hasattr(surface, "_core_surface") else _SurfaceAdapter(surface))
+    core = _core.Trajectory(path, surface=adapter, **config._core_args())
+    return Trajectory(core, config, w, terrain=terrain, surface=surface)
+
+
+def route_waypoints(route, terrain, *, shortcut: bool = True, slope_limit=None) -> np.ndarray:
+    """Waypoints (N, 2) in the terrain's local metric frame from a planned route.
+
+    Moves of equal direction are merged. With ``shortcut`` (default) the route
+    is cut short by straight segments wherever the segment stays off obstacles
+    (every cell it touches is free) and within ``slope_limit`` (sampled at most
+    one cell apart); ``slope_limit`` is required then (the route's own limit:
+    ``solution.slope_limit``, or a weather condition).
+    """
+    cells = np.ascontiguousarray(np.asarray(route.cells, dtype=np.int64))
+    if cells.ndim != 2 or cells.shape[0] == 0:
+        raise OffroadError(f"the route has no cells (reachable: {getattr(route, 'reachable', '?')}, "
+                           f"reason: {getattr(route, 'reason', None)})")
+    if shortcut:
+        if slope_limit is None:
+            raise OffroadError("shortcut=True needs slope_limit (the limit the route was planned with)")
+        from .planning import _slope_limit
+
+        keep = _core.shortcut_route(terrain.elevation, terrain.cell_size[0], terrain.cell_size[1],
+                                    np.ascontiguousarray(terrain.obstacles != 0, dtype=np.uint8), cells,
+                                    _slope_limit(slope_limit))
+    else:
+        keep = _core.merge_straight_moves(cells)
+    x, y = terrain.metric_xy_of(keep[:, 0], keep[:, 1])
+    return np.column_stack([x, y])
+
+
+def trajectory_from_route(route, terrain, config: Optional[TPSMConfig] = None, *, shortcut: bool = True,
+                          slope_limit=None, surface=None) -> Trajectory:
+    """:func:`route_waypoints` then :func:`plan_local_path` on the terrain."""
+    w = route_waypoints(route, terrain, shortcut=shortcut, slope_limit=slope_limit)
+    if len(w) < 2:
+        raise OffroadError("the route is a single cell (start == goal): there is no path to drive")
+    return plan_local_path(w, config, terrain, surface=surface)

@@ -1,0 +1,196 @@
+// Fillet paths, shortcuts, the speed profile and the TPSM table.
+
+#include "offroad/offroad.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <set>
+
+using namespace offroad;
+
+namespace {
+const double kPi = std::acos(-1.0);
+std::vector<Vec2> paper_waypoints() { return {Vec2(885, 418.5), Vec2(892.5, 411), Vec2(885, 403.5)}; }
+}  // namespace
+
+TEST_CASE("the paper's LPP example: breakpoints for rho = 6 m and rho = 4 m") {
+  const FilletPath six(paper_waypoints(), 6.0);
+  const auto b6 = six.breakpoints();
+  REQUIRE(b6.size() == 3);
+  const double leg = std::hypot(7.5, 7.5);
+  CHECK(b6[0] == doctest::Approx(leg - 6).epsilon(1e-14));
+  CHECK(b6[1] == doctest::Approx(leg - 6 + 3 * kPi).epsilon(1e-14));
+  CHECK(b6[2] == doctest::Approx(2 * (leg - 6) + 3 * kPi).epsilon(1e-14));
+  CHECK(std::round(b6[0] * 1e4) / 1e4 == doctest::Approx(4.6066));  // the paper's printed figures
+  CHECK(std::round(b6[1] * 1e4) / 1e4 == doctest::Approx(14.0314));
+  CHECK(std::round(b6[2] * 1e4) / 1e4 == doctest::Approx(18.6380));
+  const auto b4 = FilletPath(paper_waypoints(), 4.0).breakpoints();
+  CHECK(std::round(b4[0] * 1e4) / 1e4 == doctest::Approx(6.6066));
+  CHECK(std::round(b4[1] * 1e4) / 1e4 == doctest::Approx(12.8898));
+  CHECK(std::round(b4[2] * 1e4) / 1e4 == doctest::Approx(19.4964));
+  // a right turn: negative curvature 1/6 on the arc, 0 on the lines
+  CHECK(six.at(1.0).curvature == 0.0);
+  CHECK(six.at(8.0).curvature == doctest::Approx(-1.0 / 6));
+  CHECK(six.corner_radii() == std::vector<double>{6.0});
+}
+
+TEST_CASE("fillet paths are C1: position and tangent continuous at every joint") {
+  const std::vector<Vec2> w{Vec2(0, 0), Vec2(10, 0), Vec2(14, 6), Vec2(4, 9), Vec2(-3, 2)};
+  const FilletPath p(w, 3.0);
+  for (double b : p.breakpoints()) {
+    const double h = 1e-9;
+    const PathPoint l = p.at(b - h), r = p.at(b + h);
+    CHECK((l.position - r.position).norm() < 1e-8);
+    CHECK((l.tangent - r.tangent).norm() < 1e-8);
+  }
+  // the path ends at the waypoints and passes each interior corner at distance r (1/cos(theta/2) - 1)
+  CHECK((p.at(0).position - w.front()).norm() < 1e-12);
+  CHECK((p.at(p.length()).position - w.back()).norm() < 1e-9);
+}
+
+TEST_CASE("close corners get smaller radii instead of overlapping arcs") {
+  const std::vector<Vec2> w{Vec2(0, 0), Vec2(10, 0), Vec2(10, 2), Vec2(20, 2)};  // two 90 deg turns 2 m apart
+  const FilletPath p(w, 5.0);
+  REQUIRE(p.corner_radii().size() == 2);
+  CHECK(p.corner_radii()[0] == doctest::Approx(1.0));  // tangents 5 + 5 scaled to the 2 m leg
+  CHECK(p.corner_radii()[1] == doctest::Approx(1.0));
+  for (const PathPiece& piece : p.pieces()) CHECK(piece.length > 0);
+}
+
+TEST_CASE("bad waypoints are refused with the value") {
+  CHECK_THROWS_WITH_AS(FilletPath({Vec2(0, 0)}, 1.0), doctest::Contains("at least two waypoints"), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(FilletPath({Vec2(0, 0), Vec2(0, 0)}, 1.0), doctest::Contains("same point"), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(FilletPath({Vec2(0, 0), Vec2(1, 0)}, 0.0), doctest::Contains("rho"), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(FilletPath({Vec2(0, 0), Vec2(NAN, 0)}, 1.0), doctest::Contains("not finite"), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(FilletPath({Vec2(0, 0), Vec2(1, 0), Vec2(0, 0)}, 1.0), doctest::Contains("reverses"),
+                       std::invalid_argument);
+}
+
+TEST_CASE("the paper's example at v_T = v0: CV throughout at 2 m/s") {
+  ProfileLimits l;
+  l.v0 = 2.0;
+  l.psi_dot_max = 1.0;
+  for (double rho : {6.0, 4.0}) {
+    const Trajectory t(FilletPath(paper_waypoints(), rho), l);
+    REQUIRE(t.phases().size() == 1);
+    const TrajectoryPhase& p = t.phases()[0];
+    CHECK(p.output == TpsmOutput::CV);
+    CHECK(p.rule == 5);
+    CHECK(p.p[3]);
+    CHECK(p.p[4]);
+    CHECK(t.duration() == doctest::Approx(t.length() / 2.0));
+  }
+}
+
+TEST_CASE("a sharp turn: brake for it, hold the turn speed, accelerate after") {
+  ProfileLimits l;
+  l.v0 = 4.0;
+  l.psi_dot_max = 0.5;  // the 6 m arc allows 3 m/s
+  l.accel_max = 1.0;
+  l.decel_max = 2.0;
+  const std::vector<Vec2> w{Vec2(0, 0), Vec2(30, 0), Vec2(30, 30)};
+  const Trajectory t(FilletPath(w, 6.0), l);
+  std::set<int> rules;
+  for (const TrajectoryPhase& p : t.phases()) rules.insert(p.rule);
+  CHECK(rules == std::set<int>{2, 4, 5});
+  const auto& ph = t.phases();
+  REQUIRE(ph.size() == 5);  // CV v0, DEC for the turn, CV at 3 m/s on the arc, ACC back to v0, CV
+  CHECK(ph[1].output == TpsmOutput::DEC);
+  CHECK(ph[1].v1 == doctest::Approx(3.0));
+  CHECK(!ph[1].p[4]);
+  CHECK(ph[2].output == TpsmOutput::CV);
+  CHECK(ph[2].v0 == doctest::Approx(3.0));
+  CHECK(ph[3].output == TpsmOutput::ACC);
+  CHECK(ph[4].output == TpsmOutput::CV);
+  CHECK(ph[4].v0 == doctest::Approx(4.0));
+  CHECK(ph[1].s1 == doctest::Approx(t.path().breakpoints()[0]));  // braking ends where the arc starts
+  // the yaw rate on the arc never exceeds the limit
+  for (double time = 0; time < t.duration(); time += 0.01) {
+    const TrajectorySample s = t.at(time);
+    const double kappa = std::fabs(t.path().at(s.s).curvature);
+    CHECK(s.speed * kappa <= l.psi_dot_max * (1 + 1e-9));
+  }
+}
+
+TEST_CASE("stopping at the end and braking for the normal force on a crest") {
+  ProfileLimits l;
+  l.v0 = 10.0;
+  l.accel_max = 2.0;
+  l.decel_max = 3.0;
+  l.v_end = 0.0;
+  const Trajectory stop(FilletPath({Vec2(0, 0), Vec2(100, 0)}, 1.0), l);
+  CHECK(stop.phases().back().rule == 3);
+  CHECK(stop.phases().back().v1 == doctest::Approx(0.0).epsilon(1e-9));
+  // z = -0.05 (x - 50)^2: t'Ht = -0.1, F_N >= 0.1 m g needs v^2 <= g (1 - 0.1 N) / 0.1
+  l.v_end = std::numeric_limits<double>::quiet_NaN();
+  const SurfaceDerivatives crest = [](double x, double) {
+    return std::array<double, 5>{-0.1 * (x - 50), 0.0, -0.1, 0.0, 0.0};
+  };
+  const Trajectory t(FilletPath({Vec2(0, 0), Vec2(100, 0)}, 1.0), l, crest);
+  bool braked_for_fn = false;
+  for (const TrajectoryPhase& p : t.phases()) braked_for_fn |= p.rule == 1 && !p.p[0];
+  CHECK(braked_for_fn);
+  const double v_crest = t.at(t.time_at(50.0)).speed;
+  CHECK(v_crest < 10.0);
+  CHECK(t.normal_force(50.0, v_crest) >= 0.1 * l.mass * l.gravity * (1 - 1e-9));
+  CHECK(t.normal_force(50.0, 10.0) < 0.0);  // at v0 the car would leave the ground
+}
+
+TEST_CASE("r_d(t) derivatives match finite differences away from breakpoints") {
+  ProfileLimits l;
+  l.v0 = 3.0;
+  l.psi_dot_max = 0.4;
+  l.v_start = 0.0;
+  l.v_end = 0.0;
+  const Trajectory t(FilletPath({Vec2(0, 0), Vec2(20, 0), Vec2(25, 15), Vec2(5, 25)}, 4.0), l);
+  const auto& bp = t.breakpoints_t();
+  const double h = 1e-5;
+  int checked = 0;
+  for (double time = 0.05; time < t.duration() - 0.05; time += 0.037) {
+    bool near = false;
+    for (double b : bp) near |= std::fabs(b - time) < 3 * h;
+    if (near) continue;
+    const auto a = t.at(time - h), c = t.at(time + h), m = t.at(time);
+    CHECK(((c.position - a.position) / (2 * h) - m.velocity).norm() < 1e-6);
+    CHECK(((c.velocity - a.velocity) / (2 * h) - m.acceleration).norm() < 1e-5);
+    ++checked;
+  }
+  CHECK(checked > 100);
+}
+
+TEST_CASE("shortcuts never cross an obstacle or a too-steep stretch") {
+  TerrainGrid g;
+  g.dx = g.dy = 1.0;
+  g.elevation = RowMatrixXd::Zero(9, 9);
+  g.obstacles = RowMatrixXu8::Zero(9, 9);
+  for (Index r = 2; r < 7; ++r) g.obstacles(r, 4) = 1;  // a wall in column 4, open at the top and bottom
+  CHECK(!segment_feasible(g, Cell{4, 0}, Cell{4, 8}, 1.0));
+  CHECK(segment_feasible(g, Cell{0, 0}, Cell{0, 8}, 1.0));
+  CHECK(!segment_feasible(g, Cell{1, 3}, Cell{2, 5}, 1.0));  // passes through the wall's end cell
+  CHECK(!segment_feasible(g, Cell{1, 3}, Cell{3, 5}, 1.0));  // touches the wall's corner: counted
+  // a ramp: 0.2 per cell is over a 0.1 limit
+  RowMatrixXd ramp = RowMatrixXd::Zero(9, 9);
+  for (Index c = 0; c < 9; ++c) ramp.col(c).setConstant(0.2 * static_cast<double>(c));
+  g.elevation = ramp;
+  g.obstacles.setZero();
+  CHECK(!segment_feasible(g, Cell{0, 0}, Cell{0, 5}, 0.1));
+  CHECK(segment_feasible(g, Cell{0, 0}, Cell{8, 0}, 0.1));  // along the contour
+  // the route around the wall, shortcut: each kept segment feasible
+  g.elevation.setZero();
+  for (Index r = 2; r < 7; ++r) g.obstacles(r, 4) = 1;
+  std::vector<Cell> route;
+  for (Index c = 0; c <= 3; ++c) route.push_back(Cell{4, c});
+  for (Index r = 3; r >= 1; --r) route.push_back(Cell{r, 3 + (4 - r > 2 ? 1 : 0)});
+  route = {Cell{4, 0}, Cell{4, 1}, Cell{4, 2}, Cell{3, 3}, Cell{2, 3}, Cell{1, 4}, Cell{2, 5}, Cell{3, 5}, Cell{4, 6},
+           Cell{4, 7}, Cell{4, 8}};
+  const auto cut = shortcut_route(g, route, 1.0);
+  CHECK(cut.size() < route.size());
+  CHECK(cut.front() == route.front());
+  CHECK(cut.back() == route.back());
+  for (std::size_t k = 1; k < cut.size(); ++k) {
+    const bool neighbours = std::abs(cut[k].row - cut[k - 1].row) <= 1 && std::abs(cut[k].col - cut[k - 1].col) <= 1;
+    CHECK((neighbours || segment_feasible(g, cut[k - 1], cut[k], 1.0)));
+  }
+  CHECK(merge_straight_moves(route).size() < route.size());
+}
