@@ -62,6 +62,7 @@ add_library(offroad
   cpp/src/dijkstra.cpp
   cpp/src/grid_graph.cpp
   cpp/src/route_planner.cpp
+  cpp/src/surface.cpp
   cpp/src/terrain_grid.cpp
   cpp/src/value_iteration.cpp
 )

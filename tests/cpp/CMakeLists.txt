@@ -6,6 +6,7 @@ add_executable(offroad_tests
   test_build_info.cpp
   test_grid_graph.cpp
   test_route_planner.cpp
+  test_surface.cpp
   test_terrain_grid.cpp)
 target_link_libraries(offroad_tests PRIVATE offroad::offroad doctest::doctest)
 target_compile_options(offroad_tests PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)

@@ -6,4 +6,5 @@
 #include "offroad/errors.hpp"
 #include "offroad/grid_graph.hpp"
 #include "offroad/route_planner.hpp"
+#include "offroad/surface.hpp"
 #include "offroad/terrain_grid.hpp"

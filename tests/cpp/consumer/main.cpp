@@ -1,5 +1,5 @@
-// Plans a route with the installed library: proves headers, library and CMake
-// package work together outside the source tree.
+// Plans a route and evaluates a surface with the installed library: proves
+// headers, library and CMake package work together outside the source tree.
 #include <offroad/offroad.hpp>
 
 #include <cmath>
@@ -15,6 +15,11 @@ int main() {
   const offroad::Route route = offroad::follow_policy(graph, solution, {10, 2});
   std::printf("offroad %s (SUNDIALS %s): %zu cells, %.3f m, max slope %.3f deg\n", offroad::version().c_str(),
               offroad::sundials_version().c_str(), route.cells.size(), route.length_m, route.max_slope_deg);
-  const bool ok = route.reachable() && route.cells.size() == 24 && std::abs(route.length_m - 46.0) < 1e-12;
+  // the same grid as a C2 surface: the 5 % grade, no curvature
+  const offroad::Surface surface = offroad::Surface::from_grid(grid.elevation, grid.dx, grid.dy, 0.0, 38.0);
+  const offroad::SurfacePoint p = surface.eval(21.3, 17.9);
+  std::printf("surface at (21.3, 17.9): z %.3f m, fx %.3f, fxx %.3g 1/m\n", p.z, p.fx, p.fxx);
+  const bool ok = route.reachable() && route.cells.size() == 24 && std::abs(route.length_m - 46.0) < 1e-12 &&
+                  std::abs(p.fx - 0.05) < 1e-12 && std::abs(p.z - 0.05 * 21.3) < 1e-12 && std::abs(p.fxx) < 1e-12;
   return ok ? 0 : 1;
 }
