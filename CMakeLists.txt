@@ -99,7 +99,8 @@ if(OFFROAD_BUILD_PYTHON)
   pybind11_add_module(_core MODULE
     cpp/bindings/module.cpp
     cpp/bindings/bind_info.cpp
-    cpp/bindings/bind_route.cpp)
+    cpp/bindings/bind_route.cpp
+    cpp/bindings/bind_surface.cpp)
   target_link_libraries(_core PRIVATE offroad::offroad)
   target_compile_options(_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
   if(SKBUILD)

@@ -6,4 +6,5 @@
 namespace offroad::python {
 void bind_info(pybind11::module_& m);
 void bind_route(pybind11::module_& m);
+void bind_surface(pybind11::module_& m);
 }  // namespace offroad::python

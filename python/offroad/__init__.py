@@ -2,9 +2,11 @@
 
 The global route planner of Rastgoftar, Zhang and Atkins (ACC 2018): value
 iteration over an 8-connected grid built from a DEM, with obstacles, a slope
-limit set by the weather and a cost that mixes slope and distance.
+limit set by the weather and a cost that mixes slope and distance; and the
+terrain surfaces z = f(x, y), with first and second derivatives, that the
+vehicle model drives on (:class:`Surface`).
 """
-from ._core import OffroadError, __version__, eigen_version, sundials_version
+from ._core import OffroadError, Surface, __version__, eigen_version, sundials_version
 from .lidar import grid_lidar, lidar_info
 from .planning import (
     DRY_SLOPE_LIMIT,
@@ -31,6 +33,7 @@ __all__ = [
     "GridSolution",
     "OffroadError",
     "Route",
+    "Surface",
     "__version__",
     "cost_weights",
     "eigen_version",

@@ -1,8 +1,10 @@
 """Type stubs of offroad's compiled core (pybind11 module ``offroad._core``)."""
-from typing import Optional, Tuple
+from typing import Dict, Optional, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
+
+from .terrain import Terrain
 
 __version__: str
 DRY_SLOPE_LIMIT: float
@@ -127,3 +129,74 @@ def cost_weights(
     rule: str,
 ) -> Tuple[float, float]:
     """Low-level: (alpha_m, alpha_d) of a weight rule on a grid."""
+
+_Coord = Union[float, npt.ArrayLike]
+_Value = Union[float, npt.NDArray[np.float64]]
+
+class Surface:
+    """A terrain surface z = f(x, y) with first and second derivatives (C2); x east, y north, metres."""
+
+    @staticmethod
+    def from_grid(
+        elevation: npt.ArrayLike,
+        cell_size: Union[float, Tuple[float, float]],
+        origin: Tuple[float, float] = (0.0, 0.0),
+    ) -> Surface:
+        """The not-a-knot bicubic spline through a raster; cell (row, col) at (x0 + col dx, y0 - row dy)."""
+    @staticmethod
+    def from_terrain(terrain: Terrain) -> Surface:
+        """The surface of an offroad.Terrain in its local metric frame (Terrain.metric_xy_of); no nodata allowed."""
+    @staticmethod
+    def plane(z0: float = 0.0, slope_x: float = 0.0, slope_y: float = 0.0) -> Surface:
+        """z = z0 + slope_x x + slope_y y."""
+    @staticmethod
+    def quadric(z0: float = 0.0, a: float = 0.0, b: float = 0.0, c: float = 0.0, d: float = 0.0, e: float = 0.0) -> Surface:
+        """z = z0 + a x^2 + b y^2 + c x y + d x + e y."""
+    @staticmethod
+    def hills(
+        amplitude: float,
+        wavelength_x: float,
+        wavelength_y: float,
+        phase_x: float = 0.0,
+        phase_y: float = 0.0,
+        z0: float = 0.0,
+    ) -> Surface:
+        """z = z0 + amplitude sin(2 pi x / wavelength_x + phase_x) sin(2 pi y / wavelength_y + phase_y)."""
+    @staticmethod
+    def gaussian(height: float, sigma: float, x0: float = 0.0, y0: float = 0.0, z0: float = 0.0) -> Surface:
+        """z = z0 + height exp(-((x - x0)^2 + (y - y0)^2) / (2 sigma^2))."""
+    @overload
+    def __call__(self, x: float, y: float) -> float: ...
+    @overload
+    def __call__(self, x: _Coord, y: _Coord) -> _Value: ...
+    @overload
+    def z(self, x: float, y: float) -> float:
+        """The height f(x, y) [m]: a float for scalars, else an array of the broadcast shape."""
+    @overload
+    def z(self, x: _Coord, y: _Coord) -> _Value: ...
+    def gradient(self, x: _Coord, y: _Coord) -> Tuple[_Value, _Value]:
+        """(fx, fy) at (x, y)."""
+    def hessian(self, x: _Coord, y: _Coord) -> Tuple[_Value, _Value, _Value]:
+        """(fxx, fxy, fyy) at (x, y) [1/m]."""
+    def eval(self, x: _Coord, y: _Coord) -> Dict[str, _Value]:
+        """{"z", "fx", "fy", "fxx", "fxy", "fyy"} at (x, y) in one pass."""
+    def contains(self, x: _Coord, y: _Coord) -> Union[bool, npt.NDArray[np.bool_]]:
+        """Whether (x, y) is finite and inside bounds (edges included)."""
+    @property
+    def bounds(self) -> Tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) [m]; infinite for analytic surfaces."""
+    @property
+    def kind(self) -> str:
+        """'plane', 'quadric', 'hills', 'gaussian' or 'grid'."""
+    @property
+    def shape(self) -> Optional[Tuple[int, int]]:
+        """(rows, cols) of a grid surface; None for analytic surfaces."""
+    @property
+    def cell_size(self) -> Optional[Tuple[float, float]]:
+        """(dx, dy) [m] of a grid surface; None for analytic surfaces."""
+    @property
+    def origin(self) -> Optional[Tuple[float, float]]:
+        """(x0, y0) of the north-west cell centre of a grid surface; None for analytic surfaces."""
+    @property
+    def params(self) -> Dict[str, float]:
+        """The parameters by name (analytic constructor's, or dx, dy, x0, y0, rows, cols of a grid)."""

@@ -22,9 +22,11 @@ def test_stub_matches_module():
     top, members = _stub_names()
     public = {n for n in dir(core) if not n.startswith("_")} | {"__version__"}
     assert top == public
-    for cls in ("Route", "GridSolution"):
+    for cls in ("Route", "GridSolution", "Surface"):
         have = {n for n in dir(getattr(core, cls)) if not n.startswith("_")}
-        assert members[cls] == have, cls
+        assert {n for n in members[cls] if not n.startswith("_")} == have, cls
+        for n in members[cls]:  # the special methods the stub declares (e.g. __call__) exist too
+            assert hasattr(getattr(core, cls), n), f"{cls}.{n}"
 
 
 def test_public_items_have_docstrings():
@@ -34,7 +36,7 @@ def test_public_items_have_docstrings():
         obj = getattr(core, name)
         if callable(obj):
             assert obj.__doc__, name
-    for cls in (core.Route, core.GridSolution):
+    for cls in (core.Route, core.GridSolution, core.Surface):
         for name, attr in vars(cls).items():
             if not name.startswith("_"):
                 assert attr.__doc__, f"{cls.__name__}.{name}"
