@@ -3,6 +3,7 @@
 #include "bindings.hpp"
 
 #include "offroad/local_path.hpp"
+#include "offroad/surface.hpp"
 #include "offroad/trajectory.hpp"
 
 #include <pybind11/eigen.h>
@@ -95,6 +96,17 @@ py::dict phase_dict(const TrajectoryPhase& p) {
 // or a callable doing the same. Called with the GIL held.
 SurfaceDerivatives python_surface(py::object surface) {
   if (surface.is_none()) return {};
+  if (py::isinstance<Surface>(surface)) {  // compiled: no Python in the loop
+    const Surface s = surface.cast<Surface>();
+    return [s](double x, double y) {
+      SurfacePoint p;
+      if (!s.try_eval(x, y, p)) {
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        return std::array<double, 5>{nan, nan, nan, nan, nan};  // reported by the profile as off the surface
+      }
+      return std::array<double, 5>{p.fx, p.fy, p.fxx, p.fxy, p.fyy};
+    };
+  }
   py::object fn = py::hasattr(surface, "derivatives") ? surface.attr("derivatives") : surface;
   if (!PyCallable_Check(fn.ptr()))
     throw std::invalid_argument("surface must have a derivatives(x, y) method or be callable, got " +

@@ -94,7 +94,8 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
     const double room = g * (1 - margin * n);  // g + v^2 k >= margin g n  <=>  v^2 (-k) <= room
     if (!std::isfinite(k) || !std::isfinite(n))
       throw Error("the surface has no finite derivatives at s = " + detail::num(s) + " m (x = " +
-                  detail::num(p.position.x()) + ", y = " + detail::num(p.position.y()) + ")");
+                  detail::num(p.position.x()) + ", y = " + detail::num(p.position.y()) +
+                  "): is the path outside the surface?");
     if (room <= 0)
       throw Error("the normal force cannot stay above " + detail::num(margin) + " m g at s = " + detail::num(s) +
                   " m: the ground is too steep there (|grad z| = " + detail::num(std::sqrt(n * n - 1)) + ")");

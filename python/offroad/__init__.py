@@ -2,9 +2,11 @@
 
 The global route planner of Rastgoftar, Zhang and Atkins (ACC 2018): value
 iteration over an 8-connected grid built from a DEM, with obstacles, a slope
-limit set by the weather and a cost that mixes slope and distance.
+limit set by the weather and a cost that mixes slope and distance; and the
+terrain surfaces z = f(x, y), with first and second derivatives, that the
+vehicle model drives on (:class:`Surface`).
 """
-from ._core import OffroadError, __version__, eigen_version, sundials_version
+from ._core import OffroadError, Surface, __version__, eigen_version, sundials_version
 from .lidar import grid_lidar, lidar_info
 from .local_path import TPSMConfig, Trajectory, plan_local_path, route_waypoints, trajectory_from_route
 from .planning import (
@@ -40,6 +42,7 @@ __all__ = [
     "GridSolution",
     "OffroadError",
     "Route",
+    "Surface",
     "__version__",
     "cost_weights",
     "eigen_version",

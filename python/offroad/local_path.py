@@ -51,6 +51,7 @@ __all__ = [
     "TrajectorySample",
     "plan_local_path",
     "route_waypoints",
+    "terrain_surface",
     "trajectory_from_route",
 ]
 
@@ -299,6 +300,26 @@ class _SurfaceAdapter:
         return tuple(float(v) for v in s(x, y))
 
 
+def terrain_surface(terrain):
+    """The C2 surface of a terrain in its metric frame; nodata cells filled with the nearest valid elevation.
+
+    The fill only keeps the spline defined: the planner never routes through
+    nodata cells, but their neighbours' curvature near them is not to be trusted.
+    """
+    z = terrain.elevation
+    bad = ~np.isfinite(z)
+    if not bad.any():
+        return _core.Surface.from_terrain(terrain)
+    if bad.all():
+        raise OffroadError("the terrain has no finite elevation to build a surface from")
+    from scipy import ndimage
+
+    idx = ndimage.distance_transform_edt(bad, return_distances=False, return_indices=True)
+    filled = z[tuple(idx)]
+    rows = z.shape[0]
+    return _core.Surface.from_grid(filled, terrain.cell_size, origin=(0.0, (rows - 1) * terrain.cell_size[1]))
+
+
 def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None, *, surface=None) -> Trajectory:
     """Fillet path and TPSM trajectory through ``waypoints``.
 
@@ -313,7 +334,7 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
     terrain : offroad.Terrain, optional
         Arcs are kept out of its obstacle cells (radii lowered), and, unless
         ``surface`` is given, the normal force is checked on the terrain's
-        surface when :class:`offroad.Surface` is available.
+        surface (:func:`terrain_surface`).
     surface : optional
         A surface z = f(x, y) for the normal-force check: an ``offroad.Surface``
         (``gradient`` and ``hessian`` methods) or a callable
@@ -331,13 +352,11 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
     if terrain is not None:
         obstacles = np.ascontiguousarray(terrain.obstacles != 0, dtype=np.uint8)
         dx, dy = terrain.cell_size
-        if surface is None and hasattr(_core, "Surface"):
-            from .surface import Surface
-
-            surface = Surface.from_terrain(terrain)
+        if surface is None:
+            surface = terrain_surface(terrain)
     step = 0.25 * min(dx, dy) if terrain is not None else 0.1
     path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step)
-    adapter = None if surface is None else (surface if hasattr(surface, "_core_surface") else _SurfaceAdapter(surface))
+    adapter = None if surface is None else (surface if isinstance(surface, _core.Surface) else _SurfaceAdapter(surface))
     core = _core.Trajectory(path, surface=adapter, **config._core_args())
     return Trajectory(core, config, w, terrain=terrain, surface=surface)
 

@@ -7,5 +7,6 @@
 #include "offroad/grid_graph.hpp"
 #include "offroad/local_path.hpp"
 #include "offroad/route_planner.hpp"
+#include "offroad/surface.hpp"
 #include "offroad/terrain_grid.hpp"
 #include "offroad/trajectory.hpp"
