@@ -63,10 +63,12 @@ add_library(offroad
   cpp/src/grid_graph.cpp
   cpp/src/local_path.cpp
   cpp/src/route_planner.cpp
+  cpp/src/simulation.cpp
   cpp/src/surface.cpp
   cpp/src/terrain_grid.cpp
   cpp/src/trajectory.cpp
   cpp/src/value_iteration.cpp
+  cpp/src/vehicle.cpp
 )
 add_library(offroad::offroad ALIAS offroad)
 target_compile_features(offroad PUBLIC cxx_std_17)
@@ -103,6 +105,7 @@ if(OFFROAD_BUILD_PYTHON)
     cpp/bindings/bind_info.cpp
     cpp/bindings/bind_local_path.cpp
     cpp/bindings/bind_route.cpp
+    cpp/bindings/bind_simulation.cpp
     cpp/bindings/bind_surface.cpp)
   target_link_libraries(_core PRIVATE offroad::offroad)
   target_compile_options(_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)

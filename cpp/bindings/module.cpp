@@ -6,4 +6,5 @@ PYBIND11_MODULE(_core, m) {
   offroad::python::bind_route(m);
   offroad::python::bind_surface(m);
   offroad::python::bind_local_path(m);
+  offroad::python::bind_simulation(m);
 }

@@ -7,6 +7,8 @@ terrain surfaces z = f(x, y), with first and second derivatives, that the
 vehicle model drives on (:class:`Surface`).
 """
 from ._core import OffroadError, Surface, __version__, eigen_version, sundials_version
+from . import control, plots
+from .control import ActuatorLimits, SimulationResult, VehicleParams, simulate
 from .lidar import grid_lidar, lidar_info
 from .local_path import TPSMConfig, Trajectory, plan_local_path, route_waypoints, trajectory_from_route
 from .planning import (
@@ -22,6 +24,10 @@ from .weather import Condition, WeatherDataMissing, WeatherRecord, WeatherRules,
 from .terrain import NLCD_OBSTACLES, OBSTACLE_CODES, OBSTACLE_REASONS, OffroadWarning, Terrain, load_terrain
 
 __all__ = [
+    "ActuatorLimits",
+    "SimulationResult",
+    "VehicleParams",
+    "simulate",
     "Condition",
     "DRY_SLOPE_LIMIT",
     "NLCD_OBSTACLES",

@@ -275,3 +275,17 @@ class Surface:
     @property
     def params(self) -> Dict[str, float]:
         """The parameters by name (analytic constructor's, or dx, dy, x0, y0, rows, cols of a grid)."""
+
+def vehicle_kinematics(
+    x: float, y: float, psi: float, v: float, delta: float, surface: Surface, wheelbase: float, mass: float,
+    gravity: float,
+) -> Dict[str, Any]:
+    """The model at one state: frames T and B, roll, pitch and their rates, r_dot, omega_T, omega_B, psi_dot."""
+
+def simulate(
+    trajectory: Trajectory, surface: Surface, wheelbase: float, mass: float, gravity: float, k1: float, k2: float,
+    delta_max: float, gamma_max: float, accel_min: float, accel_max: float, rtol: float, atol: float,
+    output_dt: float, control_rate: float, initial_offset: Tuple[float, float], t_end: float, bdf: bool,
+    max_steps: int, min_speed: float, output_times: List[float] = ...,
+) -> Dict[str, Any]:
+    """Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL."""

@@ -10,7 +10,7 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["TPSM_COLOURS", "plot_local_path", "plot_speed_profile", "save_figure"]
+__all__ = ["TPSM_COLOURS", "plot_local_path", "plot_path_3d", "plot_speed_profile", "plot_tracking", "save_figure"]
 
 #: Colours of the TPSM outputs in the figures.
 TPSM_COLOURS = {"ACC": "#2a9d3f", "CV": "#1f5fbf", "DEC": "#d1452c"}
@@ -104,6 +104,63 @@ def plot_speed_profile(trajectory, ax=None, *, against: str = "s", title: Option
     ax.legend(loc="lower right", fontsize=8, ncol=4)
     ax.set_title(title or f"Speed profile by TPSM output ({trajectory.duration:.2f} s)")
     return ax
+
+
+def plot_tracking(result, *, title: Optional[str] = None):
+    """Desired and actual x and y against time, and the error |E| (log scale), like the paper's Figs. 5 and 6.
+
+    Returns the figure (three axes sharing the time axis).
+    """
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(3, 1, figsize=(7.5, 7.2), sharex=True, constrained_layout=True)
+    t = result.t
+    for ax, k, name in ((axs[0], 0, "x"), (axs[1], 1, "y")):
+        ax.plot(t, result.desired[:, k], "-", color="0.2", lw=2.2, label=f"{name}_d (desired)")
+        ax.plot(t, result.state[:, k], "--", color="#d1452c", lw=1.6, label=f"{name} (car)")
+        ax.set_ylabel(f"{name} (m)")
+        ax.grid(True, lw=0.3)
+        ax.legend(loc="best", fontsize=8)
+    err = np.maximum(result.error, 1e-16)
+    axs[2].semilogy(t, err, "-", color="#1f5fbf", lw=1.6, label="|E| = |(x, y) - (x_d, y_d)|")
+    sat = result.saturated != 0
+    if sat.any():
+        axs[2].semilogy(t[sat], err[sat], ".", color="#d1452c", ms=3, label="an actuator limit binds")
+    axs[2].set_ylabel("tracking error (m)")
+    axs[2].set_xlabel("time (s)")
+    axs[2].grid(True, which="both", lw=0.3)
+    axs[2].legend(loc="best", fontsize=8)
+    rate = result.options.get("control_rate")
+    mode = "continuous control" if not rate else f"control sampled at {rate:g} Hz"
+    fig.suptitle(title or f"Tracking ({mode}): max |E| {result.max_error:.3g} m, RMS {result.rms_error:.3g} m")
+    return fig
+
+
+def plot_path_3d(result, surface=None, *, margin: float = 5.0, title: Optional[str] = None):
+    """The car's path over the surface in 3-D, with the desired path, like the paper's Fig. 5 (3-D view)."""
+    import matplotlib.pyplot as plt
+
+    surface = result.surface if surface is None else surface
+    fig = plt.figure(figsize=(7.5, 6.0), constrained_layout=True)
+    ax = fig.add_subplot(projection="3d")
+    x, y = result.state[:, 0], result.state[:, 1]
+    lo_x, hi_x = min(x.min(), result.desired[:, 0].min()) - margin, max(x.max(), result.desired[:, 0].max()) + margin
+    lo_y, hi_y = min(y.min(), result.desired[:, 1].min()) - margin, max(y.max(), result.desired[:, 1].max()) + margin
+    bx0, by0, bx1, by1 = surface.bounds
+    lo_x, hi_x, lo_y, hi_y = max(lo_x, bx0), min(hi_x, bx1), max(lo_y, by0), min(hi_y, by1)
+    gx, gy = np.meshgrid(np.linspace(lo_x, hi_x, 60), np.linspace(lo_y, hi_y, 60))
+    gz = surface(gx, gy)
+    ax.plot_surface(gx, gy, gz, cmap="terrain", alpha=0.55, linewidth=0, antialiased=True)
+    zd = surface(result.desired[:, 0], result.desired[:, 1])
+    ax.plot(result.desired[:, 0], result.desired[:, 1], zd + 0.05, "-", color="0.1", lw=2.0, label="desired r_d")
+    ax.plot(x, y, result.z + 0.05, "--", color="#d1452c", lw=1.8, label="car")
+    ax.scatter([x[0]], [y[0]], [result.z[0] + 0.05], color="#d1452c", s=20)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(title or "Path over the terrain")
+    return fig
 
 
 def save_figure(fig, path, dpi: int = 150) -> None:

@@ -347,7 +347,7 @@ def test_readme_lpp_examples_run(monkeypatch):
     root = Path(__file__).resolve().parents[2]
     text = root.joinpath("README.md").read_text()
     start = text.index("## Local path planning")
-    end = text.index("## How value iteration is solved")
+    end = text.index("## Vehicle on 3-D terrain")
     blocks = [b.split("```", 1)[0] for b in text[start:end].split("```python")[1:]]
     assert len(blocks) == 2
     monkeypatch.chdir(root)

@@ -7,6 +7,8 @@
 #include "offroad/grid_graph.hpp"
 #include "offroad/local_path.hpp"
 #include "offroad/route_planner.hpp"
+#include "offroad/simulation.hpp"
 #include "offroad/surface.hpp"
 #include "offroad/terrain_grid.hpp"
 #include "offroad/trajectory.hpp"
+#include "offroad/vehicle.hpp"

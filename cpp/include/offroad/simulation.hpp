@@ -1,0 +1,57 @@
+#pragma once
+/// \file simulation.hpp
+/// Closed-loop tracking of a trajectory by the car on a surface, integrated
+/// with SUNDIALS CVODE.
+
+#include "offroad/trajectory.hpp"
+#include "offroad/vehicle.hpp"
+
+#include <Eigen/Core>
+
+#include <string>
+#include <vector>
+
+namespace offroad {
+
+struct SimulationOptions {
+  double rtol{1e-10};           ///< CVODE relative tolerance
+  double atol{1e-10};           ///< CVODE absolute tolerance (all states)
+  double output_dt{0.01};       ///< output spacing [s]; the end time is always an output
+  std::vector<double> output_times;  ///< if not empty: these times (sorted, in [0, t_end]) instead of output_dt
+  double control_rate{0.0};     ///< Hz; 0 = continuous control, else zero-order hold at this rate
+  Eigen::Vector2d initial_offset{0.0, 0.0};  ///< start position minus r_d(0) [m]; heading, speed, steering matched
+  double t_end{-1.0};           ///< end time [s]; < 0: the trajectory's duration
+  bool bdf{false};              ///< false: Adams with fixed-point iteration (non-stiff); true: BDF with Newton
+  long max_steps{200000};       ///< CVODE steps per segment
+  double min_speed{0.05};       ///< the run stops if v_T falls below this (the control law is singular at 0)
+};
+
+/// The run, sampled at the output times, and its summary.
+struct SimulationResult {
+  std::vector<double> t;
+  std::vector<VehicleState> state;
+  std::vector<Eigen::Vector2d> desired;      ///< r_d (x, y)
+  std::vector<Eigen::Vector2d> error;        ///< E = (x, y) - (x_d, y_d)
+  std::vector<double> z, roll, pitch, yaw;   ///< yaw = psi [rad]
+  std::vector<double> normal_force;          ///< F_N [N]
+  std::vector<double> a_t, gamma;            ///< inputs applied
+  std::vector<unsigned> saturated;           ///< SaturationFlag bits at each output
+  double max_error{0}, rms_error{0};         ///< of |E| over the outputs [m]
+  double min_normal_force{0};                ///< [N]
+  double time_saturated{0};                  ///< output spacing summed over outputs with a limit binding [s]
+  double first_contact_loss{-1};             ///< first output time with F_N < 0, -1 if none
+  bool ok{false};                            ///< reached the end time
+  std::string message;                       ///< what happened (CVODE flag name and time on failure)
+  long steps{0}, rhs_evals{0}, restarts{0};  ///< CVODE work
+};
+
+/// Simulates the car tracking `trajectory` (in the surface's x, y frame) with
+/// the feedback-linearising controller. Restarts the integrator at the
+/// trajectory's breakpoints and at every control sample. Never returns NaNs: a
+/// CVODE failure, the car leaving the surface or the speed collapsing ends the
+/// run there with ok == false and the reason in message. Throws
+/// std::invalid_argument for bad options.
+SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, const VehicleParams& vehicle,
+                          const ControlGains& gains, const ActuatorLimits& limits, const SimulationOptions& options);
+
+}  // namespace offroad

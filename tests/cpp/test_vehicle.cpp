@@ -1,0 +1,94 @@
+// The car on a surface, the controller and the CVODE closed loop.
+
+#include "offroad/offroad.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+using namespace offroad;
+
+namespace {
+std::vector<Vec2> paper_waypoints() { return {Vec2(885, 418.5), Vec2(892.5, 411), Vec2(885, 403.5)}; }
+
+Trajectory paper_trajectory() {
+  ProfileLimits l;
+  l.v0 = 2.0;
+  l.psi_dot_max = 1.0;
+  return Trajectory(FilletPath(paper_waypoints(), 6.0), l);
+}
+
+double closed_form(double t, double e0) {  // E'' + 10 E' + 20 E = 0, E(0) = e0, E'(0) = 0
+  const double r1 = -5 + std::sqrt(5.0), r2 = -5 - std::sqrt(5.0);
+  return e0 * (r2 * std::exp(r1 * t) - r1 * std::exp(r2 * t)) / (r2 - r1);
+}
+}  // namespace
+
+TEST_CASE("on flat ground the model is the kinematic bicycle") {
+  const Surface flat = Surface::plane(3.0, 0.0, 0.0);
+  VehicleParams p;
+  for (double delta : {-0.4, 0.0, 0.25}) {
+    const VehicleState s{1.0, 2.0, 0.7, 3.0, delta};
+    const VehicleKinematics k = vehicle_kinematics(s, flat.eval(1.0, 2.0), p);
+    CHECK(k.psi_dot == doctest::Approx(3.0 * std::sin(delta) / p.wheelbase).epsilon(1e-14));
+    CHECK(k.velocity.x() == doctest::Approx(3.0 * std::cos(0.7 + delta)));
+    CHECK(k.velocity.z() == doctest::Approx(0.0));
+  }
+}
+
+TEST_CASE("frames are orthonormal and the velocity stays in the tangent plane") {
+  const Surface hill = Surface::quadric(10.0, -0.01, -0.02, 0.005, 0.1, -0.05);
+  VehicleParams p;
+  for (double x : {-20.0, 0.0, 15.0})
+    for (double psi : {0.0, 1.0, -2.5}) {
+      const VehicleState s{x, 0.5 * x, psi, 2.0, 0.1};
+      const SurfacePoint sp = hill.eval(s.x, s.y);
+      const VehicleKinematics k = vehicle_kinematics(s, sp, p);
+      for (const Vec3* a : {&k.i_t, &k.j_t, &k.k_t, &k.i_b, &k.j_b}) CHECK(a->norm() == doctest::Approx(1.0));
+      CHECK(std::fabs(k.i_t.dot(k.j_t)) < 1e-14);
+      CHECK(std::fabs(k.i_b.dot(k.j_b)) < 1e-14);
+      CHECK((k.i_b.cross(k.j_b) - k.k_b).norm() < 1e-14);
+      CHECK((k.k_t - Vec3(-sp.fx, -sp.fy, 1).normalized()).norm() < 1e-14);
+      CHECK(std::fabs(k.velocity.dot(k.k_t)) < 1e-13);
+    }
+}
+
+TEST_CASE("started on the trajectory the error stays at tolerance; started off it follows the closed form") {
+  const Trajectory tr = paper_trajectory();
+  // the paper's example on an analytic hill through the turn
+  const Surface hill = Surface::hills(50.0, 2.0, 40.0, 30.0, 0.3, 1.1);
+  SimulationOptions o;
+  o.rtol = o.atol = 1e-11;
+  const SimulationResult on = simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+  REQUIRE(on.ok);
+  CHECK(on.max_error <= 1e-6);
+  o.initial_offset = Eigen::Vector2d(0.3, -0.4);  // 0.5 m
+  const SimulationResult off = simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+  REQUIRE(off.ok);
+  double worst = 0;
+  for (std::size_t k = 0; k < off.t.size(); ++k)
+    worst = std::max(worst, std::fabs(off.error[k].norm() - closed_form(off.t[k], 0.5)));
+  CHECK(worst <= 1e-5);
+  CHECK(off.restarts >= 2);  // at the two joints of the path
+}
+
+TEST_CASE("sampled control: the error grows as the rate falls, and a bad run reports CVODE's flag") {
+  const Trajectory tr = paper_trajectory();
+  const Surface flat = Surface::plane(0.0, 0.02, 0.0);
+  SimulationOptions o;
+  double last = 0.0;
+  for (double rate : {100.0, 30.0, 10.0}) {
+    o.control_rate = rate;
+    const SimulationResult r = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+    INFO(r.message);
+    REQUIRE(r.ok);
+    CHECK(r.max_error > last);
+    last = r.max_error;
+  }
+  o.control_rate = 0.0;
+  o.max_steps = 3;  // too few: CVODE gives up
+  const SimulationResult bad = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+  CHECK(!bad.ok);
+  CHECK(bad.message.find("CV_TOO_MUCH_WORK") != std::string::npos);
+  for (double e : bad.normal_force) CHECK(std::isfinite(e));
+}

@@ -1,0 +1,275 @@
+"""The car on 3-D terrain, the feedback-linearising controller and the CVODE closed loop."""
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import offroad
+from offroad import _core
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import vehicle_numpy as ref  # noqa: E402
+
+PAPER = [(885.0, 418.5), (892.5, 411.0), (885.0, 403.5)]
+MINNESOTA = Path(offroad.__file__).parent / "data" / "minnesota_lidar_1m.tif"
+L = 2.5
+
+
+def paper_trajectory():
+    return offroad.plan_local_path(PAPER, offroad.TPSMConfig(v0=2.0, psi_dot_max=1.0, rho=6.0))
+
+
+def dem_patch():
+    """The paper's LPP example placed on a real DEM: a 100 x 100 m window of the Minnesota 1 m LiDAR DEM."""
+    t = offroad.load_terrain(MINNESOTA).crop((150, 250), (150, 250))
+    return offroad.Surface.from_grid(t.elevation, t.cell_size, origin=(840.0, 460.0))
+
+
+HILL = offroad.Surface.hills(amplitude=2.0, wavelength_x=40.0, wavelength_y=30.0, phase_x=0.3, phase_y=1.1, z0=50.0)
+
+
+def closed_form(t, e0, k1=10.0, k2=20.0):
+    """E'' + k1 E' + k2 E = 0, E(0) = e0, E'(0) = 0 (roots -5 +- sqrt 5 for the paper's gains)."""
+    r1, r2 = (-k1 + math.sqrt(k1 * k1 - 4 * k2)) / 2, (-k1 - math.sqrt(k1 * k1 - 4 * k2)) / 2
+    return e0 * (r2 * np.exp(r1 * t) - r1 * np.exp(r2 * t)) / (r2 - r1)
+
+
+def derivs(surface, x, y):
+    e = surface.eval(x, y)
+    return tuple(float(e[k]) for k in ("z", "fx", "fy", "fxx", "fxy", "fyy"))
+
+
+# --- the model -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("delta", [-0.5, -0.1, 0.0, 0.2, 0.6])
+def test_flat_ground_is_the_kinematic_bicycle(delta):
+    flat = offroad.Surface.plane(12.0, 0.0, 0.0)
+    k = _core.vehicle_kinematics(3.0, -4.0, 0.4, 2.5, delta, flat, L, 1500.0, 9.80665)
+    assert k["psi_dot"] == pytest.approx(2.5 * math.sin(delta) / L, rel=1e-14, abs=1e-15)
+    assert k["roll_rate"] == 0.0 and k["pitch_rate"] == 0.0
+    np.testing.assert_allclose(k["velocity"], [2.5 * math.cos(0.4 + delta), 2.5 * math.sin(0.4 + delta), 0.0])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_model_matches_an_independent_numpy_implementation(seed):
+    rng = np.random.default_rng(seed)
+    surface = HILL if seed % 2 else offroad.Surface.quadric(3.0, -0.02, 0.015, 0.01, 0.2, -0.1)
+    x, y = rng.uniform(-30, 30, 2)
+    state = (x, y, rng.uniform(-3, 3), rng.uniform(0.5, 5), rng.uniform(-0.6, 0.6))
+    k = _core.vehicle_kinematics(*state, surface, L, 1500.0, 9.80665)
+    r = ref.kinematics(state, derivs(surface, x, y), L)
+    for a, b in [("roll", "phi"), ("pitch", "theta"), ("roll_rate", "phi_dot"), ("pitch_rate", "theta_dot"),
+                 ("psi_dot", "psi_dot")]:
+        assert k[a] == pytest.approx(r[b], rel=1e-12, abs=1e-14), a
+    for a in ("i_t", "j_t", "k_t", "i_b", "j_b", "omega_t", "omega_b"):
+        np.testing.assert_allclose(k[a], r[a], rtol=1e-12, atol=1e-14, err_msg=a)
+    np.testing.assert_allclose(k["velocity"], r["rdot"], rtol=1e-12, atol=1e-14)
+
+
+def test_roll_and_pitch_rates_are_the_time_derivatives_along_the_motion():
+    for surface in (HILL, dem_patch()):
+        x, y = 888.37, 412.61  # off the spline's knots (cell centres), where f''' jumps
+        k = _core.vehicle_kinematics(x, y, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
+        vx, vy, _ = k["velocity"]
+        h = 1e-5
+        kp = _core.vehicle_kinematics(x + vx * h, y + vy * h, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
+        km = _core.vehicle_kinematics(x - vx * h, y - vy * h, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
+        assert (kp["roll"] - km["roll"]) / (2 * h) == pytest.approx(k["roll_rate"], rel=1e-6, abs=1e-10)
+        assert (kp["pitch"] - km["pitch"]) / (2 * h) == pytest.approx(k["pitch_rate"], rel=1e-6, abs=1e-10)
+
+
+# --- the closed loop -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["dem", "hill"])
+def test_started_on_the_trajectory_the_error_stays_at_tolerance(name):
+    surface = dem_patch() if name == "dem" else HILL
+    traj = paper_trajectory()
+    r = offroad.simulate(traj, surface)
+    assert r.ok, r.message
+    assert r.max_error <= 1e-6
+    assert r.t[-1] == pytest.approx(traj.duration)
+    assert r.restarts >= len(traj.breakpoints_t) - 1
+
+
+@pytest.mark.parametrize("name", ["dem", "hill"])
+def test_started_half_a_metre_off_the_error_follows_the_closed_form(name):
+    surface = dem_patch() if name == "dem" else HILL
+    r = offroad.simulate(paper_trajectory(), surface, initial_offset=(0.3, 0.4), output_dt=0.005)
+    assert r.ok, r.message
+    assert r.error[0] == pytest.approx(0.5, abs=1e-12)
+    np.testing.assert_allclose(r.error, closed_form(r.t, 0.5), atol=1e-5)
+    # the direction of E does not change either (both components obey the same ODE)
+    big = r.error > 1e-2  # where the integrator's own error is small beside E
+    np.testing.assert_allclose(r.error_xy[big] / r.error[big, None], [[0.6, 0.8]] * int(big.sum()), atol=1e-4)
+
+
+def test_gains_change_the_response():
+    r = offroad.simulate(paper_trajectory(), HILL, gains=(6.0, 5.0), initial_offset=(0.5, 0.0), output_dt=0.005)
+    assert r.ok
+    np.testing.assert_allclose(r.error, closed_form(r.t, 0.5, 6.0, 5.0), atol=1e-5)
+    assert offroad.control.closed_form_error(1.0, 0.5, 6.0, 5.0) == pytest.approx(closed_form(1.0, 0.5, 6.0, 5.0))
+
+
+def test_sampled_control_error_grows_as_the_rate_falls():
+    traj = paper_trajectory()
+    errors = []
+    for rate in (200.0, 50.0, 20.0, 10.0):
+        r = offroad.simulate(traj, HILL, control_rate=rate)
+        assert r.ok, r.message
+        errors.append(r.max_error)
+    assert all(a < b for a, b in zip(errors, errors[1:])), errors
+    assert errors[0] > 1e-6  # sampling costs accuracy even at 200 Hz
+
+
+def test_steering_limit_is_reported_when_it_binds():
+    traj = paper_trajectory()
+    free = offroad.simulate(traj, HILL)
+    tight = offroad.simulate(traj, HILL, limits=offroad.ActuatorLimits(delta_max=0.15, gamma_max=2.0))
+    assert free.time_saturated == 0.0 and not free.saturated.any()
+    assert tight.ok and tight.time_saturated > 0.5
+    assert (tight.saturated & 4).any()  # the steering stop
+    assert np.abs(tight.state[:, 4]).max() <= 0.15 + 1e-6
+    assert tight.max_error > 100 * max(free.max_error, 1e-9)
+
+
+def test_contact_loss_is_detected_over_a_crest():
+    # a straight run at 20 m/s over z = -0.02 (x - 50)^2, planned without the surface so it does not slow down
+    path = [(30.0, 0.0), (70.0, 0.0)]
+    traj = offroad.plan_local_path(path, offroad.TPSMConfig(v0=20.0))
+    crest = offroad.Surface.quadric(0.0, -0.02, 0.0, 0.0, 2.0, 0.0)
+    r = offroad.simulate(traj, crest, vehicle=offroad.VehicleParams(mass=1200.0))
+    assert r.ok and r.contact_lost
+    assert r.min_normal_force < 0 and "leave the ground" in r.message
+    assert 45 < r.state[np.argmin(r.normal_force), 0] < 55
+    # F_N = m (g + v^2 t'Ht) / N at the top, from the closed loop's own numbers
+    top = np.argmin(np.abs(r.state[:, 0] - 50.0))
+    v = r.state[top, 3]
+    assert r.normal_force[top] == pytest.approx(1200.0 * (9.80665 - 0.04 * v * v), rel=1e-3)
+    slow = offroad.plan_local_path(path, offroad.TPSMConfig(v0=20.0), surface=crest)
+    assert any(p["rule"] == 1 for p in slow.tpsm_trace)
+    s = offroad.simulate(slow, crest, vehicle=offroad.VehicleParams(mass=1200.0))
+    assert s.ok and not s.contact_lost  # the LPP's normal-force cap prevents it
+    assert s.min_normal_force >= 0.1 * 1200.0 * 9.80665 * (1 - 1e-3)
+
+
+def test_frames_orthonormal_and_z_on_the_surface_along_the_run():
+    surface = dem_patch()
+    r = offroad.simulate(paper_trajectory(), surface, initial_offset=(0.2, -0.1), output_dt=0.1)
+    np.testing.assert_allclose(r.z, surface(r.state[:, 0], r.state[:, 1]), rtol=1e-15)
+    for x, y, psi, v, delta in r.state:
+        k = _core.vehicle_kinematics(x, y, psi, v, delta, surface, L, 1500.0, 9.80665)
+        m = np.array([k["i_b"], k["j_b"], k["k_b"]])
+        np.testing.assert_allclose(m @ m.T, np.eye(3), atol=1e-13)
+        assert np.dot(k["velocity"], k["k_t"]) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_failures_are_reported_with_the_flag_and_no_nans():
+    r = offroad.simulate(paper_trajectory(), HILL, max_steps=3)
+    assert not r.ok and "CV_TOO_MUCH_WORK" in r.message and "t = " in r.message
+    assert np.isfinite(r.state).all() and np.isfinite(r.normal_force).all()
+    small = offroad.Surface.from_grid(np.zeros((5, 5)), 1.0, origin=(884.0, 419.0))
+    off = offroad.simulate(paper_trajectory(), small)
+    assert not off.ok and "left the surface" in off.message
+    assert np.isfinite(off.state).all()
+
+
+def test_output_at_requested_times():
+    times = [0.5, 1.0, 2.345, 7.0]
+    r = offroad.simulate(paper_trajectory(), HILL, initial_offset=(0.5, 0.0), output_times=times)
+    np.testing.assert_array_equal(r.t, times)
+    np.testing.assert_allclose(r.error, closed_form(np.array(times), 0.5), atol=1e-5)
+    with pytest.raises(ValueError, match=r"output_times must increase strictly.*output_times\[1\] = 0.2"):
+        offroad.simulate(paper_trajectory(), HILL, output_times=[0.5, 0.2])
+
+
+def test_bdf_and_adams_agree():
+    a = offroad.simulate(paper_trajectory(), HILL, initial_offset=(0.5, 0.0), method="adams", rtol=1e-9, atol=1e-9)
+    b = offroad.simulate(paper_trajectory(), HILL, initial_offset=(0.5, 0.0), method="bdf", rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(a.state, b.state, atol=1e-5)
+
+
+@pytest.mark.parametrize("kw, pattern", [
+    (dict(gains=(0.0, 20.0)), "k1 must be a finite gain > 0"),
+    (dict(gains=(10.0,)), r"gains must be \(k1, k2\)"),
+    (dict(rtol=-1.0), "rtol and atol must be finite and > 0"),
+    (dict(output_dt=0.0), "output_dt must be a finite time > 0"),
+    (dict(control_rate=-5.0), "control_rate must be > 0"),
+    (dict(t_end=100.0), r"t_end must be in \(0, 9.31"),
+    (dict(initial_offset=(float("nan"), 0.0)), "initial_offset must be finite"),
+    (dict(method="rk4"), "method must be 'adams' or 'bdf'"),
+    (dict(vehicle=offroad.VehicleParams), "vehicle must be an offroad.VehicleParams"),
+])
+def test_bad_simulation_input(kw, pattern):
+    with pytest.raises(ValueError, match=pattern):
+        offroad.simulate(paper_trajectory(), HILL, **kw)
+
+
+def test_bad_vehicle_and_limits():
+    with pytest.raises(ValueError, match=r"VehicleParams.wheelbase must be > 0, got -1.0"):
+        offroad.VehicleParams(wheelbase=-1.0)
+    with pytest.raises(ValueError, match="a_min < 0 < a_max"):
+        offroad.ActuatorLimits(accel=(1.0, 2.0))
+
+
+def test_csv_and_summary(tmp_path):
+    r = offroad.simulate(paper_trajectory(), HILL, initial_offset=(0.5, 0.0), output_dt=0.1)
+    out = tmp_path / "sim.csv"
+    r.to_csv(out)
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(r.t)
+    assert list(rows[0]) == ["t", "x", "y", "z", "psi", "v", "delta", "x_d", "y_d", "error", "roll", "pitch",
+                             "normal_force", "a_t", "gamma", "saturated"]
+    assert float(rows[5]["error"]) == pytest.approx(r.error[5], rel=1e-15)
+    s = r.summary()
+    assert s["ok"] and s["max_error_m"] == pytest.approx(0.5) and s["gains"] == [10.0, 20.0]
+
+
+def test_simulations_run_in_parallel_threads_with_the_same_results():
+    traj = paper_trajectory()
+    out = [None, None]
+
+    def run(i):
+        out[i] = offroad.simulate(traj, HILL, initial_offset=(0.5, 0.0))
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    np.testing.assert_array_equal(out[0].state, out[1].state)
+
+
+def test_plots_of_the_run(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from offroad.plots import plot_path_3d, plot_tracking
+
+    r = offroad.simulate(paper_trajectory(), HILL, initial_offset=(0.5, 0.0))
+    fig = plot_tracking(r)
+    assert len(fig.axes) == 3
+    fig2 = plot_path_3d(r)
+    assert fig2.axes[0].name == "3d"
+    for f in (fig, fig2):
+        f.savefig(tmp_path / "x.png")
+        plt.close(f)
+
+
+def test_readme_control_example_runs(tmp_path, monkeypatch):
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    start = text.index("## Vehicle on 3-D terrain and feedback control")
+    block = text[text.index("```python", start) + 9: text.index("```", text.index("```python", start) + 9)]
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    exec(compile(block, "README.md", "exec"), ns)
+    assert ns["run"].ok and ns["run"].max_error == pytest.approx(0.5)
+    assert (tmp_path / "run.csv").stat().st_size > 1000
