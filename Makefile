@@ -83,7 +83,7 @@ py-test: install
 test: cpp-test cpp-sanitize cpp-tsan cpp-consumer py-test
 
 demo: install
-	$(VBIN)/offroad demo
+	$(VBIN)/offroad demo --out offroad-demo
 
 bench: install
 	$(VPY) -m pip install -q scikit-image

@@ -153,6 +153,8 @@ class SimulationResult:
     def to_csv(self, path) -> None:
         """Writes the time series as CSV (whole or not at all). Columns: t, x, y, z, psi, v, delta, x_d, y_d,
         error, roll, pitch, normal_force, a_t, gamma, saturated."""
+        from .io import _publish
+
         p = Path(path)
         cols = ["t", "x", "y", "z", "psi", "v", "delta", "x_d", "y_d", "error", "roll", "pitch",
                 "normal_force", "a_t", "gamma", "saturated"]
@@ -166,7 +168,7 @@ class SimulationResult:
                 w.writerow(cols)
                 for row in data:
                     w.writerow([repr(float(v)) for v in row[:-1]] + [int(row[-1])])
-            os.replace(tmp, p)
+            _publish(tmp, p)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise

@@ -1,7 +1,16 @@
-"""``offroad demo``: the paper's route-planning study on embedded real data.
+"""``offroad demo``: the paper's case study on real data that ships with the package.
 
-One start, three destinations (red, green, blue as in the paper's Fig. 3),
-dry and wet slope limits, on a real 1 m LiDAR DEM that ships with the package.
+Three real DEMs (``data/SOURCES.md``): a mountainous one (SRTM 3 arc-second,
+Boulder County, Colorado), a flat one (SRTM 3 arc-second, Fort Worth, Texas;
+the paper's "Indiana-like" case) and a 1 m LiDAR DEM (central Minnesota,
+closest in kind to the paper's 3DEP grids). On each, one start and three
+destinations (red, green, blue as in the paper's Fig. 3), planned under the
+slope limits of a named wet day and a named dry day of a real NOAA GHCN-Daily
+file (Seattle-Tacoma airport, 2015: the shared data has no station near these
+DEMs, so the weather is real but not local; the report says so). Then the
+paper's LPP example, and one route of the LiDAR DEM turned into a trajectory
+and driven by the simulated car. Everything is written to one folder with an
+HTML report.
 """
 from __future__ import annotations
 
@@ -10,21 +19,58 @@ import time
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Dict, List, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .planning import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT, solve_grid
+__all__ = ["CASES", "DEMO_GOALS", "DEMO_START", "WEATHER_DAYS", "DemoDem", "embedded", "embedded_dem_path",
+           "read_projected_dem", "run_demo", "format_route_table"]
 
-__all__ = ["DemoDem", "read_projected_dem", "run_demo", "format_route_table", "DEMO_START", "DEMO_GOALS"]
+#: The weather file and the two named days whose conditions the demo plans under.
+WEATHER_FILE = "ghcnd_cdo_USW00024233_2015.csv"
+WEATHER_DAYS: Dict[str, str] = {"dry": "2015-07-15", "wet": "2015-03-15"}
 
-#: The study's start and destinations on the embedded Minnesota DEM, (row, col).
-#: The start lies in the largest region connected under the wet limit; red and
-#: green are reachable in both conditions (with detours when wet), blue only
-#: when dry, as in the paper's Oregon case.
-DEMO_START: Tuple[int, int] = (40, 330)
-DEMO_GOALS: Dict[str, Tuple[int, int]] = {"red": (5, 395), "green": (12, 280), "blue": (200, 200)}
-CONDITIONS: Dict[str, float] = {"dry": DRY_SLOPE_LIMIT, "wet": WET_SLOPE_LIMIT}
+
+@dataclass(frozen=True)
+class Case:
+    key: str
+    title: str
+    file: str
+    crs: Optional[str]
+    start: Tuple[int, int]
+    goals: Dict[str, Tuple[int, int]]
+    note: str
+
+
+#: The demo's terrains, starts and destinations (row, col). The cells were
+#: chosen so that, as in the paper's Oregon case, the wet limit lengthens some
+#: routes and cuts one off on the mountainous DEM, while on the flat one every
+#: goal stays reachable with small detours (the paper's Indiana case).
+CASES: Tuple[Case, ...] = (
+    Case("mountainous", "Mountainous: Boulder County, Colorado (SRTM 3 arc-second)", "boulder_co_srtm3.asc",
+         "EPSG:4326", (106, 50), {"red": (104, 75), "green": (100, 130), "blue": (18, 213)},
+         "WGS84 lon/lat grid with no .prj (SRTM); cells about 71 x 93 m from the geodesic at the centre latitude."),
+    Case("flat", "Flat: Fort Worth, Texas (SRTM 3 arc-second)", "fort_worth_tx_srtm3.tif", None,
+         (180, 60), {"red": (27, 35), "green": (178, 208), "blue": (84, 101)},
+         "EPSG:4326 GeoTIFF; cells about 78 x 92 m."),
+    Case("lidar", "Hilly, 1 m LiDAR: central Minnesota", "minnesota_lidar_1m.tif", None,
+         (40, 330), {"red": (5, 395), "green": (12, 280), "blue": (200, 200)},
+         "EPSG:26915 (UTM 15N) bare-earth LiDAR DEM, 1 m cells."),
+)
+
+#: Back-compatible names: the LiDAR case's start and goals.
+DEMO_START: Tuple[int, int] = CASES[2].start
+DEMO_GOALS: Dict[str, Tuple[int, int]] = dict(CASES[2].goals)
+
+
+def embedded(name: str) -> Path:
+    """Path of an embedded data file (see data/SOURCES.md)."""
+    return Path(str(resources.files("offroad") / "data" / name))
+
+
+def embedded_dem_path() -> Path:
+    """Path of the embedded Minnesota 1 m LiDAR DEM."""
+    return embedded("minnesota_lidar_1m.tif")
 
 
 @dataclass
@@ -38,82 +84,141 @@ class DemoDem:
     crs: str
 
 
-def embedded_dem_path() -> Path:
-    """Path of the embedded Minnesota 1 m LiDAR DEM (see data/SOURCES.md)."""
-    return Path(str(resources.files("offroad") / "data" / "minnesota_lidar_1m.tif"))
-
-
 def read_projected_dem(path) -> DemoDem:
-    """Band 1 of a north-up raster in a projected CRS with metre units, via rasterio.
+    """A projected, metre DEM via :func:`offroad.load_terrain` (kept for scripts written against 0.1)."""
+    from .terrain import load_terrain
 
-    Nodata cells come back in ``nodata`` (and as NaN in ``elevation``). Geographic
-    grids, feet, ASCII grids and LiDAR are beyond this reader.
-    """
-    import rasterio
+    t = load_terrain(path)
+    if t.crs is None or not t.crs.is_projected or t.crs.axis_info[0].unit_conversion_factor != 1.0:
+        from ._core import OffroadError
 
-    path = Path(path)
-    with rasterio.open(path) as ds:
-        if ds.crs is None:
-            raise ValueError(f"{path}: the raster has no CRS; cell sizes in metres cannot be known")
-        if not ds.crs.is_projected:
-            raise ValueError(f"{path}: CRS {ds.crs} is not projected; this reader needs metre cells")
-        t = ds.transform
-        if t.b != 0 or t.d != 0 or t.e >= 0:
-            raise ValueError(f"{path}: the raster is rotated or not north-up (transform {tuple(t)[:6]})")
-        unit, metres = ds.crs.linear_units_factor
-        if metres != 1.0:
-            raise ValueError(f"{path}: CRS unit is {unit!r}; this reader needs metres")
-        band = ds.read(1, masked=True)
-        crs = ds.crs.to_string()
-    nodata = np.ma.getmaskarray(band)
-    z = band.astype(np.float64).filled(np.nan)  # integer DEMs too
-    nodata |= ~np.isfinite(z)
-    z[nodata] = np.nan
-    return DemoDem(path, z, nodata, (abs(t.a), abs(t.e)), crs)
+        raise OffroadError(f"{path}: CRS {t.crs} is not a projected CRS in metres")
+    epsg = t.crs.to_epsg()
+    return DemoDem(Path(path), t.elevation, t.obstacles != 0, t.cell_size, f"EPSG:{epsg}" if epsg else t.crs.name)
 
 
-def run_demo(dem_path=None) -> dict:
-    """Plan the study's six routes; returns a JSON-ready dict with the table rows."""
-    dem = read_projected_dem(dem_path or embedded_dem_path())
-    rows: List[dict] = []
-    timings = {}
-    for condition, limit in CONDITIONS.items():
-        for name, goal in DEMO_GOALS.items():
-            t0 = time.perf_counter()
-            sol = solve_grid(dem.elevation, dem.cell_size, goal, slope_limit=limit, obstacles=dem.nodata)
-            timings[f"{condition}/{name}"] = time.perf_counter() - t0
-            route = sol.route(DEMO_START)
-            row = {"condition": condition, "path": name, "start": list(DEMO_START), "goal": list(goal)}
-            row.update(route.to_dict())
-            row.update(alpha_m=sol.alpha_m, alpha_d=sol.alpha_d, iterations=sol.iterations)
-            rows.append(row)
-    return {
-        "dem": str(dem.path.name),
-        "crs": dem.crs,
-        "shape": list(dem.elevation.shape),
-        "cell_size_m": list(dem.cell_size),
-        "slope_limits": {k: {"tan": v, "deg": math.degrees(math.atan(v))} for k, v in CONDITIONS.items()},
-        "routes": rows,
-        "solve_seconds": timings,
+def format_route_table(rows: List[dict], conditions=("dry", "wet")) -> str:
+    """The paper's Table I for the demo's routes, as Markdown."""
+    from .study import table_markdown
+
+    return table_markdown(rows, list(conditions))
+
+
+def run_demo(out_dir, *, progress=None, quiet: bool = False) -> dict:
+    """Runs the study; writes the report and its files to ``out_dir``; returns a JSON-ready summary."""
+    from . import plots
+    from .io import OutputDir
+    from .local_path import TPSMConfig, plan_local_path
+    from .report import Report
+    from .study import TABLE_COLUMNS, plan_study, simulate_study
+    from .terrain import load_terrain
+    from .weather import load_weather
+
+    t_start = time.perf_counter()
+    weather_path = embedded(WEATHER_FILE)
+    inputs = [embedded(c.file) for c in CASES] + [weather_path]
+    out = OutputDir(out_dir, inputs=inputs)
+    record = load_weather(weather_path)
+    conditions = {label: record.classify(day) for label, day in WEATHER_DAYS.items()}
+    for label, c in conditions.items():
+        if c.label != label:  # the named days are chosen for this; fail loudly if the data says otherwise
+            raise RuntimeError(f"the demo's {label} day {WEATHER_DAYS[label]} classifies as {c.label}")
+
+    rep = Report("offroad: data-driven route planning, local path planning and control off road",
+                 "A reproduction of the case study of Rastgoftar, Zhang and Atkins (ACC 2018) on real data shipped "
+                 "with the package: global routes by value iteration under the slope limits of a wet and a dry day, "
+                 "the local path planner's fillets and trajectory planning state machine, and the feedback-"
+                 "linearising controller driving a kinematic car on the terrain surface (SUNDIALS CVODE).")
+    rep.heading("Weather")
+    rep.paragraph(f"Station {record.station} ({record.name}), {record.format}, {record.units_source}. The shared data "
+                  "has no station near the demo's DEMs: the weather is real but not local to them.")
+    rep.table(["condition", "day", "slope limit", "reasons"],
+              [[label, WEATHER_DAYS[label], f"tan {math.degrees(math.atan(c.slope_limit)):.2f} deg",
+                "; ".join(c.reasons)] for label, c in conditions.items()])
+
+    all_rows, cases = [], {}
+    for case in CASES:
+        terrain = load_terrain(embedded(case.file), crs=case.crs)
+        res = plan_study(terrain, case.start, case.goals, conditions, out, label=case.key, prefix=f"{case.key}_",
+                         progress=progress)
+        all_rows += res["rows"]
+        cases[case.key] = (case, terrain, res)
+        rep.heading(case.title)
+        rep.paragraph(f"{terrain.shape[0]} x {terrain.shape[1]} cells; {case.note} Start {case.start}, goals "
+                      + ", ".join(f"{k} {v}" for k, v in case.goals.items()) + f". Cost weights: the paper's rule "
+                      f"(alpha_m {res['rows'][0]['alpha_m']:.4g}, alpha_d {res['rows'][0]['alpha_d']:.4g} dry).")
+        rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
+                  [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
+                    r["reason"] or ""] for r in res["rows"]])
+        for png, caption in res["figures"]:
+            rep.figure(png, caption)
+
+    out.csv("table_I.csv", TABLE_COLUMNS, ([r[k] for k in TABLE_COLUMNS] for r in all_rows))
+    table_md = format_route_table(all_rows)
+    out.text("table_I.md", table_md + "\n")
+    rep.heading("Table I analog")
+    rep.paragraph("Path length D and the mean and maximum move slope, per terrain, path and condition; N/A where "
+                  "the goal cannot be reached under the limit. Every dry maximum is under 6.90 deg and every wet "
+                  "maximum under 2.77 deg: the constraint is the move slope.")
+    header = ["terrain", "path"] + [f"{c} {k}" for c in conditions for k in ("D (m)", "mean (deg)", "max (deg)")]
+    by = {(r["terrain"], r["path"], r["condition"]): r for r in all_rows}
+    rep.table(header, [[t, p] + [by[(t, p, c)][k] for c in conditions
+                                 for k in ("length_m", "mean_slope_deg", "max_slope_deg")]
+                       for t, p in dict.fromkeys((r["terrain"], r["path"]) for r in all_rows)])
+
+    # The paper's LPP example (Fig. 4): the printed breakpoints fit rho = 6 m.
+    rep.heading("Local path planning: the paper's example")
+    lpp = {}
+    for rho in (6.0, 4.0):
+        tr = plan_local_path([(885.0, 418.5), (892.5, 411.0), (885.0, 403.5)],
+                             TPSMConfig(v0=2.0, psi_dot_max=1.0, rho=rho))
+        lpp[rho] = tr
+    rep.paragraph("Waypoints (885, 418.5), (892.5, 411), (885, 403.5), v0 = 2 m/s, psi_dot_max = 1 rad/s. Breakpoints "
+                  f"with rho = 6 m: {', '.join(f'{b:.4f}' for b in lpp[6.0].breakpoints_s)} m (the paper's printed "
+                  f"4.6066, 14.0314, 18.6380); with rho = 4 m (the radius the paper states): "
+                  f"{', '.join(f'{b:.4f}' for b in lpp[4.0].breakpoints_s)} m. Starting at v_T = v0 the TPSM says "
+                  f"{'/'.join(p['output'] for p in lpp[6.0].tpsm_trace)} throughout.")
+    rep.figure(out.figure("lpp_paper_example.png", plots.plot_local_path(
+        lpp[6.0], title="The paper's LPP example, rho = 6 m (its Fig. 4)")),
+        "The paper's LPP example: two 10.61 m legs and a 90 deg fillet of radius 6 m")
+
+    # Tracking simulation of one route: the LiDAR DEM's dry red route.
+    case, terrain, res = cases["lidar"]
+    route = next(i["route"] for i in res["routes"] if i["name"] == "red" and i["condition"] == "dry")
+    sim = simulate_study(terrain, route, out, prefix="lidar_red_dry_", slope_limit=conditions["dry"],
+                         config=TPSMConfig(v0=3.0, rho=4.0, psi_dot_max=0.5), control_rate=20.0,
+                         initial_offset=(0.3, 0.4), label="LiDAR red route, dry", progress=progress)
+    s = sim["summary"]
+    rep.heading("Local path and tracking: the LiDAR DEM's red route, dry")
+    rep.paragraph(f"The route ({route.length_m:.2f} m) cut short by feasible straight segments and joined by fillets: "
+                  f"{s['length_m']:.2f} m, {s['pieces']} pieces, driven in {s['duration_s']:.2f} s with v0 = 3 m/s, "
+                  f"rho = 4 m and psi_dot_max = 0.5 rad/s, so the car slows for the turns (TPSM: "
+                  f"{', '.join(s['tpsm'])}). The car starts 0.5 m off the trajectory; control sampled at 20 Hz (zero-order hold), "
+                  f"gains (10, 20), wheelbase 2.5 m. Max |E| {s['max_error_m']:.4f} m (the start), RMS "
+                  f"{s['rms_error_m']:.4f} m, min F_N {s['min_normal_force_n']:.0f} N; {s['message']}.")
+    for png, caption in sim["figures"]:
+        rep.figure(png, caption)
+
+    elapsed = time.perf_counter() - t_start
+    summary = {
+        "out": str(out.path), "weather": {"file": weather_path.name, "station": record.station,
+                                          **{k: {"day": WEATHER_DAYS[k], "label": c.label, "reasons": list(c.reasons),
+                                                 "slope_limit": c.slope_limit} for k, c in conditions.items()}},
+        "cases": {k: {kk: vv for kk, vv in r.items() if kk in ("terrain", "shape", "crs", "cell_size_m", "start",
+                                                                "goals", "solve_seconds", "unreachable")}
+                  for k, (_, _, r) in cases.items()},
+        "routes": all_rows,
+        "lpp_breakpoints": {"rho_6": lpp[6.0].breakpoints_s.tolist(), "rho_4": lpp[4.0].breakpoints_s.tolist()},
+        "simulation": s,
+        "seconds": elapsed,
     }
-
-
-def format_route_table(result: dict) -> str:
-    """The paper's Table I for the demo routes, as a Markdown table."""
-    paths = list(dict.fromkeys(r["path"] for r in result["routes"]))
-    by = {(r["condition"], r["path"]): r for r in result["routes"]}
-    head = "| Path | " + " | ".join(
-        f"{c} D (m) | {c} mean slope (deg) | {c} max slope (deg)" for c in CONDITIONS
-    ) + " |"
-    lines = [head, "|" + "---|" * (1 + 3 * len(CONDITIONS))]
-    for p in paths:
-        cells = []
-        for c in CONDITIONS:
-            r = by[(c, p)]
-            if r["reachable"]:
-                cells += [f"{r['length_m']:.2f}", f"{r['mean_slope_deg']:.2f}", f"{r['max_slope_deg']:.2f}"]
-            else:
-                cells += ["N/A", "N/A", "N/A"]
-        lines.append(f"| {p} | " + " | ".join(cells) + " |")
-    notes = [f"- {r['condition']} {r['path']}: {r['reason']}" for r in result["routes"] if not r["reachable"]]
-    return "\n".join(lines + ([""] + notes if notes else []))
+    out.json("summary.json", summary)
+    rep.heading("Files")
+    rep.paragraph("Routes as GeoJSON (WGS84, the terrain CRS recorded), cost-to-go and policy as GeoTIFF, Table I as "
+                  "CSV and Markdown, the trajectory, TPSM trace and simulation as CSV, the figures as PNG:")
+    rep.files(sorted(str(p.relative_to(out.path)) for p in out.written) + ["summary.json", "report.html"])
+    rep.paragraph(f"Made by offroad in {elapsed:.1f} s.", css="note")
+    report_path = out.text("report.html", rep.html())
+    summary["report"] = str(report_path)
+    summary["table_markdown"] = table_md
+    return summary

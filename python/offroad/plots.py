@@ -10,7 +10,22 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["TPSM_COLOURS", "plot_local_path", "plot_path_3d", "plot_speed_profile", "plot_tracking", "save_figure"]
+__all__ = [
+    "ROUTE_COLOURS",
+    "TPSM_COLOURS",
+    "plot_local_path",
+    "plot_obstacles",
+    "plot_path_3d",
+    "plot_routes",
+    "plot_speed_profile",
+    "plot_terrain",
+    "plot_tracking",
+    "plot_values",
+    "save_figure",
+]
+
+#: Colours of the paper's three destinations.
+ROUTE_COLOURS = {"red": "#d62728", "green": "#2ca02c", "blue": "#1f4fd6"}
 
 #: Colours of the TPSM outputs in the figures.
 TPSM_COLOURS = {"ACC": "#2a9d3f", "CV": "#1f5fbf", "DEC": "#d1452c"}
@@ -58,12 +73,15 @@ def plot_local_path(trajectory, ax=None, *, show_waypoints: bool = True, show_ci
             a = np.linspace(0, 2 * np.pi, 200)
             ax.plot(cx + r * np.cos(a), cy + r * np.sin(a), ":", color=colour, lw=0.8, zorder=1)
             ax.plot([cx], [cy], "+", color=colour, ms=8)
-            ax.annotate(f"ρ = {r:.3g} m", (cx, cy), textcoords="offset points", xytext=(6, 6), fontsize=8, color=colour)
+            if len(trajectory.pieces) <= 7:
+                ax.annotate(f"ρ = {r:.3g} m", (cx, cy), textcoords="offset points", xytext=(6, 6), fontsize=8,
+                            color=colour)
     bp = np.concatenate([[0.0], trajectory.breakpoints_s])
     pos, _, _ = trajectory.evaluate(bp)
     ax.plot(pos[:, 0], pos[:, 1], "o", color="k", ms=3.5, zorder=4, label="breakpoints")
-    for s, (x, y) in zip(bp[1:-1], pos[1:-1]):
-        ax.annotate(f"s = {s:.4f}", (x, y), textcoords="offset points", xytext=(5, -11), fontsize=7)
+    if len(bp) <= 6:  # label the breakpoints of short paths (the paper's figure); longer ones would clutter
+        for s, (x, y) in zip(bp[1:-1], pos[1:-1]):
+            ax.annotate(f"s = {s:.4f}", (x, y), textcoords="offset points", xytext=(5, -11), fontsize=7)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m, east)")
     ax.set_ylabel("y (m, north)")
@@ -163,6 +181,171 @@ def plot_path_3d(result, surface=None, *, margin: float = 5.0, title: Optional[s
     return fig
 
 
+def _extent_km(terrain):
+    """imshow extent in km of the terrain's local metric frame (x east from the west column, y north)."""
+    rows, cols = terrain.shape
+    dx, dy = terrain.cell_size
+    return [-dx / 2 / 1e3, (cols - 0.5) * dx / 1e3, -dy / 2 / 1e3, (rows - 0.5) * dy / 1e3]
+
+
+def _cells_km(terrain, cells):
+    cells = np.asarray(cells).reshape(-1, 2)
+    x, y = terrain.metric_xy_of(cells[:, 0], cells[:, 1])
+    return np.asarray(x) / 1e3, np.asarray(y) / 1e3
+
+
+def _hillshade(z, dx, dy, azimuth=315.0, altitude=45.0):
+    zz = np.where(np.isfinite(z), z, np.nanmean(z))
+    gy, gx = np.gradient(zz, dy, dx)
+    slope = np.arctan(np.hypot(gx, gy))
+    aspect = np.arctan2(-gx, gy)
+    az, alt = np.radians(azimuth), np.radians(altitude)
+    return np.clip(np.sin(alt) * np.cos(slope) + np.cos(alt) * np.sin(slope) * np.cos(az - aspect), 0, 1)
+
+
+def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] = None):
+    """The terrain as a 3-D surface and as a contour map (the paper's Fig. 2). Returns the figure."""
+    import matplotlib.pyplot as plt
+
+    z = terrain.elevation
+    rows, cols = z.shape
+    dx, dy = terrain.cell_size
+    fig = plt.figure(figsize=(12.5, 5.2), constrained_layout=True)
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    step = stride or max(1, int(max(rows, cols) / 120))
+    rr, cc = np.mgrid[0:rows:step, 0:cols:step]
+    x, y = terrain.metric_xy_of(rr, cc)
+    ax3.plot_surface(np.asarray(x) / 1e3, np.asarray(y) / 1e3, z[::step, ::step], cmap="terrain", linewidth=0,
+                     antialiased=True, rstride=1, cstride=1)
+    ax3.set_xlabel("x (km)")
+    ax3.set_ylabel("y (km)")
+    ax3.set_zlabel("z (m)")
+    relief = np.nanmax(z) - np.nanmin(z)
+    ax3.set_box_aspect((cols * dx, rows * dy, max(cols * dx, rows * dy) * 0.35))
+    ax = fig.add_subplot(1, 2, 2)
+    ext = _extent_km(terrain)
+    im = ax.imshow(z, extent=ext, origin="upper", cmap="terrain")
+    levels = np.linspace(np.nanmin(z), np.nanmax(z), 16)
+    xs = (np.arange(cols) * dx) / 1e3
+    ys = ((rows - 1 - np.arange(rows)) * dy) / 1e3
+    ax.contour(xs, ys, z, levels=levels, colors="k", linewidths=0.4, alpha=0.6)
+    fig.colorbar(im, ax=ax, shrink=0.85, label="elevation (m)")
+    ax.set_xlabel("x (km, east)")
+    ax.set_ylabel("y (km, north)")
+    ax.set_aspect("equal")
+    fig.suptitle(title or f"Terrain: {rows} x {cols} cells of {dx:.3g} x {dy:.3g} m, relief {relief:.0f} m")
+    return fig
+
+
+def plot_routes(terrain, routes, start, goals, *, title: Optional[str] = None, ax=None):
+    """Routes from one start to several goals under dry and wet limits (the paper's Fig. 3).
+
+    ``routes`` is a list of dicts with ``name`` (a goal name, coloured by
+    :data:`ROUTE_COLOURS` when it is red/green/blue), ``condition`` ('dry' solid,
+    'wet' dashed) and ``route``; ``goals`` maps names to cells. Unreachable
+    routes are marked with a cross at their goal and listed in the legend.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(8.4, 7.0), constrained_layout=True)
+    else:
+        fig = ax.figure
+    dx, dy = terrain.cell_size
+    ax.imshow(_hillshade(terrain.elevation, dx, dy), extent=_extent_km(terrain), origin="upper", cmap="gray",
+              vmin=0, vmax=1.3, alpha=0.9)
+    ax.imshow(np.ma.masked_invalid(terrain.elevation), extent=_extent_km(terrain), origin="upper", cmap="terrain",
+              alpha=0.35)
+    blocked = np.ma.masked_equal(terrain.obstacles, 0)
+    if blocked.count():
+        ax.imshow(blocked > 0, extent=_extent_km(terrain), origin="upper", cmap="Greys", alpha=0.5, vmin=0, vmax=1)
+    palette = list(ROUTE_COLOURS.values())
+    for k, item in enumerate(routes):
+        name, cond, r = item["name"], item["condition"], item["route"]
+        colour = ROUTE_COLOURS.get(name, palette[k % len(palette)])
+        style = "-" if cond == "dry" else "--"
+        if r.reachable:
+            x, y = _cells_km(terrain, r.cells)
+            ax.plot(x, y, style, color=colour, lw=2.2 if cond == "dry" else 1.8,
+                    label=f"{name} {cond}: {r.length_m / 1e3:.3g} km, max {r.max_slope_deg:.2f} deg")
+        else:
+            gx, gy = _cells_km(terrain, goals[name])
+            ax.plot(gx, gy, "x", color=colour, ms=14, mew=3, label=f"{name} {cond}: unreachable")
+    sx, sy = _cells_km(terrain, start)
+    ax.plot(sx, sy, "o", color="k", mfc="yellow", ms=11, label="start", zorder=5)
+    for name, cell in goals.items():
+        gx, gy = _cells_km(terrain, cell)
+        ax.plot(gx, gy, "*", color=ROUTE_COLOURS.get(name, "k"), mec="k", ms=16, zorder=5)
+        ax.annotate(name, (gx[0], gy[0]), textcoords="offset points", xytext=(8, 6), fontsize=9, weight="bold")
+    ax.set_xlabel("x (km, east)")
+    ax.set_ylabel("y (km, north)")
+    ax.set_aspect("equal")
+    ax.legend(loc="best", fontsize=7.5, framealpha=0.85)
+    ax.set_title(title or "Routes: dry (solid) and wet (dashed) slope limits")
+    return fig
+
+
+def plot_values(terrain, solution, *, title: Optional[str] = None, start=None):
+    """The cost-to-go V of a solution (log colour scale), unreachable cells shown grey, with the goal."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    fig, ax = plt.subplots(figsize=(8.0, 6.4), constrained_layout=True)
+    v = np.asarray(solution.values, dtype=float)
+    finite = np.isfinite(v) & (v > 0)
+    ax.imshow(np.isfinite(v), extent=_extent_km(terrain), origin="upper", cmap="Greys_r", vmin=-1, vmax=1.5)
+    if finite.any():
+        im = ax.imshow(np.ma.masked_where(~finite, v), extent=_extent_km(terrain), origin="upper", cmap="viridis",
+                       norm=LogNorm(vmin=v[finite].min(), vmax=v[finite].max()))
+        fig.colorbar(im, ax=ax, shrink=0.85, label="cost to go V (log scale)")
+    gx, gy = _cells_km(terrain, solution.goal)
+    ax.plot(gx, gy, "*", color="w", mec="k", ms=16, label="goal")
+    if start is not None:
+        sx, sy = _cells_km(terrain, start)
+        ax.plot(sx, sy, "o", color="k", mfc="yellow", ms=10, label="start")
+    reach = np.isfinite(v).mean()
+    ax.set_title(title or f"Cost to go, slope limit {np.degrees(np.arctan(solution.slope_limit)):.2f} deg: "
+                          f"{100 * reach:.1f}% of cells reach the goal (grey: cannot)")
+    ax.set_xlabel("x (km, east)")
+    ax.set_ylabel("y (km, north)")
+    ax.legend(loc="lower right", fontsize=8)
+    return fig
+
+
+def plot_obstacles(terrain, *, title: Optional[str] = None):
+    """The obstacle cells coloured by reason (water, building, vegetation, nodata, steep, ...)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    colours = {"nodata": "#000000", "water": "#2b7bba", "building": "#b8322a", "vegetation": "#2f8f3a",
+               "wetland": "#7fc8b7", "developed": "#e39b2f", "steep": "#8c6bb1", "user": "#ff00aa"}
+    fig, ax = plt.subplots(figsize=(8.0, 6.4), constrained_layout=True)
+    dx, dy = terrain.cell_size
+    ax.imshow(_hillshade(terrain.elevation, dx, dy), extent=_extent_km(terrain), origin="upper", cmap="gray",
+              vmin=0, vmax=1.2)
+    codes = sorted(int(c) for c in np.unique(terrain.obstacles) if c)
+    handles = []
+    if codes:
+        lut = np.zeros(256, int)
+        cols = []
+        for i, c in enumerate(codes):
+            lut[c] = i + 1
+            name = terrain.obstacle_reasons.get(c, f"code {c}")
+            cols.append(colours.get(name, "#888888"))
+            handles.append(Patch(color=cols[-1], label=f"{name}: {int((terrain.obstacles == c).sum())} cells"))
+        idx = np.ma.masked_equal(lut[terrain.obstacles], 0)
+        ax.imshow(idx, extent=_extent_km(terrain), origin="upper", cmap=ListedColormap(cols), vmin=1,
+                  vmax=len(codes), interpolation="nearest")
+    free = 100 * float((terrain.obstacles == 0).mean())
+    handles.append(Patch(color="#dddddd", label=f"free: {free:.1f}%"))
+    ax.legend(handles=handles, loc="best", fontsize=8)
+    ax.set_xlabel("x (km, east)")
+    ax.set_ylabel("y (km, north)")
+    ax.set_title(title or "Obstacle cells by reason")
+    return fig
+
+
 def save_figure(fig, path, dpi: int = 150) -> None:
     """Saves a figure whole or not at all (a temporary file in the same folder, then a rename)."""
     import os
@@ -174,7 +357,9 @@ def save_figure(fig, path, dpi: int = 150) -> None:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi)
-        os.replace(tmp, p)
+        from .io import _publish
+
+        _publish(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

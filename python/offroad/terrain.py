@@ -681,6 +681,11 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
     if the_crs is None:
         cell = (sx, sy)
     elif the_crs.is_geographic:
+        w, n = _apply(t, 0, 0)
+        e, so = _apply(t, cols, rows)
+        if not (-360 <= w <= 360 and -360 <= e <= 360 and -90 <= so <= 90 and -90 <= n <= 90):
+            raise OffroadError(f"{p}: the CRS {_crs_label(the_crs)} is geographic but the raster spans x {w:.6g}..{e:.6g}, "
+                               f"y {so:.6g}..{n:.6g}, which are not longitudes and latitudes; the CRS tag is wrong")
         lon_c, lat_c = _apply(t, cols / 2, rows / 2)
         cell = geodesic_cell_size(the_crs, lon_c, lat_c, sx, sy)
         _, lat_n = _apply(t, 0, 0.5)

@@ -1,114 +1,224 @@
-"""The command line, driven as a user would: a subprocess on the embedded real DEM."""
+"""The command line, driven as a user would: subprocesses on the embedded and the committed real data."""
+import csv
 import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+import rasterio
 
 import offroad
-from offroad.demo import DEMO_GOALS, DEMO_START, embedded_dem_path, read_projected_dem
+from offroad.demo import CASES, WEATHER_DAYS, embedded, read_projected_dem
+from offroad.study import TABLE_COLUMNS
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+FORT_WORTH = DATA / "terrain" / "fort_worth_tx_srtm3_crop.tif"
+ST_HELENS = DATA / "terrain" / "st_helens_wa_10m.asc"
+SEATTLE = DATA / "weather" / "ghcnd_cdo_USW00024233_2015.csv"
+TRAJECTORY_COLUMNS = ["t", "s", "x", "y", "map_x", "map_y", "lon", "lat", "vx", "vy", "ax", "ay", "speed", "tpsm"]
+SIMULATION_COLUMNS = ["t", "x", "y", "z", "psi", "v", "delta", "x_d", "y_d", "error", "roll", "pitch", "normal_force",
+                      "a_t", "gamma", "saturated"]
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "offroad", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "offroad", *args], capture_output=True, text=True, timeout=300)
 
 
-def test_demo_prints_the_route_table():
-    p = run("demo")
+def header(path):
+    with open(path, newline="") as f:
+        return next(csv.reader(f))
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def no_temporaries(folder):
+    return not [p for p in Path(folder).iterdir() if p.name.startswith(".") or p.suffix == ".tmp"]
+
+
+# --- offroad demo ---------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo") / "report"
+    p = run("demo", "--out", str(out), "--quiet")
+    return p, out
+
+
+def test_demo_writes_the_report_and_prints_table_one(demo):
+    p, out = demo
     assert p.returncode == 0, p.stderr
-    assert "| red |" in p.stdout and "| green |" in p.stdout and "| blue |" in p.stdout
-    assert "minnesota_lidar_1m.tif" in p.stdout
+    assert f"Report: {out / 'report.html'}" in p.stdout
+    for case in ("mountainous", "flat", "lidar"):
+        for goal in ("red", "green", "blue"):
+            assert f"| {case} | {goal} |" in p.stdout
+    html = (out / "report.html").read_text()
+    assert html.count("<img") >= 15 and "data:image/png;base64," in html and "Table I analog" in html
+    assert no_temporaries(out)
 
 
-def test_demo_json_matches_a_direct_solve():
-    p = run("demo", "--json")
+def test_demo_files_parse_and_say_what_the_paper_says(demo):
+    _, out = demo
+    table = rows(out / "table_I.csv")
+    assert header(out / "table_I.csv") == TABLE_COLUMNS
+    assert len(table) == 18
+    by = {(r["terrain"], r["path"], r["condition"]): r for r in table}
+    for r in table:
+        if r["reachable"] == "True":
+            limit = 6.90 if r["condition"] == "dry" else 2.77
+            assert float(r["max_slope_deg"]) <= limit + 1e-9
+        assert r["date"] == WEATHER_DAYS[r["condition"]]
+    # the wet limit cuts the mountainous and LiDAR blue routes and lengthens the others; flat stays reachable
+    assert by[("mountainous", "blue", "wet")]["reachable"] == "False"
+    assert all(by[("flat", g, "wet")]["reachable"] == "True" for g in ("red", "green", "blue"))
+    for t, g in [("mountainous", "red"), ("flat", "red"), ("lidar", "green")]:
+        assert float(by[(t, g, "wet")]["length_m"]) > float(by[(t, g, "dry")]["length_m"])
+    # GeoJSON in WGS84 with the terrain CRS recorded
+    fc = json.loads((out / "lidar_routes.geojson").read_text())
+    assert fc["type"] == "FeatureCollection" and fc["terrain_crs"].startswith("EPSG:26915")
+    lines = [f for f in fc["features"] if f["geometry"]]
+    assert len(lines) == 5 and all(f["geometry"]["type"] == "LineString" for f in lines)
+    lon, lat = np.array(lines[0]["geometry"]["coordinates"]).T
+    assert (-94.0 < lon).all() and (lon < -93.8).all() and (46.4 < lat).all() and (lat < 46.6).all()
+    # the routes equal a direct solve on the embedded DEM
+    terrain = offroad.load_terrain(embedded("minnesota_lidar_1m.tif"))
+    direct = offroad.plan_route(terrain, CASES[2].start, CASES[2].goals["red"], slope_limit=offroad.WET_SLOPE_LIMIT,
+                                method="dijkstra")
+    assert float(by[("lidar", "red", "wet")]["length_m"]) == pytest.approx(direct.length_m, rel=1e-12)
+    # GeoTIFFs open with rasterio, on the terrain's grid and CRS
+    with rasterio.open(out / "lidar_values_wet_red.tif") as ds:
+        assert ds.crs.to_epsg() == 26915 and ds.shape == terrain.shape and ds.transform == terrain.transform
+        v = ds.read(1)
+    sol = offroad.solve_grid(terrain, CASES[2].goals["red"], slope_limit=offroad.WET_SLOPE_LIMIT)
+    np.testing.assert_array_equal(np.isnan(v), ~np.isfinite(sol.values))
+    np.testing.assert_allclose(v[np.isfinite(v)], sol.values[np.isfinite(sol.values)], rtol=0)
+    with rasterio.open(out / "mountainous_policy_dry_red.tif") as ds:
+        assert ds.crs.to_epsg() == 4326 and ds.read(1).max() <= 9
+    # trajectory and simulation CSVs with the documented columns
+    assert header(out / "lidar_red_dry_trajectory.csv") == TRAJECTORY_COLUMNS
+    assert header(out / "lidar_red_dry_simulation.csv") == SIMULATION_COLUMNS
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["simulation"]["ok"] and summary["lpp_breakpoints"]["rho_6"][0] == pytest.approx(4.6066, abs=5e-5)
+    assert summary["seconds"] < 60
+
+
+def test_demo_json_summary(tmp_path):
+    p = run("demo", "--out", str(tmp_path / "demo"), "--json", "--quiet")
     assert p.returncode == 0, p.stderr
-    result = json.loads(p.stdout)
-    assert result["shape"] == [400, 400]
-    assert result["cell_size_m"] == [1.0, 1.0]
-    routes = {(r["condition"], r["path"]): r for r in result["routes"]}
-    assert len(routes) == 6
-    dem = read_projected_dem(embedded_dem_path())
-    for (condition, name), row in routes.items():
-        limit = offroad.DRY_SLOPE_LIMIT if condition == "dry" else offroad.WET_SLOPE_LIMIT
-        direct = offroad.plan_route(dem.elevation, dem.cell_size, DEMO_START, DEMO_GOALS[name], slope_limit=limit,
-                                    obstacles=dem.nodata, method="dijkstra")
-        assert row["reachable"] == direct.reachable
-        if direct.reachable:
-            assert row["length_m"] == pytest.approx(direct.length_m, rel=1e-12)
-            assert row["max_slope_deg"] <= math.degrees(math.atan(limit)) + 1e-9
-    # dry reaches everything; the wet limit cuts blue off and lengthens the others
-    assert all(routes[("dry", n)]["reachable"] for n in DEMO_GOALS)
-    assert not routes[("wet", "blue")]["reachable"]
-    assert routes[("wet", "blue")]["status"] == "no_connection"
-    for n in ("red", "green"):
-        assert routes[("wet", n)]["length_m"] >= routes[("dry", n)]["length_m"]
+    d = json.loads(p.stdout)
+    assert d["weather"]["wet"]["label"] == "wet" and len(d["routes"]) == 18
 
 
-def test_embedded_dem_is_read_with_its_crs():
-    dem = read_projected_dem(embedded_dem_path())
-    assert dem.crs == "EPSG:26915"
-    assert dem.elevation.dtype == np.float64
-    assert not dem.nodata.any()
-    assert 379 < np.nanmin(dem.elevation) < np.nanmax(dem.elevation) < 411
+# --- offroad plan / simulate ----------------------------------------------------------------------
+
+def test_plan_with_lonlat_and_weather(tmp_path):
+    out = tmp_path / "plan"
+    p = run("plan", str(FORT_WORTH), "--start=-97.39,32.73", "--goal=-97.32,32.65", "--goal=-97.31,32.72",
+            "--weather", str(SEATTLE), "--date", "2015-03-15", "--out", str(out), "--json", "--quiet")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert [r["condition"] for r in d["rows"]] == ["wet", "wet"]
+    assert all(r["max_slope_deg"] <= 2.77 for r in d["rows"])
+    fc = json.loads((out / "routes.geojson").read_text())
+    first = fc["features"][0]["geometry"]["coordinates"]
+    assert first[0] == pytest.approx([-97.39, 32.73], abs=0.0009)  # the start cell's centre, 3 arc-seconds
+    assert first[-1] == pytest.approx([-97.32, 32.65], abs=0.0009)
+    assert header(out / "table_I.csv") == TABLE_COLUMNS
+    for name in ("values_wet_red.tif", "policy_wet_green.tif", "routes.png", "report.html", "summary.json"):
+        assert (out / name).stat().st_size > 0
+    with rasterio.open(out / "values_wet_red.tif") as ds:
+        assert ds.crs.to_epsg() == 4326
+    assert no_temporaries(out)
 
 
-def test_bad_dem_exits_2_with_one_line(tmp_path):
-    bad = tmp_path / "not_a_dem.tif"
-    bad.write_text("this is not a raster\n")
-    p = run("demo", "--dem", str(bad))
+def test_plan_unreachable_goal_exits_3_and_still_writes(tmp_path):
+    out = tmp_path / "plan"
+    p = run("plan", str(ST_HELENS), "--crs", "local", "--coords", "cell", "--start", "100,30", "--goal", "60,40",
+            "--condition", "wet", "--out", str(out), "--quiet")
+    assert p.returncode == 3, p.stderr
+    assert "goal unreachable: red wet" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert (out / "table_I.csv").exists() and (out / "report.html").exists()
+    fc = json.loads((out / "routes.geojson").read_text())
+    assert fc["features"][0]["geometry"] is None and fc["features"][0]["properties"]["reachable"] is False
+    assert "map x, y" in fc["coordinates"]  # a terrain without CRS cannot give WGS84
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--start=-97.39,32.73", "--goal=-90,32.65"], "off the terrain"),
+    (["--start", "abc", "--goal=-97.32,32.65"], "--start must be two numbers"),
+    (["--start=-97.39,32.73", "--goal=-97.32,32.65", "--weather", str(SEATTLE)], "--weather needs --date"),
+    (["--start=-97.39,32.73", "--goal=-97.32,32.65", "--weather", str(SEATTLE), "--date", "2019-01-01"],
+     "outside the weather record"),
+    (["--coords", "cell", "--start", "1.5,2", "--goal", "3,4"], "two integers"),
+])
+def test_plan_bad_input_exits_2_with_one_line(tmp_path, args, message):
+    p = run("plan", str(FORT_WORTH), *args, "--out", str(tmp_path / "o"), "--quiet")
     assert p.returncode == 2
-    assert p.stderr.count("\n") == 1 and "not_a_dem.tif" in p.stderr
+    assert message in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
-def test_help_and_version():
+def test_plan_refuses_to_overwrite_an_input(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    victim = out / "values_dry_red.tif"
+    victim.write_bytes(FORT_WORTH.read_bytes())
+    p = run("plan", str(victim), "--start=-97.39,32.73", "--goal=-97.32,32.65", "--out", str(out), "--quiet")
+    assert p.returncode == 2 and "refusing to overwrite the input" in p.stderr
+    assert victim.read_bytes() == FORT_WORTH.read_bytes()
+
+
+def test_simulate_writes_trajectory_and_simulation(tmp_path):
+    out = tmp_path / "sim"
+    p = run("simulate", str(embedded("minnesota_lidar_1m.tif")), "--coords", "cell", "--start", "40,330", "--goal",
+            "12,280", "--condition", "dry", "--v0", "3", "--out", str(out), "--json", "--quiet")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["ok"] and d["route"]["reachable"] and d["max_error_m"] == pytest.approx(0.5)
+    assert header(out / "trajectory.csv") == TRAJECTORY_COLUMNS
+    assert header(out / "simulation.csv") == SIMULATION_COLUMNS
+    traj = rows(out / "trajectory.csv")
+    assert float(traj[-1]["t"]) == pytest.approx(d["duration_s"], abs=1e-9)
+    assert max(float(r["speed"]) for r in traj) <= 3.0 + 1e-9
+    assert {r["tpsm"] for r in traj} <= {"ACC", "CV", "DEC"}
+    assert -94 < float(traj[0]["lon"]) < -93.8
+    for name in ("local_path.png", "speed_profile.png", "tracking.png", "path_3d.png", "tpsm_trace.csv"):
+        assert (out / name).stat().st_size > 0
+    p = run("simulate", str(embedded("minnesota_lidar_1m.tif")), "--coords", "cell", "--start", "40,330", "--goal",
+            "200,200", "--condition", "wet", "--out", str(tmp_path / "s2"), "--quiet")
+    assert p.returncode == 3 and "goal unreachable" in p.stderr
+
+
+def test_help_everywhere_and_version():
     assert run("--help").returncode == 0
-    assert "demo" in run("--help").stdout
+    for cmd in ("demo", "plan", "simulate", "info", "weather"):
+        h = run(cmd, "--help")
+        assert h.returncode == 0 and "usage: offroad " + cmd in h.stdout
     v = run("--version")
     assert v.returncode == 0 and offroad.__version__ in v.stdout
     assert run().returncode == 2
 
 
-def _write_tif(path, data, crs, nodata=None):
-    import rasterio
-    from affine import Affine  # rasterio's from_origin warns (affine's * deprecation)
+def test_read_projected_dem_refuses_feet_and_geographic(tmp_path):
+    from affine import Affine
 
-    with rasterio.open(path, "w", driver="GTiff", height=data.shape[0], width=data.shape[1], count=1,
-                       dtype=data.dtype, crs=crs, transform=Affine(5, 0, 500000, 0, -5, 4000000), nodata=nodata) as ds:
-        ds.write(data, 1)
-
-
-def test_integer_dem_with_nodata_is_read(tmp_path):
-    data = np.arange(12, dtype=np.int16).reshape(3, 4) + 100
-    data[1, 2] = -32768
-    path = tmp_path / "int16.tif"
-    _write_tif(path, data, "EPSG:32615", nodata=-32768)
-    dem = read_projected_dem(path)
-    assert dem.cell_size == (5.0, 5.0)
-    assert dem.nodata.sum() == 1 and dem.nodata[1, 2]
-    assert np.isnan(dem.elevation[1, 2]) and dem.elevation[0, 0] == 100.0
-
-
-def test_feet_and_geographic_crs_are_refused(tmp_path):
-    data = np.ones((3, 3), dtype=np.float32)
-    feet = tmp_path / "feet.tif"
-    _write_tif(feet, data, "EPSG:2272")  # Pennsylvania South, US survey feet
-    with pytest.raises(ValueError, match="feet.tif.*needs metres"):
-        read_projected_dem(feet)
-    geo = tmp_path / "geo.tif"
-    _write_tif(geo, data, "EPSG:4326")
-    with pytest.raises(ValueError, match="geo.tif.*not projected"):
-        read_projected_dem(geo)
+    for crs, name, t in (("EPSG:2272", "feet.tif", Affine(5, 0, 500000, 0, -5, 4000000)),
+                         ("EPSG:4326", "geo.tif", Affine(0.001, 0, -97.0, 0, -0.001, 32.0))):
+        path = tmp_path / name
+        with rasterio.open(path, "w", driver="GTiff", height=3, width=3, count=1, dtype="float32", crs=crs,
+                           transform=t) as ds:
+            ds.write(np.ones((3, 3), np.float32), 1)
+        with pytest.raises(ValueError, match=f"{name}.*not a projected CRS in metres"):
+            read_projected_dem(path)
+    dem = read_projected_dem(embedded("minnesota_lidar_1m.tif"))
+    assert dem.crs == "EPSG:26915" and dem.cell_size == (1.0, 1.0) and not dem.nodata.any()
 
 
 # --- offroad info / offroad weather on the committed real data ----------------------------------
-from pathlib import Path  # noqa: E402
-
-DATA = Path(__file__).resolve().parents[1] / "data"
-
-
 def test_info_on_a_dem_lidar_and_weather_file_as_json():
     p = run("info", str(DATA / "terrain" / "fort_worth_tx_srtm3_crop.tif"), "--json")
     assert p.returncode == 0, p.stderr
@@ -164,3 +274,24 @@ def test_readme_file_to_route_example_runs_and_prints_what_it_says(monkeypatch, 
     out = capsys.readouterr().out.splitlines()
     assert out[:2] == ["2015-03-15 wet 117.3 m, max 2.76 deg", "2015-07-15 dry 79.5 m, max 6.82 deg"]
     assert out[2] == "{'nodata': 13, 'building': 62, 'vegetation': 89}"
+
+
+def test_readme_command_line_examples_run(tmp_path):
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "README.md").read_text()
+    start = text.index("## Command line")
+    block = text[text.index("```sh", start) + 5: text.index("```", text.index("```sh", start) + 5)]
+    commands = [c.strip() for c in block.replace("\\\n", " ").splitlines() if c.strip().startswith(".venv/bin/offroad")]
+    assert len(commands) == 6
+    codes = {}
+    for c in commands:
+        argv = c.split("#")[0].split()[1:]
+        argv = [str(tmp_path / a) if a.startswith(("out/", "offroad-demo")) else a for a in argv]
+        p = subprocess.run([sys.executable, "-m", "offroad", *argv, *(["--quiet"] if argv[0] in ("demo", "plan", "simulate") else [])],
+                           capture_output=True, text=True, timeout=300, cwd=root)
+        codes[argv[0] + " " + argv[1]] = p.returncode
+        assert p.returncode in (0, 3), (c, p.stderr)
+    # the Boulder wet plan cannot reach blue (exit 3), the others succeed
+    assert [v for k, v in codes.items() if "boulder" in k] == [3]
+    assert (tmp_path / "out" / "boulder-wet" / "routes.geojson").exists()
+    assert (tmp_path / "out" / "minnesota-sim" / "simulation.csv").exists()

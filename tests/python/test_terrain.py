@@ -151,6 +151,15 @@ def test_truncated_geotiff_is_reported(tmp_path):
         offroad.load_terrain(cut)
 
 
+def test_geographic_tag_on_projected_numbers_is_refused(tmp_path):
+    path = tmp_path / "mislabelled.tif"
+    with rasterio.open(path, "w", driver="GTiff", width=3, height=3, count=1, dtype="float32", crs="EPSG:4326",
+                       transform=Affine(5, 0, 500000, 0, -5, 4000000)) as ds:
+        ds.write(np.zeros((3, 3), np.float32), 1)
+    with pytest.raises(ValueError, match=r"mislabelled\.tif: the CRS EPSG:4326 .* is geographic but .* not longitudes"):
+        offroad.load_terrain(path)
+
+
 def test_rotated_raster_is_refused(tmp_path):
     path = tmp_path / "rot.tif"
     with rasterio.open(path, "w", driver="GTiff", width=3, height=3, count=1, dtype="float32",
