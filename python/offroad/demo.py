@@ -116,7 +116,7 @@ def run_demo(out_dir, *, progress=None, quiet: bool = False) -> dict:
 
     t_start = time.perf_counter()
     weather_path = embedded(WEATHER_FILE)
-    inputs = [embedded(c.file) for c in CASES] + [weather_path]
+    inputs = [embedded(c.file) for c in CASES] + [weather_path, embedded("nebraska_classes_2-7.laz")]
     out = OutputDir(out_dir, inputs=inputs)
     record = load_weather(weather_path)
     conditions = {label: record.classify(day) for label, day in WEATHER_DAYS.items()}
@@ -165,6 +165,20 @@ def run_demo(out_dir, *, progress=None, quiet: bool = False) -> dict:
     rep.table(header, [[t, p] + [by[(t, p, c)][k] for c in conditions
                                  for k in ("length_m", "mean_slope_deg", "max_slope_deg")]
                        for t, p in dict.fromkeys((r["terrain"], r["path"]) for r in all_rows)])
+
+    # Obstacles from LiDAR classes: the raster DEMs above carry none.
+    rep.heading("Obstacles from LiDAR classes")
+    tile = load_terrain(embedded("nebraska_classes_2-7.laz"), resolution=0.5)
+    counts = tile.obstacle_counts()
+    rep.paragraph("The raster DEMs of the study carry no obstacle classes (their obstacle maps are empty). A LiDAR "
+                  f"tile does: the Nebraska tile ({tile.info['points']} points, US survey feet) gridded at 0.5 m gives "
+                  f"{tile.shape[0]} x {tile.shape[1]} cells with "
+                  + ", ".join(f"{n} {k}" for k, n in counts.items())
+                  + f" cells (vegetation when it stands more than {tile.info['vegetation_height_m']:g} m over the "
+                  f"ground; {100 * tile.info['filled_fraction']:.1f}% of the cells filled by interpolation).")
+    rep.figure(out.figure("lidar_tile_obstacles.png", plots.plot_obstacles(
+        tile, title="Nebraska LiDAR tile at 0.5 m: obstacle cells by reason")),
+        "Obstacle cells of a LiDAR tile by reason: buildings (class 6), vegetation (classes 3-5 above 1 m), nodata")
 
     # The paper's LPP example (Fig. 4): the printed breakpoints fit rho = 6 m.
     rep.heading("Local path planning: the paper's example")

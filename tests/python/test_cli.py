@@ -59,6 +59,7 @@ def test_demo_writes_the_report_and_prints_table_one(demo):
             assert f"| {case} | {goal} |" in p.stdout
     html = (out / "report.html").read_text()
     assert html.count("<img") >= 15 and "data:image/png;base64," in html and "Table I analog" in html
+    assert "Obstacles from LiDAR classes" in html and (out / "lidar_tile_obstacles.png").stat().st_size > 10_000
     assert no_temporaries(out)
 
 
