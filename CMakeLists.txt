@@ -62,6 +62,7 @@ add_library(offroad
   cpp/src/dijkstra.cpp
   cpp/src/grid_graph.cpp
   cpp/src/local_path.cpp
+  cpp/src/replanner.cpp
   cpp/src/route_planner.cpp
   cpp/src/simulation.cpp
   cpp/src/surface.cpp

@@ -84,6 +84,11 @@ GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, 
     }
   }
 
+  recompute_edge_stats();
+}
+
+void GridGraph::recompute_edge_stats() {
+  const Index pc = cols_ + 2;
   // The paper's averages: each move tested once, towards E, SW, S and SE.
   // Per column and direction, the allowed rises |dz| are summed down the rows
   // (a loop over columns that vectorises), then the column sums are added with
@@ -129,11 +134,28 @@ GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, 
     length_sum.add(static_cast<double>(count[f]) * d);
     total += count[f];
   }
+  stats_ = EdgeStats{};
   stats_.count = 2 * total;  // each allowed move is allowed both ways
   if (total > 0) {
     stats_.mean_slope = slope_sum.value() / static_cast<double>(total);
     stats_.mean_length = length_sum.value() / static_cast<double>(total);
   }
+  stats_current_ = true;
+}
+
+void GridGraph::set_cell(Index i, std::uint8_t code, double elevation) {
+  if (!(i >= 0 && i < size())) {
+    throw std::invalid_argument("cell index " + std::to_string(i) + " is off the grid of " + std::to_string(rows_) +
+                                " x " + std::to_string(cols_) + " cells");
+  }
+  if (code == 0 && !std::isfinite(elevation)) {
+    throw std::invalid_argument("cannot free cell " + to_string(cell(i)) + ": its elevation is " +
+                                detail::num(elevation) + ", not a finite number");
+  }
+  if (code != 0 && obstacle_.empty()) obstacle_.assign(static_cast<std::size_t>(size()), 0);
+  if (!obstacle_.empty()) obstacle_[static_cast<std::size_t>(i)] = code;
+  z_[static_cast<std::size_t>(padded(i))] = code != 0 ? kNaN : elevation;
+  stats_current_ = false;
 }
 
 std::uint8_t GridGraph::moves(Index i) const {

@@ -39,8 +39,13 @@ CostWeights resolve_weights(const GridGraph& graph, const WeightSpec& spec) {
     validate(spec.weights);
     return spec.weights;
   }
-  const EdgeStats& st = graph.edge_stats();
   const char* rule = spec.rule == WeightRule::Paper ? "paper" : "balanced";
+  if (!graph.edge_stats_current()) {
+    throw Error(std::string("weights='") + rule + "' averages over the allowed moves, and cells of this graph " +
+                "changed after its edge statistics were computed; call GridGraph::recompute_edge_stats() first, or " +
+                "give explicit weights (replanning keeps the weights of its first solve)");
+  }
+  const EdgeStats& st = graph.edge_stats();
   if (st.count == 0) {
     throw Error(std::string("weights='") + rule + "' averages over the allowed moves, and no move is allowed anywhere on " +
                 "the grid under " + limit_text(graph.slope_limit()) + "; give explicit weights");
@@ -145,6 +150,12 @@ Route follow_policy(const GridGraph& graph, const Solution& solution, const Cell
     } else if (graph.moves(s) == 0) {
       route.status = RouteStatus::StartBlocked;
       route.reason = no_move("start", start);
+    } else if (!graph.is_free(g)) {
+      route.status = RouteStatus::GoalBlocked;
+      route.reason = "goal " + to_string(solution.goal) +
+                     (graph.obstacle(g) != 0 ? " is on an obstacle cell (code " + std::to_string(int(graph.obstacle(g))) + ")"
+                                             : std::string(" has no finite elevation")) +
+                     ": nothing can reach it";
     } else if (graph.moves(g) == 0) {
       route.status = RouteStatus::GoalBlocked;
       route.reason = no_move("goal", solution.goal);

@@ -6,6 +6,7 @@ add_executable(offroad_tests
   test_build_info.cpp
   test_grid_graph.cpp
   test_local_path.cpp
+  test_replanner.cpp
   test_vehicle.cpp
   test_route_planner.cpp
   test_surface.cpp

@@ -76,8 +76,22 @@ class GridGraph {
     return std::abs(elevation(i + offset(action)) - elevation(i)) / length(action);
   }
 
-  /// The paper's averages over all allowed moves.
+  /// The paper's averages over all allowed moves, as of construction or the
+  /// last recompute_edge_stats() (set_cell does not update them; see edge_stats_current()).
   const EdgeStats& edge_stats() const { return stats_; }
+  /// False once set_cell has changed a cell after the statistics were computed.
+  bool edge_stats_current() const { return stats_current_; }
+  /// Recomputes edge_stats() over the graph's current cells.
+  void recompute_edge_stats();
+
+  /// Changes cell i: blocks it with obstacle code `code` (> 0), or frees it
+  /// (code 0) at `elevation` [m]. The moves of the cell and of its neighbours
+  /// change with it, exactly as if the graph had been built with the new cell.
+  /// The edge statistics are left as they are (edge_stats_current() turns
+  /// false): replanning keeps the cost weights of its first solve. Throws
+  /// std::invalid_argument for a cell off the grid or a free cell whose
+  /// elevation is not finite.
+  void set_cell(Index i, std::uint8_t code, double elevation);
 
   // For the solvers' hot loops.
   Index padded(Index i) const { return (i / cols_ + 1) * (cols_ + 2) + i % cols_ + 1; }
@@ -95,6 +109,7 @@ class GridGraph {
   std::array<Index, 8> offset_{}, padded_offset_{};
   std::array<double, 8> length_{}, rise_limit_{};
   EdgeStats stats_;
+  bool stats_current_{true};
 };
 
 }  // namespace offroad
