@@ -8,7 +8,9 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace py = pybind11;
@@ -50,8 +52,14 @@ void bind_simulation(py::module_& m) {
       [](const Trajectory& trajectory, const Surface& surface, double wheelbase, double mass, double gravity, double k1,
          double k2, double delta_max, double gamma_max, double accel_min, double accel_max, double rtol, double atol,
          double output_dt, double control_rate, std::pair<double, double> offset, double t_end, bool bdf,
-         long max_steps, double min_speed, std::vector<double> output_times) {
+         long max_steps, double min_speed, std::vector<double> output_times,
+         std::optional<std::array<double, 5>> initial_state, double t_start) {
         SimulationOptions o;
+        if (initial_state) {
+          const auto& a = *initial_state;
+          o.initial_state = VehicleState{a[0], a[1], a[2], a[3], a[4]};
+        }
+        o.t_start = t_start;
         o.rtol = rtol, o.atol = atol, o.output_dt = output_dt, o.control_rate = control_rate;
         o.initial_offset = Eigen::Vector2d(offset.first, offset.second);
         o.t_end = t_end, o.bdf = bdf, o.max_steps = max_steps, o.min_speed = min_speed;
@@ -97,7 +105,8 @@ void bind_simulation(py::module_& m) {
       py::arg("k1"), py::arg("k2"), py::arg("delta_max"), py::arg("gamma_max"), py::arg("accel_min"),
       py::arg("accel_max"), py::arg("rtol"), py::arg("atol"), py::arg("output_dt"), py::arg("control_rate"),
       py::arg("initial_offset"), py::arg("t_end"), py::arg("bdf"), py::arg("max_steps"), py::arg("min_speed"),
-      py::arg("output_times") = std::vector<double>{},
+      py::arg("output_times") = std::vector<double>{}, py::arg("initial_state") = py::none(),
+      py::arg("t_start") = 0.0,
       "Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL.");
 }
 

@@ -147,37 +147,56 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   if (!opt.initial_offset.allFinite()) throw std::invalid_argument("initial_offset must be finite");
   if (!(opt.max_steps > 0)) throw std::invalid_argument("max_steps must be > 0");
   if (!(opt.min_speed > 0)) throw std::invalid_argument("min_speed must be > 0, got " + detail::num(opt.min_speed));
+  const double t0 = opt.t_start;
+  if (!(std::isfinite(t0) && t0 >= 0 && t0 < trajectory.duration()))
+    throw std::invalid_argument("t_start must be in [0, " + detail::num(trajectory.duration()) +
+                                ") s (the trajectory's duration), got " + detail::num(t0));
   const double t_end = opt.t_end < 0 ? trajectory.duration() : opt.t_end;
-  if (!(t_end > 0) || t_end > trajectory.duration() * (1 + 1e-12))
-    throw std::invalid_argument("t_end must be in (0, " + detail::num(trajectory.duration()) +
-                                "] s (the trajectory's duration), got " + detail::num(t_end));
+  if (!(t_end > t0) || t_end > trajectory.duration() * (1 + 1e-12))
+    throw std::invalid_argument("t_end must be in (" + detail::num(t0) + ", " + detail::num(trajectory.duration()) +
+                                "] s (after t_start, up to the trajectory's duration), got " + detail::num(t_end));
+  if (opt.initial_state) {
+    const VehicleState& s = *opt.initial_state;
+    if (opt.initial_offset.x() != 0.0 || opt.initial_offset.y() != 0.0)
+      throw std::invalid_argument("give initial_offset or initial_state, not both");
+    if (!(std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.psi) && std::isfinite(s.v) &&
+          std::isfinite(s.delta)))
+      throw std::invalid_argument("initial_state must be finite, got (x, y, psi, v, delta) = (" + detail::num(s.x) +
+                                  ", " + detail::num(s.y) + ", " + detail::num(s.psi) + ", " + detail::num(s.v) +
+                                  ", " + detail::num(s.delta) + ")");
+    if (!(s.v >= opt.min_speed))
+      throw std::invalid_argument("initial_state speed v must be >= min_speed " + detail::num(opt.min_speed) +
+                                  " m/s (the control law is singular at 0), got " + detail::num(s.v));
+  }
 
   RhsData data;
   data.trajectory = &trajectory, data.surface = &surface, data.vehicle = &vehicle, data.gains = &gains;
   data.limits = &limits;
   data.sampled = opt.control_rate > 0;
 
-  // Start: r_d(0) plus the offset, velocity matched to the desired one.
-  const TrajectorySample d0 = trajectory.at(0.0);
-  const double kappa0 = trajectory.path().at(0.0).curvature;
-  const Eigen::Vector2d p0 = d0.position + opt.initial_offset;
+  // Start: the given state, or r_d(t_start) plus the offset with the velocity matched to the desired one.
+  const TrajectorySample d0 = trajectory.at(t0);
+  const double kappa0 = trajectory.path().at(d0.s).curvature;
+  const Eigen::Vector2d p0 =
+      opt.initial_state ? Eigen::Vector2d(opt.initial_state->x, opt.initial_state->y) : d0.position + opt.initial_offset;
   if (!surface.contains(p0.x(), p0.y()))
     throw std::invalid_argument("the start (" + detail::num(p0.x()) + ", " + detail::num(p0.y()) +
                                 ") is outside the surface");
-  const VehicleState s0 = matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
+  const VehicleState s0 =
+      opt.initial_state ? *opt.initial_state : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
 
   // Restart times: breakpoints and control samples; outputs every output_dt and at t_end.
-  std::vector<double> bounds{0.0, t_end};
+  std::vector<double> bounds{t0, t_end};
   for (double b : trajectory.breakpoints_t())
-    if (b > 0 && b < t_end) bounds.push_back(b);
+    if (b > t0 && b < t_end) bounds.push_back(b);
   std::vector<double> samples;
   if (data.sampled) {
     const double h = 1.0 / opt.control_rate;
     for (long k = 0;; ++k) {
-      const double ts = static_cast<double>(k) * h;
+      const double ts = t0 + static_cast<double>(k) * h;
       if (ts >= t_end) break;
       samples.push_back(ts);
-      if (ts > 0) bounds.push_back(ts);
+      if (ts > t0) bounds.push_back(ts);
     }
   }
   std::sort(bounds.begin(), bounds.end());
@@ -189,7 +208,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   std::vector<double> outputs;
   if (opt.output_times.empty()) {
     for (long k = 0;; ++k) {
-      const double to = static_cast<double>(k) * opt.output_dt;
+      const double to = t0 + static_cast<double>(k) * opt.output_dt;
       if (to >= t_end - 1e-12 * (1 + t_end)) break;
       outputs.push_back(to);
     }
@@ -197,8 +216,9 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   } else {
     outputs = opt.output_times;
     for (std::size_t k = 0; k < outputs.size(); ++k) {
-      if (!(outputs[k] >= 0 && outputs[k] <= t_end) || (k > 0 && !(outputs[k] > outputs[k - 1])))
-        throw std::invalid_argument("output_times must increase strictly within [0, " + detail::num(t_end) +
+      if (!(outputs[k] >= t0 && outputs[k] <= t_end) || (k > 0 && !(outputs[k] > outputs[k - 1])))
+        throw std::invalid_argument("output_times must increase strictly within [" + detail::num(t0) + ", " +
+                                    detail::num(t_end) +
                                     "] s; output_times[" + std::to_string(k) + "] = " + detail::num(outputs[k]));
     }
   }
@@ -243,7 +263,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
 #if SUNDIALS_VERSION_MAJOR < 7
   CVodeSetErrHandlerFn(cv.mem, silent_handler, &cv.last_message);
 #endif
-  check(CVodeInit(cv.mem, rhs, 0.0, cv.y), "CVodeInit");
+  check(CVodeInit(cv.mem, rhs, t0, cv.y), "CVodeInit");
   check(CVodeSStolerances(cv.mem, opt.rtol, opt.atol), "CVodeSStolerances");
   check(CVodeSetUserData(cv.mem, &data), "CVodeSetUserData");
   check(CVodeSetMaxNumSteps(cv.mem, opt.max_steps), "CVodeSetMaxNumSteps");
@@ -266,11 +286,11 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   };
   std::size_t next_out = 0, next_sample = 0;
   if (data.sampled) {
-    held_inputs(0.0, s0);
+    held_inputs(t0, s0);
     next_sample = 1;
   }
-  if (outputs.front() == 0.0) {
-    record(0.0, s0);
+  if (outputs.front() == t0) {
+    record(t0, s0);
     next_out = 1;
   }
   res.ok = true;

@@ -287,5 +287,6 @@ def simulate(
     delta_max: float, gamma_max: float, accel_min: float, accel_max: float, rtol: float, atol: float,
     output_dt: float, control_rate: float, initial_offset: Tuple[float, float], t_end: float, bdf: bool,
     max_steps: int, min_speed: float, output_times: List[float] = ...,
+    initial_state: Optional[Tuple[float, float, float, float, float]] = None, t_start: float = 0.0,
 ) -> Dict[str, Any]:
     """Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL."""

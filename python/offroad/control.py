@@ -194,6 +194,8 @@ def simulate(
     method: str = "adams",
     max_steps: int = 200_000,
     min_speed: float = 0.05,
+    initial_state=None,
+    t_start: float = 0.0,
 ) -> SimulationResult:
     """Simulates the car tracking ``trajectory`` on ``surface`` with the feedback-linearising controller.
 
@@ -206,9 +208,17 @@ def simulate(
     gains : (k1, k2)
         Velocity and position gains; (10, 20) as in the paper.
     initial_offset : (dx, dy)
-        The start minus r_d(0) [m]; heading, speed and steering are matched to
+        The start minus r_d(t_start) [m]; heading, speed and steering are matched to
         the desired velocity (so E'(0) = 0), the steering to the path's
         curvature at the start (delta = atan(l kappa)).
+    initial_state : (x, y, psi, v, delta), optional
+        Start from this state instead (then ``initial_offset`` must be (0, 0)):
+        to continue a run (its ``state[-1]``, with ``t_start`` its last time),
+        or to put a new trajectory under a car already moving. ``v`` must be
+        at least ``min_speed``.
+    t_start : float
+        Time on the trajectory at which the run starts [s] (default 0); the
+        outputs and control samples count from there.
     control_rate : float, optional
         Hz; None for continuous control, else the inputs are computed at this
         rate and held (zero-order hold).
@@ -218,9 +228,10 @@ def simulate(
     output_dt : float
         Output spacing [s]; the end is always an output.
     output_times : array_like, optional
-        Output at exactly these times instead (increasing, within [0, t_end]).
+        Output at exactly these times instead (increasing, within [t_start, t_end]).
     t_end : float, optional
-        Default: the trajectory's duration.
+        Default: the trajectory's duration. With ``t_start`` and
+        ``initial_state`` a trajectory can be driven stretch by stretch.
     method : 'adams' or 'bdf'
         CVODE's Adams method with fixed-point iteration (non-stiff, default) or BDF with Newton and a dense solver.
 
@@ -247,6 +258,16 @@ def simulate(
     if method not in ("adams", "bdf"):
         raise OffroadError(f"method must be 'adams' or 'bdf', got {method!r}")
     rate = 0.0 if control_rate is None else _number("simulate", "control_rate", control_rate)
+    state0 = None
+    if initial_state is not None:
+        try:
+            state0 = [float(v) for v in np.asarray(initial_state, dtype=float).ravel()]
+        except (TypeError, ValueError):
+            state0 = []
+        if len(state0) != 5:
+            raise OffroadError(f"initial_state must be (x, y, psi, v, delta), got {initial_state!r}")
+    if isinstance(t_start, bool) or not isinstance(t_start, numbers.Real):
+        raise OffroadError(f"t_start must be a time in seconds, got {t_start!r}")
     core_traj = getattr(trajectory, "_core", trajectory)
     core_surface = getattr(surface, "_core_surface", surface)
     d = _core.simulate(
@@ -254,10 +275,12 @@ def simulate(
         atol=float(atol), output_dt=float(output_dt), control_rate=rate, initial_offset=(ox, oy),
         t_end=-1.0 if t_end is None else float(t_end), bdf=method == "bdf", max_steps=int(max_steps),
         min_speed=float(min_speed), output_times=[] if output_times is None else
-        [float(v) for v in np.atleast_1d(np.asarray(output_times, dtype=float))], **limits._core_args(),
+        [float(v) for v in np.atleast_1d(np.asarray(output_times, dtype=float))], initial_state=state0,
+        t_start=float(t_start), **limits._core_args(),
     )
     options = {"rtol": float(rtol), "atol": float(atol), "output_dt": float(output_dt), "control_rate": control_rate,
-               "initial_offset": [ox, oy], "method": method}
+               "initial_offset": [ox, oy], "method": method, "t_start": float(t_start),
+               "initial_state": state0}
     return SimulationResult(d, trajectory, surface, vehicle, (k1, k2), options)
 
 

@@ -92,3 +92,52 @@ TEST_CASE("sampled control: the error grows as the rate falls, and a bad run rep
   CHECK(bad.message.find("CV_TOO_MUCH_WORK") != std::string::npos);
   for (double e : bad.normal_force) CHECK(std::isfinite(e));
 }
+
+TEST_CASE("a run continued from its own state at t_start ends where the whole run ends") {
+  const Trajectory tr = paper_trajectory();
+  const Surface hill = Surface::hills(50.0, 2.0, 40.0, 30.0, 0.3, 1.1);
+  SimulationOptions o;
+  o.rtol = o.atol = 1e-11;
+  o.initial_offset = Eigen::Vector2d(0.2, 0.1);  // a transient that is still under way at the cut
+  const SimulationResult whole = simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+  REQUIRE(whole.ok);
+  for (double cut : {0.37, 4.6066 / 2.0, 5.0}) {  // inside the first piece, and past a breakpoint
+    SimulationOptions a = o;
+    a.t_end = cut;
+    const SimulationResult first = simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, a);
+    REQUIRE(first.ok);
+    CHECK(first.t.back() == cut);
+    SimulationOptions b = o;
+    b.initial_offset = Eigen::Vector2d::Zero();
+    b.initial_state = first.state.back();
+    b.t_start = cut;
+    const SimulationResult rest = simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, b);
+    INFO(rest.message);
+    REQUIRE(rest.ok);
+    CHECK(rest.t.front() == cut);
+    CHECK(rest.t.back() == doctest::Approx(tr.duration()));
+    const VehicleState& e1 = whole.state.back();
+    const VehicleState& e2 = rest.state.back();
+    CHECK(std::hypot(e1.x - e2.x, e1.y - e2.y) < 1e-7);
+    CHECK(std::fabs(e1.psi - e2.psi) < 1e-7);
+    CHECK(std::fabs(e1.v - e2.v) < 1e-7);
+    // the first output is the given state itself
+    CHECK(rest.state.front().x == first.state.back().x);
+    CHECK(rest.state.front().delta == first.state.back().delta);
+  }
+  SimulationOptions bad = o;
+  bad.initial_state = VehicleState{885.0, 418.5, -0.7, 2.0, 0.0};
+  CHECK_THROWS_AS(simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, bad), std::invalid_argument);
+  bad.initial_offset = Eigen::Vector2d::Zero();
+  bad.t_start = tr.duration();
+  CHECK_THROWS_AS(simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, bad), std::invalid_argument);
+  bad.t_start = 1.0;
+  bad.t_end = 0.5;
+  CHECK_THROWS_AS(simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, bad), std::invalid_argument);
+  bad.t_end = -1.0;
+  bad.initial_state->v = 0.0;  // the control law is singular at 0
+  CHECK_THROWS_AS(simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, bad), std::invalid_argument);
+  bad.initial_state->v = 2.0;
+  bad.initial_state->psi = std::nan("");
+  CHECK_THROWS_AS(simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, bad), std::invalid_argument);
+}

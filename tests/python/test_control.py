@@ -273,3 +273,22 @@ def test_readme_control_example_runs(tmp_path, monkeypatch):
     exec(compile(block, "README.md", "exec"), ns)
     assert ns["run"].ok and ns["run"].max_error == pytest.approx(0.5)
     assert (tmp_path / "run.csv").stat().st_size > 1000
+
+
+def test_a_run_continues_from_a_state_at_t_start():
+    traj = paper_trajectory()
+    whole = offroad.simulate(traj, HILL, initial_offset=(0.2, 0.1))
+    first = offroad.simulate(traj, HILL, initial_offset=(0.2, 0.1), t_end=3.0)
+    rest = offroad.simulate(traj, HILL, initial_state=first.state[-1], t_start=3.0)
+    assert rest.ok and rest.t[0] == 3.0 and rest.t[-1] == pytest.approx(traj.duration)
+    np.testing.assert_array_equal(rest.state[0], first.state[-1])
+    np.testing.assert_allclose(rest.state[-1], whole.state[-1], rtol=0, atol=1e-7)
+    assert rest.summary()["t_start"] == 3.0 and rest.summary()["initial_state"] == list(first.state[-1])
+    with pytest.raises(ValueError, match=r"initial_state must be \(x, y, psi, v, delta\)"):
+        offroad.simulate(traj, HILL, initial_state=(1.0, 2.0, 3.0))
+    with pytest.raises(ValueError, match="give initial_offset or initial_state, not both"):
+        offroad.simulate(traj, HILL, initial_state=first.state[-1], initial_offset=(0.1, 0.0), t_start=3.0)
+    with pytest.raises(ValueError, match=r"t_start must be in \[0, 9.31"):
+        offroad.simulate(traj, HILL, t_start=100.0)
+    with pytest.raises(ValueError, match="initial_state speed v must be >= min_speed"):
+        offroad.simulate(traj, HILL, initial_state=(885.0, 418.5, -0.78, 0.0, 0.0))

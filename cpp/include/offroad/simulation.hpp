@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,7 +20,12 @@ struct SimulationOptions {
   double output_dt{0.01};       ///< output spacing [s]; the end time is always an output
   std::vector<double> output_times;  ///< if not empty: these times (sorted, in [0, t_end]) instead of output_dt
   double control_rate{0.0};     ///< Hz; 0 = continuous control, else zero-order hold at this rate
-  Eigen::Vector2d initial_offset{0.0, 0.0};  ///< start position minus r_d(0) [m]; heading, speed, steering matched
+  Eigen::Vector2d initial_offset{0.0, 0.0};  ///< start position minus r_d(t_start) [m]; heading, speed, steering matched
+  /// The car's state at t_start instead of one matched to the trajectory (then
+  /// initial_offset must be zero): to continue a run, or to start a new
+  /// trajectory from the car's current motion. v must be >= min_speed.
+  std::optional<VehicleState> initial_state;
+  double t_start{0.0};          ///< start time on the trajectory [s]; outputs and control samples count from here
   double t_end{-1.0};           ///< end time [s]; < 0: the trajectory's duration
   bool bdf{false};              ///< false: Adams with fixed-point iteration (non-stiff); true: BDF with Newton
   long max_steps{200000};       ///< CVODE steps per segment
@@ -46,7 +52,9 @@ struct SimulationResult {
 };
 
 /// Simulates the car tracking `trajectory` (in the surface's x, y frame) with
-/// the feedback-linearising controller. Restarts the integrator at the
+/// the feedback-linearising controller, from options.t_start to options.t_end
+/// (a stretch of the trajectory; a later call with t_start at this run's end
+/// and initial_state its last state continues it). Restarts the integrator at the
 /// trajectory's breakpoints and at every control sample. Never returns NaNs: a
 /// CVODE failure, the car leaving the surface or the speed collapsing ends the
 /// run there with ok == false and the reason in message. Throws
