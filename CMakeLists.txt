@@ -105,6 +105,7 @@ if(OFFROAD_BUILD_PYTHON)
     cpp/bindings/module.cpp
     cpp/bindings/bind_info.cpp
     cpp/bindings/bind_local_path.cpp
+    cpp/bindings/bind_replan.cpp
     cpp/bindings/bind_route.cpp
     cpp/bindings/bind_simulation.cpp
     cpp/bindings/bind_surface.cpp)

@@ -1,6 +1,7 @@
 // Bindings of the global route planner: solve_grid, GridSolution, Route.
 
 #include "bindings.hpp"
+#include "route_common.hpp"
 
 #include "offroad/route_planner.hpp"
 
@@ -25,68 +26,6 @@ struct GridSolution {
   std::unique_ptr<GridGraph> graph;
   Solution solution;
 };
-
-Method parse_method(const std::string& method) {
-  if (method == "value_iteration") return Method::ValueIteration;
-  if (method == "dijkstra") return Method::Dijkstra;
-  throw std::invalid_argument("method must be 'value_iteration' or 'dijkstra', got '" + method + "'");
-}
-
-WeightSpec parse_weights(const std::string& rule, double alpha_m, double alpha_d) {
-  if (rule == "paper") return {WeightRule::Paper, {}};
-  if (rule == "balanced") return {WeightRule::Balanced, {}};
-  if (rule == "explicit") return {WeightRule::Explicit, {alpha_m, alpha_d}};
-  throw std::invalid_argument("weights must be 'paper', 'balanced' or a pair (alpha_m, alpha_d), got '" + rule + "'");
-}
-
-template <class T>
-py::array readonly_view(const T* data, Index rows, Index cols, py::handle owner) {
-  py::array a(py::dtype::of<T>(), {rows, cols}, {static_cast<Index>(sizeof(T)) * cols, static_cast<Index>(sizeof(T))},
-              data, owner);
-  a.attr("setflags")(py::arg("write") = false);
-  return a;
-}
-
-py::tuple cell_tuple(const Cell& c) { return py::make_tuple(c.row, c.col); }
-
-py::array_t<std::int64_t> cells_array(const std::vector<Cell>& cells) {
-  py::array_t<std::int64_t> a({static_cast<py::ssize_t>(cells.size()), py::ssize_t{2}});
-  auto v = a.mutable_unchecked<2>();
-  for (std::size_t k = 0; k < cells.size(); ++k) {
-    v(static_cast<py::ssize_t>(k), 0) = cells[k].row;
-    v(static_cast<py::ssize_t>(k), 1) = cells[k].col;
-  }
-  return a;
-}
-
-// A (row, col) pair from Python: two integers (Python or NumPy), or floats with
-// integral values; anything else is a ValueError that shows what was given.
-Cell parse_cell(const py::object& value, const char* name) {
-  const auto fail = [&]() {
-    return std::invalid_argument(std::string(name) + " must be a (row, col) pair of integers, got " +
-                                 py::repr(value).cast<std::string>());
-  };
-  if (py::isinstance<py::str>(value) || !py::isinstance<py::sequence>(value)) throw fail();
-  const auto seq = py::reinterpret_borrow<py::sequence>(value);
-  if (seq.size() != 2) throw fail();
-  Index out[2];
-  for (int k = 0; k < 2; ++k) {
-    py::object v = seq[static_cast<std::size_t>(k)];
-    if (py::isinstance<py::bool_>(v) || py::str(py::type::of(v).attr("__name__")).cast<std::string>() == "bool_") throw fail();
-    if (PyObject* i = PyNumber_Index(v.ptr())) {
-      out[k] = py::reinterpret_steal<py::int_>(i).cast<Index>();
-      continue;
-    }
-    PyErr_Clear();
-    if (!py::isinstance<py::float_>(v)) throw fail();
-    const double d = v.cast<double>();
-    if (!std::isfinite(d) || d != std::floor(d) || std::fabs(d) > 9.0e15) throw fail();
-    out[k] = static_cast<Index>(d);
-  }
-  return Cell{out[0], out[1]};
-}
-
-const char* method_name(Method m) { return m == Method::ValueIteration ? "value_iteration" : "dijkstra"; }
 
 }  // namespace
 

@@ -6,6 +6,7 @@
 namespace offroad::python {
 void bind_info(pybind11::module_& m);
 void bind_route(pybind11::module_& m);
+void bind_replan(pybind11::module_& m);
 void bind_local_path(pybind11::module_& m);
 void bind_surface(pybind11::module_& m);
 void bind_simulation(pybind11::module_& m);

@@ -130,6 +130,70 @@ def cost_weights(
 ) -> Tuple[float, float]:
     """Low-level: (alpha_m, alpha_d) of a weight rule on a grid."""
 
+class Replanner:
+    """A grid graph, its solution towards one goal and the first solve's weights, repaired as cells change."""
+
+    def __init__(
+        self,
+        elevation: npt.NDArray[np.float64],
+        dx: float,
+        dy: float,
+        goal: Tuple[int, int],
+        slope_limit: float,
+        obstacles: Optional[npt.NDArray[np.uint8]],
+        rule: str,
+        alpha_m: float,
+        alpha_d: float,
+        method: str,
+        max_fraction: float,
+    ) -> None: ...
+    def update(self, cells: npt.NDArray[np.int64], codes: npt.NDArray[np.uint8]) -> Dict[str, Any]:
+        """Sets obstacle codes of cells (0 frees) and repairs; returns the repair's statistics. Releases the GIL."""
+    def solve_again(self) -> Dict[str, Any]:
+        """Solves from scratch on the current cells with the kept weights."""
+    def route(self, start: Tuple[int, int]) -> Route:
+        """Route from start along the current policy."""
+    def value(self, cell: Tuple[int, int]) -> float:
+        """V of one cell; inf where the goal cannot be reached."""
+    @property
+    def values(self) -> npt.NDArray[np.float64]:
+        """(rows, cols): a copy of the current cost-to-go."""
+    @property
+    def policy(self) -> npt.NDArray[np.uint8]:
+        """(rows, cols): a copy of the current policy."""
+    @property
+    def obstacles(self) -> npt.NDArray[np.uint8]:
+        """(rows, cols): the current obstacle codes (0 free)."""
+    @property
+    def alpha_m(self) -> float:
+        """Slope weight, kept from the first solve."""
+    @property
+    def alpha_d(self) -> float:
+        """Distance weight [per metre], kept from the first solve."""
+    @property
+    def goal(self) -> Tuple[int, int]:
+        """The goal (row, col)."""
+    @property
+    def slope_limit(self) -> float:
+        """Largest allowed |dz| / d of a move."""
+    @property
+    def method(self) -> str:
+        """Solver of the full solves."""
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """(rows, cols)."""
+    @property
+    def cell_size(self) -> Tuple[float, float]:
+        """(dx, dy) in metres."""
+    @property
+    def max_fraction(self) -> float:
+        """Share of the grid past which an update solves again instead of repairing."""
+    @max_fraction.setter
+    def max_fraction(self, value: float) -> None: ...
+    @property
+    def last_stats(self) -> Dict[str, Any]:
+        """Statistics of the last update (or of the first solve)."""
+
 def merge_straight_moves(cells: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
     """Route cells (N, 2) reduced to the first, the last and those where the move direction changes."""
 

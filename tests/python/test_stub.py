@@ -22,7 +22,7 @@ def test_stub_matches_module():
     top, members = _stub_names()
     public = {n for n in dir(core) if not n.startswith("_")} | {"__version__"}
     assert top == public
-    for cls in ("Route", "GridSolution", "FilletPath", "Trajectory", "Surface"):
+    for cls in ("Route", "GridSolution", "Replanner", "FilletPath", "Trajectory", "Surface"):
         have = {n for n in dir(getattr(core, cls)) if not n.startswith("_")}
         assert {n for n in members[cls] if not n.startswith("_")} == have, cls
         for n in members[cls]:  # the special methods the stub declares (e.g. __call__) exist too
@@ -36,7 +36,7 @@ def test_public_items_have_docstrings():
         obj = getattr(core, name)
         if callable(obj):
             assert obj.__doc__, name
-    for cls in (core.Route, core.GridSolution, core.FilletPath, core.Trajectory, core.Surface):
+    for cls in (core.Route, core.GridSolution, core.Replanner, core.FilletPath, core.Trajectory, core.Surface):
         for name, attr in vars(cls).items():
             if not name.startswith("_"):
                 assert attr.__doc__, f"{cls.__name__}.{name}"
