@@ -2,15 +2,19 @@
 
 The global route planner of Rastgoftar, Zhang and Atkins (ACC 2018): value
 iteration over an 8-connected grid built from a DEM, with obstacles, a slope
-limit set by the weather and a cost that mixes slope and distance; and the
+limit set by the weather and a cost that mixes slope and distance; the
 terrain surfaces z = f(x, y), with first and second derivatives, that the
-vehicle model drives on (:class:`Surface`).
+vehicle model drives on (:class:`Surface`); and online replanning, where
+obstacles sensed while driving are repaired into the value function
+(:class:`Replanner`, :func:`drive`).
 """
 from ._core import OffroadError, Surface, __version__, eigen_version, sundials_version
 from . import control, plots
 from .control import ActuatorLimits, SimulationResult, VehicleParams, simulate
 from .lidar import grid_lidar, lidar_info
 from .local_path import TPSMConfig, Trajectory, plan_local_path, route_waypoints, trajectory_from_route
+from . import replanning
+from .replanning import DriveResult, RepairStats, ReplanEvent, Replanner, drive
 from .planning import (
     DRY_SLOPE_LIMIT,
     WET_SLOPE_LIMIT,
@@ -25,6 +29,12 @@ from .terrain import NLCD_OBSTACLES, OBSTACLE_CODES, OBSTACLE_REASONS, OffroadWa
 
 __all__ = [
     "ActuatorLimits",
+    "DriveResult",
+    "RepairStats",
+    "ReplanEvent",
+    "Replanner",
+    "drive",
+    "replanning",
     "SimulationResult",
     "VehicleParams",
     "simulate",

@@ -320,7 +320,8 @@ def terrain_surface(terrain):
     return _core.Surface.from_grid(filled, terrain.cell_size, origin=(0.0, (rows - 1) * terrain.cell_size[1]))
 
 
-def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None, *, surface=None) -> Trajectory:
+def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None, *, surface=None,
+                    arc_sample_step: Optional[float] = None) -> Trajectory:
     """Fillet path and TPSM trajectory through ``waypoints``.
 
     Parameters
@@ -339,6 +340,11 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
         A surface z = f(x, y) for the normal-force check: an ``offroad.Surface``
         (``gradient`` and ``hessian`` methods) or a callable
         ``f(x, y) -> (fx, fy, fxx, fxy, fyy)``.
+    arc_sample_step : float, optional
+        Spacing [m] of the samples at which arcs are tested against the
+        terrain's obstacles (default a quarter of the smaller cell side). An
+        arc between two free samples can still clip an obstacle's corner by up
+        to half the spacing; give a finer step to bound that.
 
     Returns
     -------
@@ -355,6 +361,11 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
         if surface is None:
             surface = terrain_surface(terrain)
     step = 0.25 * min(dx, dy) if terrain is not None else 0.1
+    if arc_sample_step is not None:
+        if isinstance(arc_sample_step, bool) or not isinstance(arc_sample_step, numbers.Real) or not (
+                math.isfinite(arc_sample_step) and arc_sample_step > 0):
+            raise OffroadError(f"arc_sample_step must be a length > 0 m, got {arc_sample_step!r}")
+        step = float(arc_sample_step)
     path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step)
     adapter = None if surface is None else (surface if isinstance(surface, _core.Surface) else _SurfaceAdapter(surface))
     core = _core.Trajectory(path, surface=adapter, **config._core_args())

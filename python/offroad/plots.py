@@ -1,4 +1,4 @@
-"""Figures (matplotlib): the local path with its fillets, the speed profile by TPSM output.
+"""Figures (matplotlib): the local path with its fillets, the speed profile by TPSM output, tracking, replanning.
 
 Every function draws on the ``ax`` given (or a new figure) and returns the
 axes, so figures can be combined and saved by the caller. Nothing here opens a
@@ -10,7 +10,18 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["TPSM_COLOURS", "plot_local_path", "plot_path_3d", "plot_speed_profile", "plot_tracking", "save_figure"]
+__all__ = [
+    "REPLAN_COLOURS",
+    "TPSM_COLOURS",
+    "plot_local_path",
+    "plot_path_3d",
+    "plot_replanning",
+    "plot_replanning_frames",
+    "plot_speed_profile",
+    "plot_tracking",
+    "save_figure",
+    "save_replanning_figures",
+]
 
 #: Colours of the TPSM outputs in the figures.
 TPSM_COLOURS = {"ACC": "#2a9d3f", "CV": "#1f5fbf", "DEC": "#d1452c"}
@@ -178,3 +189,237 @@ def save_figure(fig, path, dpi: int = 150) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+# --------------------------------------------------------------------------------------
+# Replanning (offroad.drive)
+# --------------------------------------------------------------------------------------
+
+#: Colours of the replanning figures.
+REPLAN_COLOURS = {"prior": "#5a5a5a", "sensed": "#d1452c", "hidden": "#f2a29a", "driven": "#111111",
+                  "plan": "#1f5fbf", "old_plan": "#8fb3e8", "final": "#2a9d3f", "sensor": "#e0a800"}
+
+
+def _hillshade(z, dx, dy):
+    zz = np.where(np.isfinite(z), z, np.nanmean(z) if np.isfinite(z).any() else 0.0)
+    gy, gx = np.gradient(zz, dy, dx)
+    az, alt = np.radians(315.0), np.radians(45.0)
+    slope = np.arctan(np.hypot(gx, gy))
+    aspect = np.arctan2(-gx, gy)
+    return np.clip(np.sin(alt) * np.cos(slope) + np.cos(alt) * np.sin(slope) * np.cos(az - aspect), 0, 1)
+
+
+def _window(result, terrain, margin):
+    """(x0, x1, y0, y1) around what happened: the routes, the path, the hidden obstacles."""
+    pts = [result.path_xy]
+    for e in result.events:
+        if e.waypoints is not None:
+            pts.append(e.waypoints)
+        if e.route is not None and e.route.reachable:
+            r = np.asarray(e.route.cells)
+            pts.append(np.column_stack(terrain.metric_xy_of(r[:, 0], r[:, 1])))
+    hidden = np.argwhere(result.true_blocked & ~result.prior_obstacles)
+    if len(hidden):
+        pts.append(np.column_stack(terrain.metric_xy_of(hidden[:, 0], hidden[:, 1])))
+    pts = np.vstack([np.atleast_2d(p) for p in pts if len(p)])
+    dx, dy = terrain.cell_size
+    rows, cols = terrain.shape
+    x0, x1 = max(-dx / 2, pts[:, 0].min() - margin), min((cols - 0.5) * dx, pts[:, 0].max() + margin)
+    y0, y1 = max(-dy / 2, pts[:, 1].min() - margin), min((rows - 0.5) * dy, pts[:, 1].max() + margin)
+    return x0, x1, y0, y1
+
+
+def _map(ax, result, terrain, known, window):
+    """Hillshade, prior obstacles, obstacles known (sensed) and still hidden, in the terrain's metric frame.
+
+    Only the cells inside ``window`` are drawn (a frame shows a small part of a large grid).
+    """
+    from matplotlib.colors import ListedColormap
+
+    rows, cols = terrain.shape
+    dx, dy = terrain.cell_size
+    x0, x1, y0, y1 = window
+    c0, c1 = max(0, int(np.floor(x0 / dx + 0.5)) - 1), min(cols, int(np.floor(x1 / dx + 0.5)) + 2)
+    r0, r1 = max(0, rows - 1 - int(np.floor(y1 / dy + 0.5)) - 1), min(rows, rows - int(np.floor(y0 / dy + 0.5)) + 1)
+    extent = ((c0 - 0.5) * dx, (c1 - 0.5) * dx, (rows - r1 - 0.5) * dy, (rows - r0 - 0.5) * dy)
+    sub = (slice(r0, r1), slice(c0, c1))
+    ax.imshow(_hillshade(terrain.elevation[sub], dx, dy), cmap="gray", vmin=-0.3, vmax=1.3, extent=extent,
+              origin="upper", interpolation="nearest", zorder=0)
+    layers = np.zeros((r1 - r0, c1 - c0), dtype=np.int8)
+    known = known[sub]
+    prior = result.prior_obstacles[sub]
+    layers[result.true_blocked[sub] & ~known] = 1
+    layers[known & ~prior] = 2
+    layers[prior] = 3
+    cmap = ListedColormap([(0, 0, 0, 0), REPLAN_COLOURS["hidden"], REPLAN_COLOURS["sensed"], REPLAN_COLOURS["prior"]])
+    ax.imshow(layers, cmap=cmap, vmin=-0.5, vmax=3.5, extent=extent, origin="upper", interpolation="nearest",
+              zorder=1, alpha=0.9)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+
+
+def _legend_handles():
+    from matplotlib.patches import Patch
+
+    return [Patch(color=REPLAN_COLOURS["prior"], label="obstacle on the map"),
+            Patch(color=REPLAN_COLOURS["sensed"], label="obstacle sensed"),
+            Patch(color=REPLAN_COLOURS["hidden"], label="obstacle not (yet) sensed")]
+
+
+def _route_xy(route, terrain):
+    r = np.asarray(route.cells)
+    return np.column_stack(terrain.metric_xy_of(r[:, 0], r[:, 1]))
+
+
+def _trajectory_xy(traj, step=0.25):
+    s = np.linspace(0.0, traj.length, max(2, int(np.ceil(traj.length / step)) + 1))
+    pos, _, _ = traj.evaluate(s)
+    return pos
+
+
+def plot_replanning(result, terrain=None, ax=None, *, margin: float = 15.0, title: Optional[str] = None):
+    """The whole drive of :func:`offroad.drive` on one map (the summary figure).
+
+    Hillshade of the terrain; obstacles of the map (grey), sensed (red) and
+    never sensed (pink); every planned trajectory (light blue, thin), the final
+    route (green), the driven path (black) with the places where the plan
+    changed (numbered), start and goal. Returns the axes.
+    """
+    terrain = result.terrain if terrain is None else terrain
+    ax = _axes(ax, figsize=(7.5, 6.5))
+    window = _window(result, terrain, margin)
+    _map(ax, result, terrain, result.known_obstacles, window)
+    handles = _legend_handles()
+    first = True
+    for e in result.events:
+        if e.trajectory is not None:
+            xy = _trajectory_xy(e.trajectory)
+            ax.plot(xy[:, 0], xy[:, 1], "-", color=REPLAN_COLOURS["old_plan"], lw=1.0, zorder=2,
+                    label="planned trajectories" if first else None)
+            first = False
+    fr = result.final_route
+    if fr is not None and fr.reachable:
+        xy = _route_xy(fr, terrain)
+        ax.plot(xy[:, 0], xy[:, 1], ":", color=REPLAN_COLOURS["final"], lw=2.0, zorder=3, label="final route (grid)")
+    ax.plot(result.path_xy[:, 0], result.path_xy[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=1.8, zorder=4,
+            label="driven path")
+    for e in result.events[1:]:
+        ax.plot([e.position[0]], [e.position[1]], "o", ms=5, mfc="white", mec=REPLAN_COLOURS["plan"], zorder=5)
+        ax.annotate(str(e.index), e.position, textcoords="offset points", xytext=(4, 4), fontsize=7,
+                    color=REPLAN_COLOURS["plan"], zorder=6)
+    sx, sy = terrain.metric_xy_of(*result.start)
+    gx, gy = terrain.metric_xy_of(*result.goal)
+    ax.plot([sx], [sy], "s", color="k", ms=7, zorder=6, label="start")
+    ax.plot([gx], [gy], "*", color="#e0a800", mec="k", ms=13, zorder=6, label="goal")
+    h, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=h + handles, loc="best", fontsize=7, framealpha=0.85)
+    state = "reached" if result.reached else "NOT reached"
+    ax.set_title(title or f"Replanning: {state} in {result.duration:.1f} s, {result.replans} replans, "
+                          f"{result.driven_length_m:.1f} m driven", fontsize=10)
+    return ax
+
+
+def plot_replanning_frames(result, terrain=None, *, margin: float = 15.0, ncols: Optional[int] = None,
+                           figsize_per_frame=(4.2, 3.8)):
+    """One frame per event of the drive: the plan as it changed.
+
+    Each frame shows the map as known at the event (obstacles sensed so far
+    in red, those not yet sensed in pink), the sensor's range around the
+    vehicle, the path driven so far, the plan being dropped (light blue) and
+    the new one (blue), with the time, the cells changed and the solve time.
+    With ``ncols=None`` returns a list of figures, one per event (created
+    outside pyplot, so that many frames do not pile up as open windows: save
+    them with :func:`save_figure` or ``fig.savefig``, show one with
+    ``display(fig)`` in a notebook); with ``ncols=k`` one pyplot figure with the
+    frames on a grid of k columns.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    terrain = result.terrain if terrain is None else terrain
+    window = _window(result, terrain, margin)
+    events = result.events
+    if ncols is None:
+        figs = []
+        for k in range(len(events)):
+            fig = Figure(figsize=(6.4, 5.6), constrained_layout=True)
+            _frame(fig.subplots(), result, terrain, k, window)
+            figs.append(fig)
+        return figs
+    if isinstance(ncols, bool) or not isinstance(ncols, int) or ncols < 1:
+        raise ValueError(f"ncols must be a positive integer or None, got {ncols!r}")
+    nrows = int(np.ceil(len(events) / ncols))
+    fig, axs = plt.subplots(nrows, ncols, figsize=(figsize_per_frame[0] * ncols, figsize_per_frame[1] * nrows),
+                            constrained_layout=True, squeeze=False)
+    for k, ax in enumerate(axs.ravel()):
+        if k < len(events):
+            _frame(ax, result, terrain, k, window, small=True)
+        else:
+            ax.axis("off")
+    return fig
+
+
+def _frame(ax, result, terrain, k, window, small=False):
+    e = result.events[k]
+    _map(ax, result, terrain, e.known_obstacles, window)
+    driven = result.path_xy[:max(1, e.path_index)]
+    ax.plot(driven[:, 0], driven[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=1.6, zorder=4, label="driven")
+    prev = next((p for p in reversed(result.events[:k]) if p.trajectory is not None), None)
+    if prev is not None:
+        xy = _trajectory_xy(prev.trajectory)
+        ax.plot(xy[:, 0], xy[:, 1], "--", color=REPLAN_COLOURS["old_plan"], lw=1.2, zorder=2, label="previous plan")
+    if e.trajectory is not None:
+        xy = _trajectory_xy(e.trajectory)
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=REPLAN_COLOURS["plan"], lw=2.0, zorder=3, label="new plan")
+    if len(e.new_cells):
+        cx, cy = terrain.metric_xy_of(e.new_cells[:, 0], e.new_cells[:, 1])
+        ax.plot(cx, cy, "x", color="k", ms=3 if small else 4, mew=0.8, zorder=5, label="cells changed")
+    if k > 0:
+        import matplotlib.patches as mpatches
+
+        ax.add_patch(mpatches.Circle(e.position, result.sensor_range, fill=False, ls=":", lw=1.0,
+                                     color=REPLAN_COLOURS["sensor"], zorder=5))
+    ax.plot([e.position[0]], [e.position[1]], "o", color=REPLAN_COLOURS["sensor"], mec="k", ms=6, zorder=6)
+    gx, gy = terrain.metric_xy_of(*result.goal)
+    ax.plot([gx], [gy], "*", color="#e0a800", mec="k", ms=11, zorder=6)
+    rl = f"{e.route_length_m:.1f} m" if e.route_length_m is not None else "no route"
+    fs = 8 if small else 10
+    ax.set_title(f"#{e.index} {e.kind} t = {e.t:.1f} s: {e.cells_changed} cells, {e.repair.mode} "
+                 f"{1e3 * e.solve_seconds:.2f} ms, route {rl}", fontsize=fs)
+    if not small or k == 0:
+        ax.legend(loc="best", fontsize=6 if small else 7, framealpha=0.85)
+
+
+def save_replanning_figures(result, directory, terrain=None, *, prefix: str = "replanning", dpi: int = 120,
+                            grid_columns: Optional[int] = 3) -> list:
+    """Writes the summary figure, one PNG per event and (with ``grid_columns``) the frames on one grid.
+
+    Files: ``{prefix}_summary.png``, ``{prefix}_event_00.png``, ... and
+    ``{prefix}_frames.png``, in ``directory`` (created if missing). Returns
+    the paths written. Each file is written whole or not at all.
+    """
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    ax = plot_replanning(result, terrain)
+    p = out / f"{prefix}_summary.png"
+    save_figure(ax.figure, p, dpi=dpi)
+    plt.close(ax.figure)
+    paths.append(p)
+    for k, fig in enumerate(plot_replanning_frames(result, terrain)):
+        p = out / f"{prefix}_event_{k:02d}.png"
+        save_figure(fig, p, dpi=dpi)
+        paths.append(p)
+    if grid_columns:
+        fig = plot_replanning_frames(result, terrain, ncols=grid_columns)
+        p = out / f"{prefix}_frames.png"
+        save_figure(fig, p, dpi=dpi)
+        plt.close(fig)
+        paths.append(p)
+    return paths
