@@ -62,6 +62,7 @@ add_library(offroad
   cpp/src/dijkstra.cpp
   cpp/src/grid_graph.cpp
   cpp/src/local_path.cpp
+  cpp/src/replanner.cpp
   cpp/src/route_planner.cpp
   cpp/src/simulation.cpp
   cpp/src/surface.cpp
@@ -104,6 +105,7 @@ if(OFFROAD_BUILD_PYTHON)
     cpp/bindings/module.cpp
     cpp/bindings/bind_info.cpp
     cpp/bindings/bind_local_path.cpp
+    cpp/bindings/bind_replan.cpp
     cpp/bindings/bind_route.cpp
     cpp/bindings/bind_simulation.cpp
     cpp/bindings/bind_surface.cpp)
