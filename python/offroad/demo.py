@@ -213,6 +213,36 @@ def run_demo(out_dir, *, progress=None, quiet: bool = False) -> dict:
     for png, caption in sim["figures"]:
         rep.figure(png, caption)
 
+    # Online replanning: obstacles the map does not have, found by the car's sensor while it drives.
+    from .replanning import demo_scenario
+
+    scenario = demo_scenario(terrain)
+    step = progress("driving the replanning scenario") if progress else None
+    drive = scenario.drive()
+    if step:
+        step.done()
+    d = drive.summary()
+    rep.heading("Online replanning: sensed obstacles flow back to the route planner")
+    rep.paragraph(scenario.description)
+    rep.paragraph(f"Sensor range {d['sensor_range_m']:g} m, all round; the cost weights are frozen at the first "
+                  f"solve's ({d['weights'][0]:.4g}, {d['weights'][1]:.4g}) so that the value function can be repaired "
+                  f"from the changed cells. Result: {'reached the goal' if d['reached'] else 'did not reach the goal'}"
+                  f"{': ' + d['reason'] if d['reason'] else ''}; {d['replans']} replans, {d['driven_length_m']:.1f} m "
+                  f"driven in {d['duration_s']:.1f} s, final route {d['final_route_length_m'] or 0:.1f} m; "
+                  f"{d['sensed_obstacle_cells']} of the {d['hidden_obstacle_cells']} hidden obstacle cells sensed; "
+                  f"{d['violations']} entries into a sensed obstacle.")
+    rep.table(["event", "kind", "t (s)", "cells changed", "repair", "solve (ms)", "new route (m)"],
+              [[e["index"], e["kind"], e["t"], e["cells_changed"], e["repair"].get("mode"),
+                1e3 * e["solve_seconds"] if e["solve_seconds"] is not None else None, e["route_length_m"]]
+               for e in d["events"]])
+    rep.figure(out.figure("replanning.png", plots.plot_replanning(drive, scenario.terrain)),
+               "The drive: the map's fence (grey), obstacles sensed (red) and never sensed (pink), every plan (light "
+               "blue), the final route (green) and the path driven (black), numbered where the plan changed")
+    frames = plots.plot_replanning_frames(drive, scenario.terrain, ncols=4)
+    rep.figure(out.figure("replanning_frames.png", frames, dpi=80),
+               "One frame per replanning event: the map as known then, the sensor's range, the plan dropped and the new one")
+    out.json("replanning.json", d)
+
     elapsed = time.perf_counter() - t_start
     summary = {
         "out": str(out.path), "weather": {"file": weather_path.name, "station": record.station,
@@ -224,6 +254,7 @@ def run_demo(out_dir, *, progress=None, quiet: bool = False) -> dict:
         "routes": all_rows,
         "lpp_breakpoints": {"rho_6": lpp[6.0].breakpoints_s.tolist(), "rho_4": lpp[4.0].breakpoints_s.tolist()},
         "simulation": s,
+        "replanning": {k: v for k, v in d.items() if k != "events"},
         "seconds": elapsed,
     }
     out.json("summary.json", summary)

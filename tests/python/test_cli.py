@@ -60,6 +60,10 @@ def test_demo_writes_the_report_and_prints_table_one(demo):
     html = (out / "report.html").read_text()
     assert html.count("<img") >= 15 and "data:image/png;base64," in html and "Table I analog" in html
     assert "Obstacles from LiDAR classes" in html and (out / "lidar_tile_obstacles.png").stat().st_size > 10_000
+    assert "Online replanning" in html and (out / "replanning_frames.png").stat().st_size > 10_000
+    drive = json.loads((out / "replanning.json").read_text())
+    assert drive["reached"] and drive["violations"] == 0 and drive["replans"] >= 1
+    assert drive["sensed_obstacle_cells"] > 0
     assert no_temporaries(out)
 
 
