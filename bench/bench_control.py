@@ -15,10 +15,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -133,11 +131,9 @@ def main(argv=None) -> int:
     text = json.dumps(report, indent=1)
     print(text)
     if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=args.out.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(text + "\n")
-        os.replace(tmp, args.out)
+        from _common import write_report
+
+        write_report(args.out, text)
     print(f"offroad {report['offroad_cvode_s']['median'] * 1e3:.2f} ms, solve_ivp ({args.method}) "
           f"{report['scipy_solve_ivp_s']['median'] * 1e3:.1f} ms: {report['speedup_median']:.0f}x "
           f"(target >= 50x: {'MET' if report['met'] else 'NOT met'}); deviation from the closed form "

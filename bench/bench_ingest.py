@@ -14,10 +14,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import sys
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -97,11 +95,9 @@ def main(argv=None) -> int:
     text = json.dumps(report, indent=1)
     print(text)
     if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=args.out.parent, prefix=args.out.name, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(text + "\n")
-        os.replace(tmp, args.out)
+        from _common import write_report
+
+        write_report(args.out, text)
     a = report["autzen"]
     print(f"autzen {a['points']} points -> {a['shape'][0]} x {a['shape'][1]} at {a['resolution_m']} m: "
           f"median {a['median_s']:.3f} s (first call {a['first_call_s']:.3f} s), target < 1 s: "

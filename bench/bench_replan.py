@@ -48,27 +48,18 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import importlib.util
 import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-DEFAULT_PEERS = REPO.parent / "shared" / "bench" / "peers.py"
+from _common import DEFAULT_PEERS, load_peers, write_report  # noqa: E402
 TARGET_SPEEDUP = 10.0
 
-
-def load_peers(path: Path):
-    spec = importlib.util.spec_from_file_location("peers", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def median(xs):
@@ -208,20 +199,6 @@ def bench_limit(offroad, peers, z, limit_name, repeat, sweep, rng):
     return out
 
 
-def write_atomic(path: Path, text: str):
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=str(path.parent.resolve()))
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
 
 def table(res):
     lines = [f"offroad replanning benchmark  n={res['n']}  repeat={res['repeat']}  (median seconds)"]
@@ -281,7 +258,7 @@ def main(argv=None):
     print(text)
     print(table(res), file=sys.stderr)
     if a.out:
-        write_atomic(a.out, text + "\n")
+        write_report(a.out, text)
     return 0 if res["ok"] else 1
 
 

@@ -55,30 +55,21 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import importlib.util
 import json
 import os
 import platform
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-DEFAULT_PEERS = REPO.parent / "shared" / "bench" / "peers.py"
+from _common import DEFAULT_PEERS, REPO, load_peers, write_report  # noqa: E402
 REL_TOL = 1e-12
 TARGET_VS_SOLVE = 0.25
 TARGET_VS_PIPELINE = 0.05
 
-
-def load_peers(path: Path):
-    spec = importlib.util.spec_from_file_location("peers", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def timed(fn, repeat):
@@ -302,22 +293,6 @@ def bench_memory(peers_path: Path, N: int):
     return m
 
 
-def write_atomic(path: Path, text: str):
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=str(path.parent.resolve()))
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
 
 def table(res):
     lines = [f"offroad route benchmark  n={res['n']}  repeat={res['repeat']}  (median seconds)"]
@@ -423,7 +398,7 @@ def main(argv=None):
     print(text)
     print(table(res), file=sys.stderr)
     if a.out:
-        write_atomic(a.out, text + "\n")
+        write_report(a.out, text)
     if not values_ok:
         return 1
     if a.memory and "error" in res["memory"]:

@@ -1,6 +1,7 @@
 // Bindings of the local path planner: waypoints, shortcuts, fillet paths, trajectories.
 
 #include "bindings.hpp"
+#include "route_common.hpp"
 
 #include "offroad/local_path.hpp"
 #include "offroad/surface.hpp"
@@ -24,24 +25,11 @@ namespace offroad::python {
 namespace {
 
 using Waypoints = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;
-using CellArray = Eigen::Matrix<std::int64_t, Eigen::Dynamic, 2, Eigen::RowMajor>;
 
 std::vector<Vec2> to_points(const Eigen::Ref<const Waypoints>& w) {
   std::vector<Vec2> out(static_cast<std::size_t>(w.rows()));
   for (Index k = 0; k < w.rows(); ++k) out[static_cast<std::size_t>(k)] = Vec2(w(k, 0), w(k, 1));
   return out;
-}
-
-std::vector<Cell> to_cells(const Eigen::Ref<const CellArray>& c) {
-  std::vector<Cell> out(static_cast<std::size_t>(c.rows()));
-  for (Index k = 0; k < c.rows(); ++k) out[static_cast<std::size_t>(k)] = Cell{c(k, 0), c(k, 1)};
-  return out;
-}
-
-CellArray from_cells(const std::vector<Cell>& cells) {
-  CellArray a(static_cast<Index>(cells.size()), 2);
-  for (std::size_t k = 0; k < cells.size(); ++k) a.row(static_cast<Index>(k)) << cells[k].row, cells[k].col;
-  return a;
 }
 
 TerrainGrid make_grid(const Eigen::Ref<const RowMatrixXd>& z, double dx, double dy,
@@ -124,7 +112,7 @@ SurfaceDerivatives python_surface(py::object surface) {
 }  // namespace
 
 void bind_local_path(py::module_& m) {
-  m.def("merge_straight_moves", [](const Eigen::Ref<const CellArray>& cells) { return from_cells(merge_straight_moves(to_cells(cells))); },
+  m.def("merge_straight_moves", [](const Eigen::Ref<const CellArray>& cells) { return cells_array(merge_straight_moves(to_cells(cells))); },
         py::arg("cells"), "Route cells (N, 2) reduced to the first, the last and those where the move direction changes.");
   m.def(
       "segment_feasible",
@@ -143,8 +131,12 @@ void bind_local_path(py::module_& m) {
          const Eigen::Ref<const CellArray>& cells, double slope_limit) {
         const TerrainGrid g = make_grid(z, dx, dy, obstacles);
         const auto c = to_cells(cells);
-        py::gil_scoped_release release;
-        return from_cells(shortcut_route(g, c, slope_limit));
+        std::vector<Cell> out;
+        {
+          py::gil_scoped_release release;
+          out = shortcut_route(g, c, slope_limit);
+        }
+        return cells_array(out);
       },
       py::arg("elevation"), py::arg("dx"), py::arg("dy"), py::arg("obstacles"), py::arg("cells"), py::arg("slope_limit"),
       "Greedy line-of-sight shortcuts of a route; every segment of the result is feasible.");

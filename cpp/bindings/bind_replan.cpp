@@ -21,7 +21,6 @@ namespace offroad::python {
 
 namespace {
 
-using CellArray = Eigen::Matrix<std::int64_t, Eigen::Dynamic, 2, Eigen::RowMajor>;
 
 // The Replanner and a lock: the GIL is released during repairs, so calls from
 // two Python threads on one object take turns.
@@ -45,12 +44,17 @@ py::dict stats_dict(const RepairStats& s) {
   return d;
 }
 
-template <class M>
-auto copy_of(const M& m) {
-  return M(m);
-}
-
 }  // namespace
+
+// Runs f on the replanner under its lock, without the GIL: a repair or full solve
+// holding the lock on another thread then blocks only this caller, not every
+// Python thread. f must not touch Python objects.
+template <class F>
+auto locked(const PyReplanner& s, F&& f) {
+  py::gil_scoped_release release;
+  std::lock_guard<std::mutex> guard(s.lock);
+  return f();
+}
 
 void bind_replan(py::module_& m) {
   py::class_<PyReplanner, std::shared_ptr<PyReplanner>>(m, "Replanner", R"doc(
@@ -84,8 +88,7 @@ with the same values and policy as a full solve. Built by
           "update",
           [](PyReplanner& self, const Eigen::Ref<const CellArray>& cells,
              const Eigen::Ref<const Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1>>& codes) {
-            std::vector<Cell> c(static_cast<std::size_t>(cells.rows()));
-            for (Index k = 0; k < cells.rows(); ++k) c[static_cast<std::size_t>(k)] = Cell{cells(k, 0), cells(k, 1)};
+            const std::vector<Cell> c = to_cells(cells);
             std::vector<std::uint8_t> v(codes.data(), codes.data() + codes.size());
             RepairStats st;
             {
@@ -114,51 +117,48 @@ with the same values and policy as a full solve. Built by
           "route",
           [](const PyReplanner& self, const py::object& start) {
             const Cell s = parse_cell(start, "start");
-            std::lock_guard<std::mutex> guard(self.lock);
-            return self.rp->route(s);
+            return locked(self, [&] { return self.rp->route(s); });
           },
           py::arg("start"), "Route from start (row, col) along the current policy.")
       .def(
           "value",
           [](const PyReplanner& self, const py::object& cell) {
             const Cell c = parse_cell(cell, "cell");
-            std::lock_guard<std::mutex> guard(self.lock);
-            validate_cell(self.rp->graph().rows(), self.rp->graph().cols(), c, "cell");
-            return self.rp->solution().values(c.row, c.col);
+            validate_cell(self.rp->graph().rows(), self.rp->graph().cols(), c, "cell");  // the shape never changes
+            return locked(self, [&] { return self.rp->solution().values(c.row, c.col); });
           },
           py::arg("cell"), "V of one cell (row, col); inf where the goal cannot be reached.")
       .def_property_readonly(
           "values",
           [](const PyReplanner& self) {
-            std::lock_guard<std::mutex> guard(self.lock);
-            return copy_of(self.rp->solution().values);
+            return locked(self, [&] { return RowMatrixXd(self.rp->solution().values); });
           },
           "(rows, cols) float64: a copy of the current cost-to-go V (inf where the goal cannot be reached).")
       .def_property_readonly(
           "policy",
           [](const PyReplanner& self) {
-            std::lock_guard<std::mutex> guard(self.lock);
-            return copy_of(self.rp->solution().policy);
+            return locked(self, [&] { return RowMatrixXu8(self.rp->solution().policy); });
           },
           "(rows, cols) uint8: a copy of the current policy (1..8 moves, 9 at the goal, 0 none).")
       .def_property_readonly(
           "obstacles",
           [](const PyReplanner& self) {
-            std::lock_guard<std::mutex> guard(self.lock);
-            const GridGraph& g = self.rp->graph();
-            RowMatrixXu8 out(g.rows(), g.cols());
-            for (Index i = 0; i < g.size(); ++i) out.data()[i] = g.is_free(i) ? 0 : std::max<std::uint8_t>(1, g.obstacle(i));
-            return out;
+            return locked(self, [&] {
+              const GridGraph& g = self.rp->graph();
+              RowMatrixXu8 out(g.rows(), g.cols());
+              for (Index i = 0; i < g.size(); ++i) out.data()[i] = g.is_free(i) ? 0 : std::max<std::uint8_t>(1, g.obstacle(i));
+              return out;
+            });
           },
           "(rows, cols) uint8: the current obstacle codes (0 free; 1 for a cell blocked only by a missing elevation).")
-      .def_property_readonly("alpha_m", [](const PyReplanner& s) { return s.rp->weights().alpha_m; },
+      .def_property_readonly("alpha_m", [](const PyReplanner& s) { return locked(s, [&] { return s.rp->weights().alpha_m; }); },
                              "Slope weight of the move cost, kept from the first solve.")
-      .def_property_readonly("alpha_d", [](const PyReplanner& s) { return s.rp->weights().alpha_d; },
+      .def_property_readonly("alpha_d", [](const PyReplanner& s) { return locked(s, [&] { return s.rp->weights().alpha_d; }); },
                              "Distance weight of the move cost [per metre], kept from the first solve.")
-      .def_property_readonly("goal", [](const PyReplanner& s) { return cell_tuple(s.rp->goal()); }, "The goal (row, col).")
+      .def_property_readonly("goal", [](const PyReplanner& s) { return cell_tuple(locked(s, [&] { return s.rp->goal(); })); }, "The goal (row, col).")
       .def_property_readonly("slope_limit", [](const PyReplanner& s) { return s.rp->graph().slope_limit(); },
                              "Largest allowed |dz| / d of a move.")
-      .def_property_readonly("method", [](const PyReplanner& s) { return std::string(method_name(s.rp->method())); },
+      .def_property_readonly("method", [](const PyReplanner& s) { return std::string(method_name(locked(s, [&] { return s.rp->method(); }))); },
                              "Solver of the full solves: 'value_iteration' or 'dijkstra'.")
       .def_property_readonly("shape", [](const PyReplanner& s) {
         return py::make_tuple(s.rp->graph().rows(), s.rp->graph().cols());
@@ -167,24 +167,26 @@ with the same values and policy as a full solve. Built by
         return py::make_tuple(s.rp->graph().dx(), s.rp->graph().dy());
       }, "(dx, dy) in metres.")
       .def_property(
-          "max_fraction", [](const PyReplanner& s) { return s.rp->options().max_fraction; },
+          "max_fraction", [](const PyReplanner& s) { return locked(s, [&] { return s.rp->options().max_fraction; }); },
           [](PyReplanner& s, double f) {
-            std::lock_guard<std::mutex> guard(s.lock);
-            RepairOptions o = s.rp->options();
-            o.max_fraction = f;
-            s.rp->set_options(o);
+            locked(s, [&] {
+              RepairOptions o = s.rp->options();
+              o.max_fraction = f;
+              s.rp->set_options(o);
+              return 0;
+            });
           },
           "Share of the grid's cells past which an update solves again instead of repairing (0..1).")
       .def_property_readonly(
           "last_stats",
           [](const PyReplanner& s) {
-            std::lock_guard<std::mutex> guard(s.lock);
-            return stats_dict(s.rp->last_stats());
+            return stats_dict(locked(s, [&] { return s.rp->last_stats(); }));
           },
           "Statistics of the last update (or of the first solve) as a dict.")
       .def("__repr__", [](const PyReplanner& s) {
+        const auto [goal, mode] = locked(s, [&] { return std::make_pair(s.rp->goal(), s.rp->last_stats().mode); });
         return "<Replanner " + std::to_string(s.rp->graph().rows()) + "x" + std::to_string(s.rp->graph().cols()) +
-               " goal " + to_string(s.rp->goal()) + ", last update " + to_string(s.rp->last_stats().mode) + ">";
+               " goal " + to_string(goal) + ", last update " + to_string(mode) + ">";
       });
 }
 

@@ -97,7 +97,7 @@ void bind_simulation(py::module_& m) {
         d["normal_force"] = arr(r.normal_force);
         d["max_error"] = r.max_error, d["rms_error"] = r.rms_error, d["min_normal_force"] = r.min_normal_force;
         d["time_saturated"] = r.time_saturated, d["first_contact_loss"] = r.first_contact_loss;
-        d["ok"] = r.ok, d["message"] = r.message;
+        d["ok"] = r.ok, d["stopped"] = r.stopped, d["message"] = r.message;
         d["steps"] = r.steps, d["rhs_evals"] = r.rhs_evals, d["restarts"] = r.restarts;
         return d;
       },

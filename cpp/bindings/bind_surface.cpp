@@ -1,6 +1,7 @@
 // Bindings of the terrain surfaces: offroad.Surface.
 
 #include "bindings.hpp"
+#include "route_common.hpp"
 
 #include "offroad/errors.hpp"
 #include "offroad/surface.hpp"
@@ -31,12 +32,6 @@ std::string num(double v) {
   os.precision(15);
   os << v;
   return os.str();
-}
-
-bool is_bool(py::handle v) {
-  if (py::isinstance<py::bool_>(v)) return true;
-  const auto name = py::str(py::type::of(v).attr("__name__")).cast<std::string>();
-  return name == "bool" || name == "bool_";  // numpy.bool_ (named "bool" since NumPy 2)
 }
 
 // A real number from Python (int, float, NumPy scalar or 0-d array; not bool, not str).

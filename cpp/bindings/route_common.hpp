@@ -4,6 +4,7 @@
 
 #include "offroad/route_planner.hpp"
 
+#include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
@@ -39,6 +40,15 @@ inline py::array readonly_view(const T* data, Index rows, Index cols, py::handle
 
 inline py::tuple cell_tuple(const Cell& c) { return py::make_tuple(c.row, c.col); }
 
+/// (N, 2) int64 cells (row, col) as NumPy passes them.
+using CellArray = Eigen::Matrix<std::int64_t, Eigen::Dynamic, 2, Eigen::RowMajor>;
+
+inline std::vector<Cell> to_cells(const Eigen::Ref<const CellArray>& c) {
+  std::vector<Cell> out(static_cast<std::size_t>(c.rows()));
+  for (Index k = 0; k < c.rows(); ++k) out[static_cast<std::size_t>(k)] = Cell{c(k, 0), c(k, 1)};
+  return out;
+}
+
 inline py::array_t<std::int64_t> cells_array(const std::vector<Cell>& cells) {
   py::array_t<std::int64_t> a({static_cast<py::ssize_t>(cells.size()), py::ssize_t{2}});
   auto v = a.mutable_unchecked<2>();
@@ -51,6 +61,13 @@ inline py::array_t<std::int64_t> cells_array(const std::vector<Cell>& cells) {
 
 // A (row, col) pair from Python: two integers (Python or NumPy), or floats with
 // integral values; anything else is a ValueError that shows what was given.
+/// True for Python's bool and NumPy's (numpy.bool_, named "bool" since NumPy 2).
+inline bool is_bool(py::handle v) {
+  if (py::isinstance<py::bool_>(v)) return true;
+  const auto name = py::str(py::type::of(v).attr("__name__")).cast<std::string>();
+  return name == "bool" || name == "bool_";
+}
+
 inline Cell parse_cell(const py::object& value, const char* name) {
   const auto fail = [&]() {
     return std::invalid_argument(std::string(name) + " must be a (row, col) pair of integers, got " +
@@ -62,7 +79,7 @@ inline Cell parse_cell(const py::object& value, const char* name) {
   Index out[2];
   for (int k = 0; k < 2; ++k) {
     py::object v = seq[static_cast<std::size_t>(k)];
-    if (py::isinstance<py::bool_>(v) || py::str(py::type::of(v).attr("__name__")).cast<std::string>() == "bool_") throw fail();
+    if (is_bool(v)) throw fail();
     if (PyObject* i = PyNumber_Index(v.ptr())) {
       out[k] = py::reinterpret_steal<py::int_>(i).cast<Index>();
       continue;

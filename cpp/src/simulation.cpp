@@ -35,13 +35,23 @@ struct RhsData {
 
 VehicleState unpack(const sunrealtype* y) { return VehicleState{y[0], y[1], y[2], y[3], y[4]}; }
 
-DesiredMotion desired_at(const Trajectory& tr, double t) {
-  const TrajectorySample s = tr.at(t);
+DesiredMotion desired_of(const TrajectorySample& s) {
   DesiredMotion d;
   d.position = s.position;
   d.velocity = s.velocity;
   d.acceleration = s.acceleration;
   return d;
+}
+
+DesiredMotion desired_at(const Trajectory& tr, double t) { return desired_of(tr.at(t)); }
+
+// The inputs applied at state s: the control law's (continuous control) or the
+// held ones (sampled), with the steering stop in both cases.
+ControlInputs applied_inputs(const RhsData& data, const VehicleKinematics& k, const VehicleState& s,
+                             const DesiredMotion& d) {
+  ControlInputs u = data.sampled ? data.held : control_law(k, s, d, *data.gains, *data.limits);
+  if (data.sampled) apply_steering_stop(u, s.delta, *data.limits);
+  return u;
 }
 
 int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
@@ -62,17 +72,13 @@ int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
       return 1;
     }
     const VehicleKinematics k = vehicle_kinematics(s, sp, *data.vehicle);
-    const ControlInputs u = data.sampled ? data.held
-                                         : control_law(k, s, desired_at(*data.trajectory, t), *data.gains, *data.limits);
-    double gamma = u.gamma;
-    if (data.sampled &&
-        ((s.delta >= data.limits->delta_max && gamma > 0) || (s.delta <= -data.limits->delta_max && gamma < 0)))
-      gamma = 0.0;  // the steering stop holds under a held input too
+    const ControlInputs u =
+        applied_inputs(data, k, s, data.sampled ? DesiredMotion{} : desired_at(*data.trajectory, t));
     yd[0] = k.velocity.x();
     yd[1] = k.velocity.y();
     yd[2] = k.psi_dot;
     yd[3] = u.a_t;
-    yd[4] = gamma;
+    yd[4] = u.gamma;
     return 0;
   } catch (const std::exception& e) {
     data.failure = e.what();
@@ -104,7 +110,10 @@ struct Cvode {
     if (SUNContext_Create(nullptr, &ctx) != 0) throw std::runtime_error("SUNContext_Create failed");
 #endif
     y = N_VNew_Serial(5, ctx);
-    if (!y) throw std::runtime_error("N_VNew_Serial failed");
+    if (!y) {
+      SUNContext_Free(&ctx);  // the destructor does not run for a constructor that throws
+      throw std::runtime_error("N_VNew_Serial failed");
+    }
   }
   ~Cvode() {
     if (mem) CVodeFree(&mem);
@@ -229,12 +238,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     if (!surface.try_eval(s.x, s.y, sp)) return false;
     const VehicleKinematics k = vehicle_kinematics(s, sp, vehicle);
     const TrajectorySample ds = trajectory.at(t);
-    const DesiredMotion dm = desired_at(trajectory, t);
-    ControlInputs u = data.sampled ? data.held : control_law(k, s, dm, gains, limits);
-    if (data.sampled && ((s.delta >= limits.delta_max && u.gamma > 0) || (s.delta <= -limits.delta_max && u.gamma < 0))) {
-      u.gamma = 0.0;
-      u.saturated |= kSatDelta;
-    }
+    const ControlInputs u = applied_inputs(data, k, s, desired_of(ds));
     res.t.push_back(t);
     res.state.push_back(s);
     res.desired.push_back(ds.position);
@@ -250,9 +254,16 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     return true;
   };
   const auto held_inputs = [&](double t, const VehicleState& s) {
-    const SurfacePoint sp = surface.eval(s.x, s.y);
+    SurfacePoint sp;
+    if (!surface.try_eval(s.x, s.y, sp)) return false;
     const VehicleKinematics k = vehicle_kinematics(s, sp, vehicle);
     data.held = control_law(k, s, desired_at(trajectory, t), gains, limits);
+    return true;
+  };
+  const auto off_surface = [&](double t, const VehicleState& s) {
+    res.ok = false;
+    res.message = "the car left the surface at x = " + detail::num(s.x) + ", y = " + detail::num(s.y) +
+                  " (t = " + detail::num(t) + " s)";
   };
 
   Cvode cv;
@@ -285,20 +296,24 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     res.rhs_evals += nfe;
   };
   std::size_t next_out = 0, next_sample = 0;
+  res.ok = true;
+  bool stopped = false;  // the trajectory brought the car to rest (a planned end, below)
   if (data.sampled) {
-    held_inputs(t0, s0);
+    if (!held_inputs(t0, s0)) off_surface(t0, s0);
     next_sample = 1;
   }
-  if (outputs.front() == t0) {
+  if (res.ok && outputs.front() == t0) {
     record(t0, s0);
     next_out = 1;
   }
-  res.ok = true;
-  for (std::size_t i = 0; i + 1 < bounds.size() && res.ok; ++i) {
+  for (std::size_t i = 0; i + 1 < bounds.size() && res.ok && !stopped; ++i) {
     const double b0 = bounds[i], b1 = bounds[i + 1];
     if (i > 0) {
       if (data.sampled && next_sample < samples.size() && std::fabs(samples[next_sample] - b0) <= 1e-12 * (1 + b0)) {
-        held_inputs(b0, unpack(y));
+        if (!held_inputs(b0, unpack(y))) {
+          off_surface(b0, unpack(y));
+          break;
+        }
         ++next_sample;
       }
       collect();
@@ -307,7 +322,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     }
     check(CVodeSetStopTime(cv.mem, b1), "CVodeSetStopTime");
     double t = b0;
-    while (res.ok) {
+    while (res.ok && !stopped) {
       const bool out_here = next_out < outputs.size() && outputs[next_out] <= b1 * (1 + 1e-15);
       const double target = out_here ? outputs[next_out] : b1;
       if (target > t) {
@@ -324,12 +339,20 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       }
       if (out_here) {
         const VehicleState s = unpack(y);
-        record(target, s);
+        if (!record(target, s)) {
+          off_surface(target, s);
+          break;
+        }
         ++next_out;
         if (s.v < opt.min_speed) {
-          res.ok = false;
-          res.message = "the speed fell to " + detail::num(s.v) + " m/s at t = " + detail::num(target) +
-                        " s, below min_speed " + detail::num(opt.min_speed) + " (the control law is singular at 0)";
+          if (trajectory.at(target).speed < opt.min_speed) {  // the trajectory itself comes to rest here
+            stopped = true;
+            res.stopped = true;
+          } else {
+            res.ok = false;
+            res.message = "the speed fell to " + detail::num(s.v) + " m/s at t = " + detail::num(target) +
+                          " s, below min_speed " + detail::num(opt.min_speed) + " (the control law is singular at 0)";
+          }
         }
       }
       if (!out_here) break;
@@ -350,7 +373,10 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   }
   res.rms_error = res.t.empty() ? 0.0 : std::sqrt(sum2 / static_cast<double>(res.t.size()));
   if (res.ok) {
-    res.message = "reached t = " + detail::num(res.t.back()) + " s";
+    res.message = res.stopped ? "the trajectory brought the car to rest at t = " + detail::num(res.t.back()) +
+                                    " s (v_T below min_speed " + detail::num(opt.min_speed) +
+                                    ", where the control law is singular): the run ends there"
+                              : "reached t = " + detail::num(res.t.back()) + " s";
     if (res.first_contact_loss >= 0)
       res.message += "; the normal force fell below 0 at t = " + detail::num(res.first_contact_loss) +
                      " s (min " + detail::num(res.min_normal_force) + " N): the car would leave the ground";

@@ -77,8 +77,7 @@ void prefilter(const double* in, Index in_k, Index in_l, double* out, Index out_
       const double c = cp[static_cast<std::size_t>(k - 2)];
       for (Index l = 0; l < lanes; ++l) {
         double r = 6.0 * M(k, l);
-        if (k == 2) r -= M(1, l);
-        else r -= M(k - 1, l);  // the previous forward-swept value
+        r -= M(k - 1, l);  // the previous forward-swept value (row 1 itself for k = 2)
         if (k == n - 3) r -= M(n - 2, l);
         M(k, l) = r * c;
       }

@@ -17,10 +17,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-void require(bool ok, const char* name, double value, const char* what) {
-  if (!ok) throw std::invalid_argument(std::string(name) + " must be " + what + ", got " + detail::num(value));
-}
-
 // Length of the stretch in which the speed goes from v to w at constant |a|.
 double phase_length(double v, double w, double a) { return std::fabs(w * w - v * v) / (2 * a); }
 
@@ -51,19 +47,19 @@ int tpsm_rule(TpsmOutput output, SpeedCap cap) {
 }
 
 void validate(const ProfileLimits& l) {
-  require(std::isfinite(l.v0) && l.v0 > 0, "v0", l.v0, "a finite speed > 0 m/s");
-  require(l.psi_dot_max > 0, "psi_dot_max", l.psi_dot_max, "> 0 rad/s (inf for no limit)");
-  require(std::isfinite(l.accel_max) && l.accel_max > 0, "accel_max", l.accel_max, "a finite acceleration > 0 m/s^2");
-  require(std::isfinite(l.decel_max) && l.decel_max > 0, "decel_max", l.decel_max, "a finite deceleration > 0 m/s^2");
-  require(l.lateral_accel_max > 0, "lateral_accel_max", l.lateral_accel_max, "> 0 m/s^2 (inf for no limit)");
-  require(std::isnan(l.v_start) || (std::isfinite(l.v_start) && l.v_start >= 0), "v_start", l.v_start,
+  detail::require(std::isfinite(l.v0) && l.v0 > 0, "v0", l.v0, "a finite speed > 0 m/s");
+  detail::require(l.psi_dot_max > 0, "psi_dot_max", l.psi_dot_max, "> 0 rad/s (inf for no limit)");
+  detail::require(std::isfinite(l.accel_max) && l.accel_max > 0, "accel_max", l.accel_max, "a finite acceleration > 0 m/s^2");
+  detail::require(std::isfinite(l.decel_max) && l.decel_max > 0, "decel_max", l.decel_max, "a finite deceleration > 0 m/s^2");
+  detail::require(l.lateral_accel_max > 0, "lateral_accel_max", l.lateral_accel_max, "> 0 m/s^2 (inf for no limit)");
+  detail::require(std::isnan(l.v_start) || (std::isfinite(l.v_start) && l.v_start >= 0), "v_start", l.v_start,
           ">= 0 m/s (NaN: start at v0)");
-  require(std::isnan(l.v_end) || (std::isfinite(l.v_end) && l.v_end >= 0), "v_end", l.v_end, ">= 0 m/s (NaN: free)");
-  require(std::isfinite(l.mass) && l.mass > 0, "mass", l.mass, "a finite mass > 0 kg");
-  require(std::isfinite(l.gravity) && l.gravity > 0, "gravity", l.gravity, "> 0 m/s^2");
-  require(l.normal_force_margin >= 0 && l.normal_force_margin < 1, "normal_force_margin", l.normal_force_margin,
+  detail::require(std::isnan(l.v_end) || (std::isfinite(l.v_end) && l.v_end >= 0), "v_end", l.v_end, ">= 0 m/s (NaN: free)");
+  detail::require(std::isfinite(l.mass) && l.mass > 0, "mass", l.mass, "a finite mass > 0 kg");
+  detail::require(std::isfinite(l.gravity) && l.gravity > 0, "gravity", l.gravity, "> 0 m/s^2");
+  detail::require(l.normal_force_margin >= 0 && l.normal_force_margin < 1, "normal_force_margin", l.normal_force_margin,
           "in [0, 1) (a fraction of m g)");
-  require(std::isfinite(l.normal_force_step) && l.normal_force_step > 0, "normal_force_step", l.normal_force_step,
+  detail::require(std::isfinite(l.normal_force_step) && l.normal_force_step > 0, "normal_force_step", l.normal_force_step,
           "a finite length > 0 m");
 }
 
@@ -101,6 +97,7 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
                   " m: the ground is too steep there (|grad z| = " + detail::num(std::sqrt(n * n - 1)) + ")");
     return k >= 0 ? kInf : std::sqrt(room / -k);
   };
+  double fn_prev = std::numeric_limits<double>::quiet_NaN();
   for (const PathPiece& piece : path_.pieces()) {
     double cap = L.v0;
     SpeedCap source = SpeedCap::Nominal;
@@ -114,8 +111,10 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
       const double a = piece.s0 + piece.length * i / m, b = piece.s0 + piece.length * (i + 1) / m;
       double c = cap;
       SpeedCap src = source;
-      if (surface_) {
-        const double f = std::min({fn_cap(a), fn_cap(0.5 * (a + b)), fn_cap(b)});
+      if (surface_) {  // the end of one interval is the start of the next (across pieces too): evaluated once
+        const double fa = std::isnan(fn_prev) ? fn_cap(a) : fn_prev;
+        fn_prev = fn_cap(b);
+        const double f = std::min({fa, fn_cap(0.5 * (a + b)), fn_prev});
         if (f < c) c = f, src = SpeedCap::NormalForce;
       }
       if (!caps_.empty() && caps_.back().cap == c && caps_.back().source == src)

@@ -11,28 +11,22 @@
 
 namespace offroad {
 
-namespace {
-void require(bool ok, const char* name, double value, const char* what) {
-  if (!ok) throw std::invalid_argument(std::string(name) + " must be " + what + ", got " + detail::num(value));
-}
-}  // namespace
-
 void validate(const VehicleParams& p) {
-  require(std::isfinite(p.wheelbase) && p.wheelbase > 0, "wheelbase", p.wheelbase, "a finite length > 0 m");
-  require(std::isfinite(p.mass) && p.mass > 0, "mass", p.mass, "a finite mass > 0 kg");
-  require(std::isfinite(p.gravity) && p.gravity > 0, "gravity", p.gravity, "> 0 m/s^2");
+  detail::require(std::isfinite(p.wheelbase) && p.wheelbase > 0, "wheelbase", p.wheelbase, "a finite length > 0 m");
+  detail::require(std::isfinite(p.mass) && p.mass > 0, "mass", p.mass, "a finite mass > 0 kg");
+  detail::require(std::isfinite(p.gravity) && p.gravity > 0, "gravity", p.gravity, "> 0 m/s^2");
 }
 
 void validate(const ControlGains& g) {
-  require(std::isfinite(g.k1) && g.k1 > 0, "k1", g.k1, "a finite gain > 0");
-  require(std::isfinite(g.k2) && g.k2 > 0, "k2", g.k2, "a finite gain > 0");
+  detail::require(std::isfinite(g.k1) && g.k1 > 0, "k1", g.k1, "a finite gain > 0");
+  detail::require(std::isfinite(g.k2) && g.k2 > 0, "k2", g.k2, "a finite gain > 0");
 }
 
 void validate(const ActuatorLimits& l) {
-  require(l.delta_max > 0, "delta_max", l.delta_max, "> 0 rad (inf for none)");
-  require(l.gamma_max > 0, "gamma_max", l.gamma_max, "> 0 rad/s (inf for none)");
-  require(l.accel_max > 0, "accel_max", l.accel_max, "> 0 m/s^2 (inf for none)");
-  require(l.accel_min < 0, "accel_min", l.accel_min, "< 0 m/s^2 (-inf for none)");
+  detail::require(l.delta_max > 0, "delta_max", l.delta_max, "> 0 rad (inf for none)");
+  detail::require(l.gamma_max > 0, "gamma_max", l.gamma_max, "> 0 rad/s (inf for none)");
+  detail::require(l.accel_max > 0, "accel_max", l.accel_max, "> 0 m/s^2 (inf for none)");
+  detail::require(l.accel_min < 0, "accel_min", l.accel_min, "< 0 m/s^2 (-inf for none)");
 }
 
 VehicleKinematics vehicle_kinematics(const VehicleState& s, const SurfacePoint& sp, const VehicleParams& p) {
@@ -92,11 +86,15 @@ ControlInputs control_law(const VehicleKinematics& k, const VehicleState& s, con
   if (u.a_t != u.a_t_raw) u.saturated |= kSatAccel;
   u.gamma = std::clamp(u.gamma_raw, -limits.gamma_max, limits.gamma_max);
   if (u.gamma != u.gamma_raw) u.saturated |= kSatGamma;
-  if ((s.delta >= limits.delta_max && u.gamma > 0) || (s.delta <= -limits.delta_max && u.gamma < 0)) {
+  apply_steering_stop(u, s.delta, limits);
+  return u;
+}
+
+void apply_steering_stop(ControlInputs& u, double delta, const ActuatorLimits& limits) {
+  if ((delta >= limits.delta_max && u.gamma > 0) || (delta <= -limits.delta_max && u.gamma < 0)) {
     u.gamma = 0.0;
     u.saturated |= kSatDelta;
   }
-  return u;
 }
 
 VehicleState matched_state(double x, double y, const Eigen::Vector2d& velocity, double curvature, const Surface& surface,

@@ -10,13 +10,9 @@ and plant are what make errors of the paper's size.
 """
 from __future__ import annotations
 
-import csv
 import math
 import numbers
-import os
-import tempfile
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Optional, Tuple
 
 import numpy as np
@@ -113,8 +109,10 @@ class SimulationResult:
     max_error, rms_error : of |E| over the outputs [m]
     min_normal_force : [N]; ``contact_lost`` True if it went below 0 (at ``first_contact_loss`` s)
     time_saturated : output spacing summed over outputs where a limit binds [s]
-    ok : the run reached its end time; ``message`` says what happened (CVODE's
-        flag name and the time on failure)
+    ok : the run reached its end time, or ``stopped``: the trajectory brought the
+        car to rest (``v_end = 0``) and the run ended there, since the control law
+        is singular at v_T = 0; ``message`` says what happened (CVODE's flag name
+        and the time on failure)
     steps, rhs_evals, restarts : CVODE's work
     """
 
@@ -135,6 +133,7 @@ class SimulationResult:
         self.first_contact_loss = d["first_contact_loss"] if d["first_contact_loss"] >= 0 else None
         self.contact_lost = self.first_contact_loss is not None
         self.ok = d["ok"]
+        self.stopped = d["stopped"]
         self.message = d["message"]
         self.steps, self.rhs_evals, self.restarts = d["steps"], d["rhs_evals"], d["restarts"]
         self.trajectory, self.surface, self.vehicle, self.gains, self.options = trajectory, surface, vehicle, gains, options
@@ -142,7 +141,7 @@ class SimulationResult:
     def summary(self) -> dict:
         """The run's figures as a JSON-ready dict."""
         return {
-            "ok": self.ok, "message": self.message, "duration_s": float(self.t[-1]) if len(self.t) else 0.0,
+            "ok": self.ok, "stopped": self.stopped, "message": self.message, "duration_s": float(self.t[-1]) if len(self.t) else 0.0,
             "max_error_m": self.max_error, "rms_error_m": self.rms_error,
             "min_normal_force_n": self.min_normal_force, "contact_lost": self.contact_lost,
             "first_contact_loss_s": self.first_contact_loss, "time_saturated_s": self.time_saturated,
@@ -153,25 +152,14 @@ class SimulationResult:
     def to_csv(self, path) -> None:
         """Writes the time series as CSV (whole or not at all). Columns: t, x, y, z, psi, v, delta, x_d, y_d,
         error, roll, pitch, normal_force, a_t, gamma, saturated."""
-        from .io import _publish
+        from .io import atomic_write_text, csv_text
 
-        p = Path(path)
         cols = ["t", "x", "y", "z", "psi", "v", "delta", "x_d", "y_d", "error", "roll", "pitch",
                 "normal_force", "a_t", "gamma", "saturated"]
         data = np.column_stack([self.t, self.state[:, 0], self.state[:, 1], self.z, self.state[:, 2], self.state[:, 3],
                                 self.state[:, 4], self.desired, self.error, self.roll, self.pitch, self.normal_force,
-                                self.inputs, self.saturated])
-        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=p.name + ".", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(cols)
-                for row in data:
-                    w.writerow([repr(float(v)) for v in row[:-1]] + [int(row[-1])])
-            _publish(tmp, p)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+                                self.inputs])
+        atomic_write_text(path, csv_text(cols, ([*row.tolist(), int(k)] for row, k in zip(data, self.saturated))))
 
     def __repr__(self) -> str:
         return (f"<SimulationResult {'ok' if self.ok else 'FAILED'} {len(self.t)} samples to t = "
@@ -271,9 +259,8 @@ def simulate(
     if isinstance(t_start, bool) or not isinstance(t_start, numbers.Real):
         raise OffroadError(f"t_start must be a time in seconds, got {t_start!r}")
     core_traj = getattr(trajectory, "_core", trajectory)
-    core_surface = getattr(surface, "_core_surface", surface)
     d = _core.simulate(
-        core_traj, core_surface, vehicle.wheelbase, vehicle.mass, vehicle.gravity, k1, k2, rtol=float(rtol),
+        core_traj, surface, vehicle.wheelbase, vehicle.mass, vehicle.gravity, k1, k2, rtol=float(rtol),
         atol=float(atol), output_dt=float(output_dt), control_rate=rate, initial_offset=(ox, oy),
         t_end=-1.0 if t_end is None else float(t_end), bdf=method == "bdf", max_steps=int(max_steps),
         min_speed=float(min_speed), output_times=[] if output_times is None else

@@ -104,7 +104,7 @@ def format_route_table(rows: List[dict], conditions=("dry", "wet")) -> str:
     return table_markdown(rows, list(conditions))
 
 
-def run_demo(out_dir, *, progress=None, quiet: bool = False) -> dict:
+def run_demo(out_dir, *, progress=None) -> dict:
     """Runs the study; writes the report and its files to ``out_dir``; returns a JSON-ready summary."""
     from . import plots
     from .io import OutputDir
@@ -261,7 +261,7 @@ def run_demo(out_dir, *, progress=None, quiet: bool = False) -> dict:
     rep.heading("Files")
     rep.paragraph("Routes as GeoJSON (WGS84, the terrain CRS recorded), cost-to-go and policy as GeoTIFF, Table I as "
                   "CSV and Markdown, the trajectory, TPSM trace and simulation as CSV, the figures as PNG:")
-    rep.files(sorted(str(p.relative_to(out.path)) for p in out.written) + ["summary.json", "report.html"])
+    rep.files(sorted(str(p.relative_to(out.path)) for p in out.written) + ["report.html"])
     rep.paragraph(f"Made by offroad in {elapsed:.1f} s.", css="note")
     report_path = out.text("report.html", rep.html())
     summary["report"] = str(report_path)

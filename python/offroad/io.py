@@ -13,7 +13,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Dict, Iterable, List, Optional, Sequence
+from typing import Iterable, List, Sequence
 
 import numpy as np
 
@@ -165,6 +165,7 @@ class OutputDir:
         p = self.path / name
         if p.resolve() in self.inputs:
             raise OffroadError(f"refusing to overwrite the input {p}: choose another --out folder")
+        p.parent.mkdir(parents=True, exist_ok=True)  # names may hold a subfolder ("mountainous/routes.png")
         return p
 
     def _done(self, p: Path) -> Path:
@@ -184,10 +185,13 @@ class OutputDir:
         return self._done(write_geotiff(self.file(name), array, terrain, **kw))
 
     def figure(self, name: str, fig, dpi: int = 110) -> Path:
+        """Saves a figure (or an Axes' figure) as PNG and closes it."""
         import matplotlib.pyplot as plt
 
-        fig = getattr(fig, "figure", fig) if not hasattr(fig, "savefig") else fig  # an Axes gives its figure
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
-        plt.close(fig)
-        return self._done(atomic_write_bytes(self.file(name), buf.getvalue()))
+        from .plots import save_figure
+
+        fig = fig if hasattr(fig, "savefig") else fig.figure
+        try:
+            return self._done(save_figure(fig, self.file(name), dpi=dpi))
+        finally:
+            plt.close(fig)

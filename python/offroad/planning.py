@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Optional, Sequence, Tuple, Union
+from typing import Optional, Tuple, Union
 
 import numpy as np
 
@@ -150,6 +150,20 @@ def _from_terrain(elevation, cell_size, goal, obstacles, what: str):
     return t.elevation, t.cell_size, goal, obst
 
 
+def _solver_args(elevation, cell_size, goal, slope_limit, obstacles, weights, method, what: str) -> tuple:
+    """The checked arguments of the core's solvers: (z, dx, dy, goal, limit, mask, rule, alpha_m, alpha_d, method)."""
+    elevation, cell_size, goal, obstacles = _from_terrain(elevation, cell_size, goal, obstacles, what)
+    z = _elevation(elevation)
+    dx, dy = _cell_size(cell_size)
+    g = _cell(goal, "goal", z.shape)
+    mask = _obstacles(obstacles, z.shape)
+    rule, alpha_m, alpha_d = _weights(weights)
+    limit = _slope_limit(slope_limit)
+    if method not in _METHODS:
+        raise ValueError(f"method must be 'value_iteration' or 'dijkstra', got {method!r}")
+    return z, dx, dy, g, limit, mask, rule, alpha_m, alpha_d, method
+
+
 def solve_grid(
     elevation,
     cell_size: Optional[CellSize] = None,
@@ -208,16 +222,8 @@ def solve_grid(
     ValueError
         For a bad argument, naming it and its value. The solver releases the GIL.
     """
-    elevation, cell_size, goal, obstacles = _from_terrain(elevation, cell_size, goal, obstacles, "solve_grid")
-    z = _elevation(elevation)
-    dx, dy = _cell_size(cell_size)
-    g = _cell(goal, "goal", z.shape)
-    mask = _obstacles(obstacles, z.shape)
-    rule, alpha_m, alpha_d = _weights(weights)
-    limit = _slope_limit(slope_limit)
-    if method not in _METHODS:
-        raise ValueError(f"method must be 'value_iteration' or 'dijkstra', got {method!r}")
-    return _core.solve_grid(z, dx, dy, g, limit, mask, rule, alpha_m, alpha_d, method)
+    return _core.solve_grid(*_solver_args(elevation, cell_size, goal, slope_limit, obstacles, weights, method,
+                                          "solve_grid"))
 
 
 def plan_route(
@@ -258,7 +264,8 @@ def cost_weights(
     from .terrain import Terrain
 
     if isinstance(elevation, Terrain):
-        elevation, cell_size, _, obstacles = _from_terrain(elevation, None, (0, 0), obstacles, "cost_weights")
+        # (0, 0): a stand-in goal, so that an extra cell_size is refused as by solve_grid
+        elevation, cell_size, _, obstacles = _from_terrain(elevation, cell_size, (0, 0), obstacles, "cost_weights")
     elif cell_size is None:
         raise ValueError("cost_weights needs cell_size with an elevation array")
     z = _elevation(elevation)

@@ -350,23 +350,18 @@ def plot_obstacles(terrain, *, title: Optional[str] = None):
     return fig
 
 
-def save_figure(fig, path, dpi: int = 150) -> None:
-    """Saves a figure whole or not at all (a temporary file in the same folder, then a rename)."""
-    import os
-    import tempfile
+def save_figure(fig, path, dpi: int = 150):
+    """Saves a figure (or the figure of an Axes) whole or not at all, in the format of the file's suffix."""
+    import io
     from pathlib import Path
 
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=p.stem + ".", suffix=p.suffix or ".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi)
-        from .io import _publish
+    from .io import atomic_write_bytes
 
-        _publish(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    fig = fig if hasattr(fig, "savefig") else fig.figure
+    p = Path(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=(p.suffix[1:] or "png"), dpi=dpi)
+    return atomic_write_bytes(p, buf.getvalue())
 
 
 # --------------------------------------------------------------------------------------

@@ -63,7 +63,8 @@ from . import _core
 from ._core import OffroadError
 from .control import ActuatorLimits, VehicleParams, simulate
 from .local_path import TPSMConfig, Trajectory, plan_local_path, route_waypoints, terrain_surface
-from .planning import _cell, _cell_size, _elevation, _from_terrain, _obstacles, _slope_limit, _weights
+from .planning import _cell, _slope_limit, _solver_args
+from .terrain import OBSTACLE_CODES
 
 __all__ = [
     "DriveResult",
@@ -75,9 +76,8 @@ __all__ = [
     "drive",
 ]
 
-_METHODS = ("value_iteration", "dijkstra")
 #: Obstacle code given to sensed cells (the terrain's "user" reason).
-SENSED_CODE = 8
+SENSED_CODE = OBSTACLE_CODES["user"]
 
 
 # --------------------------------------------------------------------------------------
@@ -196,17 +196,8 @@ class Replanner:
 
     def __init__(self, elevation, cell_size=None, goal=None, *, slope_limit, obstacles=None, weights="paper",
                  method: str = "value_iteration", max_fraction: float = 0.1):
-        elevation, cell_size, goal, obstacles = _from_terrain(elevation, cell_size, goal, obstacles, "Replanner")
-        z = _elevation(elevation)
-        dx, dy = _cell_size(cell_size)
-        g = _cell(goal, "goal", z.shape)
-        mask = _obstacles(obstacles, z.shape)
-        rule, alpha_m, alpha_d = _weights(weights)
-        limit = _slope_limit(slope_limit)
-        if method not in _METHODS:
-            raise OffroadError(f"method must be 'value_iteration' or 'dijkstra', got {method!r}")
-        self._core = _core.Replanner(z, dx, dy, g, limit, mask, rule, alpha_m, alpha_d, method,
-                                     self._fraction(max_fraction))
+        args = _solver_args(elevation, cell_size, goal, slope_limit, obstacles, weights, method, "Replanner")
+        self._core = _core.Replanner(*args, self._fraction(max_fraction))
 
     @staticmethod
     def _fraction(f) -> float:
@@ -1032,12 +1023,10 @@ def drive(
             t_end = traj.duration
         run = d.run(traj, None if state is None else np.asarray(state), t_traj, t_end)
         d.record(t_offset, run, first=state is None)
+        if run.stopped:  # the trajectory brought the car to rest (v_end = 0): its end, for what follows
+            t_end = traj.duration
         if not run.ok:
             last = np.asarray(run.state[-1])
-            near_goal = np.hypot(*(last[:2] - g.centre(goal))) <= max(dx, dy)
-            if near_goal and config.v_end is not None and last[3] < 2 * min_speed:
-                return finish(True, f"reached the goal {goal} and stopped at t = {t_offset + run.t[-1]:.2f} s "
-                                    f"after {sum(e.kind == 'replan' for e in d.events)} replans", True, final_route)
             return finish(False, f"the simulation stopped at t = {t_offset + run.t[-1]:.2f} s: {run.message}",
                           bool(last[3] < 2 * min_speed), final_route)
         state = np.asarray(run.state[-1])

@@ -158,8 +158,8 @@ def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=N
     from .local_path import TPSMConfig, terrain_surface, trajectory_from_route
 
     config = config or TPSMConfig(v0=2.0, rho=4.0, psi_dot_max=1.0)
-    traj = trajectory_from_route(route, terrain, config, slope_limit=slope_limit)
     surface = terrain_surface(terrain)
+    traj = trajectory_from_route(route, terrain, config, slope_limit=slope_limit, surface=surface)
     step = progress(f"simulating {label} ({traj.duration:.0f} s of driving)") if progress else None
     sim = simulate(traj, surface, control_rate=control_rate, initial_offset=initial_offset)
     if step:
@@ -175,8 +175,9 @@ def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=N
         lon, lat = terrain.lonlat_of(row, col)
     else:
         lon = lat = np.full(len(t), np.nan)
-    phase_of = np.searchsorted([p["t0"] for p in traj.tpsm_trace], t, side="right") - 1
-    outputs = [traj.tpsm_trace[max(0, k)]["output"] for k in phase_of]
+    trace = traj.tpsm_trace  # built from the core on each access: once here
+    phase_of = np.searchsorted([p["t0"] for p in trace], t, side="right") - 1
+    outputs = [trace[max(0, k)]["output"] for k in phase_of]
     out.csv(f"{prefix}trajectory.csv",
             ["t", "s", "x", "y", "map_x", "map_y", "lon", "lat", "vx", "vy", "ax", "ay", "speed", "tpsm"],
             ([t[i], smp.s[i], smp.position[i, 0], smp.position[i, 1], float(mx[i]), float(my[i]), float(lon[i]),

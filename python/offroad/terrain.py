@@ -20,7 +20,7 @@ import numbers
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, Mapping, Optional, Sequence, Tuple, Union
+from typing import Dict, Mapping, Optional, Tuple
 
 import numpy as np
 from affine import Affine
@@ -331,6 +331,7 @@ class Terrain:
 
     # --- derived terrains -------------------------------------------------------------
     def _derive(self, elevation, obstacles, transform, cell_size, note: str) -> "Terrain":
+        # Terrain() copies an elevation array it is given as is, so the new terrain never shares this one's.
         info = dict(self.info)
         info.setdefault("history", [])
         info["history"] = list(info["history"]) + [note]
@@ -366,7 +367,7 @@ class Terrain:
             raise OffroadError(f"crop window rows {r0}..{r1}, cols {c0}..{c1} is empty or off the grid {nr} x {nc}")
         t0 = self.transform
         t = Affine(t0.a, 0.0, t0.c + c0 * t0.a, 0.0, t0.e, t0.f + r0 * t0.e)
-        return self._derive(self.elevation[r0:r1, c0:c1].copy(), self.obstacles[r0:r1, c0:c1].copy(), t,
+        return self._derive(self.elevation[r0:r1, c0:c1], self.obstacles[r0:r1, c0:c1].copy(), t,
                             self.cell_size, f"crop rows {r0}:{r1} cols {c0}:{c1}")
 
     def resample(self, shape: Optional[Tuple[int, int]] = None, resolution=None) -> "Terrain":
@@ -430,8 +431,7 @@ class Terrain:
         steep = np.isfinite(g) & (g > limit)
         obst = self.obstacles.copy()
         _combine(obst, steep, OBSTACLE_CODES["steep"])
-        t = self._derive(self.elevation.copy(), obst, self.transform, self.cell_size, f"steep > {limit:.6g}")
-        return t
+        return self._derive(self.elevation, obst, self.transform, self.cell_size, f"steep > {limit:.6g}")
 
     def with_obstacles(self, mask, reason: str = "user") -> "Terrain":
         """A copy with the cells of a boolean ``mask`` blocked for ``reason``."""
@@ -442,7 +442,7 @@ class Terrain:
             raise OffroadError(f"reason must be one of {sorted(OBSTACLE_CODES)}, got {reason!r}")
         obst = self.obstacles.copy()
         _combine(obst, m.astype(bool), OBSTACLE_CODES[reason])
-        return self._derive(self.elevation.copy(), obst, self.transform, self.cell_size, f"{reason} mask")
+        return self._derive(self.elevation, obst, self.transform, self.cell_size, f"{reason} mask")
 
     # --- reporting ----------------------------------------------------------------------
     def obstacle_counts(self) -> Dict[str, int]:

@@ -49,6 +49,7 @@ import csv
 import dataclasses
 import datetime as _dt
 import io
+import numbers
 import re
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple, Union
@@ -157,9 +158,10 @@ class WeatherRules:
     def __post_init__(self):
         for name in ("rain_mm", "snow_depth_mm", "snowfall_mm", "dry_slope_limit", "wet_slope_limit"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0 or not np.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not v >= 0 or not np.isfinite(v):
                 raise OffroadError(f"WeatherRules.{name} must be a finite number >= 0; got {v!r}")
-        if isinstance(self.lookback_days, bool) or not isinstance(self.lookback_days, int) or self.lookback_days < 1:
+        if (isinstance(self.lookback_days, bool) or not isinstance(self.lookback_days, numbers.Integral)
+                or self.lookback_days < 1):
             raise OffroadError(f"WeatherRules.lookback_days must be an integer >= 1; got {self.lookback_days!r}")
         flags = frozenset([self.wet_flags] if isinstance(self.wet_flags, str) else self.wet_flags)
         unknown = sorted(flags - FLAG_NAMES)

@@ -47,6 +47,16 @@ TEST_CASE("fillet paths are C1: position and tangent continuous at every joint")
   // the path ends at the waypoints and passes each interior corner at distance r (1/cos(theta/2) - 1)
   CHECK((p.at(0).position - w.front()).norm() < 1e-12);
   CHECK((p.at(p.length()).position - w.back()).norm() < 1e-9);
+  int arcs = 0;
+  for (const PathPiece& piece : p.pieces()) {
+    if (piece.kind != PathPiece::Kind::Arc) continue;
+    const double r = 1.0 / std::fabs(piece.curvature), theta = piece.length / r;
+    const Vec2 mid = p.at(piece.s0 + piece.length / 2).position;
+    CHECK((mid - w[static_cast<std::size_t>(piece.corner)]).norm() ==
+          doctest::Approx(r * (1.0 / std::cos(theta / 2) - 1.0)).epsilon(1e-12));
+    ++arcs;
+  }
+  CHECK(arcs == 3);
 }
 
 TEST_CASE("close corners get smaller radii instead of overlapping arcs") {
@@ -179,10 +189,7 @@ TEST_CASE("shortcuts never cross an obstacle or a too-steep stretch") {
   // the route around the wall, shortcut: each kept segment feasible
   g.elevation.setZero();
   for (Index r = 2; r < 7; ++r) g.obstacles(r, 4) = 1;
-  std::vector<Cell> route;
-  for (Index c = 0; c <= 3; ++c) route.push_back(Cell{4, c});
-  for (Index r = 3; r >= 1; --r) route.push_back(Cell{r, 3 + (4 - r > 2 ? 1 : 0)});
-  route = {Cell{4, 0}, Cell{4, 1}, Cell{4, 2}, Cell{3, 3}, Cell{2, 3}, Cell{1, 4}, Cell{2, 5}, Cell{3, 5}, Cell{4, 6},
+  const std::vector<Cell> route = {Cell{4, 0}, Cell{4, 1}, Cell{4, 2}, Cell{3, 3}, Cell{2, 3}, Cell{1, 4}, Cell{2, 5}, Cell{3, 5}, Cell{4, 6},
            Cell{4, 7}, Cell{4, 8}};
   const auto cut = shortcut_route(g, route, 1.0);
   CHECK(cut.size() < route.size());
@@ -191,6 +198,12 @@ TEST_CASE("shortcuts never cross an obstacle or a too-steep stretch") {
   for (std::size_t k = 1; k < cut.size(); ++k) {
     const bool neighbours = std::abs(cut[k].row - cut[k - 1].row) <= 1 && std::abs(cut[k].col - cut[k - 1].col) <= 1;
     CHECK((neighbours || segment_feasible(g, cut[k - 1], cut[k], 1.0)));
+    for (int i = 0; i <= 1000; ++i) {  // independently: the cells under 1001 points of the segment are free
+      const double f = i / 1000.0;
+      const auto row = static_cast<Index>(std::floor(cut[k - 1].row + f * (cut[k].row - cut[k - 1].row) + 0.5));
+      const auto col = static_cast<Index>(std::floor(cut[k - 1].col + f * (cut[k].col - cut[k - 1].col) + 0.5));
+      CHECK(g.obstacles(row, col) == 0);
+    }
   }
   CHECK(merge_straight_moves(route).size() < route.size());
 }

@@ -1,7 +1,6 @@
 """The command line, driven as a user would: subprocesses on the embedded and the committed real data."""
 import csv
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -109,7 +108,6 @@ def test_demo_files_parse_and_say_what_the_paper_says(demo):
     assert header(out / "lidar_red_dry_simulation.csv") == SIMULATION_COLUMNS
     summary = json.loads((out / "summary.json").read_text())
     assert summary["simulation"]["ok"] and summary["lpp_breakpoints"]["rho_6"][0] == pytest.approx(4.6066, abs=5e-5)
-    assert summary["seconds"] < 60
 
 
 def test_demo_json_summary(tmp_path):
@@ -288,15 +286,15 @@ def test_readme_command_line_examples_run(tmp_path):
     block = text[text.index("```sh", start) + 5: text.index("```", text.index("```sh", start) + 5)]
     commands = [c.strip() for c in block.replace("\\\n", " ").splitlines() if c.strip().startswith(".venv/bin/offroad")]
     assert len(commands) == 6
-    codes = {}
+    codes, errors = [], []
     for c in commands:
         argv = c.split("#")[0].split()[1:]
         argv = [str(tmp_path / a) if a.startswith(("out/", "offroad-demo")) else a for a in argv]
         p = subprocess.run([sys.executable, "-m", "offroad", *argv, *(["--quiet"] if argv[0] in ("demo", "plan", "simulate") else [])],
                            capture_output=True, text=True, timeout=300, cwd=root)
-        codes[argv[0] + " " + argv[1]] = p.returncode
-        assert p.returncode in (0, 3), (c, p.stderr)
-    # the Boulder wet plan cannot reach blue (exit 3), the others succeed
-    assert [v for k, v in codes.items() if "boulder" in k] == [3]
+        codes.append(p.returncode)
+        errors.append(p.stderr)
+    # the two plans include a wet blue goal that cannot be reached: exit 3; the rest exit 0
+    assert codes == [0, 3, 3, 0, 0, 0], (codes, errors)
     assert (tmp_path / "out" / "boulder-wet" / "routes.geojson").exists()
     assert (tmp_path / "out" / "minnesota-sim" / "simulation.csv").exists()

@@ -162,6 +162,13 @@ def test_frames_orthonormal_and_z_on_the_surface_along_the_run():
     surface = dem_patch()
     r = offroad.simulate(paper_trajectory(), surface, initial_offset=(0.2, -0.1), output_dt=0.1)
     np.testing.assert_allclose(r.z, surface(r.state[:, 0], r.state[:, 1]), rtol=1e-15)
+    # and on the DEM itself: SciPy's interpolating bicubic spline (the same not-a-knot spline) through the patch
+    from scipy.interpolate import RectBivariateSpline
+
+    t = offroad.load_terrain(MINNESOTA).crop((150, 250), (150, 250))
+    xs, ys = 840.0 + np.arange(100), 460.0 - np.arange(100)[::-1]
+    spline = RectBivariateSpline(xs, ys, t.elevation[::-1].T, kx=3, ky=3, s=0)
+    np.testing.assert_allclose(r.z, spline(r.state[:, 0], r.state[:, 1], grid=False), atol=1e-8)
     for x, y, psi, v, delta in r.state:
         k = _core.vehicle_kinematics(x, y, psi, v, delta, surface, L, 1500.0, 9.80665)
         m = np.array([k["i_b"], k["j_b"], k["k_b"]])
@@ -177,6 +184,10 @@ def test_failures_are_reported_with_the_flag_and_no_nans():
     off = offroad.simulate(paper_trajectory(), small)
     assert not off.ok and "left the surface" in off.message
     assert np.isfinite(off.state).all()
+    # the run stopped 2.1 s in: everything recorded up to there is finite
+    assert len(off.t) > 200 and off.t[-1] == pytest.approx(2.12, abs=0.01)
+    for a in (off.error, off.normal_force, off.inputs, off.roll, off.pitch, off.z):
+        assert np.isfinite(a).all()
 
 
 def test_output_at_requested_times():
@@ -292,3 +303,12 @@ def test_a_run_continues_from_a_state_at_t_start():
         offroad.simulate(traj, HILL, t_start=100.0)
     with pytest.raises(ValueError, match="initial_state speed v must be >= min_speed"):
         offroad.simulate(traj, HILL, initial_state=(885.0, 418.5, -0.78, 0.0, 0.0))
+
+
+def test_a_trajectory_that_stops_at_its_end_is_a_normal_end():
+    traj = offroad.plan_local_path(PAPER, offroad.TPSMConfig(v0=2.0, psi_dot_max=1.0, rho=6.0, v_end=0.0))
+    r = offroad.simulate(traj, HILL, initial_offset=(0.3, 0.4))
+    assert r.ok and r.stopped and "brought the car to rest" in r.message
+    assert r.state[-1, 3] < 0.05 and r.t[-1] > traj.duration - 0.05
+    going = offroad.simulate(paper_trajectory(), HILL)
+    assert going.ok and not going.stopped

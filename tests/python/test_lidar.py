@@ -171,5 +171,11 @@ def test_lidar_terrain_plans_a_route(nebraska):
     t = nebraska
     free = np.argwhere(t.obstacles == 0)
     sol = offroad.solve_grid(t, tuple(free[0]), slope_limit=offroad.DRY_SLOPE_LIMIT)
-    assert np.isfinite(sol.values[tuple(free[0])])
     assert np.isinf(sol.values[t.obstacles != 0]).all()
+    reach = np.argwhere(np.isfinite(sol.values))
+    assert len(reach) > len(free) // 2  # most free cells reach the goal round the buildings and trees
+    far = tuple(reach[np.argmax(np.abs(reach - free[0]).sum(axis=1))])
+    route = sol.route(far)
+    assert route.reachable and route.cell_count >= 5
+    assert (t.obstacles[route.cells[:, 0], route.cells[:, 1]] == 0).all()
+    assert route.max_slope_deg <= np.degrees(np.arctan(offroad.DRY_SLOPE_LIMIT)) + 1e-12

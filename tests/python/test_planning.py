@@ -725,6 +725,7 @@ def test_nan_masked_by_obstacles_is_fine():
         ((1.5, 2), r"start must be a \(row, col\) pair of integers, got \(1\.5, 2\)"),
         ("ab", r"start must be a \(row, col\) pair of integers, got 'ab'"),
         ((True, 1), r"start must be a \(row, col\) pair of integers, got \(True, 1\)"),
+        ((np.True_, 1), r"start must be a \(row, col\) pair of integers, got \((np\.)?True_?, 1\)"),
         ((1,), r"start must be a \(row, col\) pair of integers, got \(1,\)"),
     ],
 )

@@ -14,7 +14,7 @@ def _stub_names():
         elif isinstance(node, ast.AnnAssign):
             top.add(node.target.id)
         if isinstance(node, ast.ClassDef):
-            members[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")}
+            members[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef)}
     return top, members
 
 
@@ -25,8 +25,8 @@ def test_stub_matches_module():
     for cls in ("Route", "GridSolution", "Replanner", "FilletPath", "Trajectory", "Surface"):
         have = {n for n in dir(getattr(core, cls)) if not n.startswith("_")}
         assert {n for n in members[cls] if not n.startswith("_")} == have, cls
-        for n in members[cls]:  # the special methods the stub declares (e.g. __call__) exist too
-            assert hasattr(getattr(core, cls), n), f"{cls}.{n}"
+        for n in members[cls] - have:  # the special methods the stub declares (e.g. __call__) exist too
+            assert n.startswith("__") and n in vars(getattr(core, cls)), f"{cls}.{n}"
 
 
 def test_public_items_have_docstrings():

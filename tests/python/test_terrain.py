@@ -319,9 +319,15 @@ def test_planner_takes_a_terrain():
     with pytest.raises(ValueError, match="carries its cell size"):
         offroad.solve_grid(t, 10.0, goal, slope_limit=1.0)
     nodata_cell = tuple(int(v) for v in np.argwhere(t.obstacles)[0])
-    with pytest.raises(ValueError, match="goal"):
+    with pytest.raises(ValueError, match=rf"goal \({nodata_cell[0]}, {nodata_cell[1]}\) is on an obstacle cell \(code 1\)"):
         offroad.solve_grid(t, nodata_cell, slope_limit=1.0)
     extra = np.zeros(t.shape, bool)
     extra[:, 35:45] = True
     blocked = offroad.solve_grid(t, goal=(60, 30), slope_limit=1.0, obstacles=extra)
     assert np.isinf(blocked.values[:, 35:45]).all()
+
+
+def test_cost_weights_on_a_terrain_refuses_an_extra_cell_size():
+    t = offroad.load_terrain(ST_HELENS, crs="local")
+    with pytest.raises(ValueError, match="carries its cell size"):
+        offroad.cost_weights(t, 5.0, slope_limit=1.0)

@@ -580,3 +580,10 @@ def test_cdo_attributes_columns(tmp_path):
     assert rec.day("2021-01-02")["trace"]["prcp_mm"] and rec.day("2021-01-02")["prcp_mm"] == 0.0
     assert rec.day("2021-01-03")["prcp_mm"] is None and rec.quality["qflag_rejected"] == {"PRCP": 1}
     assert not rec.day("2021-01-01")["trace"]["prcp_mm"]
+
+
+def test_rules_take_numpy_numbers():
+    import numpy as np
+
+    rules = WeatherRules(rain_mm=np.float64(5.0), lookback_days=np.int64(2))
+    assert rules.rain_mm == 5.0 and rules.lookback_days == 2

@@ -46,7 +46,8 @@ struct SimulationResult {
   double min_normal_force{0};                ///< [N]
   double time_saturated{0};                  ///< output spacing summed over outputs with a limit binding [s]
   double first_contact_loss{-1};             ///< first output time with F_N < 0, -1 if none
-  bool ok{false};                            ///< reached the end time
+  bool ok{false};                            ///< reached the end time (or a planned stop, below)
+  bool stopped{false};                       ///< the trajectory brought the car to rest before t_end (v_end = 0)
   std::string message;                       ///< what happened (CVODE flag name and time on failure)
   long steps{0}, rhs_evals{0}, restarts{0};  ///< CVODE work
 };

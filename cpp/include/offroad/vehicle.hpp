@@ -97,6 +97,10 @@ struct ControlInputs {
 ControlInputs control_law(const VehicleKinematics& k, const VehicleState& s, const DesiredMotion& d,
                           const ControlGains& g, const ActuatorLimits& limits);
 
+/// The steering stop: with delta at its limit, gamma may not push it further
+/// (set to 0 and flagged). Applies to held (sampled) inputs as well.
+void apply_steering_stop(ControlInputs& u, double delta, const ActuatorLimits& limits);
+
 /// Heading, speed and steering that put a car at position (x, y) with the
 /// horizontal velocity `velocity` (so r_dot matches the desired velocity) and
 /// the steady-turn steering delta = atan(l * curvature) for a horizontal path

@@ -2,6 +2,7 @@
 // Number formatting for error messages.
 
 #include <sstream>
+#include <stdexcept>
 #include <string>
 
 namespace offroad::detail {
@@ -11,6 +12,11 @@ inline std::string num(double v) {
   os.precision(10);
   os << v;
   return os.str();
+}
+
+/// Throws std::invalid_argument "<name> must be <what>, got <value>" unless ok.
+inline void require(bool ok, const char* name, double value, const char* what) {
+  if (!ok) throw std::invalid_argument(std::string(name) + " must be " + what + ", got " + num(value));
 }
 
 }  // namespace offroad::detail
