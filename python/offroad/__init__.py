@@ -24,6 +24,7 @@ from .planning import (
     plan_route,
     solve_grid,
 )
+from ._limits import limits
 from .weather import Condition, WeatherDataMissing, WeatherRecord, WeatherRules, load_weather
 from .terrain import NLCD_OBSTACLES, OBSTACLE_CODES, OBSTACLE_REASONS, OffroadWarning, Terrain, load_terrain
 
@@ -52,6 +53,7 @@ __all__ = [
     "WeatherRules",
     "grid_lidar",
     "lidar_info",
+    "limits",
     "load_terrain",
     "load_weather",
     "WET_SLOPE_LIMIT",
