@@ -4,14 +4,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import time
 from pathlib import Path
-from typing import List, Optional
+from typing import List, Optional, Tuple
+
+from ._core import OffroadError
 
 __all__ = ["main"]
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_UNREACHABLE = 0, 2, 3
+EXIT_OK, EXIT_BAD_INPUT, EXIT_UNREACHABLE, EXIT_SIMULATION_FAILED = 0, 2, 3, 4
 
 
 class _Progress:
@@ -75,35 +78,73 @@ def _demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _pair(text: str, what: str):
+_PAIR = re.compile(r"^\s*([^,]+?)\s*,\s*([^,]+?)\s*$")
+
+
+def _pair(text: str, what: str) -> Tuple[float, float]:
+    """Two finite numbers 'A,B' (spaces allowed around the comma)."""
+    m = _PAIR.match(text or "")
     try:
-        a, b = (float(v) for v in text.split(","))
-    except ValueError:
-        raise ValueError(f"{what} must be two numbers A,B (e.g. -105.5,40.1), got {text!r}") from None
+        a, b = float(m.group(1)), float(m.group(2))
+    except (AttributeError, ValueError):
+        raise OffroadError(f"{what} must be two numbers A,B (e.g. -105.5,40.1), got {text!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise OffroadError(f"{what} must be two finite numbers A,B, got {text!r}")
     return a, b
 
 
-def _cell_from(terrain, text: str, coords: str, what: str):
-    a, b = _pair(text, what)
-    if coords == "cell":
-        if not (float(a).is_integer() and float(b).is_integer()):
-            raise ValueError(f"{what} {text!r}: with --coords cell it must be two integers row,col")
-        cell = terrain.to_cell((int(a), int(b)), "cell")
-    else:
-        cell = terrain.to_cell((a, b), coords)
+class _Point:
+    """A start or goal as the user gave it: the option, the text and the two numbers."""
+
+    def __init__(self, option: str, text: str):
+        self.option, self.text = option, text
+        self.a, self.b = _pair(text, option)
+
+    def cell(self, terrain, coords: str) -> Tuple[int, int]:
+        """(row, col) on the terrain, or OffroadError naming the option, the point and the problem."""
+        a, b = self.a, self.b
+        try:
+            if coords == "cell":
+                if not (a.is_integer() and b.is_integer()):
+                    raise OffroadError("with --coords cell it must be two integers row,col")
+                rows, cols = terrain.shape
+                r, c = int(a), int(b)
+                if not (0 <= r < rows and 0 <= c < cols):
+                    swapped = 0 <= c < rows and 0 <= r < cols
+                    raise OffroadError(f"cell ({r}, {c}) is off the grid: rows 0..{rows - 1}, cols 0..{cols - 1}"
+                                       + ("; the other way round it would be on it: give row,col" if swapped else ""))
+                return r, c
+            return terrain.to_cell((a, b), coords)
+        except (OffroadError, ValueError) as exc:
+            raise OffroadError(f"{self.option} {self.text} ({_COORD_WORDS[coords]}): {exc}") from None
+
+    def __str__(self) -> str:
+        return self.text
+
+
+_COORD_WORDS = {"lonlat": "lon,lat", "map": "map x,y", "cell": "row,col"}
+
+
+def _free_cell(terrain, cell, point: _Point, coords: str) -> Tuple[int, int]:
+    """The cell, or OffroadError when it is an obstacle (naming the reason)."""
+    code = int(terrain.obstacles[cell])
+    if code:
+        name = terrain.obstacle_reasons.get(code, f"code {code}")
+        raise OffroadError(f"{point.option} {point.text} ({_COORD_WORDS[coords]}) is cell {tuple(cell)}, an obstacle "
+                           f"cell ({name}){' with no elevation' if name == 'nodata' else ''}: a route cannot start or "
+                           "end there; choose a free cell")
     return cell
 
 
-def _load_for_planning(args):
+def _load_for_planning(args, log):
     import warnings
 
     from .terrain import load_terrain
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        step = _progress_factory(args)(f"reading {args.terrain}")
-        terrain = load_terrain(args.terrain, crs=args.crs, resolution=args.resolution, landcover=args.landcover)
-        step.done()
+        with log("read terrain", f"reading {args.terrain}"):
+            terrain = load_terrain(args.terrain, crs=args.crs, resolution=args.resolution, landcover=args.landcover)
     for w in caught:
         print(f"offroad {args.command}: warning: {w.message}", file=sys.stderr)
     return terrain
@@ -114,53 +155,104 @@ def _conditions(args) -> dict:
 
     if args.weather:
         if not args.date:
-            raise ValueError("--weather needs --date YYYY-MM-DD")
+            raise OffroadError("--weather needs --date YYYY-MM-DD")
         from .weather import load_weather
 
         c = load_weather(args.weather).classify(args.date)
         return {c.label: c}
     if args.date:
-        raise ValueError("--date needs --weather FILE")
+        raise OffroadError("--date needs --weather FILE")
     if args.condition == "both":
         return {"dry": DRY_SLOPE_LIMIT, "wet": WET_SLOPE_LIMIT}
     return {args.condition: DRY_SLOPE_LIMIT if args.condition == "dry" else WET_SLOPE_LIMIT}
 
 
+def _weights(text: str):
+    """--weights: 'paper', 'balanced' or 'ALPHA_M,ALPHA_D'."""
+    if text in ("paper", "balanced"):
+        return text
+    try:
+        am, ad = _pair(text, "--weights")
+    except OffroadError:
+        raise OffroadError(f"--weights must be 'paper', 'balanced' or two numbers ALPHA_M,ALPHA_D, got {text!r}") from None
+    if not (am >= 0 and ad > 0):
+        raise OffroadError(f"--weights {text}: alpha_m must be >= 0 and alpha_d > 0")
+    return (am, ad)
+
+
+def _positive(args, name: str, *, zero_ok: bool = False) -> None:
+    v = getattr(args, name.lstrip("-").replace("-", "_"))
+    if v is None:
+        return
+    if not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
+        raise OffroadError(f"{name} must be a finite number {'>= 0' if zero_ok else '> 0'}, got {v!r}")
+
+
+def _check_common(args) -> None:
+    """Everything about the planning arguments that can be checked without reading a file."""
+    _positive(args, "--resolution")
+    if args.resolution is not None:
+        if args.resolution < 1e-3:
+            raise OffroadError(f"--resolution {args.resolution!r} m is below 1 mm; give the grid spacing in metres")
+
+
+def _stage_summary(log) -> dict:
+    solves = log.seconds("solve ")
+    return {"stages": log.stages, "total_s": time.perf_counter() - log.t0, "solve_s": solves}
+
+
 def _plan(args: argparse.Namespace) -> int:
     from .io import OutputDir
     from .report import Report
-    from .study import plan_study
+    from .study import StageLog, plan_study, table_markdown
 
-    terrain = _load_for_planning(args)
-    start = _cell_from(terrain, args.start, args.coords, "--start")
-    names = ["red", "green", "blue"]
-    goals = {(names[k] if k < 3 else f"goal{k + 1}"): _cell_from(terrain, g, args.coords, f"--goal {g}")
-             for k, g in enumerate(args.goal)}
+    log = StageLog(_progress_factory(args))
+    _check_common(args)
+    start = _Point("--start", args.start)
+    goal_points = [_Point("--goal", g) for g in args.goal]
+    weights = _weights(args.weights)
+    names = [("red", "green", "blue")[k] if k < 3 else f"goal{k + 1}" for k in range(len(goal_points))]
     conditions = _conditions(args)
     out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover])
-    res = plan_study(terrain, start, goals, conditions, out, label=Path(args.terrain).stem,
-                     progress=_progress_factory(args), grids=not args.no_grids)
-    rep = Report(f"offroad plan: {Path(args.terrain).name}")
-    rep.paragraph(f"{terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size[0]:.4g} x "
-                  f"{terrain.cell_size[1]:.4g} m; start {start}, goals " + ", ".join(f"{k} {v}" for k, v in goals.items()))
-    for label, c in conditions.items():
-        if hasattr(c, "reasons"):
-            rep.paragraph(f"{label} ({args.date}): " + "; ".join(c.reasons))
-    rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
-              [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"], r["reason"] or ""]
-               for r in res["rows"]])
-    for png, caption in res["figures"]:
-        rep.figure(png, caption)
-    rep.files(sorted(str(p.relative_to(out.path)) for p in out.written) + ["summary.json", "report.html"])
-    summary = {k: v for k, v in res.items() if k not in ("routes", "solutions", "figures")}
-    summary["report"] = str(out.path / "report.html")
-    out.json("summary.json", summary)
-    out.text("report.html", rep.html())
+    with out:
+        out.check_names(["routes.geojson", "table_I.csv", "table_I.md", "summary.json", "report.html", "terrain.png",
+                         "routes.png", "obstacles.png"]
+                        + [f"{kind}_{c}_{n}.{ext}" for c in conditions for n in names
+                           for kind, ext in (("values", "tif"), ("policy", "tif"), ("values", "png"))])
+        terrain = _load_for_planning(args, log)
+        s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
+        goals = {}
+        for name, g in zip(names, goal_points):
+            goals[name] = _free_cell(terrain, g.cell(terrain, args.coords), g, args.coords)
+        res = plan_study(terrain, s, goals, conditions, out, label=Path(args.terrain).stem, grids=not args.no_grids,
+                         weights=weights, grid_dtype=args.grid_dtype, stages=log)
+        with log("report", "writing the report"):
+            rep = Report(f"offroad plan: {Path(args.terrain).name}")
+            rep.paragraph(f"{terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size[0]:.4g} x "
+                          f"{terrain.cell_size[1]:.4g} m; start {start} (cell {s}), goals "
+                          + ", ".join(f"{k} {p} (cell {v})" for (k, v), p in zip(goals.items(), goal_points)))
+            for label, c in conditions.items():
+                limit = c.slope_limit if hasattr(c, "slope_limit") else float(c)
+                why = ("; ".join(c.reasons)) if hasattr(c, "reasons") else "chosen with --condition"
+                rep.paragraph(f"{label}{f' ({args.date})' if args.date else ''}: slope limit tan "
+                              f"{math.degrees(math.atan(limit)):.2f} deg; {why}")
+            rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
+                      [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
+                        r["reason"] or ""] for r in res["rows"]])
+            for png, caption in res["figures"]:
+                rep.figure(png, caption)
+            for note in res["notes"]:
+                rep.paragraph(note, css="note")
+            rep.files(sorted(out.names) + ["summary.json", "report.html"])
+            summary = {k: v for k, v in res.items() if k not in ("routes", "figures")}
+            summary["report"] = str(out.final("report.html"))
+            summary["weights"] = weights
+            summary.update(_stage_summary(log))
+            out.json("summary.json", summary)
+            out.text("report.html", rep.html())
     if args.json:
         print(json.dumps(summary, indent=1, default=str))
     else:
-        from .study import table_markdown
-
         print(table_markdown(res["rows"], list(conditions)))
         print(f"\nReport: {summary['report']}")
     if res["unreachable"]:
@@ -172,47 +264,86 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _simulate(args: argparse.Namespace) -> int:
     from .io import OutputDir
-    from .local_path import TPSMConfig
+    from .local_path import TPSMConfig, trajectory_from_route
     from .report import Report
-    from .study import plan_study, simulate_study
+    from .study import StageLog, plan_study, route_surface, simulate_study
 
-    terrain = _load_for_planning(args)
-    start = _cell_from(terrain, args.start, args.coords, "--start")
-    goal = _cell_from(terrain, args.goal, args.coords, "--goal")
+    log = StageLog(_progress_factory(args))
+    _check_common(args)
+    start = _Point("--start", args.start)
+    goal = _Point("--goal", args.goal)
+    offset = _pair(args.offset, "--offset")
+    _positive(args, "--control-rate", zero_ok=True)
+    weights = _weights(args.weights)
+    if args.config:
+        config = TPSMConfig.from_toml(args.config)
+    else:
+        for opt in ("--v0", "--rho", "--psi-dot-max"):
+            _positive(args, opt)
+        config = TPSMConfig(v0=args.v0, rho=args.rho, psi_dot_max=args.psi_dot_max)
     conditions = _conditions(args)
     if len(conditions) != 1:
-        raise ValueError("offroad simulate needs one condition: --condition dry|wet or --weather FILE --date D")
+        raise OffroadError("offroad simulate needs one condition: --condition dry|wet or --weather FILE --date D")
     (label, cond), = conditions.items()
-    config = TPSMConfig.from_toml(args.config) if args.config else TPSMConfig(v0=args.v0, rho=args.rho,
-                                                                             psi_dot_max=args.psi_dot_max)
     out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover, args.config])
-    res = plan_study(terrain, start, {"route": goal}, conditions, out, label=Path(args.terrain).stem,
-                     progress=_progress_factory(args), grids=False, figures=False)
-    route = res["routes"][0]["route"]
-    if not route.reachable:
-        print(f"offroad simulate: goal unreachable: {route.reason}", file=sys.stderr)
-        return EXIT_UNREACHABLE
-    offset = _pair(args.offset, "--offset")
-    sim = simulate_study(terrain, route, out, config=config, slope_limit=cond,
-                         control_rate=args.control_rate or None, initial_offset=offset, label=f"route, {label}",
-                         progress=_progress_factory(args))
-    rep = Report(f"offroad simulate: {Path(args.terrain).name}")
-    s = sim["summary"]
-    rep.paragraph(f"Route {start} -> {goal} ({label}): {route.length_m:.2f} m; local path {s['length_m']:.2f} m in "
-                  f"{s['duration_s']:.2f} s; max |E| {s['max_error_m']:.4g} m, RMS {s['rms_error_m']:.4g} m, min F_N "
-                  f"{s['min_normal_force_n']:.0f} N; {s['message']}.")
-    for png, caption in sim["figures"]:
-        rep.figure(png, caption)
-    summary = {"route": route.to_dict(), "config": sim["config"], **s, "report": str(out.path / "report.html")}
-    out.json("summary.json", summary)
-    out.text("report.html", rep.html())
+    with out:
+        out.check_names(["routes.geojson", "table_I.csv", "table_I.md", "summary.json", "report.html",
+                         "trajectory.csv", "tpsm_trace.csv", "simulation.csv", "local_path.png", "speed_profile.png",
+                         "tracking.png", "path_3d.png"])
+        terrain = _load_for_planning(args, log)
+        s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
+        g = _free_cell(terrain, goal.cell(terrain, args.coords), goal, args.coords)
+        if s == g:
+            raise OffroadError(f"--start {start} and --goal {goal} are the same cell {s}: there is no path to drive")
+        res = plan_study(terrain, s, {"route": g}, conditions, out, label=Path(args.terrain).stem, grids=False,
+                         figures=False, weights=weights, stages=log)
+        route = res["routes"][0]["route"]
+        if not route.reachable:
+            out.abort()
+            print(f"offroad simulate: goal unreachable: {route.reason}", file=sys.stderr)
+            return EXIT_UNREACHABLE
+        with log("trajectory", "planning the local path and the trajectory"):
+            surface = route_surface(terrain, route)
+            traj = trajectory_from_route(route, terrain, config, slope_limit=cond, surface=surface)
+        from ._limits import check_samples
+
+        check_samples(traj.duration * 100 + 1, "the simulation's outputs (every 0.01 s)")
+        if args.control_rate:
+            check_samples(traj.duration * args.control_rate + 1, f"--control-rate {args.control_rate:g} Hz over "
+                                                                 f"{traj.duration:.1f} s")
+        sim = simulate_study(terrain, route, out, config=config, slope_limit=cond, trajectory=traj, surface=surface,
+                             control_rate=args.control_rate or None, initial_offset=offset,
+                             label=f"route, {label}", stages=log)
+        s_ = sim["summary"]
+        with log("report", "writing the report"):
+            rep = Report(f"offroad simulate: {Path(args.terrain).name}")
+            rep.paragraph(f"Route {start} -> {goal} ({label}): {route.length_m:.1f} m; local path "
+                          f"{s_['length_m']:.1f} m, a trajectory of {s_['trajectory_duration_s']:.1f} s. "
+                          + (f"The car drove it with max |E| {s_['max_error_m']:.3g} m, RMS {s_['rms_error_m']:.3g} m, "
+                             f"min F_N {s_['min_normal_force_n']:.0f} N."
+                             if s_["ok"] else
+                             f"The simulation stopped at t = {s_['simulated_s']:.1f} s "
+                             f"({100 * s_['completed_fraction']:.0f}% of the trajectory): {s_['message']}."))
+            for png, caption in sim["figures"]:
+                rep.figure(png, caption)
+            rep.files(sorted(out.names) + ["summary.json", "report.html"])
+            summary = {"route": route.to_dict(), "config": sim["config"], **s_,
+                       "report": str(out.final("report.html"))}
+            summary.update(_stage_summary(log))
+            out.json("summary.json", summary)
+            out.text("report.html", rep.html())
     if args.json:
         print(json.dumps(summary, indent=1, default=str))
     else:
-        print(f"route {route.length_m:.2f} m, trajectory {s['length_m']:.2f} m in {s['duration_s']:.2f} s, "
-              f"max |E| {s['max_error_m']:.4g} m, min F_N {s['min_normal_force_n']:.0f} N")
+        print(f"route {route.length_m:.2f} m, trajectory {s_['length_m']:.2f} m in {s_['trajectory_duration_s']:.2f} s"
+              + (f", max |E| {s_['max_error_m']:.4g} m, min F_N {s_['min_normal_force_n']:.0f} N" if s_["ok"] else ""))
         print(f"Report: {summary['report']}")
-    return EXIT_OK if s["ok"] else EXIT_BAD_INPUT
+    if not s_["ok"]:
+        print(f"offroad simulate: the simulation did not drive the trajectory to its end: stopped at t = "
+              f"{s_['simulated_s']:.2f} s of {s_['trajectory_duration_s']:.2f} s: {s_['message']} "
+              f"(files written to {out.path})", file=sys.stderr)
+        return EXIT_SIMULATION_FAILED
+    return EXIT_OK
 
 
 _LIDAR = (".las", ".laz")
@@ -327,6 +458,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--landcover", default=None, help="NLCD-style land-cover raster adding obstacles")
         p.add_argument("--crs", default=None, help="CRS of a file that has none (e.g. EPSG:4326, or 'local')")
         p.add_argument("--resolution", type=float, default=None, help="grid spacing in metres (LiDAR; resampling)")
+        p.add_argument("--weights", default="paper",
+                       help="cost weights: 'paper' (default; the paper's rule), 'balanced' or ALPHA_M,ALPHA_D")
         p.add_argument("--out", required=True, help="folder for the results (created; inputs are never overwritten)")
         p.add_argument("--json", action="store_true", help="print the summary as JSON")
         p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -334,15 +467,21 @@ def build_parser() -> argparse.ArgumentParser:
     plan = sub.add_parser("plan", help="routes from a start to one or more goals on your DEM or LiDAR file",
                           description="Plan routes on a DEM or LiDAR file and write them as GeoJSON, the cost to go "
                                       "and policy as GeoTIFF, Table I as CSV and Markdown, figures and an HTML report. "
-                                      "Exit code 3 when a goal cannot be reached (the files are still written).")
+                                      "Exit code 3 when a goal cannot be reached (the files are still written). "
+                                      "Coordinates may start with a minus: --start -105.5,40.1 works.")
     planning_args(plan, True)
     plan.add_argument("--no-grids", action="store_true", help="do not write the value and policy GeoTIFFs")
+    plan.add_argument("--grid-dtype", choices=("float32", "float64"), default="float32",
+                      help="type of the cost-to-go GeoTIFFs (default float32: 7 significant digits)")
     plan.set_defaults(func=_plan)
 
     simulate = sub.add_parser("simulate", help="plan a route, make it a trajectory and drive it with the simulated car",
                               description="Plan a route, turn it into a local path and trajectory (fillets, TPSM) "
                                           "and simulate the car tracking it on the terrain surface (CVODE). Writes "
-                                          "the trajectory and simulation as CSV, figures and a report.")
+                                          "the trajectory and simulation as CSV, figures and a report. Exit code "
+                                          "3 when the goal cannot be reached (nothing written), 4 when the simulated "
+                                          "car does not drive the trajectory to its end (files written, the reason "
+                                          "in summary.json).")
     planning_args(simulate, False)
     simulate.add_argument("--config", default=None, help="TOML file with a [tpsm] table (offroad.TPSMConfig)")
     simulate.add_argument("--v0", type=float, default=2.0, help="nominal speed, m/s (default 2)")
@@ -378,9 +517,46 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Options whose value is a pair A,B that may start with a minus sign (western longitudes, southern latitudes,
+#: negative offsets): argparse takes "--start -105.5,40.1" for two options, so the pair is joined to its option.
+PAIR_OPTIONS = ("--start", "--goal", "--offset", "--weights")
+_NEGATIVE_PAIR = re.compile(r"^-\s*(\d|\.\d|inf|nan)[^,]*,")
+
+
+def _join_negative_pairs(argv: List[str], long_options: List[str]) -> List[str]:
+    """``--start -105.5,40.1`` -> ``--start=-105.5,40.1`` (also for an unambiguous prefix such as ``--sta``)."""
+    out, i = [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--":
+            out += argv[i:]
+            break
+        if a.startswith("--") and "=" not in a and i + 1 < len(argv) and _NEGATIVE_PAIR.match(argv[i + 1]):
+            matches = [o for o in long_options if o.startswith(a)]
+            option = a if a in long_options else (matches[0] if len(matches) == 1 else None)
+            if option in PAIR_OPTIONS:
+                out.append(f"{a}={argv[i + 1]}")
+                i += 2
+                continue
+        out.append(a)
+        i += 1
+    return out
+
+
+def _long_options(parser: argparse.ArgumentParser) -> List[str]:
+    opts = set()
+    for action in parser._actions:  # noqa: SLF001 - argparse has no public listing
+        opts.update(o for o in action.option_strings if o.startswith("--"))
+        for sub in getattr(action, "choices", None) or {}:
+            if isinstance(action.choices, dict):
+                opts.update(_long_options(action.choices[sub]))
+    return sorted(opts)
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(_join_negative_pairs(argv, _long_options(parser)))
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_BAD_INPUT
@@ -388,8 +564,20 @@ def main(argv: Optional[List[str]] = None) -> int:
         return args.func(args)
     except (ValueError, OSError) as exc:
         message = " ".join(str(exc).split())  # one line
+        if isinstance(exc, OSError) and getattr(exc, "filename", None) and str(exc.filename) not in message:
+            message += f" ({exc.filename})"
         print(f"offroad {args.command}: error: {message}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except MemoryError:
+        from ._limits import limits
+
+        print(f"offroad {args.command}: error: out of memory; the inputs are larger than this machine can hold "
+              f"(offroad.limits: max_cells {limits.max_cells:,}, max_samples {limits.max_samples:,}; "
+              "lower them with OFFROAD_MAX_CELLS / OFFROAD_MAX_SAMPLES to be refused up front)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"offroad {args.command}: interrupted; nothing was published", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

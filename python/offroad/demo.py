@@ -106,18 +106,29 @@ def format_route_table(rows: List[dict], conditions=("dry", "wet")) -> str:
 
 def run_demo(out_dir, *, progress=None) -> dict:
     """Runs the study; writes the report and its files to ``out_dir``; returns a JSON-ready summary."""
-    from . import plots
     from .io import OutputDir
+
+    t_start = time.perf_counter()
+    weather_path = embedded(WEATHER_FILE)
+    inputs = [embedded(c.file) for c in CASES] + [weather_path, embedded("nebraska_classes_2-7.laz")]
+    out = OutputDir(out_dir, inputs=inputs)
+    try:
+        summary = _run(out, weather_path, t_start, progress)
+    except BaseException:
+        out.abort()  # nothing half-written is left behind
+        raise
+    out.commit()
+    return summary
+
+
+def _run(out, weather_path, t_start, progress) -> dict:
+    from . import plots
     from .local_path import TPSMConfig, plan_local_path
     from .report import Report
     from .study import TABLE_COLUMNS, plan_study, simulate_study
     from .terrain import load_terrain
     from .weather import load_weather
 
-    t_start = time.perf_counter()
-    weather_path = embedded(WEATHER_FILE)
-    inputs = [embedded(c.file) for c in CASES] + [weather_path, embedded("nebraska_classes_2-7.laz")]
-    out = OutputDir(out_dir, inputs=inputs)
     record = load_weather(weather_path)
     conditions = {label: record.classify(day) for label, day in WEATHER_DAYS.items()}
     for label, c in conditions.items():

@@ -115,6 +115,9 @@ def _weights(weights) -> Tuple[str, float, float]:
 def _slope_limit(slope_limit) -> float:
     if hasattr(slope_limit, "slope_limit") and not isinstance(slope_limit, numbers.Real):
         slope_limit = slope_limit.slope_limit  # a weather Condition
+    if isinstance(slope_limit, (bool, np.bool_, str, bytes)):
+        raise ValueError(f"slope_limit must be a number (a tangent |dz| / d, e.g. offroad.DRY_SLOPE_LIMIT), "
+                         f"got {slope_limit!r}")
     try:
         v = float(slope_limit)
     except (TypeError, ValueError):
@@ -222,8 +225,29 @@ def solve_grid(
     ValueError
         For a bad argument, naming it and its value. The solver releases the GIL.
     """
-    return _core.solve_grid(*_solver_args(elevation, cell_size, goal, slope_limit, obstacles, weights, method,
-                                          "solve_grid"))
+    reasons = getattr(elevation, "obstacle_reasons", None)
+    args = _solver_args(elevation, cell_size, goal, slope_limit, obstacles, weights, method, "solve_grid")
+    try:
+        return _core.solve_grid(*args)
+    except _core.OffroadError as exc:
+        blocked = _blocked_reason(args[0], args[5], args[3], reasons)
+        if blocked is None:
+            raise
+        raise _core.OffroadError(f"the goal {args[3]} is {blocked}, so nothing can reach it ({exc})") from None
+
+
+def _blocked_reason(z, mask, cell, reasons=None) -> Optional[str]:
+    """Why ``cell`` is blocked ('a nodata cell', 'an obstacle (water)', ...), or None when it is free."""
+    r, c = cell
+    if not math.isfinite(float(z[r, c])):
+        return "a nodata cell (no finite elevation)"
+    if mask is not None and mask[r, c]:
+        code = int(mask[r, c])
+        if reasons is None:
+            return "an obstacle cell"
+        name = reasons.get(code, f"code {code}")
+        return "a nodata cell" if name == "nodata" else f"an obstacle cell ({name})"
+    return None
 
 
 def plan_route(

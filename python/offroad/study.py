@@ -10,15 +10,19 @@ they wrote, for :mod:`offroad.report`.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
+from contextlib import contextmanager
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ._core import OffroadError
 from .io import OutputDir, route_features
 from .planning import solve_grid
 
-__all__ = ["TABLE_COLUMNS", "plan_study", "simulate_study", "table_markdown"]
+__all__ = ["GRID_DTYPES", "StageLog", "TABLE_COLUMNS", "plan_study", "simulate_study", "table_markdown"]
 
 #: Columns of the Table I CSV, in order.
 TABLE_COLUMNS = ["terrain", "path", "condition", "date", "slope_limit_deg", "start_row", "start_col", "goal_row",
@@ -34,10 +38,74 @@ def _condition_limit(c) -> Tuple[float, Optional[str], List[str]]:
     return float(c), None, []
 
 
+class StageLog:
+    """Seconds and memory of each stage of a run, for ``summary.json`` (``stages``) and ``bench/bench_cli.py``.
+
+    ``with log("solve dry red"):`` records the stage's wall time, the process's
+    resident memory at its end (``rss_mib``) and the high-water mark so far
+    (``peak_rss_mib``, from ``getrusage``), and shows a progress line through
+    ``progress`` (the CLI's spinner) when given one.
+    """
+
+    def __init__(self, progress=None):
+        self.progress = progress
+        self.stages: List[dict] = []
+        self.t0 = time.perf_counter()
+
+    @contextmanager
+    def __call__(self, name: str, label: Optional[str] = None):
+        step = self.progress(label or name) if self.progress else None
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            if step:
+                step.done()
+            self.stages.append({"stage": name, "seconds": time.perf_counter() - t0, "rss_mib": _rss_mib(),
+                                "peak_rss_mib": _peak_rss_mib()})
+
+    def seconds(self, prefix: str) -> float:
+        """Total seconds of the stages whose name starts with ``prefix``."""
+        return float(sum(s["seconds"] for s in self.stages if s["stage"].startswith(prefix)))
+
+
+def _peak_rss_mib() -> Optional[float]:
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not on Windows
+        return None
+    kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return kib / 1024.0 if sys.platform != "darwin" else kib / 2 ** 20
+
+
+def _rss_mib() -> Optional[float]:
+    try:
+        with open("/proc/self/statm") as f:
+            pages = int(f.read().split()[1])
+        return pages * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+
+
+def _finite_or_nan(a: np.ndarray) -> np.ndarray:
+    """A strip of cost-to-go for the GeoTIFF: NaN where the goal cannot be reached (inf)."""
+    return np.where(np.isfinite(a), a, np.nan)
+
+
+#: Data types the value grids may be written as.
+GRID_DTYPES = ("float32", "float64")
+
+
 def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]], conditions: Dict[str, object],
                out: OutputDir, *, label: str = "terrain", prefix: str = "", grids: bool = True,
-               figures: bool = True, progress=None) -> dict:
+               figures: bool = True, progress=None, weights="paper", grid_dtype: str = "float32",
+               stages: Optional[StageLog] = None) -> dict:
     """Routes from ``start`` to each goal under each condition, with files written to ``out``.
+
+    One solve at a time: its route is read off, its grids written (strip by
+    strip) and its value figure drawn, then it is freed before the next one, so
+    the memory of a run is the terrain plus one solve, whatever the number of
+    goals and conditions.
 
     Parameters
     ----------
@@ -45,79 +113,92 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     start, goals : (row, col) cells; goals maps a name (red/green/blue get the paper's colours) to a cell
     conditions : maps a label ('dry', 'wet') to a weather Condition or a slope limit (tangent)
     out : OutputDir
-    prefix : file-name prefix (e.g. 'mountainous/')
-    grids : write V and the policy of every solve as GeoTIFF
+    prefix : file-name prefix (e.g. 'mountainous_')
+    grids : write V and the policy of every solve as Cloud Optimized GeoTIFF
     figures : write the terrain, routes, value-function and obstacle figures
+    weights : the cost weights of :func:`offroad.solve_grid`
+    grid_dtype : 'float32' (default) or 'float64': the type of the value GeoTIFFs
+    stages : a :class:`StageLog` to record the stages in (one is made when None)
 
     Returns
     -------
     dict
-        ``rows`` (Table I rows as dicts), ``solutions`` {(condition, goal): GridSolution},
-        ``routes`` (list of {name, condition, route}), ``figures`` [(path, caption)],
-        ``files`` (written), ``unreachable`` (count).
+        ``rows`` (Table I rows as dicts), ``routes`` (list of {name, condition, route}), ``figures``
+        [(path, caption)], ``notes`` (lines that stand in for figures that would say nothing),
+        ``solve_seconds`` per solve, ``unreachable`` (count).
     """
     from .terrain import _crs_label
 
-    rows, routes, figs, solutions = [], [], [], {}
+    if grid_dtype not in GRID_DTYPES:
+        raise OffroadError(f"grid_dtype must be one of {GRID_DTYPES}, got {grid_dtype!r}")
+    log = stages if stages is not None else StageLog(progress)
+    rows, routes, figs, notes = [], [], [], []
     timings = {}
+    first = next(iter(goals))
+    shape = f"{terrain.shape[0]} x {terrain.shape[1]}"
     for cond, c in conditions.items():
         limit, date, reasons = _condition_limit(c)
         for name, goal in goals.items():
             t0 = time.perf_counter()
-            step = progress(f"solving {label} {cond} -> {name} ({terrain.shape[0]} x {terrain.shape[1]})") \
-                if progress else None
-            sol = solve_grid(terrain, goal, slope_limit=limit)
-            if step:
-                step.done()
+            with log(f"solve {cond} {name}", f"solving {label} {cond} -> {name} ({shape})"):
+                sol = solve_grid(terrain, goal, slope_limit=limit, weights=weights)
             timings[f"{cond}/{name}"] = time.perf_counter() - t0
-            solutions[(cond, name)] = sol
             r = sol.route(start)
             routes.append({"name": name, "condition": cond, "route": r, "date": date, "terrain": label,
                            "slope_limit": limit})
             d = r.to_dict()
+            ok = d["reachable"]
             rows.append({
                 "terrain": label, "path": name, "condition": cond, "date": date,
                 "slope_limit_deg": math.degrees(math.atan(limit)), "start_row": start[0], "start_col": start[1],
-                "goal_row": goal[0], "goal_col": goal[1], "reachable": d["reachable"],
-                "length_m": d["length_m"] if d["reachable"] else None,
-                "mean_slope_deg": d["mean_slope_deg"] if d["reachable"] else None,
-                "max_slope_deg": d["max_slope_deg"] if d["reachable"] else None,
-                "cost": d["cost"] if d["reachable"] else None,
-                "elevation_gain_m": d["elevation_gain_m"] if d["reachable"] else None,
-                "elevation_loss_m": d["elevation_loss_m"] if d["reachable"] else None,
-                "cell_count": d["cell_count"], "alpha_m": sol.alpha_m, "alpha_d": sol.alpha_d, "reason": d["reason"],
+                "goal_row": goal[0], "goal_col": goal[1], "reachable": ok,
+                **{k: (d[k] if ok else None) for k in ("length_m", "mean_slope_deg", "max_slope_deg", "cost",
+                                                       "elevation_gain_m", "elevation_loss_m")},
+                "cell_count": d["cell_count"] if ok else None, "alpha_m": sol.alpha_m, "alpha_d": sol.alpha_d,
+                "reason": d["reason"],
             })
             if grids:
-                v = np.where(np.isfinite(sol.values), sol.values, np.nan)
-                out.geotiff(f"{prefix}values_{cond}_{name}.tif", v.astype(np.float64), terrain, nodata=float("nan"),
-                            description=f"cost to go towards {name} {tuple(goal)}, {cond}; NaN = cannot reach")
-                out.geotiff(f"{prefix}policy_{cond}_{name}.tif", np.asarray(sol.policy, dtype=np.uint8), terrain,
-                            nodata=0, description="action 1..8 = E, NE, N, NW, W, SW, S, SE; 9 = goal; 0 = none")
-    fc = route_features(terrain, [dict(item, start=list(start), goal=list(goals[item["name"]])) for item in routes])
-    out.json(f"{prefix}routes.geojson", fc)
-    out.csv(f"{prefix}table_I.csv", TABLE_COLUMNS, ([row[k] for k in TABLE_COLUMNS] for row in rows))
-    out.text(f"{prefix}table_I.md", table_markdown(rows, list(conditions)) + "\n")
+                with log(f"grids {cond} {name}", f"writing the grids of {cond} -> {name}"):
+                    out.geotiff(f"{prefix}values_{cond}_{name}.tif", sol.values, terrain, nodata=float("nan"),
+                                dtype=grid_dtype, convert=_finite_or_nan, resampling="average",
+                                description=f"cost to go towards {name} {tuple(goal)}, {cond}; NaN = cannot reach")
+                    out.geotiff(f"{prefix}policy_{cond}_{name}.tif", sol.policy, terrain, nodata=0, dtype=np.uint8,
+                                resampling="nearest",
+                                description="action 1..8 = E, NE, N, NW, W, SW, S, SE; 9 = goal; 0 = none")
+            if figures and name == first:
+                from . import plots
+
+                with log(f"figure values {cond}", f"drawing the value function of {cond} -> {name}"):
+                    figs.append((out.figure(f"{prefix}values_{cond}_{first}.png", plots.plot_values(
+                        terrain, sol, start=start, title=f"{label}: cost to go towards {first}, {cond}")),
+                        f"{label}: the value function towards {first} under the {cond} limit; grey cells cannot "
+                        "reach it"))
+            del sol  # free the solve (values, policy and its graph) before the next one
+    with log("routes", "writing the routes and Table I"):
+        fc = route_features(terrain, [dict(item, start=list(start), goal=list(goals[item["name"]]))
+                                      for item in routes])
+        out.json(f"{prefix}routes.geojson", fc)
+        out.csv(f"{prefix}table_I.csv", TABLE_COLUMNS, ([row[k] for k in TABLE_COLUMNS] for row in rows))
+        out.text(f"{prefix}table_I.md", table_markdown(rows, list(conditions)) + "\n")
     if figures:
         from . import plots
 
-        figs.append((out.figure(f"{prefix}terrain.png", plots.plot_terrain(terrain, title=f"{label}: terrain")),
-                     f"{label}: the terrain as a surface and a contour map (the paper's Fig. 2)"))
-        figs.append((out.figure(f"{prefix}routes.png", plots.plot_routes(
-            terrain, routes, start, goals, title=f"{label}: routes, dry (solid) and wet (dashed)")),
-            f"{label}: routes from the start to each goal, dry and wet; a cross marks a goal that cannot be reached "
-            "(the paper's Fig. 3)"))
-        first = next(iter(goals))
-        for cond in conditions:
-            figs.append((out.figure(f"{prefix}values_{cond}_{first}.png", plots.plot_values(
-                terrain, solutions[(cond, first)], start=start,
-                title=f"{label}: cost to go towards {first}, {cond}")),
-                f"{label}: the value function towards {first} under the {cond} limit; grey cells cannot reach it"))
-        figs.append((out.figure(f"{prefix}obstacles.png", plots.plot_obstacles(
-            terrain, title=f"{label}: obstacle cells by reason")), f"{label}: obstacle cells by reason"))
+        with log("figures", "drawing the terrain and route figures"):
+            figs.append((out.figure(f"{prefix}terrain.png", plots.plot_terrain(terrain, title=f"{label}: terrain")),
+                         f"{label}: the terrain as a surface and a contour map (the paper's Fig. 2)"))
+            figs.append((out.figure(f"{prefix}routes.png", plots.plot_routes(
+                terrain, routes, start, goals, title=f"{label}: routes, dry (solid) and wet (dashed)")),
+                f"{label}: routes from the start to each goal, dry and wet; a cross marks a goal that cannot be "
+                "reached (the paper's Fig. 3)"))
+            if terrain.obstacles.any():
+                figs.append((out.figure(f"{prefix}obstacles.png", plots.plot_obstacles(
+                    terrain, title=f"{label}: obstacle cells by reason")), f"{label}: obstacle cells by reason"))
+            else:
+                notes.append(f"{label}: no obstacle cells (every cell is free, no nodata), so there is no obstacle map.")
     return {
         "terrain": label, "source": terrain.source, "shape": list(terrain.shape), "crs": _crs_label(terrain.crs),
         "cell_size_m": list(terrain.cell_size), "start": list(start), "goals": {k: list(v) for k, v in goals.items()},
-        "rows": rows, "routes": routes, "solutions": solutions, "figures": figs, "solve_seconds": timings,
+        "rows": rows, "routes": routes, "figures": figs, "notes": notes, "solve_seconds": timings,
         "unreachable": sum(1 for r in rows if not r["reachable"]),
     }
 
@@ -144,66 +225,105 @@ def table_markdown(rows: List[dict], conditions: List[str]) -> str:
     return "\n".join(lines + ([""] + notes if notes else []))
 
 
+#: Cells of terrain kept around a route's bounding box for the surface the car drives on (the spline's
+#: dependence on far cells decays by 2 - sqrt(3) = 0.27 a cell, so 32 cells leave no trace at the route).
+SURFACE_MARGIN_CELLS = 32
+
+
+def route_surface(terrain, route, margin_cells: int = SURFACE_MARGIN_CELLS):
+    """The C2 surface of the terrain around a route, in the terrain's own metric frame.
+
+    Only the route's bounding box plus ``margin_cells`` is splined (the spline
+    of a whole large DEM would take 16 numbers a cell), with nodata cells filled
+    by the nearest valid elevation as :func:`offroad.local_path.terrain_surface` does.
+    """
+    from . import _core
+
+    cells = np.asarray(route.cells)
+    rows, cols = terrain.shape
+    r0, c0 = (max(0, int(v) - margin_cells) for v in cells.min(axis=0))
+    r1, c1 = (min(n, int(v) + margin_cells + 1) for v, n in zip(cells.max(axis=0), (rows, cols)))
+    z = terrain.elevation[r0:r1, c0:c1]
+    bad = ~np.isfinite(z)
+    if bad.all():
+        raise OffroadError("the terrain has no finite elevation around the route to build a surface from")
+    if bad.any():
+        from scipy import ndimage
+
+        idx = ndimage.distance_transform_edt(bad, return_distances=False, return_indices=True)
+        z = z[tuple(idx)]
+    dx, dy = terrain.cell_size
+    return _core.Surface.from_grid(np.ascontiguousarray(z), terrain.cell_size,
+                                   origin=(c0 * dx, (rows - 1 - r0) * dy))
+
+
 def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=None, prefix: str = "",
                    control_rate: Optional[float] = 20.0, initial_offset=(0.3, 0.4), label: str = "route",
-                   progress=None) -> dict:
+                   progress=None, stages: Optional[StageLog] = None, trajectory=None, surface=None) -> dict:
     """Local path, trajectory and closed-loop tracking of one route on the terrain's surface; files to ``out``.
 
     Writes ``trajectory.csv`` (t, s, x, y, map_x, map_y, lon, lat, vx, vy, ax, ay, speed, tpsm),
     ``simulation.csv`` (see :meth:`SimulationResult.to_csv`), ``tpsm_trace.csv``, and the figures of
-    the local path, the speed profile, the tracking and the 3-D path.
+    the local path, the speed profile, the tracking and the 3-D path. ``trajectory`` and ``surface``
+    may be given when already made (:func:`route_surface`, :func:`offroad.trajectory_from_route`).
+
+    The summary's ``duration_s`` is the trajectory's duration; ``simulated_s`` is how far the
+    simulation got and ``ok`` whether it drove the trajectory to its end (``message`` says why not).
     """
     from . import plots
     from .control import simulate
-    from .local_path import TPSMConfig, terrain_surface, trajectory_from_route
+    from .local_path import TPSMConfig, trajectory_from_route
 
+    log = stages if stages is not None else StageLog(progress)
     config = config or TPSMConfig(v0=2.0, rho=4.0, psi_dot_max=1.0)
-    surface = terrain_surface(terrain)
-    traj = trajectory_from_route(route, terrain, config, slope_limit=slope_limit, surface=surface)
-    step = progress(f"simulating {label} ({traj.duration:.0f} s of driving)") if progress else None
-    sim = simulate(traj, surface, control_rate=control_rate, initial_offset=initial_offset)
-    if step:
-        step.done()
-    # trajectory samples every 0.1 s, with map and lon/lat coordinates
-    t = np.linspace(0.0, traj.duration, max(2, int(math.ceil(traj.duration / 0.1)) + 1))
-    smp = traj.sample(t)
-    rows = terrain.shape[0]
-    dx, dy = terrain.cell_size
-    col, row = smp.position[:, 0] / dx, (rows - 1) - smp.position[:, 1] / dy
-    mx, my = terrain.xy_of(row, col)
-    if terrain.crs is not None:
-        lon, lat = terrain.lonlat_of(row, col)
-    else:
-        lon = lat = np.full(len(t), np.nan)
-    trace = traj.tpsm_trace  # built from the core on each access: once here
-    phase_of = np.searchsorted([p["t0"] for p in trace], t, side="right") - 1
-    outputs = [trace[max(0, k)]["output"] for k in phase_of]
-    out.csv(f"{prefix}trajectory.csv",
-            ["t", "s", "x", "y", "map_x", "map_y", "lon", "lat", "vx", "vy", "ax", "ay", "speed", "tpsm"],
-            ([t[i], smp.s[i], smp.position[i, 0], smp.position[i, 1], float(mx[i]), float(my[i]), float(lon[i]),
-              float(lat[i]), smp.velocity[i, 0], smp.velocity[i, 1], smp.acceleration[i, 0],
-              smp.acceleration[i, 1], smp.speed[i], outputs[i]] for i in range(len(t))))
-    out.csv(f"{prefix}tpsm_trace.csv", ["output", "rule", "cap", "s0", "s1", "t0", "t1", "v0", "v1", "accel",
-                                        "p0", "p1", "p2", "p3", "p4"],
-            ([p["output"], p["rule"], p["cap"], p["s0"], p["s1"], p["t0"], p["t1"], p["v0"], p["v1"], p["accel"],
-              *[p["propositions"][f"p{k}"] for k in range(5)]] for p in traj.tpsm_trace))
-    sim_path = out.file(f"{prefix}simulation.csv")
-    sim.to_csv(sim_path)
-    out.written.append(sim_path)
-    figs = [
-        (out.figure(f"{prefix}local_path.png", plots.plot_local_path(
-            traj, title=f"{label}: local path, {len(traj.pieces)} pieces, corner radii "
-                        f"{', '.join(f'{r:.2g}' for r in traj.corner_radii[:8])} m")),
-         f"{label}: the route's local path: straight segments and fillet arcs over the shortcut waypoints"),
-        (out.figure(f"{prefix}speed_profile.png", plots.plot_speed_profile(traj)),
-         f"{label}: the speed profile along the path, coloured by TPSM output, with the speed limits"),
-        (out.figure(f"{prefix}tracking.png", plots.plot_tracking(sim)),
-         f"{label}: desired and actual x and y, and the tracking error (the paper's Figs. 5 and 6)"),
-        (out.figure(f"{prefix}path_3d.png", plots.plot_path_3d(sim)),
-         f"{label}: the car's path over the terrain surface"),
-    ]
-    return {"trajectory": traj, "simulation": sim, "figures": figs, "config": config.to_dict(),
-            "summary": {"length_m": traj.length, "duration_s": traj.duration, "pieces": len(traj.pieces),
-                        "corner_radii_m": traj.corner_radii.tolist(),
-                        "tpsm": [f"{p['output']} (rule {p['rule']}, {p['cap']})" for p in traj.tpsm_trace],
-                        **sim.summary()}}
+    if surface is None:
+        surface = route_surface(terrain, route)
+    traj = trajectory if trajectory is not None else trajectory_from_route(
+        route, terrain, config, slope_limit=slope_limit, surface=surface)
+    with log("simulate", f"simulating {label} ({traj.duration:.0f} s of driving)"):
+        sim = simulate(traj, surface, control_rate=control_rate, initial_offset=initial_offset)
+    with log("trajectory files", "writing the trajectory and simulation"):
+        # trajectory samples every 0.1 s, with map and lon/lat coordinates
+        t = np.linspace(0.0, traj.duration, max(2, int(math.ceil(traj.duration / 0.1)) + 1))
+        smp = traj.sample(t)
+        rows = terrain.shape[0]
+        dx, dy = terrain.cell_size
+        col, row = smp.position[:, 0] / dx, (rows - 1) - smp.position[:, 1] / dy
+        mx, my = terrain.xy_of(row, col)
+        if terrain.crs is not None:
+            lon, lat = terrain.lonlat_of(row, col)
+        else:
+            lon = lat = np.full(len(t), np.nan)
+        trace = traj.tpsm_trace  # built from the core on each access: once here
+        phase_of = np.searchsorted([p["t0"] for p in trace], t, side="right") - 1
+        outputs = [trace[max(0, k)]["output"] for k in phase_of]
+        out.csv(f"{prefix}trajectory.csv",
+                ["t", "s", "x", "y", "map_x", "map_y", "lon", "lat", "vx", "vy", "ax", "ay", "speed", "tpsm"],
+                ([t[i], smp.s[i], smp.position[i, 0], smp.position[i, 1], float(mx[i]), float(my[i]),
+                  float(lon[i]), float(lat[i]), smp.velocity[i, 0], smp.velocity[i, 1], smp.acceleration[i, 0],
+                  smp.acceleration[i, 1], smp.speed[i], outputs[i]] for i in range(len(t))))
+        out.csv(f"{prefix}tpsm_trace.csv", ["output", "rule", "cap", "s0", "s1", "t0", "t1", "v0", "v1", "accel",
+                                            "p0", "p1", "p2", "p3", "p4"],
+                ([p["output"], p["rule"], p["cap"], p["s0"], p["s1"], p["t0"], p["t1"], p["v0"], p["v1"],
+                  p["accel"], *[p["propositions"][f"p{k}"] for k in range(5)]] for p in trace))
+        sim.to_csv(out.file(f"{prefix}simulation.csv"))
+    with log("simulation figures", "drawing the trajectory and tracking figures"):
+        figs = [
+            (out.figure(f"{prefix}local_path.png", plots.plot_local_path(
+                traj, title=f"{label}: local path, {len(traj.pieces)} pieces, corner radii "
+                            f"{', '.join(f'{r:.2g}' for r in traj.corner_radii[:8])} m")),
+             f"{label}: the route's local path: straight segments and fillet arcs over the shortcut waypoints"),
+            (out.figure(f"{prefix}speed_profile.png", plots.plot_speed_profile(traj)),
+             f"{label}: the speed profile along the path, coloured by TPSM output, with the speed limits"),
+            (out.figure(f"{prefix}tracking.png", plots.plot_tracking(sim)),
+             f"{label}: desired and actual x and y, and the tracking error (the paper's Figs. 5 and 6)"),
+            (out.figure(f"{prefix}path_3d.png", plots.plot_path_3d(sim)),
+             f"{label}: the car's path over the terrain surface"),
+        ]
+    simulated = float(sim.t[-1]) if len(sim.t) else 0.0
+    summary = {**sim.summary(), "length_m": traj.length, "duration_s": traj.duration,
+               "trajectory_duration_s": traj.duration, "simulated_s": simulated,
+               "completed_fraction": (simulated / traj.duration) if traj.duration > 0 else 0.0,
+               "pieces": len(traj.pieces), "corner_radii_m": traj.corner_radii.tolist(),
+               "tpsm": [f"{p['output']} (rule {p['rule']}, {p['cap']})" for p in trace]}
+    return {"trajectory": traj, "simulation": sim, "figures": figs, "config": config.to_dict(), "summary": summary}

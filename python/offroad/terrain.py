@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -162,7 +163,8 @@ class Terrain:
     ----------
     elevation : (rows, cols) array_like
         Elevation in metres, row 0 = north. Non-finite cells become ``nodata``
-        obstacles.
+        obstacles. Kept as a read-only float64 array: a writeable array you pass
+        is copied, a read-only one is shared (derived terrains share theirs).
     cell_size : float or (dx, dy)
         Spacing of column centres (dx) and row centres (dy) in metres.
     obstacles : (rows, cols) array_like, optional
@@ -189,8 +191,12 @@ class Terrain:
 
         from .planning import _cell_size, _elevation
 
-        z = _elevation(self.elevation)
-        self.elevation = z.copy() if z is self.elevation else z
+        given = self.elevation
+        z = _elevation(given)
+        if z is given and z.flags.writeable:  # the caller's own array: never share it
+            z = z.copy()
+        z.setflags(write=False)  # read-only, so derived terrains can share it without a copy
+        self.elevation = z
         self.cell_size = _cell_size(self.cell_size)
         self.crs = _to_crs(self.crs)
         rows, cols = z.shape
@@ -307,11 +313,27 @@ class Terrain:
         if not (0 <= row_f < rows and 0 <= col_f < cols):
             w, s, e, n = self.bounds
             where = f"({x}, {y})" + (f" in {crs}" if crs is not None else "")
+            hint = ""
+            if self._on_map(y, x, crs):
+                order = "lon,lat (longitude first)" if crs is not None and _to_crs(crs).is_geographic else "x,y"
+                hint = f"; ({y}, {x}), the other way round, would be on it: give the point as {order}"
             raise OffroadError(
                 f"point {where} is off the terrain: map ({px:.6g}, {py:.6g}) is outside "
-                f"x {w:.6g}..{e:.6g}, y {s:.6g}..{n:.6g}"
+                f"x {w:.6g}..{e:.6g}, y {s:.6g}..{n:.6g}{hint}"
             )
         return int(math.floor(row_f)), int(math.floor(col_f))
+
+    def _on_map(self, x, y, crs=None) -> bool:
+        """Whether map point (x, y) (in ``crs`` when given) falls on the grid; False when it cannot be converted."""
+        try:
+            px, py = float(x), float(y)
+            if crs is not None:
+                px, py = (float(v) for v in self._transformer(crs, to_terrain=True).transform(px, py))
+            col_f, row_f = _apply(~self.transform, px, py)
+        except Exception:  # noqa: BLE001 - only a hint
+            return False
+        rows, cols = self.shape
+        return bool(0 <= row_f < rows and 0 <= col_f < cols)
 
     def to_cell(self, point, coords: str = "cell") -> Tuple[int, int]:
         """A start or goal as (row, col): ``coords`` 'cell' (row, col), 'map' (x, y) or 'lonlat' (lon, lat)."""
@@ -400,6 +422,10 @@ class Terrain:
             mc, mr = int(math.floor(nc / fx + 1e-9)), int(math.floor(nr / fy + 1e-9))
             if mr < 1 or mc < 1:
                 raise OffroadError(f"resolution {resolution!r} m is coarser than the whole terrain ({nc * dx:g} x {nr * dy:g} m)")
+        from ._limits import check_cells
+
+        check_cells(mr, mc, f"resample of {self.source or 'the terrain'} to {'shape' if shape is not None else 'resolution'} "
+                            f"{shape if shape is not None else resolution!r}")
         wy, wx = _axis_weights(nr, mr, fy), _axis_weights(nc, mc, fx)
         valid = np.isfinite(self.elevation)
         z = np.where(valid, self.elevation, 0.0)
@@ -626,30 +652,60 @@ def load_terrain(
 
 def _open_raster(p: Path):
     import rasterio
-    from rasterio.errors import RasterioIOError
+    from rasterio.errors import RasterioError
 
     try:
+        os.fsencode(str(p)).decode("utf-8")
+    except UnicodeDecodeError:
+        raise OffroadError(f"{p}: GDAL cannot open a path that is not valid UTF-8 ({os.fsencode(str(p))!r}); "
+                           "rename the file or give a link to it with a UTF-8 name") from None
+    try:
         return rasterio.open(p)
-    except RasterioIOError as exc:
-        raise OffroadError(f"{p}: not a raster GDAL can read ({str(exc).strip()})") from None
+    except (RasterioError, ValueError, OSError) as exc:
+        raise OffroadError(f"{p}: not a raster GDAL can read ({' '.join(str(exc).split())})") from None
+
+
+#: Elevations outside this range (metres) are no elevation on Earth (the Dead Sea shore is at -430 m, the
+#: deepest ocean at -10,935 m, Everest at 8,849 m): an undeclared nodata value such as -32768 or -3.4e38.
+#: Raster cells outside it are taken as nodata, with a warning.
+EARTH_ELEVATION_RANGE_M = (-11_000.0, 9_000.0)
+
+#: Rows read from a raster at a time (bounds the temporaries of a masked read).
+_READ_ROWS = 1024
 
 
 def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
     from rasterio.errors import RasterioError
 
+    from ._limits import check_cells
+
     with _open_raster(p) as ds:
-        if not (1 <= band <= ds.count):
-            raise OffroadError(f"{p}: band {band} requested, the raster has {ds.count}")
+        if isinstance(band, bool) or not isinstance(band, numbers.Integral) or not (1 <= band <= ds.count):
+            raise OffroadError(f"{p}: band {band!r} requested, the raster has {ds.count} (1..{ds.count})")
         t = ds.transform
+        if not all(math.isfinite(v) for v in tuple(t)[:6]):
+            raise OffroadError(f"{p}: the georeference is not finite: cell size ({t.a}, {-t.e}), origin ({t.c}, {t.f}); "
+                               "expected finite numbers (a corrupt header?)")
         if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
             raise OffroadError(f"{p}: the raster is rotated or not north-up (transform {tuple(t)[:6]}); warp it first")
-        try:
-            data = ds.read(band, masked=True)
-        except RasterioError as exc:
-            raise OffroadError(f"{p}: the raster could not be read whole; is it truncated? ({str(exc).strip()})") from None
-        file_crs = _to_crs(ds.crs) if ds.crs is not None else None
         rows, cols = ds.height, ds.width
+        check_cells(rows, cols, f"{p}: the raster")
+        dtype = np.dtype(ds.dtypes[band - 1])
+        if dtype.kind not in "biuf":
+            raise OffroadError(f"{p}: band {band} holds {dtype} values; expected real numbers (elevations)")
+        file_crs = _to_crs(ds.crs) if ds.crs is not None else None
         driver = ds.driver
+        from rasterio.windows import Window
+
+        z = np.empty((rows, cols), dtype=np.float64)
+        try:
+            for r0 in range(0, rows, _READ_ROWS):
+                r1 = min(rows, r0 + _READ_ROWS)
+                strip = ds.read(band, window=Window(0, r0, cols, r1 - r0), masked=True)
+                z[r0:r1] = strip.filled(np.nan) if np.ma.is_masked(strip) else np.ma.getdata(strip)
+        except (RasterioError, ValueError, OSError) as exc:
+            raise OffroadError(f"{p}: the raster could not be read whole; is it truncated? "
+                               f"({' '.join(str(exc).split())})") from None
     notes = []
     if file_crs is None:
         if crs is None:
@@ -673,10 +729,20 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
         if crs is not None and not (isinstance(crs, str) and crs.lower() == _LOCAL) and _to_crs(crs) != file_crs:
             raise OffroadError(f"{p}: the file's CRS is {_crs_label(file_crs)}; crs={crs!r} disagrees (reproject the file instead)")
     zf = _unit_factor(z_unit, "z_unit") if z_unit is not None else (_vertical_factor(the_crs) or 1.0)
-    z = data.astype(np.float64).filled(np.nan)
     if zf != 1.0:
         z *= zf
     warn = []
+    lo, hi = EARTH_ELEVATION_RANGE_M
+    with np.errstate(invalid="ignore"):
+        odd = ~((z >= lo) & (z <= hi)) & ~np.isnan(z)
+    n_odd = int(np.count_nonzero(odd))
+    if n_odd:
+        vals = np.unique(z[odd])
+        shown = ", ".join(f"{v:.6g}" for v in vals[:3]) + (", ..." if vals.size > 3 else "")
+        warn.append(f"{p}: {n_odd} cell(s) hold {shown} m, outside any elevation on Earth ({lo:g}..{hi:g} m): taken as "
+                    "nodata (an undeclared nodata value?); declare the raster's nodata value, or check z_unit")
+        z[odd] = np.nan
+    del odd
     sx, sy = t.a, -t.e
     if the_crs is None:
         cell = (sx, sy)
@@ -701,6 +767,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
         f = _horizontal_factor(the_crs)
         cell = (sx * f, sy * f)
     info = {"format": driver, "z_unit_m": zf, "notes": notes}
+    z.setflags(write=False)  # handed over to the Terrain without a copy
     return Terrain(z, cell, crs=the_crs, transform=t, source=str(p), warnings=tuple(warn), info=info)
 
 
@@ -711,24 +778,49 @@ def _apply_landcover(t: Terrain, p: Path, classes: Optional[Mapping[int, str]]) 
     for k, v in mapping.items():
         if v not in OBSTACLE_CODES:
             raise OffroadError(f"landcover_classes[{k}] = {v!r} is not an obstacle reason; use one of {sorted(OBSTACLE_CODES)}")
+    from ._limits import check_cells
+
     with _open_raster(p) as ds:
+        check_cells(ds.height, ds.width, f"{p}: the land-cover raster")
         lc_crs = ds.crs
         if lc_crs is None or t.crs is None:
             if (ds.height, ds.width) != t.shape:
                 raise OffroadError(f"{p}: the land cover or the terrain has no CRS, so it must have the terrain's shape "
                                    f"{t.shape}; it has {(ds.height, ds.width)}")
             lc = ds.read(1)
+            cover = ds.read_masks(1) > 0
         else:
             import rasterio.crs
 
+            dst_crs = rasterio.crs.CRS.from_wkt(t.crs.to_wkt())
             lc = np.zeros(t.shape, dtype=np.int32)
             reproject(ds.read(1).astype(np.int32), lc, src_transform=ds.transform, src_crs=lc_crs,
-                      dst_transform=t.transform, dst_crs=rasterio.crs.CRS.from_wkt(t.crs.to_wkt()),
+                      dst_transform=t.transform, dst_crs=dst_crs,
                       resampling=Resampling.nearest, src_nodata=ds.nodata, dst_nodata=0)
+            cover_u8 = np.zeros(t.shape, dtype=np.uint8)
+            reproject(ds.read_masks(1), cover_u8, src_transform=ds.transform, src_crs=lc_crs,
+                      dst_transform=t.transform, dst_crs=dst_crs, resampling=Resampling.nearest,
+                      src_nodata=None, dst_nodata=0)
+            cover = cover_u8 > 0
+            del cover_u8
+        lc_bounds = tuple(ds.bounds)
+    covered = float(cover.mean())
+    if covered == 0.0:
+        raise OffroadError(
+            f"{p}: the land cover does not overlap the terrain (or holds only nodata there): its bounds "
+            f"{tuple(round(v, 6) for v in lc_bounds)} in {_crs_label(_to_crs(lc_crs)) if lc_crs else 'its own grid'}, "
+            f"the terrain's {tuple(round(v, 6) for v in t.bounds)} in {_crs_label(t.crs) or 'its own grid'}")
+    warns = list(t.warnings)
+    if covered < 1.0:
+        warns.append(f"{p}: the land cover covers {100 * covered:.1f}% of the terrain; the rest has no land-cover "
+                     "obstacles")
+    t = Terrain(t.elevation, t.cell_size, obstacles=t.obstacles, crs=t.crs, transform=t.transform, source=t.source,
+                warnings=tuple(warns), info=dict(t.info), obstacle_reasons=dict(t.obstacle_reasons))
     out = t
     for reason in sorted(set(mapping.values()), key=lambda r: OBSTACLE_CODES[r]):
         mask = np.isin(lc, [k for k, v in mapping.items() if v == reason])
         if mask.any():
             out = out.with_obstacles(mask, reason)
     out.info["landcover"] = str(p)
+    out.info["landcover_coverage"] = covered
     return out

@@ -100,7 +100,8 @@ def test_demo_files_parse_and_say_what_the_paper_says(demo):
         v = ds.read(1)
     sol = offroad.solve_grid(terrain, CASES[2].goals["red"], slope_limit=offroad.WET_SLOPE_LIMIT)
     np.testing.assert_array_equal(np.isnan(v), ~np.isfinite(sol.values))
-    np.testing.assert_allclose(v[np.isfinite(v)], sol.values[np.isfinite(sol.values)], rtol=0)
+    assert v.dtype == np.float32  # Float32 by default: the solver's values rounded to the nearest float32
+    np.testing.assert_array_equal(v[np.isfinite(v)], sol.values[np.isfinite(sol.values)].astype(np.float32))
     with rasterio.open(out / "mountainous_policy_dry_red.tif") as ds:
         assert ds.crs.to_epsg() == 4326 and ds.read(1).max() <= 9
     # trajectory and simulation CSVs with the documented columns
