@@ -26,11 +26,20 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 # ---- dependencies (Debian: libeigen3-dev, libsundials-dev) -----------------
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# A missing dependency says which Debian package gives it (a pip build needs them too).
+find_package(Eigen3 3.3 NO_MODULE)
+if(NOT Eigen3_FOUND)
+  message(FATAL_ERROR "offroad needs Eigen 3.3 or newer, which was not found. On Debian or Ubuntu: "
+                      "sudo apt-get install libeigen3-dev (or set Eigen3_DIR to its share/eigen3/cmake folder).")
+endif()
 find_package(Threads REQUIRED)  # the closing Bellman pass runs on two threads
 # No version in the call: SUNDIALS' version file may accept only its own major
 # version, and we support 6 (Debian 12) and 7 (Debian 13).
-find_package(SUNDIALS REQUIRED CONFIG)
+find_package(SUNDIALS CONFIG)
+if(NOT SUNDIALS_FOUND)
+  message(FATAL_ERROR "offroad needs SUNDIALS 6 or newer (CVODE), which was not found. On Debian or Ubuntu: "
+                      "sudo apt-get install libsundials-dev (or set SUNDIALS_DIR to its lib/cmake/sundials folder).")
+endif()
 if(SUNDIALS_VERSION VERSION_LESS 6)
   message(FATAL_ERROR "offroad needs SUNDIALS 6 or newer, found ${SUNDIALS_VERSION}")
 endif()

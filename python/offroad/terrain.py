@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -672,9 +673,45 @@ EARTH_ELEVATION_RANGE_M = (-11_000.0, 9_000.0)
 
 #: Rows read from a raster at a time (bounds the temporaries of a masked read).
 _READ_ROWS = 1024
+#: GDAL's block cache while a raster is read, in MB.
+_READ_CACHE_MB = 64
+
+
+_ASC_BAD = re.compile(rb"[^0-9eE+\-.\s]")  # a character no number has (one C scan; "1-2" or "--" pass)
+_ASC_HEADER = re.compile(rb"[ \t]*[A-Za-z_]+[ \t]+\S+[ \t]*\r?\n")
+
+
+def _check_ascii_grid(p: Path) -> None:
+    """GDAL's ASCII-grid reader takes a word among the numbers for 0: refuse such a file, naming the line.
+
+    The check is one scan for characters no number holds (letters, commas, ...), so it is cheap on large
+    grids; a token made of number characters in a wrong order ("1-2") is not caught.
+    """
+    import mmap
+
+    with open(p, "rb") as f:
+        if os.fstat(f.fileno()).st_size == 0:
+            return
+        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as m:
+            pos = 0
+            while True:  # the header: "keyword value" lines
+                h = _ASC_HEADER.match(m, pos)
+                if not h:
+                    break
+                pos = h.end()
+            bad = _ASC_BAD.search(m, pos)
+            if bad:
+                line = m[:bad.start()].count(b"\n") + 1
+                start = m.rfind(b"\n", 0, bad.start()) + 1
+                end = m.find(b"\n", bad.start())
+                text = m[start:end if end >= 0 else len(m)].decode("latin-1").strip()
+                word = re.match(rb"\S*", m[bad.start():bad.start() + 40]).group().decode("latin-1")
+                raise OffroadError(f"{p}, line {line}: {word!r} is not a number (line {text[:60]!r}); an ASCII grid "
+                                   "holds numbers only after its header (GDAL would read the word as 0)")
 
 
 def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
+    import rasterio
     from rasterio.errors import RasterioError
 
     from ._limits import check_cells
@@ -695,14 +732,17 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
             raise OffroadError(f"{p}: band {band} holds {dtype} values; expected real numbers (elevations)")
         file_crs = _to_crs(ds.crs) if ds.crs is not None else None
         driver = ds.driver
+        if driver == "AAIGrid":
+            _check_ascii_grid(p)
         from rasterio.windows import Window
 
         z = np.empty((rows, cols), dtype=np.float64)
         try:
-            for r0 in range(0, rows, _READ_ROWS):
-                r1 = min(rows, r0 + _READ_ROWS)
-                strip = ds.read(band, window=Window(0, r0, cols, r1 - r0), masked=True)
-                z[r0:r1] = strip.filled(np.nan) if np.ma.is_masked(strip) else np.ma.getdata(strip)
+            with rasterio.Env(GDAL_CACHEMAX=_READ_CACHE_MB):  # GDAL's block cache would keep ~5% of RAM
+                for r0 in range(0, rows, _READ_ROWS):
+                    r1 = min(rows, r0 + _READ_ROWS)
+                    strip = ds.read(band, window=Window(0, r0, cols, r1 - r0), masked=True)
+                    z[r0:r1] = strip.filled(np.nan) if np.ma.is_masked(strip) else np.ma.getdata(strip)
         except (RasterioError, ValueError, OSError) as exc:
             raise OffroadError(f"{p}: the raster could not be read whole; is it truncated? "
                                f"({' '.join(str(exc).split())})") from None
