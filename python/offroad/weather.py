@@ -8,34 +8,83 @@ snowfall, snow depth), deg C and m/s:
   "standard" units (in, deg F, mph) or metric (mm, deg C, m/s), inferred from the
   numbers (two-decimal precipitation, whole-number temperatures: US; one-decimal
   precipitation, fractional temperatures: metric) unless ``units=`` is given.
+  Precipitation written with both one and two decimals, more decimals, or
+  evidence that disagrees is refused (pass ``units=``); so is a file whose only
+  evidence is its temperatures while it holds non-zero precipitation written
+  without decimals (the unit of the amounts the decision uses is then unknown).
   ``<ELEMENT>_ATTRIBUTES`` columns, if exported, are honoured (T trace, a quality
-  flag = missing).
+  flag = missing). A blank (or -9999) is a missing value.
 - ``"ghcnd-cdo-csv-legacy"``: CDO legacy layout (``GHCND:`` station, DATE
   YYYYMMDD), GHCN-Daily metric tenths, -9999 missing.
 - ``"ghcnd-dly"``: GHCN-Daily fixed-width ``.dly``, read with one
   :func:`numpy.frombuffer`. A non-blank QFLAG (failed quality check) makes the
   value missing, counted in ``quality["qflag_rejected"]``; MFLAG T is a trace;
   MFLAG P ("missing, presumed zero") keeps the published 0, counted in
-  ``quality["presumed_zero"]``.
+  ``quality["presumed_zero"]``. MFLAG and QFLAG must be codes of the GHCN-Daily
+  readme, a weather type (WT**) must be 1 or -9999, and the slots of days a
+  month does not have (e.g. 31 April) must be -9999.
 - ``"lcd-hourly-csv"``: Local Climatological Data hourly CSV, units inferred as
   above. The daily summary (REPORT_TYPE SOD) is preferred; a field the day's SOD
   lacks is aggregated from the hourly rows: precipitation as the sum of the FM-15
   routine reports only (FM-16 specials repeat the accumulation since the last
-  routine report) and only when at least 20 FM-15 reports carry a value; maximum
-  and minimum temperature from all hourly reports, mean temperature and wind
-  from FM-15. Weather types come from every hourly report of the day plus the
-  SOD ``DailyWeather``. A row belongs to the calendar day of its DATE (local
-  standard time). In ``lcd_USW00014939_2023.csv`` the SOD rows are stamped
-  ``T00:00:00`` (other LCD files stamp them ``T23:59:00``) yet summarise that
-  same day, not the day before: 2023-01-18's SOD gives 20.8 mm as does the sum
-  of that day's FM-15 reports, while 2023-01-17's is 0. The SOD of 2023-02-26
-  (7.6 mm, RA TS) covers a whole day of which the file has hourly rows only up
-  to 13:36, all dry.
+  routine report) and only when at least 20 FM-15 reports carry a value, one of
+  them before 02:00 and one at or after 22:00 (a file cut in the middle of a day
+  gives no total for that day); maximum and minimum temperature from all hourly
+  reports, mean temperature and wind from FM-15. Two FM-15 reports with the same
+  time are refused (their precipitation would be counted twice). Weather types
+  come from every hourly report of the day plus the SOD ``DailyWeather``:
+  METAR codes (``-RA``, ``FZDZ``, ``BR``...; ``GL`` glaze and ``FG+`` heavy fog in
+  ``DailyWeather``) and, in the middle (AW) section of ``HourlyPresentWeatherType``
+  ("AU | AW | MW"), WMO code table 4680 numbers (e.g. 41 "precipitation, slight
+  or moderate"); a code that is none of these is an error, not ignored. A row
+  belongs to the calendar day of its DATE (local standard time). In
+  ``lcd_USW00014939_2023.csv`` the SOD rows are stamped ``T00:00:00`` (other LCD
+  files stamp them ``T23:59:00``) yet summarise that same day, not the day
+  before: 2023-01-18's SOD gives 20.8 mm as does the sum of that day's FM-15
+  reports, while 2023-01-17's is 0. The SOD of 2023-02-26 (7.6 mm, RA TS) covers
+  a whole day of which the file has hourly rows only up to 13:36, all dry.
 
 A trace ("T", MFLAG T) is 0.0 mm, remembered in :attr:`WeatherRecord.trace`.
 LCD values with the "s" (suspect) suffix are kept and counted. A record covers
 every day from its first to its last date; days the file lacks are missing. A
 file holding more than one station is refused.
+
+Every file is checked before anything is decided on it. Wherever the
+decision could be misled, a value that cannot be right is an error naming the
+file, the line, the column and the value as written (with its unit), never a
+missing value (a missing value may be decided on with ``missing="dry"``) and
+never a number used as read:
+
+- numbers must be plain decimals (``-12``, ``0.40``): no exponent, ``inf``,
+  ``nan``, hexadecimal, underscores, non-ASCII digits or a second sign (in
+  every column read);
+- precipitation, snowfall and snow depth (the amounts the decision uses) may not
+  be negative (``-0.00`` included) nor exceed :data:`MAX_PRCP_MM`,
+  :data:`MAX_SNOW_MM`, :data:`MAX_SNWD_MM` (an LCD hourly report:
+  :data:`MAX_HOURLY_PRCP_MM`; a day summed from hourly reports:
+  :data:`MAX_PRCP_MM`); weather types must be codes of their format;
+- a value written only with nines, at least four of them (``9999``, ``99.99``,
+  ``-999.9``), is a missing-value code of some other format, not this one's;
+- temperatures must lie within :data:`MIN_TEMP_C` .. :data:`MAX_TEMP_C`, wind
+  speeds within 0 .. :data:`MAX_WIND_MS`. They do not enter the decision, so
+  one that cannot be right (beyond the records, negative wind, a nines code)
+  is made missing rather than refusing the file: counted in
+  ``quality["out_of_bounds"]``, named (line, column, value) in
+  :attr:`WeatherRecord.warnings` and issued as :class:`offroad.OffroadWarning`
+  (many of them usually mean wrong units, e.g. ``units="metric"`` forced on a
+  file in deg F). The bounds apply after unit conversion; the messages give
+  both values;
+- dates must exist (no 2015-02-30), lie between :data:`EARLIEST_DATE` and
+  tomorrow (UTC), and appear once;
+- the text must be UTF-8 (a BOM is allowed; an error names the byte offset of
+  the first byte that is not), hold no NUL byte, and a CSV file must end with a
+  line break (a file cut after a complete-looking field is otherwise
+  indistinguishable from a whole one); CRLF and CR line ends are accepted;
+- a CSV header may not name a column twice, nor spell a known column
+  differently (``prcp``, ``WT 16``): it would be silently ignored.
+
+Quality-flagged values (GHCN QFLAG) are missing before these checks, as GHCN's
+own bounds check (QFLAG X) flags values beyond the world records.
 
 :meth:`WeatherRecord.classify` decides a day or a window under
 :class:`WeatherRules` and returns a :class:`Condition` (dry or wet, the slope
@@ -50,17 +99,50 @@ import dataclasses
 import datetime as _dt
 import io
 import numbers
+import os
 import re
+import warnings
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple, Union
+from typing import Callable, Dict, List, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 
 from ._core import OffroadError
 from .planning import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
+from .terrain import OffroadWarning
 
 __all__ = ["DEFAULT_WET_FLAGS", "GHCN_WEATHER_TYPES", "Condition", "WeatherDataMissing", "WeatherRecord",
            "WeatherRules", "load_weather"]
+
+# ----------------------------------------------------------------------------- physical bounds
+# Values beyond these are errors (see the module docstring). Each is a world record with a margin of
+# about 10 % (so that a new record or a rounding does not refuse a real file) and well below the
+# sentinel-like values a wrong file holds (99.99 in = 2540 mm, 9999 mm...).
+
+#: Largest precipitation of one day accepted, mm. World record of 24-hour rainfall: 1825 mm,
+#: Foc-Foc, La Reunion, 7-8 January 1966 (WMO World Weather and Climate Extremes Archive).
+MAX_PRCP_MM = 2000.0
+#: Largest precipitation of one LCD hourly report (FM-15, FM-16) accepted, mm. World record of
+#: 1-hour rainfall: 305 mm, Holt, Missouri, 22 June 1947 (WMO archive).
+MAX_HOURLY_PRCP_MM = 350.0
+#: Largest snowfall of one day accepted, mm. 1925 mm (75.8 in) in 24 hours, Silver Lake, Colorado,
+#: 14-15 April 1921, the US record (NOAA NCEI State Climate Extremes Committee); WMO keeps no
+#: snowfall record.
+MAX_SNOW_MM = 2100.0
+#: Largest snow depth accepted, mm. World record 11.82 m, Mount Ibuki, Japan, 14 February 1927
+#: (Japan Meteorological Agency); 11.46 m (451 in), Tamarack, California, 11 March 1911, is the
+#: North American record.
+MAX_SNWD_MM = 13000.0
+#: Lowest and highest air temperature accepted, deg C. World records: -89.2 C, Vostok, Antarctica,
+#: 21 July 1983, and 56.7 C (134 F), Furnace Creek (Death Valley), California, 10 July 1913 (WMO archive).
+MIN_TEMP_C, MAX_TEMP_C = -95.0, 60.0
+#: Largest wind speed accepted, m/s. No average exceeds the world-record 3-second gust: 113.3 m/s
+#: (408 km/h), Barrow Island, Australia, 10 April 1996 (WMO archive).
+MAX_WIND_MS = 125.0
+#: Earliest date accepted. GHCN-Daily's earliest observations are from 1763 (Milan, ITE00100554).
+EARLIEST_DATE = np.datetime64("1750-01-01", "D")
+#: Longest lookback accepted by :class:`WeatherRules` (days).
+MAX_LOOKBACK_DAYS = 366
 
 #: GHCN-Daily weather-type element -> normalised flag name (readme.txt, section III).
 GHCN_WEATHER_TYPES: Dict[str, str] = {
@@ -69,13 +151,31 @@ GHCN_WEATHER_TYPES: Dict[str, str] = {
     "WT13": "mist", "WT14": "drizzle", "WT15": "freezing_drizzle", "WT16": "rain", "WT17": "freezing_rain",
     "WT18": "snow", "WT19": "unknown_precipitation", "WT21": "fog", "WT22": "fog"}
 _DESCRIPTORS = ("MI", "PR", "BC", "DR", "BL", "SH", "TS", "FZ")
-_PHENOMENA = {  # METAR present-weather phenomena (the LCD codes)
+_PHENOMENA = {  # METAR present-weather phenomena (the LCD codes), and GL (glaze) of the LCD daily notation
     "DZ": "drizzle", "RA": "rain", "SN": "snow", "SG": "snow", "IC": "ice_crystals", "PL": "ice_pellets",
     "GR": "hail", "GS": "hail", "UP": "unknown_precipitation", "BR": "mist", "FG": "fog", "HZ": "haze",
     "FU": "haze", "DU": "dust", "SA": "dust", "PO": "dust", "SS": "dust", "DS": "dust", "VA": "dust",
-    "PY": "spray", "SQ": "squall", "FC": "tornado"}
+    "PY": "spray", "SQ": "squall", "FC": "tornado", "GL": "glaze"}
+
+
+def _ranges(*spec) -> Dict[int, Tuple[str, ...]]:
+    return {c: flags for codes, flags in spec for c in codes}
+
+
+#: WMO code table 4680 (present weather from an automatic station), the numbers of the AW section of
+#: LCD HourlyPresentWeatherType -> flags. 20-26: at the station in the past hour, not at the time.
+_WMO_4680 = _ranges(
+    ((0, 1, 2, 3, 12, 27, 28, 29), ()), ((4, 5), ("haze",)), ((10,), ("mist",)), ((11, 78), ("ice_crystals",)),
+    ((18,), ("squall",)), ((20, 30, 31, 32, 33, 34, 35), ("fog",)),
+    ((21, 40, 41, 42, 43, 44, 45, 46, 47, 48, 80), ("unknown_precipitation",)),
+    ((22, 50, 51, 52, 53), ("drizzle",)), ((54, 55, 56), ("freezing_drizzle",)), ((57, 58), ("drizzle", "rain")),
+    ((23, 60, 61, 62, 63, 81, 82, 83, 84), ("rain",)), ((25, 64, 65, 66), ("freezing_rain",)),
+    ((67, 68), ("rain", "snow")), ((24, 70, 71, 72, 73, 77, 85, 86, 87), ("snow",)),
+    ((74, 75, 76), ("ice_pellets",)), ((89,), ("hail",)), ((26, 90, 91, 94), ("thunder",)),
+    ((92, 95), ("thunder", "unknown_precipitation")), ((93, 96), ("thunder", "hail")), ((99,), ("tornado",)))
 #: Every normalised weather flag name.
-FLAG_NAMES = frozenset(GHCN_WEATHER_TYPES.values()) | frozenset(_PHENOMENA.values())
+FLAG_NAMES = (frozenset(GHCN_WEATHER_TYPES.values()) | frozenset(_PHENOMENA.values())
+              | frozenset(f for v in _WMO_4680.values() for f in v))
 #: Weather flags that make a day wet by default: falling or frozen precipitation of any kind.
 DEFAULT_WET_FLAGS = frozenset({"rain", "drizzle", "snow", "freezing_rain", "freezing_drizzle", "ice_pellets",
                                "glaze", "hail", "unknown_precipitation"})
@@ -95,10 +195,29 @@ _LCD_COLUMNS = {  # field: (SOD column, hourly column, how the hourly rows are a
 _LCD_NEEDED = ("HourlyPrecipitation", "HourlyPresentWeatherType", "DailyPrecipitation", "DailyWeather",
                "DailySnowfall", "DailySnowDepth")
 _LCD_MIN_HOURS = 20
+_LCD_FIRST_BEFORE, _LCD_LAST_FROM = 2 * 60, 22 * 60  # minutes of the day: the day's FM-15 reports must span them
 _DLY_WIDTH = 269
+_DLY_MFLAGS, _DLY_QFLAGS = " BDHKLOPTW", " DGIKLMNORSTWXZ"  # GHCN-Daily readme.txt, section III
 _US = dict(zip(FIELDS, [lambda v: v * 25.4] * 3 + [lambda v: (v - 32.0) * 5.0 / 9.0] * 3 + [lambda v: v * 0.44704]))
 _TENTHS = dict(zip(FIELDS, (10.0, 1.0, 1.0, 10.0, 10.0, 10.0, 10.0)))  # divisors of the GHCN-Daily integers
+_UNIT_NAMES = {"us": ("in",) * 3 + ("deg F",) * 3 + ("mph",), "metric": ("mm",) * 3 + ("deg C",) * 3 + ("m/s",),
+               "tenths": ("tenths of mm", "mm", "mm") + ("tenths of deg C",) * 3 + ("tenths of m/s",)}
+_UNIT_NAMES = {k: dict(zip(FIELDS, v)) for k, v in _UNIT_NAMES.items()}
 _MISSING = ("error", "nearest", "dry")
+#: Amounts within this of a threshold count as equal to it (far below the 0.1 mm resolution of any NOAA
+#: amount; absorbs the rounding of unit conversion and summation).
+_EPS_MM = 1e-6
+
+#: field: (lowest, highest, what it is, the record the bound stands on)
+_BOUNDS = {
+    "prcp_mm": (0.0, MAX_PRCP_MM, "precipitation", "1825 mm in 24 h, Foc-Foc, La Reunion, 1966"),
+    "snow_mm": (0.0, MAX_SNOW_MM, "snowfall", "1925 mm in 24 h, Silver Lake, Colorado, 1921"),
+    "snwd_mm": (0.0, MAX_SNWD_MM, "snow depth", "11.82 m, Mount Ibuki, Japan, 1927"),
+    "tmax_c": (MIN_TEMP_C, MAX_TEMP_C, "temperature", "-89.2 C, Vostok, 1983, and 56.7 C, Death Valley, 1913"),
+    "awnd_ms": (0.0, MAX_WIND_MS, "wind speed", "a 113.3 m/s gust, Barrow Island, Australia, 1996"),
+}
+_BOUNDS["tmin_c"] = _BOUNDS["tavg_c"] = _BOUNDS["tmax_c"]
+_HOURLY_PRCP_BOUND = (0.0, MAX_HOURLY_PRCP_MM, "hourly precipitation", "305 mm in 1 h, Holt, Missouri, 1947")
 
 DateLike = Union[str, _dt.date, np.datetime64]
 _SNOWY = ("prcp_mm", "snow_mm", "snwd_mm")  # the fields that can hold a trace
@@ -129,8 +248,8 @@ class WeatherRules:
         (0.1 in), the usual floor of a "wetting" rain: less is mostly held by
         vegetation and litter or evaporates.
     lookback_days : int
-        Days summed, the day itself included. Default 3: soil stays soft for a
-        day or two after rain.
+        Days summed, the day itself included, 1 to :data:`MAX_LOOKBACK_DAYS`.
+        Default 3: soil stays soft for a day or two after rain.
     snow_depth_mm : float
         Wet when the snow depth exceeds this. Default 0: any snow cover hides
         the ground and makes slopes slippery (a trace counts as 0).
@@ -144,7 +263,18 @@ class WeatherRules:
     dry_slope_limit, wet_slope_limit : float
         The slope limit (a tangent) reported for a dry and a wet decision.
         Default the paper's :data:`~offroad.DRY_SLOPE_LIMIT` (tan 6.90 deg) and
-        :data:`~offroad.WET_SLOPE_LIMIT` (tan 2.77 deg).
+        :data:`~offroad.WET_SLOPE_LIMIT` (tan 2.77 deg). The wet limit may not
+        exceed the dry one (a wet day never allows steeper slopes).
+
+    Amounts equal to a threshold within 1e-6 mm count as equal to it (the
+    rounding of unit conversion: 0.03 + 0.04 + 0.03 in reaches ``rain_mm=2.54``).
+
+    Raises
+    ------
+    OffroadError
+        A threshold or limit that is not a finite number >= 0 (booleans
+        refused), a lookback that is not an integer in 1..366, wet flags that
+        are not flag names, or a wet limit above the dry one.
     """
 
     rain_mm: float = 2.5
@@ -161,13 +291,24 @@ class WeatherRules:
             if isinstance(v, bool) or not isinstance(v, numbers.Real) or not v >= 0 or not np.isfinite(v):
                 raise OffroadError(f"WeatherRules.{name} must be a finite number >= 0; got {v!r}")
         if (isinstance(self.lookback_days, bool) or not isinstance(self.lookback_days, numbers.Integral)
-                or self.lookback_days < 1):
-            raise OffroadError(f"WeatherRules.lookback_days must be an integer >= 1; got {self.lookback_days!r}")
-        flags = frozenset([self.wet_flags] if isinstance(self.wet_flags, str) else self.wet_flags)
+                or not 1 <= self.lookback_days <= MAX_LOOKBACK_DAYS):
+            raise OffroadError(f"WeatherRules.lookback_days must be an integer from 1 to {MAX_LOOKBACK_DAYS}; "
+                               f"got {self.lookback_days!r}")
+        object.__setattr__(self, "lookback_days", int(self.lookback_days))
+        wf = self.wet_flags
+        try:
+            flags = frozenset([wf] if isinstance(wf, str) else wf)
+        except TypeError:
+            flags = None
+        if flags is None or not all(isinstance(f, str) for f in flags):
+            raise OffroadError(f"WeatherRules.wet_flags must be a set of flag names (str); got {wf!r}")
         unknown = sorted(flags - FLAG_NAMES)
         if unknown:
             raise OffroadError(f"WeatherRules.wet_flags: unknown flag(s) {unknown}; known: {sorted(FLAG_NAMES)}")
         object.__setattr__(self, "wet_flags", flags)
+        if self.wet_slope_limit > self.dry_slope_limit:
+            raise OffroadError(f"WeatherRules.wet_slope_limit ({self.wet_slope_limit!r}) exceeds dry_slope_limit "
+                               f"({self.dry_slope_limit!r}): a wet day would allow steeper slopes than a dry one")
 
     def to_dict(self) -> dict:
         """The rules as a JSON-serialisable dict (``wet_flags`` as a sorted list).
@@ -267,7 +408,13 @@ class WeatherRecord:
     columns : tuple of str
         The source columns (elements) read.
     quality : dict
-        Counts of values rejected or kept with reservations.
+        Counts of values rejected or kept with reservations; ``out_of_bounds``:
+        per column, the temperatures and wind speeds beyond the world records
+        (or written as another format's missing-value code) made missing.
+    warnings : tuple of str
+        What was made missing and why, naming the first value (line, column,
+        value as written); also issued as :class:`offroad.OffroadWarning` by
+        :func:`load_weather`.
     """
 
     path: Path
@@ -282,6 +429,7 @@ class WeatherRecord:
     weather: Tuple[Weather, ...]
     columns: Tuple[str, ...]
     quality: Dict[str, object]
+    warnings: Tuple[str, ...] = ()
     _cache: dict = dataclasses.field(default_factory=dict)
 
     def __getattr__(self, name):
@@ -316,7 +464,7 @@ class WeatherRecord:
         d = _as_day(date)
         i = int((d - self.dates[0]).astype(int))
         if not 0 <= i < len(self.dates):
-            raise OffroadError(f"{self.path.name}: {d} is outside the weather record of station "
+            raise OffroadError(f"{_shown(self.path.name)}: {d} is outside the weather record of station "
                                f"{self.station} ({self.start}..{self.end})")
         return i
 
@@ -359,9 +507,9 @@ class WeatherRecord:
         acc, navail = cs[i + 1] - cs[lo], cn[i + 1] - cn[lo]
         with np.errstate(invalid="ignore"):
             ev = {"have": have, "acc": acc, "lo": lo,
-                  "rain": (navail > 0) & (acc > 0) & (acc >= rules.rain_mm),
-                  "snwd": self.daily["snwd_mm"] > rules.snow_depth_mm,
-                  "snow": self.daily["snow_mm"] > rules.snowfall_mm,
+                  "rain": (navail > 0) & (acc > _EPS_MM) & (acc >= rules.rain_mm - _EPS_MM),
+                  "snwd": self.daily["snwd_mm"] > rules.snow_depth_mm + _EPS_MM,
+                  "snow": self.daily["snow_mm"] > rules.snowfall_mm + _EPS_MM,
                   "flag": np.array([bool(rules.wet_flags.intersection(w)) for w in self.weather], bool)}
         ev["wet"] = ev["rain"] | ev["snwd"] | ev["snow"] | ev["flag"]
         self._cache[rules] = ev
@@ -402,7 +550,7 @@ class WeatherRecord:
     def _nearest(self, i: int, ev: dict) -> int:
         idx = np.flatnonzero(ev["have"])
         if idx.size == 0:
-            raise WeatherDataMissing(f"{self.path.name}: no day of the record has precipitation data; "
+            raise WeatherDataMissing(f"{_shown(self.path.name)}: no day of the record has precipitation data; "
                                      "missing='nearest' cannot help")
         dist = np.abs(idx - i)
         return int(idx[np.flatnonzero(dist == dist.min())[0]])  # the earlier day on a tie
@@ -464,7 +612,7 @@ class WeatherRecord:
                 d = self.dates[i]
                 if missing == "error":
                     raise WeatherDataMissing(
-                        f"{self.path.name}: no precipitation data on {d} at station {self.station} and no "
+                        f"{_shown(self.path.name)}: no precipitation data on {d} at station {self.station} and no "
                         f"wet weather type or snow that day (record {self.start}..{self.end}); "
                         "pass missing='nearest' or missing='dry' to decide anyway")
                 if missing == "dry":
@@ -489,7 +637,7 @@ class WeatherRecord:
         dict
             ``path``, ``format``, ``station``, ``name``, ``period`` (two ISO
             dates), ``days``, ``days_with_precipitation_data``, ``columns``,
-            ``units``, ``quality`` and ``conditions``: counts of ``wet``, ``dry``
+            ``units``, ``quality``, ``warnings`` and ``conditions``: counts of ``wet``, ``dry``
             and ``unknown`` days under the default :class:`WeatherRules`
             (unknown = no precipitation data and no wet sign).
         """
@@ -497,19 +645,35 @@ class WeatherRecord:
         return {"path": str(self.path), "format": self.format, "station": self.station, "name": self.name,
                 "period": [str(self.dates[0]), str(self.dates[-1])], "days": len(self.dates),
                 "days_with_precipitation_data": int(ev["have"].sum()), "columns": list(self.columns),
-                "units": self.units_source, "quality": dict(self.quality),
+                "units": self.units_source, "quality": dict(self.quality), "warnings": list(self.warnings),
                 "conditions": {"wet": int(ev["wet"].sum()), "dry": int((~ev["wet"] & ev["have"]).sum()),
                                "unknown": int((~ev["wet"] & ~ev["have"]).sum())}}
 
 
 # ----------------------------------------------------------------------------- helpers
 
+def _shown(path) -> str:
+    """A path as text that can be printed and encoded anywhere: bytes that are not UTF-8 (a file name
+    such as ``os.fsdecode(b"wx\\xff.csv")``) as ``\\xff``, control characters escaped."""
+    try:
+        s = os.fsencode(path).decode("utf-8", "backslashreplace")
+    except (TypeError, ValueError):
+        s = str(path).encode("utf-8", "backslashreplace").decode("utf-8")
+    return re.sub(r"[\x00-\x1f\x7f]", lambda m: f"\\x{ord(m.group()):02x}", s)
+
+
 def _as_day(x) -> np.datetime64:
-    if isinstance(x, _dt.date):  # datetime.datetime too
-        return np.datetime64(x.strftime("%Y-%m-%d"), "D")
+    if isinstance(x, _dt.date):  # datetime.datetime too (and pandas.Timestamp; NaT falls through)
+        try:
+            return np.datetime64(f"{x.year:04d}-{x.month:02d}-{x.day:02d}", "D")
+        except (TypeError, ValueError):
+            pass
     if isinstance(x, np.datetime64) and not np.isnat(x):
+        unit = np.datetime_data(x.dtype)[0]
+        if unit in ("Y", "M", "W", "generic"):
+            raise OffroadError(f"date must name a day; got {x!r}, a numpy.datetime64 in units of {unit!r}")
         return x.astype("datetime64[D]")
-    if isinstance(x, str) and re.fullmatch(r"\d{4}-\d{2}-\d{2}", x.strip()):
+    if isinstance(x, str) and re.fullmatch(r"[0-9]{4}-[0-9]{2}-[0-9]{2}", x.strip()):
         try:
             return np.datetime64(_dt.date.fromisoformat(x.strip()).isoformat(), "D")
         except ValueError:
@@ -517,29 +681,116 @@ def _as_day(x) -> np.datetime64:
     raise OffroadError(f"date must be a 'YYYY-MM-DD' string, a datetime.date or a numpy.datetime64; got {x!r}")
 
 
-def _numbers(path, column, raw, lines, missing=("", "-9999"), lcd=False):
-    """Strings -> floats (NaN missing), trace mask, suspect count, the numeric strings; vectorised."""
-    s = np.char.strip(np.asarray(raw, dtype=str))
+def _codepoints(s: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """(n, width) code points of a 1-D str array and a mask of the positions inside each string."""
+    width = max(s.dtype.itemsize // 4, 1)
+    cp = np.ascontiguousarray(s, dtype=f"<U{width}").view(np.uint32).reshape(len(s), width)
+    return cp, np.arange(width) < np.char.str_len(s)[:, None]
+
+
+def _plain_decimal(s: np.ndarray) -> np.ndarray:
+    """Mask of the strings written as a plain decimal, ``-?[0-9]+(\\.[0-9]+)?`` in ASCII; vectorised."""
+    if s.size == 0:
+        return np.zeros(0, bool)
+    cp, inside = _codepoints(s)
+    digit = (cp >= 48) & (cp <= 57) & inside
+    dot, minus = (cp == 46) & inside, (cp == 45) & inside
+    n = inside.sum(1)
+    ok = (n > 0) & ((digit | dot | minus) == inside).all(1) & (minus.sum(1) == minus[:, 0]) & (dot.sum(1) <= 1)
+    at = np.argmax(dot, 1)  # position of the dot (0 when there is none)
+    rows = np.arange(len(s))
+    before = digit[rows, np.maximum(at - 1, 0)] & (at > 0)
+    after = digit[rows, np.minimum(at + 1, cp.shape[1] - 1)] & (at + 1 < n)
+    return ok & (digit.sum(1) > 0) & (~dot.any(1) | (before & after))
+
+
+class _Numbers(NamedTuple):
+    values: np.ndarray   # floats in the file's units, NaN = missing, 0 = trace
+    trace: np.ndarray    # bool
+    suspect: int         # LCD "s" suffixes
+    raw: np.ndarray      # the stripped strings as written
+    numeric: np.ndarray  # the stripped strings read as numbers (for the units inference)
+
+
+def _numbers(path, column, raw, lines, missing=("", "-9999"), lcd=False) -> _Numbers:
+    """Strings -> floats (NaN missing), trace mask, suspect count, the strings; vectorised. A value that is
+    not a plain decimal is an error naming the line, the column and the value."""
+    raw = np.char.strip(np.asarray(raw, dtype=str))
+    suspect = np.char.endswith(raw, "s") if lcd else np.zeros(raw.shape, bool)
+    s = np.where(suspect, np.char.rstrip(raw, "s"), raw)
     trace = (s == "T") if lcd else np.zeros(s.shape, bool)
-    suspect = np.char.endswith(s, "s") if lcd else trace
-    s = np.where(suspect, np.char.rstrip(s, "s"), s)
     ok = ~(np.isin(s, missing) | trace)
+    good = _plain_decimal(s[ok])
+    if not good.all():
+        k = np.flatnonzero(ok)[np.argmin(good)]
+        raise OffroadError(f"{path}, line {lines[k]}, column {column}: cannot read {str(raw[k])!r} as a number; "
+                           "expected a plain decimal such as 12 or -0.5" + (", T (trace), M or blank" if lcd else
+                                                                             " or a blank"))
     out = np.full(s.shape, np.nan)
-    try:
-        out[ok] = s[ok].astype(float)
-    except ValueError:
-        pass
-    if not np.isfinite(out[ok]).all():  # find the first bad value (slow path, errors only)
-        for k in np.flatnonzero(ok):
-            try:
-                bad = not np.isfinite(float(s[k]))
-            except ValueError:
-                bad = True
-            if bad:
-                raise OffroadError(f"{path}, line {lines[k]}, column {column}: cannot read {str(raw[k])!r} "
-                                   "as a number")
+    out[ok] = s[ok].astype(float)
     out[trace] = 0.0
-    return out, trace, int(suspect.sum()), s[ok]
+    return _Numbers(out, trace, int(suspect.sum()), raw, s[ok])
+
+
+def _nines(raw: np.ndarray) -> np.ndarray:
+    """Values written with nines only, at least four, decimal zeros aside (9999, -99.99, 999.9, -9999.0):
+    missing-value codes of some format."""
+    if raw.size == 0:
+        return np.zeros(0, bool)
+    whole, _, frac = np.char.partition(np.char.lstrip(raw, "-"), ".").T
+    digits = np.char.add(whole, np.char.rstrip(frac, "0"))
+    return (np.char.str_len(digits) >= 4) & (np.char.strip(digits, "9") == "")
+
+
+_SOFT = ("tmax_c", "tmin_c", "tavg_c", "awnd_ms")  # not used by the decision: impossible values are made missing
+
+
+def _check_values(path, field, v, raw, where: Callable[[int], str], unit: str, missing_text: str,
+                  bounds=None, column: str = "", notes: Optional[List[str]] = None) -> np.ndarray:
+    """Impossible values (see the module docstring): ``v`` the values in mm, deg C or m/s (NaN = missing), ``raw``
+    the same values as written, ``where(k)`` the place of the k-th. Vectorised. For the fields the decision uses,
+    an error naming the first; for temperatures and wind (``notes`` given), the mask of the impossible values
+    (which the caller makes missing) and a note naming how many and the first."""
+    lo, hi, what, record = _BOUNDS[field] if bounds is None else bounds
+    v, raw = np.asarray(v, float).ravel(), np.asarray(raw, dtype=str).ravel()
+    have = np.isfinite(v)
+    if not have.any():
+        return np.zeros(v.shape, bool)
+    sentinel = have & _nines(raw)
+    negative = have & (lo == 0) & np.char.startswith(raw, "-")
+    with np.errstate(invalid="ignore"):
+        out = have & ((v < lo) | (v > hi))
+    bad = sentinel | negative | out
+    if not bad.any():
+        return bad
+    k = int(np.flatnonzero(bad)[0])
+    std = _UNIT_NAMES["metric"][field]
+    shown = f"{str(raw[k])!r} {unit}" + ("" if unit == std else f" (= {v[k]:.4g} {std})")
+    if sentinel[k]:
+        why = f"looks like a missing-value code, not this format's ({missing_text})"
+    elif negative[k]:
+        why = f"is negative, which {what} cannot be"
+    elif v[k] < lo:
+        why = f"is below {lo:g} {std}, beyond the world record ({record})"
+    else:
+        why = f"is above {hi:g} {std}, beyond the world record ({record})"
+    msg = f"{where(k)}: {shown} {why}; expected {what} from {lo:g} to {hi:g} {std}, or a missing value ({missing_text})"
+    if notes is None or field not in _SOFT:
+        raise OffroadError(f"{path}, {msg}")
+    notes.append(f"{path}: {int(bad.sum())} value(s) of {column} that cannot be right made missing (are the units "
+                 f"right?); the first: {msg}")
+    return bad
+
+
+def _check_dates(path, dates: np.ndarray, where: Callable[[int], str]) -> None:
+    """Dates (datetime64[D]) between EARLIEST_DATE and tomorrow (UTC)."""
+    latest = np.datetime64(_dt.datetime.now(_dt.timezone.utc).date().isoformat(), "D") + 1
+    bad = (dates < EARLIEST_DATE) | (dates > latest)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise OffroadError(f"{path}, {where(k)}: the date {dates[k]} is "
+                           + (f"before {EARLIEST_DATE}, older than any weather record" if dates[k] < EARLIEST_DATE
+                              else "in the future") + f"; expected a date from {EARLIEST_DATE} to {latest}")
 
 
 def _decimals(s: np.ndarray) -> np.ndarray:
@@ -550,12 +801,19 @@ def _units(path, units, precip: List[np.ndarray], temps: List[np.ndarray]) -> Tu
     if units is not None:
         return units, f"{units} (given)"
     ev = []
-    p = _decimals(np.concatenate(precip)) if precip else np.zeros(0, int)
-    if (p == 2).any():
+    p = np.concatenate(precip) if precip else np.zeros(0, str)
+    p = p[~_nines(p)]  # another format's missing-value code: refused later, with its line
+    decimals = set(np.unique(_decimals(p)).tolist()) - {0}
+    if len(decimals) > 1 or decimals - {1, 2}:
+        raise OffroadError(f"{path}: cannot tell the units (us or metric): precipitation is written with "
+                           f"{' and '.join(map(str, sorted(decimals)))} decimals (US files use 2, metric 1); "
+                           "pass units='us' or units='metric'")
+    if decimals == {2}:
         ev.append(("us", "two-decimal precipitation (inches)"))
-    elif (p == 1).any():
+    elif decimals == {1}:
         ev.append(("metric", "one-decimal precipitation (mm)"))
     t = np.concatenate(temps) if temps else np.zeros(0, str)
+    t = t[~_nines(t)]
     if np.char.find(t, ".").max(initial=-1) >= 0:
         ev.append(("metric", "fractional temperatures (deg C)"))
     elif t.size:
@@ -565,6 +823,10 @@ def _units(path, units, precip: List[np.ndarray], temps: List[np.ndarray]) -> Tu
         found = "; ".join(f"{why} says {k}" for k, why in ev) or "no precipitation or temperature values"
         raise OffroadError(f"{path}: cannot tell the units (us or metric): {found}; "
                            "pass units='us' or units='metric'")
+    if not decimals and p.size and (p.astype(float) != 0).any():
+        raise OffroadError(f"{path}: cannot tell the units (us or metric) of the precipitation: it is written "
+                           f"without decimals (e.g. {p[p.astype(float) != 0][0]!r}) and only the temperatures "
+                           f"suggest {ev[0][0]}; pass units='us' or units='metric'")
     return kinds.pop(), f"{ev[0][0]} (inferred: {', '.join(why for _, why in ev)})"
 
 
@@ -590,38 +852,69 @@ def _merge(weather: Weather, flag: str, code: str) -> None:
         weather[flag] = codes + (code,)
 
 
-def _present_weather(text: str) -> List[Tuple[str, str]]:
-    """METAR-style present weather ('-SN:03 BR:1 |SN BR |SN', 'FZRA') -> [(flag, code)]."""
-    out = []
-    for tok in {t.split(":")[0] for t in text.replace("|", " ").split()}:
-        t = tok.lstrip("+-")
-        if not t or t.startswith("VC"):  # vicinity: not at the station
-            continue
-        descr = set()
-        while t[:2] in _DESCRIPTORS:
-            descr.add(t[:2])
-            t = t[2:]
-        flags = {"thunder"} if "TS" in descr else set()
-        for k in range(0, len(t) - 1, 2):
-            f = _PHENOMENA.get(t[k:k + 2])
-            if f in ("rain", "drizzle") and "FZ" in descr:
-                f = "freezing_" + f
-            elif f == "snow" and descr & {"BL", "DR"}:
-                f = "blowing_snow"
-            if f:
-                flags.add(f)
-        out += [(f, tok) for f in sorted(flags)]
+def _digits(s: str) -> bool:
+    return s.isascii() and s.isdigit()
+
+
+def _weather_code(tok: str, aw: bool) -> Tuple[str, frozenset]:
+    """One present-weather token -> (code, flags); ValueError when it is not a code."""
+    head, colon, num = tok.partition(":")
+    if colon and not _digits(num):
+        raise ValueError(repr(tok))
+    if _digits(head):  # WMO code table 4680, in the AW section only
+        if not aw or len(head) > 2 or int(head) not in _WMO_4680:
+            raise ValueError(repr(tok))
+        return f"AW {head}", frozenset(_WMO_4680[int(head)])
+    t = head[:-1] if head == "FG+" else head  # FG+: heavy fog (LCD daily notation)
+    t = t[1:] if t[:1] in ("+", "-") else t
+    vicinity = t.startswith("VC")
+    t = t[2:] if vicinity else t
+    descr = set()
+    while t[:2] in _DESCRIPTORS:
+        descr.add(t[:2])
+        t = t[2:]
+    groups = [t[k:k + 2] for k in range(0, len(t), 2)]
+    if len(t) % 2 or not (groups or descr) or any(g not in _PHENOMENA for g in groups):
+        raise ValueError(repr(tok))
+    if vicinity:  # not at the station
+        return head, frozenset()
+    flags = {"thunder"} if "TS" in descr else set()
+    if "SH" in descr and not groups:  # showers of an unreported kind
+        flags.add("unknown_precipitation")
+    for g in groups:
+        f = _PHENOMENA[g]
+        if f in ("rain", "drizzle") and "FZ" in descr:
+            f = "freezing_" + f
+        elif f == "snow" and descr & {"BL", "DR"}:
+            f = "blowing_snow"
+        flags.add(f)
+    return head, frozenset(flags)
+
+
+def _present_weather(text: str, daily: bool = False) -> List[Tuple[str, str]]:
+    """METAR-style present weather ('-SN:03 BR:1 |SN BR |SN', 'FZRA') -> [(flag, code)]; ValueError naming the
+    token that is not a code. ``HourlyPresentWeatherType`` has up to three sections, AU | AW | MW, the AW one
+    may hold WMO 4680 numbers; ``DailyWeather`` (``daily``) has one."""
+    sections = [text] if daily else text.split("|")
+    if len(sections) > 3:
+        raise ValueError(f"{text.strip()!r} (more than the three sections AU | AW | MW)")
+    out = set()
+    for k, section in enumerate(sections):
+        for tok in section.split():
+            code, flags = _weather_code(tok, aw=k == 1)
+            out |= {(f, code) for f in flags}
     return sorted(out)
 
 
 def _build(path, fmt, station, name, units, units_source, dates, values, trace, weather,
-           columns, quality, lines=None) -> WeatherRecord:
+           columns, quality, lines=None, notes=()) -> WeatherRecord:
     """Scatter per-date values (dates unique) onto every day from first to last."""
     order = np.argsort(dates, kind="stable")
     ds = dates[order]
     dup = np.flatnonzero(ds[1:] == ds[:-1])
     if dup.size:
-        where = f" (line {lines[order[dup[0] + 1]]})" if lines is not None else ""
+        where = (f" (line {lines[order[dup[0] + 1]]}), first on line {lines[order[dup[0]]]}" if lines is not None
+                 else "")
         raise OffroadError(f"{path}: date {ds[dup[0]]} appears twice{where}; expected one row per day")
     n, idx = int((ds[-1] - ds[0]).astype(int)) + 1, (dates - ds[0]).astype(int)
     daily, tr = {f: np.full(n, np.nan) for f in FIELDS}, {f: np.zeros(n, bool) for f in _SNOWY}
@@ -633,14 +926,21 @@ def _build(path, fmt, station, name, units, units_source, dates, values, trace, 
         wx[k] = w
     return WeatherRecord(path=path, station=station, name=name, format=fmt, units=units, units_source=units_source,
                          dates=ds[0] + np.arange(n), daily=daily, trace=tr, weather=tuple(wx), columns=tuple(columns),
-                         quality=quality)
+                         quality=quality, warnings=tuple(notes))
 
 
 def _parse_dates(path, raw, lines, width) -> np.ndarray:
-    """DATE strings (YYYYMMDD, YYYY-MM-DD or YYYY-MM-DDThh:mm:ss) -> datetime64, vectorised."""
+    """DATE strings (YYYYMMDD, YYYY-MM-DD or YYYY-MM-DDThh:mm:ss) -> datetime64, vectorised; the dates must
+    exist and lie between EARLIEST_DATE and tomorrow."""
     s = np.char.strip(np.asarray(raw, dtype=str))
     unit = "s" if width == 19 else "D"
-    iso = np.array([f"{v[:4]}-{v[4:6]}-{v[6:]}" for v in s]) if width == 8 else s
+    if width == 8:  # YYYYMMDD -> YYYY-MM-DD through a view of the characters
+        c = np.ascontiguousarray(s, dtype="<U8").view("<U1").reshape(len(s), 8)
+        iso = np.full((len(s), 10), "-", dtype="<U1")
+        iso[:, [0, 1, 2, 3, 5, 6, 8, 9]] = c
+        iso = iso.view("<U10").ravel()
+    else:
+        iso = s
     try:
         out = iso.astype(f"datetime64[{unit}]")
         ok = ~np.isnat(out) & (np.datetime_as_string(out, unit=unit) == iso) & (np.char.str_len(s) == width)
@@ -655,7 +955,8 @@ def _parse_dates(path, raw, lines, width) -> np.ndarray:
             if not good:
                 form = {8: "YYYYMMDD", 10: "YYYY-MM-DD", 19: "YYYY-MM-DDThh:mm:ss"}[width]
                 raise OffroadError(f"{path}, line {lines[k]}, column DATE: cannot read {str(raw[k])!r} as a "
-                                   f"date; expected {form}")
+                                   f"date; expected {form}, a day that exists")
+    _check_dates(path, out.astype("datetime64[D]"), lambda k: f"line {lines[k]}, column DATE")
     return out
 
 
@@ -668,9 +969,8 @@ def _fail_at(path, lines, bad: np.ndarray, what) -> None:
 
 def _ints(path, lines, field: np.ndarray, what: str) -> np.ndarray:
     """Fixed-width byte fields -> int64, vectorised; the error names the line (and day)."""
-    s = np.char.strip(field.astype(str)).reshape(len(field), -1)
-    digits = np.char.lstrip(s, "-")
-    ok = np.char.isdigit(digits) & (np.char.str_len(s) - np.char.str_len(digits) <= 1)
+    s = np.char.strip(field.astype(str), " ").reshape(len(field), -1)  # fixed width: padded with spaces only
+    ok = _plain_decimal(s.ravel()).reshape(s.shape) & (np.char.find(s, ".") < 0)
     if not ok.all():
         r, c = np.argwhere(~ok)[0]
         day = f", day {c + 1}" if s.shape[1] > 1 else ""
@@ -681,13 +981,35 @@ def _ints(path, lines, field: np.ndarray, what: str) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- readers
 
-def _read_csv(path: Path, text: str):
+_KNOWN_COLUMNS = (["STATION", "NAME", "STATION_NAME", "DATE", "REPORT_TYPE"] + list(_ELEMENTS)
+                  + [f"{e}_ATTRIBUTES" for e in _ELEMENTS] + list(GHCN_WEATHER_TYPES)
+                  + [c for spec in _LCD_COLUMNS.values() for c in spec[:2] if c] + list(_LCD_NEEDED))
+_KNOWN_BY_KEY = {re.sub("[^A-Z0-9]", "", c.upper()): c for c in _KNOWN_COLUMNS}
+
+
+def _check_header(path, header: List[str], line: int) -> None:
+    """No column twice; no known column spelled otherwise (it would be ignored)."""
+    seen: Dict[str, int] = {}
+    for k, h in enumerate(header):
+        if h and h in seen:
+            raise OffroadError(f"{path}, line {line}: column {h} appears twice (fields {seen[h] + 1} and {k + 1}); "
+                               "expected each column once")
+        seen[h] = k
+        known = _KNOWN_BY_KEY.get(re.sub("[^A-Z0-9]", "", h.upper()))
+        if known is not None and known != h:
+            raise OffroadError(f"{path}, line {line}, field {k + 1}: column {h!r} is not spelled as NOAA writes it "
+                               f"and would be ignored; expected {known!r}")
+
+
+def _read_csv(path, text: str):
     reader = csv.reader(io.StringIO(text))
-    header = [h.strip() for h in next(reader)]
-    rows, lines = [], []
+    header, rows, lines = None, [], []
     try:
         for row in reader:
             if not any(c.strip() for c in row):
+                continue
+            if header is None:
+                header = [h.strip() for h in row]
                 continue
             if len(row) != len(header):
                 raise OffroadError(f"{path}, line {reader.line_num}: {len(row)} fields where the header has "
@@ -698,8 +1020,12 @@ def _read_csv(path: Path, text: str):
         raise OffroadError(f"{path}, line {reader.line_num}: malformed CSV ({e}); truncated file?") from None
     if not rows:
         raise OffroadError(f"{path}: a header but no data rows")
+    if text[text.rfind("\n") + 1:].strip():
+        raise OffroadError(f"{path}, line {lines[-1]}: the file ends without a line break after its last line: "
+                           "truncated? (a whole NOAA file ends with one; add it if the file is complete)")
     pos = {h: k for k, h in enumerate(header)}
-    return header, (lambda c: np.array([r[pos[c]] for r in rows], dtype=str)), np.array(lines)
+    columns = list(zip(*rows))
+    return header, (lambda c: np.array(columns[pos[c]], dtype=str)), np.array(lines)
 
 
 def _read_cdo(path, header, col, lines, fmt, units) -> WeatherRecord:
@@ -716,28 +1042,43 @@ def _read_cdo(path, header, col, lines, fmt, units) -> WeatherRecord:
     dates = _parse_dates(path, col("DATE"), lines, 8 if legacy else 10)
     parsed = {e: _numbers(path, e, col(e), lines) for e in elements}
     quality: Dict[str, object] = {}
+    notes: List[str] = []
     if legacy:
         if units == "us":
             raise OffroadError(f"{path}: a legacy CDO CSV is in GHCN-Daily metric tenths; units='us' does not apply")
         u, usrc = "tenths", "metric tenths (GHCN-Daily format)"
-        for e, (v, *_) in parsed.items():
+        for e, p in parsed.items():
+            v = p.values
             _fail_at(path, lines, np.isfinite(v) & (v != np.round(v)), lambda k: f"column {e}: {str(col(e)[k])!r} "
                      "is not an integer; the legacy layout holds GHCN-Daily tenths (standard units are not supported)")
     else:
-        u, usrc = _units(path, units, [parsed["PRCP"][3]] if "PRCP" in parsed else [],
-                         [parsed[e][3] for e in ("TMAX", "TMIN", "TAVG") if e in parsed])
+        u, usrc = _units(path, units, [parsed["PRCP"].numeric] if "PRCP" in parsed else [],
+                         [parsed[e].numeric for e in ("TMAX", "TMIN", "TAVG") if e in parsed])
+    missing_text = "-9999" if legacy else "a blank"
     values, trace = {}, {}
     for e in elements:
-        v, f = parsed[e][0].copy(), _ELEMENTS[e]
+        v, f = parsed[e].values.copy(), _ELEMENTS[e]
         attr = f"{e}_ATTRIBUTES"
         if attr in header:  # "mflag,qflag,sflag[,time]"
-            a = [x.split(",") + ["", ""] for x in col(attr)]
-            q = np.array([x[1].strip() != "" for x in a]) & np.isfinite(v)
+            a = np.char.strip(col(attr))
+            mflag, _, rest = np.char.partition(a, ",").T
+            qflag = np.char.partition(rest, ",")[:, 0]
+            mflag, qflag = np.char.strip(mflag), np.char.strip(qflag)
+            for flag, name_, allowed in ((mflag, "MFLAG", _DLY_MFLAGS), (qflag, "QFLAG", _DLY_QFLAGS)):
+                _fail_at(path, lines, ~np.isin(flag, [""] + list(allowed.strip())),
+                         lambda k: f"column {attr}: {str(col(attr)[k])!r}: {name_} {str(flag[k])!r} is not a "
+                                   f"GHCN-Daily {name_}; expected blank or one of {', '.join(allowed.strip())}")
+            q = (qflag != "") & np.isfinite(v)
             v[q] = np.nan
             quality.setdefault("qflag_rejected", {})[e] = int(q.sum())
             if f in _SNOWY:
-                trace[f] = np.array([x[0].strip() == "T" for x in a]) & np.isfinite(v)
+                trace[f] = (mflag == "T") & np.isfinite(v)
         values[f] = _convert(f, v, u)
+        bad = _check_values(path, f, values[f], parsed[e].raw, lambda k: f"line {lines[k]}, column {e}",
+                            _UNIT_NAMES[u][f], missing_text, column=e, notes=notes)
+        if bad.any():
+            values[f][bad] = np.nan
+            quality.setdefault("out_of_bounds", {})[e] = int(bad.sum())
     weather: List[Weather] = [{} for _ in dates]
     for c in wts:
         s = np.char.strip(col(c))
@@ -747,7 +1088,7 @@ def _read_cdo(path, header, col, lines, fmt, units) -> WeatherRecord:
         for k in np.flatnonzero(present):
             _merge(weather[k], GHCN_WEATHER_TYPES[c], c)
     return _build(path, fmt, station, name, "metric" if u == "tenths" else u, usrc, dates, values, trace,
-                  weather, elements + wts, quality, lines)
+                  weather, elements + wts, quality, lines, notes)
 
 
 def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
@@ -763,23 +1104,43 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
     days = np.unique(day[sod | hourly])
     if days.size == 0:
         raise OffroadError(f"{path}: no SOD or FM-* report rows")
-    sod_days = day[sod]
-    dup = np.flatnonzero(np.unique(sod_days, return_counts=True)[1] > 1)
-    if dup.size:
-        raise OffroadError(f"{path}: two SOD rows for {np.unique(sod_days)[dup[0]]}; expected one per day")
+    for rows, what in ((sod, "SOD rows for"), (fm15, "FM-15 reports at")):
+        key = (day if what.startswith("SOD") else when)[rows]
+        order = np.argsort(key, kind="stable")
+        dup = np.flatnonzero(key[order][1:] == key[order][:-1])
+        if dup.size:
+            i, j = np.flatnonzero(rows)[order[dup[0]]], np.flatnonzero(rows)[order[dup[0] + 1]]
+            raise OffroadError(f"{path}: two {what} {key[order][dup[0]]} (lines {lines[i]} and {lines[j]}); expected "
+                               + ("one per day" if what.startswith("SOD") else "one routine report at a time"))
     di, n = np.searchsorted(days, day), len(days)
-    cols = {c for spec in _LCD_COLUMNS.values() for c in spec[:2] if c and c in header}
-    num = {c: _numbers(path, c, col(c), lines, missing=("", "M", "*"), lcd=True) for c in sorted(cols)}
-    quality: Dict[str, object] = {"suspect_values": sum(x[2] for x in num.values()), "prcp_days_from_hourly": 0}
+    field_of = {c: f for f, spec in _LCD_COLUMNS.items() for c in spec[:2] if c}
+    cols = sorted(c for c in field_of if c in header)
+    num = {c: _numbers(path, c, col(c), lines, missing=("", "M", "*"), lcd=True) for c in cols}
+    quality: Dict[str, object] = {"suspect_values": sum(x.suspect for x in num.values()), "prcp_days_from_hourly": 0}
+    notes: List[str] = []
     u, usrc = _units(path, units,
-                     [num[c][3] for c in ("HourlyPrecipitation", "DailyPrecipitation") if c in num],
-                     [num[c][3] for c in ("HourlyDryBulbTemperature", "DailyMaximumDryBulbTemperature",
-                                          "DailyMinimumDryBulbTemperature") if c in num])
+                     [num[c].numeric for c in ("HourlyPrecipitation", "DailyPrecipitation") if c in num],
+                     [num[c].numeric for c in ("HourlyDryBulbTemperature", "DailyMaximumDryBulbTemperature",
+                                               "DailyMinimumDryBulbTemperature") if c in num])
+    for c in cols:  # every value, before aggregation
+        f = field_of[c]
+        v = _convert(f, num[c].values, u)
+        where = (lambda c: lambda k: f"line {lines[k]}, column {c}")(c)
+        if c == "HourlyPrecipitation":  # a routine or special report: one hour at most
+            per_hour = np.isin(rtype, ("FM-15", "FM-16"))
+            _check_values(path, f, np.where(per_hour, v, np.nan), num[c].raw, where, _UNIT_NAMES[u][f],
+                          "a blank or M", _HOURLY_PRCP_BOUND)
+            v = np.where(per_hour, np.nan, v)
+        bad = _check_values(path, f, v, num[c].raw, where, _UNIT_NAMES[u][f], "a blank or M", column=c, notes=notes)
+        if bad.any():
+            num[c].values[bad] = np.nan
+            quality.setdefault("out_of_bounds", {})[c] = int(bad.sum())
+    tod = ((when - day) // np.timedelta64(1, "m")).astype(int)  # minutes after midnight
     values, trace = {}, {}
     for f, (dcol, hcol, how) in _LCD_COLUMNS.items():
         out, tr = np.full(n, np.nan), np.zeros(n, bool)
         if hcol in num:
-            v, t = num[hcol][0], num[hcol][1]
+            v, t = num[hcol].values, num[hcol].trace
             m = (fm15 if how in ("sum", "mean") else hourly) & np.isfinite(v)
             cnt = np.bincount(di[m], minlength=n)
             if how in ("sum", "mean"):
@@ -787,15 +1148,25 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
                 with np.errstate(invalid="ignore", divide="ignore"):
                     out = tot if how == "sum" else tot / cnt
                 if how == "sum":
-                    out = np.where(cnt >= _LCD_MIN_HOURS, out, np.nan)
+                    first, last = np.full(n, 24 * 60), np.full(n, -1)
+                    np.minimum.at(first, di[m], tod[m])
+                    np.maximum.at(last, di[m], tod[m])
+                    whole = (cnt >= _LCD_MIN_HOURS) & (first < _LCD_FIRST_BEFORE) & (last >= _LCD_LAST_FROM)
+                    out = np.where(whole, out, np.nan)
                     tr = np.bincount(di[m & t], minlength=n).astype(bool) & (out == 0)
+                    big = np.flatnonzero(_convert(f, tot, u) > MAX_PRCP_MM)
+                    if big.size:
+                        raise OffroadError(f"{path}: the FM-15 {hcol} reports of {days[big[0]]} add up to "
+                                           f"{_convert(f, tot, u)[big[0]]:.1f} mm, above {MAX_PRCP_MM:g} mm, beyond "
+                                           f"the world record ({_BOUNDS[f][3]}); expected at most {MAX_PRCP_MM:g} mm "
+                                           "in a day")
             else:
                 acc = np.full(n, -np.inf if how == "max" else np.inf)
                 (np.maximum if how == "max" else np.minimum).at(acc, di[m], v[m])
                 out = np.where(cnt > 0, acc, np.nan)
         if dcol in num:
             v, t = np.full(n, np.nan), np.zeros(n, bool)
-            v[di[sod]], t[di[sod]] = num[dcol][0][sod], num[dcol][1][sod]
+            v[di[sod]], t[di[sod]] = num[dcol].values[sod], num[dcol].trace[sod]
             if f == "prcp_mm":
                 quality["prcp_days_from_hourly"] = int((np.isnan(v) & np.isfinite(out)).sum())
             tr = np.where(np.isfinite(v), t, tr)
@@ -808,71 +1179,146 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
         if c in header:
             text = col(c)
             for k in np.flatnonzero(rows & (np.char.strip(text) != "")):
-                for flag, code in _present_weather(text[k]):
+                try:
+                    codes = _present_weather(text[k], daily=bool(label))
+                except ValueError as e:
+                    raise OffroadError(f"{path}, line {lines[k]}, column {c}: {str(text[k])!r}: {e} is not a "
+                                       "present-weather code; expected METAR codes such as -RA, FZDZ, BR, VCTS"
+                                       + ("" if label else " (WMO 4680 numbers in the AW section, the second of "
+                                                           "AU | AW | MW)")) from None
+                for flag, code in codes:
                     _merge(weather[di[k]], flag, label + code)
-    used = [c for c in header if c in cols or c in found]
-    return _build(path, "lcd-hourly-csv", station, name, u, usrc, days, values, trace, weather, used, quality)
+    used = [c for c in header if c in num or c in found]
+    return _build(path, "lcd-hourly-csv", station, name, u, usrc, days, values, trace, weather, used, quality,
+                  notes=notes)
 
 
 def _read_dly(path, text, units) -> WeatherRecord:
     if units == "us":
         raise OffroadError(f"{path}: a GHCN-Daily .dly file is in metric tenths; units='us' does not apply")
-    raw = text.split("\n")
-    numbered = [(k + 1, s.rstrip("\r")) for k, s in enumerate(raw) if s.strip()]
-    for ln, s in numbered:
-        if len(s) != _DLY_WIDTH:
-            raise OffroadError(f"{path}, line {ln}: {len(s)} characters, a GHCN-Daily .dly line has "
-                               f"{_DLY_WIDTH} (truncated file?)")
-    lines = np.array([ln for ln, _ in numbered])
-    try:
-        buf = "".join(s for _, s in numbered).encode("ascii")
-    except UnicodeEncodeError:
-        raise OffroadError(f"{path}: non-ASCII characters in a .dly file") from None
+    raw = np.array(text.split("\n"), dtype=str)
+    keep = np.flatnonzero(np.char.str_len(np.char.strip(raw)) > 0)
+    lines, body = keep + 1, raw[keep]
+    width = np.char.str_len(body)
+    short = np.flatnonzero(width != _DLY_WIDTH)
+    if short.size:
+        k = short[0]
+        raise OffroadError(f"{path}, line {lines[k]}: {width[k]} characters, a GHCN-Daily .dly line has {_DLY_WIDTH} "
+                           "(truncated file?)")
+    buf = "".join(body.tolist())
+    if not buf.isascii():
+        k = next(k for k, s in enumerate(body) if not s.isascii())
+        c = next(j for j, ch in enumerate(body[k]) if not ch.isascii())
+        raise OffroadError(f"{path}, line {lines[k]}, character {c + 1}: {body[k][c]!r} is not ASCII; "
+                           "a GHCN-Daily .dly file is ASCII text")
     group = [("value", "S5"), ("mflag", "S1"), ("qflag", "S1"), ("sflag", "S1")]
-    a = np.frombuffer(buf, dtype=[("id", "S11"), ("year", "S4"), ("month", "S2"), ("element", "S4"),
-                                  ("days", group, (31,))])
+    a = np.frombuffer(buf.encode("ascii"), dtype=[("id", "S11"), ("year", "S4"), ("month", "S2"), ("element", "S4"),
+                                                  ("days", group, (31,))])
     station = _one(path, "station", [x.decode() for x in np.unique(a["id"])])
 
     year, month = _ints(path, lines, a["year"], "YEAR"), _ints(path, lines, a["month"], "MONTH")
     _fail_at(path, lines, (month < 1) | (month > 12), lambda k: f"MONTH: {month[k]} is not 1..12")
+    months = ((year - 1970) * 12 + month - 1).astype("datetime64[M]")
+    first = months.astype("datetime64[D]")
+    _check_dates(path, first, lambda k: f"line {lines[k]}, YEAR and MONTH (characters 12-17)")
     element = np.char.strip(a["element"].astype(str))
     key = np.char.add(element, np.char.add(a["year"].astype(str), a["month"].astype(str)))
-    u_key, counts = np.unique(key, return_counts=True)
-    if (counts > 1).any():
-        raise OffroadError(f"{path}: element and month {u_key[counts > 1][0]} appear on two lines")
+    order = np.argsort(key, kind="stable")
+    dup = np.flatnonzero(key[order][1:] == key[order][:-1])
+    if dup.size:
+        raise OffroadError(f"{path}: element and month {key[order][dup[0]]} appear on two lines (lines "
+                           f"{lines[order[dup[0]]]} and {lines[order[dup[0] + 1]]})")
     if not np.isin(element, ["PRCP"] + list(GHCN_WEATHER_TYPES)).any():
         raise OffroadError(f"{path}: none of the needed elements: expected PRCP or WT01..WT22; "
                            f"found {', '.join(sorted(set(element)))}")
     value = _ints(path, lines, a["days"]["value"], "VALUE")
-    months = ((year - 1970) * 12 + month - 1).astype("datetime64[M]")
-    first = months.astype("datetime64[D]")
     ndays = ((months + 1).astype("datetime64[D]") - first).astype(int)
-    valid = (np.arange(31) < ndays[:, None]) & (value != -9999)
-    qbad = valid & (a["days"]["qflag"] != b" ")
+    in_month = np.arange(31) < ndays[:, None]
+
+    def where(r, c):
+        return f"line {lines[r]}, {element[r]} day {c + 1} (characters {22 + 8 * c}-{29 + 8 * c})"
+
+    bad = ~in_month & (value != -9999)
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise OffroadError(f"{path}, {where(r, c)}: {year[r]:04d}-{month[r]:02d} has no day {c + 1}, yet the slot "
+                           f"holds {value[r, c]}; expected -9999")
+    flags = a["days"]
+    for name, allowed in (("mflag", _DLY_MFLAGS), ("qflag", _DLY_QFLAGS)):
+        bad = ~np.isin(flags[name], [ch.encode() for ch in allowed])
+        if bad.any():
+            r, c = np.argwhere(bad)[0]
+            raise OffroadError(f"{path}, {where(r, c)}: {name.upper()} {flags[name][r, c].decode()!r} is not a "
+                               f"GHCN-Daily {name.upper()}; expected blank or one of {', '.join(allowed.strip())}")
+    sf = flags["sflag"].view(np.uint8).reshape(value.shape)
+    bad = ~((sf == 32) | ((sf >= 48) & (sf <= 57)) | ((sf | 32) >= 97) & ((sf | 32) <= 122))
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise OffroadError(f"{path}, {where(r, c)}: SFLAG {chr(sf[r, c])!r} is not a GHCN-Daily source flag; "
+                           "expected blank, a letter or a digit")
+    valid = in_month & (value != -9999)
+    qbad = valid & (flags["qflag"] != b" ")
     valid &= ~qbad
-    mflag = a["days"]["mflag"]
+    mflag = flags["mflag"]
+    is_wt = np.isin(element, list(GHCN_WEATHER_TYPES))[:, None]
+    bad = valid & is_wt & (value != 1)
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise OffroadError(f"{path}, {where(r, c)}: {value[r, c]}; a weather type is 1 when present, -9999 when "
+                           "absent")
     dates = first[:, None] + np.arange(31)
     start, end = first.min(), (months.max() + 1).astype("datetime64[D]") - 1
     all_days = np.arange(start, end + 1)
-    values, trace = {}, {}
+    text_values = np.char.strip(a["days"]["value"].astype(str))
+    values, trace, notes, out_of_bounds = {}, {}, [], {}
     for e, f in _ELEMENTS.items():
         v, t = np.full(len(all_days), np.nan), np.zeros(len(all_days), bool)
         m = valid & (element == e)[:, None]
+        rr, cc = np.nonzero(m)
+        got = value[m] / _TENTHS[f]
+        bad = _check_values(path, f, got, text_values[m], lambda k: where(rr[k], cc[k]), _UNIT_NAMES["tenths"][f],
+                            "-9999", column=e, notes=notes)
+        if bad.any():
+            got[bad] = np.nan
+            out_of_bounds[e] = int(bad.sum())
         idx = (dates[m] - start).astype(int)
-        v[idx] = value[m] / _TENTHS[f]
+        v[idx] = got
         t[idx] = mflag[m] == b"T"
         values[f] = v
         if f in _SNOWY:
             trace[f] = t
     weather: List[Weather] = [{} for _ in all_days]
-    wt = valid & np.isin(element, list(GHCN_WEATHER_TYPES))[:, None] & (value == 1)
+    wt = valid & is_wt & (value == 1)
     for r, c in zip(*np.nonzero(wt)):
         _merge(weather[int((dates[r, c] - start).astype(int))], GHCN_WEATHER_TYPES[element[r]], str(element[r]))
     quality = {k: dict(zip(*(x.tolist() for x in np.unique(np.repeat(element, 31)[m.ravel()], return_counts=True))))
                for k, m in (("qflag_rejected", qbad), ("presumed_zero", valid & (mflag == b"P")))}
+    if out_of_bounds:
+        quality["out_of_bounds"] = out_of_bounds
     present = [e for e in dict.fromkeys(element.tolist()) if e in _ELEMENTS or e in GHCN_WEATHER_TYPES]
     return _build(path, "ghcnd-dly", station, "", "metric", "metric tenths (GHCN-Daily format)", all_days,
-                  values, trace, weather, present, quality)
+                  values, trace, weather, present, quality, notes=notes)
+
+
+def _decode(path, data: bytes) -> str:
+    """UTF-8 (a BOM allowed), no NUL byte; CRLF and CR line ends made LF."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        off = e.start
+        line, char = data.count(b"\n", 0, off) + 1, off - data.rfind(b"\n", 0, off)
+        bom = (" (it starts with a UTF-16 byte-order mark: save it as UTF-8)"
+               if data.startswith((b"\xff\xfe", b"\xfe\xff")) else "")
+        raise OffroadError(f"{path}: unknown weather file format: not UTF-8 text: byte 0x{data[off]:02x} at offset "
+                           f"{off} (line {line}, byte {char} of the line) is not UTF-8{bom}; NOAA weather files are "
+                           "ASCII: re-encode it as UTF-8 (e.g. iconv -f latin1 -t utf-8)") from None
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        line = data.count(b"\n", 0, nul) + 1
+        raise OffroadError(f"{path}, line {line}: a NUL byte at offset {nul}; a NOAA weather file is text (corrupt "
+                           "or not a weather file?)")
+    text = text[1:] if text.startswith("\ufeff") else text
+    return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
 def load_weather(path: Union[str, Path], *, units: Optional[str] = None) -> WeatherRecord:
@@ -895,36 +1341,53 @@ def load_weather(path: Union[str, Path], *, units: Optional[str] = None) -> Weat
     Raises
     ------
     OffroadError
-        (a :class:`ValueError`) The file is missing, empty, truncated or of an
-        unknown format; it has no DATE column or none of the needed columns; a
-        value cannot be read (the message names the line, the column and the
-        value); it holds more than one station; the units cannot be inferred.
+        (a :class:`ValueError`) The file is missing, unreadable, empty,
+        truncated, not UTF-8 text or of an unknown format; it has no DATE
+        column or none of the needed columns, or a column twice; a value cannot
+        be read or cannot be right (negative precipitation, beyond the world
+        records, a missing-value code of another format, a date that does not
+        exist: the message names the line, the column and the value as
+        written); it holds more than one station; the units cannot be inferred.
+        The message names the file (bytes of its name that are not UTF-8 as
+        ``\\xNN``).
     """
-    path = Path(path)
     if units is not None and units not in ("us", "metric"):
         raise OffroadError(f"units must be 'us', 'metric' or None; got {units!r}")
-    if not path.is_file():
-        raise OffroadError(f"{path}: weather file not found" + (" (a directory)" if path.is_dir() else ""))
-    data = path.read_bytes()
-    if not data.strip():
-        raise OffroadError(f"{path}: the weather file is empty")
     try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise OffroadError(f"{path}: unknown weather file format: not UTF-8 text") from None
-    first = text.lstrip("\r\n").split("\n", 1)[0].rstrip("\r")
-    if re.match(r"[A-Z0-9]{11}\d{6}[A-Z0-9]{4}[ \d-]{5}", first) and "," not in first[:21]:
-        return _read_dly(path, text, units)
-    header = [h.strip() for h in next(csv.reader([first]))] if "," in first else []
-    lcd = "REPORT_TYPE" in header or any(h.startswith(("Hourly", "Daily")) for h in header)
-    if "STATION" in header or "DATE" in header or lcd:
+        path = Path(path)
+    except TypeError:
+        raise OffroadError(f"path must be a str or an os.PathLike; got {type(path).__name__}") from None
+    shown = _shown(path)
+    if not path.is_file():
+        raise OffroadError(f"{shown}: weather file not found" + (" (a directory)" if path.is_dir() else ""))
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise OffroadError(f"{shown}: cannot read the weather file: {e.strerror or e}") from None
+    if not data.strip():
+        raise OffroadError(f"{shown}: the weather file is empty")
+    text = _decode(shown, data)
+    first = next((s for s in text.split("\n") if s.strip()), "")
+    if re.match(r"[A-Z0-9]{11}[0-9]{6}[A-Z0-9]{4}[ 0-9-]{5}", first) and "," not in first[:21]:
+        record = _read_dly(shown, text, units)
+    else:
+        header = [h.strip() for h in next(csv.reader([first]))] if "," in first else []
+        lcd = "REPORT_TYPE" in header or any(h.startswith(("Hourly", "Daily")) for h in header)
+        if not ("STATION" in header or "DATE" in header or lcd):
+            raise OffroadError(f"{shown}: unknown weather file format: expected a NOAA CDO GHCN-Daily CSV (header "
+                               "with STATION and DATE), an LCD hourly CSV (REPORT_TYPE, Hourly*/Daily* columns) or a "
+                               f"GHCN-Daily .dly fixed-width file; the first line starts {first[:60]!r}")
+        _check_header(shown, header, text.split("\n").index(first) + 1)  # before the DATE test: 'Date' is a misspelling
         if "DATE" not in header:
-            raise OffroadError(f"{path}: no DATE column in the header ({first[:80]}...)")
-        header, col, lines = _read_csv(path, text)
+            raise OffroadError(f"{shown}: no DATE column in the header ({first[:80]}...)")
+        header, col, lines = _read_csv(shown, text)
         if lcd:
-            return _read_lcd(path, header, col, lines, units)
-        legacy = "STATION_NAME" in header or re.fullmatch(r"\d{8}", col("DATE")[0].strip()) is not None
-        return _read_cdo(path, header, col, lines, "ghcnd-cdo-csv-legacy" if legacy else "ghcnd-cdo-csv", units)
-    raise OffroadError(f"{path}: unknown weather file format: expected a NOAA CDO GHCN-Daily CSV (header with "
-                       "STATION and DATE), an LCD hourly CSV (REPORT_TYPE, Hourly*/Daily* columns) or a GHCN-Daily "
-                       f".dly fixed-width file; the first line starts {first[:60]!r}")
+            record = _read_lcd(shown, header, col, lines, units)
+        else:
+            legacy = "STATION_NAME" in header or re.fullmatch(r"[0-9]{8}", col("DATE")[0].strip()) is not None
+            record = _read_cdo(shown, header, col, lines, "ghcnd-cdo-csv-legacy" if legacy else "ghcnd-cdo-csv",
+                               units)
+    record.path = path  # the readers name the file as shown in messages
+    for w in record.warnings:
+        warnings.warn(w, OffroadWarning, stacklevel=2)
+    return record

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from offroad import OffroadWarning
 from offroad.planning import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
 from offroad.weather import (Condition, WeatherDataMissing, WeatherRecord, WeatherRules,
                              load_weather)
@@ -184,9 +185,18 @@ def test_death_valley_mostly_dry(tmp_path):
     assert c.wet and "PRCP 15.7 mm on 2021-07-26 and the 2 days before (threshold 2.5 mm)" in c.reasons
     assert rec.day("2021-01-01")["tmax_c"] == pytest.approx((71 - 32) * 5 / 9)
     assert np.isnan(rec.awnd_ms).all() and "AWND" not in rec.columns  # no AWND column in this file
-    metric = load_weather(DV, units="metric")
+    with pytest.warns(OffroadWarning, match="that cannot be right made missing") as caught:
+        metric = load_weather(DV, units="metric")  # deg F read as deg C: 71 "deg C" is beyond any record
+    assert [str(w.message) for w in caught] == list(metric.warnings)
+    assert any(f"{DV}: {metric.quality['out_of_bounds']['TMAX']} value(s) of TMAX that cannot be right made missing "
+               "(are the units right?); the first: line 2, column TMAX: '71' deg C is above 60 deg C" in w
+               for w in metric.warnings)
     assert metric.units_source == "metric (given)"
     assert metric.day("2021-07-26")["prcp_mm"] == pytest.approx(0.62)
+    hot = rec.tmax_c * 9 / 5 + 32 > 60  # the days whose deg F value, read as deg C, exceeds 60
+    assert metric.quality["out_of_bounds"]["TMAX"] == int(hot.sum()) > 100
+    assert np.isnan(metric.tmax_c[hot]).all() and np.isfinite(metric.tmax_c[~hot & np.isfinite(rec.tmax_c)]).all()
+    assert len(metric.warnings) == len(metric.quality["out_of_bounds"]) and metric.summary()["warnings"]
 
 
 # ----------------------------------------------------------------------------- .dly
