@@ -471,7 +471,10 @@ def test_rules_configurable(sea, sea_2012):
 @pytest.mark.parametrize("kwargs, match", [({"rain_mm": -1}, "rain_mm"), ({"lookback_days": 0}, "lookback_days"),
                                            ({"lookback_days": 2.5}, "lookback_days"),
                                            ({"wet_flags": frozenset({"rian"})}, "unknown flag"),
-                                           ({"wet_slope_limit": math.nan}, "wet_slope_limit")])
+                                           ({"wet_slope_limit": math.nan}, "wet_slope_limit"),
+                                           ({"lookback_days": 367}, "lookback_days must be an integer from 1 to 366"),
+                                           ({"wet_flags": None}, "wet_flags must be a set of flag names"),
+                                           ({"wet_slope_limit": 0.2}, "a wet day would allow steeper slopes")])
 def test_bad_rules(kwargs, match):
     with pytest.raises(ValueError, match=match):
         WeatherRules(**kwargs)
