@@ -28,8 +28,8 @@ snowfall, snow depth), deg C and m/s:
   lacks is aggregated from the hourly rows: precipitation as the sum of the FM-15
   routine reports only (FM-16 specials repeat the accumulation since the last
   routine report) and only when at least 20 FM-15 reports carry a value, one of
-  them before 02:00 and one at or after 22:00 (a file cut in the middle of a day
-  gives no total for that day); maximum and minimum temperature from all hourly
+  them before 02:00 and one at or after 22:00 (a file cut before 22:00 gives
+  no total for its last day, rather than a dry one); maximum and minimum temperature from all hourly
   reports, mean temperature and wind from FM-15. Two FM-15 reports with the same
   time are refused (their precipitation would be counted twice). Weather types
   come from every hourly report of the day plus the SOD ``DailyWeather``:
@@ -129,8 +129,8 @@ MAX_HOURLY_PRCP_MM = 350.0
 #: 14-15 April 1921, the US record (NOAA NCEI State Climate Extremes Committee); WMO keeps no
 #: snowfall record.
 MAX_SNOW_MM = 2100.0
-#: Largest snow depth accepted, mm. World record 11.82 m, Mount Ibuki, Japan, 14 February 1927
-#: (Japan Meteorological Agency); 11.46 m (451 in), Tamarack, California, 11 March 1911, is the
+#: Largest snow depth accepted, mm. The greatest measured: 11.82 m, Mount Ibuki, Japan, 14 February
+#: 1927 (Japan Meteorological Agency); 11.46 m (451 in), Tamarack, California, 11 March 1911, is the
 #: North American record.
 MAX_SNWD_MM = 13000.0
 #: Lowest and highest air temperature accepted, deg C. World records: -89.2 C, Vostok, Antarctica,
