@@ -150,15 +150,27 @@ def _load_for_planning(args, log):
     return terrain
 
 
+def _load_weather(path, command: str):
+    """load_weather, its warnings printed as one line each on stderr (they are kept in record.warnings)."""
+    import warnings
+
+    from .weather import load_weather
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        record = load_weather(path)
+    for w in record.warnings:
+        print(f"offroad {command}: warning: {' '.join(w.split())}", file=sys.stderr)
+    return record
+
+
 def _conditions(args) -> dict:
     from .planning import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
 
     if args.weather:
         if not args.date:
             raise OffroadError("--weather needs --date YYYY-MM-DD")
-        from .weather import load_weather
-
-        c = load_weather(args.weather).classify(args.date)
+        c = _load_weather(args.weather, args.command).classify(args.date)
         return {c.label: c}
     if args.date:
         raise OffroadError("--date needs --weather FILE")
@@ -407,13 +419,12 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _weather(args: argparse.Namespace) -> int:
-    from .weather import load_weather
-
-    record = load_weather(args.file)
+    record = _load_weather(args.file, "weather")
     when = (args.date, args.until) if args.until else args.date
     condition = record.classify(when, missing=args.missing)
     d = condition.to_dict()
     if args.json:
+        d["warnings"] = list(record.warnings)
         print(json.dumps(d, indent=1, default=str))
         return EXIT_OK
     span = f"{args.date}..{args.until}" if args.until else args.date
