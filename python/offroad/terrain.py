@@ -226,6 +226,8 @@ class Terrain:
         elif not isinstance(self.transform, Affine):
             self.transform = Affine(*tuple(self.transform)[:6])
         t = self.transform
+        if not all(math.isfinite(v) for v in tuple(t)[:6]):
+            raise OffroadError(f"transform must hold finite numbers, got {tuple(t)[:6]}")
         if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
             raise OffroadError(f"transform must be north-up without rotation (a > 0, e < 0, b = d = 0), got {tuple(t)[:6]}")
         self.warnings = tuple(self.warnings)
@@ -304,7 +306,12 @@ class Terrain:
         OffroadError
             When the point is off the grid, naming the point and the bounds.
         """
-        px, py = float(x), float(y)
+        try:
+            if isinstance(x, (bool, np.bool_, str, bytes)) or isinstance(y, (bool, np.bool_, str, bytes)):
+                raise TypeError
+            px, py = float(x), float(y)
+        except (TypeError, ValueError):
+            raise OffroadError(f"point ({x!r}, {y!r}) must be two numbers (map x, y or lon, lat)") from None
         if not (math.isfinite(px) and math.isfinite(py)):
             raise OffroadError(f"point ({x!r}, {y!r}) is not finite")
         if crs is not None:
@@ -409,9 +416,12 @@ class Terrain:
             raise OffroadError("give exactly one of shape=(rows, cols) or resolution= (metres) to resample")
         if shape is not None:
             try:
-                mr, mc = (int(v) for v in shape)
-            except (TypeError, ValueError):
-                raise OffroadError(f"shape must be (rows, cols), got {shape!r}") from None
+                mr, mc = shape
+                if any(isinstance(v, (bool, np.bool_)) or not float(v).is_integer() for v in (mr, mc)):
+                    raise ValueError
+                mr, mc = int(mr), int(mc)
+            except (TypeError, ValueError, OverflowError):
+                raise OffroadError(f"shape must be (rows, cols), two integers, got {shape!r}") from None
             if mr < 1 or mc < 1:
                 raise OffroadError(f"shape must be positive, got {shape!r}")
             fy, fx = nr / mr, nc / mc  # new cell in old cells

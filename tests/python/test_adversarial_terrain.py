@@ -263,3 +263,46 @@ def test_concurrent_loads_and_solves_agree(tmp_path):
     for r in results:
         np.testing.assert_array_equal(np.isinf(r), np.isinf(ref))
         np.testing.assert_allclose(r[np.isfinite(r)], ref[np.isfinite(ref)], rtol=1e-12)
+
+
+@pytest.mark.parametrize("call, needle", [
+    (lambda t: t.crop(rows=(5, 2)), "crop window"),
+    (lambda t: t.crop(bounds=(math.nan, 0, 1, 1)), "crop bounds"),
+    (lambda t: t.resample(shape=(0, 5)), "shape"),
+    (lambda t: t.resample(shape=(True, 3)), "shape"),
+    (lambda t: t.resample(shape=(2.5, 3)), "shape"),
+    (lambda t: t.resample(resolution=True), "cell_size"),
+    (lambda t: t.resample(resolution="2"), "cell_size"),
+    (lambda t: t.resample(), "exactly one"),
+    (lambda t: t.cell_of(math.nan, 0), "not finite"),
+    (lambda t: t.cell_of("a", "b"), "two numbers"),
+    (lambda t: t.cell_of(True, 0), "two numbers"),
+    (lambda t: t.to_cell("ab", "cell"), "pair"),
+    (lambda t: t.to_cell((1, 2), "xyz"), "coords"),
+    (lambda t: t.with_steep(True), "slope_limit"),
+    (lambda t: t.with_obstacles(np.zeros((10, 12), bool), "lava"), "reason"),
+    (lambda t: t.with_obstacles(np.zeros((3, 3), bool)), "shape"),
+])
+def test_hostile_terrain_methods(call, needle):
+    t = offroad.Terrain(hills(10, 12), 2.0, crs="EPSG:32615")
+    with pytest.raises((offroad.OffroadError, ValueError), match=needle):
+        call(t)
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    (dict(elevation=np.zeros((2, 2, 2)), cell_size=1), "2-D"),
+    (dict(elevation=[["a"]], cell_size=1), "real numbers"),
+    (dict(elevation=np.zeros((0, 3)), cell_size=1), "empty"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=math.nan), "cell_size"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=True), "cell_size"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=(1, -1)), "cell_size"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=1, obstacles=np.zeros((3, 3))), "shape"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=1, obstacles=np.zeros((2, 2))), "dtype"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=1, obstacles=np.full((2, 2), 300)), "0..255"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=1, crs="nonsense"), "coordinate reference system"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=1, transform=(1, 0.5, 0, 0, -1, 0)), "north-up"),
+    (dict(elevation=np.zeros((2, 2)), cell_size=1, transform=(math.nan, 0, 0, 0, -1, 0)), "finite"),
+])
+def test_hostile_terrain_constructor(kwargs, needle):
+    with pytest.raises((offroad.OffroadError, ValueError), match=needle):
+        offroad.Terrain(**kwargs)
