@@ -145,6 +145,24 @@ void require_positive(double v, const char* what) {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 
+// What a grid may hold: elevations and cell sizes far beyond any terrain's (so
+// the spline's coefficients and its second derivatives, z / dx^2, stay far
+// from overflow), and coordinates that still resolve a cell (|x| / dx at most
+// 1e12: a cell is thousands of units in the last place of its coordinate).
+constexpr double kMaxElevation = 1e12;
+constexpr double kMinCell = 1e-6, kMaxCell = 1e9;
+constexpr double kMaxCoordinateInCells = 1e12;
+
+void require_finite_product(double v, const char* what, const std::string& detail_text) {
+  if (!std::isfinite(v))
+    throw std::invalid_argument(std::string(what) + " overflows (" + detail_text + "): use parameters of a real terrain");
+}
+
+bool all_finite(const SurfacePoint& p) {
+  return std::isfinite(p.z) && std::isfinite(p.fx) && std::isfinite(p.fy) && std::isfinite(p.fxx) &&
+         std::isfinite(p.fxy) && std::isfinite(p.fyy);
+}
+
 }  // namespace
 
 const char* to_string(SurfaceKind kind) {
@@ -193,6 +211,16 @@ Surface Surface::hills(double z0, double amplitude, double wavelength_x, double 
   require_positive(wavelength_y, "hills wavelength_y");
   require_finite(phase_x, "hills phase_x");
   require_finite(phase_y, "hills phase_y");
+  {
+    using detail::num;
+    const double kx = kTwoPi / wavelength_x, ky = kTwoPi / wavelength_y;
+    const std::string args = "amplitude " + num(amplitude) + ", wavelength_x " + num(wavelength_x) +
+                             ", wavelength_y " + num(wavelength_y);
+    require_finite_product(std::fabs(amplitude) * kx * kx, "hills curvature amplitude (2 pi / wavelength_x)^2", args);
+    require_finite_product(std::fabs(amplitude) * ky * ky, "hills curvature amplitude (2 pi / wavelength_y)^2", args);
+    require_finite_product(std::fabs(z0) + std::fabs(amplitude), "hills height |z0| + |amplitude|",
+                           "z0 " + num(z0) + ", amplitude " + num(amplitude));
+  }
   Surface s;
   s.kind_ = SurfaceKind::Hills;
   s.p_ = {z0, amplitude, wavelength_x, wavelength_y, phase_x, phase_y};
@@ -207,6 +235,15 @@ Surface Surface::gaussian(double z0, double height, double x0, double y0, double
   require_finite(x0, "gaussian x0");
   require_finite(y0, "gaussian y0");
   require_positive(sigma, "gaussian sigma");
+  {
+    using detail::num;
+    const double inv_s2 = 1.0 / (sigma * sigma);
+    // The largest second derivative is below 1e4 |height| / sigma^2 (at most 38 sigma from the top, where exp > 0).
+    require_finite_product(1e4 * std::fabs(height) * inv_s2, "gaussian curvature height / sigma^2",
+                           "height " + num(height) + ", sigma " + num(sigma));
+    require_finite_product(std::fabs(z0) + std::fabs(height), "gaussian height |z0| + |height|",
+                           "z0 " + num(z0) + ", height " + num(height));
+  }
   Surface s;
   s.kind_ = SurfaceKind::Gaussian;
   s.p_ = {z0, height, x0, y0, sigma, 0.0};
@@ -221,7 +258,9 @@ Surface Surface::from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, doubl
   const Index rows = elevation.rows(), cols = elevation.cols();
   if (rows < 2 || cols < 2) {
     throw std::invalid_argument("elevation must have at least 2 rows and 2 columns for a surface (got shape (" +
-                                std::to_string(rows) + ", " + std::to_string(cols) + "))");
+                                std::to_string(rows) + ", " + std::to_string(cols) +
+                                ")): a spline needs two cell centres along each axis; a 2 x 2 grid is the "
+                                "bilinear patch through its four cells");
   }
   if (!(std::isfinite(dx) && dx > 0.0)) {
     throw std::invalid_argument("cell_size dx (east-west) must be a finite number > 0 m (got " + num(dx) + ")");
@@ -229,26 +268,54 @@ Surface Surface::from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, doubl
   if (!(std::isfinite(dy) && dy > 0.0)) {
     throw std::invalid_argument("cell_size dy (north-south) must be a finite number > 0 m (got " + num(dy) + ")");
   }
+  if (!(dx >= kMinCell && dx <= kMaxCell)) {
+    throw std::invalid_argument("cell_size dx (east-west) must be within [" + num(kMinCell) + ", " + num(kMaxCell) +
+                                "] m (got " + num(dx) + "): the spline's derivatives scale with 1 / dx^2");
+  }
+  if (!(dy >= kMinCell && dy <= kMaxCell)) {
+    throw std::invalid_argument("cell_size dy (north-south) must be within [" + num(kMinCell) + ", " + num(kMaxCell) +
+                                "] m (got " + num(dy) + "): the spline's derivatives scale with 1 / dy^2");
+  }
   if (!std::isfinite(origin_x) || !std::isfinite(origin_y)) {
     throw std::invalid_argument("origin must be a finite map point (x0, y0), got (" + num(origin_x) + ", " +
                                 num(origin_y) + ")");
   }
-  Index bad_count = 0;
-  Cell bad{-1, -1};
+  Index bad_count = 0, big_count = 0;
+  Cell bad{-1, -1}, big{-1, -1};
   for (Index r = 0; r < rows; ++r)
-    for (Index c = 0; c < cols; ++c)
-      if (!std::isfinite(elevation(r, c)) && bad_count++ == 0) bad = Cell{r, c};
+    for (Index c = 0; c < cols; ++c) {
+      const double v = elevation(r, c);
+      if (!std::isfinite(v)) {
+        if (bad_count++ == 0) bad = Cell{r, c};
+      } else if (!(std::fabs(v) <= kMaxElevation) && big_count++ == 0) {
+        big = Cell{r, c};
+      }
+    }
   if (bad_count > 0) {
     throw std::invalid_argument("elevation is " + num(elevation(bad.row, bad.col)) + " at cell " + to_string(bad) +
                                 " (" + std::to_string(bad_count) +
                                 " non-finite cells in all); a surface needs a finite elevation at every cell: "
                                 "fill the holes or crop the grid first");
   }
+  if (big_count > 0) {
+    throw std::invalid_argument("elevation is " + num(elevation(big.row, big.col)) + " m at cell " + to_string(big) +
+                                " (" + std::to_string(big_count) + " cells beyond +-" + num(kMaxElevation) +
+                                " m in all): no terrain is that high, and the spline would overflow; check the units "
+                                "and the nodata value");
+  }
   const double x_max = origin_x + static_cast<double>(cols - 1) * dx;
   const double y_min = origin_y - static_cast<double>(rows - 1) * dy;
   if (!std::isfinite(x_max) || !std::isfinite(y_min)) {
     throw std::invalid_argument("the grid's extent overflows: origin (" + num(origin_x) + ", " + num(origin_y) +
                                 "), cell_size (" + num(dx) + ", " + num(dy) + ")");
+  }
+  const double reach = std::max({std::fabs(origin_x), std::fabs(x_max), std::fabs(origin_y), std::fabs(y_min)});
+  if (!(reach <= kMaxCoordinateInCells * std::min(dx, dy))) {
+    throw std::invalid_argument("the grid's coordinates reach " + num(reach) + " m, more than " +
+                                num(kMaxCoordinateInCells) + " cells of " + num(std::min(dx, dy)) +
+                                " m from the origin: a cell would be lost in the rounding of its coordinates; "
+                                "give the origin in a local frame (origin (" + num(origin_x) + ", " + num(origin_y) +
+                                "))");
   }
 
   auto g = std::make_shared<Grid>();
@@ -328,8 +395,9 @@ SurfacePoint Surface::eval_analytic(double x, double y) const noexcept {
       const double inv_s2 = q_[0];
       const double rx = x - p_[2], ry = y - p_[3];
       const double g = p_[1] * std::exp(-0.5 * (rx * rx + ry * ry) * inv_s2);
-      const double ex = rx * inv_s2, ey = ry * inv_s2;
       p.z = p_[0] + g;
+      if (g == 0.0) break;  // far from the top: flat (and ex^2 below could overflow: 0 * inf)
+      const double ex = rx * inv_s2, ey = ry * inv_s2;
       p.fx = -g * ex;
       p.fy = -g * ey;
       p.fxx = g * (ex * ex - inv_s2);
@@ -376,6 +444,13 @@ SurfacePoint Surface::eval_grid(double x, double y) const noexcept {
   return p;
 }
 
+void Surface::throw_overflow(double x, double y, const std::string& at) const {
+  const SurfacePoint p = kind_ == SurfaceKind::Grid ? eval_grid(x, y) : eval_analytic(x, y);
+  throw Error("the surface's value overflows at point " + at + "(" + coord(x) + ", " + coord(y) + "): z = " +
+              coord(p.z) + ", fx = " + coord(p.fx) + ", fy = " + coord(p.fy) + ", fxx = " + coord(p.fxx) +
+              ", fxy = " + coord(p.fxy) + ", fyy = " + coord(p.fyy) + " (" + describe() + ")");
+}
+
 std::string Surface::extent() const {
   return "x " + coord(bounds_.x_min) + ".." + coord(bounds_.x_max) + ", y " + coord(bounds_.y_min) + ".." +
          coord(bounds_.y_max);
@@ -389,6 +464,7 @@ std::string Surface::where() const {
 void Surface::throw_outside(double x, double y) const {
   if (!std::isfinite(x)) throw std::invalid_argument("x = " + coord(x) + " is not a finite coordinate");
   if (!std::isfinite(y)) throw std::invalid_argument("y = " + coord(y) + " is not a finite coordinate");
+  if (contains(x, y)) throw_overflow(x, y, "");
   throw Error("point (" + coord(x) + ", " + coord(y) + ") is outside the surface: " + extent() + where() +
               "; check contains(x, y) first");
 }
@@ -410,10 +486,14 @@ void Surface::eval_many(const double* x, const double* y, Index n, const Surface
     if (out.fxy) out.fxy[k] = p.fxy;
     if (out.fyy) out.fyy[k] = p.fyy;
   };
-  if (kind_ == SurfaceKind::Grid) {
+  if (kind_ == SurfaceKind::Grid) {  // finite everywhere on its rectangle (from_grid bounds the values and cells)
     for (Index k = 0; k < n; ++k) store(k, eval_grid(x[k], y[k]));
   } else {
-    for (Index k = 0; k < n; ++k) store(k, eval_analytic(x[k], y[k]));
+    for (Index k = 0; k < n; ++k) {
+      const SurfacePoint p = eval_analytic(x[k], y[k]);
+      if (!all_finite(p)) throw_overflow(x[k], y[k], "(x[" + std::to_string(k) + "], y[" + std::to_string(k) + "]) = ");
+      store(k, p);
+    }
   }
 }
 

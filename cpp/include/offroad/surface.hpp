@@ -102,25 +102,32 @@ class Surface {
   static Surface quadric(double z0, double a, double b, double c, double d, double e);
   /// z = z0 + amplitude sin(2 pi x / wavelength_x + phase_x) sin(2 pi y / wavelength_y + phase_y),
   /// phases in radians. Throws std::invalid_argument unless all are finite and
-  /// both wavelengths > 0.
+  /// both wavelengths > 0, and the curvature amplitude (2 pi / wavelength)^2
+  /// and |z0| + |amplitude| are finite.
   static Surface hills(double z0, double amplitude, double wavelength_x, double wavelength_y, double phase_x,
                        double phase_y);
   /// z = z0 + height exp(-((x - x0)^2 + (y - y0)^2) / (2 sigma^2)). Throws
-  /// std::invalid_argument unless all are finite and sigma > 0.
+  /// std::invalid_argument unless all are finite, sigma > 0, and the curvature
+  /// height / sigma^2 (times 1e4) and |z0| + |height| are finite.
   static Surface gaussian(double z0, double height, double x0, double y0, double sigma);
   /// The C2 interpolating spline through a raster (see the class comment).
   /// `elevation` is rows x cols, row 0 = north, in metres; (origin_x, origin_y)
-  /// is the map position of the centre of the north-west cell. Throws
-  /// std::invalid_argument for fewer than 2 rows or 2 columns, cell sizes that
-  /// are not finite and > 0, a non-finite origin, or a non-finite elevation
-  /// (naming the first such cell and the count: fill or crop first).
+  /// is the map position of the centre of the north-west cell. A 2 x 2 grid is
+  /// the bilinear patch through its four cells. Throws std::invalid_argument
+  /// for fewer than 2 rows or 2 columns (1 x 1, 1 x N), cell sizes outside
+  /// [1e-6, 1e9] m, a non-finite origin, coordinates beyond 1e12 cells from 0,
+  /// or an elevation that is not finite or beyond +-1e12 m (naming the first
+  /// such cell and the count: fill or crop first). Within these the spline and
+  /// its derivatives are finite everywhere on bounds().
   /// Keeps one double per cell (the spline coefficients, plus a one-cell border).
   static Surface from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy, double origin_x,
                            double origin_y);
 
   /// f and its derivatives at (x, y). Throws std::invalid_argument for a
   /// non-finite coordinate and offroad::Error for a point outside bounds(),
-  /// naming the point and the extent. No allocation on success.
+  /// naming the point and the extent, or where a value overflows (only an
+  /// analytic surface far out can: a grid's are bounded). No allocation on
+  /// success.
   SurfacePoint eval(double x, double y) const {
     SurfacePoint p;
     if (!try_eval(x, y, p)) throw_outside(x, y);
@@ -128,10 +135,14 @@ class Surface {
   }
   /// The same without exceptions (for ODE right-hand sides, which must not
   /// throw through C code): false, and `out` untouched, when the point is not
-  /// finite or outside bounds().
+  /// finite, outside bounds() or a value there is not finite.
   bool try_eval(double x, double y, SurfacePoint& out) const noexcept {
     if (!contains(x, y)) return false;
-    out = kind_ == SurfaceKind::Grid ? eval_grid(x, y) : eval_analytic(x, y);
+    const SurfacePoint p = kind_ == SurfaceKind::Grid ? eval_grid(x, y) : eval_analytic(x, y);
+    if (!(std::isfinite(p.z) && std::isfinite(p.fx) && std::isfinite(p.fy) && std::isfinite(p.fxx) &&
+          std::isfinite(p.fxy) && std::isfinite(p.fyy)))
+      return false;  // an analytic surface far out (a slope of 1e300 at x = 10): no value to give
+    out = p;
     return true;
   }
   /// True when (x, y) is finite and inside bounds() (edges included).
@@ -144,6 +155,8 @@ class Surface {
   /// Every point is checked before anything is written: throws
   /// std::invalid_argument naming x[k] or y[k] if one is not finite, and
   /// offroad::Error naming the first point outside bounds() and the extent.
+  /// A value that overflows (an analytic surface far out) throws offroad::Error
+  /// naming the point; the outputs before it are written then.
   void eval_many(const double* x, const double* y, Index n, const SurfaceOutputs& out) const;
   /// The same for Eigen arrays of equal length (std::invalid_argument if they differ).
   SurfaceSamples eval(const Eigen::Ref<const Eigen::ArrayXd>& x, const Eigen::Ref<const Eigen::ArrayXd>& y) const;
@@ -166,6 +179,7 @@ class Surface {
   SurfacePoint eval_analytic(double x, double y) const noexcept;
   SurfacePoint eval_grid(double x, double y) const noexcept;
   [[noreturn]] void throw_outside(double x, double y) const;
+  [[noreturn]] void throw_overflow(double x, double y, const std::string& at) const;
   std::string extent() const;
   std::string where() const;
 
