@@ -145,13 +145,18 @@ void bind_local_path(py::module_& m) {
 Straight segments joined by circular arcs tangent to both (the paper's fillets).
 Coordinates in metres, x east, y north.)doc")
       .def(py::init([](const Eigen::Ref<const Waypoints>& w, double rho, std::optional<RowMatrixXu8> obstacles, double dx,
-                       double dy, double sample_step) {
+                       double dy, double sample_step, long max_samples) {
              FilletPath::BlockedFn blocked;
-             if (obstacles) blocked = grid_blocked(std::make_shared<const RowMatrixXu8>(std::move(*obstacles)), dx, dy);
-             return std::make_shared<FilletPath>(to_points(w), rho, blocked, sample_step);
+             if (obstacles) {
+               if (!(std::isfinite(dx) && dx > 0 && std::isfinite(dy) && dy > 0))
+                 throw std::invalid_argument("dx and dy must be finite cell sizes > 0 m, got " + std::to_string(dx) +
+                                             " and " + std::to_string(dy));
+               blocked = grid_blocked(std::make_shared<const RowMatrixXu8>(std::move(*obstacles)), dx, dy);
+             }
+             return std::make_shared<FilletPath>(to_points(w), rho, blocked, sample_step, max_samples);
            }),
            py::arg("waypoints"), py::arg("rho"), py::arg("obstacles") = py::none(), py::arg("dx") = 1.0,
-           py::arg("dy") = 1.0, py::arg("sample_step") = 0.1,
+           py::arg("dy") = 1.0, py::arg("sample_step") = 0.1, py::arg("max_samples") = 10'000'000L,
            "Path through waypoints (N, 2) with fillet radius rho; with an obstacle mask (cells of dx x dy m, cell "
            "(row, col) centred at (col dx, (rows - 1 - row) dy)) arcs that enter a blocked cell get smaller radii.")
       .def_property_readonly("length", &FilletPath::length, "Path length [m].")
@@ -189,16 +194,19 @@ Coordinates in metres, x east, y north.)doc")
 A fillet path with the TPSM's speed profile: r_d(t) and its derivatives.)doc")
       .def(py::init([](std::shared_ptr<FilletPath> path, double v0, double psi_dot_max, double accel_max,
                        double decel_max, double lateral_accel_max, double v_start, double v_end, double mass,
-                       double gravity, double normal_force_margin, double normal_force_step, py::object surface) {
+                       double gravity, double normal_force_margin, double normal_force_step, py::object surface,
+                       long max_samples) {
              ProfileLimits l;
              l.v0 = v0, l.psi_dot_max = psi_dot_max, l.accel_max = accel_max, l.decel_max = decel_max;
              l.lateral_accel_max = lateral_accel_max, l.v_start = v_start, l.v_end = v_end, l.mass = mass;
              l.gravity = gravity, l.normal_force_margin = normal_force_margin, l.normal_force_step = normal_force_step;
+             l.max_samples = max_samples;
              return std::make_shared<Trajectory>(*path, l, python_surface(surface));
            }),
            py::arg("path"), py::arg("v0"), py::arg("psi_dot_max"), py::arg("accel_max"), py::arg("decel_max"),
            py::arg("lateral_accel_max"), py::arg("v_start"), py::arg("v_end"), py::arg("mass"), py::arg("gravity"),
            py::arg("normal_force_margin"), py::arg("normal_force_step"), py::arg("surface") = py::none(),
+           py::arg("max_samples") = 10'000'000L,
            "The fastest profile along path under the limits (see offroad.TPSMConfig); surface: an object with "
            "derivatives(x, y) -> (fx, fy, fxx, fxy, fyy), or such a callable, for the normal-force cap.")
       .def_property_readonly("path", [](const Trajectory& t) { return std::make_shared<FilletPath>(t.path()); },
@@ -217,6 +225,24 @@ A fillet path with the TPSM's speed profile: r_d(t) and its derivatives.)doc")
         for (const auto& c : t.caps()) out.append(py::make_tuple(c.s0, c.s1, c.cap, to_string(c.source)));
         return out;
       }, "Speed cap along s as (s0, s1, cap, source) tuples.")
+      .def(
+          "slow_stretches",
+          [](const Trajectory& t, double speed) {
+            py::list out;
+            for (const SlowStretch& st : t.slow_stretches(speed)) {
+              py::dict d;
+              d["t0"] = st.t0, d["t1"] = st.t1, d["s0"] = st.s0, d["s1"] = st.s1;
+              d["lowest"] = st.lowest, d["s_lowest"] = st.s_lowest;
+              d["at_start"] = st.at_start, d["at_end"] = st.at_end;
+              d["cap"] = to_string(st.source), d["cap_speed"] = st.cap;
+              d["corner"] = st.corner, d["radius"] = st.radius, d["cause"] = st.cause;
+              out.append(d);
+            }
+            return out;
+          },
+          py::arg("speed"),
+          "The stretches where the planned speed is below `speed`, as dicts: t0, t1, s0, s1, lowest, s_lowest, "
+          "at_start, at_end, cap, cap_speed, corner, radius, cause.")
       .def("normal_force", &Trajectory::normal_force, py::arg("s"), py::arg("v"),
            "Normal force [N] at arc length s and speed v (m g without a surface).")
       .def("time_at", py::vectorize(&Trajectory::time_at), py::arg("s"), "Time at which arc length s is reached [s].")

@@ -128,22 +128,40 @@ std::vector<Cell> shortcut_route(const TerrainGrid& grid, const std::vector<Cell
   return out;
 }
 
-FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn& blocked, double sample_step)
+FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn& blocked, double sample_step,
+                       long max_samples)
     : waypoints_(std::move(waypoints)), rho_(rho) {
   const std::size_t n = waypoints_.size();
   if (n < 2) throw std::invalid_argument("a path needs at least two waypoints, got " + std::to_string(n));
   if (!(std::isfinite(rho) && rho > 0)) throw std::invalid_argument("rho must be a finite radius > 0 m, got " + detail::num(rho));
-  if (!(sample_step > 0)) throw std::invalid_argument("sample_step must be > 0, got " + detail::num(sample_step));
+  if (!(std::isfinite(sample_step) && sample_step > 0))
+    throw std::invalid_argument("sample_step must be a finite length > 0 m, got " + detail::num(sample_step));
+  if (!(max_samples > 0)) throw std::invalid_argument("max_samples must be > 0, got " + std::to_string(max_samples));
+  // Coordinates within 1e150 m keep every leg's length (a hypot) and the path's length finite.
+  constexpr double kMaxCoordinate = 1e150;
+  double total = 0.0;
   for (std::size_t k = 0; k < n; ++k) {
     if (!waypoints_[k].allFinite())
       throw std::invalid_argument("waypoint " + std::to_string(k) + " " + point_text(waypoints_[k]) + " is not finite");
-    if (k > 0 && (waypoints_[k] - waypoints_[k - 1]).norm() <= 1e-9 * (1.0 + waypoints_[k].norm()))
+    if (!(waypoints_[k].cwiseAbs().maxCoeff() <= kMaxCoordinate))
+      throw std::invalid_argument("waypoint " + std::to_string(k) + " " + point_text(waypoints_[k]) +
+                                  " is out of range: coordinates must be within +-1e150 m");
+    if (k == 0) continue;
+    const Vec2 d = waypoints_[k] - waypoints_[k - 1];
+    const double leg = std::hypot(d.x(), d.y());
+    total += leg;
+    if (leg <= 1e-9 * (1.0 + std::hypot(waypoints_[k].x(), waypoints_[k].y())))
       throw std::invalid_argument("waypoints " + std::to_string(k - 1) + " and " + std::to_string(k) +
-                                  " are the same point " + point_text(waypoints_[k]));
+                                  " are the same point " + point_text(waypoints_[k]) + " (" + point_text(waypoints_[k - 1]) +
+                                  " is closer than 1e-9 of their distance from the origin)");
   }
+  if (!std::isfinite(total)) throw std::invalid_argument("the path's length overflows: " + detail::num(total) + " m");
   // Turn angles and the tangent lengths rho * tan(|theta| / 2).
   std::vector<double> theta(n, 0.0), tangent(n, 0.0), legs(n - 1);
-  for (std::size_t k = 0; k + 1 < n; ++k) legs[k] = (waypoints_[k + 1] - waypoints_[k]).norm();
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const Vec2 d = waypoints_[k + 1] - waypoints_[k];
+    legs[k] = std::hypot(d.x(), d.y());
+  }
   for (std::size_t k = 1; k + 1 < n; ++k) {
     const Vec2 u0 = (waypoints_[k] - waypoints_[k - 1]) / legs[k - 1];
     const Vec2 u1 = (waypoints_[k + 1] - waypoints_[k]) / legs[k];
@@ -170,6 +188,14 @@ FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn&
     radii_[k - 1] = theta[k] == 0.0 ? 0.0 : tangent[k] / std::tan(std::fabs(theta[k]) / 2);
   // Arcs that pass blocked points: halve the radius of that corner until clear.
   if (blocked) {
+    // Counted before any is tested: the first attempt's samples (halving the radius halves the rest).
+    double count = 0.0;
+    for (std::size_t k = 1; k + 1 < n; ++k)
+      if (theta[k] != 0.0) count += std::max(2.0, std::ceil(radii_[k - 1] * std::fabs(theta[k]) / sample_step)) + 1;
+    if (!(count <= static_cast<double>(max_samples)))
+      throw std::invalid_argument("sample_step " + detail::num(sample_step) + " m gives " + detail::num(count) +
+                                  " samples on the arcs, above max_samples " + std::to_string(max_samples) +
+                                  " (Python: offroad.limits.max_samples): give a larger arc_sample_step");
     for (std::size_t k = 1; k + 1 < n; ++k) {
       if (theta[k] == 0.0) continue;
       const Vec2 u0 = (waypoints_[k] - waypoints_[k - 1]) / legs[k - 1];
@@ -178,10 +204,10 @@ FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn&
         const Vec2 p0 = waypoints_[k] - u0 * t;
         const double h0 = std::atan2(u0.y(), u0.x()), kappa = (theta[k] > 0 ? 1.0 : -1.0) / r;
         const double len = r * std::fabs(theta[k]);
-        const int m = std::max(2, static_cast<int>(std::ceil(len / sample_step)));
+        const long m = std::max(2L, static_cast<long>(std::ceil(len / sample_step)));
         bool hit = false;
-        for (int i = 0; i <= m && !hit; ++i) {
-          const double h = h0 + kappa * len * i / m;
+        for (long i = 0; i <= m && !hit; ++i) {
+          const double h = h0 + kappa * len * static_cast<double>(i) / static_cast<double>(m);
           const Vec2 p = p0 + Vec2(std::sin(h) - std::sin(h0), std::cos(h0) - std::cos(h)) / kappa;
           hit = blocked(p);
         }

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -29,6 +30,7 @@ struct RhsData {
   const ControlGains* gains{nullptr};
   const ActuatorLimits* limits{nullptr};
   bool sampled{false};
+  double min_speed{0.0};
   ControlInputs held{};
   std::string failure;  // why the right-hand side refused a point
 };
@@ -62,8 +64,9 @@ int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
     const VehicleState s = unpack(y);
     SurfacePoint sp;
     if (!data.surface->try_eval(s.x, s.y, sp)) {
-      data.failure = "the car left the surface at x = " + detail::num(s.x) + ", y = " + detail::num(s.y) +
-                     " (t = " + detail::num(t) + " s)";
+      data.failure = (data.surface->contains(s.x, s.y) ? "the surface is not finite at x = "
+                                                       : "the car left the surface at x = ") +
+                     detail::num(s.x) + ", y = " + detail::num(s.y) + " (t = " + detail::num(t) + " s)";
       return 1;  // recoverable: CVODE retries with a smaller step, then fails if it persists
     }
     if (!(s.v > 0)) {
@@ -79,11 +82,67 @@ int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
     yd[2] = k.psi_dot;
     yd[3] = u.a_t;
     yd[4] = u.gamma;
+    for (int i = 0; i < 5; ++i) {
+      if (!std::isfinite(yd[i])) {
+        data.failure = "the model's derivatives are not finite at t = " + detail::num(t) + " s (x = " +
+                       detail::num(s.x) + ", y = " + detail::num(s.y) + ", v = " + detail::num(s.v) + ")";
+        return 1;
+      }
+    }
     return 0;
   } catch (const std::exception& e) {
     data.failure = e.what();
     return -1;
   }
+}
+
+// Root of v_T - min_speed: the run ends where the speed falls to min_speed, between outputs too.
+int speed_root(sunrealtype, N_Vector yv, sunrealtype* gout, void* user) {
+  const auto& data = *static_cast<const RhsData*>(user);
+  gout[0] = N_VGetArrayPointer(yv)[3] - data.min_speed;
+  return 0;
+}
+
+// Whether the car falling to min_speed at t is the trajectory's planned stop:
+// from t on the trajectory only brakes, to an end speed below min_speed, and
+// it is already slow (within 2 min_speed: the car lags a little).
+bool planned_stop(const Trajectory& tr, double t, double min_speed) {
+  const auto& ph = tr.phases();
+  if (ph.empty() || !(ph.back().v1 < min_speed) || !(tr.at(t).speed <= 2 * min_speed)) return false;
+  for (const TrajectoryPhase& p : ph)
+    if (p.t1 > t + 1e-12 * (1.0 + t) && !(p.accel < 0)) return false;
+  return true;
+}
+
+std::string percent(double f) { return detail::num(std::round(f * 1000.0) / 10.0) + " %"; }
+
+// Why the car's speed fell to min_speed at t, from the planned profile, and what to change.
+std::string slow_cause(const Trajectory& tr, double t, double v_car, double min_speed) {
+  using detail::num;
+  const TrajectorySample q = tr.at(t);
+  const double len = tr.length();
+  std::string msg = "the car's speed fell to " + num(v_car) + " m/s, min_speed " + num(min_speed) +
+                    " m/s (the control law is singular at v_T = 0), at t = " + num(t) + " s, s = " + num(q.s) + " m: " +
+                    percent(len > 0 ? q.s / len : 0.0) + " of the trajectory's " + num(len) + " m (" +
+                    num(tr.duration()) + " s) driven. ";
+  const SlowStretch* best = nullptr;
+  double best_gap = std::numeric_limits<double>::infinity();
+  const auto stretches = tr.slow_stretches(min_speed);
+  for (const SlowStretch& st : stretches) {
+    const double gap = t < st.t0 ? st.t0 - t : t > st.t1 ? t - st.t1 : 0.0;
+    if (gap < best_gap) best_gap = gap, best = &st;
+  }
+  if (best && best_gap <= 1.0 + 0.05 * tr.duration()) {
+    msg += "The trajectory itself slows to " + num(best->lowest) + " m/s at s = " + num(best->s_lowest) +
+           " m (below min_speed from s = " + num(best->s0) + " to " + num(best->s1) + " m), by the TPSM's '" +
+           to_string(best->source) + "' cap: " +
+           best->cause + (best->lowest > 0 ? "; or lower min_speed below " + num(best->lowest) + " m/s" : "") + ".";
+  } else {
+    msg += "The trajectory's speed there is " + num(q.speed) +
+           " m/s: the car could not follow it (check the initial offset or state, the actuator limits, the control "
+           "rate and the gains).";
+  }
+  return msg;
 }
 
 #if SUNDIALS_VERSION_MAJOR < 7
@@ -146,16 +205,22 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   validate(vehicle);
   validate(gains);
   validate(limits);
-  if (!(opt.rtol > 0 && opt.atol > 0 && std::isfinite(opt.rtol) && std::isfinite(opt.atol)))
-    throw std::invalid_argument("rtol and atol must be finite and > 0, got " + detail::num(opt.rtol) + " and " +
-                                detail::num(opt.atol));
+  if (!(opt.rtol > 0 && opt.atol > 0 && opt.rtol < 1 && opt.atol < 1))
+    throw std::invalid_argument("rtol and atol must be finite and > 0 (and < 1: a larger tolerance leaves no "
+                                "accuracy), got " + detail::num(opt.rtol) + " and " + detail::num(opt.atol));
+  if (!std::isfinite(vehicle.mass * vehicle.gravity))
+    throw std::invalid_argument("mass * gravity (the weight, N) must be finite, got " +
+                                detail::num(vehicle.mass * vehicle.gravity));
+  if (!(opt.max_samples > 0))
+    throw std::invalid_argument("max_samples must be > 0, got " + std::to_string(opt.max_samples));
   if (!(std::isfinite(opt.output_dt) && opt.output_dt > 0))
     throw std::invalid_argument("output_dt must be a finite time > 0 s, got " + detail::num(opt.output_dt));
   if (!(std::isfinite(opt.control_rate) && opt.control_rate >= 0))
     throw std::invalid_argument("control_rate must be >= 0 Hz (0: continuous), got " + detail::num(opt.control_rate));
   if (!opt.initial_offset.allFinite()) throw std::invalid_argument("initial_offset must be finite");
   if (!(opt.max_steps > 0)) throw std::invalid_argument("max_steps must be > 0");
-  if (!(opt.min_speed > 0)) throw std::invalid_argument("min_speed must be > 0, got " + detail::num(opt.min_speed));
+  if (!(std::isfinite(opt.min_speed) && opt.min_speed > 0))
+    throw std::invalid_argument("min_speed must be a finite speed > 0 m/s, got " + detail::num(opt.min_speed));
   const double t0 = opt.t_start;
   if (!(std::isfinite(t0) && t0 >= 0 && t0 < trajectory.duration()))
     throw std::invalid_argument("t_start must be in [0, " + detail::num(trajectory.duration()) +
@@ -177,11 +242,31 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       throw std::invalid_argument("initial_state speed v must be >= min_speed " + detail::num(opt.min_speed) +
                                   " m/s (the control law is singular at 0), got " + detail::num(s.v));
   }
+  // Amounts of work and memory, before anything is allocated.
+  const double span = t_end - t0, cap = static_cast<double>(opt.max_samples);
+  const std::string limit = "max_samples " + std::to_string(opt.max_samples) + " (Python: offroad.limits.max_samples)";
+  if (opt.output_times.empty()) {
+    const double n_out = std::floor(span / opt.output_dt) + 2;
+    if (!(n_out <= cap))
+      throw std::invalid_argument("output_dt " + detail::num(opt.output_dt) + " s gives " + detail::num(n_out) +
+                                  " outputs over the run's " + detail::num(span) + " s, above " + limit +
+                                  ": give a larger output_dt");
+  } else if (!(static_cast<double>(opt.output_times.size()) <= cap)) {
+    throw std::invalid_argument("output_times holds " + std::to_string(opt.output_times.size()) + " times, above " + limit);
+  }
+  if (opt.control_rate > 0) {
+    const double n_ctl = std::ceil(span * opt.control_rate);
+    if (!(n_ctl <= cap))
+      throw std::invalid_argument("control_rate " + detail::num(opt.control_rate) + " Hz gives " + detail::num(n_ctl) +
+                                  " control samples over the run's " + detail::num(span) + " s, above " + limit +
+                                  ": give a lower control_rate");
+  }
 
   RhsData data;
   data.trajectory = &trajectory, data.surface = &surface, data.vehicle = &vehicle, data.gains = &gains;
   data.limits = &limits;
   data.sampled = opt.control_rate > 0;
+  data.min_speed = opt.min_speed;
 
   // Start: the given state, or r_d(t_start) plus the offset with the velocity matched to the desired one.
   const TrajectorySample d0 = trajectory.at(t0);
@@ -191,6 +276,15 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   if (!surface.contains(p0.x(), p0.y()))
     throw std::invalid_argument("the start (" + detail::num(p0.x()) + ", " + detail::num(p0.y()) +
                                 ") is outside the surface");
+  if (!opt.initial_state && !(d0.speed >= opt.min_speed)) {
+    std::string why;
+    for (const SlowStretch& st : trajectory.slow_stretches(opt.min_speed))
+      if (st.t0 <= t0 && t0 <= st.t1) why = ": " + st.cause;
+    throw std::invalid_argument("the trajectory's speed at t_start = " + detail::num(t0) + " s is " +
+                                detail::num(d0.speed) + " m/s, below min_speed " + detail::num(opt.min_speed) +
+                                " m/s (the control law is singular at 0), so a car matched to it cannot start" + why +
+                                "; or give initial_state with v >= min_speed");
+  }
   const VehicleState s0 =
       opt.initial_state ? *opt.initial_state : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
 
@@ -233,12 +327,31 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   }
 
   SimulationResult res;
+  res.trajectory_duration = trajectory.duration();
+  res.trajectory_length = trajectory.length();
+  res.t_start = t0, res.t_end = t_end, res.end_time = t0;
+  // The outputs at t with the state s; false (nothing recorded) off the surface or where a value is not finite.
+  std::string record_failure;
   const auto record = [&](double t, const VehicleState& s) {
     SurfacePoint sp;
-    if (!surface.try_eval(s.x, s.y, sp)) return false;
+    if (!surface.try_eval(s.x, s.y, sp)) {
+      record_failure = (surface.contains(s.x, s.y) ? "the surface is not finite at x = " : "the car left the surface at x = ") +
+                       detail::num(s.x) + ", y = " + detail::num(s.y) + " (t = " + detail::num(t) + " s)";
+      return false;
+    }
     const VehicleKinematics k = vehicle_kinematics(s, sp, vehicle);
     const TrajectorySample ds = trajectory.at(t);
     const ControlInputs u = applied_inputs(data, k, s, desired_of(ds));
+    const double fn = normal_force(k, vehicle_acceleration(k, s, u.a_t, u.gamma), vehicle);
+    const double values[] = {s.x, s.y, s.psi, s.v, s.delta, sp.z, k.roll, k.pitch, fn, u.a_t, u.gamma};
+    for (double v : values) {
+      if (!std::isfinite(v)) {
+        record_failure = "the model's values are not finite at t = " + detail::num(t) + " s (x = " + detail::num(s.x) +
+                         ", y = " + detail::num(s.y) + ", v = " + detail::num(s.v) + ", a_T = " + detail::num(u.a_t) +
+                         ", gamma = " + detail::num(u.gamma) + ", F_N = " + detail::num(fn) + ")";
+        return false;
+      }
+    }
     res.t.push_back(t);
     res.state.push_back(s);
     res.desired.push_back(ds.position);
@@ -247,7 +360,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     res.roll.push_back(k.roll);
     res.pitch.push_back(k.pitch);
     res.yaw.push_back(s.psi);
-    res.normal_force.push_back(normal_force(k, vehicle_acceleration(k, s, u.a_t, u.gamma), vehicle));
+    res.normal_force.push_back(fn);
     res.a_t.push_back(u.a_t);
     res.gamma.push_back(u.gamma);
     res.saturated.push_back(u.saturated);
@@ -255,15 +368,33 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   };
   const auto held_inputs = [&](double t, const VehicleState& s) {
     SurfacePoint sp;
-    if (!surface.try_eval(s.x, s.y, sp)) return false;
+    if (!surface.try_eval(s.x, s.y, sp)) {
+      record_failure = (surface.contains(s.x, s.y) ? "the surface is not finite at x = " : "the car left the surface at x = ") +
+                       detail::num(s.x) + ", y = " + detail::num(s.y) + " (t = " + detail::num(t) + " s)";
+      return false;
+    }
     const VehicleKinematics k = vehicle_kinematics(s, sp, vehicle);
     data.held = control_law(k, s, desired_at(trajectory, t), gains, limits);
+    if (!(std::isfinite(data.held.a_t) && std::isfinite(data.held.gamma))) {
+      record_failure = "the control inputs are not finite at t = " + detail::num(t) + " s (a_T = " +
+                       detail::num(data.held.a_t) + ", gamma = " + detail::num(data.held.gamma) + ")";
+      return false;
+    }
     return true;
   };
-  const auto off_surface = [&](double t, const VehicleState& s) {
+  const auto off_surface = [&](double, const VehicleState&) {
     res.ok = false;
-    res.message = "the car left the surface at x = " + detail::num(s.x) + ", y = " + detail::num(s.y) +
-                  " (t = " + detail::num(t) + " s)";
+    res.message = record_failure;
+  };
+  bool ended = false;  // the speed fell to min_speed: the planned stop, or a failure
+  const auto speed_end = [&](double t, const VehicleState& s) {
+    ended = true;
+    if (planned_stop(trajectory, t, opt.min_speed)) {
+      res.stopped = true;
+    } else {
+      res.ok = false;
+      res.message = slow_cause(trajectory, t, s.v, opt.min_speed);
+    }
   };
 
   Cvode cv;
@@ -278,6 +409,10 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   check(CVodeSStolerances(cv.mem, opt.rtol, opt.atol), "CVodeSStolerances");
   check(CVodeSetUserData(cv.mem, &data), "CVodeSetUserData");
   check(CVodeSetMaxNumSteps(cv.mem, opt.max_steps), "CVodeSetMaxNumSteps");
+  check(CVodeRootInit(cv.mem, 1, speed_root), "CVodeRootInit");
+  int direction = -1;  // falling speeds only
+  check(CVodeSetRootDirection(cv.mem, &direction), "CVodeSetRootDirection");
+  check(CVodeSetNoInactiveRootWarn(cv.mem), "CVodeSetNoInactiveRootWarn");
   if (opt.bdf) {
     cv.a = SUNDenseMatrix(5, 5, cv.ctx);
     cv.ls = SUNLinSol_Dense(cv.y, cv.a, cv.ctx);
@@ -297,16 +432,15 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   };
   std::size_t next_out = 0, next_sample = 0;
   res.ok = true;
-  bool stopped = false;  // the trajectory brought the car to rest (a planned end, below)
   if (data.sampled) {
     if (!held_inputs(t0, s0)) off_surface(t0, s0);
     next_sample = 1;
   }
   if (res.ok && outputs.front() == t0) {
-    record(t0, s0);
+    if (!record(t0, s0)) off_surface(t0, s0);
     next_out = 1;
   }
-  for (std::size_t i = 0; i + 1 < bounds.size() && res.ok && !stopped; ++i) {
+  for (std::size_t i = 0; i + 1 < bounds.size() && res.ok && !ended; ++i) {
     const double b0 = bounds[i], b1 = bounds[i + 1];
     if (i > 0) {
       if (data.sampled && next_sample < samples.size() && std::fabs(samples[next_sample] - b0) <= 1e-12 * (1 + b0)) {
@@ -322,7 +456,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     }
     check(CVodeSetStopTime(cv.mem, b1), "CVodeSetStopTime");
     double t = b0;
-    while (res.ok && !stopped) {
+    while (res.ok && !ended) {
       const bool out_here = next_out < outputs.size() && outputs[next_out] <= b1 * (1 + 1e-15);
       const double target = out_here ? outputs[next_out] : b1;
       if (target > t) {
@@ -333,9 +467,18 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
           res.message = "CVODE failed with " + flag_name(flag) + " at t = " + detail::num(t) +
                         " s" + (data.failure.empty() ? "" : ": " + data.failure) +
                         (cv.last_message.empty() ? "" : " (" + cv.last_message + ")");
+          res.end_time = std::max(res.end_time, t);
+          break;
+        }
+        if (flag == CV_ROOT_RETURN) {  // the speed fell to min_speed at t: an output there, and the end
+          res.end_time = t;
+          const VehicleState s = unpack(y);
+          if (!record(t, s)) off_surface(t, s);
+          else speed_end(t, s);
           break;
         }
         t = target;
+        res.end_time = t;
       }
       if (out_here) {
         const VehicleState s = unpack(y);
@@ -344,16 +487,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
           break;
         }
         ++next_out;
-        if (s.v < opt.min_speed) {
-          if (trajectory.at(target).speed < opt.min_speed) {  // the trajectory itself comes to rest here
-            stopped = true;
-            res.stopped = true;
-          } else {
-            res.ok = false;
-            res.message = "the speed fell to " + detail::num(s.v) + " m/s at t = " + detail::num(target) +
-                          " s, below min_speed " + detail::num(opt.min_speed) + " (the control law is singular at 0)";
-          }
-        }
+        if (s.v < opt.min_speed) speed_end(target, s);  // a fall the root finding did not see (at t_start)
       }
       if (!out_here) break;
     }
@@ -361,22 +495,26 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   collect();
 
   // Summary over the outputs.
-  double sum2 = 0.0;
   res.min_normal_force = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector2d& e : res.error) res.max_error = std::max(res.max_error, std::hypot(e.x(), e.y()));
+  double sum2 = 0.0;  // of (|E| / max |E|)^2: no overflow for huge offsets
   for (std::size_t k = 0; k < res.t.size(); ++k) {
-    const double e = res.error[k].norm();
-    res.max_error = std::max(res.max_error, e);
-    sum2 += e * e;
+    const double e = std::hypot(res.error[k].x(), res.error[k].y());
+    if (res.max_error > 0) sum2 += (e / res.max_error) * (e / res.max_error);
     res.min_normal_force = std::min(res.min_normal_force, res.normal_force[k]);
     if (res.normal_force[k] < 0 && res.first_contact_loss < 0) res.first_contact_loss = res.t[k];
     if (res.saturated[k] != kSatNone && k + 1 < res.t.size()) res.time_saturated += res.t[k + 1] - res.t[k];
   }
-  res.rms_error = res.t.empty() ? 0.0 : std::sqrt(sum2 / static_cast<double>(res.t.size()));
+  res.rms_error = res.t.empty() ? 0.0 : res.max_error * std::sqrt(sum2 / static_cast<double>(res.t.size()));
+  if (res.t.empty()) res.min_normal_force = 0.0;
+  res.s_end = trajectory.at(res.end_time).s;
+  res.completed_fraction = res.trajectory_length > 0 ? res.s_end / res.trajectory_length : 1.0;
   if (res.ok) {
-    res.message = res.stopped ? "the trajectory brought the car to rest at t = " + detail::num(res.t.back()) +
-                                    " s (v_T below min_speed " + detail::num(opt.min_speed) +
-                                    ", where the control law is singular): the run ends there"
-                              : "reached t = " + detail::num(res.t.back()) + " s";
+    res.message = res.stopped ? "the trajectory brought the car to rest at t = " + detail::num(res.end_time) +
+                                    " s, " + detail::num(res.trajectory_duration - res.end_time) +
+                                    " s before its end (v_T fell to min_speed " + detail::num(opt.min_speed) +
+                                    " m/s, where the control law is singular, while braking to v_end): the run ends there"
+                              : "reached t_end = " + detail::num(res.end_time) + " s";
     if (res.first_contact_loss >= 0)
       res.message += "; the normal force fell below 0 at t = " + detail::num(res.first_contact_loss) +
                      " s (min " + detail::num(res.min_normal_force) + " N): the car would leave the ground";

@@ -47,20 +47,25 @@ int tpsm_rule(TpsmOutput output, SpeedCap cap) {
 }
 
 void validate(const ProfileLimits& l) {
-  detail::require(std::isfinite(l.v0) && l.v0 > 0, "v0", l.v0, "a finite speed > 0 m/s");
+  // Speeds are squared (v^2 / (2 a) is a braking distance): their squares must be finite too.
+  detail::require(std::isfinite(l.v0) && l.v0 > 0 && std::isfinite(l.v0 * l.v0), "v0", l.v0,
+                  "a finite speed > 0 m/s whose square is finite (below 1e154)");
   detail::require(l.psi_dot_max > 0, "psi_dot_max", l.psi_dot_max, "> 0 rad/s (inf for no limit)");
   detail::require(std::isfinite(l.accel_max) && l.accel_max > 0, "accel_max", l.accel_max, "a finite acceleration > 0 m/s^2");
   detail::require(std::isfinite(l.decel_max) && l.decel_max > 0, "decel_max", l.decel_max, "a finite deceleration > 0 m/s^2");
   detail::require(l.lateral_accel_max > 0, "lateral_accel_max", l.lateral_accel_max, "> 0 m/s^2 (inf for no limit)");
-  detail::require(std::isnan(l.v_start) || (std::isfinite(l.v_start) && l.v_start >= 0), "v_start", l.v_start,
-          ">= 0 m/s (NaN: start at v0)");
-  detail::require(std::isnan(l.v_end) || (std::isfinite(l.v_end) && l.v_end >= 0), "v_end", l.v_end, ">= 0 m/s (NaN: free)");
+  detail::require(std::isnan(l.v_start) || (std::isfinite(l.v_start * l.v_start) && l.v_start >= 0), "v_start",
+                  l.v_start, ">= 0 m/s and below 1e154 (NaN: start as fast as the path allows)");
+  detail::require(std::isnan(l.v_end) || (std::isfinite(l.v_end * l.v_end) && l.v_end >= 0), "v_end", l.v_end,
+                  ">= 0 m/s and below 1e154 (NaN: free)");
   detail::require(std::isfinite(l.mass) && l.mass > 0, "mass", l.mass, "a finite mass > 0 kg");
   detail::require(std::isfinite(l.gravity) && l.gravity > 0, "gravity", l.gravity, "> 0 m/s^2");
   detail::require(l.normal_force_margin >= 0 && l.normal_force_margin < 1, "normal_force_margin", l.normal_force_margin,
           "in [0, 1) (a fraction of m g)");
   detail::require(std::isfinite(l.normal_force_step) && l.normal_force_step > 0, "normal_force_step", l.normal_force_step,
           "a finite length > 0 m");
+  detail::require(std::isfinite(l.mass * l.gravity), "mass * gravity", l.mass * l.gravity, "finite (the weight m g [N])");
+  detail::require(l.max_samples > 0, "max_samples", static_cast<double>(l.max_samples), "> 0");
 }
 
 double Trajectory::normal_force(double s, double v) const {
@@ -97,6 +102,16 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
                   " m: the ground is too steep there (|grad z| = " + detail::num(std::sqrt(n * n - 1)) + ")");
     return k >= 0 ? kInf : std::sqrt(room / -k);
   };
+  // The normal-force samples, counted before any is taken (a tiny step on a long path is hours of work).
+  if (surface_) {
+    double count = 0.0;
+    for (const PathPiece& piece : path_.pieces()) count += std::max(1.0, std::ceil(piece.length / L.normal_force_step));
+    if (!(count <= static_cast<double>(L.max_samples)))
+      throw std::invalid_argument("normal_force_step " + detail::num(L.normal_force_step) + " m gives " +
+                                  detail::num(count) + " normal-force samples along the " + detail::num(path_.length()) +
+                                  " m path, above max_samples " + std::to_string(L.max_samples) +
+                                  " (Python: offroad.limits.max_samples): give a larger normal_force_step");
+  }
   double fn_prev = std::numeric_limits<double>::quiet_NaN();
   for (const PathPiece& piece : path_.pieces()) {
     double cap = L.v0;
@@ -106,9 +121,10 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
       const double turn = std::min(L.psi_dot_max * r, std::sqrt(L.lateral_accel_max * r));
       if (turn < cap) cap = turn, source = SpeedCap::Turn;
     }
-    const int m = surface_ ? std::max(1, static_cast<int>(std::ceil(piece.length / L.normal_force_step))) : 1;
-    for (int i = 0; i < m; ++i) {
-      const double a = piece.s0 + piece.length * i / m, b = piece.s0 + piece.length * (i + 1) / m;
+    const long m = surface_ ? std::max(1L, static_cast<long>(std::ceil(piece.length / L.normal_force_step))) : 1;
+    for (long i = 0; i < m; ++i) {
+      const double a = piece.s0 + piece.length * static_cast<double>(i) / static_cast<double>(m);
+      const double b = piece.s0 + piece.length * static_cast<double>(i + 1) / static_cast<double>(m);
       double c = cap;
       SpeedCap src = source;
       if (surface_) {  // the end of one interval is the start of the next (across pieces too): evaluated once
@@ -144,8 +160,10 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
       why[j] = why[j + 1];
     }
   }
-  const double start = std::isnan(L.v_start) ? std::min(L.v0, caps_[0].cap) : L.v_start;
+  // Unset v_start: as fast as allowed, i.e. v0 capped by the first limit and by
+  // the speed from which the car can still brake to the limits ahead.
   const double start_room = std::sqrt(w[1] * w[1] + 2 * L.decel_max * (caps_[0].s1 - caps_[0].s0));
+  const double start = std::isnan(L.v_start) ? std::min({L.v0, caps_[0].cap, start_room}) : L.v_start;
   if (start > caps_[0].cap * (1 + 1e-12) || start > start_room * (1 + 1e-12))
     throw Error("v_start " + detail::num(start) + " m/s is above what the path allows at its start (" +
                 detail::num(std::min(caps_[0].cap, start_room)) + " m/s with braking at " + detail::num(L.decel_max) +
@@ -207,6 +225,20 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
     p.t1 = t;
   }
   for (std::size_t k = 1; k < phases_.size(); ++k) phases_[k].v0 = phases_[k - 1].v1;
+  // Limits far from physical ones (a crawl of 1e-300 m/s, accelerations of 1e300 m/s^2) can
+  // overflow the profile: refuse it rather than hand out NaN or infinite times.
+  bool finite = !phases_.empty();
+  for (const TrajectoryPhase& p : phases_)
+    finite = finite && std::isfinite(p.s0) && std::isfinite(p.s1) && std::isfinite(p.t0) && std::isfinite(p.t1) &&
+             std::isfinite(p.v0) && std::isfinite(p.v1) && std::isfinite(p.accel);
+  if (!finite) {
+    double lowest = kInf;
+    for (const CapInterval& c : caps_) lowest = std::min(lowest, c.cap);
+    throw Error("the speed profile of the " + detail::num(path_.length()) + " m path overflows (duration " +
+                detail::num(t) + " s) with v0 = " + detail::num(L.v0) + " m/s, accel_max = " + detail::num(L.accel_max) +
+                " m/s^2, decel_max = " + detail::num(L.decel_max) + " m/s^2 and a lowest speed cap of " +
+                detail::num(lowest) + " m/s: use speeds, accelerations and radii of a real vehicle");
+  }
 
   // 4. The TPSM's reading of each phase: propositions at its start, table row.
   for (TrajectoryPhase& p : phases_) {
@@ -246,6 +278,97 @@ double Trajectory::time_at(double s) const {
   if (p.accel == 0.0) return p.t0 + ds / p.v0;
   const double v = std::sqrt(std::max(0.0, p.v0 * p.v0 + 2 * p.accel * ds));
   return p.t0 + (v + p.v0 > 0 ? 2 * ds / (p.v0 + v) : 0.0);
+}
+
+double Trajectory::max_speed(double t0, double t1) const {
+  double best = 0.0;
+  for (const TrajectoryPhase& p : phases_) {
+    if (p.t1 < t0 || p.t0 > t1) continue;
+    const double a = std::max(t0, p.t0) - p.t0, b = std::min(t1, p.t1) - p.t0;
+    best = std::max({best, p.v0 + p.accel * a, p.v0 + p.accel * b});
+  }
+  return best;
+}
+
+std::vector<SlowStretch> Trajectory::slow_stretches(double speed) const {
+  if (!(speed > 0 && std::isfinite(speed)))
+    throw std::invalid_argument("slow_stretches: speed must be a finite speed > 0 m/s, got " + detail::num(speed));
+  // Time intervals where v(t) < speed: v is linear in t on each phase.
+  std::vector<std::pair<double, double>> spans;
+  for (const TrajectoryPhase& p : phases_) {
+    double a = p.t0, b = p.t1;
+    if (p.accel == 0.0) {
+      if (!(p.v0 < speed)) continue;
+    } else if (p.accel < 0.0) {
+      if (!(p.v1 < speed)) continue;
+      if (p.v0 >= speed) a = p.t0 + (p.v0 - speed) / -p.accel;
+    } else {
+      if (!(p.v0 < speed)) continue;
+      if (p.v1 >= speed) b = p.t0 + (speed - p.v0) / p.accel;
+    }
+    a = std::clamp(a, p.t0, p.t1), b = std::clamp(b, p.t0, p.t1);
+    if (!spans.empty() && a - spans.back().second <= 1e-12 * (1.0 + a))
+      spans.back().second = b;
+    else
+      spans.emplace_back(a, b);
+  }
+  std::vector<SlowStretch> out;
+  const double T = duration();
+  for (const auto& [a, b] : spans) {
+    SlowStretch st;
+    st.t0 = a, st.t1 = b;
+    st.s0 = at(a).s, st.s1 = at(b).s;
+    st.at_start = a <= 1e-12 * (1.0 + T);
+    st.at_end = b >= T - 1e-12 * (1.0 + T);
+    // The lowest speed: at an end of the span or at a phase boundary inside it.
+    st.lowest = kInf;
+    const auto consider = [&](double t) {
+      const TrajectorySample q = at(t);
+      if (q.speed < st.lowest) st.lowest = q.speed, st.s_lowest = q.s;
+    };
+    consider(a), consider(b);
+    for (const TrajectoryPhase& p : phases_)
+      if (p.t0 > a && p.t0 < b) consider(p.t0);
+    // The cap the profile touches there (the lower one at a boundary between intervals).
+    const double tol = 1e-9 * (1.0 + path_.length());
+    const CapInterval* cause = nullptr;
+    for (const CapInterval& c : caps_)
+      if (c.s0 <= st.s_lowest + tol && c.s1 >= st.s_lowest - tol && (!cause || c.cap < cause->cap)) cause = &c;
+    const double eps = 1e-9 * (1.0 + st.lowest);
+    const ProfileLimits& L = limits_;
+    using detail::num;
+    if (cause && cause->cap <= st.lowest + eps) {
+      st.source = cause->source, st.cap = cause->cap;
+      if (cause->source == SpeedCap::Turn) {
+        const PathPiece& piece = path_.pieces()[path_.piece_at(0.5 * (std::max(cause->s0, st.s_lowest - tol) +
+                                                                      std::min(cause->s1, st.s_lowest + tol)))];
+        st.corner = piece.corner;
+        st.radius = piece.curvature != 0.0 ? 1.0 / std::fabs(piece.curvature) : 0.0;
+        const double yaw = L.psi_dot_max * st.radius, lat = std::sqrt(L.lateral_accel_max * st.radius);
+        st.cause = "the turn at waypoint " + std::to_string(st.corner) + " (fillet radius " + num(st.radius) +
+                   " m, rho " + num(path_.nominal_radius()) + " m): " +
+                   (yaw <= lat ? "psi_dot_max " + num(L.psi_dot_max) + " rad/s x radius = " + num(yaw) + " m/s"
+                               : "sqrt(lateral_accel_max " + num(L.lateral_accel_max) + " m/s^2 x radius) = " + num(lat) +
+                                     " m/s") +
+                   "; raise rho (or space the waypoints so the fillet is not shrunk) or " +
+                   (yaw <= lat ? "psi_dot_max" : "lateral_accel_max");
+      } else if (cause->source == SpeedCap::NormalForce) {
+        st.cause = "the normal-force cap at s = " + num(st.s_lowest) + " m (F_N >= normal_force_margin " +
+                   num(L.normal_force_margin) + " x m g over the surface's curvature there): " + num(cause->cap) +
+                   " m/s; lower normal_force_margin or plan around the crest";
+      } else {
+        st.cause = "v0 = " + num(L.v0) + " m/s; raise v0";
+      }
+    } else if (st.at_end && !std::isnan(L.v_end)) {
+      st.source = SpeedCap::End, st.cap = L.v_end;
+      st.cause = "v_end = " + num(L.v_end) + " m/s: the planned stop at the end of the path";
+    } else {
+      st.source = SpeedCap::Nominal, st.cap = st.lowest;
+      st.cause = "the start speed v_start = " + num(phases_.front().v0) + " m/s; start faster";
+    }
+    out.push_back(st);
+  }
+  return out;
 }
 
 TrajectorySample Trajectory::at(double t) const {

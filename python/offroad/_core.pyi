@@ -214,7 +214,7 @@ class FilletPath:
 
     def __init__(
         self, waypoints: npt.NDArray[np.float64], rho: float, obstacles: Optional[npt.NDArray[np.uint8]] = None,
-        dx: float = 1.0, dy: float = 1.0, sample_step: float = 0.1,
+        dx: float = 1.0, dy: float = 1.0, sample_step: float = 0.1, max_samples: int = 10_000_000,
     ) -> None: ...
     @property
     def length(self) -> float:
@@ -243,7 +243,7 @@ class Trajectory:
     def __init__(
         self, path: FilletPath, v0: float, psi_dot_max: float, accel_max: float, decel_max: float,
         lateral_accel_max: float, v_start: float, v_end: float, mass: float, gravity: float,
-        normal_force_margin: float, normal_force_step: float, surface: Any = None,
+        normal_force_margin: float, normal_force_step: float, surface: Any = None, max_samples: int = 10_000_000,
     ) -> None: ...
     @property
     def path(self) -> FilletPath:
@@ -263,6 +263,8 @@ class Trajectory:
     @property
     def caps(self) -> List[Tuple[float, float, float, str]]:
         """Speed cap along s as (s0, s1, cap, source)."""
+    def slow_stretches(self, speed: float) -> List[Dict[str, Any]]:
+        """The stretches where the planned speed is below `speed`, with the cap that causes each."""
     def normal_force(self, s: float, v: float) -> float:
         """Normal force [N] at arc length s and speed v."""
     def time_at(self, s: npt.ArrayLike) -> Any:
@@ -352,5 +354,6 @@ def simulate(
     output_dt: float, control_rate: float, initial_offset: Tuple[float, float], t_end: float, bdf: bool,
     max_steps: int, min_speed: float, output_times: List[float] = ...,
     initial_state: Optional[Tuple[float, float, float, float, float]] = None, t_start: float = 0.0,
+    max_samples: int = 10_000_000,
 ) -> Dict[str, Any]:
     """Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL."""

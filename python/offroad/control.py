@@ -19,17 +19,73 @@ import numpy as np
 
 from . import _core
 from ._core import OffroadError
+from ._limits import check_samples, limits as _limits
 
 __all__ = ["VehicleParams", "ActuatorLimits", "SimulationResult", "simulate", "closed_form_error"]
 
 
-def _number(owner: str, name: str, v, *, positive=True, allow_inf=False) -> float:
-    if isinstance(v, bool) or not isinstance(v, numbers.Real):
-        raise OffroadError(f"{owner}.{name} must be a number, got {v!r}")
-    v = float(v)
+def _is_bool(v) -> bool:
+    return isinstance(v, (bool, np.bool_)) or (isinstance(v, np.ndarray) and v.dtype.kind == "b")
+
+
+def _real(v, what: str) -> float:
+    """A real number: int, float, NumPy scalar or 0-d array of one; never bool or str. OffroadError naming ``what``."""
+    if isinstance(v, np.ndarray) and v.ndim == 0 and v.dtype.kind in "iuf":
+        v = v.item()
+    if _is_bool(v) or not isinstance(v, numbers.Real):
+        raise OffroadError(f"{what} must be a number, got {v!r}"[:300])
+    try:
+        return float(v)
+    except OverflowError:  # an int beyond float's range
+        raise OffroadError(f"{what} must be a finite number, got {v!r}"[:300]) from None
+
+
+def _number(owner: str, name: str, v, *, positive=True, allow_inf=False, expect: Optional[str] = None) -> float:
+    what = f"{owner}.{name}" if owner else name
+    v = _real(v, what)
     if math.isnan(v) or (math.isinf(v) and not allow_inf) or (positive and not v > 0):
-        raise OffroadError(f"{owner}.{name} must be {'> 0' if positive else 'finite'}, got {v!r}")
+        expect = expect or f"{'> 0' if positive else 'finite'}{' (inf for no limit)' if allow_inf else ''}"
+        raise OffroadError(f"{what} must be {expect}, got {v!r}")
     return v
+
+
+def _pair(v, what: str, unit: str) -> Tuple[float, float]:
+    if isinstance(v, (str, bytes)) or _is_bool(v):
+        raise OffroadError(f"{what} must be a pair of numbers ({unit}), got {v!r}"[:300])
+    try:
+        items = list(v)
+    except TypeError:
+        raise OffroadError(f"{what} must be a pair of numbers ({unit}), got {v!r}"[:300]) from None
+    if len(items) != 2:
+        raise OffroadError(f"{what} must be a pair of numbers ({unit}), got {v!r}"[:300])
+    return _real(items[0], f"{what}[0]"), _real(items[1], f"{what}[1]")
+
+
+def _reals(v, what: str, unit: str) -> np.ndarray:
+    """A 1-D float array from real numbers, refusing strings, bools and objects; counted against max_samples."""
+    if isinstance(v, (str, bytes)):
+        raise OffroadError(f"{what} must be an array of {unit}, got {v!r}"[:300])
+    try:
+        a = np.asarray(v)
+    except (TypeError, ValueError):
+        raise OffroadError(f"{what} must be an array of {unit}, got {v!r}"[:300]) from None
+    if a.dtype.kind not in "iuf":
+        raise OffroadError(f"{what} must be an array of {unit} (real numbers), got {v!r} (dtype {a.dtype})"[:300])
+    a = np.atleast_1d(a).astype(float, copy=False)
+    if a.ndim != 1:
+        raise OffroadError(f"{what} must be 1-D, got shape {a.shape}")
+    check_samples(a.size, what)
+    return a
+
+
+def _times(v, what: str) -> np.ndarray:
+    """A 1-D array of finite times [s] (see _reals)."""
+    a = _reals(v, what, "times in seconds")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise OffroadError(f"{what}[{k}] = {a[k]} is not a finite time")
+    return a
 
 
 @dataclass(frozen=True)
@@ -53,20 +109,25 @@ class VehicleParams:
     def __post_init__(self):
         for name in ("wheelbase", "mass", "gravity"):
             object.__setattr__(self, name, _number("VehicleParams", name, getattr(self, name)))
+        if not math.isfinite(self.mass * self.gravity):
+            raise OffroadError(f"VehicleParams.mass * gravity (the weight) must be finite, got {self.mass!r} kg x "
+                               f"{self.gravity!r} m/s^2")
 
 
 @dataclass(frozen=True)
 class ActuatorLimits:
-    """Actuator limits; None = no limit.
+    """Actuator limits; None (or ``math.inf``, the same) = no limit.
 
     Parameters
     ----------
     delta_max : float, optional
         |delta| [rad]: the steering stops there (gamma cannot push it further).
+        > 0; ``math.inf`` is stored as None.
     gamma_max : float, optional
-        |gamma| [rad/s], the steering rate.
+        |gamma| [rad/s], the steering rate. > 0; ``math.inf`` is stored as None.
     accel : (float, float), optional
-        (a_min < 0, a_max > 0) bounds on a_T [m/s^2].
+        (a_min < 0, a_max > 0) bounds on a_T [m/s^2]; either may be infinite
+        (-inf, inf) for no bound on that side, and (-inf, inf) is stored as None.
     """
 
     delta_max: Optional[float] = None
@@ -77,15 +138,13 @@ class ActuatorLimits:
         for name in ("delta_max", "gamma_max"):
             v = getattr(self, name)
             if v is not None:
-                object.__setattr__(self, name, _number("ActuatorLimits", name, v))
+                v = _number("ActuatorLimits", name, v, allow_inf=True)
+                object.__setattr__(self, name, None if math.isinf(v) else v)
         if self.accel is not None:
-            try:
-                lo, hi = (float(v) for v in self.accel)
-            except (TypeError, ValueError):
-                raise OffroadError(f"ActuatorLimits.accel must be (a_min, a_max), got {self.accel!r}") from None
+            lo, hi = _pair(self.accel, "ActuatorLimits.accel", "a_min, a_max in m/s^2")
             if not (lo < 0 < hi):
                 raise OffroadError(f"ActuatorLimits.accel must have a_min < 0 < a_max, got {self.accel!r}")
-            object.__setattr__(self, "accel", (lo, hi))
+            object.__setattr__(self, "accel", None if math.isinf(lo) and math.isinf(hi) else (lo, hi))
 
     def _core_args(self):
         inf = math.inf
@@ -109,10 +168,20 @@ class SimulationResult:
     max_error, rms_error : of |E| over the outputs [m]
     min_normal_force : [N]; ``contact_lost`` True if it went below 0 (at ``first_contact_loss`` s)
     time_saturated : output spacing summed over outputs where a limit binds [s]
-    ok : the run reached its end time, or ``stopped``: the trajectory brought the
-        car to rest (``v_end = 0``) and the run ended there, since the control law
-        is singular at v_T = 0; ``message`` says what happened (CVODE's flag name
-        and the time on failure)
+    ok : True only when the trajectory was driven to ``t_end``, or to its planned
+        stop (``stopped``: it brakes to rest, ``v_end`` below ``min_speed``, and the
+        run ends where the speed falls to ``min_speed``, since the control law is
+        singular at v_T = 0). Anything else is False: a CVODE failure, the car
+        leaving the surface, or the speed falling to ``min_speed`` elsewhere (a
+        corner or crest whose cap is below it), with ``message`` saying what
+        happened: the flag, the time, the arc length, the fraction driven, the
+        cap that caused it and what to change
+    trajectory_duration : the trajectory's duration [s] (not the run's)
+    trajectory_length : its length [m]
+    t_start, t_end : the run's requested start and end on the trajectory [s]
+    end_time : the time the integration reached [s] (``t_end`` when ok and not stopped)
+    s_end : the trajectory's arc length at ``end_time`` [m]
+    completed_fraction : ``s_end / trajectory_length``
     steps, rhs_evals, restarts : CVODE's work
     """
 
@@ -121,7 +190,7 @@ class SimulationResult:
         self.state = d["state"]
         self.desired = d["desired"]
         self.error_xy = d["error_xy"]
-        self.error = np.linalg.norm(self.error_xy, axis=1)
+        self.error = np.hypot(self.error_xy[:, 0], self.error_xy[:, 1]) if len(self.error_xy) else np.zeros(0)
         self.z, self.roll, self.pitch, self.yaw = d["z"], d["roll"], d["pitch"], d["yaw"]
         self.normal_force = d["normal_force"]
         self.inputs = d["inputs"]
@@ -136,12 +205,24 @@ class SimulationResult:
         self.stopped = d["stopped"]
         self.message = d["message"]
         self.steps, self.rhs_evals, self.restarts = d["steps"], d["rhs_evals"], d["restarts"]
+        self.trajectory_duration = d["trajectory_duration"]
+        self.trajectory_length = d["trajectory_length"]
+        self.t_start, self.t_end, self.end_time = d["t_start"], d["t_end"], d["end_time"]
+        self.s_end, self.completed_fraction = d["s_end"], d["completed_fraction"]
         self.trajectory, self.surface, self.vehicle, self.gains, self.options = trajectory, surface, vehicle, gains, options
 
     def summary(self) -> dict:
-        """The run's figures as a JSON-ready dict."""
+        """The run's figures as a JSON-ready dict.
+
+        Times: ``trajectory_duration_s`` (the trajectory's), ``t_end_s`` (the run's
+        requested end), ``end_time_s`` (where the integration got to); progress:
+        ``s_end_m`` and ``completed_fraction`` (of ``trajectory_length_m``).
+        """
         return {
-            "ok": self.ok, "stopped": self.stopped, "message": self.message, "duration_s": float(self.t[-1]) if len(self.t) else 0.0,
+            "ok": self.ok, "stopped": self.stopped, "message": self.message,
+            "trajectory_duration_s": self.trajectory_duration, "trajectory_length_m": self.trajectory_length,
+            "t_end_s": self.t_end, "end_time_s": self.end_time, "s_end_m": self.s_end,
+            "completed_fraction": self.completed_fraction,
             "max_error_m": self.max_error, "rms_error_m": self.rms_error,
             "min_normal_force_n": self.min_normal_force, "contact_lost": self.contact_lost,
             "first_contact_loss_s": self.first_contact_loss, "time_saturated_s": self.time_saturated,
@@ -163,7 +244,8 @@ class SimulationResult:
 
     def __repr__(self) -> str:
         return (f"<SimulationResult {'ok' if self.ok else 'FAILED'} {len(self.t)} samples to t = "
-                f"{self.t[-1] if len(self.t) else 0:.3f} s, max |E| {self.max_error:.3g} m, "
+                f"{self.end_time:.3f} s ({100 * self.completed_fraction:.1f} % of the trajectory), "
+                f"max |E| {self.max_error:.3g} m, "
                 f"min F_N {self.min_normal_force:.4g} N>")
 
 
@@ -214,9 +296,11 @@ def simulate(
         rate and held (zero-order hold).
     limits : ActuatorLimits, optional
     rtol, atol : float
-        CVODE tolerances.
+        CVODE tolerances, in (0, 1).
     output_dt : float
-        Output spacing [s]; the end is always an output.
+        Output spacing [s]; the end is always an output. At most
+        ``offroad.limits.max_samples`` outputs (and control samples): more is
+        refused up front, naming the count and the limit.
     output_times : array_like, optional
         Output at exactly these times instead (increasing, within [t_start, t_end]).
     t_end : float, optional
@@ -224,11 +308,23 @@ def simulate(
         ``initial_state`` a trajectory can be driven stretch by stretch.
     method : 'adams' or 'bdf'
         CVODE's Adams method with fixed-point iteration (non-stiff, default) or BDF with Newton and a dense solver.
+    max_steps : int
+        CVODE steps per segment (between restarts), in [1, 2**31 - 1].
+    min_speed : float
+        The control law is singular at v_T = 0: the run ends where the speed
+        falls to this (found between outputs too). At the trajectory's planned
+        stop (braking to ``v_end`` below it) that is a normal end (``ok`` and
+        ``stopped``); anywhere else ``ok`` is False and ``message`` names the
+        speed cap that caused it (a tight corner: raise ``rho`` or
+        ``psi_dot_max``; a crest: the normal-force margin) or says to lower
+        ``min_speed``. Started matched to the trajectory, its speed at
+        ``t_start`` must be at least this (refused up front otherwise).
 
     Returns
     -------
     SimulationResult
-        Never NaNs: a failure ends the run with ``ok == False`` and the reason.
+        Never NaNs: a failure ends the run with ``ok == False`` and the reason;
+        ``ok`` is True only for a run driven to ``t_end`` or to the planned stop.
         The integrator restarts at the trajectory's breakpoints and at each control sample; the GIL is released.
     """
     vehicle = VehicleParams() if vehicle is None else vehicle
@@ -237,39 +333,61 @@ def simulate(
     limits = ActuatorLimits() if limits is None else limits
     if not isinstance(limits, ActuatorLimits):
         raise OffroadError(f"limits must be an offroad.ActuatorLimits, got {type(limits).__name__}")
+    core_traj = getattr(trajectory, "_core", trajectory)
+    if not isinstance(core_traj, _core.Trajectory):
+        raise OffroadError(f"trajectory must be an offroad.Trajectory (from plan_local_path), got "
+                           f"{type(trajectory).__name__}")
+    if not isinstance(surface, _core.Surface):
+        raise OffroadError(f"surface must be an offroad.Surface, got {type(surface).__name__}")
     try:
-        k1, k2 = (float(g) for g in gains)
-    except (TypeError, ValueError):
-        raise OffroadError(f"gains must be (k1, k2), got {gains!r}") from None
-    try:
-        ox, oy = (float(v) for v in initial_offset)
-    except (TypeError, ValueError):
-        raise OffroadError(f"initial_offset must be (dx, dy) in metres, got {initial_offset!r}") from None
-    if method not in ("adams", "bdf"):
-        raise OffroadError(f"method must be 'adams' or 'bdf', got {method!r}")
+        k1, k2 = _pair(gains, "gains", "k1, k2")
+    except OffroadError as exc:
+        raise OffroadError(f"gains must be (k1, k2): {exc}") from None
+    ox, oy = _pair(initial_offset, "initial_offset", "dx, dy in metres")
+    if not isinstance(method, str) or method not in ("adams", "bdf"):
+        raise OffroadError(f"method must be 'adams' or 'bdf', got {method!r}"[:300])
     rate = 0.0 if control_rate is None else _number("simulate", "control_rate", control_rate)
+    rtol = _real(rtol, "rtol")
+    atol = _real(atol, "atol")
+    output_dt = _number("", "output_dt", output_dt, expect="a finite time > 0 s")
+    min_speed = _number("", "min_speed", min_speed, expect="a finite speed > 0 m/s")
+    t_start = _real(t_start, "t_start")
+    t_end_v = -1.0 if t_end is None else _real(t_end, "t_end")
+    if t_end is not None and not t_end_v >= 0:  # a negative t_end would mean "the duration" to the core
+        raise OffroadError(f"t_end must be a time in (t_start, duration] s or None, got {t_end!r}")
+    if isinstance(max_steps, (np.integer,)) and not _is_bool(max_steps):
+        max_steps = int(max_steps)
+    if _is_bool(max_steps) or not isinstance(max_steps, int) or not 1 <= max_steps <= 2 ** 31 - 1:
+        raise OffroadError(f"max_steps must be an integer in [1, 2**31 - 1] (CVODE steps per segment), "
+                           f"got {max_steps!r}"[:300])
     state0 = None
     if initial_state is not None:
         try:
-            state0 = [float(v) for v in np.asarray(initial_state, dtype=float).ravel()]
-        except (TypeError, ValueError):
-            state0 = []
-        if len(state0) != 5:
-            raise OffroadError(f"initial_state must be (x, y, psi, v, delta), got {initial_state!r}")
-    if isinstance(t_start, bool) or not isinstance(t_start, numbers.Real):
-        raise OffroadError(f"t_start must be a time in seconds, got {t_start!r}")
-    core_traj = getattr(trajectory, "_core", trajectory)
+            st = _reals(initial_state, "initial_state", "(x, y, psi, v, delta)")
+        except OffroadError:
+            st = None
+        if st is None or st.size != 5:
+            raise OffroadError(f"initial_state must be (x, y, psi, v, delta), got {initial_state!r}"[:300])
+        state0 = [float(v) for v in st]
+    times = [] if output_times is None else _times(output_times, "output_times")
+    # Outputs and control samples, counted before the core allocates them.
+    duration = float(core_traj.duration)
+    span = (duration if t_end is None else t_end_v) - t_start
+    if math.isfinite(span) and span > 0:
+        if output_times is None:
+            check_samples(math.floor(span / output_dt) + 2, f"simulate: output_dt = {output_dt!r} s over {span:.6g} s")
+        if rate > 0:
+            check_samples(math.ceil(span * rate), f"simulate: control_rate = {rate!r} Hz over {span:.6g} s")
     d = _core.simulate(
-        core_traj, surface, vehicle.wheelbase, vehicle.mass, vehicle.gravity, k1, k2, rtol=float(rtol),
-        atol=float(atol), output_dt=float(output_dt), control_rate=rate, initial_offset=(ox, oy),
-        t_end=-1.0 if t_end is None else float(t_end), bdf=method == "bdf", max_steps=int(max_steps),
-        min_speed=float(min_speed), output_times=[] if output_times is None else
-        [float(v) for v in np.atleast_1d(np.asarray(output_times, dtype=float))], initial_state=state0,
-        t_start=float(t_start), **limits._core_args(),
+        core_traj, surface, vehicle.wheelbase, vehicle.mass, vehicle.gravity, k1, k2, rtol=rtol,
+        atol=atol, output_dt=output_dt, control_rate=rate, initial_offset=(ox, oy),
+        t_end=t_end_v, bdf=method == "bdf", max_steps=max_steps,
+        min_speed=min_speed, output_times=[float(v) for v in times], initial_state=state0,
+        t_start=t_start, max_samples=int(_limits.max_samples), **limits._core_args(),
     )
-    options = {"rtol": float(rtol), "atol": float(atol), "output_dt": float(output_dt), "control_rate": control_rate,
-               "initial_offset": [ox, oy], "method": method, "t_start": float(t_start),
-               "initial_state": state0}
+    options = {"rtol": rtol, "atol": atol, "output_dt": output_dt, "control_rate": control_rate,
+               "initial_offset": [ox, oy], "method": method, "t_start": t_start,
+               "initial_state": state0, "min_speed": min_speed}
     return SimulationResult(d, trajectory, surface, vehicle, (k1, k2), options)
 
 

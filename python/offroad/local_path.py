@@ -34,7 +34,6 @@ trajectory's breakpoints are where a phase or a path piece ends.
 from __future__ import annotations
 
 import math
-import numbers
 import sys
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -44,6 +43,8 @@ import numpy as np
 
 from . import _core
 from ._core import OffroadError
+from ._limits import check_samples, limits as _limits
+from .control import _real
 
 __all__ = [
     "TPSMConfig",
@@ -85,13 +86,23 @@ class TPSMConfig:
         The normal force must stay >= this fraction of m g (default 0.1: a car
         near zero normal force can neither steer nor brake; 0 is the paper's F_N > 0).
     normal_force_step : float
-        Spacing [m] of the normal-force checks along the path on a surface (default 0.25 m).
+        Spacing [m] of the normal-force checks along the path on a surface
+        (default 0.25 m); at most ``offroad.limits.max_samples`` checks along a
+        path (more is refused when the trajectory is planned).
     v_start : float or None
-        Speed at the start [m/s]; None starts at v0 (or the first limit if lower).
+        Speed at the start [m/s]. None starts as fast as the path allows: the
+        lowest of v0, the first speed cap and the speed from which the car can
+        still brake to the next caps in time. A given v_start above that is
+        refused, naming v_start.
     v_end : float or None
         Highest speed at the end [m/s] (0 stops at the goal); None leaves the end free.
     gravity : float
         [m/s^2], default 9.80665.
+
+    Every value must be a real number (int, float, NumPy scalar or 0-d array;
+    not bool or str). Speeds must have finite squares (below 1e154 m/s);
+    ``psi_dot_max`` and ``lateral_accel_max`` may be ``math.inf`` (no limit; the
+    latter is then stored as None).
     """
 
     v0: float = 2.0
@@ -113,9 +124,7 @@ class TPSMConfig:
             optional = f.name in ("lateral_accel_max", "v_start", "v_end")
             if v is None and optional:
                 continue
-            if isinstance(v, bool) or not isinstance(v, numbers.Real):
-                raise OffroadError(f"TPSMConfig.{f.name} must be a number, got {v!r}")
-            v = float(v)
+            v = _real(v, f"TPSMConfig.{f.name}")
             object.__setattr__(self, f.name, v)
             if math.isnan(v):
                 raise OffroadError(f"TPSMConfig.{f.name} must not be NaN")
@@ -126,10 +135,19 @@ class TPSMConfig:
                 raise OffroadError(f"TPSMConfig.{name} must be > 0, got {v!r}")
         if self.lateral_accel_max is not None and not self.lateral_accel_max > 0:
             raise OffroadError(f"TPSMConfig.lateral_accel_max must be > 0 or None, got {self.lateral_accel_max!r}")
+        if self.lateral_accel_max is not None and math.isinf(self.lateral_accel_max):
+            object.__setattr__(self, "lateral_accel_max", None)
         for name in ("v_start", "v_end"):
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v >= 0):
                 raise OffroadError(f"TPSMConfig.{name} must be >= 0 m/s or None, got {v!r}")
+        for name in ("v0", "v_start", "v_end"):
+            v = getattr(self, name)
+            if v is not None and not math.isfinite(v * v):
+                raise OffroadError(f"TPSMConfig.{name} must be below 1e154 m/s (its square must be finite), got {v!r}")
+        if not math.isfinite(self.mass * self.gravity):
+            raise OffroadError(f"TPSMConfig.mass * gravity (the weight) must be finite, got {self.mass!r} kg x "
+                               f"{self.gravity!r} m/s^2")
         if not 0 <= self.normal_force_margin < 1:
             raise OffroadError(f"TPSMConfig.normal_force_margin must be in [0, 1), got {self.normal_force_margin!r}")
 
@@ -247,35 +265,81 @@ class Trajectory:
         return self._core.caps
 
     def sample(self, t) -> TrajectorySample:
-        """r_d, its first and second derivatives, s, speed and ds2/dt2 at times ``t`` (clamped to [0, duration])."""
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
-        if tt.ndim != 1 or not np.isfinite(tt).all():
-            raise OffroadError(f"t must be a finite number or 1-D array of times, got {t!r}")
+        """r_d, its first and second derivatives, s, speed and ds2/dt2 at times ``t`` (clamped to [0, duration]).
+
+        ``t``: a finite number or 1-D array of real numbers, at most ``offroad.limits.max_samples`` of them.
+        """
+        tt = _finite_1d(t, "t", "times in seconds", "Trajectory.sample(t)")
         r, v, a, s, speed, acc = self._core.sample(tt)
         return TrajectorySample(tt, r, v, a, s, speed, acc)
 
     def evaluate(self, s) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Positions (n, 2), unit tangents (n, 2) and signed curvatures at arc lengths ``s``."""
-        pos, tan, kappa, _ = self._core.path.evaluate(np.atleast_1d(np.asarray(s, dtype=float)))
+        """Positions (n, 2), unit tangents (n, 2) and signed curvatures at arc lengths ``s`` (clamped to [0, length])."""
+        ss = _finite_1d(s, "s", "arc lengths in metres", "Trajectory.evaluate(s)")
+        pos, tan, kappa, _ = self._core.path.evaluate(ss)
         return pos, tan, kappa
 
     def time_at(self, s) -> np.ndarray:
-        """Time at which arc length ``s`` is reached."""
-        return np.asarray(self._core.time_at(np.asarray(s, dtype=float)))
+        """Time at which arc length ``s`` is reached (clamped to [0, length])."""
+        ss = np.asarray(s)
+        flat = _finite_1d(ss.ravel() if ss.ndim else ss, "s", "arc lengths in metres", "Trajectory.time_at(s)")
+        return np.asarray(self._core.time_at(flat.reshape(ss.shape)))
 
     def normal_force(self, s, v) -> float:
         """Normal force [N] at arc length s and speed v (m g without a surface)."""
-        return self._core.normal_force(float(s), float(v))
+        s_, v_ = _real(s, "s"), _real(v, "v")
+        if not (math.isfinite(s_) and math.isfinite(v_)):
+            raise OffroadError(f"s and v must be finite, got {s!r} and {v!r}")
+        return self._core.normal_force(s_, v_)
+
+    def slow_stretches(self, min_speed: float = 0.05) -> List[dict]:
+        """Where the planned speed falls below ``min_speed`` (the controller's floor, see :func:`offroad.simulate`).
+
+        One dict per stretch: t0, t1, s0, s1, lowest (speed), s_lowest, at_start, at_end (the planned
+        stop when ``v_end`` is below ``min_speed``), cap ('turn', 'normal_force', 'nominal', 'end'),
+        cap_speed, corner and radius (for a turn) and cause (in words, with what to change). A stretch
+        that is not at the end cannot be driven by :func:`offroad.simulate` with this ``min_speed``.
+        """
+        v = _real(min_speed, "min_speed")
+        if not (math.isfinite(v) and v > 0):
+            raise OffroadError(f"min_speed must be a finite speed > 0 m/s, got {min_speed!r}")
+        return self._core.slow_stretches(v)
 
     def __repr__(self) -> str:
         outs = "/".join(p["output"] for p in self.tpsm_trace)
         return f"<Trajectory {self.length:.3f} m in {self.duration:.3f} s, {len(self.pieces)} pieces, TPSM {outs}>"
 
 
+def _finite_1d(v, name: str, unit: str, what: str) -> np.ndarray:
+    """A finite scalar or 1-D array of real numbers as float64, at most offroad.limits.max_samples of them."""
+    if isinstance(v, (str, bytes)):
+        raise OffroadError(f"{name} must be a number or 1-D array of {unit}, got {v!r}"[:300])
+    try:
+        a = np.asarray(v)
+    except (TypeError, ValueError):
+        raise OffroadError(f"{name} must be a number or 1-D array of {unit}, got {v!r}"[:300]) from None
+    if a.dtype.kind not in "iuf" or a.ndim > 1:
+        raise OffroadError(f"{name} must be a finite number or 1-D array of {unit}, got {v!r}"[:300])
+    check_samples(a.size, what)
+    a = np.ascontiguousarray(np.atleast_1d(a), dtype=float)
+    bad = ~np.isfinite(a)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise OffroadError(f"{name}[{k}] = {a[k]} is not finite: {name} must be finite {unit}")
+    return a
+
+
 def _waypoints(waypoints) -> np.ndarray:
-    w = np.asarray(waypoints, dtype=float) if not isinstance(waypoints, str) else None
-    if w is None or w.ndim != 2 or w.shape[1] != 2:
+    w = None
+    if not isinstance(waypoints, (str, bytes)):
+        try:
+            w = np.asarray(waypoints)
+        except (TypeError, ValueError):
+            w = None
+    if w is None or w.dtype.kind not in "iuf" or w.ndim != 2 or w.shape[1] != 2:
         raise OffroadError(f"waypoints must be an (N, 2) array of x, y in metres, got {waypoints!r}"[:300])
+    check_samples(w.shape[0], "waypoints")
+    w = w.astype(float, copy=False)
     if w.shape[0] < 2:
         raise OffroadError(f"waypoints must hold at least two points, got {w.shape[0]}")
     bad = ~np.isfinite(w).all(axis=1)
@@ -344,7 +408,12 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
         Spacing [m] of the samples at which arcs are tested against the
         terrain's obstacles (default a quarter of the smaller cell side). An
         arc between two free samples can still clip an obstacle's corner by up
-        to half the spacing; give a finer step to bound that.
+        to half the spacing; give a finer step to bound that. At most
+        ``offroad.limits.max_samples`` samples on the arcs (more is refused).
+
+    The waypoints (at most ``offroad.limits.max_samples``) must be finite, within
+    +-1e150 m, and no two consecutive ones the same point (closer than 1e-9 of
+    their distance from the origin); a 180 degree reversal is refused.
 
     Returns
     -------
@@ -362,13 +431,14 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
             surface = terrain_surface(terrain)
     step = 0.25 * min(dx, dy) if terrain is not None else 0.1
     if arc_sample_step is not None:
-        if isinstance(arc_sample_step, bool) or not isinstance(arc_sample_step, numbers.Real) or not (
-                math.isfinite(arc_sample_step) and arc_sample_step > 0):
+        v = _real(arc_sample_step, "arc_sample_step")
+        if not (math.isfinite(v) and v > 0):
             raise OffroadError(f"arc_sample_step must be a length > 0 m, got {arc_sample_step!r}")
-        step = float(arc_sample_step)
-    path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step)
+        step = v
+    cap = int(_limits.max_samples)
+    path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step, cap)
     adapter = None if surface is None else (surface if isinstance(surface, _core.Surface) else _SurfaceAdapter(surface))
-    core = _core.Trajectory(path, surface=adapter, **config._core_args())
+    core = _core.Trajectory(path, surface=adapter, max_samples=cap, **config._core_args())
     return Trajectory(core, config, w, terrain=terrain, surface=surface)
 
 

@@ -5,6 +5,8 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <functional>
+#include <string>
 #include <set>
 
 using namespace offroad;
@@ -206,4 +208,104 @@ TEST_CASE("shortcuts never cross an obstacle or a too-steep stretch") {
     }
   }
   CHECK(merge_straight_moves(route).size() < route.size());
+}
+
+namespace {
+std::string what_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST_CASE("unset v_start starts at the lowest of v0, the first cap and the speed that can brake in time") {
+  // A tight corner 1 m after the start: radius 0.5 m at 0.1 rad/s allows 0.05 m/s.
+  ProfileLimits l;
+  l.v0 = 5.0;
+  l.psi_dot_max = 0.1;
+  const FilletPath path({Vec2(0, 0), Vec2(1, 0), Vec2(1, 1)}, 0.5);
+  const Trajectory t(path, l);
+  const double line = path.pieces().front().length, cap = 0.1 * path.corner_radii()[0];
+  const double room = std::sqrt(cap * cap + 2 * l.decel_max * line);  // closed form: brake to the cap by the arc
+  CHECK(t.phases().front().v0 == doctest::Approx(room).epsilon(1e-12));
+  CHECK(t.phases().front().output == TpsmOutput::DEC);
+  CHECK(t.at(t.time_at(line)).speed == doctest::Approx(cap).epsilon(1e-9));
+  // a v_start the path cannot allow is still refused, naming v_start
+  l.v_start = 5.0;
+  CHECK(what_of([&] { Trajectory(path, l); }).find("v_start 5 m/s is above what the path allows") == 0);
+  l.v_start = room;  // exactly the limit is fine
+  CHECK_NOTHROW(Trajectory(path, l));
+}
+
+TEST_CASE("amounts of work are bounded before the work: normal-force samples and arc samples") {
+  ProfileLimits l;
+  l.normal_force_step = 1e-9;
+  const SurfaceDerivatives flat = [](double, double) { return std::array<double, 5>{0, 0, 0, 0, 0}; };
+  const FilletPath path(paper_waypoints(), 6.0);
+  const std::string m = what_of([&] { Trajectory(path, l, flat); });
+  CHECK(m.find("normal_force_step 1e-09 m gives") == 0);
+  CHECK(m.find("above max_samples 10000000") != std::string::npos);
+  l.normal_force_step = 0.25;
+  l.max_samples = 10;  // the paper's 18.6 m path needs 76 samples
+  CHECK(what_of([&] { Trajectory(path, l, flat); }).find("normal_force_step 0.25 m gives") == 0);
+  l.max_samples = 100;
+  CHECK_NOTHROW(Trajectory(path, l, flat));
+  int calls = 0;
+  const FilletPath::BlockedFn never = [&](const Vec2&) { return ++calls, false; };
+  CHECK(what_of([&] { FilletPath(paper_waypoints(), 6.0, never, 1e-12); }).find("sample_step 1e-12 m gives") == 0);
+  CHECK(calls == 0);  // refused before any sample was tested
+  CHECK(what_of([&] { FilletPath(paper_waypoints(), 6.0, never, std::nan("")); }).find("sample_step must be") == 0);
+  CHECK_NOTHROW(FilletPath(paper_waypoints(), 6.0, never, 0.1));
+  CHECK(calls > 90);  // 3 pi * 6 / 0.1 = 94.2 samples on the arc
+}
+
+TEST_CASE("waypoints far apart, close together and profiles that overflow") {
+  CHECK(what_of([] { FilletPath({Vec2(0, 0), Vec2(1e300, 0)}, 1.0); }).find("waypoint 1 (1e+300, 0) is out of range") ==
+        0);
+  const FilletPath far({Vec2(-1e150, 0), Vec2(1e150, 0), Vec2(1e150, 1e150)}, 6.0);
+  CHECK(std::isfinite(far.length()));
+  CHECK(far.length() == doctest::Approx(3e150 - 12 + 3 * kPi).epsilon(1e-12));
+  // 2e-9 m apart: a valid, tiny path whose corner allows 2e-9 m/s
+  const FilletPath tiny({Vec2(0, 0), Vec2(2e-9, 0), Vec2(2e-9, 2e-9)}, 6.0);
+  ProfileLimits l;
+  const Trajectory t(tiny, l);
+  CHECK(t.slow_stretches(0.05).size() == 1);
+  // v0 of 1e-320 m/s: a duration that overflows is refused, not handed out as inf
+  l.v0 = 1e-320;
+  CHECK(what_of([&] { Trajectory(FilletPath(paper_waypoints(), 6.0), l); }).find("overflows (duration inf s)") !=
+        std::string::npos);
+  l.v0 = 1e200;  // its square overflows
+  CHECK(what_of([&] { validate(l); }).find("v0 must be a finite speed > 0 m/s whose square is finite") == 0);
+}
+
+TEST_CASE("slow stretches: where the plan is slower than a speed, and which cap makes it so") {
+  ProfileLimits l;
+  l.v0 = 2.0;
+  l.psi_dot_max = 0.5;
+  l.v_end = 0.0;
+  const FilletPath path({Vec2(0, 0), Vec2(10, 0), Vec2(10, 10)}, 0.01);
+  const Trajectory t(path, l);
+  const auto st = t.slow_stretches(0.05);
+  REQUIRE(st.size() == 2);
+  // the corner: the turn cap psi_dot_max * r = 0.005 m/s over the arc (s from 9.99 to 10.0057)
+  CHECK(st[0].source == SpeedCap::Turn);
+  CHECK(st[0].corner == 1);
+  CHECK(st[0].radius == doctest::Approx(0.01));
+  CHECK(st[0].lowest == doctest::Approx(0.005).epsilon(1e-9));
+  CHECK(st[0].cap == doctest::Approx(0.005).epsilon(1e-9));
+  CHECK(!st[0].at_end);
+  CHECK(st[0].cause.find("psi_dot_max 0.5 rad/s x radius = 0.005 m/s") != std::string::npos);
+  // braking at 2 m/s^2 from 0.05 m/s to the cap: (0.05^2 - 0.005^2) / 4 before the arc
+  CHECK(st[0].s0 == doctest::Approx(path.pieces()[0].length - (0.05 * 0.05 - 0.005 * 0.005) / 4).epsilon(1e-9));
+  // the planned stop at the end
+  CHECK(st[1].at_end);
+  CHECK(st[1].source == SpeedCap::End);
+  CHECK(st[1].t1 == doctest::Approx(t.duration()));
+  CHECK(st[1].t1 - st[1].t0 == doctest::Approx(0.05 / l.decel_max).epsilon(1e-9));
+  CHECK(t.max_speed(st[0].t0, st[0].t1) <= 0.05 * (1 + 1e-9));
+  CHECK(t.slow_stretches(0.001).empty() == false);  // the stop is below every speed
+  CHECK(t.slow_stretches(0.001).size() == 1);
 }

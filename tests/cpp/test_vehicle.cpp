@@ -5,6 +5,8 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <functional>
+#include <string>
 
 using namespace offroad;
 
@@ -140,4 +142,118 @@ TEST_CASE("a run continued from its own state at t_start ends where the whole ru
   bad.initial_state->v = 2.0;
   bad.initial_state->psi = std::nan("");
   CHECK_THROWS_AS(simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, bad), std::invalid_argument);
+}
+
+namespace {
+std::string what_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST_CASE("a run whose speed cap falls below min_speed at a corner is not ok, and says why") {
+  ProfileLimits l;
+  l.v0 = 2.0;
+  l.psi_dot_max = 0.5;
+  const Trajectory tr(FilletPath({Vec2(0, 0), Vec2(10, 0), Vec2(10, 10)}, 0.01), l);  // 0.005 m/s at the corner
+  const Surface flat = Surface::plane(0.0, 0.0, 0.0);
+  for (double output_dt : {0.01, 3.0}) {  // the fall is found between outputs too
+    SimulationOptions o;
+    o.output_dt = output_dt;
+    const SimulationResult r = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+    INFO(r.message);
+    CHECK(!r.ok);
+    CHECK(!r.stopped);
+    CHECK(r.state.back().v == doctest::Approx(0.05).epsilon(1e-6));  // ended where v_T fell to min_speed
+    const double s_brake = tr.path().pieces()[0].length - (0.05 * 0.05 - 0.005 * 0.005) / (2 * l.decel_max);
+    CHECK(r.s_end == doctest::Approx(s_brake).epsilon(1e-6));
+    CHECK(r.completed_fraction == doctest::Approx(s_brake / tr.length()).epsilon(1e-6));
+    CHECK(r.end_time == doctest::Approx(tr.time_at(s_brake)).epsilon(1e-6));
+    CHECK(r.t.back() == r.end_time);
+    CHECK(r.trajectory_duration == tr.duration());
+    CHECK(r.t_end == tr.duration());
+    for (const char* part : {"min_speed 0.05 m/s", "50 % of the trajectory", "'turn' cap", "waypoint 1",
+                             "psi_dot_max 0.5 rad/s x radius = 0.005 m/s", "raise rho", "lower min_speed"})
+      CHECK(r.message.find(part) != std::string::npos);
+  }
+  // a lower min_speed drives it to the end
+  SimulationOptions slow;
+  slow.min_speed = 0.001;
+  slow.output_dt = 0.1;
+  const SimulationResult through = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, slow);
+  INFO(through.message);
+  CHECK(through.ok);
+  CHECK(through.end_time == tr.duration());
+  CHECK(through.completed_fraction == doctest::Approx(1.0));
+}
+
+TEST_CASE("the planned stop at the end is a normal end, with sparse outputs too") {
+  ProfileLimits l;
+  l.v0 = 2.0;
+  l.v_end = 0.0;
+  const Trajectory tr(FilletPath(paper_waypoints(), 6.0), l);
+  const Surface flat = Surface::plane(0.0, 0.0, 0.0);
+  for (double output_dt : {0.01, 5.0}) {
+    SimulationOptions o;
+    o.output_dt = output_dt;
+    const SimulationResult r = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+    INFO(r.message);
+    CHECK(r.ok);
+    CHECK(r.stopped);
+    // v falls to min_speed 0.05 m/s at 2 m/s^2 braking: 0.025 s and 0.000625 m before the end
+    CHECK(r.end_time == doctest::Approx(tr.duration() - 0.025).epsilon(1e-6));
+    CHECK(r.s_end == doctest::Approx(tr.length() - 0.000625).epsilon(1e-7));
+  }
+}
+
+TEST_CASE("outputs and control samples beyond max_samples are refused before any allocation") {
+  const Trajectory tr = paper_trajectory();
+  const Surface flat = Surface::plane(0.0, 0.0, 0.0);
+  SimulationOptions o;
+  o.output_dt = 1e-7;
+  const std::string m = what_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); });
+  CHECK(m.find("output_dt 1e-07 s gives 9318990") == 0);  // floor(9.31899 / 1e-7) + 2
+  CHECK(m.find("above max_samples 10000000") != std::string::npos);
+  o.output_dt = 0.01;
+  o.control_rate = 1e12;
+  CHECK(what_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+            .find("control_rate 1e+12 Hz gives") == 0);
+  o.control_rate = 0.0;
+  o.max_samples = 100;  // 933 outputs: 0, 0.01, ..., 9.31 and the end 9.31899
+  CHECK(what_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+            .find("output_dt 0.01 s gives 933 outputs") == 0);
+  o.output_times = std::vector<double>(101, 0.0);
+  CHECK(what_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+            .find("output_times holds 101 times, above max_samples 100") == 0);
+  o.output_times.clear();
+  o.max_samples = 933;
+  CHECK(simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o).t.size() == 933);
+}
+
+TEST_CASE("a matched start slower than min_speed is refused; overflowing values end the run, never as NaN") {
+  ProfileLimits l;
+  l.v0 = 0.01;
+  const Trajectory crawl(FilletPath(paper_waypoints(), 6.0), l);
+  const Surface flat = Surface::plane(0.0, 0.0, 0.0);
+  SimulationOptions o;
+  o.output_dt = 0.5;
+  CHECK(what_of([&] { simulate(crawl, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+            .find("the trajectory's speed at t_start = 0 s is 0.01 m/s, below min_speed 0.05 m/s") == 0);
+  // a huge offset: the demanded inputs overflow; the run ends with the reason and finite outputs
+  o.initial_offset = Eigen::Vector2d(1e300, 0.0);
+  const SimulationResult r = simulate(paper_trajectory(), flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+  CHECK(!r.ok);
+  CHECK(std::isfinite(r.max_error));
+  CHECK(std::isfinite(r.rms_error));
+  for (const VehicleState& s : r.state) CHECK((std::isfinite(s.x) && std::isfinite(s.v)));
+  for (double f : r.normal_force) CHECK(std::isfinite(f));
+  // rtol must leave some accuracy: >= 1 is refused
+  SimulationOptions tol;
+  tol.rtol = 1.0;
+  CHECK(what_of([&] { simulate(paper_trajectory(), flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, tol); })
+            .find("rtol and atol must be finite and > 0") == 0);
 }

@@ -74,8 +74,11 @@ class FilletPath {
   /// scaled down to fit, so their radii drop below rho. Collinear waypoints get
   /// no arc; a reversal (a turn of 180 deg) is refused. With `blocked`, each
   /// arc is sampled (every `sample_step` m) and its radius halved, up to 30
-  /// times, until no sample is blocked.
-  FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn& blocked = {}, double sample_step = 0.1);
+  /// times, until no sample is blocked; more than `max_samples` samples on the
+  /// arcs are refused before any is tested. Throws std::invalid_argument for
+  /// coordinates beyond +-1e150 m (the legs' lengths must stay finite).
+  FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn& blocked = {}, double sample_step = 0.1,
+             long max_samples = 10'000'000);
 
   double length() const { return length_; }
   double nominal_radius() const { return rho_; }

@@ -15,10 +15,14 @@
 namespace offroad {
 
 struct SimulationOptions {
-  double rtol{1e-10};           ///< CVODE relative tolerance
-  double atol{1e-10};           ///< CVODE absolute tolerance (all states)
+  double rtol{1e-10};           ///< CVODE relative tolerance, in (0, 1)
+  double atol{1e-10};           ///< CVODE absolute tolerance (all states), in (0, 1)
   double output_dt{0.01};       ///< output spacing [s]; the end time is always an output
   std::vector<double> output_times;  ///< if not empty: these times (sorted, in [0, t_end]) instead of output_dt
+  /// Most outputs (from output_dt or output_times) and most control samples
+  /// (from control_rate) of one run; more is refused before anything is
+  /// allocated (Python: offroad.limits.max_samples).
+  long max_samples{10'000'000};
   double control_rate{0.0};     ///< Hz; 0 = continuous control, else zero-order hold at this rate
   Eigen::Vector2d initial_offset{0.0, 0.0};  ///< start position minus r_d(t_start) [m]; heading, speed, steering matched
   /// The car's state at t_start instead of one matched to the trajectory (then
@@ -29,7 +33,12 @@ struct SimulationOptions {
   double t_end{-1.0};           ///< end time [s]; < 0: the trajectory's duration
   bool bdf{false};              ///< false: Adams with fixed-point iteration (non-stiff); true: BDF with Newton
   long max_steps{200000};       ///< CVODE steps per segment
-  double min_speed{0.05};       ///< the run stops if v_T falls below this (the control law is singular at 0)
+  /// The run ends when v_T falls to this (the control law is singular at 0;
+  /// found by CVODE's root finding, so between outputs too): with ok == true
+  /// where the trajectory brakes to rest at its end (v_end below it), else
+  /// with ok == false and the cause. A matched start needs the trajectory's
+  /// speed at t_start to be at least this.
+  double min_speed{0.05};
 };
 
 /// The run, sampled at the output times, and its summary.
@@ -46,10 +55,20 @@ struct SimulationResult {
   double min_normal_force{0};                ///< [N]
   double time_saturated{0};                  ///< output spacing summed over outputs with a limit binding [s]
   double first_contact_loss{-1};             ///< first output time with F_N < 0, -1 if none
-  bool ok{false};                            ///< reached the end time (or a planned stop, below)
-  bool stopped{false};                       ///< the trajectory brought the car to rest before t_end (v_end = 0)
-  std::string message;                       ///< what happened (CVODE flag name and time on failure)
+  /// The trajectory was driven to t_end, or to the planned stop at its end
+  /// (`stopped`); false for anything else (a CVODE failure, leaving the
+  /// surface, non-finite values, the speed falling to min_speed anywhere but
+  /// the final braking to rest), with the reason in `message`.
+  bool ok{false};
+  bool stopped{false};                       ///< the trajectory brought the car to rest at its end (v_end < min_speed)
+  std::string message;                       ///< what happened (CVODE flag name, time, cause on failure)
   long steps{0}, rhs_evals{0}, restarts{0};  ///< CVODE work
+  double trajectory_duration{0};             ///< the trajectory's duration [s]
+  double trajectory_length{0};               ///< the trajectory's length [m]
+  double t_start{0}, t_end{0};               ///< the run's requested start and end times [s]
+  double end_time{0};                        ///< the time the integration reached [s] (t_end when it got there)
+  double s_end{0};                           ///< the trajectory's arc length at end_time [m]
+  double completed_fraction{0};              ///< s_end / trajectory_length: how much of the trajectory was driven
 };
 
 /// Simulates the car tracking `trajectory` (in the surface's x, y frame) with
@@ -59,7 +78,9 @@ struct SimulationResult {
 /// trajectory's breakpoints and at every control sample. Never returns NaNs: a
 /// CVODE failure, the car leaving the surface or the speed collapsing ends the
 /// run there with ok == false and the reason in message. Throws
-/// std::invalid_argument for bad options.
+/// std::invalid_argument for bad options (also more than max_samples outputs
+/// or control samples, and a matched start where the trajectory is slower
+/// than min_speed).
 SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, const VehicleParams& vehicle,
                           const ControlGains& gains, const ActuatorLimits& limits, const SimulationOptions& options);
 

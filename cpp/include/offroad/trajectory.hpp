@@ -38,12 +38,18 @@ struct ProfileLimits {
   double accel_max{1.0};     ///< acceleration limit [m/s^2]
   double decel_max{2.0};     ///< braking limit [m/s^2]
   double lateral_accel_max{std::numeric_limits<double>::infinity()};  ///< optional [m/s^2]
-  double v_start{std::numeric_limits<double>::quiet_NaN()};  ///< NaN: start at v0 (capped by the first limit)
+  /// NaN: start as fast as allowed: min(v0, the first cap, the speed from which
+  /// the car can still brake to the limits ahead). A given v_start above what
+  /// the path allows is refused.
+  double v_start{std::numeric_limits<double>::quiet_NaN()};
   double v_end{std::numeric_limits<double>::quiet_NaN()};    ///< NaN: no end condition; else at most this at the end
   double mass{1500.0};       ///< [kg], for the normal force
   double gravity{9.80665};   ///< [m/s^2]
   double normal_force_margin{0.1};  ///< F_N must stay >= margin * m g (0 gives the paper's F_N > 0)
   double normal_force_step{0.25};   ///< [m] spacing of the normal-force samples along s
+  /// Most normal-force samples along the path (length / normal_force_step);
+  /// more is refused before any is taken (Python: offroad.limits.max_samples).
+  long max_samples{10'000'000};
 };
 void validate(const ProfileLimits& limits);
 
@@ -62,6 +68,22 @@ struct TrajectoryPhase {
   std::array<bool, 5> p{};          ///< propositions p0..p4 at the start of the phase
 };
 
+/// A stretch where the profile's speed is below a threshold (see
+/// Trajectory::slow_stretches), with the speed cap that causes it.
+struct SlowStretch {
+  double t0{0}, t1{0};      ///< time range [s]
+  double s0{0}, s1{0};      ///< arc length range [m]
+  double lowest{0};         ///< lowest speed in it [m/s]
+  double s_lowest{0};       ///< where [m]
+  bool at_end{false};       ///< it runs to the trajectory's end (the planned stop, v_end)
+  bool at_start{false};     ///< it starts at the trajectory's start (v_start)
+  SpeedCap source{SpeedCap::Nominal};  ///< the cap the profile touches at its lowest
+  double cap{0};            ///< that cap [m/s]
+  int corner{-1};           ///< for a turn: the waypoint the arc rounds
+  double radius{0};         ///< for a turn: the arc's radius [m]
+  std::string cause;        ///< the cause and what to change, in words
+};
+
 /// A sample of the trajectory: r_d, its first and second time derivatives, s, v, a.
 struct TrajectorySample {
   Vec2 position{0, 0}, velocity{0, 0}, acceleration{0, 0};
@@ -71,10 +93,12 @@ struct TrajectorySample {
 class Trajectory {
  public:
   /// The profile of `path` under `limits`; `surface` (optional) adds the
-  /// normal-force cap. Throws std::invalid_argument for bad limits and
-  /// offroad::Error when no admissible profile exists (a start speed above
-  /// what can be braked to the first limit, a stretch where the normal force
-  /// fails at any speed).
+  /// normal-force cap. Throws std::invalid_argument for bad limits (also
+  /// limits whose squares overflow, and more than limits.max_samples
+  /// normal-force samples) and offroad::Error when no admissible profile
+  /// exists (a given v_start above what can be braked to the first limit, a
+  /// stretch where the normal force fails at any speed, a profile so slow
+  /// that its duration overflows).
   Trajectory(FilletPath path, const ProfileLimits& limits, const SurfaceDerivatives& surface = {});
 
   const FilletPath& path() const { return path_; }
@@ -93,6 +117,13 @@ class Trajectory {
   TrajectorySample at(double t) const;
   /// Time at which arc length s is reached.
   double time_at(double s) const;
+  /// The stretches where the planned speed falls below `speed` (> 0), in time
+  /// order, each with the cap that causes it: a tracking controller that is
+  /// singular at rest cannot drive them (the one at the end is the planned
+  /// stop when v_end < speed; the one at the start, v_start < speed).
+  std::vector<SlowStretch> slow_stretches(double speed) const;
+  /// The highest planned speed over [t0, t1] [m/s].
+  double max_speed(double t0, double t1) const;
 
  private:
   FilletPath path_;
