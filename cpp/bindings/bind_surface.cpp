@@ -276,13 +276,19 @@ Parameters
 ----------
 elevation : (rows, cols) array_like of float
     Elevation in metres, row 0 = north; every cell must be finite (fill or
-    crop first). At least 2 rows and 2 columns.
+    crop first) and within +-1e12 m. At least 2 rows and 2 columns: a 2 x 2
+    grid is the bilinear patch through its four cells, an axis of 3 cells the
+    parabola through them; 1 x 1 and 1 x N grids are refused (a spline needs
+    two cell centres along each axis).
 cell_size : float or (dx, dy)
     Spacing of column centres (dx, east-west) and row centres (dy,
-    north-south) in metres.
+    north-south) in metres, each within [1e-6, 1e9] m (the derivatives scale
+    with 1 / dx^2). Real numbers only: bools and strings are refused.
 origin : (x0, y0), optional
     Map position of the centre of the north-west cell, default (0, 0). Cell
-    (row, col) is at x = x0 + col * dx, y = y0 - row * dy.
+    (row, col) is at x = x0 + col * dx, y = y0 - row * dy. The grid's
+    coordinates must stay within 1e12 cells of 0 (else a cell is lost in the
+    rounding of its coordinates: give a local origin).
 
 Returns
 -------
@@ -292,8 +298,10 @@ Surface
 Raises
 ------
 ValueError
-    For a bad argument, naming it and its value; for a non-finite elevation,
-    naming the first such cell and the count.)doc")
+    For a bad argument, naming it and its value; for a non-finite or
+    out-of-range elevation, naming the first such cell and the count. Within
+    these limits the spline and its derivatives are finite on all of
+    :attr:`bounds`.)doc")
       .def_static(
           "from_terrain",
           [](const py::object& terrain) {

@@ -226,9 +226,10 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     throw std::invalid_argument("t_start must be in [0, " + detail::num(trajectory.duration()) +
                                 ") s (the trajectory's duration), got " + detail::num(t0));
   const double t_end = opt.t_end < 0 ? trajectory.duration() : opt.t_end;
-  if (!(t_end > t0) || t_end > trajectory.duration() * (1 + 1e-12))
+  if (!(t_end - t0 > 1e-12 * (1 + t_end)) || t_end > trajectory.duration() * (1 + 1e-12))
     throw std::invalid_argument("t_end must be in (" + detail::num(t0) + ", " + detail::num(trajectory.duration()) +
-                                "] s (after t_start, up to the trajectory's duration), got " + detail::num(t_end));
+                                "] s (after t_start by more than 1e-12 (1 + t_end) s, up to the trajectory's "
+                                "duration), got " + detail::num(t_end));
   if (opt.initial_state) {
     const VehicleState& s = *opt.initial_state;
     if (opt.initial_offset.x() != 0.0 || opt.initial_offset.y() != 0.0)

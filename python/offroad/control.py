@@ -61,7 +61,7 @@ def _pair(v, what: str, unit: str) -> Tuple[float, float]:
     return _real(items[0], f"{what}[0]"), _real(items[1], f"{what}[1]")
 
 
-def _reals(v, what: str, unit: str) -> np.ndarray:
+def _reals(v, what: str, unit: str, flatten: bool = False) -> np.ndarray:
     """A 1-D float array from real numbers, refusing strings, bools and objects; counted against max_samples."""
     if isinstance(v, (str, bytes)):
         raise OffroadError(f"{what} must be an array of {unit}, got {v!r}"[:300])
@@ -69,9 +69,12 @@ def _reals(v, what: str, unit: str) -> np.ndarray:
         a = np.asarray(v)
     except (TypeError, ValueError):
         raise OffroadError(f"{what} must be an array of {unit}, got {v!r}"[:300]) from None
-    if a.dtype.kind not in "iuf":
-        raise OffroadError(f"{what} must be an array of {unit} (real numbers), got {v!r} (dtype {a.dtype})"[:300])
+    if a.dtype.kind not in "iuf" or (a.dtype == object) or (
+            isinstance(v, (list, tuple)) and any(_is_bool(x) for x in np.asarray(v, dtype=object).ravel())):
+        raise OffroadError(f"{what} must be an array of {unit} (real numbers, not bools), got {v!r}"[:300])
     a = np.atleast_1d(a).astype(float, copy=False)
+    if flatten:
+        a = a.ravel()
     if a.ndim != 1:
         raise OffroadError(f"{what} must be 1-D, got shape {a.shape}")
     check_samples(a.size, what)
@@ -363,17 +366,20 @@ def simulate(
     state0 = None
     if initial_state is not None:
         try:
-            st = _reals(initial_state, "initial_state", "(x, y, psi, v, delta)")
+            st = _reals(initial_state, "initial_state", "(x, y, psi, v, delta)", flatten=True)
         except OffroadError:
             st = None
         if st is None or st.size != 5:
             raise OffroadError(f"initial_state must be (x, y, psi, v, delta), got {initial_state!r}"[:300])
         state0 = [float(v) for v in st]
     times = [] if output_times is None else _times(output_times, "output_times")
+    if output_times is not None and len(times) == 0:
+        raise OffroadError("output_times must hold at least one time (None for every output_dt)")
     # Outputs and control samples, counted before the core allocates them.
     duration = float(core_traj.duration)
-    span = (duration if t_end is None else t_end_v) - t_start
-    if math.isfinite(span) and span > 0:
+    end = duration if t_end is None else t_end_v
+    span = end - t_start
+    if 0 <= t_start < duration and span > 0 and end <= duration * (1 + 1e-12):  # else the core names the bad time
         if output_times is None:
             check_samples(math.floor(span / output_dt) + 2, f"simulate: output_dt = {output_dt!r} s over {span:.6g} s")
         if rate > 0:

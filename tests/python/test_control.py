@@ -309,6 +309,33 @@ def test_a_trajectory_that_stops_at_its_end_is_a_normal_end():
     traj = offroad.plan_local_path(PAPER, offroad.TPSMConfig(v0=2.0, psi_dot_max=1.0, rho=6.0, v_end=0.0))
     r = offroad.simulate(traj, HILL, initial_offset=(0.3, 0.4))
     assert r.ok and r.stopped and "brought the car to rest" in r.message
-    assert r.state[-1, 3] < 0.05 and r.t[-1] > traj.duration - 0.05
+    # the run ends where v_T falls to min_speed (0.05 m/s), 0.05 / 2 s before the end at decel_max 2 m/s^2
+    assert r.state[-1, 3] == pytest.approx(0.05, rel=1e-6)
+    assert r.end_time == r.t[-1] == pytest.approx(traj.duration - 0.025, abs=2e-3)  # the offset leaves a lag
+    assert r.trajectory_duration == traj.duration and r.completed_fraction == pytest.approx(1.0, abs=1e-4)
+    s = r.summary()
+    assert s["trajectory_duration_s"] == traj.duration and s["end_time_s"] == r.end_time and "duration_s" not in s
     going = offroad.simulate(paper_trajectory(), HILL)
     assert going.ok and not going.stopped
+
+
+def test_a_run_stopped_short_by_a_corner_is_not_ok():
+    # rho 0.05 m at psi_dot_max 0.5 rad/s: 0.025 m/s on the arc, below min_speed 0.05 m/s
+    traj = offroad.plan_local_path(PAPER, offroad.TPSMConfig(v0=2.0, psi_dot_max=0.5, rho=0.05))
+    r = offroad.simulate(traj, HILL)
+    assert not r.ok and not r.stopped
+    assert "'turn' cap" in r.message and "raise rho" in r.message and "psi_dot_max" in r.message
+    assert r.end_time < traj.duration / 2 and r.completed_fraction == pytest.approx(r.s_end / traj.length)
+    assert r.s_end < traj.breakpoints_s[0]  # it fell to min_speed braking for the arc, before it
+    assert r.summary()["completed_fraction"] == r.completed_fraction
+    ok = offroad.simulate(traj, HILL, min_speed=0.01)  # below the corner's 0.025 m/s it gets through
+    assert ok.ok and ok.end_time == traj.duration
+
+
+def test_actuator_limits_take_inf_as_no_limit():
+    assert offroad.ActuatorLimits(delta_max=math.inf, gamma_max=math.inf, accel=(-math.inf, math.inf)) == \
+        offroad.ActuatorLimits()
+    assert offroad.ActuatorLimits(accel=(-2.0, math.inf)).accel == (-2.0, math.inf)
+    a = offroad.simulate(paper_trajectory(), HILL, limits=offroad.ActuatorLimits(gamma_max=math.inf))
+    b = offroad.simulate(paper_trajectory(), HILL)
+    np.testing.assert_array_equal(a.state, b.state)

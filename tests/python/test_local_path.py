@@ -210,6 +210,13 @@ def test_normal_force_check_slows_the_car_on_a_crest():
 def test_start_too_fast_or_ground_too_steep_is_an_error():
     with pytest.raises(ValueError, match="v_start 5 m/s is above"):
         plan_local_path([(0, 0), (1, 0), (1, 1)], TPSMConfig(v0=5.0, v_start=5.0, psi_dot_max=0.1, rho=0.5))
+    # v_start unset: v0 = 5 m/s is above what the corner allows, so the profile starts at the lower
+    # limit, the speed from which it brakes at decel_max onto the corner's psi_dot_max * r
+    t = plan_local_path([(0, 0), (1, 0), (1, 1)], TPSMConfig(v0=5.0, psi_dot_max=0.1, rho=0.5))
+    line, r = t.pieces[0]["length"], t.corner_radii[0]
+    assert t.tpsm_trace[0]["v0"] == pytest.approx(math.sqrt((0.1 * r) ** 2 + 2 * 2.0 * line), rel=1e-12)
+    assert t.tpsm_trace[0]["output"] == "DEC"
+    assert t.sample([t.time_at(line)]).speed[0] == pytest.approx(0.1 * r, rel=1e-9)
     cliff = lambda x, y: (12.0, 0.0, 0.0, 0.0, 0.0)  # noqa: E731 - |grad z| = 12: F_N < 0.1 m g at any speed
     with pytest.raises(ValueError, match="normal force cannot stay above"):
         plan_local_path([(0, 0), (10, 0)], TPSMConfig(), surface=cliff)
