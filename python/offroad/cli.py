@@ -72,7 +72,8 @@ def _demo(args: argparse.Namespace) -> int:
     print()
     print(summary["table_markdown"])
     s = summary["simulation"]
-    print(f"\nTracking (LiDAR red route, dry): {s['length_m']:.2f} m in {s['duration_s']:.2f} s, max |E| "
+    print(f"\nTracking (LiDAR red route, dry): {s['length_m']:.2f} m in {s['duration_s']:.2f} s"
+          f"{'' if s['ok'] else ' (FAILED at ' + format(s['end_time_s'], '.2f') + ' s)'}, max |E| "
           f"{s['max_error_m']:.4f} m, RMS {s['rms_error_m']:.4f} m, min F_N {s['min_normal_force_n']:.0f} N")
     print(f"\nReport: {summary['report']}  ({summary['seconds']:.1f} s)")
     return EXIT_OK
@@ -334,7 +335,7 @@ def _simulate(args: argparse.Namespace) -> int:
                           + (f"The car drove it with max |E| {s_['max_error_m']:.3g} m, RMS {s_['rms_error_m']:.3g} m, "
                              f"min F_N {s_['min_normal_force_n']:.0f} N."
                              if s_["ok"] else
-                             f"The simulation stopped at t = {s_['simulated_s']:.1f} s "
+                             f"The simulation stopped at t = {s_['end_time_s']:.1f} s "
                              f"({100 * s_['completed_fraction']:.0f}% of the trajectory): {s_['message']}."))
             for png, caption in sim["figures"]:
                 rep.figure(png, caption)
@@ -351,9 +352,10 @@ def _simulate(args: argparse.Namespace) -> int:
               + (f", max |E| {s_['max_error_m']:.4g} m, min F_N {s_['min_normal_force_n']:.0f} N" if s_["ok"] else ""))
         print(f"Report: {summary['report']}")
     if not s_["ok"]:
-        print(f"offroad simulate: the simulation did not drive the trajectory to its end: stopped at t = "
-              f"{s_['simulated_s']:.2f} s of {s_['trajectory_duration_s']:.2f} s: {s_['message']} "
-              f"(files written to {out.path})", file=sys.stderr)
+        print(f"offroad simulate: the simulation did not drive the trajectory to its end: it stopped at t = "
+              f"{s_['end_time_s']:.2f} s of {s_['trajectory_duration_s']:.2f} s "
+              f"({100 * s_['completed_fraction']:.1f}% of the path): {s_['message']} (files written to {out.path})",
+              file=sys.stderr)
         return EXIT_SIMULATION_FAILED
     return EXIT_OK
 

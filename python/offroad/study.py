@@ -267,8 +267,9 @@ def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=N
     the local path, the speed profile, the tracking and the 3-D path. ``trajectory`` and ``surface``
     may be given when already made (:func:`route_surface`, :func:`offroad.trajectory_from_route`).
 
-    The summary's ``duration_s`` is the trajectory's duration; ``simulated_s`` is how far the
-    simulation got and ``ok`` whether it drove the trajectory to its end (``message`` says why not).
+    The summary's ``duration_s`` is the trajectory's duration (also ``trajectory_duration_s``);
+    ``end_time_s`` and ``completed_fraction`` (of the length) say how far the simulation got, and
+    ``ok`` whether it drove the trajectory to its end (``message`` says why not).
     """
     from . import plots
     from .control import simulate
@@ -320,10 +321,7 @@ def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=N
             (out.figure(f"{prefix}path_3d.png", plots.plot_path_3d(sim)),
              f"{label}: the car's path over the terrain surface"),
         ]
-    simulated = float(sim.t[-1]) if len(sim.t) else 0.0
     summary = {**sim.summary(), "length_m": traj.length, "duration_s": traj.duration,
-               "trajectory_duration_s": traj.duration, "simulated_s": simulated,
-               "completed_fraction": (simulated / traj.duration) if traj.duration > 0 else 0.0,
                "pieces": len(traj.pieces), "corner_radii_m": traj.corner_radii.tolist(),
                "tpsm": [f"{p['output']} (rule {p['rule']}, {p['cap']})" for p in trace]}
     return {"trajectory": traj, "simulation": sim, "figures": figs, "config": config.to_dict(), "summary": summary}

@@ -376,3 +376,35 @@ def test_subprocess_bad_argument_types_are_argparse_errors(tmp_path, dem):
     p = run_cli(*plan_args(dem, tmp_path / "o"), "--resolution", "abc")
     assert p.returncode == 2 and "invalid float value: 'abc'" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "o").exists()
+
+
+# --- simulate: success means the trajectory was driven to its end --------------------------------------
+
+def test_simulate_that_stops_short_is_a_failure_exit_4_with_its_files(tmp_path):
+    """A yaw-rate cap of 0.001 rad/s on 4 m fillets allows 0.004 m/s in the turns, below min_speed."""
+    out = tmp_path / "o"
+    code, stdout, err = main_in_process("simulate", MINNESOTA, "--coords", "cell", "--start", "40,330", "--goal",
+                                        "5,395", "--psi-dot-max", "0.001", "--out", out, "--quiet", "--json")
+    assert code == 4, err
+    assert "did not drive the trajectory to its end" in err and "Traceback" not in err
+    d = json.loads(stdout)
+    assert d["ok"] is False and 0 < d["completed_fraction"] < 0.5
+    assert d["end_time_s"] < d["trajectory_duration_s"] == d["duration_s"]
+    assert "turn" in d["message"] and "psi_dot_max" in d["message"]
+    for name in ("simulation.csv", "trajectory.csv", "tracking.png", "summary.json", "report.html"):
+        assert (out / name).stat().st_size > 0
+    assert "stopped at" in (out / "report.html").read_text()
+
+
+def test_simulate_v0_above_the_first_corner_starts_at_the_lower_limit(tmp_path):
+    code, stdout, err = main_in_process("simulate", MINNESOTA, "--coords", "cell", "--start", "40,330", "--goal",
+                                        "5,395", "--v0", "12", "--psi-dot-max", "0.5", "--out", tmp_path / "o",
+                                        "--quiet", "--json")
+    assert code == 0, err
+    d = json.loads(stdout)
+    assert d["ok"] and d["completed_fraction"] == pytest.approx(1.0)
+    import csv
+
+    with open(tmp_path / "o" / "trajectory.csv", newline="") as f:
+        speeds = [float(r["speed"]) for r in csv.DictReader(f)]
+    assert speeds[0] < 12.0 and max(speeds) <= 12.0 + 1e-9

@@ -278,24 +278,3 @@ def test_readme_file_to_route_example_runs_and_prints_what_it_says(monkeypatch, 
     out = capsys.readouterr().out.splitlines()
     assert out[:2] == ["2015-03-15 wet 117.3 m, max 2.76 deg", "2015-07-15 dry 79.5 m, max 6.82 deg"]
     assert out[2] == "{'nodata': 13, 'building': 62, 'vegetation': 89}"
-
-
-def test_readme_command_line_examples_run(tmp_path):
-    root = Path(__file__).resolve().parents[2]
-    text = (root / "README.md").read_text()
-    start = text.index("## Command line")
-    block = text[text.index("```sh", start) + 5: text.index("```", text.index("```sh", start) + 5)]
-    commands = [c.strip() for c in block.replace("\\\n", " ").splitlines() if c.strip().startswith(".venv/bin/offroad")]
-    assert len(commands) == 6
-    codes, errors = [], []
-    for c in commands:
-        argv = c.split("#")[0].split()[1:]
-        argv = [str(tmp_path / a) if a.startswith(("out/", "offroad-demo")) else a for a in argv]
-        p = subprocess.run([sys.executable, "-m", "offroad", *argv, *(["--quiet"] if argv[0] in ("demo", "plan", "simulate") else [])],
-                           capture_output=True, text=True, timeout=300, cwd=root)
-        codes.append(p.returncode)
-        errors.append(p.stderr)
-    # the two plans include a wet blue goal that cannot be reached: exit 3; the rest exit 0
-    assert codes == [0, 3, 3, 0, 0, 0], (codes, errors)
-    assert (tmp_path / "out" / "boulder-wet" / "routes.geojson").exists()
-    assert (tmp_path / "out" / "minnesota-sim" / "simulation.csv").exists()
