@@ -1,19 +1,35 @@
-"""Figures (matplotlib): the local path with its fillets, the speed profile by TPSM output, tracking, replanning.
+"""Figures (matplotlib): terrain, routes, value functions, obstacles, the local path, speed, tracking, replanning.
 
 Every function draws on the ``ax`` given (or a new figure) and returns the
-axes, so figures can be combined and saved by the caller. Nothing here opens a
-window: pick a backend as usual (``matplotlib.use("Agg")`` for files only).
+axes or the figure, so figures can be combined and saved by the caller.
+Nothing here opens a window: pick a backend as usual (``matplotlib.use("Agg")``
+for files only).
+
+Rasters of any size are drawn: what goes to the screen is first reduced by
+:func:`downsample` to at most :data:`MAX_PLOT_CELLS` cells (block means for
+elevation, the lowest obstacle code or any-blocked for masks, block minima for
+cost-to-go), straight from the full array in strips, so that a figure of a
+16000 x 16000 grid needs no full-size temporary. The axes keep the full grid's
+extent. Figures that would show nothing (an obstacle map with no obstacle, a
+terrain with no elevation data) carry a one-line note, :func:`empty_note`, for
+a report to print instead.
 """
 from __future__ import annotations
 
-from typing import Optional
+from dataclasses import dataclass
+from typing import Iterator, Optional, Tuple
 
 import numpy as np
 
 __all__ = [
+    "MAX_PLOT_CELLS",
     "REPLAN_COLOURS",
     "ROUTE_COLOURS",
     "TPSM_COLOURS",
+    "Downsampled",
+    "downsample",
+    "empty_note",
+    "obstacles_note",
     "plot_local_path",
     "plot_obstacles",
     "plot_path_3d",
@@ -34,6 +50,449 @@ ROUTE_COLOURS = {"red": "#d62728", "green": "#2ca02c", "blue": "#1f4fd6"}
 #: Colours of the TPSM outputs in the figures.
 TPSM_COLOURS = {"ACC": "#2a9d3f", "CV": "#1f5fbf", "DEC": "#d1452c"}
 
+#: Most cells of a raster that a figure draws (a map figure is about a million pixels).
+MAX_PLOT_CELLS = 1_000_000
+
+#: Cells of the 3-D terrain surface (about 120 x 120).
+_SURFACE_CELLS = 120 * 120
+#: Cells of the grid the contour lines are traced on.
+_CONTOUR_CELLS = 250_000
+#: Elements of the full array read at a time by the reductions (a strip of rows).
+_STRIP_CELLS = 1 << 21
+
+#: Colour of nodata cells on the elevation map.
+_NODATA_COLOUR = "#5a4a6a"
+
+_HOW = ("mean", "min", "max", "nearest", "code")
+
+
+# --------------------------------------------------------------------------------------
+# Rasters for display
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Downsampled:
+    """A raster reduced for display by :func:`downsample`.
+
+    ``data[i, j]`` stands for the block of ``step = (fr, fc)`` cells whose
+    first cell is ``(i * fr, j * fc)`` of the full array of ``shape``; the
+    last row and column of blocks hold what is left (they may be partial).
+    With ``step == (1, 1)``, ``data`` is the input array itself (no copy).
+    """
+
+    data: np.ndarray
+    step: Tuple[int, int]
+    shape: Tuple[int, int]
+    how: str
+
+    @property
+    def downsampled(self) -> bool:
+        """True when blocks hold more than one cell."""
+        return self.step != (1, 1)
+
+    def extent(self, cell_size, scale: float = 1.0, *, grid_rows: Optional[int] = None, offset=(0, 0)):
+        """``imshow`` extent (left, right, bottom, top) of the blocks in the terrain's metric frame, times ``scale``.
+
+        Cell (row, col) of the grid is centred at (col dx, (grid_rows - 1 - row) dy)
+        (:meth:`offroad.Terrain.metric_xy_of`); ``offset`` = (row, col) of this
+        array's first cell in the grid (a window of it), ``grid_rows`` the grid's
+        rows (default: this array's). Partial blocks are drawn whole: the image
+        may reach past the grid by less than one block, so set the axes limits to
+        the grid's extent (:func:`grid_extent`).
+        """
+        dx, dy = _pair(cell_size)
+        fr, fc = self.step
+        nbr, nbc = self.data.shape
+        rows = self.shape[0] if grid_rows is None else int(grid_rows)
+        r0, c0 = offset
+        left, right = (c0 - 0.5) * dx, (c0 + nbc * fc - 0.5) * dx
+        top, bottom = (rows - r0 - 0.5) * dy, (rows - r0 - nbr * fr - 0.5) * dy
+        return [left * scale, right * scale, bottom * scale, top * scale]
+
+    def centres(self, cell_size, scale: float = 1.0, *, grid_rows: Optional[int] = None, offset=(0, 0)):
+        """(x, y): 1-D arrays of the block centres (the middle of the cells each block holds), times ``scale``."""
+        dx, dy = _pair(cell_size)
+        fr, fc = self.step
+        rows_full, cols_full = self.shape
+        nbr, nbc = self.data.shape
+        rows = rows_full if grid_rows is None else int(grid_rows)
+        r0, c0 = offset
+        c_first = np.arange(nbc) * fc
+        c_mid = 0.5 * (c_first + np.minimum(c_first + fc, cols_full) - 1)
+        r_first = np.arange(nbr) * fr
+        r_mid = 0.5 * (r_first + np.minimum(r_first + fr, rows_full) - 1)
+        return (c0 + c_mid) * dx * scale, (rows - 1 - (r0 + r_mid)) * dy * scale
+
+
+def _pair(cell_size) -> Tuple[float, float]:
+    if np.ndim(cell_size) == 0:
+        return float(cell_size), float(cell_size)
+    dx, dy = cell_size
+    return float(dx), float(dy)
+
+
+def _block_step(shape, max_cells: int) -> int:
+    rows, cols = shape
+    if rows * cols <= max_cells:
+        return 1
+    f = max(1, int(np.ceil(np.sqrt(rows * cols / max_cells))))
+    while -(-rows // f) * -(-cols // f) > max_cells:
+        f += 1
+    return f
+
+
+def downsample(a, max_cells: Optional[int] = MAX_PLOT_CELLS, how: str = "mean", *,
+               step: Optional[int] = None) -> Downsampled:
+    """A 2-D array reduced to at most ``max_cells`` cells for display, in square blocks of ``f x f`` cells.
+
+    Parameters
+    ----------
+    a : (rows, cols) array_like
+        Any 2-D array: read in strips of rows, never copied whole (a view, a
+        memmap or ``np.broadcast_to`` stays cheap).
+    max_cells : int or None
+        The most cells of the result; ``f`` is the smallest block side that
+        fits. ``None``: no limit (``f = 1``, unless ``step`` is given).
+    how : str
+        How a block becomes one value:
+        ``'mean'`` the mean of its finite cells, NaN where it has none (elevation);
+        ``'min'`` / ``'max'`` the least / greatest cell, NaN ignored (``'min'`` for
+        cost-to-go: a block reaches the goal when one of its cells does; ``'max'``
+        on a mask: blocked when any cell is);
+        ``'code'`` the lowest non-zero code, 0 where all cells are 0 (obstacle
+        reasons, as :meth:`offroad.Terrain.resample` keeps them);
+        ``'nearest'`` the cell nearest the block's centre (any categorical data).
+    step : int, optional
+        Force the block side ``f`` (then ``max_cells`` is not used).
+
+    Returns
+    -------
+    Downsampled
+        ``.data`` (``ceil(rows / f) x ceil(cols / f)``; float64 for 'mean', else
+        ``a``'s dtype), ``.step`` ``(f, f)``, ``.shape`` of ``a`` and
+        ``.extent(cell_size)`` / ``.centres(cell_size)`` in the terrain's metric frame.
+    """
+    if how not in _HOW:
+        raise ValueError(f"how must be one of {', '.join(_HOW)}, got {how!r}")
+    a = a if isinstance(a, np.ndarray) else np.asarray(a)
+    if a.ndim != 2 or a.size == 0:
+        raise ValueError(f"downsample needs a non-empty 2-D array, got shape {a.shape}")
+    rows, cols = a.shape
+    if step is not None:
+        f = int(step)
+        if f < 1:
+            raise ValueError(f"step must be a positive integer, got {step!r}")
+    elif max_cells is None:
+        f = 1
+    else:
+        if max_cells < 1:
+            raise ValueError(f"max_cells must be at least 1, got {max_cells!r}")
+        f = _block_step(a.shape, int(max_cells))
+    if f == 1:
+        return Downsampled(a, (1, 1), (rows, cols), how)
+    nbr, nbc = -(-rows // f), -(-cols // f)
+    if how == "nearest":
+        ir = np.minimum(np.arange(nbr) * f + f // 2, rows - 1)
+        ic = np.minimum(np.arange(nbc) * f + f // 2, cols - 1)
+        return Downsampled(a[np.ix_(ir, ic)], (f, f), (rows, cols), how)
+    out = np.empty((nbr, nbc), dtype=np.float64 if how == "mean" else a.dtype)
+    per = max(1, _STRIP_CELLS // max(1, cols * f))  # block rows per strip
+    for b0 in range(0, nbr, per):
+        b1 = min(nbr, b0 + per)
+        r0, r1 = b0 * f, min(rows, b1 * f)
+        full = (r1 - r0) // f  # block rows of f cells in this strip (the grid's last may be partial)
+        if full:
+            out[b0:b0 + full] = _reduce_rows(a[r0:r0 + full * f], f, f, how)
+        if b0 + full < b1:
+            out[b0 + full:b1] = _reduce_rows(a[r0 + full * f:r1], r1 - r0 - full * f, f, how)
+    return Downsampled(out, (f, f), (rows, cols), how)
+
+
+def _reduce_rows(strip, fh: int, fw: int, how: str) -> np.ndarray:
+    """One value per block of ``fh`` rows x ``fw`` columns of ``strip`` (rows a multiple of fh; a partial last column).
+
+    Rows are reduced first (a streaming pass over whole rows), then the column
+    blocks with ``reduceat`` on what is left (``fh`` times smaller).
+    """
+    n, cols = strip.shape
+    b = strip.reshape(n // fh, fh, cols)
+    starts = np.arange(0, cols, fw)
+    if how == "mean":
+        x = b if b.dtype == np.float64 else b.astype(np.float64)
+        rows = x.sum(axis=1)
+        if np.isfinite(rows).all():  # no NaN or inf in the strip: one pass
+            width = np.diff(np.append(starts, cols))
+            return np.add.reduceat(rows, starts, axis=1) / (fh * width)
+        ok = np.isfinite(x)
+        total = np.add.reduceat(np.where(ok, x, 0.0).sum(axis=1), starts, axis=1)
+        count = np.add.reduceat(ok.sum(axis=1), starts, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    if how in ("min", "max"):
+        if b.dtype.kind == "f":
+            f = np.fmin if how == "min" else np.fmax  # NaN ignored
+        else:
+            f = np.minimum if how == "min" else np.maximum
+        return f.reduceat(f.reduce(b, axis=1), starts, axis=1)
+    # 'code': the lowest non-zero code
+    if b.dtype == np.uint8:  # 0 - 1 wraps to 255, above every code: the minimum is the lowest non-zero code
+        m = np.minimum.reduce(b - np.uint8(1), axis=1)
+        return np.minimum.reduceat(m, starts, axis=1) + np.uint8(1)
+    x = np.asarray(b, dtype=np.int64)
+    big = np.iinfo(np.int64).max
+    m = np.minimum.reduceat(np.where(x != 0, x, big).min(axis=1), starts, axis=1)
+    return np.where(m == big, 0, m).astype(b.dtype)
+
+
+def _strips(a) -> Iterator[np.ndarray]:
+    """Row strips of ``a`` of about :data:`_STRIP_CELLS` elements (views)."""
+    rows, cols = a.shape
+    per = max(1, _STRIP_CELLS // max(1, cols))
+    for r0 in range(0, rows, per):
+        yield a[r0:r0 + per]
+
+
+def _finite_stats(a) -> Tuple[float, float, int]:
+    """(min, max, number of non-finite cells) of ``a``, read in strips; min and max NaN when no cell is finite."""
+    lo, hi, bad = np.inf, -np.inf, 0
+    for s in _strips(a):
+        mn, mx = float(s.min()), float(s.max())
+        if np.isfinite(mn) and np.isfinite(mx):  # NaN would show in both: every cell is finite
+            lo, hi = min(lo, mn), max(hi, mx)
+            continue
+        ok = np.isfinite(s)
+        k = int(np.count_nonzero(ok))
+        bad += s.size - k
+        if k:
+            lo = min(lo, float(np.where(ok, s, np.inf).min()))
+            hi = max(hi, float(np.where(ok, s, -np.inf).max()))
+    return (lo, hi, bad) if lo <= hi else (float("nan"), float("nan"), bad)
+
+
+def _coarser(d: Downsampled, max_cells: int) -> Downsampled:
+    """``d`` reduced further to at most ``max_cells`` blocks (blocks of blocks: the mean of means, and so on)."""
+    c = downsample(d.data, max_cells, d.how)
+    if not c.downsampled:
+        return d
+    return Downsampled(c.data, (d.step[0] * c.step[0], d.step[1] * c.step[1]), d.shape, d.how)
+
+
+def _code_counts(codes) -> np.ndarray:
+    """Number of cells of each code 0..255 (or more), read in strips (only the non-zero cells are binned)."""
+    counts = np.zeros(256, dtype=np.int64)
+    for s in _strips(codes):
+        nz = s[s != 0]
+        counts[0] += s.size - nz.size
+        if nz.size:
+            c = np.bincount(nz.astype(np.intp, copy=False), minlength=256)
+            if len(c) > len(counts):
+                counts = np.concatenate([counts, np.zeros(len(c) - len(counts), np.int64)])
+            counts[:len(c)] += c
+    return counts
+
+
+def grid_extent(terrain, scale: float = 1.0):
+    """(left, right, bottom, top) of the whole grid in the terrain's metric frame (cell edges), times ``scale``."""
+    rows, cols = terrain.shape
+    dx, dy = _pair(terrain.cell_size)
+    return [-dx / 2 * scale, (cols - 0.5) * dx * scale, -dy / 2 * scale, (rows - 0.5) * dy * scale]
+
+
+def _units(terrain) -> Tuple[float, str]:
+    """(scale, unit) of the map axes: km for grids of 2 km or more, else m."""
+    rows, cols = terrain.shape
+    dx, dy = _pair(terrain.cell_size)
+    return (1e-3, "km") if max(cols * dx, rows * dy) >= 2000.0 else (1.0, "m")
+
+
+def _cells_xy(terrain, cells, scale: float):
+    cells = np.asarray(cells).reshape(-1, 2)
+    x, y = terrain.metric_xy_of(cells[:, 0], cells[:, 1])
+    return np.asarray(x, dtype=float) * scale, np.asarray(y, dtype=float) * scale
+
+
+def _hillshade(z, dx, dy, azimuth=315.0, altitude=45.0):
+    """Shading in 0..1 of a (display-sized) elevation array; NaN cells take the mean, an axis of one cell is flat.
+
+    The usual ``sin(alt) cos(slope) + cos(alt) sin(slope) cos(az - aspect)``
+    written with the gradient alone (no angles), in float32 and in place.
+    """
+    z = np.asarray(z)
+    ok = np.isfinite(z)
+    zz = np.where(ok, z, float(z[ok].mean()) if ok.any() else 0.0).astype(np.float32)
+    del ok
+    gy = np.gradient(zz, dy, axis=0) if zz.shape[0] > 1 else np.zeros_like(zz)
+    gx = np.gradient(zz, dx, axis=1) if zz.shape[1] > 1 else np.zeros_like(zz)
+    del zz
+    az, alt = np.radians(azimuth), np.radians(altitude)
+    # slope = atan(|g|), aspect = atan2(-gx, gy): cos(slope) = 1 / n, sin(slope) cos(az - aspect) = (cos az gy - sin az gx) / n
+    out = gy * np.float32(np.cos(alt) * np.cos(az))
+    out -= gx * np.float32(np.cos(alt) * np.sin(az))
+    out += np.float32(np.sin(alt))
+    gx *= gx
+    gy *= gy
+    gx += gy
+    del gy
+    gx += 1.0
+    np.sqrt(gx, out=gx)
+    out /= gx
+    return np.clip(out, 0.0, 1.0, out=out)
+
+
+def _proportion(terrain) -> float:
+    """Height over width of the grid on the ground."""
+    rows, cols = terrain.shape
+    dx, dy = _pair(terrain.cell_size)
+    return (rows * dy) / (cols * dx)
+
+
+def _map_layout(terrain, base, colorbar: bool = False) -> Tuple[Tuple[float, float], str]:
+    """(figsize, kind) of a one-map figure: 'tall' and 'wide' grids get a figure of their proportions.
+
+    A tall map has its legend (and colour bar) to its right, a wide one below it.
+    """
+    w, h = base
+    r = _proportion(terrain)
+    if r > 2.0:
+        return (max(4.4, (h - 1.4) / r + 3.4 + (1.0 if colorbar else 0.0)), h), "tall"
+    if r < 0.5:
+        return (w, max(2.4, (w - 1.2) * r + 2.0 + (0.8 if colorbar else 0.0))), "wide"
+    return (w, h), "normal"
+
+
+def _map_axes(ax, terrain, scale, unit, kind: str = "normal"):
+    """Labels, equal aspect and the limits of the whole grid on a map; few ticks across a narrow strip."""
+    from matplotlib.ticker import MaxNLocator
+
+    ext = grid_extent(terrain, scale)
+    ax.set_xlim(ext[0], ext[1])
+    ax.set_ylim(ext[2], ext[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"x ({unit}, east)")
+    ax.set_ylabel(f"y ({unit}, north)")
+    r = _proportion(terrain)
+    if r > 2.0:
+        ax.set_anchor("E")  # next to the legend or colour bar on its right
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=max(1, int(6 / r)) + 1))
+        ax.tick_params(axis="x", labelrotation=90)
+    elif r < 0.5:
+        ax.yaxis.set_major_locator(MaxNLocator(nbins=max(1, int(6 * r)) + 1))
+
+
+def _map_legend(fig, ax, kind: str, own: bool, handles=None, **kw):
+    """The legend inside the map, or beside (tall) / below (wide) a narrow map that has its figure to itself."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    else:
+        labels = [h.get_label() for h in handles]
+    if own and kind == "tall":
+        kw.pop("loc", None)
+        return fig.legend(handles, labels, loc="outside right center", **kw)
+    if own and kind == "wide":
+        kw.pop("loc", None)
+        kw.setdefault("ncol", 3)
+        return fig.legend(handles, labels, loc="outside lower center", **kw)
+    kw.setdefault("loc", "best")
+    return ax.legend(handles, labels, **kw)
+
+
+def _map_colorbar(fig, ax, im, kind: str, label: str):
+    if kind == "wide":
+        return fig.colorbar(im, ax=ax, location="bottom", shrink=0.6, aspect=40, label=label)
+    return fig.colorbar(im, ax=ax, shrink=0.85, label=label)
+
+
+def _map_title(fig, ax, own: bool, text: str, fontsize=None):
+    """A map's title: over the figure when the figure is the map's (a narrow map would clip it), else over the axes."""
+    if own:
+        fig.suptitle(_wrap(text, fig.get_figwidth(), fontsize or 12), fontsize=fontsize)
+    else:
+        ax.set_title(text, fontsize=fontsize)
+
+
+def _wrap(text: str, width_in: float, fontsize: float) -> str:
+    """``text`` broken into lines that fit ``width_in`` inches at ``fontsize`` points (about 0.62 em a character)."""
+    import textwrap
+
+    per_line = max(20, int(0.92 * width_in * 72 / (0.62 * fontsize)))
+    return "\n".join(textwrap.fill(line, per_line) for line in text.split("\n"))
+
+
+def _blocks_label(d: Downsampled, what: str = "mean") -> str:
+    f = d.step[0]
+    return f" ({what} of {f} x {f} cell blocks)" if d.downsampled else ""
+
+
+def _shaded_relief(ax, terrain, scale, max_cells, *, vmax=1.3, alpha=0.9, tint=True):
+    """Hillshade (and a translucent elevation tint) of the terrain, from its block means. Returns the Downsampled."""
+    dx, dy = _pair(terrain.cell_size)
+    d = downsample(terrain.elevation, max_cells, "mean")
+    ext = d.extent((dx, dy), scale)
+    ax.imshow(_hillshade(d.data, dx * d.step[1], dy * d.step[0]), extent=ext, origin="upper", cmap="gray",
+              vmin=0, vmax=vmax, alpha=alpha, interpolation="nearest" if d.data.size < 2500 else "antialiased")
+    if tint and np.isfinite(d.data).any():
+        ax.imshow(d.data.astype(np.float32), extent=ext, origin="upper", cmap="terrain", alpha=0.35,
+                  interpolation="nearest" if d.data.size < 2500 else "antialiased")
+    return d
+
+
+def _mark_empty(fig, note: str) -> None:
+    fig._offroad_empty_note = note
+
+
+def empty_note(fig) -> Optional[str]:
+    """The one line that says why a figure of this module shows nothing, or None when it shows something.
+
+    :func:`plot_obstacles` of a terrain without obstacle cells and
+    :func:`plot_terrain` of a terrain without elevation data carry such a
+    note; a report prints it in place of the figure (``Report.note``).
+    Accepts a figure or an Axes.
+    """
+    fig = fig if hasattr(fig, "savefig") else getattr(fig, "figure", fig)
+    return getattr(fig, "_offroad_empty_note", None)
+
+
+def obstacles_note(terrain) -> Optional[str]:
+    """``'no obstacle cells: all N cells are free'`` when the terrain has no obstacle, else None.
+
+    The cheap check (no drawing) behind :func:`plot_obstacles`' empty note:
+    call it first to skip the figure.
+    """
+    counts = _code_counts(terrain.obstacles)
+    if counts[1:].any():
+        return None
+    rows, cols = terrain.shape
+    if rows * cols == 1:
+        return "no obstacle cells: the one cell is free"
+    return f"no obstacle cells: all {_count(rows * cols)} cells ({rows} x {cols}) are free"
+
+
+def _count(n: int) -> str:
+    return f"{int(n):,}".replace(",", "\u2009")  # thin space between thousands
+
+
+def _percent(frac: float) -> str:
+    if frac <= 0:
+        return "0%"
+    if frac >= 1:
+        return "100%"
+    if frac < 0.001:
+        return "under 0.1%"
+    if frac > 0.999:
+        return "over 99.9%"
+    return f"{100 * frac:.1f}%"
+
+
+def _metres(v: float) -> str:
+    """A length for a title: 0, 0.35, 2.5, 12, 2400 (m)."""
+    if not np.isfinite(v):
+        return "?"
+    if v == 0:
+        return "0"
+    if abs(v) < 10:
+        return f"{v:.2g}"
+    return f"{v:.0f}"
+
 
 def _axes(ax, **kw):
     if ax is not None:
@@ -44,45 +503,81 @@ def _axes(ax, **kw):
     return ax
 
 
+# --------------------------------------------------------------------------------------
+# Local path, speed, tracking
+# --------------------------------------------------------------------------------------
+
+#: Most points drawn along a local path (a path of many km is sampled more coarsely).
+_PATH_SAMPLES = 200_000
+
+
+def _joined(parts):
+    """One array of the parts with a NaN row between them (one Line2D for many pieces)."""
+    parts = [np.asarray(p, dtype=float) for p in parts if len(p)]
+    if not parts:
+        return np.zeros((0, 2))
+    gap = np.full((1,) + parts[0].shape[1:], np.nan)
+    out = [parts[0]]
+    for p in parts[1:]:
+        out += [gap, p]
+    return np.concatenate(out)
+
+
 def plot_local_path(trajectory, ax=None, *, show_waypoints: bool = True, show_circles: bool = True,
                     samples_per_metre: float = 20.0, title: Optional[str] = None):
     """The fillet path over its waypoints, like the paper's Fig. 4.
 
     Lines and arcs are drawn in different colours; the fillet circles are
-    dashed, their centres marked; breakpoints (ends of pieces) are dots.
+    dashed, their centres marked (up to 60 arcs); breakpoints (ends of
+    pieces) are dots. Paths of any length: at most about 200 000 points are
+    drawn, and labels only where there are few.
     """
     ax = _axes(ax)
-    w = trajectory.waypoints
+    w = np.asarray(trajectory.waypoints, dtype=float)
+    pieces = trajectory.pieces
+    length = float(trajectory.length)
     if show_waypoints:
+        ms = 5 if len(w) <= 200 else 2
         ax.plot(w[:, 0], w[:, 1], "--", color="0.55", lw=1.0, zorder=1, label="waypoint legs")
-        ax.plot(w[:, 0], w[:, 1], "s", color="0.25", ms=5, zorder=3, label="waypoints")
-    first = {"line": True, "arc": True}
-    for piece in trajectory.pieces:
-        n = max(2, int(np.ceil(piece["length"] * samples_per_metre)))
-        s = np.linspace(piece["s0"], piece["s0"] + piece["length"], n)
+        ax.plot(w[:, 0], w[:, 1], "s", color="0.25", ms=ms, zorder=3, label="waypoints")
+    density = min(samples_per_metre, _PATH_SAMPLES / max(length, 1e-9))
+    s_of = {"line": [], "arc": []}
+    for piece in pieces:
+        n = max(2, int(np.ceil(piece["length"] * density)) + 1) if piece["kind"] == "line" else \
+            max(8, int(np.ceil(piece["length"] * density)) + 1)
+        s_of[piece["kind"]].append(np.linspace(piece["s0"], piece["s0"] + piece["length"], n))
+    for kind, colour, label in (("line", "#1f5fbf", "straight segment"), ("arc", "#d1452c", "fillet arc")):
+        if not s_of[kind]:
+            continue
+        s = np.concatenate(s_of[kind])
         pos, _, _ = trajectory.evaluate(s)
-        kind = piece["kind"]
-        colour = "#1f5fbf" if kind == "line" else "#d1452c"
-        label = None
-        if first[kind]:
-            label = "straight segment" if kind == "line" else "fillet arc"
-            first[kind] = False
-        ax.plot(pos[:, 0], pos[:, 1], "-", color=colour, lw=2.4, zorder=2, label=label)
-        if kind == "arc" and show_circles:
+        sizes = np.cumsum([len(x) for x in s_of[kind]])[:-1]
+        xy = _joined(np.split(pos, sizes))
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=colour, lw=2.4 if len(pieces) < 400 else 1.4, zorder=2, label=label)
+    arcs = [p for p in pieces if p["kind"] == "arc"]
+    if show_circles and arcs and len(arcs) <= 60:
+        colour = "#d1452c"
+        a = np.linspace(0, 2 * np.pi, 120)
+        rings, centres = [], []
+        for piece in arcs:
             r = piece["radius"]
             h0 = piece["heading"]
             sign = 1.0 if piece["curvature"] > 0 else -1.0
             cx = piece["start"][0] - sign * r * np.sin(h0)
             cy = piece["start"][1] + sign * r * np.cos(h0)
-            a = np.linspace(0, 2 * np.pi, 200)
-            ax.plot(cx + r * np.cos(a), cy + r * np.sin(a), ":", color=colour, lw=0.8, zorder=1)
-            ax.plot([cx], [cy], "+", color=colour, ms=8)
-            if len(trajectory.pieces) <= 7:
+            rings.append(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]))
+            centres.append((cx, cy, r))
+        ring = _joined(rings)
+        ax.plot(ring[:, 0], ring[:, 1], ":", color=colour, lw=0.8, zorder=1)
+        c = np.asarray(centres)
+        ax.plot(c[:, 0], c[:, 1], "+", color=colour, ms=8, ls="none")
+        if len(pieces) <= 7:
+            for cx, cy, r in centres:
                 ax.annotate(f"ρ = {r:.3g} m", (cx, cy), textcoords="offset points", xytext=(6, 6), fontsize=8,
                             color=colour)
-    bp = np.concatenate([[0.0], trajectory.breakpoints_s])
+    bp = np.concatenate([[0.0], np.asarray(trajectory.breakpoints_s, dtype=float)])
     pos, _, _ = trajectory.evaluate(bp)
-    ax.plot(pos[:, 0], pos[:, 1], "o", color="k", ms=3.5, zorder=4, label="breakpoints")
+    ax.plot(pos[:, 0], pos[:, 1], "o", color="k", ms=3.5 if len(bp) <= 400 else 1.5, zorder=4, label="breakpoints")
     if len(bp) <= 6:  # label the breakpoints of short paths (the paper's figure); longer ones would clutter
         for s, (x, y) in zip(bp[1:-1], pos[1:-1]):
             ax.annotate(f"s = {s:.4f}", (x, y), textcoords="offset points", xytext=(5, -11), fontsize=7)
@@ -91,40 +586,73 @@ def plot_local_path(trajectory, ax=None, *, show_waypoints: bool = True, show_ci
     ax.set_ylabel("y (m, north)")
     ax.grid(True, lw=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title or f"Local path: {trajectory.length:.3f} m, {len(trajectory.pieces)} pieces")
+    ax.set_title(title or f"Local path: {_length(length)}, {len(pieces)} piece{'s' if len(pieces) != 1 else ''}")
     return ax
 
 
+def _length(m: float) -> str:
+    """A path length for a title: '0.012 m', '74.1 m', '12.3 km'."""
+    if m >= 10_000:
+        return f"{m / 1e3:.1f} km"
+    if m >= 100:
+        return f"{m:.0f} m"
+    return f"{m:.3g} m"
+
+
+def _duration(s: float) -> str:
+    if s >= 3600:
+        return f"{s / 3600:.2f} h"
+    if s >= 100:
+        return f"{s:.0f} s"
+    return f"{s:.3g} s"
+
+
 def plot_speed_profile(trajectory, ax=None, *, against: str = "s", title: Optional[str] = None):
-    """Speed along the path (``against='s'``) or in time (``'t'``), coloured by TPSM output, with the speed caps."""
+    """Speed along the path (``against='s'``) or in time (``'t'``), coloured by TPSM output, with the speed caps.
+
+    The rule of each phase is written over it when there are at most 40
+    phases; the joints of the pieces are drawn when there are at most 300.
+    """
     ax = _axes(ax, figsize=(7.5, 3.8))
     if against not in ("s", "t"):
         raise ValueError(f"against must be 's' or 't', got {against!r}")
-    seen = set()
-    for ph in trajectory.tpsm_trace:
-        t = np.linspace(ph["t0"], ph["t1"], 50)
-        smp = trajectory.sample(t)
-        x = smp.s if against == "s" else t
-        out = ph["output"]
-        ax.plot(x, smp.speed, "-", color=TPSM_COLOURS[out], lw=2.6, label=out if out not in seen else None)
-        seen.add(out)
-        ax.annotate(f"r{ph['rule']}", (x[len(x) // 2], smp.speed[len(x) // 2]), textcoords="offset points",
-                    xytext=(0, 6), fontsize=7, ha="center", color=TPSM_COLOURS[out])
+    trace = trajectory.tpsm_trace
+    n = 50 if len(trace) <= 400 else max(4, 20_000 // max(1, len(trace)))
+    ts = [np.linspace(ph["t0"], ph["t1"], n) for ph in trace]
+    if ts:
+        smp = trajectory.sample(np.concatenate(ts))
+        xs = smp.s if against == "s" else smp.t
+        xs, vs = np.split(np.asarray(xs), len(ts)), np.split(np.asarray(smp.speed), len(ts))
+    else:
+        xs = vs = []
+    for out in ("ACC", "CV", "DEC"):
+        idx = [k for k, ph in enumerate(trace) if ph["output"] == out]
+        if not idx:
+            continue
+        xy = _joined([np.column_stack([xs[k], vs[k]]) for k in idx])
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=TPSM_COLOURS[out], lw=2.6 if len(trace) <= 400 else 1.4, label=out)
+    if len(trace) <= 40:
+        for k, ph in enumerate(trace):
+            m = len(xs[k]) // 2
+            ax.annotate(f"r{ph['rule']}", (xs[k][m], vs[k][m]), textcoords="offset points", xytext=(0, 6), fontsize=7,
+                        ha="center", color=TPSM_COLOURS[ph["output"]])
     if against == "s":
-        for k, (s0, s1, cap, source) in enumerate(trajectory.speed_caps):
-            ax.plot([s0, s1], [cap, cap], "-", color="0.6", lw=1.0, label="speed limit" if k == 0 else None)
-        for b in trajectory.breakpoints_s[:-1]:
-            ax.axvline(b, color="0.8", lw=0.6, zorder=0)
+        caps = [c for c in trajectory.speed_caps if np.isfinite(c[2])]
+        if caps:
+            seg = _joined([np.array([[s0, cap], [s1, cap]]) for s0, s1, cap, _ in caps])
+            ax.plot(seg[:, 0], seg[:, 1], "-", color="0.6", lw=1.0, label="speed limit")
+        joints = np.asarray(trajectory.breakpoints_s, dtype=float)[:-1]
         ax.set_xlabel("arc length s (m)")
     else:
-        for b in trajectory.breakpoints_t:
-            ax.axvline(b, color="0.8", lw=0.6, zorder=0)
+        joints = np.asarray(trajectory.breakpoints_t, dtype=float)
         ax.set_xlabel("time t (s)")
+    if 0 < len(joints) <= 300:
+        ax.vlines(joints, 0, 1, transform=ax.get_xaxis_transform(), color="0.8", lw=0.6, zorder=0)
     ax.set_ylabel("speed (m/s)")
     ax.set_ylim(bottom=0)
     ax.grid(True, lw=0.3)
     ax.legend(loc="lower right", fontsize=8, ncol=4)
-    ax.set_title(title or f"Speed profile by TPSM output ({trajectory.duration:.2f} s)")
+    ax.set_title(title or f"Speed profile by TPSM output ({_duration(float(trajectory.duration))})")
     return ax
 
 
@@ -136,16 +664,17 @@ def plot_tracking(result, *, title: Optional[str] = None):
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(3, 1, figsize=(7.5, 7.2), sharex=True, constrained_layout=True)
-    t = result.t
+    t = np.asarray(result.t, dtype=float)
+    few = len(t) < 3  # a run of one or two samples: show the samples themselves
     for ax, k, name in ((axs[0], 0, "x"), (axs[1], 1, "y")):
-        ax.plot(t, result.desired[:, k], "-", color="0.2", lw=2.2, label=f"{name}_d (desired)")
-        ax.plot(t, result.state[:, k], "--", color="#d1452c", lw=1.6, label=f"{name} (car)")
+        ax.plot(t, result.desired[:, k], "-o" if few else "-", color="0.2", lw=2.2, label=f"{name}_d (desired)")
+        ax.plot(t, result.state[:, k], "--o" if few else "--", color="#d1452c", lw=1.6, label=f"{name} (car)")
         ax.set_ylabel(f"{name} (m)")
         ax.grid(True, lw=0.3)
         ax.legend(loc="best", fontsize=8)
-    err = np.maximum(result.error, 1e-16)
-    axs[2].semilogy(t, err, "-", color="#1f5fbf", lw=1.6, label="|E| = |(x, y) - (x_d, y_d)|")
-    sat = result.saturated != 0
+    err = np.maximum(np.asarray(result.error, dtype=float), 1e-16)
+    axs[2].semilogy(t, err, "-o" if few else "-", color="#1f5fbf", lw=1.6, label="|E| = |(x, y) - (x_d, y_d)|")
+    sat = np.asarray(result.saturated) != 0
     if sat.any():
         axs[2].semilogy(t[sat], err[sat], ".", color="#d1452c", ms=3, label="an actuator limit binds")
     axs[2].set_ylabel("tracking error (m)")
@@ -156,6 +685,14 @@ def plot_tracking(result, *, title: Optional[str] = None):
     mode = "continuous control" if not rate else f"control sampled at {rate:g} Hz"
     fig.suptitle(title or f"Tracking ({mode}): max |E| {result.max_error:.3g} m, RMS {result.rms_error:.3g} m")
     return fig
+
+
+def _label_3d(ax, xlabel, ylabel, zlabel):
+    """Axis labels of a 3-D axes set off their tick labels (the z label clear of the z ticks and the figure's edge)."""
+    ax.set_xlabel(xlabel, labelpad=6)
+    ax.set_ylabel(ylabel, labelpad=6)
+    ax.set_zlabel(zlabel, labelpad=10)
+    ax.tick_params(axis="z", pad=4)
 
 
 def plot_path_3d(result, surface=None, *, margin: float = 5.0, title: Optional[str] = None):
@@ -170,183 +707,303 @@ def plot_path_3d(result, surface=None, *, margin: float = 5.0, title: Optional[s
     lo_y, hi_y = min(y.min(), result.desired[:, 1].min()) - margin, max(y.max(), result.desired[:, 1].max()) + margin
     bx0, by0, bx1, by1 = surface.bounds
     lo_x, hi_x, lo_y, hi_y = max(lo_x, bx0), min(hi_x, bx1), max(lo_y, by0), min(hi_y, by1)
-    gx, gy = np.meshgrid(np.linspace(lo_x, hi_x, 60), np.linspace(lo_y, hi_y, 60))
-    gz = surface(gx, gy)
-    ax.plot_surface(gx, gy, gz, cmap="terrain", alpha=0.55, linewidth=0, antialiased=True)
+    if hi_x > lo_x and hi_y > lo_y:
+        gx, gy = np.meshgrid(np.linspace(lo_x, hi_x, 60), np.linspace(lo_y, hi_y, 60))
+        gz = np.asarray(surface(gx, gy), dtype=float)
+        if np.isfinite(gz).any():
+            ax.plot_surface(gx, gy, gz, cmap="terrain", alpha=0.55, linewidth=0, antialiased=True)
     zd = surface(result.desired[:, 0], result.desired[:, 1])
     ax.plot(result.desired[:, 0], result.desired[:, 1], zd + 0.05, "-", color="0.1", lw=2.0, label="desired r_d")
     ax.plot(x, y, result.z + 0.05, "--", color="#d1452c", lw=1.8, label="car")
     ax.scatter([x[0]], [y[0]], [result.z[0] + 0.05], color="#d1452c", s=20)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
+    # a flat stretch: a z range of a twentieth of the view, so that the path lies on the surface, not over it
+    z_all = np.concatenate([np.ravel(zd), np.ravel(result.z)])
+    z_all = z_all[np.isfinite(z_all)]
+    if len(z_all):
+        zlo, zhi = float(z_all.min()), float(z_all.max()) + 0.05
+        need = 0.05 * max(hi_x - lo_x, hi_y - lo_y, 1e-9)
+        if zhi - zlo < need:
+            mid = 0.5 * (zlo + zhi)
+            ax.set_zlim(mid - need / 2, mid + need / 2)
+    _label_3d(ax, "x (m)", "y (m)", "z (m)")
+    ax.set_box_aspect(None, zoom=0.88)
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(title or "Path over the terrain")
     return fig
 
 
-def _extent_km(terrain):
-    """imshow extent in km of the terrain's local metric frame (x east from the west column, y north)."""
-    rows, cols = terrain.shape
-    dx, dy = terrain.cell_size
-    return [-dx / 2 / 1e3, (cols - 0.5) * dx / 1e3, -dy / 2 / 1e3, (rows - 0.5) * dy / 1e3]
+# --------------------------------------------------------------------------------------
+# Maps of the grid
+# --------------------------------------------------------------------------------------
+
+def _no_data(ax, text, **kw):
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=11, color="0.3",
+            bbox=dict(boxstyle="round", fc="white", ec="0.7"), **kw)
 
 
-def _cells_km(terrain, cells):
-    cells = np.asarray(cells).reshape(-1, 2)
-    x, y = terrain.metric_xy_of(cells[:, 0], cells[:, 1])
-    return np.asarray(x) / 1e3, np.asarray(y) / 1e3
+def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] = None,
+                 max_cells: int = MAX_PLOT_CELLS):
+    """The terrain as a 3-D surface and as a contour map (the paper's Fig. 2). Returns the figure.
 
-
-def _hillshade(z, dx, dy, azimuth=315.0, altitude=45.0):
-    zz = np.where(np.isfinite(z), z, np.nanmean(z) if np.isfinite(z).any() else 0.0)
-    gy, gx = np.gradient(zz, dy, dx)
-    slope = np.arctan(np.hypot(gx, gy))
-    aspect = np.arctan2(-gx, gy)
-    az, alt = np.radians(azimuth), np.radians(altitude)
-    return np.clip(np.sin(alt) * np.cos(slope) + np.cos(alt) * np.sin(slope) * np.cos(az - aspect), 0, 1)
-
-
-def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] = None):
-    """The terrain as a 3-D surface and as a contour map (the paper's Fig. 2). Returns the figure."""
+    The map shows block means of at most ``max_cells`` cells (see
+    :func:`downsample`), the surface about 120 x 120 (or blocks of ``stride``
+    cells). Works on any grid: one cell, a flat or nodata-only terrain (no
+    contours then), a huge one. Without elevation data the figure carries an
+    :func:`empty_note`.
+    """
     import matplotlib.pyplot as plt
 
     z = terrain.elevation
     rows, cols = z.shape
-    dx, dy = terrain.cell_size
-    fig = plt.figure(figsize=(12.5, 5.2), constrained_layout=True)
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    step = stride or max(1, int(max(rows, cols) / 120))
-    rr, cc = np.mgrid[0:rows:step, 0:cols:step]
-    x, y = terrain.metric_xy_of(rr, cc)
-    ax3.plot_surface(np.asarray(x) / 1e3, np.asarray(y) / 1e3, z[::step, ::step], cmap="terrain", linewidth=0,
-                     antialiased=True, rstride=1, cstride=1)
-    ax3.set_xlabel("x (km)")
-    ax3.set_ylabel("y (km)")
-    ax3.set_zlabel("z (m)")
-    relief = np.nanmax(z) - np.nanmin(z)
-    ax3.set_box_aspect((cols * dx, rows * dy, max(cols * dx, rows * dy) * 0.35))
-    ax = fig.add_subplot(1, 2, 2)
-    ext = _extent_km(terrain)
-    im = ax.imshow(z, extent=ext, origin="upper", cmap="terrain")
-    levels = np.linspace(np.nanmin(z), np.nanmax(z), 16)
-    xs = (np.arange(cols) * dx) / 1e3
-    ys = ((rows - 1 - np.arange(rows)) * dy) / 1e3
-    ax.contour(xs, ys, z, levels=levels, colors="k", linewidths=0.4, alpha=0.6)
-    fig.colorbar(im, ax=ax, shrink=0.85, label="elevation (m)")
-    ax.set_xlabel("x (km, east)")
-    ax.set_ylabel("y (km, north)")
-    ax.set_aspect("equal")
-    fig.suptitle(title or f"Terrain: {rows} x {cols} cells of {dx:.3g} x {dy:.3g} m, relief {relief:.0f} m")
+    dx, dy = _pair(terrain.cell_size)
+    scale, unit = _units(terrain)
+    zmin, zmax, n_bad = _finite_stats(z)
+    has_data = bool(np.isfinite(zmin))
+    relief = zmax - zmin if has_data else float("nan")
+    r = _proportion(terrain)
+    if r < 0.5:  # a wide strip: the surface over the map
+        fig = plt.figure(figsize=(9.0, max(5.5, 9.0 * r + 5.0)), constrained_layout=True)
+        gs = fig.add_gridspec(2, 1, height_ratios=(1.3, 1))
+        ax3, ax = fig.add_subplot(gs[0], projection="3d"), fig.add_subplot(gs[1])
+    else:  # side by side; a tall strip leaves the surface more room
+        fig = plt.figure(figsize=(12.5, 5.4) if r <= 2 else (10.5, 6.4), constrained_layout=True)
+        gs = fig.add_gridspec(1, 2, width_ratios=(1, 1) if r <= 2 else (2.2, 1))
+        ax3, ax = fig.add_subplot(gs[0], projection="3d"), fig.add_subplot(gs[1])
+    kind = "tall" if r > 2 else ("wide" if r < 0.5 else "normal")
+    # constrained layout does not see the 3-D axes' z label: leave room for it between the panels
+    fig.get_layout_engine().set(wspace=0.07, hspace=0.05)
+    # bounded colours: a flat terrain gets a 1 m wide colour range around its height
+    vmin, vmax = (zmin, zmax) if relief > 0 else ((zmin - 0.5, zmax + 0.5) if has_data else (0.0, 1.0))
+
+    # --- the map's blocks first: the surface and the contours are drawn from them
+    d = downsample(z, max_cells, "mean")
+
+    # --- 3-D surface
+    surf = downsample(z, None, "mean", step=stride) if stride else _coarser(d, _SURFACE_CELLS)
+    if has_data:
+        x, y = surf.centres((dx, dy), scale)
+        zs = surf.data
+        if len(x) < 2:  # one column of blocks: a strip between its edges
+            x = np.array([-0.5 * dx, (cols - 0.5) * dx]) * scale
+            zs = np.repeat(zs, 2, axis=1)
+        if len(y) < 2:
+            y = np.array([(rows - 0.5) * dy, -0.5 * dy]) * scale
+            zs = np.repeat(zs, 2, axis=0)
+        X, Y = np.meshgrid(x, y)
+        ax3.plot_surface(X, Y, np.ma.masked_invalid(zs), cmap="terrain", vmin=vmin, vmax=vmax, linewidth=0,
+                         antialiased=True, rstride=1, cstride=1)
+        if relief == 0:
+            ax3.set_zlim(zmin - 0.5, zmax + 0.5)
+    else:
+        ax3.text2D(0.5, 0.5, "no elevation data", transform=ax3.transAxes, ha="center", va="center", color="0.3")
+    ext = grid_extent(terrain, scale)
+    ax3.set_xlim(ext[0], ext[1])
+    ax3.set_ylim(ext[2], ext[3])
+    _label_3d(ax3, f"x ({unit})", f"y ({unit})", "z (m)")
+    # true horizontal proportions, but neither side under a quarter of the other (a strip stays visible)
+    sx, sy = cols * dx, rows * dy
+    big = max(sx, sy)
+    # a 3-D axes draws in a square: a long strip seen across its length may fill more of a wide panel
+    ax3.set_box_aspect((max(sx, big / 4), max(sy, big / 4), big * 0.35), zoom=1.5 if kind == "wide" else 0.82)
+    if kind != "normal":  # the long side across the view, few ticks on the short one
+        from matplotlib.ticker import MaxNLocator
+
+        ax3.view_init(elev=35, azim=-80 if kind == "wide" else -10)
+        (ax3.yaxis if kind == "wide" else ax3.xaxis).set_major_locator(MaxNLocator(3))
+
+    # --- map with contours
+    if has_data:
+        cmap = plt.get_cmap("terrain").with_extremes(bad=_NODATA_COLOUR)  # nodata apart from the white peaks
+        im = ax.imshow(d.data.astype(np.float32), extent=d.extent((dx, dy), scale), origin="upper", cmap=cmap,
+                       vmin=vmin, vmax=vmax, interpolation="nearest" if d.data.size < 2500 else "antialiased")
+        if n_bad:
+            from matplotlib.patches import Patch
+
+            ax.legend(handles=[Patch(color=_NODATA_COLOUR, label="nodata")], loc="upper right", fontsize=8)
+        _map_colorbar(fig, ax, im, kind, "elevation (m)")
+        c = _coarser(d, _CONTOUR_CELLS)
+        levels = np.unique(np.linspace(zmin, zmax, 16)) if relief > 0 else []
+        if len(levels) >= 2 and min(c.data.shape) >= 2 and np.count_nonzero(np.isfinite(c.data)) >= 4:
+            cx, cy = c.centres((dx, dy), scale)
+            ax.contour(cx, cy, np.ma.masked_invalid(c.data), levels=levels, colors="k", linewidths=0.4, alpha=0.6)
+    else:
+        if kind == "normal":
+            _no_data(ax, "no elevation data:\nevery cell is nodata")
+        _mark_empty(fig, "no elevation data: the one cell is nodata" if rows * cols == 1 else
+                    f"no elevation data: all {_count(rows * cols)} cells ({rows} x {cols}) are nodata")
+    _map_axes(ax, terrain, scale, unit, kind)
+    if d.downsampled:
+        ax.set_title(f"map: {_blocks_label(d).strip()[1:-1]}", fontsize=9)
+    what = f"relief {_metres(relief)} m" if has_data else "no elevation data"
+    nodata = f", {_percent(n_bad / z.size)} nodata" if has_data and n_bad else ""
+    fig.suptitle(_wrap(title or f"Terrain: {rows} x {cols} cells of {dx:.3g} x {dy:.3g} m, {what}{nodata}",
+                       fig.get_figwidth(), 12))
     return fig
 
 
-def plot_routes(terrain, routes, start, goals, *, title: Optional[str] = None, ax=None):
+def plot_routes(terrain, routes, start, goals, *, title: Optional[str] = None, ax=None,
+                max_cells: int = MAX_PLOT_CELLS):
     """Routes from one start to several goals under dry and wet limits (the paper's Fig. 3).
 
     ``routes`` is a list of dicts with ``name`` (a goal name, coloured by
     :data:`ROUTE_COLOURS` when it is red/green/blue), ``condition`` ('dry' solid,
     'wet' dashed) and ``route``; ``goals`` maps names to cells. Unreachable
-    routes are marked with a cross at their goal and listed in the legend.
+    routes are marked with a cross at their goal and listed in the legend; a
+    route of one cell (start = goal) is a dot. The shaded relief and the
+    obstacles are drawn from at most ``max_cells`` blocks (:func:`downsample`).
     """
     import matplotlib.pyplot as plt
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(8.4, 7.0), constrained_layout=True)
+    size, kind = _map_layout(terrain, (8.4, 7.0))
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=size, constrained_layout=True)
     else:
         fig = ax.figure
-    dx, dy = terrain.cell_size
-    ax.imshow(_hillshade(terrain.elevation, dx, dy), extent=_extent_km(terrain), origin="upper", cmap="gray",
-              vmin=0, vmax=1.3, alpha=0.9)
-    ax.imshow(np.ma.masked_invalid(terrain.elevation), extent=_extent_km(terrain), origin="upper", cmap="terrain",
-              alpha=0.35)
-    blocked = np.ma.masked_equal(terrain.obstacles, 0)
-    if blocked.count():
-        ax.imshow(blocked > 0, extent=_extent_km(terrain), origin="upper", cmap="Greys", alpha=0.5, vmin=0, vmax=1)
+    dx, dy = _pair(terrain.cell_size)
+    scale, unit = _units(terrain)
+    _shaded_relief(ax, terrain, scale, max_cells)
+    blocked = downsample(terrain.obstacles, max_cells, "max")
+    if np.any(blocked.data):
+        ax.imshow(np.ma.masked_equal(blocked.data != 0, False), extent=blocked.extent((dx, dy), scale),
+                  origin="upper", cmap="Greys", alpha=0.5, vmin=0, vmax=1, interpolation="nearest")
     palette = list(ROUTE_COLOURS.values())
     for k, item in enumerate(routes):
         name, cond, r = item["name"], item["condition"], item["route"]
         colour = ROUTE_COLOURS.get(name, palette[k % len(palette)])
         style = "-" if cond == "dry" else "--"
         if r.reachable:
-            x, y = _cells_km(terrain, r.cells)
-            ax.plot(x, y, style, color=colour, lw=2.2 if cond == "dry" else 1.8,
-                    label=f"{name} {cond}: {r.length_m / 1e3:.3g} km, max {r.max_slope_deg:.2f} deg")
-        else:
-            gx, gy = _cells_km(terrain, goals[name])
+            x, y = _cells_xy(terrain, r.cells, scale)
+            ax.plot(x, y, style, color=colour, lw=2.2 if cond == "dry" else 1.8, marker="o" if len(x) == 1 else None,
+                    label=f"{name} {cond}: {_length(r.length_m)}, max {r.max_slope_deg:.2f} deg")
+        elif name in goals:
+            gx, gy = _cells_xy(terrain, goals[name], scale)
             ax.plot(gx, gy, "x", color=colour, ms=14, mew=3, label=f"{name} {cond}: unreachable")
-    sx, sy = _cells_km(terrain, start)
+    sx, sy = _cells_xy(terrain, start, scale)
     ax.plot(sx, sy, "o", color="k", mfc="yellow", ms=11, label="start", zorder=5)
     for name, cell in goals.items():
-        gx, gy = _cells_km(terrain, cell)
+        gx, gy = _cells_xy(terrain, cell, scale)
         ax.plot(gx, gy, "*", color=ROUTE_COLOURS.get(name, "k"), mec="k", ms=16, zorder=5)
         ax.annotate(name, (gx[0], gy[0]), textcoords="offset points", xytext=(8, 6), fontsize=9, weight="bold")
-    ax.set_xlabel("x (km, east)")
-    ax.set_ylabel("y (km, north)")
-    ax.set_aspect("equal")
-    ax.legend(loc="best", fontsize=7.5, framealpha=0.85)
-    ax.set_title(title or "Routes: dry (solid) and wet (dashed) slope limits")
+    _map_axes(ax, terrain, scale, unit, kind)
+    _map_legend(fig, ax, kind, own, fontsize=7.5, framealpha=0.85)
+    _map_title(fig, ax, own, title or "Routes: dry (solid) and wet (dashed) slope limits")
     return fig
 
 
-def plot_values(terrain, solution, *, title: Optional[str] = None, start=None):
-    """The cost-to-go V of a solution (log colour scale), unreachable cells shown grey, with the goal."""
+def _value_stats(v) -> Tuple[int, float, float]:
+    """(finite cells, least positive finite value, greatest positive finite value), read in strips."""
+    n, lo, hi = 0, np.inf, -np.inf
+    for s in _strips(v):
+        mn, mx = float(s.min()), float(s.max())
+        if np.isfinite(mn) and np.isfinite(mx):  # every cell finite
+            n += s.size
+            lo = min(lo, mn if mn > 0 else float(np.where(s > 0, s, np.inf).min()))
+            hi = max(hi, mx)
+            continue
+        ok = np.isfinite(s)
+        k = int(np.count_nonzero(ok))
+        if k:
+            n += k
+            lo = min(lo, float(np.where(ok & (s > 0), s, np.inf).min()))
+            hi = max(hi, float(np.where(ok, s, -np.inf).max()))
+    return n, lo, (hi if hi > 0 else -np.inf)
+
+
+def plot_values(terrain, solution, *, title: Optional[str] = None, start=None, max_cells: int = MAX_PLOT_CELLS):
+    """The cost-to-go V of a solution (log colour scale), unreachable cells shown grey, with the goal.
+
+    Drawn from block minima of at most ``max_cells`` blocks (a block is
+    coloured when one of its cells reaches the goal); the share of cells that
+    reach the goal is counted on the full grid.
+    """
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
 
-    fig, ax = plt.subplots(figsize=(8.0, 6.4), constrained_layout=True)
-    v = np.asarray(solution.values, dtype=float)
-    finite = np.isfinite(v) & (v > 0)
-    ax.imshow(np.isfinite(v), extent=_extent_km(terrain), origin="upper", cmap="Greys_r", vmin=-1, vmax=1.5)
-    if finite.any():
-        im = ax.imshow(np.ma.masked_where(~finite, v), extent=_extent_km(terrain), origin="upper", cmap="viridis",
-                       norm=LogNorm(vmin=v[finite].min(), vmax=v[finite].max()))
-        fig.colorbar(im, ax=ax, shrink=0.85, label="cost to go V (log scale)")
-    gx, gy = _cells_km(terrain, solution.goal)
+    size, kind = _map_layout(terrain, (8.0, 6.4), colorbar=True)
+    fig, ax = plt.subplots(figsize=size, constrained_layout=True)
+    v = solution.values if isinstance(solution.values, np.ndarray) else np.asarray(solution.values, dtype=float)
+    dx, dy = _pair(terrain.cell_size)
+    scale, unit = _units(terrain)
+    d = downsample(v, max_cells, "min")
+    ext = d.extent((dx, dy), scale)
+    small = np.asarray(d.data, dtype=float)
+    reach_small = np.isfinite(small)
+    ax.imshow(reach_small, extent=ext, origin="upper", cmap="Greys_r", vmin=-1, vmax=1.5, interpolation="nearest")
+    n_finite, lo, hi = _value_stats(v)
+    coloured = reach_small & (small > 0)
+    if coloured.any() and np.isfinite(lo):
+        if not hi > lo:  # one value: a decade around it
+            lo, hi = lo / np.sqrt(10.0), hi * np.sqrt(10.0)
+        im = ax.imshow(np.where(coloured, small, np.nan).astype(np.float32), extent=ext, origin="upper", cmap="viridis",
+                       norm=LogNorm(vmin=lo, vmax=hi), interpolation="nearest" if small.size < 2500 else "antialiased")
+        _map_colorbar(fig, ax, im, kind, "cost to go V (log scale)")
+    gx, gy = _cells_xy(terrain, solution.goal, scale)
     ax.plot(gx, gy, "*", color="w", mec="k", ms=16, label="goal")
     if start is not None:
-        sx, sy = _cells_km(terrain, start)
+        sx, sy = _cells_xy(terrain, start, scale)
         ax.plot(sx, sy, "o", color="k", mfc="yellow", ms=10, label="start")
-    reach = np.isfinite(v).mean()
-    ax.set_title(title or f"Cost to go, slope limit {np.degrees(np.arctan(solution.slope_limit)):.2f} deg: "
-                          f"{100 * reach:.1f}% of cells reach the goal (grey: cannot)")
-    ax.set_xlabel("x (km, east)")
-    ax.set_ylabel("y (km, north)")
-    ax.legend(loc="lower right", fontsize=8)
+    limit = float(solution.slope_limit)
+    lim = "no slope limit" if not np.isfinite(limit) else f"slope limit {np.degrees(np.arctan(limit)):.2f} deg"
+    total = int(v.size)
+    if n_finite <= 1:
+        reach = "no other cell reaches the goal"
+    else:
+        reach = f"{_percent(n_finite / total)} of cells reach the goal (grey: cannot)"
+    _map_axes(ax, terrain, scale, unit, kind)
+    _map_title(fig, ax, True, title or f"Cost to go, {lim}: {reach}{_blocks_label(d, 'least')}", fontsize=10)
+    _map_legend(fig, ax, kind, True, fontsize=8, **({"loc": "lower right"} if kind == "normal" else {}))
     return fig
 
 
-def plot_obstacles(terrain, *, title: Optional[str] = None):
-    """The obstacle cells coloured by reason (water, building, vegetation, nodata, steep, ...)."""
+#: Colours of the obstacle reasons in :func:`plot_obstacles`.
+OBSTACLE_COLOURS = {"nodata": "#000000", "water": "#2b7bba", "building": "#b8322a", "vegetation": "#2f8f3a",
+                    "wetland": "#7fc8b7", "developed": "#e39b2f", "steep": "#8c6bb1", "user": "#ff00aa"}
+
+
+def plot_obstacles(terrain, *, title: Optional[str] = None, max_cells: int = MAX_PLOT_CELLS):
+    """The obstacle cells coloured by reason (water, building, vegetation, nodata, steep, ...).
+
+    Blocks of a downsampled map take the lowest code among their cells (as
+    :meth:`offroad.Terrain.resample` does); the counts in the legend are of the
+    full grid. A terrain without obstacles gives a figure with an
+    :func:`empty_note` (and the words on the map).
+    """
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    colours = {"nodata": "#000000", "water": "#2b7bba", "building": "#b8322a", "vegetation": "#2f8f3a",
-               "wetland": "#7fc8b7", "developed": "#e39b2f", "steep": "#8c6bb1", "user": "#ff00aa"}
-    fig, ax = plt.subplots(figsize=(8.0, 6.4), constrained_layout=True)
-    dx, dy = terrain.cell_size
-    ax.imshow(_hillshade(terrain.elevation, dx, dy), extent=_extent_km(terrain), origin="upper", cmap="gray",
-              vmin=0, vmax=1.2)
-    codes = sorted(int(c) for c in np.unique(terrain.obstacles) if c)
+    from .terrain import OBSTACLE_REASONS
+
+    size, kind = _map_layout(terrain, (8.0, 6.4))
+    fig, ax = plt.subplots(figsize=size, constrained_layout=True)
+    dx, dy = _pair(terrain.cell_size)
+    scale, unit = _units(terrain)
+    _shaded_relief(ax, terrain, scale, max_cells, vmax=1.2, alpha=1.0, tint=False)
+    counts = _code_counts(terrain.obstacles)
+    codes = [int(c) for c in np.flatnonzero(counts) if c]
+    reasons = getattr(terrain, "obstacle_reasons", OBSTACLE_REASONS)
     handles = []
     if codes:
-        lut = np.zeros(256, int)
+        d = downsample(terrain.obstacles, max_cells, "code")
+        lut = np.zeros(max(256, len(counts)), np.int16)
         cols = []
         for i, c in enumerate(codes):
             lut[c] = i + 1
-            name = terrain.obstacle_reasons.get(c, f"code {c}")
-            cols.append(colours.get(name, "#888888"))
-            handles.append(Patch(color=cols[-1], label=f"{name}: {int((terrain.obstacles == c).sum())} cells"))
-        idx = np.ma.masked_equal(lut[terrain.obstacles], 0)
-        ax.imshow(idx, extent=_extent_km(terrain), origin="upper", cmap=ListedColormap(cols), vmin=1,
-                  vmax=len(codes), interpolation="nearest")
-    free = 100 * float((terrain.obstacles == 0).mean())
-    handles.append(Patch(color="#dddddd", label=f"free: {free:.1f}%"))
-    ax.legend(handles=handles, loc="best", fontsize=8)
-    ax.set_xlabel("x (km, east)")
-    ax.set_ylabel("y (km, north)")
-    ax.set_title(title or "Obstacle cells by reason")
+            name = reasons.get(c, f"code {c}")
+            cols.append(OBSTACLE_COLOURS.get(name, "#888888"))
+            handles.append(Patch(color=cols[-1], label=f"{name}: {_count(counts[c])} cells"))
+        idx = np.ma.masked_equal(lut[np.asarray(d.data, dtype=np.intp)], 0)
+        ax.imshow(idx, extent=d.extent((dx, dy), scale), origin="upper", cmap=ListedColormap(cols), vmin=0.5,
+                  vmax=len(codes) + 0.5, interpolation="nearest")
+    else:
+        _mark_empty(fig, obstacles_note(terrain))
+    free = counts[0] / max(1, int(counts.sum()))
+    handles.append(Patch(color="#dddddd", label=f"free: {_percent(free)}"))
+    _map_legend(fig, ax, kind, True, handles=handles, fontsize=8)
+    _map_axes(ax, terrain, scale, unit, kind)
+    text = title or "Obstacle cells by reason"
+    _map_title(fig, ax, True, text if codes else f"{text}: none, every cell is free")
     return fig
 
 
@@ -382,9 +1039,11 @@ def _window(result, terrain, margin):
         if e.route is not None and e.route.reachable:
             r = np.asarray(e.route.cells)
             pts.append(np.column_stack(terrain.metric_xy_of(r[:, 0], r[:, 1])))
-    hidden = np.argwhere(result.true_blocked & ~result.prior_obstacles)
-    if len(hidden):
-        pts.append(np.column_stack(terrain.metric_xy_of(hidden[:, 0], hidden[:, 1])))
+    box = _hidden_box(result)
+    if box is not None:
+        r = np.array([box[0], box[1]])
+        c = np.array([box[2], box[3]])
+        pts.append(np.column_stack(terrain.metric_xy_of(r, c)))
     pts = np.vstack([np.atleast_2d(p) for p in pts if len(p)])
     dx, dy = terrain.cell_size
     rows, cols = terrain.shape
@@ -393,7 +1052,21 @@ def _window(result, terrain, margin):
     return x0, x1, y0, y1
 
 
-def _map(ax, result, terrain, known, window):
+def _hidden_box(result):
+    """(row0, row1, col0, col1) around the cells blocked in the true world and not on the map, or None; in strips."""
+    rows_hit, cols_hit = [], np.zeros(result.true_blocked.shape[1], dtype=bool)
+    for tb, pr in zip(_strips(result.true_blocked), _strips(result.prior_obstacles)):
+        h = tb & ~pr
+        rows_hit.append(h.any(axis=1))
+        cols_hit |= h.any(axis=0)
+    rr = np.flatnonzero(np.concatenate(rows_hit)) if rows_hit else np.zeros(0, int)
+    cc = np.flatnonzero(cols_hit)
+    if not len(rr):
+        return None
+    return int(rr[0]), int(rr[-1]), int(cc[0]), int(cc[-1])
+
+
+def _map(ax, result, terrain, known, window, max_cells: int = MAX_PLOT_CELLS):
     """Hillshade, prior obstacles, obstacles known (sensed) and still hidden, in the terrain's metric frame.
 
     Only the cells inside ``window`` are drawn (a frame shows a small part of a large grid).
@@ -405,16 +1078,20 @@ def _map(ax, result, terrain, known, window):
     x0, x1, y0, y1 = window
     c0, c1 = max(0, int(np.floor(x0 / dx + 0.5)) - 1), min(cols, int(np.floor(x1 / dx + 0.5)) + 2)
     r0, r1 = max(0, rows - 1 - int(np.floor(y1 / dy + 0.5)) - 1), min(rows, rows - int(np.floor(y0 / dy + 0.5)) + 1)
-    extent = ((c0 - 0.5) * dx, (c1 - 0.5) * dx, (rows - r1 - 0.5) * dy, (rows - r0 - 0.5) * dy)
     sub = (slice(r0, r1), slice(c0, c1))
-    ax.imshow(_hillshade(terrain.elevation[sub], dx, dy), cmap="gray", vmin=-0.3, vmax=1.3, extent=extent,
+    where = dict(grid_rows=rows, offset=(r0, c0))
+    z = downsample(terrain.elevation[sub], max_cells, "mean")
+    extent = z.extent((dx, dy), **where)
+    ax.imshow(_hillshade(z.data, dx * z.step[1], dy * z.step[0]), cmap="gray", vmin=-0.3, vmax=1.3, extent=extent,
               origin="upper", interpolation="nearest", zorder=0)
-    layers = np.zeros((r1 - r0, c1 - c0), dtype=np.int8)
-    known = known[sub]
-    prior = result.prior_obstacles[sub]
-    layers[result.true_blocked[sub] & ~known] = 1
-    layers[known & ~prior] = 2
-    layers[prior] = 3
+    # the layers at the same blocks (a block shows the strongest layer among its cells)
+    true_b = downsample(result.true_blocked[sub], max_cells, "max").data
+    known_b = downsample(known[sub], max_cells, "max").data
+    prior_b = downsample(result.prior_obstacles[sub], max_cells, "max").data
+    layers = np.zeros(true_b.shape, dtype=np.int8)
+    layers[true_b & ~known_b] = 1
+    layers[known_b & ~prior_b] = 2
+    layers[prior_b] = 3
     cmap = ListedColormap([(0, 0, 0, 0), REPLAN_COLOURS["hidden"], REPLAN_COLOURS["sensed"], REPLAN_COLOURS["prior"]])
     ax.imshow(layers, cmap=cmap, vmin=-0.5, vmax=3.5, extent=extent, origin="upper", interpolation="nearest",
               zorder=1, alpha=0.9)
@@ -470,10 +1147,7 @@ def plot_replanning(result, terrain=None, ax=None, *, margin: float = 15.0, titl
         ax.plot(xy[:, 0], xy[:, 1], ":", color=REPLAN_COLOURS["final"], lw=2.0, zorder=3, label="final route (grid)")
     ax.plot(result.path_xy[:, 0], result.path_xy[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=1.8, zorder=4,
             label="driven path")
-    for e in result.events[1:]:
-        ax.plot([e.position[0]], [e.position[1]], "o", ms=5, mfc="white", mec=REPLAN_COLOURS["plan"], zorder=5)
-        ax.annotate(str(e.index), e.position, textcoords="offset points", xytext=(4, 4), fontsize=7,
-                    color=REPLAN_COLOURS["plan"], zorder=6)
+    _event_marks(ax, result.events[1:], window)
     sx, sy = terrain.metric_xy_of(*result.start)
     gx, gy = terrain.metric_xy_of(*result.goal)
     ax.plot([sx], [sy], "s", color="k", ms=7, zorder=6, label="start")
@@ -484,6 +1158,23 @@ def plot_replanning(result, terrain=None, ax=None, *, margin: float = 15.0, titl
     ax.set_title(title or f"Replanning: {state} in {result.duration:.1f} s, {result.replans} replans, "
                           f"{result.driven_length_m:.1f} m driven", fontsize=10)
     return ax
+
+
+def _event_marks(ax, events, window):
+    """A ring at each event's position, numbered where the number does not crowd an earlier one."""
+    if not events:
+        return
+    p = np.array([e.position for e in events], dtype=float).reshape(-1, 2)
+    ax.plot(p[:, 0], p[:, 1], "o", ms=5, mfc="white", mec=REPLAN_COLOURS["plan"], ls="none", zorder=5)
+    x0, x1, y0, y1 = window
+    room = 0.035 * max(x1 - x0, y1 - y0)  # about two label widths at the figure's size
+    placed = np.zeros((0, 2))
+    for e, q in zip(events, p):
+        if len(placed) and np.min(np.hypot(*(placed - q).T)) < room:
+            continue
+        placed = np.vstack([placed, q])
+        ax.annotate(str(e.index), tuple(q), textcoords="offset points", xytext=(4, 4), fontsize=7,
+                    color=REPLAN_COLOURS["plan"], zorder=6)
 
 
 def plot_replanning_frames(result, terrain=None, *, margin: float = 15.0, ncols: Optional[int] = None,
@@ -549,10 +1240,12 @@ def _frame(ax, result, terrain, k, window, small=False):
     ax.plot([e.position[0]], [e.position[1]], "o", color=REPLAN_COLOURS["sensor"], mec="k", ms=6, zorder=6)
     gx, gy = terrain.metric_xy_of(*result.goal)
     ax.plot([gx], [gy], "*", color="#e0a800", mec="k", ms=11, zorder=6)
-    rl = f"{e.route_length_m:.1f} m" if e.route_length_m is not None else "no route"
-    fs = 8 if small else 10
-    ax.set_title(f"#{e.index} {e.kind} t = {e.t:.1f} s: {e.cells_changed} cells, {e.repair.mode} "
-                 f"{1e3 * e.solve_seconds:.2f} ms, route {rl}", fontsize=fs)
+    rl = f"route {e.route_length_m:.1f} m" if e.route_length_m is not None else "no route"
+    mode = str(e.repair.mode).replace("_", " ")
+    ax.set_title(f"#{e.index} {e.kind} at t = {e.t:.1f} s: {rl}\n"
+                 f"{e.cells_changed} cell{'' if e.cells_changed == 1 else 's'} changed, {mode} "
+                 f"{1e3 * e.solve_seconds:.2f} ms",
+                 fontsize=8 if small else 10)
     if not small or k == 0:
         ax.legend(loc="best", fontsize=6 if small else 7, framealpha=0.85)
 
