@@ -128,7 +128,8 @@ def run_demo(out_dir, *, progress=None) -> dict:
                  "A reproduction of the case study of Rastgoftar, Zhang and Atkins (ACC 2018) on real data shipped "
                  "with the package: global routes by value iteration under the slope limits of a wet and a dry day, "
                  "the local path planner's fillets and trajectory planning state machine, and the feedback-"
-                 "linearising controller driving a kinematic car on the terrain surface (SUNDIALS CVODE).")
+                 "linearising controller driving a kinematic car on the terrain surface (SUNDIALS CVODE).",
+                 base=out.path)
     rep.heading("Weather")
     rep.paragraph(f"Station {record.station} ({record.name}), {record.format}, {record.units_source}. The shared data "
                   "has no station near the demo's DEMs: the weather is real but not local to them.")
@@ -150,8 +151,10 @@ def run_demo(out_dir, *, progress=None) -> dict:
         rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
                   [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
                     r["reason"] or ""] for r in res["rows"]])
-        for png, caption in res["figures"]:
-            rep.figure(png, caption)
+        empty = plots.obstacles_note(terrain)  # an obstacle map without obstacles says nothing: one line instead
+        rep.figures([(None, f"{case.key}: {empty} (the DEM carries no obstacle classes)")
+                     if empty and Path(png).name.endswith("obstacles.png") else (png, caption)
+                     for png, caption in res["figures"]])
 
     out.csv("table_I.csv", TABLE_COLUMNS, ([r[k] for k in TABLE_COLUMNS] for r in all_rows))
     table_md = format_route_table(all_rows)
@@ -209,9 +212,10 @@ def run_demo(out_dir, *, progress=None) -> dict:
                   f"rho = 4 m and psi_dot_max = 0.5 rad/s, so the car slows for the turns (TPSM: "
                   f"{', '.join(s['tpsm'])}). The car starts 0.5 m off the trajectory; control sampled at 20 Hz (zero-order hold), "
                   f"gains (10, 20), wheelbase 2.5 m. Max |E| {s['max_error_m']:.4f} m (the start), RMS "
-                  f"{s['rms_error_m']:.4f} m, min F_N {s['min_normal_force_n']:.0f} N; {s['message']}.")
-    for png, caption in sim["figures"]:
-        rep.figure(png, caption)
+                  f"{s['rms_error_m']:.4f} m, min F_N {s['min_normal_force_n']:.0f} N; the run "
+                  f"{'reached the end of the trajectory' if s['ok'] else 'stopped: ' + s['message']} at "
+                  f"t = {s['duration_s']:.1f} s.")
+    rep.figures(sim["figures"])
 
     # Online replanning: obstacles the map does not have, found by the car's sensor while it drives.
     from .replanning import demo_scenario
@@ -226,11 +230,13 @@ def run_demo(out_dir, *, progress=None) -> dict:
     rep.paragraph(scenario.description)
     rep.paragraph(f"Sensor range {d['sensor_range_m']:g} m, all round; the cost weights are frozen at the first "
                   f"solve's ({d['weights'][0]:.4g}, {d['weights'][1]:.4g}) so that the value function can be repaired "
-                  f"from the changed cells. Result: {'reached the goal' if d['reached'] else 'did not reach the goal'}"
-                  f"{': ' + d['reason'] if d['reason'] else ''}; {d['replans']} replans, {d['driven_length_m']:.1f} m "
-                  f"driven in {d['duration_s']:.1f} s, final route {d['final_route_length_m'] or 0:.1f} m; "
-                  f"{d['sensed_obstacle_cells']} of the {d['hidden_obstacle_cells']} hidden obstacle cells sensed; "
-                  f"{d['violations']} entries into a sensed obstacle.")
+                  f"from the changed cells. Result: "
+                  f"{d['reason'] or ('reached the goal' if d['reached'] else 'the goal was not reached')}"
+                  f"{'' if 'replan' in (d['reason'] or '') else ' (' + str(d['replans']) + ' replans)'}. "
+                  f"The car drove {d['driven_length_m']:.1f} m in {d['duration_s']:.1f} s; the last route planned "
+                  f"is {d['final_route_length_m'] or 0:.1f} m long; {d['sensed_obstacle_cells']} of the "
+                  f"{d['hidden_obstacle_cells']} hidden obstacle cells were sensed, and the car entered a sensed "
+                  f"obstacle {d['violations']} times.")
     rep.table(["event", "kind", "t (s)", "cells changed", "repair", "solve (ms)", "new route (m)"],
               [[e["index"], e["kind"], e["t"], e["cells_changed"], e["repair"].get("mode"),
                 1e3 * e["solve_seconds"] if e["solve_seconds"] is not None else None, e["route_length_m"]]

@@ -1,74 +1,217 @@
-"""One self-contained HTML report: text, tables and the PNG figures embedded as data URIs."""
+"""One self-contained HTML report: text, tables and the PNG figures embedded as data URIs.
+
+The page reads on a wide screen and on a phone: a viewport tag, figures that
+shrink to the width, tables that scroll sideways in their own box instead of
+being cut, numeric columns right-aligned and text columns left-aligned (decided
+from the content), dates and numbers with their units kept on one line, and
+numbers written for people (a number in the text with more than four decimals
+is rounded; the files keep the full values).
+"""
 from __future__ import annotations
 
 import base64
 import html
+import math
+import numbers
+import os
+import re
 from pathlib import Path
-from typing import List, Optional, Sequence
+from typing import Iterable, List, Optional, Sequence, Tuple
+from urllib.parse import quote
 
-__all__ = ["Report"]
+__all__ = ["Report", "human_text"]
 
 _CSS = """
+*, *::before, *::after { box-sizing: border-box; }
+html { -webkit-text-size-adjust: 100%; text-size-adjust: 100%; }
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1100px;
-       color: #222; line-height: 1.45; padding: 0 1em; }
-h1 { border-bottom: 2px solid #444; padding-bottom: .2em; }
-h2 { margin-top: 2em; border-bottom: 1px solid #bbb; }
-table { border-collapse: collapse; margin: 1em 0; font-size: 0.92em; }
-th, td { border: 1px solid #bbb; padding: .25em .6em; text-align: right; }
-th { background: #eee; } td:first-child, th:first-child { text-align: left; }
-figure { margin: 1.2em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
-figcaption { font-size: .9em; color: #444; } code { background: #f3f3f3; padding: 0 .2em; }
-.files li { font-family: monospace; } .note { color: #555; font-size: .92em; }
+       color: #222; line-height: 1.5; padding: 0 1em; overflow-wrap: break-word; }
+h1 { border-bottom: 2px solid #444; padding-bottom: .2em; font-size: clamp(1.45em, 4.5vw, 2em); line-height: 1.25; }
+h2 { margin-top: 2em; border-bottom: 1px solid #bbb; font-size: clamp(1.2em, 3.6vw, 1.5em); line-height: 1.3; }
+.table-wrap { overflow-x: auto; -webkit-overflow-scrolling: touch; margin: 1em 0; max-width: 100%; }
+table { border-collapse: collapse; font-size: 0.92em; }
+caption { text-align: left; font-size: .9em; color: #444; padding-bottom: .3em; }
+th, td { border: 1px solid #bbb; padding: .25em .6em; vertical-align: top; }
+th { background: #eee; }
+.num { text-align: right; white-space: nowrap; font-variant-numeric: tabular-nums; }
+.txt { text-align: left; }
+.long { min-width: 16em; }
+.nw { white-space: nowrap; }
+figure { margin: 1.2em 0; }
+figure img { display: block; max-width: 100%; height: auto; border: 1px solid #ddd; }
+figcaption { font-size: .9em; color: #444; margin-top: .3em; }
+code { background: #f3f3f3; padding: 0 .2em; }
+.files { padding-left: 1.2em; columns: 20em; column-gap: 2.5em; }
+.files li { font-family: ui-monospace, Menlo, Consolas, monospace; font-size: .9em; overflow-wrap: anywhere; }
+.note { color: #555; font-size: .92em; }
+.figure-note { color: #444; background: #f6f6f6; border-left: 4px solid #bbb; padding: .5em .8em; margin: 1.2em 0; }
+@media (max-width: 600px) { body { margin: 1em auto; padding: 0 .7em; } table { font-size: .85em; } }
 """
+
+# a number with more than four decimals, not part of a longer token (a version, a date)
+_LONG_DECIMAL = re.compile(r"(?<![\w.])([-+]?)(\d+)\.(\d{5,})(?![\w.])")
+_DATE = re.compile(r"\b\d{4}-\d{2}-\d{2}\b")
+# a number and the unit after it (or 'tan' before it) stay on one line
+_UNIT = re.compile(r"(?<=\d) (?=(?:m|km|s|ms|h|deg|mm|cm|m/s|rad/s|N|Hz|%|cells?|pieces?)\b)")
+_TAN = re.compile(r"\btan (?=\d)")
+_NUMERIC = re.compile(r"^[-+\u2212]?(\d[\d\u2009,]*(\.\d*)?|\.\d+)([eE][-+]?\d+)?( ?%)?$")
+_EMPTY = ("", "N/A", "-", "\u2014", "inf", "nan")
+
+
+def _round(x: float) -> str:
+    """A number for people: four significant digits (at least two decimals) from 1 up, three under 1."""
+    if x == 0 or not math.isfinite(x):
+        return f"{x:g}"
+    a = abs(x)
+    if a >= 1:
+        decimals = max(2, 4 - len(str(int(a))))
+    else:
+        decimals = 2 - int(math.floor(math.log10(a)))
+    return f"{x:.{decimals}f}"
+
+
+def human_text(text: str) -> str:
+    """``text`` with every number of more than four decimals rounded (``0.04838332158`` -> ``0.0484``, ``26.24409731`` -> ``26.24``)."""
+    return _LONG_DECIMAL.sub(lambda m: _round(float(m.group(0))), str(text))
+
+
+def _inline(text: str) -> str:
+    """Escaped HTML of a run of text: numbers rounded, dates and number-unit pairs kept on one line."""
+    out = html.escape(human_text(text))
+    out = _DATE.sub(lambda m: f'<span class="nw">{m.group(0)}</span>', out)
+    out = _UNIT.sub("\u00a0", out)
+    return _TAN.sub("tan\u00a0", out)
+
+
+def _fmt(v) -> str:
+    """A table cell's value as text."""
+    if v is None:
+        return "N/A"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, numbers.Integral):
+        return str(int(v))
+    if isinstance(v, numbers.Real):
+        x = float(v)
+        if math.isnan(x):
+            return "N/A"
+        if math.isinf(x):
+            return "\u221e" if x > 0 else "-\u221e"
+        return f"{x:.2f}" if abs(x) >= 0.01 or x == 0 else f"{x:.3g}"
+    return str(v)
+
+
+def _is_number(v, text: str) -> bool:
+    if isinstance(v, bool):
+        return False
+    if isinstance(v, numbers.Real):
+        return True
+    return bool(_NUMERIC.match(text.strip()))
+
+
+def _column_kinds(rows: Sequence[Sequence], texts: List[List[str]], ncols: int) -> List[str]:
+    """'num' for a column whose filled cells are all numbers, else 'txt' (with 'long' for long text)."""
+    kinds = []
+    for j in range(ncols):
+        filled = [(row[j] if j < len(row) else None, t[j]) for row, t in zip(rows, texts)
+                  if j < len(t) and t[j].strip() not in _EMPTY]
+        if filled and all(_is_number(v, t) for v, t in filled):
+            kinds.append("num")
+        else:
+            longest = max((len(t) for _, t in filled), default=0)
+            kinds.append("txt long" if longest > 40 else "txt")
+    return kinds
 
 
 class Report:
-    """Builds the report section by section; :meth:`html` gives the page."""
+    """Builds the report section by section; :meth:`html` gives the page.
 
-    def __init__(self, title: str, intro: str = ""):
+    Parameters
+    ----------
+    title, intro : str
+    base : path, optional
+        The folder the report will be written to: figure captions then link to
+        their PNG, and :meth:`files` can check that the files exist.
+    """
+
+    def __init__(self, title: str, intro: str = "", *, base=None):
         self.title = title
-        self.parts: List[str] = [f"<h1>{html.escape(title)}</h1>"]
+        self.base = Path(base) if base is not None else None
+        self.parts: List[str] = [f"<h1>{_inline(title)}</h1>"]
         if intro:
             self.paragraph(intro)
 
     def heading(self, text: str) -> None:
-        self.parts.append(f"<h2>{html.escape(text)}</h2>")
+        self.parts.append(f"<h2>{_inline(text)}</h2>")
 
     def paragraph(self, text: str, css: str = "") -> None:
-        cls = f' class="{css}"' if css else ""
-        self.parts.append(f"<p{cls}>{html.escape(text)}</p>")
+        cls = f' class="{html.escape(css)}"' if css else ""
+        self.parts.append(f"<p{cls}>{_inline(text)}</p>")
+
+    def note(self, text: str) -> None:
+        """One line in place of a figure that would show nothing (an obstacle map without obstacles, ...)."""
+        self.parts.append(f'<p class="figure-note">{_inline(text)}</p>')
 
     def bullets(self, items: Sequence[str]) -> None:
-        self.parts.append("<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in items) + "</ul>")
+        self.parts.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in items) + "</ul>")
 
     def table(self, header: Sequence[str], rows: Sequence[Sequence], caption: Optional[str] = None) -> None:
-        out = ["<table>"]
+        """A table in a box that scrolls sideways when it is wider than the page.
+
+        Cells: None and NaN print as N/A, floats with two decimals (three
+        significant digits under 0.01), text with long numbers rounded. A column
+        whose filled cells are all numbers is right-aligned, any other left-aligned.
+        """
+        texts = [[_fmt(v) for v in row] for row in rows]
+        ncols = max([len(header)] + [len(r) for r in rows])
+        kinds = _column_kinds(rows, texts, ncols)
+        out = ['<div class="table-wrap"><table>']
         if caption:
-            out.append(f"<caption>{html.escape(caption)}</caption>")
-        out.append("<tr>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in header) + "</tr>")
-        for row in rows:
-            out.append("<tr>" + "".join(f"<td>{html.escape(_fmt(v))}</td>" for v in row) + "</tr>")
-        out.append("</table>")
+            out.append(f"<caption>{_inline(caption)}</caption>")
+        out.append("<thead><tr>" + "".join(f'<th class="{kinds[j].split()[0]}">{_inline(str(h))}</th>'
+                                           for j, h in enumerate(header)) + "</tr></thead><tbody>")
+        for t in texts:
+            out.append("<tr>" + "".join(f'<td class="{kinds[j]}">{_inline(c)}</td>' for j, c in enumerate(t)) + "</tr>")
+        out.append("</tbody></table></div>")
         self.parts.append("".join(out))
 
-    def figure(self, png: Path, caption: str) -> None:
-        data = base64.b64encode(Path(png).read_bytes()).decode("ascii")
-        self.parts.append(f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
-                          f"<figcaption>{html.escape(caption)} (<code>{html.escape(Path(png).name)}</code>)"
-                          "</figcaption></figure>")
+    def _href(self, path: Path) -> Optional[str]:
+        if self.base is None:
+            return None
+        try:
+            rel = os.path.relpath(Path(path).resolve(), self.base.resolve())
+        except ValueError:  # another drive
+            return None
+        return None if rel.startswith("..") else quote(Path(rel).as_posix())
+
+    def figure(self, png, caption: str) -> None:
+        """The PNG embedded as a data URI, with its caption and its file's name (a link with ``base``)."""
+        png = Path(png)
+        data = base64.b64encode(png.read_bytes()).decode("ascii")
+        href = self._href(png)
+        name = html.escape(png.name)
+        ref = f'<a href="{href}"><code>{name}</code></a>' if href else f"<code>{name}</code>"
+        img = f'<img alt="{html.escape(human_text(caption))}" src="data:image/png;base64,{data}">'
+        if href:  # a tap on a phone opens the picture at full size
+            img = f'<a href="{href}">{img}</a>'
+        self.parts.append(f"<figure>{img}<figcaption>{_inline(caption)} ({ref})</figcaption></figure>")
+
+    def figures(self, items: Iterable[Tuple[Optional[Path], str]]) -> None:
+        """Figures from (png, caption) pairs; a pair with png None is a :meth:`note` (its caption the line)."""
+        for png, caption in items:
+            if png is None:
+                self.note(caption)
+            else:
+                self.figure(png, caption)
 
     def files(self, names: Sequence[str]) -> None:
-        self.parts.append('<ul class="files">' + "".join(f"<li>{html.escape(n)}</li>" for n in names) + "</ul>")
+        """The files of the report's folder as links (relative to the report, which sits in that folder)."""
+        items = "".join(f'<li><a href="{quote(Path(str(n)).as_posix())}">{html.escape(str(n))}</a></li>'
+                        for n in names)
+        self.parts.append(f'<ul class="files">{items}</ul>')
 
     def html(self) -> str:
         body = "\n".join(self.parts)
-        return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(self.title)}'
-                f"</title><style>{_CSS}</style></head><body>\n{body}\n</body></html>\n")
-
-
-def _fmt(v) -> str:
-    if v is None:
-        return "N/A"
-    if isinstance(v, float):
-        return f"{v:.2f}" if abs(v) >= 0.01 or v == 0 else f"{v:.3g}"
-    return str(v)
+        return ('<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+                '<meta name="viewport" content="width=device-width, initial-scale=1">'
+                f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>\n{body}\n</body></html>\n")

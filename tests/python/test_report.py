@@ -1,0 +1,269 @@
+"""The HTML report: a page that reads on a wide screen and on a phone.
+
+Viewport tag, tables in boxes that scroll sideways, columns aligned by their content, numbers rounded for
+people, dates unwrapped, the files as links that resolve, one line in place of a figure that shows nothing,
+the figures embedded. The demo's own report is checked the same way, and rendered in headless Chromium at
+1400 and 420 px when Chromium is installed.
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import unquote
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from offroad.report import Report, human_text  # noqa: E402
+
+LONG_FLOAT = re.compile(r"\d\.0*[1-9]\d{4,}")  # more than four significant decimals: 0.04838332, 26.24409
+
+
+class Page(HTMLParser):
+    """The parts of a page the tests look at: tables and their parents, cells, links, images, notes, paragraphs."""
+
+    def __init__(self, text):
+        super().__init__(convert_charrefs=True)
+        self.stack, self.tables, self.cells, self.links, self.images, self.notes, self.paragraphs = \
+            [], [], [], [], [], [], []
+        self.metas, self._text, self._cell = [], None, None
+        self.feed(text)
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "table":
+            self.tables.append(self.stack[-1] if self.stack else None)
+        if tag in ("td", "th"):
+            self._cell = [tag, a.get("class", ""), ""]
+        if tag == "a":
+            self.links.append(a.get("href"))
+        if tag == "img":
+            self.images.append(a.get("src", ""))
+        if tag == "meta":
+            self.metas.append(a)
+        if tag == "p":
+            self._text = [a.get("class", ""), ""]
+        if tag not in ("meta", "img", "br"):
+            self.stack.append((tag, a.get("class", "")))
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th") and self._cell:
+            self.cells.append(tuple(self._cell))
+            self._cell = None
+        if tag == "p" and self._text:
+            (self.notes if self._text[0] == "figure-note" else self.paragraphs).append(self._text[1])
+            self._text = None
+        while self.stack:
+            if self.stack.pop()[0] == tag:
+                break
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell[2] += data
+        if self._text is not None:
+            self._text[1] += data
+
+
+def check_page(text, folder: Path):
+    """What every report must satisfy; returns the parsed page."""
+    page = Page(text)
+    assert {"name": "viewport", "content": "width=device-width, initial-scale=1"} in page.metas
+    assert all(parent == ("div", "table-wrap") for parent in page.tables)
+    for tag, cls, cell in page.cells:
+        assert not LONG_FLOAT.search(cell), f"unrounded number in a table cell: {cell!r}"
+    for src in page.images:  # self-contained: every picture inside the page
+        assert src.startswith("data:image/png;base64,")
+    for href in page.links:  # every link is relative and reaches a file of the report's folder
+        assert href and "://" not in href and not href.startswith("/"), href
+        assert (folder / unquote(href)).is_file(), href
+    for p in page.paragraphs + page.notes:
+        m = re.search(r"\b(\w+(?:\W+\w+){1,5})\W+\1\b", p)
+        assert m is None, f"repeated words {m.group(0)!r} in {p!r}"
+    return page
+
+
+def png(path, colour="C0"):
+    fig, ax = plt.subplots(figsize=(2, 1.5))
+    ax.plot([0, 1], [0, 1], color=colour)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+# --------------------------------------------------------------------------------------
+# the parts
+# --------------------------------------------------------------------------------------
+
+def test_numbers_in_text_are_rounded_for_people():
+    assert human_text("slope limit 0.04838332158 (2.77 deg)") == "slope limit 0.0484 (2.77 deg)"
+    assert human_text("0.000123456") == "0.000123"
+    assert human_text("reached t = 26.24409731 s") == "reached t = 26.24 s"
+    assert human_text("x = -3.141592653, y = 12345.6789012") == "x = -3.142, y = 12345.68"
+    # four decimals or fewer, dates, versions and names stay as written
+    same = "breakpoints 4.6066, 14.0314 m on 2015-03-15 with numpy 2.4.6 in file v1.234567.tif"
+    assert human_text(same) == same
+
+
+def test_a_table_scrolls_and_aligns_its_columns_by_content(tmp_path):
+    rep = Report("t")
+    rep.table(["path", "day", "D (m)", "slope", "count", "ok", "note"],
+              [["red", "2015-03-15", 1866.3912, np.float64(0.04838332158), 3, True,
+                "no connection under the slope limit 0.04838332158 (2.77 deg): they lie in different regions"],
+               ["blue", "2015-07-15", None, float("nan"), np.int64(12), False, ""]],
+              caption="Routes at 0.123456789 m")
+    text = rep.html()
+    page = check_page(text, tmp_path)
+    kinds = {}
+    for tag, cls, cell in page.cells:
+        kinds.setdefault(cell.strip(), cls)
+    assert kinds["D (m)"] == kinds["1866.39"] == kinds["N/A"] == "num"  # N/A does not make a column text
+    assert kinds["0.05"] == kinds["count"] == kinds["12"] == "num"
+    assert kinds["path"] == kinds["red"] == "txt" and kinds["day"] == kinds["2015-03-15"] == "txt"
+    assert kinds["ok"] == kinds["yes"] == kinds["no"] == "txt"
+    assert [c for t, c, x in page.cells if x.startswith("no connection")] == ["txt long"]
+    assert "slope limit 0.0484 (2.77\u00a0deg)" in text and "0.04838332158" not in text
+    assert '<span class="nw">2015-03-15</span>' in text  # a date on one line
+    assert "Routes at 0.123\u00a0m" in text
+    assert ".table-wrap { overflow-x: auto;" in text and ".num { text-align: right; white-space: nowrap;" in text
+    assert ".txt { text-align: left; }" in text
+
+
+def test_files_are_links_that_resolve_and_figures_link_their_picture(tmp_path):
+    names = ["table_I.csv", "mountainous/terrain.png", "a file with spaces.geojson", "report.html"]
+    for n in names:
+        (tmp_path / n).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / n).write_text("x")
+    rep = Report("files", base=tmp_path)
+    rep.figure(png(tmp_path / "mountainous" / "fig one.png"), "a figure")
+    rep.files(names)
+    (tmp_path / "report.html").write_text(rep.html())
+    page = check_page((tmp_path / "report.html").read_text(), tmp_path)
+    assert sorted(unquote(h) for h in page.links) == sorted(names + ["mountainous/fig one.png"] * 2)
+    assert "a%20file%20with%20spaces.geojson" in page.links
+    # without a base the figure's name is shown but not linked (the report's folder is not known)
+    rep = Report("no base")
+    rep.figure(png(tmp_path / "x.png"), "x")
+    assert "<a " not in rep.html() and "<code>x.png</code>" in rep.html()
+    # a link that does not resolve is caught
+    bad = Report("bad")
+    bad.table(["a"], [[1]])
+    bad.files(["missing.csv"])
+    with pytest.raises(AssertionError, match="missing.csv"):
+        check_page(bad.html(), tmp_path)
+
+
+def test_a_note_stands_in_for_an_empty_figure(tmp_path):
+    from offroad import Terrain, plots
+
+    flat = Terrain(np.zeros((30, 40)), 1.0)
+    fig = plots.plot_obstacles(flat)
+    note = plots.empty_note(fig)
+    plt.close(fig)
+    rep = Report("notes", base=tmp_path)
+    rep.table(["a"], [[1]])
+    rep.figures([(None, f"flat: {note}"), (png(tmp_path / "f.png"), "a real figure")])
+    page = check_page(rep.html(), tmp_path)
+    assert page.notes == ["flat: no obstacle cells: all 1\u2009200\u00a0cells (30 x 40) are free"]
+    assert len(page.images) == 1
+
+
+def test_the_checks_can_fail(tmp_path):
+    rep = Report("repeats")
+    rep.table(["x"], [["0.123456"]])  # a long number in a string cell is rounded: passes
+    check_page(rep.html(), tmp_path)
+    rep.paragraph("Result: reached the goal: reached the goal (5, 395) at t = 57.77 s")
+    with pytest.raises(AssertionError, match="repeated words"):
+        check_page(rep.html(), tmp_path)
+    raw = rep.html().replace('<div class="table-wrap">', "<div>")
+    with pytest.raises(AssertionError):
+        check_page(raw, tmp_path)
+
+
+# --------------------------------------------------------------------------------------
+# the demo's report
+# --------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def demo_report(tmp_path_factory):
+    from offroad.demo import run_demo
+
+    out = tmp_path_factory.mktemp("demo") / "report"
+    summary = run_demo(out)
+    return Path(summary["report"]), summary
+
+
+def test_the_demo_report_reads_well(demo_report):
+    path, summary = demo_report
+    text = path.read_text()
+    page = check_page(text, path.parent)
+    assert len(page.tables) >= 5
+    # the raster DEMs carry no obstacles: one line each instead of three empty maps; the LiDAR tile's map stays
+    assert len(page.notes) == 3 and all("no obstacle cells" in n for n in page.notes)
+    assert "lidar_tile_obstacles.png" in text and "mountainous_obstacles.png</code>" not in text
+    assert len(page.images) >= 15
+    # numbers for people
+    assert "tan\u00a06.90\u00a0deg" in text and "0.04838332158" not in text
+    assert re.search(r"at t = 26\.\d\u00a0s", text) and "26.24409731" not in text
+    replanning = next(p for p in page.paragraphs if p.startswith("Sensor range"))
+    assert replanning.count("reached the goal") == 1
+    assert replanning.count(f"{summary['replanning']['replans']} replans") == 1
+    # every file of the folder is listed, as a link
+    listed = {unquote(h) for h in page.links}
+    assert {p.name for p in path.parent.iterdir() if p.is_file()} <= listed
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
+
+PROBE = """<script>
+window.addEventListener('load', function () {
+  var w = document.documentElement.clientWidth, out = [];
+  out.push('page ' + document.documentElement.scrollWidth + ' ' + w);
+  document.querySelectorAll('.table-wrap').forEach(function (d) {
+    out.push('wrap ' + Math.round(d.getBoundingClientRect().right) + ' ' + d.scrollWidth + ' ' + d.clientWidth); });
+  document.querySelectorAll('figure img').forEach(function (i) {
+    out.push('img ' + Math.round(i.getBoundingClientRect().right) + ' ' + i.naturalWidth); });
+  document.querySelectorAll('td.num, .nw').forEach(function (c) {
+    var r = document.createRange(); r.selectNodeContents(c);
+    var tops = {}; Array.prototype.forEach.call(r.getClientRects(), function (b) { tops[Math.round(b.top)] = 1; });
+    if (Object.keys(tops).length > 1) out.push('wrapped ' + c.textContent.replace(/\\s/g, '_')); });
+  var pre = document.createElement('pre'); pre.id = 'probe'; pre.textContent = out.join('\\n');
+  document.body.appendChild(pre);
+});
+</script></body>"""
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed")
+@pytest.mark.parametrize("width", [1400, 420])
+def test_the_demo_report_renders_at_desktop_and_phone_widths(demo_report, width, tmp_path):
+    path, _ = demo_report
+    probe = path.parent / f"probe_{width}.html"
+    probe.write_text(path.read_text().replace("</body>", PROBE))
+    try:
+        p = subprocess.run([CHROMIUM, "--headless", "--disable-gpu", "--no-sandbox", "--hide-scrollbars",
+                            f"--window-size={width},900", "--virtual-time-budget=5000", "--dump-dom",
+                            probe.as_uri()], capture_output=True, text=True, timeout=120)
+    finally:
+        probe.unlink()
+    dom = p.stdout
+    m = re.search(r'<pre id="probe">(.*?)</pre>', dom, re.S)
+    assert m, p.stderr[-2000:]
+    lines = [line.split() for line in m.group(1).strip().splitlines()]
+    page = [list(map(int, line[1:])) for line in lines if line[0] == "page"][0]
+    assert page[0] <= page[1], f"the page is wider than the window: {page}"  # nothing sticks out sideways
+    wraps = [list(map(int, line[1:])) for line in lines if line[0] == "wrap"]
+    imgs = [list(map(int, line[1:])) for line in lines if line[0] == "img"]
+    assert len(wraps) >= 5 and len(imgs) >= 15
+    assert all(right <= page[1] for right, _, _ in wraps) and all(right <= page[1] for right, _ in imgs)
+    if width == 420:  # the wide tables scroll in their boxes
+        assert any(scroll > client for _, scroll, client in wraps)
+    else:  # on a wide screen they fit
+        assert all(scroll <= client for _, scroll, client in wraps)
+    assert not [line for line in lines if line[0] == "wrapped"]  # no number or date broken over two lines
