@@ -153,7 +153,7 @@ def run_demo(out_dir, *, progress=None) -> dict:
                     r["reason"] or ""] for r in res["rows"]])
         empty = plots.obstacles_note(terrain)  # an obstacle map without obstacles says nothing: one line instead
         rep.figures([(None, f"{case.key}: {empty} (the DEM carries no obstacle classes)")
-                     if empty and Path(png).name.endswith("obstacles.png") else (png, caption)
+                     if empty and png is not None and Path(png).name.endswith("obstacles.png") else (png, caption)
                      for png, caption in res["figures"]])
 
     out.csv("table_I.csv", TABLE_COLUMNS, ([r[k] for k in TABLE_COLUMNS] for r in all_rows))
