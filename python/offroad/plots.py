@@ -707,6 +707,7 @@ def plot_path_3d(result, surface=None, *, margin: float = 5.0, title: Optional[s
     lo_y, hi_y = min(y.min(), result.desired[:, 1].min()) - margin, max(y.max(), result.desired[:, 1].max()) + margin
     bx0, by0, bx1, by1 = surface.bounds
     lo_x, hi_x, lo_y, hi_y = max(lo_x, bx0), min(hi_x, bx1), max(lo_y, by0), min(hi_y, by1)
+    gz = np.zeros(0)
     if hi_x > lo_x and hi_y > lo_y:
         gx, gy = np.meshgrid(np.linspace(lo_x, hi_x, 60), np.linspace(lo_y, hi_y, 60))
         gz = np.asarray(surface(gx, gy), dtype=float)
@@ -717,7 +718,7 @@ def plot_path_3d(result, surface=None, *, margin: float = 5.0, title: Optional[s
     ax.plot(x, y, result.z + 0.05, "--", color="#d1452c", lw=1.8, label="car")
     ax.scatter([x[0]], [y[0]], [result.z[0] + 0.05], color="#d1452c", s=20)
     # a flat stretch: a z range of a twentieth of the view, so that the path lies on the surface, not over it
-    z_all = np.concatenate([np.ravel(zd), np.ravel(result.z)])
+    z_all = np.concatenate([np.ravel(gz), np.ravel(zd), np.ravel(result.z)])
     z_all = z_all[np.isfinite(z_all)]
     if len(z_all):
         zlo, zhi = float(z_all.min()), float(z_all.max()) + 0.05

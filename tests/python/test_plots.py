@@ -457,6 +457,19 @@ def test_tracking_and_3d_path_of_short_and_flat_runs(flat_runs, tmp_path):
         save(fig, tmp_path, f"path3d{k}.png")
 
 
+def test_the_3d_path_shows_the_whole_surface_it_draws(tmp_path):
+    terrain = Terrain(hills(30, 30, amp=3.0), 1.0)
+    surface = terrain_surface(terrain)
+    run = simulate(plan_local_path([(1, 1), (28, 2), (28, 28)], TPSMConfig(v0=2.0, rho=3.0)), surface)
+    fig = plots.plot_path_3d(run, margin=5.0)  # the window is the whole terrain: 60 x 60 samples of its bounds
+    bx0, by0, bx1, by1 = surface.bounds
+    gx, gy = np.meshgrid(np.linspace(bx0, bx1, 60), np.linspace(by0, by1, 60))
+    gz = np.asarray(surface(gx, gy))
+    lo, hi = fig.axes[0].get_zlim()
+    assert lo <= gz.min() and hi >= gz.max()  # a z range fitted to the path alone cut the surface off
+    save(fig, tmp_path)
+
+
 def test_the_3d_z_label_is_clear_of_the_map(tmp_path):
     # like the demo's mountainous DEM: 144 x 240 cells of 71 x 92.5 m, 2000..3200 m (four-digit z ticks)
     t = Terrain(2600.0 + hills(144, 240, amp=600.0), (71.0, 92.5))
