@@ -23,12 +23,14 @@ import numpy as np
 
 __all__ = [
     "MAX_PLOT_CELLS",
+    "OBSTACLE_COLOURS",
     "REPLAN_COLOURS",
     "ROUTE_COLOURS",
     "TPSM_COLOURS",
     "Downsampled",
     "downsample",
     "empty_note",
+    "grid_extent",
     "obstacles_note",
     "plot_local_path",
     "plot_obstacles",
