@@ -240,7 +240,7 @@ def _plan(args: argparse.Namespace) -> int:
         res = plan_study(terrain, s, goals, conditions, out, label=Path(args.terrain).stem, grids=not args.no_grids,
                          weights=weights, grid_dtype=args.grid_dtype, stages=log)
         with log("report", "writing the report"):
-            rep = Report(f"offroad plan: {Path(args.terrain).name}")
+            rep = Report(f"offroad plan: {Path(args.terrain).name}", base=out.staging)
             rep.paragraph(f"{terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size[0]:.4g} x "
                           f"{terrain.cell_size[1]:.4g} m; start {start} (cell {s}), goals "
                           + ", ".join(f"{k} {p} (cell {v})" for (k, v), p in zip(goals.items(), goal_points)))
@@ -252,10 +252,7 @@ def _plan(args: argparse.Namespace) -> int:
             rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
                       [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
                         r["reason"] or ""] for r in res["rows"]])
-            for png, caption in res["figures"]:
-                rep.figure(png, caption)
-            for note in res["notes"]:
-                rep.paragraph(note, css="note")
+            rep.figures(res["figures"])
             rep.files(sorted(out.names) + ["summary.json", "report.html"])
             summary = {k: v for k, v in res.items() if k not in ("routes", "figures")}
             summary["report"] = str(out.final("report.html"))
@@ -329,7 +326,7 @@ def _simulate(args: argparse.Namespace) -> int:
                              label=f"route, {label}", stages=log)
         s_ = sim["summary"]
         with log("report", "writing the report"):
-            rep = Report(f"offroad simulate: {Path(args.terrain).name}")
+            rep = Report(f"offroad simulate: {Path(args.terrain).name}", base=out.staging)
             rep.paragraph(f"Route {start} -> {goal} ({label}): {route.length_m:.1f} m; local path "
                           f"{s_['length_m']:.1f} m, a trajectory of {s_['trajectory_duration_s']:.1f} s. "
                           + (f"The car drove it with max |E| {s_['max_error_m']:.3g} m, RMS {s_['rms_error_m']:.3g} m, "
@@ -337,8 +334,7 @@ def _simulate(args: argparse.Namespace) -> int:
                              if s_["ok"] else
                              f"The simulation stopped at t = {s_['end_time_s']:.1f} s "
                              f"({100 * s_['completed_fraction']:.0f}% of the trajectory): {s_['message']}."))
-            for png, caption in sim["figures"]:
-                rep.figure(png, caption)
+            rep.figures(sim["figures"])
             rep.files(sorted(out.names) + ["summary.json", "report.html"])
             summary = {"route": route.to_dict(), "config": sim["config"], **s_,
                        "report": str(out.final("report.html"))}

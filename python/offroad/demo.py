@@ -140,7 +140,7 @@ def _run(out, weather_path, t_start, progress) -> dict:
                  "with the package: global routes by value iteration under the slope limits of a wet and a dry day, "
                  "the local path planner's fillets and trajectory planning state machine, and the feedback-"
                  "linearising controller driving a kinematic car on the terrain surface (SUNDIALS CVODE).",
-                 base=out.path)
+                 base=out.staging)
     rep.heading("Weather")
     rep.paragraph(f"Station {record.station} ({record.name}), {record.format}, {record.units_source}. The shared data "
                   "has no station near the demo's DEMs: the weather is real but not local to them.")
@@ -162,10 +162,7 @@ def _run(out, weather_path, t_start, progress) -> dict:
         rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
                   [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
                     r["reason"] or ""] for r in res["rows"]])
-        empty = plots.obstacles_note(terrain)  # an obstacle map without obstacles says nothing: one line instead
-        rep.figures([(None, f"{case.key}: {empty} (the DEM carries no obstacle classes)")
-                     if empty and png is not None and Path(png).name.endswith("obstacles.png") else (png, caption)
-                     for png, caption in res["figures"]])
+        rep.figures(res["figures"])  # an obstacle map without obstacles is one line (the DEM carries no classes)
 
     out.csv("table_I.csv", TABLE_COLUMNS, ([r[k] for k in TABLE_COLUMNS] for r in all_rows))
     table_md = format_route_table(all_rows)

@@ -124,7 +124,8 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     -------
     dict
         ``rows`` (Table I rows as dicts), ``routes`` (list of {name, condition, route}), ``figures``
-        [(path, caption)], ``notes`` (lines that stand in for figures that would say nothing),
+        [(path, caption)], where a path of None is a figure that would show nothing (an obstacle
+        map without obstacles) and its caption the line that says so (:meth:`Report.figures`),
         ``solve_seconds`` per solve, ``unreachable`` (count).
     """
     from .terrain import _crs_label
@@ -132,7 +133,7 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     if grid_dtype not in GRID_DTYPES:
         raise OffroadError(f"grid_dtype must be one of {GRID_DTYPES}, got {grid_dtype!r}")
     log = stages if stages is not None else StageLog(progress)
-    rows, routes, figs, notes = [], [], [], []
+    rows, routes, figs = [], [], []
     timings = {}
     first = next(iter(goals))
     shape = f"{terrain.shape[0]} x {terrain.shape[1]}"
@@ -184,21 +185,30 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
         from . import plots
 
         with log("figures", "drawing the terrain and route figures"):
-            figs.append((out.figure(f"{prefix}terrain.png", plots.plot_terrain(terrain, title=f"{label}: terrain")),
-                         f"{label}: the terrain as a surface and a contour map (the paper's Fig. 2)"))
+            fig = plots.plot_terrain(terrain, title=f"{label}: terrain")
+            empty = plots.empty_note(fig)
+            if empty is None:
+                figs.append((out.figure(f"{prefix}terrain.png", fig),
+                             f"{label}: the terrain as a surface and a contour map (the paper's Fig. 2)"))
+            else:
+                import matplotlib.pyplot as plt
+
+                plt.close(fig)
+                figs.append((None, f"{label}: {empty}"))
             figs.append((out.figure(f"{prefix}routes.png", plots.plot_routes(
                 terrain, routes, start, goals, title=f"{label}: routes, dry (solid) and wet (dashed)")),
                 f"{label}: routes from the start to each goal, dry and wet; a cross marks a goal that cannot be "
                 "reached (the paper's Fig. 3)"))
-            if terrain.obstacles.any():
+            empty = plots.obstacles_note(terrain)
+            if empty is None:
                 figs.append((out.figure(f"{prefix}obstacles.png", plots.plot_obstacles(
                     terrain, title=f"{label}: obstacle cells by reason")), f"{label}: obstacle cells by reason"))
-            else:
-                notes.append(f"{label}: no obstacle cells (every cell is free, no nodata), so there is no obstacle map.")
+            else:  # a map that would show nothing: one line in the report instead
+                figs.append((None, f"{label}: {empty}"))
     return {
         "terrain": label, "source": terrain.source, "shape": list(terrain.shape), "crs": _crs_label(terrain.crs),
         "cell_size_m": list(terrain.cell_size), "start": list(start), "goals": {k: list(v) for k, v in goals.items()},
-        "rows": rows, "routes": routes, "figures": figs, "notes": notes, "solve_seconds": timings,
+        "rows": rows, "routes": routes, "figures": figs, "solve_seconds": timings,
         "unreachable": sum(1 for r in rows if not r["reachable"]),
     }
 
