@@ -96,6 +96,21 @@ def _finite_or_nan(a: np.ndarray) -> np.ndarray:
 GRID_DTYPES = ("float32", "float64")
 
 
+def _solve(terrain, goal, limit, weights):
+    """solve_grid, and (solution, True) when the weight rule is undefined because no move is allowed anywhere.
+
+    The 'paper' and 'balanced' rules average over the allowed moves; on a terrain where the limit allows
+    none (a tiny or steep tile under the wet limit) nothing but the goal reaches the goal whatever the
+    weights, so the grids are solved with the distance alone and the rows say why the routes are cut off.
+    """
+    try:
+        return solve_grid(terrain, goal, slope_limit=limit, weights=weights), False
+    except OffroadError as exc:
+        if not (isinstance(weights, str) and "no move is allowed anywhere" in str(exc)):
+            raise
+        return solve_grid(terrain, goal, slope_limit=limit, weights=(0.0, 1.0)), True
+
+
 def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]], conditions: Dict[str, object],
                out: OutputDir, *, label: str = "terrain", prefix: str = "", grids: bool = True,
                figures: bool = True, progress=None, weights="paper", grid_dtype: str = "float32",
@@ -142,7 +157,7 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
         for name, goal in goals.items():
             t0 = time.perf_counter()
             with log(f"solve {cond} {name}", f"solving {label} {cond} -> {name} ({shape})"):
-                sol = solve_grid(terrain, goal, slope_limit=limit, weights=weights)
+                sol, no_move = _solve(terrain, goal, limit, weights)
             timings[f"{cond}/{name}"] = time.perf_counter() - t0
             r = sol.route(start)
             routes.append({"name": name, "condition": cond, "route": r, "date": date, "terrain": label,
@@ -155,8 +170,10 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
                 "goal_row": goal[0], "goal_col": goal[1], "reachable": ok,
                 **{k: (d[k] if ok else None) for k in ("length_m", "mean_slope_deg", "max_slope_deg", "cost",
                                                        "elevation_gain_m", "elevation_loss_m")},
-                "cell_count": d["cell_count"] if ok else None, "alpha_m": sol.alpha_m, "alpha_d": sol.alpha_d,
-                "reason": d["reason"],
+                "cell_count": d["cell_count"] if ok else None,
+                "alpha_m": None if no_move else sol.alpha_m, "alpha_d": None if no_move else sol.alpha_d,
+                "reason": (d["reason"] + f"; no move at all is allowed on this terrain under this limit "
+                           f"(so the '{weights}' weights are undefined)") if (no_move and not ok) else d["reason"],
             })
             if grids:
                 with log(f"grids {cond} {name}", f"writing the grids of {cond} -> {name}"):

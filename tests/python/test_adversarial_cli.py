@@ -408,3 +408,55 @@ def test_simulate_v0_above_the_first_corner_starts_at_the_lower_limit(tmp_path):
     with open(tmp_path / "o" / "trajectory.csv", newline="") as f:
         speeds = [float(r["speed"]) for r in csv.DictReader(f)]
     assert speeds[0] < 12.0 and max(speeds) <= 12.0 + 1e-9
+
+
+# --- flat, tiny and blocked terrains through the whole job -------------------------------------------------
+
+@pytest.mark.parametrize("name, z, start, goal, code", [
+    ("flat", np.full((40, 50), 123.0), "2,3", "35,45", 0),
+    ("one_by_two", np.array([[10.0, 10.01]]), "0,0", "0,1", 0),
+    ("two_by_one", np.array([[10.0], [10.01]]), "0,0", "1,0", 0),
+    ("one_cell", np.array([[10.0]]), "0,0", "0,0", 0),
+    ("two_by_two", np.array([[1.0, 1.01], [1.02, 1.03]]), "0,0", "1,1", 0),
+    ("one_by_two_steep", np.array([[10.0, 10.15]]), "0,0", "0,1", 3),  # 0.075: dry yes, wet no move anywhere
+    ("no_move_at_all", np.array([[0.0, 5.0], [10.0, 15.0]]), "0,0", "1,1", 3),
+    ("cliff", np.array([[0.0, 0.0, 100.0, 100.0]] * 5), "2,0", "2,3", 3),
+])
+def test_flat_tiny_and_cut_off_terrains_give_the_whole_set(tmp_path, name, z, start, goal, code):
+    dem = write_geotiff(tmp_path / f"{name}.tif", z, dtype="float64")
+    out = tmp_path / "o"
+    rc, stdout, err = main_in_process("plan", dem, "--coords", "cell", "--start", start, "--goal", goal,
+                                      "--condition", "both", "--out", out, "--quiet", "--json")
+    assert rc == code, err
+    assert "Traceback" not in err
+    d = json.loads(stdout)
+    for f in ("routes.geojson", "table_I.csv", "table_I.md", "summary.json", "report.html", "routes.png",
+              "values_dry_red.tif", "policy_wet_red.tif", "values_dry_red.png"):
+        assert (out / f).stat().st_size > 0, f
+    html = (out / "report.html").read_text()
+    assert "no obstacle cells" in html and not (out / "obstacles.png").exists()  # an empty map is one line
+    if name == "flat":
+        assert all(r["reachable"] and r["max_slope_deg"] == 0 for r in d["rows"])
+    if name in ("cliff", "no_move_at_all"):
+        assert not any(r["reachable"] for r in d["rows"])
+    if name == "one_by_two_steep":
+        dry, wet = d["rows"]
+        assert dry["reachable"] and dry["alpha_m"] is not None
+        assert not wet["reachable"] and wet["alpha_m"] is None and "no move at all is allowed" in wet["reason"]
+    if name == "one_cell":
+        assert all(r["reachable"] and r["length_m"] == 0 for r in d["rows"])
+
+
+def test_a_terrain_blocked_but_for_a_corridor(tmp_path):
+    z = hills(30, 40)
+    z[:, :] = np.where(np.arange(40)[None, :] >= 0, z, z)
+    blocked = np.ones((30, 40), dtype=bool)
+    blocked[15, :] = False  # one free row
+    z[blocked] = -9999.0
+    dem = write_geotiff(tmp_path / "corridor.tif", z, nodata=-9999.0)
+    rc, stdout, err = main_in_process("plan", dem, "--coords", "cell", "--start", "15,0", "--goal", "15,39",
+                                      "--out", tmp_path / "o", "--quiet", "--json")
+    assert rc == 0, err
+    row = json.loads(stdout)["rows"][0]
+    assert row["cell_count"] == 40 and row["length_m"] == pytest.approx(39 * 2.0)
+    assert (tmp_path / "o" / "obstacles.png").stat().st_size > 0
