@@ -695,6 +695,9 @@ def _label_3d(ax, xlabel, ylabel, zlabel):
     ax.set_ylabel(ylabel, labelpad=6)
     ax.set_zlabel(zlabel, labelpad=10)
     ax.tick_params(axis="z", pad=4)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.zaxis.set_major_locator(MaxNLocator(4))  # the z axis is short: more ticks would run into each other
 
 
 def plot_path_3d(result, surface=None, *, margin: float = 5.0, title: Optional[str] = None):
