@@ -1,20 +1,61 @@
 """LiDAR point clouds (``.las``/``.laz``) to a ground DEM with obstacle reasons.
 
-Read with laspy (``.laz`` through the lazrs backend). Everything is vectorised
-over the points with NumPy: points are binned by cell with integer arithmetic,
-the ground elevation of a cell is the mean of its ground points (ASPRS class 2)
-or, in a tile with no ground class, its lowest return; holes are filled by
-linear interpolation (a Delaunay triangulation of the filled cells' centres).
+Reading
+-------
+laspy reads the file, ``.laz`` through lazrs: its chunks decompressed in
+parallel, and for point formats 6-10 only the layers of x, y, z and the class.
+The points are read ``_CHUNK`` at a time and four numbers a point are kept: the
+raw integer X, Y, Z of the records (int32) and the class (uint8), 13 bytes a
+point; coordinates are scaled (``X * scale + offset``, laspy's arithmetic) a
+chunk at a time where they are needed, never all at once in float64.
+
+Before laspy reads anything the header's sizes and counts are checked against
+the file (version, header size, offset to the points, number of VLRs and
+extended VLRs, point format; garbage there makes laspy loop over billions of
+records), then its scales (finite, > 0) and offsets (finite, within 1e9: no
+map has coordinates beyond), the point records against the file size and, for
+LAZ, the chunk table (a garbage chunk count or chunk size makes lazrs abort
+the whole process on an allocation it cannot make; the parallel decoder is
+only used while a chunk's points take at most ``_PAR_CHUNK_BYTES``). Any
+failure while opening or reading the file (laspy's and lazrs's exceptions and
+panics, numpy's, the OS's) becomes an :class:`offroad.OffroadError` naming
+the file, what is wrong and, for a cut file, asking whether it is truncated;
+what laspy logs meanwhile goes into the error or the terrain's warnings
+instead of stderr. The grid covers the points themselves, not the header's
+bounds (real files get those wrong; a warning says so when they miss points).
+
+Gridding
+--------
+Points are binned by cell with the arithmetic of the grid's alignment (cells
+on multiples of the resolution in the CRS's units, west from the westmost
+point, north from the northmost); the ground elevation of a cell is the mean
+of its ground points (ASPRS class 2) or, in a tile with no ground class, its
+lowest return (noise classes 7 and 18 left out). Water (9) and building (6)
+points block their cells; vegetation (3-5) blocks a cell where it stands more
+than ``vegetation_height`` above the cell's ground. A grid above
+``offroad.limits.max_cells`` is refused before it is allocated.
+
+Holes
+-----
+Cells without a ground point are filled by linear interpolation inside the
+convex hull of the measured cells (a Delaunay triangulation of their centres);
+outside it they stay nodata.
 """
 from __future__ import annotations
 
+import logging
 import math
+import numbers
+import os
+import struct
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
 from ._core import OffroadError
+from ._limits import check_cells, limits
 from .terrain import OBSTACLE_CODES, Terrain, _combine, _crs_label, _to_crs, _unit_factor, _vertical_factor
 
 __all__ = ["grid_lidar", "lidar_info", "ASPRS_CLASSES"]
@@ -29,45 +70,394 @@ _GROUND, _WATER, _BUILDING = 2, 9, 6
 _VEGETATION = (3, 4, 5)
 _NOISE = (7, 18)
 
+_CHUNK = 1_000_000  # points read (and scaled) at a time: about 30 MB of point records
+_LAS_HEADER_MIN = 227  # bytes of a LAS 1.0-1.2 header
+_MAX_COORD = 1e9  # |x|, |y|, |z| and header offsets beyond this are not map coordinates
+_PAR_CHUNK_BYTES = 1 << 28  # the parallel LAZ decoder is used while one chunk's points take at most this
 
-def _read(path: Path):
+
+# --- messages ---------------------------------------------------------------------------------------------
+def _show(path) -> str:
+    """The path as printable text: bytes that are not UTF-8 (a non-UTF-8 file name) as \\xNN escapes."""
+    return _printable(os.fspath(path) if not isinstance(path, str) else path)
+
+
+def _printable(text: str) -> str:
+    return str(text).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
+def _why(exc: BaseException) -> str:
+    """A dependency's exception as one printable line: its type and message."""
+    msg = " ".join(str(exc).split()) or "no message"
+    if len(msg) > 300:
+        msg = msg[:300] + "..."
+    return _printable(f"{type(exc).__module__.split('.')[0]}.{type(exc).__name__}: {msg}"
+                      if type(exc).__module__ not in ("builtins",) else f"{type(exc).__name__}: {msg}")
+
+
+def _count(k: int, word: str) -> str:
+    return f"{k:,} {word}{'' if k == 1 else 's'}"
+
+
+def _error(path, text: str) -> OffroadError:
+    return OffroadError(_printable(f"{_show(path)}: {text}"))
+
+
+# --- reading ----------------------------------------------------------------------------------------------
+@dataclass
+class _Cloud:
+    """The points of a tile as raw record integers, with what is needed to scale them."""
+
+    X: np.ndarray
+    Y: np.ndarray
+    Z: np.ndarray
+    cls: np.ndarray
+    scales: Tuple[float, float, float]
+    offsets: Tuple[float, float, float]
+    format: str
+    header_mins: Tuple[float, float, float]
+    header_maxs: Tuple[float, float, float]
+    crs: object
+    crs_error: Optional[str]
+    notes: List[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.cls)
+
+    def scaled(self, axis: int, lo: int = 0, hi: Optional[int] = None) -> np.ndarray:
+        """Coordinates ``axis`` (0 x, 1 y, 2 z) of points lo:hi in the file's units, as laspy scales them."""
+        raw = (self.X, self.Y, self.Z)[axis][lo:hi]
+        return raw * self.scales[axis] + self.offsets[axis]
+
+    def extent(self, axis: int) -> Tuple[float, float]:
+        raw = (self.X, self.Y, self.Z)[axis]
+        s, o = self.scales[axis], self.offsets[axis]
+        return float(raw.min() * s + o), float(raw.max() * s + o)
+
+    def take(self, keep: np.ndarray) -> None:
+        self.X, self.Y, self.Z, self.cls = self.X[keep], self.Y[keep], self.Z[keep], self.cls[keep]
+
+
+def _check_header(p: Path, h, size: int) -> None:
+    """Refuses header values that cannot describe points, naming the field, the value and what was expected."""
+    for i, axis in enumerate("xyz"):
+        s, o = float(h.scales[i]), float(h.offsets[i])
+        if not (math.isfinite(s) and s > 0):
+            raise _error(p, f"the header's {axis} scale factor is {s!r}; expected a finite number > 0 "
+                            "(typically 0.01 or 0.001); the header is corrupt")
+        if not (math.isfinite(o) and abs(o) <= _MAX_COORD):
+            raise _error(p, f"the header's {axis} offset is {o!r}; expected a finite number within "
+                            f"+-{_MAX_COORD:.0e} (map coordinates); the header is corrupt")
+    start = int(h.offset_to_point_data)
+    if size < start:
+        raise _error(p, f"the file ends at byte {size:,}, before its point records, which the header says "
+                        f"start at byte {start:,}; is it truncated?")
+    n = int(h.point_count)
+    if n == 0:
+        raise _error(p, "the LiDAR file holds no points (the header's point count is 0)")
+    if h.are_points_compressed:
+        if size < start + 8:
+            raise _error(p, f"the file ends at byte {size:,}, inside the LAZ chunk-table offset at byte {start:,}; "
+                            "is it truncated?")
+    else:
+        record = int(h.point_format.size)
+        need = start + n * record
+        if size < need:
+            raise _error(p, f"the header announces {n:,} points of {record} bytes from byte {start:,} "
+                            f"({need:,} bytes in all) but the file holds {size:,} bytes "
+                            f"(room for {max(size - start, 0) // record:,} points); is it truncated?")
+
+
+class _LaspyLog(logging.Handler):
+    """Collects what laspy logs while a file is read (it would otherwise print to stderr with no handler set)."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: List[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            msg = " ".join(record.getMessage().split())
+        except Exception:  # noqa: BLE001 - a log record that cannot be formatted is dropped
+            return
+        if msg not in self.messages and len(self.messages) < 5:
+            self.messages.append(_printable(msg[:300]))
+
+    def __enter__(self) -> "_LaspyLog":
+        logging.getLogger("laspy").addHandler(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        logging.getLogger("laspy").removeHandler(self)
+
+
+def _read_cloud(p: Path) -> _Cloud:
+    """The points of a LAS/LAZ file; every failure is an OffroadError naming the file.
+
+    What laspy logs while reading (a VLR it cannot parse, say) becomes part of the error, or a warning of
+    the cloud (``_Cloud.notes``).
+    """
+    with _LaspyLog() as log:
+        try:
+            cloud = _read_cloud_logged(p)
+        except OffroadError as exc:
+            if log.messages:
+                raise OffroadError(f"{exc} [laspy: {'; '.join(log.messages)}]") from None
+            raise
+    cloud.notes = [f"{_show(p)}: laspy: {m}" for m in log.messages]
+    return cloud
+
+
+def _failure(exc: BaseException) -> bool:
+    """Whether ``exc`` is a dependency failing on bad data (lazrs panics are BaseExceptions), not an interrupt."""
+    return not isinstance(exc, (KeyboardInterrupt, SystemExit, GeneratorExit))
+
+
+_HEADER_SIZE = {0: 227, 1: 227, 2: 227, 3: 235, 4: 375}  # bytes, by LAS 1.x minor version
+
+
+def _precheck(p: Path, f, size: int) -> None:
+    """The header's sizes and counts against the file, before laspy reads them (garbage there makes it loop
+    over billions of records or read past the end)."""
+    f.seek(0)
+    head = f.read(375)
+    major, minor = head[24], head[25]
+    if major != 1 or minor not in _HEADER_SIZE:
+        raise _error(p, f"the header says LAS version {major}.{minor}; expected 1.0 to 1.4 (a corrupt header?)")
+    header_size, start, n_vlrs = struct.unpack_from("<HII", head, 94)
+    fmt_id = head[104] & 0x3F  # bits 6 and 7 flag compression
+    if header_size < _HEADER_SIZE[minor]:
+        raise _error(p, f"the header's size field is {header_size} bytes; expected at least {_HEADER_SIZE[minor]} for "
+                        f"LAS 1.{minor} (a corrupt header?)")
+    if size < header_size:
+        raise _error(p, f"the file holds {size} bytes, fewer than its {header_size}-byte header; is it truncated?")
+    if start < header_size:
+        raise _error(p, f"the header's offset to the point data is {start}, inside the {header_size}-byte header; "
+                        "expected at least the header's size (a corrupt header?)")
+    if size < start:
+        raise _error(p, f"the file ends at byte {size:,}, before its point records, which the header says start at "
+                        f"byte {start:,}; is it truncated?")
+    if n_vlrs * 54 > start - header_size:
+        raise _error(p, f"the header announces {n_vlrs:,} variable-length records; the {start - header_size:,} bytes "
+                        f"between the header and the point data hold at most {(start - header_size) // 54:,} "
+                        "(a corrupt header?)")
+    if fmt_id > 10:
+        raise _error(p, f"the header's point format is {fmt_id}; expected 0 to 10 (a corrupt header?)")
+    if minor >= 4:
+        evlr_start, n_evlrs = struct.unpack_from("<QI", head, 235)
+        if n_evlrs and (evlr_start < start or evlr_start > size or n_evlrs * 60 > size - evlr_start):
+            raise _error(p, f"the header announces {n_evlrs:,} extended VLRs from byte {evlr_start:,}; the file "
+                            f"holds {size:,} bytes (from byte {start:,} on) and each takes 60 or more; is it truncated?")
+        pos = evlr_start
+        for i in range(n_evlrs):
+            f.seek(pos + 20)
+            raw = f.read(8)
+            length = struct.unpack("<Q", raw)[0] if len(raw) == 8 else size
+            pos += 60 + length
+            if pos > size:
+                raise _error(p, f"extended VLR {i + 1} of {n_evlrs} runs past the end of the file (to byte {pos:,} of "
+                                f"{size:,}); is it truncated?")
+
+
+def _laz_backend(p: Path, f, h, size: int):
+    """The lazrs decoder to use, after checking the LAZ chunk table against the file (a garbage chunk count or
+    size makes lazrs abort the process on an allocation it cannot make, which no exception handler catches).
+
+    The parallel decoder takes one buffer of a chunk's points per chunk, so it is used only when a chunk
+    holds at most ``_PAR_CHUNK_BYTES``; the sequential one streams.
+    """
+    import laspy
+    import lazrs
+
+    n = int(h.point_count)
+    try:
+        record = h.vlrs[h.vlrs.index("LasZipVlr")].record_data
+        vlr = lazrs.LazVlr(record)
+        chunk_size, item_size, variable = int(vlr.chunk_size()), int(vlr.item_size()), bool(vlr.uses_variable_size_chunks())
+    except BaseException as exc:  # noqa: BLE001
+        if not _failure(exc):
+            raise
+        raise _error(p, f"the LAZ compression record (laszip VLR) is missing or corrupt ({_why(exc)})") from None
+    if item_size != int(h.point_format.size):
+        raise _error(p, f"the LAZ compression record describes points of {item_size} bytes, the header of "
+                        f"{int(h.point_format.size)}; expected the same (a corrupt file)")
+    if not variable and chunk_size == 0:
+        raise _error(p, "the LAZ compression record's chunk size is 0; expected a positive number of points")
+    start = int(h.offset_to_point_data)
+    f.seek(start)
+    table_at = struct.unpack("<q", f.read(8))[0]
+    data_end = table_at if table_at != -1 else size
+    if table_at != -1 and not (start + 8 <= table_at <= size - 8):
+        raise _error(p, f"the LAZ chunk table is said to start at byte {table_at:,}, outside the file's point data "
+                        f"(bytes {start + 8:,} to {size - 8:,}); is the file truncated?")
+    if table_at == -1:  # no chunk table (an interrupted writer): only the sequential decoder can read it
+        if variable:
+            raise _error(p, "the LAZ file has variable-size chunks but no chunk table; is it truncated?")
+        return laspy.LazBackend.Lazrs
+    f.seek(table_at)
+    _, n_chunks = struct.unpack("<II", f.read(8))
+    room = data_end - start - 8
+    if n_chunks == 0 or n_chunks > room // max(item_size, 1) + 1:
+        raise _error(p, f"the LAZ chunk table announces {n_chunks:,} chunks; the {room:,} bytes of compressed "
+                        f"points can hold 1 to {room // max(item_size, 1) + 1:,} (a corrupt or truncated file?)")
+    try:
+        f.seek(start)
+        table = lazrs.read_chunk_table(f, vlr)
+    except BaseException as exc:  # noqa: BLE001
+        if not _failure(exc):
+            raise
+        raise _error(p, f"the LAZ chunk table cannot be read; is the file truncated? ({_why(exc)})") from None
+    counts = [int(c) for c, _ in table]
+    nbytes = sum(int(b) for _, b in table)
+    if nbytes > room or any(b <= 0 for _, b in table):
+        raise _error(p, f"the LAZ chunk table gives {_count(len(table), 'chunk')} of {nbytes:,} bytes in all; the compressed "
+                        f"points take {room:,} (a corrupt file?)")
+    if sum(counts) < n:
+        raise _error(p, f"the LAZ chunk table holds {_count(len(table), 'chunk')} of {sum(counts):,} points; the header "
+                        f"announces {n:,} (is the file truncated?)")
+    biggest = max(counts) if variable else chunk_size
+    if variable and biggest > n:
+        raise _error(p, f"the LAZ chunk table has a chunk of {biggest:,} points, more than the {n:,} of the file "
+                        "(a corrupt file?)")
+    return laspy.LazBackend.LazrsParallel if biggest * item_size <= _PAR_CHUNK_BYTES else laspy.LazBackend.Lazrs
+
+
+def _read_cloud_logged(p: Path) -> _Cloud:
+    try:
+        size = p.stat().st_size
+        f = open(p, "rb")
+    except OSError as exc:
+        raise _error(p, f"cannot be read ({_why(exc)})") from None
+    with f:
+        return _read_open(p, f, size)
+
+
+def _read_open(p: Path, f, size: int) -> _Cloud:
+    magic = f.read(4)
+    if size == 0:
+        raise _error(p, "the file is empty")
+    if magic != b"LASF" and not (len(magic) < 4 and b"LASF".startswith(magic)):
+        raise _error(p, f"not a LAS/LAZ file laspy can read (it starts with {magic!r}, not the LAS signature b'LASF')")
+    if size < _LAS_HEADER_MIN:
+        raise _error(p, f"the file holds {size} bytes, fewer than the {_LAS_HEADER_MIN} of the smallest LAS header; "
+                        "is it truncated?")
+    _precheck(p, f, size)
     import laspy
 
     try:
-        las = laspy.read(path)
-    except laspy.errors.LaspyException as exc:
-        raise OffroadError(f"{path}: not a LAS/LAZ file laspy can read ({exc})") from None
-    except (ValueError, OSError, EOFError) as exc:  # truncated files end here
-        raise OffroadError(f"{path}: the LAS/LAZ file could not be read whole; is it truncated? ({exc})") from None
-    if len(las.points) == 0:
-        raise OffroadError(f"{path}: the LiDAR file holds no points")
-    return las
+        f.seek(0)
+        selection = laspy.DecompressionSelection.base().decompress_z().decompress_classification()
+        reader = laspy.open(f, closefd=False, decompression_selection=selection)
+    except BaseException as exc:  # noqa: BLE001 - any failure of a dependency on a bad file is the file's fault
+        if not _failure(exc):
+            raise
+        raise _error(p, f"not a LAS/LAZ file laspy can read: the header or its variable-length records are "
+                        f"corrupt or the file is truncated? ({_why(exc)})") from None
+    with reader:
+        h = reader.header
+        try:
+            _check_header(p, h, size)
+            n = int(h.point_count)
+            fmt = f"LAS {h.version.major}.{h.version.minor} point format {h.point_format.id}"
+            scales = tuple(float(v) for v in h.scales)
+            offsets = tuple(float(v) for v in h.offsets)
+            mins = tuple(float(v) for v in h.mins)
+            maxs = tuple(float(v) for v in h.maxs)
+            compressed = bool(h.are_points_compressed)
+        except OffroadError:
+            raise
+        except BaseException as exc:  # noqa: BLE001
+            if not _failure(exc):
+                raise
+            raise _error(p, f"the LAS header is corrupt ({_why(exc)})") from None
+        if compressed:
+            here = f.tell()
+            reader.laz_backend = _laz_backend(p, f, h, size)
+            f.seek(here)
+        try:
+            crs, crs_error = h.parse_crs(), None
+        except Exception as exc:  # noqa: BLE001 - a broken CRS record is reported, not fatal
+            crs, crs_error = None, _why(exc)
+        if crs is None and crs_error is None:
+            records = [v for v in list(h.vlrs) + list(h.evlrs or []) if getattr(v, "user_id", "") == "LASF_Projection"]
+            if records:
+                crs_error = (f"its {len(records)} LASF_Projection record{'s' if len(records) > 1 else ''} "
+                             f"(record id {', '.join(str(v.record_id) for v in records)}) {'hold' if len(records) > 1 else 'holds'} "
+                             "no CRS laspy understands")
+        # LAZ: trust the count only as far as the file size allows (a LAZ point takes a byte or more).
+        cap = n if not compressed else min(n, 64 * size)
+        X, Y, Z = (np.empty(cap, np.int32) for _ in range(3))
+        cls = np.empty(cap, np.uint8)
+        got = 0
+        try:
+            for chunk in reader.chunk_iterator(_CHUNK):
+                k = len(chunk)
+                if got + k > len(cls):
+                    grow = max(got + k, 2 * len(cls))
+                    X, Y, Z = (np.concatenate([a[:got], np.empty(grow - got, np.int32)]) for a in (X, Y, Z))
+                    cls = np.concatenate([cls[:got], np.empty(grow - got, np.uint8)])
+                a = chunk.array
+                X[got:got + k] = a["X"]
+                Y[got:got + k] = a["Y"]
+                Z[got:got + k] = a["Z"]
+                cls[got:got + k] = chunk.classification
+                got += k
+        except BaseException as exc:  # noqa: BLE001
+            if not _failure(exc):
+                raise
+            raise _error(p, f"the point records could not be read whole ({got:,} of the {n:,} points the header "
+                            f"announces were read); is the file truncated? ({_why(exc)})") from None
+        if got != n:
+            raise _error(p, f"the header announces {n:,} points but only {got:,} could be read; is the file truncated?")
+    if got < len(cls):
+        X, Y, Z, cls = X[:got], Y[:got], Z[:got], cls[:got]
+    cloud = _Cloud(X, Y, Z, cls, scales, offsets, fmt, mins, maxs, crs, crs_error)
+    for axis, name in enumerate("xyz"):
+        lo, hi = cloud.extent(axis)
+        if not (math.isfinite(lo) and math.isfinite(hi) and abs(lo) <= _MAX_COORD and abs(hi) <= _MAX_COORD):
+            raw = (X, Y, Z)[axis]
+            raise _error(p, f"the points' {name} coordinates run from {lo:.6g} to {hi:.6g} (raw {int(raw.min())} to "
+                            f"{int(raw.max())} times the header's scale {scales[axis]!r} plus offset {offsets[axis]!r}); "
+                            f"expected map coordinates within +-{_MAX_COORD:.0e}; the header's scale is wrong")
+    return cloud
 
 
-def _file_crs(path: Path, las, crs):
-    try:
-        parsed = las.header.parse_crs()
-    except Exception as exc:  # noqa: BLE001 - a broken CRS record is reported, not fatal
-        parsed, err = None, str(exc)
-    else:
-        err = None
+def _bounds_warning(p: Path, cloud: _Cloud) -> Optional[str]:
+    """A warning when the header's bounds do not hold the points (the grid follows the points)."""
+    bad = []
+    for axis, name in enumerate("xyz"):
+        lo, hi = cloud.extent(axis)
+        hlo, hhi = cloud.header_mins[axis], cloud.header_maxs[axis]
+        tol = cloud.scales[axis] + 1e-9 * max(abs(lo), abs(hi))
+        if not (math.isfinite(hlo) and math.isfinite(hhi) and hlo - tol <= lo and hi <= hhi + tol):
+            bad.append(f"{name} {lo:.6g}..{hi:.6g} (header {hlo:.6g}..{hhi:.6g})")
+    if not bad:
+        return None
+    return (f"{_show(p)}: the header's bounds do not hold all the points: " + ", ".join(bad)
+            + "; the grid covers the points")
+
+
+def _file_crs(path: Path, cloud: _Cloud, crs):
     if crs is not None:
         return (None if isinstance(crs, str) and crs.lower() == "local" else _to_crs(crs)), "given by the caller"
-    if parsed is None:
-        raise OffroadError(
-            f"{path}: the LiDAR file has no CRS record{f' ({err})' if err else ''}; pass crs= "
-            "(--crs on the command line; e.g. 'EPSG:6339', or 'local' for metre coordinates with no known CRS)"
-        )
-    return _to_crs(parsed), "from the file"
+    if cloud.crs is None:
+        err = cloud.crs_error
+        raise _error(path,
+                     f"the LiDAR file has no CRS record{f' that can be read ({err})' if err else ''}; pass crs= "
+                     "(--crs on the command line; e.g. 'EPSG:6339', or 'local' for metre coordinates with no known CRS)")
+    try:
+        return _to_crs(cloud.crs), "from the file"
+    except Exception as exc:  # noqa: BLE001
+        raise _error(path, f"the LiDAR file's CRS record cannot be used ({_why(exc)}); pass crs=") from None
 
 
-def _crs_check(crs, x: np.ndarray, y: np.ndarray) -> Optional[str]:
-    """A warning when the points fall outside the CRS's area of use (a wrong CRS tag)."""
+def _crs_check(crs, x: float, y: float) -> Optional[str]:
+    """A warning when the points' centre (x, y) falls outside the CRS's area of use (a wrong CRS tag)."""
     if crs is None or crs.is_geographic:
         return None
     import pyproj
 
-    xc, yc = float((x.min() + x.max()) / 2), float((y.min() + y.max()) / 2)
+    xc, yc = float(x), float(y)
     try:
         lon, lat = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(xc, yc)
     except pyproj.exceptions.ProjError:
@@ -86,31 +476,78 @@ def _crs_check(crs, x: np.ndarray, y: np.ndarray) -> Optional[str]:
     return None
 
 
+def _centre(cloud: _Cloud) -> Tuple[float, float]:
+    (x0, x1), (y0, y1) = cloud.extent(0), cloud.extent(1)
+    return (x0 + x1) / 2, (y0 + y1) / 2
+
+
 def lidar_info(path) -> dict:
-    """A JSON-ready summary of a LAS/LAZ file without gridding it: header, CRS, units, class counts."""
+    """A JSON-ready summary of a LAS/LAZ file without gridding it: header, CRS, units, class counts.
+
+    ``bounds`` and ``z_range`` are those of the points (a warning tells when
+    the header's differ).
+    """
     p = Path(path)
     if not p.exists():
-        raise OffroadError(f"{p}: no such file")
-    las = _read(p)
-    h = las.header
+        raise _error(p, "no such file")
+    cloud = _read_cloud(p)
     try:
-        crs = _to_crs(h.parse_crs())
+        crs = _to_crs(cloud.crs)
     except Exception:  # noqa: BLE001
         crs = None
-    classes, counts = np.unique(np.asarray(las.classification), return_counts=True)
-    x, y = np.asarray(las.x), np.asarray(las.y)
-    out = {
+    counts = np.bincount(cloud.cls, minlength=256)
+    (x0, x1), (y0, y1), (z0, z1) = cloud.extent(0), cloud.extent(1), cloud.extent(2)
+    warns = list(cloud.notes) + [w for w in [_crs_check(crs, *_centre(cloud)), _bounds_warning(p, cloud)] if w]
+    return {
         "source": str(p),
-        "format": f"LAS {h.version.major}.{h.version.minor}, point format {h.point_format.id}",
-        "points": int(len(las.points)),
+        "format": cloud.format.replace(" point format", ", point format"),
+        "points": int(len(cloud)),
         "crs": _crs_label(crs),
-        "horizontal_unit": crs.axis_info[0].unit_name if crs is not None else None,
-        "bounds": [float(h.mins[0]), float(h.mins[1]), float(h.maxs[0]), float(h.maxs[1])],
-        "z_range": [float(h.mins[2]), float(h.maxs[2])],
-        "classes": {f"{int(c)} {ASPRS_CLASSES.get(int(c), 'other')}": int(n) for c, n in zip(classes, counts)},
-        "warnings": [w for w in [_crs_check(crs, x, y)] if w],
+        "horizontal_unit": crs.axis_info[0].unit_name if crs is not None and crs.axis_info else None,
+        "bounds": [x0, y0, x1, y1],
+        "z_range": [z0, z1],
+        "classes": {f"{c} {ASPRS_CLASSES.get(c, 'other')}": int(counts[c]) for c in np.flatnonzero(counts).tolist()},
+        "warnings": warns,
     }
-    return out
+
+
+# --- arguments --------------------------------------------------------------------------------------------
+def _is_real(v) -> bool:
+    return isinstance(v, (numbers.Real, np.floating, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def _resolution(resolution) -> Tuple[float, float]:
+    from .planning import _cell_size
+
+    bad = isinstance(resolution, (str, bytes, bool, np.bool_)) or (
+        isinstance(resolution, (tuple, list)) and any(not _is_real(v) for v in resolution))
+    try:
+        if bad:
+            raise ValueError("cell_size must be a number or a pair (dx, dy) in metres")
+        return _cell_size(resolution)
+    except (ValueError, TypeError) as exc:
+        raise OffroadError(f"resolution={resolution!r}: expected a finite number of metres > 0 or a pair (dx, dy) "
+                           f"of them ({exc})") from None
+
+
+def _check_args(vegetation_height, fill_holes, bounds):
+    if not (_is_real(vegetation_height) and math.isfinite(float(vegetation_height)) and float(vegetation_height) >= 0):
+        raise OffroadError(f"vegetation_height={vegetation_height!r}: expected a finite number of metres >= 0")
+    if not isinstance(fill_holes, (bool, np.bool_)):
+        raise OffroadError(f"fill_holes={fill_holes!r}: expected True or False")
+    if bounds is None:
+        return None
+    try:
+        vals = list(bounds)
+    except TypeError:
+        vals = None
+    if vals is None or len(vals) != 4 or not all(_is_real(v) and math.isfinite(float(v)) for v in vals):
+        raise OffroadError(f"bounds={bounds!r}: expected four finite numbers (west, south, east, north) in the "
+                           "file's CRS units")
+    w, s, e, n = (float(v) for v in vals)
+    if not (w < e and s < n):
+        raise OffroadError(f"bounds={bounds!r}: expected west < east and south < north (west, south, east, north)")
+    return w, s, e, n
 
 
 def _nice(v: float) -> float:
@@ -122,6 +559,7 @@ def _nice(v: float) -> float:
     return float(10 ** (e + 1))
 
 
+# --- gridding ---------------------------------------------------------------------------------------------
 def grid_lidar(
     path,
     *,
@@ -134,86 +572,123 @@ def grid_lidar(
 ) -> Terrain:
     """Grids a LAS/LAZ tile to a ground DEM with water, building and vegetation obstacles.
 
-    See :func:`offroad.load_terrain` for the parameters. The grid's cells are
-    aligned on multiples of the resolution in the file's CRS units; elevation
-    and cell size come out in metres whatever the file's units (feet and US
-    survey feet are converted from the CRS; z takes the CRS's vertical unit, or
-    its horizontal one when it has none, the usual case for LAS files).
+    See :func:`offroad.load_terrain` for the parameters and the module's
+    docstring for the method. The grid's cells are aligned on multiples of the
+    resolution in the file's CRS units; elevation and cell size come out in
+    metres whatever the file's units (feet and US survey feet are converted
+    from the CRS; z takes the CRS's vertical unit, or its horizontal one when it
+    has none, the usual case for LAS files).
 
     ``terrain.info`` records the ground source, the filled fraction, the number
     of points used and the points per class.
+
+    Raises
+    ------
+    OffroadError
+        A file that cannot be read (naming it and what is wrong), no CRS, a
+        geographic CRS, no usable points, a bad argument (naming it and its
+        value), a grid above ``offroad.limits.max_cells``.
     """
     p = Path(path)
-    las = _read(p)
-    the_crs, crs_source = _file_crs(p, las, crs)
+    res = None if resolution is None else _resolution(resolution)
+    window = _check_args(vegetation_height, fill_holes, bounds)
+    zf_given = _unit_factor(z_unit, "z_unit") if z_unit is not None else None
+    if crs is not None and not (isinstance(crs, str) and crs.lower() == "local"):
+        _to_crs(crs)  # a bad crs= is refused before the file is read
+    cloud = _read_cloud(p)
+    the_crs, crs_source = _file_crs(p, cloud, crs)
     hf = 1.0
     if the_crs is not None:
         if the_crs.is_geographic:
-            raise OffroadError(f"{p}: LiDAR in a geographic CRS ({_crs_label(the_crs)}) is not supported; reproject it")
+            raise _error(p, f"LiDAR in a geographic CRS ({_crs_label(the_crs)}) is not supported; reproject it "
+                            "to a projected CRS (or pass crs= if the file's CRS tag is wrong)")
         hf = float(the_crs.axis_info[0].unit_conversion_factor)
-    if z_unit is not None:
-        zf = _unit_factor(z_unit, "z_unit")
-        z_note = "given by the caller"
+    if zf_given is not None:
+        zf, z_note = zf_given, "given by the caller"
     else:
         vf = _vertical_factor(the_crs)
         zf, z_note = (vf, "the CRS's vertical unit") if vf else (hf, "the horizontal unit (no vertical CRS)")
-    x, y = np.asarray(las.x, dtype=np.float64), np.asarray(las.y, dtype=np.float64)
-    z = np.asarray(las.z, dtype=np.float64) * zf
-    cls = np.asarray(las.classification, dtype=np.uint8)
-    warns = [w for w in [_crs_check(the_crs, x, y)] if w]
-    if warns:
-        warns = [f"{p}: {w}" for w in warns]
-    if bounds is not None:
-        w, s, e, n = (float(v) for v in bounds)
-        keep = (x >= w) & (x <= e) & (y >= s) & (y <= n)
+    warns = list(cloud.notes) + [f"{_show(p)}: {w}" for w in [_crs_check(the_crs, *_centre(cloud))] if w]
+    bw = _bounds_warning(p, cloud)
+    if bw:
+        warns.append(bw)
+    if window is not None:
+        w, s, e, n = window
+        keep = np.empty(len(cloud), dtype=bool)
+        for i in range(0, len(cloud), _CHUNK):
+            x, y = cloud.scaled(0, i, i + _CHUNK), cloud.scaled(1, i, i + _CHUNK)
+            keep[i:i + _CHUNK] = (x >= w) & (x <= e) & (y >= s) & (y <= n)
         if not keep.any():
-            raise OffroadError(
-                f"{p}: no points in the requested area x {w:g}..{e:g}, y {s:g}..{n:g} "
-                f"(the file covers x {x.min():.6g}..{x.max():.6g}, y {y.min():.6g}..{y.max():.6g})"
-            )
-        x, y, z, cls = x[keep], y[keep], z[keep], cls[keep]
-    usable = ~np.isin(cls, _NOISE)
+            (x0, x1), (y0, y1) = cloud.extent(0), cloud.extent(1)
+            raise _error(p, f"no points in the requested area x {w:g}..{e:g}, y {s:g}..{n:g} "
+                            f"(the file covers x {x0:.6g}..{x1:.6g}, y {y0:.6g}..{y1:.6g})")
+        if not keep.all():
+            cloud.take(keep)
+        del keep
+    cls = cloud.cls
+    noise = (cls == _NOISE[0]) | (cls == _NOISE[1])
     ground = cls == _GROUND
     has_ground = bool(ground.any())
-    src_pts = ground if has_ground else usable
-    if not src_pts.any():
-        raise OffroadError(f"{p}: no ground or usable points (all {len(cls)} are noise)")
-    if resolution is None:
-        area = (x.max() - x.min()) * (y.max() - y.min()) * hf * hf
-        density = src_pts.sum() / max(area, 1e-9)
+    src_pts = ground if has_ground else ~noise
+    del noise
+    n_src = int(np.count_nonzero(src_pts))
+    if n_src == 0:
+        raise _error(p, f"no ground or usable points (all {len(cls)} are noise, classes 7 and 18)")
+    (x_min, x_max), (y_min, y_max) = cloud.extent(0), cloud.extent(1)
+    if res is None:
+        area = (x_max - x_min) * (y_max - y_min) * hf * hf
+        density = n_src / max(area, 1e-9)
         res_m = _nice(math.sqrt(2.0 / density))
         rx = ry = res_m
         res_note = f"chosen: about 2 {'ground ' if has_ground else ''}points per cell ({density:.3g} per m^2)"
     else:
-        from .planning import _cell_size
-
-        rx, ry = _cell_size(resolution)
+        rx, ry = res
         res_note = "given by the caller"
     sx, sy = rx / hf, ry / hf  # map units
-    x_lo = math.floor(x.min() / sx) * sx
-    y_hi = math.ceil(y.max() / sy) * sy
-    if y_hi == y.max():
+    x_lo = math.floor(x_min / sx) * sx
+    if x_lo > x_min:  # rounding of the product (a cell far smaller than the coordinates)
+        x_lo -= sx
+    y_hi = math.ceil(y_max / sy) * sy
+    if y_hi <= y_max:  # a point on the north edge belongs to the cell below it; or rounding
         y_hi += sy
-    cols = int(math.floor((x.max() - x_lo) / sx)) + 1
-    rows = int(math.floor((y_hi - y.min()) / sy)) + 1
-    if rows * cols > 50_000_000:
-        raise OffroadError(f"{p}: a {rx:g} m grid over these points has {rows} x {cols} cells; choose a coarser resolution")
-    col = np.clip(((x - x_lo) / sx).astype(np.int64), 0, cols - 1)
-    row = np.clip(((y_hi - y) / sy).astype(np.int64), 0, rows - 1)
-    cell = row * cols + col
+    what = f"{_show(p)}: a {rx:g} x {ry:g} m grid over these points"
+    if not all(math.isfinite(v) for v in (sx, sy, x_lo, y_hi)):
+        raise OffroadError(f"{what} cannot be laid out (cell {sx!r} x {sy!r} map units, origin {x_lo!r}, {y_hi!r}); "
+                           f"resolution={resolution!r} is out of range for coordinates up to "
+                           f"{max(abs(x_max), abs(y_max)):.6g}")
+    cols_f, rows_f = (x_max - x_lo) / sx + 1, (y_hi - y_min) / sy + 1
+    if not cols_f * rows_f <= 1e15:  # beyond any limit: say so without counting the cells exactly
+        raise OffroadError(f"{what}: about {rows_f:.3g} x {cols_f:.3g} cells is above the limit of "
+                           f"{int(limits.max_cells):,} cells (offroad.limits.max_cells, environment OFFROAD_MAX_CELLS); "
+                           f"resolution={resolution!r} is far too fine for points spanning "
+                           f"{x_max - x_min:.6g} x {y_max - y_min:.6g} map units")
+    cols = int(math.floor((x_max - x_lo) / sx)) + 1
+    rows = int(math.floor((y_hi - y_min) / sy)) + 1
+    check_cells(rows, cols, what)
     n = rows * cols
-    ci, zi = cell[src_pts], z[src_pts]
+    cell = _bin(cloud, x_lo, y_hi, sx, sy, rows, cols)
+    # the ground: mean of the class-2 points per cell, or the lowest usable return
+    ci = cell[src_pts]
     count = np.bincount(ci, minlength=n)
+    sz, oz = cloud.scales[2], cloud.offsets[2]
     if has_ground:
-        elev = np.bincount(ci, weights=zi, minlength=n) / np.maximum(count, 1)
+        sums = np.bincount(ci, weights=cloud.Z[src_pts], minlength=n)  # exact: sums of integers below 2**53
+        with np.errstate(invalid="ignore", divide="ignore"):
+            elev = (sums / count * sz + oz) * zf
+        del sums
     else:
-        elev = np.full(n, np.inf)
-        np.minimum.at(elev, ci, zi)
-    elev[count == 0] = np.nan
+        low = np.full(n, np.iinfo(np.int32).max, dtype=np.int32)
+        np.minimum.at(low, ci, cloud.Z[src_pts])
+        elev = (low * sz + oz) * zf
+        del low
+    del ci, src_pts
+    measured = count > 0
+    del count
+    elev[~measured] = np.nan
     elev = elev.reshape(rows, cols)
-    measured = count.reshape(rows, cols) > 0
+    measured = measured.reshape(rows, cols)
     filled = np.zeros((rows, cols), dtype=bool)
-    if fill_holes and (~measured).any() and measured.sum() >= 3:
+    if fill_holes and not measured.all() and np.count_nonzero(measured) >= 3:
         elev, filled = _fill(elev, measured)
     from affine import Affine
 
@@ -221,22 +696,23 @@ def grid_lidar(
     obst = np.zeros((rows, cols), dtype=np.uint8)
     _combine(obst, ~np.isfinite(elev), OBSTACLE_CODES["nodata"])
     flat = elev.ravel()
-    for code, mask in (("water", cls == _WATER), ("building", cls == _BUILDING)):
+    for code, c in (("water", _WATER), ("building", _BUILDING)):
         hit = np.zeros(n, dtype=bool)
-        hit[cell[mask]] = True
+        hit[cell[cls == c]] = True
         _combine(obst, hit.reshape(rows, cols), OBSTACLE_CODES[code])
-    veg = np.isin(cls, _VEGETATION)
+    veg = (cls >= _VEGETATION[0]) & (cls <= _VEGETATION[-1])
     vc = cell[veg]
-    above = z[veg] - flat[vc]
-    tall = np.isfinite(above) & (above > float(vegetation_height))
+    above = (cloud.Z[veg] * sz + oz) * zf - flat[vc]
+    tall = above > float(vegetation_height)  # False where the ground is nodata (NaN)
     hit = np.zeros(n, dtype=bool)
     hit[vc[tall]] = True
     _combine(obst, hit.reshape(rows, cols), OBSTACLE_CODES["vegetation"])
-    classes, counts = np.unique(cls, return_counts=True)
+    del veg, vc, above, tall, hit, cell
+    per_class = np.bincount(cls, minlength=256)
     info = {
-        "format": f"LAS {las.header.version.major}.{las.header.version.minor} point format {las.header.point_format.id}",
+        "format": cloud.format,
         "points": int(len(cls)),
-        "points_per_class": {int(c): int(k) for c, k in zip(classes, counts)},
+        "points_per_class": {int(c): int(per_class[c]) for c in np.flatnonzero(per_class)},
         "ground_source": "class 2 (ground), mean per cell" if has_ground
         else "no ground class in the tile: lowest return per cell (noise classes 7, 18 left out)",
         "measured_fraction": float(measured.mean()),
@@ -249,11 +725,27 @@ def grid_lidar(
         "vegetation_height_m": float(vegetation_height),
     }
     if not has_ground:
-        warns.append(f"{p}: the tile has no ground class (2); the DEM uses the lowest return per cell")
+        warns.append(f"{_show(p)}: the tile has no ground class (2); the DEM uses the lowest return per cell")
     return Terrain(elev, (rx, ry), obstacles=obst, crs=the_crs, transform=transform, source=str(p),
                    warnings=tuple(warns), info=info)
 
 
+def _bin(cloud: _Cloud, x_lo: float, y_hi: float, sx: float, sy: float, rows: int, cols: int) -> np.ndarray:
+    """The cell (row * cols + col) of every point, a chunk at a time (the float64 coordinates never whole)."""
+    n = len(cloud)
+    cell = np.empty(n, dtype=np.int32 if rows * cols < 2 ** 31 else np.int64)
+    for i in range(0, n, _CHUNK):
+        col = ((cloud.scaled(0, i, i + _CHUNK) - x_lo) / sx).astype(np.int64)
+        np.clip(col, 0, cols - 1, out=col)
+        row = ((y_hi - cloud.scaled(1, i, i + _CHUNK)) / sy).astype(np.int64)
+        np.clip(row, 0, rows - 1, out=row)
+        row *= cols
+        row += col
+        cell[i:i + _CHUNK] = row
+    return cell
+
+
+# --- hole filling ------------------------------------------------------------------------------------------
 def _fill(elev: np.ndarray, measured: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Linear interpolation of the holes inside the convex hull of the measured cells."""
     from scipy.interpolate import LinearNDInterpolator
