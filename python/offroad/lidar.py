@@ -37,9 +37,49 @@ than ``vegetation_height`` above the cell's ground. A grid above
 
 Holes
 -----
-Cells without a ground point are filled by linear interpolation inside the
-convex hull of the measured cells (a Delaunay triangulation of their centres);
-outside it they stay nodata.
+Cells without a ground point are filled by linear interpolation in the
+Delaunay triangulation of the measured cells' centres, inside their convex
+hull; outside it (and everywhere when the hull has no area) they stay nodata.
+A plane is reproduced exactly. The triangulation of all the measured cells is
+no longer built (over 3.5 million cells, with Qhull's point location on them,
+it took minutes); it is not needed:
+
+    A Delaunay triangle covering a hole cell p holds four lattice points, so
+    its area is at least 1 (Pick) and its circumradius R at least 0.877. For
+    each vertex v, the 4-neighbour of v nearest the direction of the
+    circumcentre is strictly inside the circumcircle (cos 45 > 1 / (2 R)), so
+    it is not a measured cell; the lattice points of the grid inside an open
+    disc are 4-connected (each row's are consecutive and the rows' chords
+    nest), p among them: that neighbour is a hole of p's component, or off
+    the grid, and then the neighbour along the edge of the grid is. So every
+    vertex of a triangle over a hole component (4-connected holes) is a
+    measured 4-neighbour of the component: its *ring*.
+
+Hence the triangles over a component are those of the Delaunay triangulation
+of its ring, or of any set of measured cells holding the ring:
+
+- a component of up to ``_SMALL_HOLE`` cells away from the grid's edge (most
+  holes: single cells and small gaps) is interpolated in the triangulation of
+  its ring alone, which depends only on the component's shape: one table of
+  vertices and weights per shape, computed once (and cached), applied to
+  every hole of that shape at once;
+- the other components (larger ones, or touching the grid's edge) in one
+  triangulation of all their rings per band of rows (a band per core, in
+  threads: Qhull lets go of the GIL); triangles whose circumcircle holds a
+  measured cell (the nearest cell to its centre is strictly inside) are not
+  Delaunay triangles of all the cells and are dropped, the rest rasterised
+  onto the holes with exact integer arithmetic (a cell on an edge belongs to
+  the edge).
+
+Weights are exact barycentric coordinates of the cell in its triangle. Where
+the Delaunay triangulation is not unique (four or more cells on one circle,
+common on a grid: a one-cell hole sits on a diagonal of the square of its
+four neighbours, and either diagonal is Delaunay) Qhull's choice can differ
+from the one a triangulation of all the cells makes: both are linear
+interpolations and equal on planes, but on other surfaces such cells can
+differ by up to the two diagonals' difference. On the paraboloid
+z = x^2 + y^2, whose interpolant does not depend on the choice, the two agree
+to rounding (tested against scipy's interpolation over all the cells).
 """
 from __future__ import annotations
 
@@ -73,7 +113,11 @@ _NOISE = (7, 18)
 _CHUNK = 1_000_000  # points read (and scaled) at a time: about 30 MB of point records
 _LAS_HEADER_MIN = 227  # bytes of a LAS 1.0-1.2 header
 _MAX_COORD = 1e9  # |x|, |y|, |z| and header offsets beyond this are not map coordinates
+_SMALL_HOLE = 8  # hole components of up to this many cells use the per-shape tables
 _PAR_CHUNK_BYTES = 1 << 28  # the parallel LAZ decoder is used while one chunk's points take at most this
+_RASTER_BATCH = 1 << 21  # (triangle, row) pairs rasterised at a time
+_THREADS: Optional[int] = None  # threads for the hole filling (None: the usable cores, at most 4)
+_BAND_CELLS = 50_000  # hole cells per band (thread) at least
 
 
 # --- messages ---------------------------------------------------------------------------------------------
@@ -745,21 +789,262 @@ def _bin(cloud: _Cloud, x_lo: float, y_hi: float, sx: float, sy: float, rows: in
     return cell
 
 
-# --- hole filling ------------------------------------------------------------------------------------------
-def _fill(elev: np.ndarray, measured: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Linear interpolation of the holes inside the convex hull of the measured cells."""
-    from scipy.interpolate import LinearNDInterpolator
-    from scipy.spatial import QhullError
+# --- hole filling (see the module's docstring) ------------------------------------------------------------
+def _ring4(mask: np.ndarray) -> np.ndarray:
+    """Cells 4-adjacent to ``mask`` and not in it."""
+    out = np.zeros_like(mask)
+    out[1:, :] |= mask[:-1, :]
+    out[:-1, :] |= mask[1:, :]
+    out[:, 1:] |= mask[:, :-1]
+    out[:, :-1] |= mask[:, 1:]
+    out &= ~mask
+    return out
 
-    r, c = np.nonzero(measured)
-    hr, hc = np.nonzero(~measured)
-    try:
-        f = LinearNDInterpolator(np.column_stack([r, c]).astype(float), elev[r, c])
-    except QhullError:  # all measured cells on a line: nothing to interpolate inside
-        return elev, np.zeros_like(measured)
-    vals = f(np.column_stack([hr, hc]).astype(float))
+
+def _span(t, r, tr, tc):
+    """Per (triangle t, row r) pair: the first and last integer column of the closed triangle on that row."""
+    lo = np.full(len(t), np.iinfo(np.int64).max)
+    hi = np.full(len(t), np.iinfo(np.int64).min)
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        ra, rb, ca, cb = tr[t, a], tr[t, b], tc[t, a], tc[t, b]
+        on = (r >= np.minimum(ra, rb)) & (r <= np.maximum(ra, rb))
+        flat = ra == rb
+        den = rb - ra  # the edge crosses the row at column ca + (r - ra) (cb - ca) / den = num / den
+        num = ca * den + (r - ra) * (cb - ca)
+        neg = den < 0
+        den = np.where(neg, -den, den)
+        num = np.where(neg, -num, num)
+        den[flat] = 1
+        first = np.where(flat, np.minimum(ca, cb), -((-num) // den))  # ceil
+        last = np.where(flat, np.maximum(ca, cb), num // den)  # floor
+        np.minimum(lo, np.where(on, first, lo), out=lo)
+        np.maximum(hi, np.where(on, last, hi), out=hi)
+    return lo, hi
+
+
+def _raster(tr: np.ndarray, tc: np.ndarray, target: np.ndarray):
+    """The cells of ``target`` in closed triangles with integer vertex rows ``tr`` and columns ``tc`` (T, 3).
+
+    Returns rows, columns and the triangle of each (a cell on a shared edge once per triangle). Exact:
+    integer arithmetic throughout. Zero-area triangles are skipped.
+    """
+    rows, cols = target.shape
+    tr = tr.astype(np.int64)
+    tc = tc.astype(np.int64)
+    area2 = (tr[:, 1] - tr[:, 0]) * (tc[:, 2] - tc[:, 0]) - (tr[:, 2] - tr[:, 0]) * (tc[:, 1] - tc[:, 0])
+    tids = np.flatnonzero(area2 != 0)
+    tr, tc = tr[tids], tc[tids]
+    cum = np.zeros((rows, cols + 1), dtype=np.int32)  # targets per row up to each column
+    np.cumsum(target, axis=1, out=cum[:, 1:])
+    rlo = np.maximum(tr.min(axis=1), 0)
+    height = np.maximum(np.minimum(tr.max(axis=1), rows - 1) - rlo + 1, 0)
+    ends = np.cumsum(height)
+    out: List[Tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    start = 0
+    while start < len(tids):
+        base = int(ends[start - 1]) if start else 0
+        stop = max(int(np.searchsorted(ends, base + _RASTER_BATCH, side="right")), start + 1)
+        h = height[start:stop]
+        t = np.repeat(np.arange(start, stop), h)
+        r = rlo[t] + (np.arange(len(t)) - np.repeat(np.cumsum(h) - h, h))
+        lo, hi = _span(t, r, tr, tc)
+        np.maximum(lo, 0, out=lo)
+        np.minimum(hi, cols - 1, out=hi)
+        ok = lo <= hi
+        t, r, lo, hi = t[ok], r[ok], lo[ok], hi[ok]
+        ok = cum[r, hi + 1] > cum[r, lo]  # spans with a target in them
+        t, r, lo, hi = t[ok], r[ok], lo[ok], hi[ok]
+        k = hi - lo + 1
+        tt, rr = np.repeat(t, k), np.repeat(r, k)
+        cc = np.repeat(lo, k) + (np.arange(len(tt)) - np.repeat(np.cumsum(k) - k, k))
+        inside = target[rr, cc]
+        out.append((rr[inside], cc[inside], tids[tt[inside]]))
+        start = stop
+    if not out:
+        e = np.zeros(0, np.int64)
+        return e, e, e
+    return tuple(np.concatenate(a) for a in zip(*out))
+
+
+def _weights(r, c, vr, vc) -> np.ndarray:
+    """Barycentric weights (n, 3) of cells (r, c) in triangles with integer vertices (vr, vc) (n, 3)."""
+    r1, r2, r3 = vr[:, 0], vr[:, 1], vr[:, 2]
+    c1, c2, c3 = vc[:, 0], vc[:, 1], vc[:, 2]
+    d = (r2 - r1) * (c3 - c1) - (r3 - r1) * (c2 - c1)
+    n2 = (r - r1) * (c3 - c1) - (r3 - r1) * (c - c1)
+    n3 = (r2 - r1) * (c - c1) - (r - r1) * (c2 - c1)
+    n1 = d - n2 - n3
+    return np.stack([n1, n2, n3], axis=1).astype(np.float64) / d[:, None].astype(np.float64)
+
+
+def _interpolate(elev: np.ndarray, vr: np.ndarray, vc: np.ndarray, wts: np.ndarray) -> np.ndarray:
+    vz = elev[vr, vc]
+    vals = np.einsum("ij,ij->i", vz, wts)
+    return np.clip(vals, vz.min(axis=1), vz.max(axis=1))  # a convex combination: no rounding past its vertices
+
+
+#: hole shape key -> (cell rows, cell cols, vertex rows, vertex cols, weights), relative to the shape's box
+_SHAPES: Dict[int, Tuple[np.ndarray, ...]] = {}
+
+
+def _shape_key(h, w, mask):
+    return (mask << 6) | ((h - 1) << 3) | (w - 1)
+
+
+def _shape_table(key: int) -> Tuple[np.ndarray, ...]:
+    """The interpolation of a small hole shape from the Delaunay triangulation of its ring."""
+    got = _SHAPES.get(key)
+    if got is not None:
+        return got
+    from scipy.spatial import Delaunay
+
+    h, w, mask = ((key >> 3) & 7) + 1, (key & 7) + 1, key >> 6
+    hole = np.zeros((h + 2, w + 2), dtype=bool)
+    hole[1:-1, 1:-1] = np.array([(mask >> k) & 1 for k in range(h * w)], dtype=bool).reshape(h, w)
+    rr, rc = np.nonzero(_ring4(hole))
+    simp = Delaunay(np.column_stack([rr, rc]).astype(np.float64)).simplices
+    pr, pc, pt = _raster(rr[simp], rc[simp], hole)
+    _, first = np.unique(pr * (w + 2) + pc, return_index=True)  # a cell on a shared edge: its first triangle
+    pr, pc, pt = pr[first], pc[first], pt[first]
+    if len(pr) != int(hole.sum()):  # cannot happen: a ring's hull holds what it encloses
+        raise AssertionError(f"hole shape {h} x {w} ({mask:#x}) is not covered by its ring's triangulation")
+    vr, vc = rr[simp[pt]], rc[simp[pt]]
+    got = (pr - 1, pc - 1, vr - 1, vc - 1, _weights(pr, pc, vr, vc))
+    _SHAPES[key] = got
+    return got
+
+
+def _fill(elev: np.ndarray, measured: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Linear interpolation of the holes inside the convex hull of the measured cells (see the docstring)."""
+    from scipy import ndimage
+
+    rows, cols = measured.shape
+    holes = ~measured
     out = elev.copy()
-    out[hr, hc] = vals
     filled = np.zeros_like(measured)
-    filled[hr, hc] = np.isfinite(vals)
+    labels, ncomp = ndimage.label(holes)  # 4-connected components
+    hr, hc = np.nonzero(holes)
+    lab = labels[hr, hc]
+    size = np.bincount(lab, minlength=ncomp + 1)
+    rmin = np.full(ncomp + 1, rows, dtype=np.int64)
+    rmax = np.full(ncomp + 1, -1, dtype=np.int64)
+    cmin = np.full(ncomp + 1, cols, dtype=np.int64)
+    cmax = np.full(ncomp + 1, -1, dtype=np.int64)
+    np.minimum.at(rmin, lab, hr)
+    np.maximum.at(rmax, lab, hr)
+    np.minimum.at(cmin, lab, hc)
+    np.maximum.at(cmax, lab, hc)
+    small = (size <= _SMALL_HOLE) & (rmin > 0) & (cmin > 0) & (rmax < rows - 1) & (cmax < cols - 1)
+    small[0] = False
+    # small enclosed components: one table per shape (the box of up to 8 cells is at most 4 x 5: 20 bits)
+    sel = small[lab]
+    if sel.any():
+        comps = np.flatnonzero(small)
+        h, w = rmax - rmin + 1, cmax - cmin + 1
+        ls = lab[sel]
+        bits = np.zeros(ncomp + 1, dtype=np.int64)
+        np.bitwise_or.at(bits, ls, np.int64(1) << ((hr[sel] - rmin[ls]) * w[ls] + (hc[sel] - cmin[ls])))
+        del ls
+        keys, inv = np.unique(_shape_key(h[comps], w[comps], bits[comps]), return_inverse=True)
+        tables = [_shape_table(int(k)) for k in keys]
+        lens = np.array([len(t[0]) for t in tables])
+        starts = np.cumsum(lens) - lens
+        cat = [np.concatenate([t[i] for t in tables]) for i in range(5)]
+        k = lens[inv]
+        idx = np.repeat(starts[inv], k) + (np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k))
+        r0, c0 = np.repeat(rmin[comps], k), np.repeat(cmin[comps], k)
+        pr, pc = r0 + cat[0][idx], c0 + cat[1][idx]
+        out[pr, pc] = _interpolate(elev, r0[:, None] + cat[2][idx], c0[:, None] + cat[3][idx], cat[4][idx])
+        filled[pr, pc] = True
+        del idx, r0, c0, pr, pc
+    del hr, hc, lab, sel
+    # the other components: triangulations of their rings, one per band of rows, in threads (Qhull lets go of
+    # the GIL); a component goes with the band of its first row, and its ring is all its triangles need
+    large = np.flatnonzero(~small[1:]) + 1
+    if len(large):
+        bands = _bands(rmin[large], size[large], rows)
+        band_of = np.full(ncomp + 1, -1, dtype=np.int64)
+        band_of[large] = bands
+        jobs = [(labels, band_of, g) for g in range(int(bands.max()) + 1)]
+        if len(jobs) > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(len(jobs)) as pool:
+                results = list(pool.map(lambda job: _fill_band(elev, measured, *job), jobs))
+        else:
+            results = [_fill_band(elev, measured, *jobs[0])]
+        for pr, pc, vals in results:
+            out[pr, pc] = vals
+            filled[pr, pc] = True
     return out, filled
+
+
+def _bands(first_row: np.ndarray, cells: np.ndarray, rows: int) -> np.ndarray:
+    """Band (0, 1, ...) of each large component: as many bands of rows as cores to use, about equal in cells."""
+    cores = _THREADS
+    if cores is None:
+        try:
+            cores = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):
+            cores = os.cpu_count() or 1
+        cores = min(cores, 4)
+    k = max(1, min(cores, int(cells.sum()) // _BAND_CELLS))  # small jobs are not worth a thread
+    if k == 1:
+        return np.zeros(len(first_row), dtype=np.int64)
+    per_row = np.bincount(first_row, weights=cells, minlength=rows)
+    edges = np.searchsorted(np.cumsum(per_row), per_row.sum() * np.arange(1, k) / k)
+    return np.searchsorted(edges, first_row, side="right")
+
+
+def _fill_band(elev, measured, labels, band_of, g):
+    """Values of the holes of the large components in band ``g``: rows, columns, values."""
+    other = band_of[labels] == g
+    rr, rc = np.nonzero(_ring4(other) & measured)
+    tri = _delaunay(rr, rc)
+    if tri is None:
+        e = np.zeros(0, np.int64)
+        return e, e, np.zeros(0)
+    simp = _delaunay_of_all(tri, rr, rc, measured)
+    tr, tc = rr[simp], rc[simp]
+    pr, pc, pt = _raster(tr, tc, other)
+    vr, vc = tr[pt], tc[pt]
+    return pr, pc, _interpolate(elev, vr, vc, _weights(pr, pc, vr, vc))
+
+
+def _delaunay(rr: np.ndarray, rc: np.ndarray):
+    """scipy's Delaunay of the cells (rr, rc), or None when they span no area (fewer than 3, or on a line)."""
+    from scipy.spatial import Delaunay, QhullError
+
+    if len(rr) < 3:
+        return None
+    try:
+        return Delaunay(np.column_stack([rr, rc]).astype(np.float64))
+    except (QhullError, ValueError):  # all on a line: nothing inside
+        return None
+
+
+def _delaunay_of_all(tri, rr, rc, measured) -> np.ndarray:
+    """The triangles of ``tri`` that can be Delaunay triangles of all the measured cells.
+
+    A triangle over a hole has a circumradius of at least 0.87 cell, so the cell nearest its circumcentre is
+    strictly inside the circumcircle: where that cell is measured the triangle is not Delaunay among all the
+    cells and covers no hole of this set (the triangulation of a subset spans the measured areas between the
+    holes with such triangles).
+    """
+    simp = tri.simplices
+    r, c = rr[simp].astype(np.float64), rc[simp].astype(np.float64)
+    ax, ay = r[:, 0], c[:, 0]
+    bx, by = r[:, 1] - ax, c[:, 1] - ay
+    cx, cy = r[:, 2] - ax, c[:, 2] - ay
+    d = 2.0 * (bx * cy - by * cx)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ux = ax + (cy * (bx * bx + by * by) - by * (cx * cx + cy * cy)) / d
+        uy = ay + (bx * (cx * cx + cy * cy) - cx * (bx * bx + by * by)) / d
+    rows, cols = measured.shape
+    ok = np.isfinite(ux) & np.isfinite(uy)
+    qr = np.where(ok, np.rint(ux), -1).astype(np.int64)
+    qc = np.where(ok, np.rint(uy), -1).astype(np.int64)
+    ingrid = ok & (qr >= 0) & (qr < rows) & (qc >= 0) & (qc < cols)
+    drop = np.zeros(len(simp), dtype=bool)
+    drop[ingrid] = measured[qr[ingrid], qc[ingrid]]
+    return simp[~drop]

@@ -179,3 +179,108 @@ def test_lidar_terrain_plans_a_route(nebraska):
     assert route.reachable and route.cell_count >= 5
     assert (t.obstacles[route.cells[:, 0], route.cells[:, 1]] == 0).all()
     assert route.max_slope_deg <= np.degrees(np.arctan(offroad.DRY_SLOPE_LIMIT)) + 1e-12
+
+
+# --- hole filling: the Delaunay interpolant of all the measured cells, inside their hull ------------------
+def hole_masks(seed: int):
+    """Measured-cell masks with every kind of hole: single cells, small and large gaps, ones on the edge."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(seed)
+    rows, cols = (int(v) for v in rng.integers(4, 60, 2))
+    kind = seed % 4
+    if kind == 0:  # random gaps
+        measured = rng.random((rows, cols)) > rng.uniform(0.05, 0.7)
+    elif kind == 1:  # blobs (buildings, water) and random gaps
+        measured = rng.random((rows, cols)) > 0.1
+        measured &= ~ndimage.binary_dilation(rng.random((rows, cols)) < 0.01, iterations=int(rng.integers(1, 6)))
+    elif kind == 2:  # a few measured cells only: a large hull with long edges
+        measured = rng.random((rows, cols)) > rng.uniform(0.9, 0.99)
+    else:  # rectangles cut out, one of them at the edge
+        measured = np.ones((rows, cols), dtype=bool)
+        for _ in range(3):
+            r0, c0 = rng.integers(0, rows), rng.integers(0, cols)
+            measured[r0:r0 + rng.integers(1, 12), c0:c0 + rng.integers(1, 12)] = False
+        measured &= rng.random((rows, cols)) > 0.05
+    return measured
+
+
+def inside_hull(measured: np.ndarray) -> np.ndarray:
+    """Cells inside or on the convex hull of the measured cells' centres, by exact integer cross products."""
+    from scipy.spatial import ConvexHull
+
+    pts = np.argwhere(measured)
+    hull = ConvexHull(pts.astype(float))
+    ring = pts[hull.vertices].tolist()  # counter-clockwise
+    rr, cc = np.mgrid[0:measured.shape[0], 0:measured.shape[1]]
+    inside = np.ones(measured.shape, dtype=bool)
+    for (r1, c1), (r2, c2) in zip(ring, ring[1:] + ring[:1]):
+        inside &= (r2 - r1) * (cc - c1) - (c2 - c1) * (rr - r1) >= 0
+    return inside
+
+
+@pytest.mark.parametrize("threads", [1, 3])
+@pytest.mark.parametrize("seed", range(24))
+def test_fill_is_the_delaunay_interpolant_of_all_the_measured_cells(seed, threads, monkeypatch):
+    """On z = r^2 + c^2 (+ a plane) the Delaunay interpolant is the lower convex hull of the lifted cells, the
+    same for every triangulation of cells on a common circle: offroad's fill, which triangulates only around
+    the holes (in bands of rows, one per thread), must equal scipy's linear interpolation over all the
+    measured cells, cell for cell."""
+    from scipy.interpolate import LinearNDInterpolator
+
+    monkeypatch.setattr(offroad.lidar, "_THREADS", threads)
+    monkeypatch.setattr(offroad.lidar, "_BAND_CELLS", 1)  # bands however few the holes
+    measured = hole_masks(seed)
+    if measured.sum() < 3 or measured.all():
+        pytest.skip("nothing to fill")
+    rr, cc = np.mgrid[0:measured.shape[0], 0:measured.shape[1]]
+    z = (rr - 7.3) ** 2 + (cc - 11.6) ** 2 + 0.4 * rr - 1.7 * cc
+    elev = np.where(measured, z, np.nan)
+    r, c = np.nonzero(measured)
+    ref = LinearNDInterpolator(np.column_stack([r, c]).astype(float), z[r, c])(np.column_stack([rr.ravel(), cc.ravel()]))
+    ref = ref.reshape(measured.shape)
+    out, filled = offroad.lidar._fill(elev, measured)
+    np.testing.assert_array_equal(filled, ~measured & np.isfinite(ref))
+    np.testing.assert_array_equal(filled, ~measured & inside_hull(measured))
+    np.testing.assert_allclose(out[filled], ref[filled], rtol=1e-12, atol=1e-9)
+    np.testing.assert_array_equal(out[measured], elev[measured])
+    assert np.isnan(out[~measured & ~filled]).all()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_holes_on_a_plane_are_filled_exactly_inside_the_hull(tmp_path, seed):
+    """A tile whose ground points sit at the cell centres of a plane, holes of every kind cut out: through
+    load_terrain the filled cells are those inside the measured cells' hull, each on the plane."""
+    measured = hole_masks(100 + seed)
+    if measured.sum() < 3 or measured.all():
+        pytest.skip("nothing to fill")
+    rows, cols = measured.shape
+    r, c = np.nonzero(measured)
+    x0, y0 = 500_000.0, 4_870_000.0
+    x, y = x0 + c + 0.5, y0 + rows - r - 0.5  # row 0 north
+    plane = lambda x, y: 250.0 + 0.031 * (x - x0) - 0.017 * (y - y0)  # noqa: E731
+    h = laspy.LasHeader(point_format=6, version="1.4")
+    h.scales, h.offsets = np.array([0.001, 0.001, 1e-6]), np.array([x0, y0, 0.0])
+    h.add_crs(pyproj_crs("EPSG:6339"))
+    las = laspy.LasData(h)
+    las.x, las.y, las.z, las.classification = x, y, plane(x, y), np.full(len(x), 2, np.uint8)
+    path = tmp_path / "plane.laz"
+    las.write(path)
+    t = offroad.load_terrain(path, resolution=1.0)
+    # the grid: whole columns from the westmost point, whole rows down from the northmost
+    c0, r0 = c.min(), r.min()
+    grid_measured = measured[r0:r.max() + 1, c0:c.max() + 1]
+    assert t.shape == grid_measured.shape
+    expect_filled = ~grid_measured & inside_hull(grid_measured)
+    filled = np.isfinite(t.elevation) & ~grid_measured
+    np.testing.assert_array_equal(filled, expect_filled)
+    rr, cc = np.nonzero(np.isfinite(t.elevation))
+    xc, yc = t.xy_of(rr, cc)
+    np.testing.assert_allclose(t.elevation[rr, cc], plane(xc, yc), rtol=0, atol=2e-6)  # z stored to 1e-6 m
+    assert t.info["filled_fraction"] == pytest.approx(expect_filled.mean())
+
+
+def pyproj_crs(code):
+    import pyproj
+
+    return pyproj.CRS.from_user_input(code)
