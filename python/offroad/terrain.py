@@ -617,8 +617,9 @@ def load_terrain(
         metres above the ground block their cell. 1 m by default: higher growth
         is brush or trees a car cannot push through.
     fill_holes : bool
-        LiDAR: fill cells with no ground point by linear interpolation inside
-        the points' convex hull (outside it they are nodata).
+        LiDAR: fill cells with no ground point by linear interpolation (Delaunay)
+        inside the convex hull of the measured cells; outside it they are nodata
+        (see :mod:`offroad.lidar`).
     bounds : (west, south, east, north), optional
         LiDAR: grid only this map window (in the file's CRS units).
 
@@ -634,11 +635,11 @@ def load_terrain(
     """
     p = Path(path)
     if not p.exists():
-        raise OffroadError(f"{p}: no such file")
+        raise OffroadError(f"{_show(p)}: no such file")
     if p.is_dir():
-        raise OffroadError(f"{p}: is a directory, expected a DEM or LiDAR file")
+        raise OffroadError(f"{_show(p)}: is a directory, expected a DEM or LiDAR file")
     if p.stat().st_size == 0:
-        raise OffroadError(f"{p}: the file is empty")
+        raise OffroadError(f"{_show(p)}: the file is empty")
     if p.suffix.lower() in _LIDAR_SUFFIXES:
         from .lidar import grid_lidar
 
@@ -661,6 +662,11 @@ def load_terrain(
     return t
 
 
+def _show(path) -> str:
+    """A path as printable text: bytes that are not UTF-8 (a name such as ``os.fsdecode(b"dem\\xff.tif")``) as \\xNN."""
+    return os.fspath(path).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def _open_raster(p: Path):
     import rasterio
     from rasterio.errors import RasterioError
@@ -668,12 +674,12 @@ def _open_raster(p: Path):
     try:
         os.fsencode(str(p)).decode("utf-8")
     except UnicodeDecodeError:
-        raise OffroadError(f"{p}: GDAL cannot open a path that is not valid UTF-8 ({os.fsencode(str(p))!r}); "
+        raise OffroadError(f"{_show(p)}: GDAL cannot open a path that is not valid UTF-8 ({os.fsencode(str(p))!r}); "
                            "rename the file or give a link to it with a UTF-8 name") from None
     try:
         return rasterio.open(p)
     except (RasterioError, ValueError, OSError) as exc:
-        raise OffroadError(f"{p}: not a raster GDAL can read ({' '.join(str(exc).split())})") from None
+        raise OffroadError(f"{_show(p)}: not a raster GDAL can read ({' '.join(str(exc).split())})") from None
 
 
 #: Elevations outside this range (metres) are no elevation on Earth (the Dead Sea shore is at -430 m, the
@@ -716,7 +722,7 @@ def _check_ascii_grid(p: Path) -> None:
                 end = m.find(b"\n", bad.start())
                 text = m[start:end if end >= 0 else len(m)].decode("latin-1").strip()
                 word = re.match(rb"\S*", m[bad.start():bad.start() + 40]).group().decode("latin-1")
-                raise OffroadError(f"{p}, line {line}: {word!r} is not a number (line {text[:60]!r}); an ASCII grid "
+                raise OffroadError(f"{_show(p)}, line {line}: {word!r} is not a number (line {text[:60]!r}); an ASCII grid "
                                    "holds numbers only after its header (GDAL would read the word as 0)")
 
 
@@ -728,18 +734,18 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
 
     with _open_raster(p) as ds:
         if isinstance(band, bool) or not isinstance(band, numbers.Integral) or not (1 <= band <= ds.count):
-            raise OffroadError(f"{p}: band {band!r} requested, the raster has {ds.count} (1..{ds.count})")
+            raise OffroadError(f"{_show(p)}: band {band!r} requested, the raster has {ds.count} (1..{ds.count})")
         t = ds.transform
         if not all(math.isfinite(v) for v in tuple(t)[:6]):
-            raise OffroadError(f"{p}: the georeference is not finite: cell size ({t.a}, {-t.e}), origin ({t.c}, {t.f}); "
+            raise OffroadError(f"{_show(p)}: the georeference is not finite: cell size ({t.a}, {-t.e}), origin ({t.c}, {t.f}); "
                                "expected finite numbers (a corrupt header?)")
         if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
-            raise OffroadError(f"{p}: the raster is rotated or not north-up (transform {tuple(t)[:6]}); warp it first")
+            raise OffroadError(f"{_show(p)}: the raster is rotated or not north-up (transform {tuple(t)[:6]}); warp it first")
         rows, cols = ds.height, ds.width
         check_cells(rows, cols, f"{p}: the raster")
         dtype = np.dtype(ds.dtypes[band - 1])
         if dtype.kind not in "biuf":
-            raise OffroadError(f"{p}: band {band} holds {dtype} values; expected real numbers (elevations)")
+            raise OffroadError(f"{_show(p)}: band {band} holds {dtype} values; expected real numbers (elevations)")
         file_crs = _to_crs(ds.crs) if ds.crs is not None else None
         driver = ds.driver
         if driver == "AAIGrid":
@@ -754,7 +760,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
                     strip = ds.read(band, window=Window(0, r0, cols, r1 - r0), masked=True)
                     z[r0:r1] = strip.filled(np.nan) if np.ma.is_masked(strip) else np.ma.getdata(strip)
         except (RasterioError, ValueError, OSError) as exc:
-            raise OffroadError(f"{p}: the raster could not be read whole; is it truncated? "
+            raise OffroadError(f"{_show(p)}: the raster could not be read whole; is it truncated? "
                                f"({' '.join(str(exc).split())})") from None
     notes = []
     if file_crs is None:
@@ -777,7 +783,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
     else:
         the_crs = file_crs
         if crs is not None and not (isinstance(crs, str) and crs.lower() == _LOCAL) and _to_crs(crs) != file_crs:
-            raise OffroadError(f"{p}: the file's CRS is {_crs_label(file_crs)}; crs={crs!r} disagrees (reproject the file instead)")
+            raise OffroadError(f"{_show(p)}: the file's CRS is {_crs_label(file_crs)}; crs={crs!r} disagrees (reproject the file instead)")
     zf = _unit_factor(z_unit, "z_unit") if z_unit is not None else (_vertical_factor(the_crs) or 1.0)
     if zf != 1.0:
         z *= zf
@@ -800,7 +806,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
         w, n = _apply(t, 0, 0)
         e, so = _apply(t, cols, rows)
         if not (-360 <= w <= 360 and -360 <= e <= 360 and -90 <= so <= 90 and -90 <= n <= 90):
-            raise OffroadError(f"{p}: the CRS {_crs_label(the_crs)} is geographic but the raster spans x {w:.6g}..{e:.6g}, "
+            raise OffroadError(f"{_show(p)}: the CRS {_crs_label(the_crs)} is geographic but the raster spans x {w:.6g}..{e:.6g}, "
                                f"y {so:.6g}..{n:.6g}, which are not longitudes and latitudes; the CRS tag is wrong")
         lon_c, lat_c = _apply(t, cols / 2, rows / 2)
         cell = geodesic_cell_size(the_crs, lon_c, lat_c, sx, sy)
@@ -835,7 +841,7 @@ def _apply_landcover(t: Terrain, p: Path, classes: Optional[Mapping[int, str]]) 
         lc_crs = ds.crs
         if lc_crs is None or t.crs is None:
             if (ds.height, ds.width) != t.shape:
-                raise OffroadError(f"{p}: the land cover or the terrain has no CRS, so it must have the terrain's shape "
+                raise OffroadError(f"{_show(p)}: the land cover or the terrain has no CRS, so it must have the terrain's shape "
                                    f"{t.shape}; it has {(ds.height, ds.width)}")
             lc = ds.read(1)
             cover = ds.read_masks(1) > 0
