@@ -563,7 +563,7 @@ def test_cli_info_on_a_truncated_laz_is_a_one_line_error(base, tmp_path):
     path, _ = base["laz14"]
     p = tmp_path / "cut.laz"
     p.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    env = dict(os.environ, PYTHONPATH=str(REPO / "python") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ, PYTHONPATH=str(Path(offroad.__file__).resolve().parents[1]))  # the offroad under test
     proc = subprocess.run([sys.executable, "-m", "offroad", "info", str(p)], capture_output=True, text=True, env=env,
                           timeout=120)
     assert proc.returncode == 2, proc.stderr

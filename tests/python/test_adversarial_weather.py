@@ -991,7 +991,9 @@ def test_ok_threshold_reached_through_rounding(tmp_path):
 # ----------------------------------------------------------------------------- the command line
 
 def _cli(*args):
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "python")}
+    import offroad
+
+    env = {**os.environ, "PYTHONPATH": str(Path(offroad.__file__).resolve().parents[1])}  # the offroad under test
     return subprocess.run([sys.executable, "-m", "offroad", "weather", *map(str, args)], capture_output=True,
                           text=True, env=env, timeout=120)
 
