@@ -460,3 +460,11 @@ def test_a_terrain_blocked_but_for_a_corridor(tmp_path):
     row = json.loads(stdout)["rows"][0]
     assert row["cell_count"] == 40 and row["length_m"] == pytest.approx(39 * 2.0)
     assert (tmp_path / "o" / "obstacles.png").stat().st_size > 0
+
+
+def test_a_start_speed_the_path_cannot_allow_is_refused_and_nothing_is_written(tmp_path):
+    cfg = tmp_path / "fast.toml"
+    cfg.write_text("[tpsm]\nv0 = 3.0\nrho = 4.0\npsi_dot_max = 0.5\nv_start = 40.0\n")
+    r = main_in_process("simulate", MINNESOTA, "--coords", "cell", "--start", "40,330", "--goal", "5,395",
+                        "--config", cfg, "--out", tmp_path / "o", "--quiet")
+    assert_clean_error(r, "simulate", "v_start", out=tmp_path / "o")
