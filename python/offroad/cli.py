@@ -147,7 +147,7 @@ def _load_for_planning(args, log):
         with log("read terrain", f"reading {args.terrain}"):
             terrain = load_terrain(args.terrain, crs=args.crs, resolution=args.resolution, landcover=args.landcover)
     for w in caught:
-        print(f"offroad {args.command}: warning: {w.message}", file=sys.stderr)
+        print(f"offroad {args.command}: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
     return terrain
 
 

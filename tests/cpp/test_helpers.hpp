@@ -5,11 +5,24 @@
 #include "offroad/offroad.hpp"
 
 #include <cmath>
+#include <exception>
+#include <functional>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace offroad::testing {
+
+/// The message of what f throws ("" when it throws nothing), to check what an error says.
+inline std::string message_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
 
 inline TerrainGrid random_grid(Index rows, Index cols, double dx, double dy, double relief, double obstacle_fraction,
                                unsigned seed) {

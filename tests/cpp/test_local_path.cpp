@@ -1,5 +1,6 @@
 // Fillet paths, shortcuts, the speed profile and the TPSM table.
 
+#include "test_helpers.hpp"
 #include "offroad/offroad.hpp"
 
 #include <doctest/doctest.h>
@@ -210,17 +211,6 @@ TEST_CASE("shortcuts never cross an obstacle or a too-steep stretch") {
   CHECK(merge_straight_moves(route).size() < route.size());
 }
 
-namespace {
-std::string what_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
-}
-}  // namespace
-
 TEST_CASE("unset v_start starts at the lowest of v0, the first cap and the speed that can brake in time") {
   // A tight corner 1 m after the start: radius 0.5 m at 0.1 rad/s allows 0.05 m/s.
   ProfileLimits l;
@@ -235,7 +225,7 @@ TEST_CASE("unset v_start starts at the lowest of v0, the first cap and the speed
   CHECK(t.at(t.time_at(line)).speed == doctest::Approx(cap).epsilon(1e-9));
   // a v_start the path cannot allow is still refused, naming v_start
   l.v_start = 5.0;
-  CHECK(what_of([&] { Trajectory(path, l); }).find("v_start 5 m/s is above what the path allows") == 0);
+  CHECK(offroad::testing::message_of([&] { Trajectory(path, l); }).find("v_start 5 m/s is above what the path allows") == 0);
   l.v_start = room;  // exactly the limit is fine
   CHECK_NOTHROW(Trajectory(path, l));
 }
@@ -245,25 +235,25 @@ TEST_CASE("amounts of work are bounded before the work: normal-force samples and
   l.normal_force_step = 1e-9;
   const SurfaceDerivatives flat = [](double, double) { return std::array<double, 5>{0, 0, 0, 0, 0}; };
   const FilletPath path(paper_waypoints(), 6.0);
-  const std::string m = what_of([&] { Trajectory(path, l, flat); });
+  const std::string m = offroad::testing::message_of([&] { Trajectory(path, l, flat); });
   CHECK(m.find("normal_force_step 1e-09 m gives") == 0);
   CHECK(m.find("above max_samples 10000000") != std::string::npos);
   l.normal_force_step = 0.25;
   l.max_samples = 10;  // the paper's 18.6 m path needs 76 samples
-  CHECK(what_of([&] { Trajectory(path, l, flat); }).find("normal_force_step 0.25 m gives") == 0);
+  CHECK(offroad::testing::message_of([&] { Trajectory(path, l, flat); }).find("normal_force_step 0.25 m gives") == 0);
   l.max_samples = 100;
   CHECK_NOTHROW(Trajectory(path, l, flat));
   int calls = 0;
   const FilletPath::BlockedFn never = [&](const Vec2&) { return ++calls, false; };
-  CHECK(what_of([&] { FilletPath(paper_waypoints(), 6.0, never, 1e-12); }).find("sample_step 1e-12 m gives") == 0);
+  CHECK(offroad::testing::message_of([&] { FilletPath(paper_waypoints(), 6.0, never, 1e-12); }).find("sample_step 1e-12 m gives") == 0);
   CHECK(calls == 0);  // refused before any sample was tested
-  CHECK(what_of([&] { FilletPath(paper_waypoints(), 6.0, never, std::nan("")); }).find("sample_step must be") == 0);
+  CHECK(offroad::testing::message_of([&] { FilletPath(paper_waypoints(), 6.0, never, std::nan("")); }).find("sample_step must be") == 0);
   CHECK_NOTHROW(FilletPath(paper_waypoints(), 6.0, never, 0.1));
   CHECK(calls > 90);  // 3 pi * 6 / 0.1 = 94.2 samples on the arc
 }
 
 TEST_CASE("waypoints far apart, close together and profiles that overflow") {
-  CHECK(what_of([] { FilletPath({Vec2(0, 0), Vec2(1e300, 0)}, 1.0); }).find("waypoint 1 (1e+300, 0) is out of range") ==
+  CHECK(offroad::testing::message_of([] { FilletPath({Vec2(0, 0), Vec2(1e300, 0)}, 1.0); }).find("waypoint 1 (1e+300, 0) is out of range") ==
         0);
   const FilletPath far({Vec2(-1e150, 0), Vec2(1e150, 0), Vec2(1e150, 1e150)}, 6.0);
   CHECK(std::isfinite(far.length()));
@@ -275,10 +265,10 @@ TEST_CASE("waypoints far apart, close together and profiles that overflow") {
   CHECK(t.slow_stretches(0.05).size() == 1);
   // v0 of 1e-320 m/s: a duration that overflows is refused, not handed out as inf
   l.v0 = 1e-320;
-  CHECK(what_of([&] { Trajectory(FilletPath(paper_waypoints(), 6.0), l); }).find("overflows (duration inf s)") !=
+  CHECK(offroad::testing::message_of([&] { Trajectory(FilletPath(paper_waypoints(), 6.0), l); }).find("overflows (duration inf s)") !=
         std::string::npos);
   l.v0 = 1e200;  // its square overflows
-  CHECK(what_of([&] { validate(l); }).find("v0 must be a finite speed > 0 m/s whose square is finite") == 0);
+  CHECK(offroad::testing::message_of([&] { validate(l); }).find("v0 must be a finite speed > 0 m/s whose square is finite") == 0);
 }
 
 TEST_CASE("slow stretches: where the plan is slower than a speed, and which cap makes it so") {

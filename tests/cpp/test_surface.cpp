@@ -105,15 +105,6 @@ std::vector<std::pair<double, double>> points_in(const SurfaceBounds& b, int n, 
   return pts;
 }
 
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
-}
-
 }  // namespace
 
 // ---- analytic surfaces ----------------------------------------------------------------
@@ -426,20 +417,20 @@ TEST_CASE("grid: bad grids are refused, naming the cell or the argument") {
                        "elevation at every cell: fill the holes or crop the grid first",
                        std::invalid_argument);
   const RowMatrixXd ok = RowMatrixXd::Zero(4, 5), strip = RowMatrixXd::Zero(1, 5);
-  CHECK(message_of([&] { Surface::from_grid(strip, 1.0, 1.0, 0.0, 0.0); })
+  CHECK(offroad::testing::message_of([&] { Surface::from_grid(strip, 1.0, 1.0, 0.0, 0.0); })
             .find("elevation must have at least 2 rows and 2 columns for a surface (got shape (1, 5))") == 0);
-  CHECK(message_of([&] { Surface::from_grid(ok, 0.0, 1.0, 0.0, 0.0); }).find("cell_size dx") != std::string::npos);
-  CHECK(message_of([&] { Surface::from_grid(ok, 1.0, -2.0, 0.0, 0.0); }).find("dy (north-south) must be a finite "
+  CHECK(offroad::testing::message_of([&] { Surface::from_grid(ok, 0.0, 1.0, 0.0, 0.0); }).find("cell_size dx") != std::string::npos);
+  CHECK(offroad::testing::message_of([&] { Surface::from_grid(ok, 1.0, -2.0, 0.0, 0.0); }).find("dy (north-south) must be a finite "
                                                                             "number > 0 m (got -2)") != std::string::npos);
-  CHECK(message_of([&] { Surface::from_grid(ok, 1.0, 1.0, kNaN, 0.0); }).find("origin") != std::string::npos);
-  CHECK(message_of([&] { Surface::from_grid(ok, 1e9, 1.0, 1.797e308, 0.0); }).find("rounding") != std::string::npos);
+  CHECK(offroad::testing::message_of([&] { Surface::from_grid(ok, 1.0, 1.0, kNaN, 0.0); }).find("origin") != std::string::npos);
+  CHECK(offroad::testing::message_of([&] { Surface::from_grid(ok, 1e9, 1.0, 1.797e308, 0.0); }).find("rounding") != std::string::npos);
 }
 
 TEST_CASE("grid: values and cell sizes that would overflow the spline or lose its meaning are refused") {
   RowMatrixXd z = RowMatrixXd::Constant(4, 5, 100.0);
   z(2, 3) = 1e308;  // finite, but the second differences overflow
   z(3, 1) = -2e12;
-  const std::string big = message_of([&] { Surface::from_grid(z, 1.0, 1.0, 0.0, 0.0); });
+  const std::string big = offroad::testing::message_of([&] { Surface::from_grid(z, 1.0, 1.0, 0.0, 0.0); });
   CHECK(big.find("elevation is 1e+308 m at cell (2, 3) (2 cells beyond +-1e+12 m in all)") == 0);
   z(2, 3) = 1e12, z(3, 1) = -1e12;  // the limit itself is accepted, and every value stays finite
   const Surface edge = Surface::from_grid(z, 1e-6, 1e-6, 0.0, 0.0);
@@ -450,11 +441,11 @@ TEST_CASE("grid: values and cell sizes that would overflow the spline or lose it
       CHECK((std::isfinite(p.z) && std::isfinite(p.fxx) && std::isfinite(p.fxy) && std::isfinite(p.fyy)));
     }
   const RowMatrixXd ok = RowMatrixXd::Zero(4, 5);
-  CHECK(message_of([&] { Surface::from_grid(ok, 1e-300, 1.0, 0.0, 0.0); })
+  CHECK(offroad::testing::message_of([&] { Surface::from_grid(ok, 1e-300, 1.0, 0.0, 0.0); })
             .find("cell_size dx (east-west) must be within [1e-06, 1000000000] m (got 1e-300)") == 0);
-  CHECK(message_of([&] { Surface::from_grid(ok, 1.0, 1e300, 0.0, 0.0); })
+  CHECK(offroad::testing::message_of([&] { Surface::from_grid(ok, 1.0, 1e300, 0.0, 0.0); })
             .find("cell_size dy (north-south) must be within [1e-06, 1000000000] m (got 1e+300)") == 0);
-  CHECK(message_of([&] { Surface::from_grid(ok, 1e-3, 1e-3, 1e300, 0.0); }).find("rounding") != std::string::npos);
+  CHECK(offroad::testing::message_of([&] { Surface::from_grid(ok, 1e-3, 1e-3, 1e300, 0.0); }).find("rounding") != std::string::npos);
   CHECK_NOTHROW(Surface::from_grid(ok, 1e-3, 1e-3, 5e6, 4e6));  // a UTM origin at 1 mm cells
 }
 
@@ -475,16 +466,16 @@ TEST_CASE("grid: a 2 x 2 grid is the bilinear patch; 1 x 1 and 1 x 2 are refused
       CHECK(p.fxy == doctest::Approx(-(5.0 - 2.0) / (2.0 * 1.5)).epsilon(1e-13));  // d2/dxdy, y northwards
     }
   for (const auto& [r, c] : {std::pair<Index, Index>{1, 1}, {1, 2}, {2, 1}})
-    CHECK(message_of([&] { Surface::from_grid(RowMatrixXd::Zero(r, c), 1.0, 1.0, 0.0, 0.0); })
+    CHECK(offroad::testing::message_of([&] { Surface::from_grid(RowMatrixXd::Zero(r, c), 1.0, 1.0, 0.0, 0.0); })
               .find("at least 2 rows and 2 columns") != std::string::npos);
 }
 
 TEST_CASE("analytic surfaces: parameters whose curvature or height overflows are refused; values far out") {
-  CHECK(message_of([] { Surface::hills(0.0, 1.0, 1e-300, 1.0, 0.0, 0.0); }).find("hills curvature") == 0);
-  CHECK(message_of([] { Surface::hills(1e308, 1e308, 10.0, 10.0, 0.0, 0.0); }).find("hills height") == 0);
-  CHECK(message_of([] { Surface::gaussian(0.0, 1.0, 0.0, 0.0, 1e-300); }).find("gaussian curvature") == 0);
-  CHECK(message_of([] { Surface::gaussian(0.0, 1e306, 0.0, 0.0, 1.0); }).find("gaussian curvature") == 0);
-  CHECK(message_of([] { Surface::plane(kInf, 0.0, 0.0); }).find("plane z0 must be a finite number") == 0);
+  CHECK(offroad::testing::message_of([] { Surface::hills(0.0, 1.0, 1e-300, 1.0, 0.0, 0.0); }).find("hills curvature") == 0);
+  CHECK(offroad::testing::message_of([] { Surface::hills(1e308, 1e308, 10.0, 10.0, 0.0, 0.0); }).find("hills height") == 0);
+  CHECK(offroad::testing::message_of([] { Surface::gaussian(0.0, 1.0, 0.0, 0.0, 1e-300); }).find("gaussian curvature") == 0);
+  CHECK(offroad::testing::message_of([] { Surface::gaussian(0.0, 1e306, 0.0, 0.0, 1.0); }).find("gaussian curvature") == 0);
+  CHECK(offroad::testing::message_of([] { Surface::plane(kInf, 0.0, 0.0); }).find("plane z0 must be a finite number") == 0);
   // a narrow Gaussian far from its top is flat (exp underflows to 0; no 0 * inf)
   const SurfacePoint g = Surface::gaussian(2.0, 1.0, 0.0, 0.0, 1e-100).eval(1.0, 0.0);
   CHECK(g.z == 2.0);
@@ -493,13 +484,13 @@ TEST_CASE("analytic surfaces: parameters whose curvature or height overflows are
   const Surface steep = Surface::plane(0.0, 1e308, 0.0);
   CHECK(steep.eval(1.0, 0.0).z == 1e308);
   CHECK_THROWS_AS(steep.eval(10.0, 0.0), Error);
-  CHECK(message_of([&] { steep.eval(10.0, 0.0); }).find("overflows at point (10, 0): z = inf") != std::string::npos);
+  CHECK(offroad::testing::message_of([&] { steep.eval(10.0, 0.0); }).find("overflows at point (10, 0): z = inf") != std::string::npos);
   SurfacePoint out;
   CHECK_FALSE(steep.try_eval(10.0, 0.0, out));
   CHECK(steep.contains(10.0, 0.0));
   const double xs[2] = {1.0, 10.0}, ys[2] = {0.0, 0.0};
   double zs[2] = {0.0, 0.0};
-  CHECK(message_of([&] { steep.eval_many(xs, ys, 2, SurfaceOutputs{zs}); }).find("(x[1], y[1]) = (10, 0)") !=
+  CHECK(offroad::testing::message_of([&] { steep.eval_many(xs, ys, 2, SurfaceOutputs{zs}); }).find("(x[1], y[1]) = (10, 0)") !=
         std::string::npos);
 }
 

@@ -1,5 +1,6 @@
 // The car on a surface, the controller and the CVODE closed loop.
 
+#include "test_helpers.hpp"
 #include "offroad/offroad.hpp"
 
 #include <doctest/doctest.h>
@@ -144,17 +145,6 @@ TEST_CASE("a run continued from its own state at t_start ends where the whole ru
   CHECK_THROWS_AS(simulate(tr, hill, VehicleParams{}, ControlGains{}, ActuatorLimits{}, bad), std::invalid_argument);
 }
 
-namespace {
-std::string what_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
-}
-}  // namespace
-
 TEST_CASE("a run whose speed cap falls below min_speed at a corner is not ok, and says why") {
   ProfileLimits l;
   l.v0 = 2.0;
@@ -215,19 +205,19 @@ TEST_CASE("outputs and control samples beyond max_samples are refused before any
   const Surface flat = Surface::plane(0.0, 0.0, 0.0);
   SimulationOptions o;
   o.output_dt = 1e-7;
-  const std::string m = what_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); });
+  const std::string m = offroad::testing::message_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); });
   CHECK(m.find("output_dt 1e-07 s gives 9318990") == 0);  // floor(9.31899 / 1e-7) + 2
   CHECK(m.find("above max_samples 10000000") != std::string::npos);
   o.output_dt = 0.01;
   o.control_rate = 1e12;
-  CHECK(what_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+  CHECK(offroad::testing::message_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
             .find("control_rate 1e+12 Hz gives") == 0);
   o.control_rate = 0.0;
   o.max_samples = 100;  // 933 outputs: 0, 0.01, ..., 9.31 and the end 9.31899
-  CHECK(what_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+  CHECK(offroad::testing::message_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
             .find("output_dt 0.01 s gives 933 outputs") == 0);
   o.output_times = std::vector<double>(101, 0.0);
-  CHECK(what_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+  CHECK(offroad::testing::message_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
             .find("output_times holds 101 times, above max_samples 100") == 0);
   o.output_times.clear();
   o.max_samples = 933;
@@ -241,7 +231,7 @@ TEST_CASE("a matched start slower than min_speed is refused; overflowing values 
   const Surface flat = Surface::plane(0.0, 0.0, 0.0);
   SimulationOptions o;
   o.output_dt = 0.5;
-  CHECK(what_of([&] { simulate(crawl, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+  CHECK(offroad::testing::message_of([&] { simulate(crawl, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
             .find("the trajectory's speed at t_start = 0 s is 0.01 m/s, below min_speed 0.05 m/s") == 0);
   // a huge offset: the demanded inputs overflow; the run ends with the reason and finite outputs
   o.initial_offset = Eigen::Vector2d(1e300, 0.0);
@@ -254,6 +244,6 @@ TEST_CASE("a matched start slower than min_speed is refused; overflowing values 
   // rtol must leave some accuracy: >= 1 is refused
   SimulationOptions tol;
   tol.rtol = 1.0;
-  CHECK(what_of([&] { simulate(paper_trajectory(), flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, tol); })
+  CHECK(offroad::testing::message_of([&] { simulate(paper_trajectory(), flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, tol); })
             .find("rtol and atol must be finite and > 0") == 0);
 }
