@@ -10,22 +10,23 @@ See bench/README.md for what the synthetic tile holds and the figures measured.
 Prints a JSON report with three parts:
 
 - ``synthetic``: a LAZ tile generated into a temporary folder (``--points``
-  points, 10 million by default, over 2 x 2 km: a ground surface with 127 m
-  of relief, ground, vegetation, buildings, water and noise classes, and 13 %
-  of the 1 m cells without a ground point) gridded with
-  ``load_terrain(path, resolution=1.0)`` in a fresh child process each, timing
-  the call and reading the child's peak RSS (``VmHWM``; ``ru_maxrss`` too);
-  ``--large`` adds a 30-million-point tile; ``--baseline PATH`` runs the same
-  children with ``PYTHONPATH=PATH`` too (another checkout's ``python/``) and
-  compares the DEMs. Target: 10 million points in under 10 s and 2 GiB.
+  points, 10 million by default, over 2 x 2 km: a ground surface of waves,
+  ground, vegetation, buildings, water and noise classes, and 13 % of the 1 m
+  cells without a ground point; ``tile`` gives its relief, slopes and holes)
+  gridded with ``load_terrain(path, resolution=1.0)`` in a fresh child process
+  each, timing the call (and its stages: reading, binning, hole filling) and
+  reading the child's peak RSS (``VmHWM``; ``ru_maxrss`` too); ``--large``
+  adds a 30-million-point tile; ``--baseline PATH`` runs the same children
+  with ``PYTHONPATH=PATH`` too (another checkout's ``python/``) and compares
+  the DEMs. Target: 10 million points in under 10 s and 2 GiB.
 - ``autzen``: for the 110,000-point Autzen tile at 1 m the median time of
   ``load_terrain`` in this process (imports and the CRS database warmed by a
   first call, which is timed on its own as ``first_call_s``);
 - ``files``: for every file under ``terrain/``, ``lidar/`` and ``weather/``,
   what it loaded as (or the error).
 
-Exit code 1 if a file fails to load or a synthetic child fails, 2 if the data
-folder is missing (unless ``--synthetic-only``).
+Exit code 1 if a file fails to load or a synthetic child fails (or times
+out), 2 if the data folder is missing (unless ``--synthetic-only``).
 """
 from __future__ import annotations
 
@@ -90,6 +91,11 @@ SYN_X0, SYN_Y0 = 500_000.0, 4_870_000.0  # UTM zone 10N (EPSG:6339), near lon -1
 SYN_CRS = "EPSG:6339"
 # Shares of the points by class (the rest are ground, class 2).
 SYN_SHARES = {3: 0.06, 4: 0.07, 5: 0.14, 6: 0.10, 9: 0.06, 1: 0.02, 7: 0.004, 18: 0.004}
+#: Changes whenever make_tile would write another tile for the same arguments: a kept tile (--keep-tiles)
+#: is reused only when its metadata has this version, the seed, the points and the size asked for.
+SYN_VERSION = 3
+SYN_SEED = 1
+SMALL_HOLE = 8  # offroad.lidar._SMALL_HOLE: the hole components filled from per-shape tables
 
 
 def ground_z(x, y):
@@ -139,8 +145,49 @@ def _forest(n: int):
     return f > 0.35
 
 
-def make_tile(path: Path, points: int, size_m: int = SYN_SIZE_M, seed: int = 1) -> dict:
-    """Writes the synthetic LAZ tile to ``path``; returns what was generated (cells per kind, point counts)."""
+def ground_stats(n: int) -> dict:
+    """Relief and slopes of ``ground_z`` at the centres of the tile's 1 m cells."""
+    c = np.arange(n) + 0.5
+    z = ground_z(c[None, :], c[:, None])
+    gy, gx = np.gradient(z)  # m per m: 1 m cells
+    slope = np.hypot(gx, gy)
+    return {"relief_m": round(float(z.max() - z.min()), 1), "max_slope": round(float(slope.max()), 3),
+            "share_under_50_percent": round(float((slope < 0.5).mean()), 4)}
+
+
+def hole_stats(ground: np.ndarray) -> dict:
+    """The cells without a ground point as offroad's hole filling sees them: 4-connected components of up to
+    SMALL_HOLE cells off the edge (per-shape tables), the others (triangulated on their rings)."""
+    from scipy import ndimage
+
+    holes = ~ground
+    labels, k = ndimage.label(holes)
+    size = np.bincount(labels.ravel(), minlength=k + 1)
+    size[0] = 0
+    boxes = ndimage.find_objects(labels)
+    rows, cols = ground.shape
+    edge = np.zeros(k + 1, dtype=bool)
+    edge[1:] = [b[0].start == 0 or b[1].start == 0 or b[0].stop == rows or b[1].stop == cols for b in boxes]
+    small = (size <= SMALL_HOLE) & ~edge
+    small[0] = False
+    large_cells = holes & ~small[labels]
+    ring = np.zeros_like(holes)
+    ring[1:, :] |= large_cells[:-1, :]
+    ring[:-1, :] |= large_cells[1:, :]
+    ring[:, 1:] |= large_cells[:, :-1]
+    ring[:, :-1] |= large_cells[:, 1:]
+    ring &= ground
+    return {"cells": int(holes.sum()), "components": int(k),
+            "cells_in_small_holes": int(holes[small[labels]].sum()) if small.any() else 0,
+            "single_cell_holes": int((size == 1).sum()),
+            "cells_in_large_holes": int(large_cells.sum()), "ring_cells_of_large_holes": int(ring.sum()),
+            "largest_hole_cells": int(size.max()) if k else 0}
+
+
+def make_tile(path: Path, points: int, size_m: int = SYN_SIZE_M, seed: int = SYN_SEED) -> dict:
+    """Writes the synthetic LAZ tile to ``path`` and, next to it, the mask of the cells holding a ground point
+    (``mask_path(path)``, row 0 south); returns what was generated (version, seed, cells per kind, point
+    counts, the ground's relief and slopes, the holes)."""
     import laspy
     import pyproj
 
@@ -153,7 +200,8 @@ def make_tile(path: Path, points: int, size_m: int = SYN_SIZE_M, seed: int = 1) 
     counts[2] = points - sum(counts.values())
     if counts[2] < len(ground_cells):
         raise SystemExit(f"bench_ingest: {points} points are too few for the synthetic tile "
-                         f"(at least {len(ground_cells) / (1 - sum(SYN_SHARES.values())):.0f})")
+                         f"(at least {min_points(len(ground_cells))})")
+    np.save(mask_path(path), ~(building | water | gaps))
     xs, ys, zs, cl = [], [], [], []
     scale = 0.01
 
@@ -207,12 +255,27 @@ def make_tile(path: Path, points: int, size_m: int = SYN_SIZE_M, seed: int = 1) 
     del xi, yi, zi, cls, order, xi_strip
     las.update_header()
     las.write(path)
+    ground = ~(building | water | gaps)
     return {
+        "version": SYN_VERSION, "seed": seed,
         "points": points, "size_m": [n, n], "crs": SYN_CRS, "file_mib": round(path.stat().st_size / 2 ** 20, 1),
+        "min_points": min_points(int(ground.sum())),
         "points_per_class": {str(k): v for k, v in sorted(counts.items())},
         "cells_without_ground": {"building": float(building.mean()), "water": float(water.mean()),
                                  "gaps": float(gaps.mean()), "all": float((building | water | gaps).mean())},
+        "buildings": int(max(int(420 * (n / 2000) ** 2), 1)),
+        "ground": ground_stats(n), "holes": hole_stats(ground),
     }
+
+
+def min_points(ground_cells: int) -> int:
+    """The fewest points that give every ground cell its ground point (the ground's share is what the other
+    classes leave)."""
+    return int(math.ceil(ground_cells / (1 - sum(SYN_SHARES.values()))))
+
+
+def mask_path(tile: Path) -> Path:
+    return tile.with_suffix(".ground.npy")
 
 
 CHILD = r"""
@@ -220,8 +283,23 @@ import json, resource, sys, time, warnings
 t0 = time.perf_counter()
 import numpy as np
 import offroad
+import offroad.lidar as lidar
 t1 = time.perf_counter()
 rss_import = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+stages = {}
+def timed(name):  # the stages of grid_lidar, timed around the module's own functions
+    f = getattr(lidar, name, None)
+    if f is None:
+        return
+    def g(*args, **kw):
+        s = time.perf_counter()
+        try:
+            return f(*args, **kw)
+        finally:
+            stages[name.strip("_")] = round(stages.get(name.strip("_"), 0.0) + time.perf_counter() - s, 3)
+    setattr(lidar, name, g)
+for name in ("_read_cloud", "_bin", "_fill"):
+    timed(name)
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")
     t = offroad.load_terrain(sys.argv[1], resolution=1.0)
@@ -234,6 +312,7 @@ with open("/proc/self/status") as f:
 np.save(sys.argv[2], t.elevation)
 print(json.dumps({
     "load_terrain_s": round(t2 - t1, 3), "import_s": round(t1 - t0, 3),
+    "stages_s": dict(stages, other=round(t2 - t1 - sum(stages.values()), 3)),
     "ru_maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, "vmhwm_kib": hwm,
     "ru_maxrss_after_import_kib": rss_import, "shape": list(t.shape), "origin": list(t.origin),
     "measured_fraction": t.info.get("measured_fraction"), "filled_fraction": t.info.get("filled_fraction"),
@@ -245,8 +324,11 @@ print(json.dumps({
 def _child(tile: Path, pythonpath: Path, out: Path, timeout: float) -> dict:
     env = dict(os.environ, PYTHONPATH=str(pythonpath))
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(tile), str(out)], env=env, capture_output=True,
-                          text=True, timeout=timeout)
+    try:
+        proc = subprocess.run([sys.executable, "-c", CHILD, str(tile), str(out)], env=env, capture_output=True,
+                              text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:  # killed by subprocess.run: a failed run, not a failed benchmark
+        return {"ok": False, "error": [f"timed out after {timeout:g} s (--timeout)"], "wall_s": round(timeout, 2)}
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         return {"ok": False, "error": proc.stderr.strip().splitlines()[-1:] or [f"exit {proc.returncode}"],
@@ -284,13 +366,17 @@ def synthetic(points_list, size_m: int, baseline: Optional[Path], keep: Optional
             tile = folder / f"synthetic_{points}_{size_m}m.laz"
             t0 = time.perf_counter()
             meta_path = tile.with_suffix(".json")
-            if tile.exists() and meta_path.exists():
-                meta = json.loads(meta_path.read_text())
+            meta = _kept_tile(tile, points, size_m)
+            if meta is not None:
                 meta["reused"] = str(tile)
             else:
                 # in a child of its own: the generator's arrays never enlarge this process, which forks the others
-                subprocess.run([sys.executable, __file__, "--make-tile", str(tile), "--points", str(points),
-                                "--size-m", str(size_m)], check=True, timeout=timeout)
+                try:
+                    subprocess.run([sys.executable, __file__, "--make-tile", str(tile), "--points", str(points),
+                                    "--size-m", str(size_m)], check=True, timeout=timeout)
+                except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
+                    report[f"{points}_points"] = {"tile": None, "runs": {"generator": {"ok": False, "error": [str(exc)]}}}
+                    continue
                 meta = json.loads(meta_path.read_text())
                 meta["generate_s"] = round(time.perf_counter() - t0, 1)
             runs = {}
@@ -305,8 +391,9 @@ def synthetic(points_list, size_m: int, baseline: Optional[Path], keep: Optional
                     dems[name] = (np.load(npy), run["origin"])
                     npy.unlink()
             entry = {"tile": meta, "runs": runs}
+            ground = np.load(mask_path(tile))
             for name, (dem, origin) in dems.items():  # against the generator's ground surface
-                entry[f"accuracy_{name}"] = _accuracy(dem, origin, _measured_mask(dem.shape, origin, size_m))
+                entry[f"accuracy_{name}"] = _accuracy(dem, origin, _measured_mask(ground, dem.shape, origin))
             if len(dems) == 2:
                 (a, oa), (b, ob) = dems["this"], dems["baseline"]
                 same = a.shape == b.shape and oa == ob
@@ -316,7 +403,7 @@ def synthetic(points_list, size_m: int, baseline: Optional[Path], keep: Optional
                     diff = np.abs(a[both] - b[both])
                     cmp.update(max_abs_diff_m=float(diff.max()) if both.any() else None,
                                rms_diff_m=float(np.sqrt(np.mean(diff ** 2))) if both.any() else None,
-                               cells_differing_over_1mm=int((np.abs(a[both] - b[both]) > 1e-3).sum()),
+                               cells_differing_over_1mm=int((diff > 1e-3).sum()),
                                finite_only_in_this=int((np.isfinite(a) & ~np.isfinite(b)).sum()),
                                finite_only_in_baseline=int((~np.isfinite(a) & np.isfinite(b)).sum()))
                 entry["this_vs_baseline"] = cmp
@@ -331,10 +418,23 @@ def synthetic(points_list, size_m: int, baseline: Optional[Path], keep: Optional
     return report
 
 
-def _measured_mask(shape, origin, n: int) -> np.ndarray:
-    """Which cells of the DEM hold a ground point in the synthetic tile (the generator's masks, regenerated)."""
-    building, water, gaps = _hole_masks(np.random.default_rng(1), n)
-    ground = ~(building | water | gaps)  # generator row rr holds y in [rr, rr + 1) m from the south edge
+def _kept_tile(tile: Path, points: int, size_m: int) -> Optional[dict]:
+    """The metadata of a tile kept by an earlier run, if it is the tile this generator would write now."""
+    meta_path = tile.with_suffix(".json")
+    if not (tile.exists() and meta_path.exists() and mask_path(tile).exists()):
+        return None
+    try:
+        meta = json.loads(meta_path.read_text())
+    except ValueError:
+        return None
+    want = {"version": SYN_VERSION, "seed": SYN_SEED, "points": points, "size_m": [size_m, size_m]}
+    return meta if all(meta.get(k) == v for k, v in want.items()) else None
+
+
+def _measured_mask(ground: np.ndarray, shape, origin) -> np.ndarray:
+    """Which cells of the DEM hold a ground point in the synthetic tile (``ground``: the generator's mask, row 0
+    south; generator row rr holds y in [rr, rr + 1) m from the south edge)."""
+    n = ground.shape[0]
     rows, cols = shape
     top = int(round(origin[1] + 0.5 - SYN_Y0))  # DEM row i holds y in [top - i - 1, top - i)
     left = int(round(origin[0] - 0.5 - SYN_X0))
@@ -385,7 +485,7 @@ def main(argv=None) -> int:
     ap.add_argument("--make-tile", type=Path, default=None, help=argparse.SUPPRESS)  # the generator's child
     args = ap.parse_args(argv)
     if args.make_tile is not None:
-        meta = make_tile(args.make_tile, args.points, args.size_m)
+        meta = make_tile(args.make_tile, args.points, args.size_m, seed=SYN_SEED)
         args.make_tile.with_suffix(".json").write_text(json.dumps(meta))
         return 0
     if args.synthetic_only and args.no_synthetic:
@@ -413,9 +513,18 @@ def main(argv=None) -> int:
 
         write_report(args.out, text)
     for key, entry in report.get("synthetic", {}).items():
+        if entry["tile"] is not None:
+            m = entry["tile"]
+            print(f"synthetic {key}: tile v{m['version']} seed {m['seed']}, {m['file_mib']} MiB, ground relief "
+                  f"{m['ground']['relief_m']} m, slopes up to {m['ground']['max_slope']:.0%}; holes: "
+                  f"{m['holes']['cells']:,} cells, {m['holes']['cells_in_large_holes']:,} in holes of more than "
+                  f"{SMALL_HOLE} cells or on the edge (rings {m['holes']['ring_cells_of_large_holes']:,}), "
+                  f"{m['holes']['cells_in_small_holes']:,} in smaller ones ({m['holes']['single_cell_holes']:,} "
+                  f"single cells)", file=sys.stderr)
         for name, run in entry["runs"].items():
             if run["ok"]:
-                print(f"synthetic {key} ({name}): load_terrain {run['load_terrain_s']:.2f} s, peak RSS "
+                print(f"synthetic {key} ({name}): load_terrain {run['load_terrain_s']:.2f} s "
+                      f"({', '.join(f'{k} {v:.2f}' for k, v in run['stages_s'].items())}), peak RSS "
                       f"{run['peak_rss_gib']:.2f} GiB, {run['shape'][0]} x {run['shape'][1]} cells, filled "
                       f"{run['filled_fraction']:.3f}", file=sys.stderr)
         if "speedup" in entry:

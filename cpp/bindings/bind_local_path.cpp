@@ -244,7 +244,8 @@ A fillet path with the TPSM's speed profile: r_d(t) and its derivatives.)doc")
           "The stretches where the planned speed is below `speed`, as dicts: t0, t1, s0, s1, lowest, s_lowest, "
           "at_start, at_end, cap, cap_speed, corner, radius, cause.")
       .def("normal_force", &Trajectory::normal_force, py::arg("s"), py::arg("v"),
-           "Normal force [N] at arc length s and speed v (m g without a surface).")
+           "Normal force [N] at arc length s and speed v (m g without a surface); ValueError for a non-finite s "
+           "or a v whose square is not finite.")
       .def("time_at", py::vectorize(&Trajectory::time_at), py::arg("s"), "Time at which arc length s is reached [s].")
       .def(
           "sample",

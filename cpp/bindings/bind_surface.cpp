@@ -25,7 +25,19 @@ namespace {
 // Arrays of at least this many points are evaluated with the GIL released.
 constexpr py::ssize_t kReleaseGil = 4096;
 
-std::string repr_of(py::handle v) { return py::repr(v).cast<std::string>(); }
+// A Python value for a message: its repr, cut short when long (an int of
+// 10**400 has 401 digits; one of 10**5000 has no repr under Python's limit on
+// int-to-str conversion).
+std::string repr_of(py::handle v) {
+  std::string s;
+  try {
+    s = py::repr(v).cast<std::string>();
+  } catch (const py::error_already_set&) {
+    return "a " + py::str(py::type::handle_of(v).attr("__name__")).cast<std::string>() + " without a printable value";
+  }
+  if (s.size() > 120) s = s.substr(0, 60) + "... (" + std::to_string(s.size()) + " characters)";
+  return s;
+}
 
 std::string num(double v) {
   std::ostringstream os;
@@ -34,18 +46,27 @@ std::string num(double v) {
   return os.str();
 }
 
-// A real number from Python (int, float, NumPy scalar or 0-d array; not bool, not str).
-bool as_real(py::handle v, double& out) {
+// A real number from Python (int, float, NumPy scalar or 0-d array; not bool,
+// not str): false for anything else. A real number beyond the range of a float
+// (an int of 10**400) throws std::invalid_argument naming `name` and the value.
+bool as_real(py::handle v, double& out, const std::string& name) {
   if (is_bool(v) || py::isinstance<py::str>(v) || py::isinstance<py::bytes>(v)) return false;
+  py::object number;
   if (py::isinstance<py::array>(v)) {
     const auto a = py::reinterpret_borrow<py::array>(v);
     const char k = a.dtype().kind();
     if (a.ndim() != 0 || (k != 'i' && k != 'u' && k != 'f')) return false;
-    out = a.attr("item")().cast<double>();
-    return true;
+    number = a.attr("item")();
+  } else {
+    if (!py::isinstance(v, py::module_::import("numbers").attr("Real"))) return false;
+    number = py::reinterpret_borrow<py::object>(v);
   }
-  if (!py::isinstance(v, py::module_::import("numbers").attr("Real"))) return false;
-  out = py::reinterpret_borrow<py::object>(v).cast<double>();
+  try {
+    out = number.cast<double>();
+  } catch (const py::cast_error&) {
+    throw std::invalid_argument(name + " must be a finite number, got " + repr_of(v) +
+                                ", beyond the range of a float (about +-1.8e308)");
+  }
   return true;
 }
 
@@ -55,18 +76,18 @@ std::pair<double, double> parse_cell_size(const py::object& v) {
     return std::invalid_argument("cell_size must be a number or a pair (dx, dy) in metres, got " + repr_of(v));
   };
   double d = 0.0;
-  if (as_real(v, d)) return {d, d};
+  if (as_real(v, d, "cell_size")) return {d, d};
   if (py::isinstance<py::str>(v) || py::isinstance<py::bytes>(v) || !py::hasattr(v, "__len__")) throw fail();
   if (py::len(v) != 2) throw fail();
   double dx = 0.0, dy = 0.0;
-  if (!as_real(v[py::int_(0)], dx) || !as_real(v[py::int_(1)], dy)) throw fail();
+  if (!as_real(v[py::int_(0)], dx, "cell_size dx") || !as_real(v[py::int_(1)], dy, "cell_size dy")) throw fail();
   return {dx, dy};
 }
 
 // A parameter of an analytic surface: a real number (the finite / positive checks are the constructor's).
 double real(const py::object& v, const char* kind, const char* name) {
   double d = 0.0;
-  if (!as_real(v, d)) {
+  if (!as_real(v, d, std::string(kind) + " " + name)) {
     throw std::invalid_argument(std::string(kind) + " " + name + " must be a real number, got " + repr_of(v));
   }
   return d;
@@ -81,7 +102,7 @@ std::pair<double, double> parse_origin(const py::object& v) {
     throw fail();
   }
   double x = 0.0, y = 0.0;
-  if (!as_real(v[py::int_(0)], x) || !as_real(v[py::int_(1)], y)) throw fail();
+  if (!as_real(v[py::int_(0)], x, "origin x0") || !as_real(v[py::int_(1)], y, "origin y0")) throw fail();
   return {x, y};
 }
 
@@ -155,11 +176,21 @@ struct Points {
 
 bool plain_number(py::handle v) { return (PyFloat_Check(v.ptr()) || PyLong_Check(v.ptr())) && !PyBool_Check(v.ptr()); }
 
+// A plain int or float coordinate; an int beyond the range of a float is refused, naming it.
+double plain_coordinate(const py::object& v, const char* name) {
+  try {
+    return v.cast<double>();
+  } catch (const py::cast_error&) {
+    throw std::invalid_argument(std::string(name) + " = " + repr_of(v) +
+                                " is not a finite coordinate (beyond the range of a float)");
+  }
+}
+
 Points parse_points(const py::object& x, const py::object& y, bool check_finite) {
   Points p;
   if (plain_number(x) && plain_number(y)) {
-    p.x = x.cast<double>();
-    p.y = y.cast<double>();
+    p.x = plain_coordinate(x, "x");
+    p.y = plain_coordinate(y, "y");
     if (check_finite && !std::isfinite(p.x)) throw std::invalid_argument("x = " + num(p.x) + " is not a finite coordinate");
     if (check_finite && !std::isfinite(p.y)) throw std::invalid_argument("y = " + num(p.y) + " is not a finite coordinate");
     return p;

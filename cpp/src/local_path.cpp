@@ -140,6 +140,7 @@ FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn&
   // Coordinates within 1e150 m keep every leg's length (a hypot) and the path's length finite.
   constexpr double kMaxCoordinate = 1e150;
   double total = 0.0;
+  std::vector<double> legs(n - 1);  // legs[k]: waypoint k to k + 1 [m]
   for (std::size_t k = 0; k < n; ++k) {
     if (!waypoints_[k].allFinite())
       throw std::invalid_argument("waypoint " + std::to_string(k) + " " + point_text(waypoints_[k]) + " is not finite");
@@ -148,7 +149,7 @@ FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn&
                                   " is out of range: coordinates must be within +-1e150 m");
     if (k == 0) continue;
     const Vec2 d = waypoints_[k] - waypoints_[k - 1];
-    const double leg = std::hypot(d.x(), d.y());
+    const double leg = legs[k - 1] = std::hypot(d.x(), d.y());
     total += leg;
     if (leg <= 1e-9 * (1.0 + std::hypot(waypoints_[k].x(), waypoints_[k].y())))
       throw std::invalid_argument("waypoints " + std::to_string(k - 1) + " and " + std::to_string(k) +
@@ -157,11 +158,7 @@ FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn&
   }
   if (!std::isfinite(total)) throw std::invalid_argument("the path's length overflows: " + detail::num(total) + " m");
   // Turn angles and the tangent lengths rho * tan(|theta| / 2).
-  std::vector<double> theta(n, 0.0), tangent(n, 0.0), legs(n - 1);
-  for (std::size_t k = 0; k + 1 < n; ++k) {
-    const Vec2 d = waypoints_[k + 1] - waypoints_[k];
-    legs[k] = std::hypot(d.x(), d.y());
-  }
+  std::vector<double> theta(n, 0.0), tangent(n, 0.0);
   for (std::size_t k = 1; k + 1 < n; ++k) {
     const Vec2 u0 = (waypoints_[k] - waypoints_[k - 1]) / legs[k - 1];
     const Vec2 u1 = (waypoints_[k + 1] - waypoints_[k]) / legs[k];
@@ -217,17 +214,17 @@ FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn&
       }
     }
   }
-  build(tangent);
+  build(tangent, legs, theta);
 }
 
-void FilletPath::build(const std::vector<double>& tangent) {
+void FilletPath::build(const std::vector<double>& tangent, const std::vector<double>& legs,
+                       const std::vector<double>& theta) {
   const std::size_t n = waypoints_.size();
   pieces_.clear();
   double s = 0.0;
   for (std::size_t k = 0; k + 1 < n; ++k) {
-    const Vec2 d = waypoints_[k + 1] - waypoints_[k];
-    const double leg = d.norm();
-    const Vec2 u = d / leg;
+    const double leg = legs[k];
+    const Vec2 u = (waypoints_[k + 1] - waypoints_[k]) / leg;
     const double heading = std::atan2(u.y(), u.x());
     const double line = leg - tangent[k] - tangent[k + 1];
     if (line > 1e-12 * (1.0 + leg)) {
@@ -240,17 +237,15 @@ void FilletPath::build(const std::vector<double>& tangent) {
       pieces_.push_back(p);
       s += line;
     }
-    if (k + 2 < n && tangent[k + 1] > 0.0) {  // the fillet at waypoint k + 1
-      const Vec2 u1 = (waypoints_[k + 2] - waypoints_[k + 1]).normalized();
-      const double theta = std::atan2(u.x() * u1.y() - u.y() * u1.x(), u.dot(u1));
+    if (k + 2 < n && tangent[k + 1] > 0.0) {  // the fillet at waypoint k + 1 (a turn: theta != 0)
       const double r = radii_[k];
       PathPiece p;
       p.kind = PathPiece::Kind::Arc;
       p.s0 = s;
-      p.length = r * std::fabs(theta);
+      p.length = r * std::fabs(theta[k + 1]);
       p.p0 = waypoints_[k + 1] - u * tangent[k + 1];
       p.heading0 = heading;
-      p.curvature = (theta > 0 ? 1.0 : -1.0) / r;
+      p.curvature = (theta[k + 1] > 0 ? 1.0 : -1.0) / r;
       p.corner = static_cast<int>(k + 1);
       pieces_.push_back(p);
       s += p.length;

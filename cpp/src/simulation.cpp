@@ -47,6 +47,12 @@ DesiredMotion desired_of(const TrajectorySample& s) {
 
 DesiredMotion desired_at(const Trajectory& tr, double t) { return desired_of(tr.at(t)); }
 
+// Why the surface gives no point under the car at (x, y) at time t.
+std::string surface_failure(const Surface& surface, double x, double y, double t) {
+  return (surface.contains(x, y) ? "the surface is not finite at x = " : "the car left the surface at x = ") +
+         detail::num(x) + ", y = " + detail::num(y) + " (t = " + detail::num(t) + " s)";
+}
+
 // The inputs applied at state s: the control law's (continuous control) or the
 // held ones (sampled), with the steering stop in both cases.
 ControlInputs applied_inputs(const RhsData& data, const VehicleKinematics& k, const VehicleState& s,
@@ -64,9 +70,7 @@ int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
     const VehicleState s = unpack(y);
     SurfacePoint sp;
     if (!data.surface->try_eval(s.x, s.y, sp)) {
-      data.failure = (data.surface->contains(s.x, s.y) ? "the surface is not finite at x = "
-                                                       : "the car left the surface at x = ") +
-                     detail::num(s.x) + ", y = " + detail::num(s.y) + " (t = " + detail::num(t) + " s)";
+      data.failure = surface_failure(*data.surface, s.x, s.y, t);
       return 1;  // recoverable: CVODE retries with a smaller step, then fails if it persists
     }
     if (!(s.v > 0)) {
@@ -97,6 +101,9 @@ int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
 }
 
 // Root of v_T - min_speed: the run ends where the speed falls to min_speed, between outputs too.
+// CVODE marks a root function that is 0 at a (re)start inactive (and one below 0 never falls
+// through 0 again), so every (re)start must be strictly above min_speed: simulate() refuses such
+// a start, and a restart not above it is taken as the fall itself.
 int speed_root(sunrealtype, N_Vector yv, sunrealtype* gout, void* user) {
   const auto& data = *static_cast<const RhsData*>(user);
   gout[0] = N_VGetArrayPointer(yv)[3] - data.min_speed;
@@ -104,11 +111,13 @@ int speed_root(sunrealtype, N_Vector yv, sunrealtype* gout, void* user) {
 }
 
 // Whether the car falling to min_speed at t is the trajectory's planned stop:
-// from t on the trajectory only brakes, to an end speed below min_speed, and
-// it is already slow (within 2 min_speed: the car lags a little).
+// from t on the trajectory only brakes, to an end speed of at most 2 min_speed,
+// and it is already slow (within 2 min_speed). Both with the same tolerance: the
+// car lags a little (sampled control more), so braking to a v_end just above
+// min_speed it can fall to min_speed a moment before the end.
 bool planned_stop(const Trajectory& tr, double t, double min_speed) {
   const auto& ph = tr.phases();
-  if (ph.empty() || !(ph.back().v1 < min_speed) || !(tr.at(t).speed <= 2 * min_speed)) return false;
+  if (ph.empty() || !(ph.back().v1 <= 2 * min_speed) || !(tr.at(t).speed <= 2 * min_speed)) return false;
   for (const TrajectoryPhase& p : ph)
     if (p.t1 > t + 1e-12 * (1.0 + t) && !(p.accel < 0)) return false;
   return true;
@@ -125,14 +134,20 @@ std::string slow_cause(const Trajectory& tr, double t, double v_car, double min_
                     " m/s (the control law is singular at v_T = 0), at t = " + num(t) + " s, s = " + num(q.s) + " m: " +
                     percent(len > 0 ? q.s / len : 0.0) + " of the trajectory's " + num(len) + " m (" +
                     num(tr.duration()) + " s) driven. ";
+  // The stretch to blame: the one holding t, or the nearest one the trajectory
+  // itself crawls to or from (its speed stays within 2 min_speed from t to the
+  // stretch: the car lags a little). Anywhere else the trajectory is faster
+  // than that at t, and the car could not follow it.
   const SlowStretch* best = nullptr;
   double best_gap = std::numeric_limits<double>::infinity();
+  const double tol = 1e-9 * (1.0 + tr.duration());
   const auto stretches = tr.slow_stretches(min_speed);
   for (const SlowStretch& st : stretches) {
     const double gap = t < st.t0 ? st.t0 - t : t > st.t1 ? t - st.t1 : 0.0;
-    if (gap < best_gap) best_gap = gap, best = &st;
+    const bool blame = gap <= tol || (t < st.t0 ? tr.max_speed(t, st.t0) : tr.max_speed(st.t1, t)) <= 2 * min_speed;
+    if (blame && gap < best_gap) best_gap = gap, best = &st;
   }
-  if (best && best_gap <= 1.0 + 0.05 * tr.duration()) {
+  if (best) {
     msg += "The trajectory itself slows to " + num(best->lowest) + " m/s at s = " + num(best->s_lowest) +
            " m (below min_speed from s = " + num(best->s0) + " to " + num(best->s1) + " m), by the TPSM's '" +
            to_string(best->source) + "' cap: " +
@@ -208,9 +223,6 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   if (!(opt.rtol > 0 && opt.atol > 0 && opt.rtol < 1 && opt.atol < 1))
     throw std::invalid_argument("rtol and atol must be finite and > 0 (and < 1: a larger tolerance leaves no "
                                 "accuracy), got " + detail::num(opt.rtol) + " and " + detail::num(opt.atol));
-  if (!std::isfinite(vehicle.mass * vehicle.gravity))
-    throw std::invalid_argument("mass * gravity (the weight, N) must be finite, got " +
-                                detail::num(vehicle.mass * vehicle.gravity));
   if (!(opt.max_samples > 0))
     throw std::invalid_argument("max_samples must be > 0, got " + std::to_string(opt.max_samples));
   if (!(std::isfinite(opt.output_dt) && opt.output_dt > 0))
@@ -239,9 +251,10 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       throw std::invalid_argument("initial_state must be finite, got (x, y, psi, v, delta) = (" + detail::num(s.x) +
                                   ", " + detail::num(s.y) + ", " + detail::num(s.psi) + ", " + detail::num(s.v) +
                                   ", " + detail::num(s.delta) + ")");
-    if (!(s.v >= opt.min_speed))
-      throw std::invalid_argument("initial_state speed v must be >= min_speed " + detail::num(opt.min_speed) +
-                                  " m/s (the control law is singular at 0), got " + detail::num(s.v));
+    if (!(s.v > opt.min_speed))
+      throw std::invalid_argument("initial_state speed v must be > min_speed " + detail::num(opt.min_speed) +
+                                  " m/s (the control law is singular at 0 and the run ends where v falls to "
+                                  "min_speed), got " + detail::num(s.v));
   }
   // Amounts of work and memory, before anything is allocated.
   const double span = t_end - t0, cap = static_cast<double>(opt.max_samples);
@@ -277,14 +290,16 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   if (!surface.contains(p0.x(), p0.y()))
     throw std::invalid_argument("the start (" + detail::num(p0.x()) + ", " + detail::num(p0.y()) +
                                 ") is outside the surface");
-  if (!opt.initial_state && !(d0.speed >= opt.min_speed)) {
+  if (!opt.initial_state && !(d0.speed > opt.min_speed)) {
     std::string why;
     for (const SlowStretch& st : trajectory.slow_stretches(opt.min_speed))
       if (st.t0 <= t0 && t0 <= st.t1) why = ": " + st.cause;
     throw std::invalid_argument("the trajectory's speed at t_start = " + detail::num(t0) + " s is " +
-                                detail::num(d0.speed) + " m/s, below min_speed " + detail::num(opt.min_speed) +
-                                " m/s (the control law is singular at 0), so a car matched to it cannot start" + why +
-                                "; or give initial_state with v >= min_speed");
+                                detail::num(d0.speed) + " m/s, " + (d0.speed < opt.min_speed ? "below" : "at") +
+                                " min_speed " + detail::num(opt.min_speed) +
+                                " m/s (the control law is singular at 0 and the run ends where the speed falls to "
+                                "min_speed), so a car matched to it cannot start" + why +
+                                "; or give initial_state with v > min_speed");
   }
   const VehicleState s0 =
       opt.initial_state ? *opt.initial_state : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
@@ -331,13 +346,13 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   res.trajectory_duration = trajectory.duration();
   res.trajectory_length = trajectory.length();
   res.t_start = t0, res.t_end = t_end, res.end_time = t0;
-  // The outputs at t with the state s; false (nothing recorded) off the surface or where a value is not finite.
+  // The outputs at t with the state s; false (nothing recorded, the reason in
+  // record_failure) off the surface or where a value is not finite.
   std::string record_failure;
   const auto record = [&](double t, const VehicleState& s) {
     SurfacePoint sp;
     if (!surface.try_eval(s.x, s.y, sp)) {
-      record_failure = (surface.contains(s.x, s.y) ? "the surface is not finite at x = " : "the car left the surface at x = ") +
-                       detail::num(s.x) + ", y = " + detail::num(s.y) + " (t = " + detail::num(t) + " s)";
+      record_failure = surface_failure(surface, s.x, s.y, t);
       return false;
     }
     const VehicleKinematics k = vehicle_kinematics(s, sp, vehicle);
@@ -370,8 +385,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   const auto held_inputs = [&](double t, const VehicleState& s) {
     SurfacePoint sp;
     if (!surface.try_eval(s.x, s.y, sp)) {
-      record_failure = (surface.contains(s.x, s.y) ? "the surface is not finite at x = " : "the car left the surface at x = ") +
-                       detail::num(s.x) + ", y = " + detail::num(s.y) + " (t = " + detail::num(t) + " s)";
+      record_failure = surface_failure(surface, s.x, s.y, t);
       return false;
     }
     const VehicleKinematics k = vehicle_kinematics(s, sp, vehicle);
@@ -383,7 +397,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     }
     return true;
   };
-  const auto off_surface = [&](double, const VehicleState&) {
+  const auto fail = [&]() {  // after record or held_inputs returned false
     res.ok = false;
     res.message = record_failure;
   };
@@ -434,19 +448,30 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   std::size_t next_out = 0, next_sample = 0;
   res.ok = true;
   if (data.sampled) {
-    if (!held_inputs(t0, s0)) off_surface(t0, s0);
+    if (!held_inputs(t0, s0)) fail();
     next_sample = 1;
   }
   if (res.ok && outputs.front() == t0) {
-    if (!record(t0, s0)) off_surface(t0, s0);
+    if (!record(t0, s0)) fail();
     next_out = 1;
   }
   for (std::size_t i = 0; i + 1 < bounds.size() && res.ok && !ended; ++i) {
     const double b0 = bounds[i], b1 = bounds[i + 1];
     if (i > 0) {
+      // The segment before ended without a root, so above min_speed, but CVODE
+      // checked the root at its last step and returns y at the stop time b0 from
+      // its interpolant: within rounding, that can be at or just below
+      // min_speed, where the restarted root function would start inactive.
+      // That is the fall itself, at b0.
+      const VehicleState sb = unpack(y);
+      if (!(sb.v > opt.min_speed)) {
+        if ((res.t.empty() || res.t.back() != b0) && !record(b0, sb)) fail();
+        else speed_end(b0, sb);
+        break;
+      }
       if (data.sampled && next_sample < samples.size() && std::fabs(samples[next_sample] - b0) <= 1e-12 * (1 + b0)) {
-        if (!held_inputs(b0, unpack(y))) {
-          off_surface(b0, unpack(y));
+        if (!held_inputs(b0, sb)) {
+          fail();
           break;
         }
         ++next_sample;
@@ -474,7 +499,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
         if (flag == CV_ROOT_RETURN) {  // the speed fell to min_speed at t: an output there, and the end
           res.end_time = t;
           const VehicleState s = unpack(y);
-          if (!record(t, s)) off_surface(t, s);
+          if (!record(t, s)) fail();
           else speed_end(t, s);
           break;
         }
@@ -484,11 +509,10 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       if (out_here) {
         const VehicleState s = unpack(y);
         if (!record(target, s)) {
-          off_surface(target, s);
+          fail();
           break;
         }
         ++next_out;
-        if (s.v < opt.min_speed) speed_end(target, s);  // a fall the root finding did not see (at t_start)
       }
       if (!out_here) break;
     }

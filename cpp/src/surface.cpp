@@ -158,11 +158,6 @@ void require_finite_product(double v, const char* what, const std::string& detai
     throw std::invalid_argument(std::string(what) + " overflows (" + detail_text + "): use parameters of a real terrain");
 }
 
-bool all_finite(const SurfacePoint& p) {
-  return std::isfinite(p.z) && std::isfinite(p.fx) && std::isfinite(p.fy) && std::isfinite(p.fxx) &&
-         std::isfinite(p.fxy) && std::isfinite(p.fyy);
-}
-
 }  // namespace
 
 const char* to_string(SurfaceKind kind) {
@@ -309,14 +304,17 @@ Surface Surface::from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, doubl
     throw std::invalid_argument("the grid's extent overflows: origin (" + num(origin_x) + ", " + num(origin_y) +
                                 "), cell_size (" + num(dx) + ", " + num(dy) + ")");
   }
-  const double reach = std::max({std::fabs(origin_x), std::fabs(x_max), std::fabs(origin_y), std::fabs(y_min)});
-  if (!(reach <= kMaxCoordinateInCells * std::min(dx, dy))) {
-    throw std::invalid_argument("the grid's coordinates reach " + num(reach) + " m, more than " +
-                                num(kMaxCoordinateInCells) + " cells of " + num(std::min(dx, dy)) +
-                                " m from the origin: a cell would be lost in the rounding of its coordinates; "
-                                "give the origin in a local frame (origin (" + num(origin_x) + ", " + num(origin_y) +
-                                "))");
-  }
+  // Each axis against its own cell size: x resolves columns, y rows.
+  const auto check_reach = [&](double reach, double cell, const char* axis) {
+    if (!(reach <= kMaxCoordinateInCells * cell)) {
+      throw std::invalid_argument("the grid's " + std::string(axis) + " coordinates reach " + num(reach) +
+                                  " m, more than " + num(kMaxCoordinateInCells) + " cells of " + num(cell) + " m (d" +
+                                  axis + ") from 0: a cell would be lost in the rounding of its coordinates; give the "
+                                  "origin in a local frame (origin (" + num(origin_x) + ", " + num(origin_y) + "))");
+    }
+  };
+  check_reach(std::max(std::fabs(origin_x), std::fabs(x_max)), dx, "x");
+  check_reach(std::max(std::fabs(origin_y), std::fabs(y_min)), dy, "y");
 
   auto g = std::make_shared<Grid>();
   g->rows = rows;

@@ -69,6 +69,8 @@ void validate(const ProfileLimits& l) {
 }
 
 double Trajectory::normal_force(double s, double v) const {
+  detail::require(std::isfinite(s), "s", s, "a finite arc length [m]");
+  detail::require(std::isfinite(v * v), "v", v, "a finite speed whose square is finite (|v| below 1e154 m/s)");
   const double mg = limits_.mass * limits_.gravity;
   if (!surface_) return mg;
   const PathPoint p = path_.at(s);
@@ -327,13 +329,20 @@ std::vector<SlowStretch> Trajectory::slow_stretches(double speed) const {
       if (q.speed < st.lowest) st.lowest = q.speed, st.s_lowest = q.s;
     };
     consider(a), consider(b);
-    for (const TrajectoryPhase& p : phases_)
-      if (p.t0 > a && p.t0 < b) consider(p.t0);
-    // The cap the profile touches there (the lower one at a boundary between intervals).
+    for (auto p = std::upper_bound(phases_.begin(), phases_.end(), a,
+                                   [](double v, const TrajectoryPhase& q) { return v < q.t0; });
+         p != phases_.end() && p->t0 < b; ++p)
+      consider(p->t0);
+    // The cap the profile touches there (the lower one at a boundary between
+    // intervals, the first of equal ones). The intervals tile [0, length] in
+    // order: those starting by s_lowest + tol, back to the last ending at
+    // s_lowest - tol or later.
     const double tol = 1e-9 * (1.0 + path_.length());
     const CapInterval* cause = nullptr;
-    for (const CapInterval& c : caps_)
-      if (c.s0 <= st.s_lowest + tol && c.s1 >= st.s_lowest - tol && (!cause || c.cap < cause->cap)) cause = &c;
+    for (auto c = std::upper_bound(caps_.begin(), caps_.end(), st.s_lowest + tol,
+                                   [](double v, const CapInterval& q) { return v < q.s0; });
+         c != caps_.begin() && (c - 1)->s1 >= st.s_lowest - tol; --c)
+      if (!cause || (c - 1)->cap <= cause->cap) cause = &*(c - 1);
     const double eps = 1e-9 * (1.0 + st.lowest);
     const ProfileLimits& L = limits_;
     using detail::num;

@@ -15,6 +15,7 @@ void validate(const VehicleParams& p) {
   detail::require(std::isfinite(p.wheelbase) && p.wheelbase > 0, "wheelbase", p.wheelbase, "a finite length > 0 m");
   detail::require(std::isfinite(p.mass) && p.mass > 0, "mass", p.mass, "a finite mass > 0 kg");
   detail::require(std::isfinite(p.gravity) && p.gravity > 0, "gravity", p.gravity, "> 0 m/s^2");
+  detail::require(std::isfinite(p.mass * p.gravity), "mass * gravity", p.mass * p.gravity, "finite (the weight m g [N])");
 }
 
 void validate(const ControlGains& g) {

@@ -266,7 +266,7 @@ class Trajectory:
     def slow_stretches(self, speed: float) -> List[Dict[str, Any]]:
         """The stretches where the planned speed is below `speed`, with the cap that causes each."""
     def normal_force(self, s: float, v: float) -> float:
-        """Normal force [N] at arc length s and speed v."""
+        """Normal force [N] at arc length s and speed v; ValueError for a non-finite s or a v whose square is not."""
     def time_at(self, s: npt.ArrayLike) -> Any:
         """Time at which arc length s is reached [s]."""
     def sample(self, t: npt.ArrayLike) -> Tuple[npt.NDArray[np.float64], ...]:
@@ -356,4 +356,7 @@ def simulate(
     initial_state: Optional[Tuple[float, float, float, float, float]] = None, t_start: float = 0.0,
     max_samples: int = 10_000_000,
 ) -> Dict[str, Any]:
-    """Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL."""
+    """Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL.
+
+    max_samples is a 64-bit integer (offroad._limits.core_max_samples clamps the setting to it).
+    """

@@ -28,10 +28,11 @@ from dataclasses import dataclass
 
 from ._core import OffroadError
 
-__all__ = ["Limits", "limits", "check_cells", "check_samples"]
+__all__ = ["Limits", "limits", "check_cells", "check_samples", "core_max_samples"]
 
 _DEFAULT_MAX_CELLS = 500_000_000
 _DEFAULT_MAX_SAMPLES = 10_000_000
+_CORE_MAX = 2 ** 63 - 1  # the compiled core takes max_samples as a 64-bit integer
 
 
 def _env_int(name: str, default: int) -> int:
@@ -77,11 +78,28 @@ def check_cells(rows, cols, what: str) -> None:
     n = r * c
     cap = int(limits.max_cells)
     if n > cap:
+        from decimal import Decimal
+
+        def count(k: int, sep: str) -> str:  # exact up to 1e15; beyond (no machine holds it), 3 digits
+            return format(k, sep) if k < 10 ** 15 else format(Decimal(k), ".3g")
+
+        def size(per_cell: int) -> str:
+            return _gib(per_cell * float(n)) if n < 10 ** 300 else f"{Decimal(per_cell * n) / 2 ** 30:.3g} GiB"
+
         raise OffroadError(
-            f"{what}: {r} x {c} = {n:,} cells is above the limit of {cap:,} cells (offroad.limits.max_cells, "
-            f"environment OFFROAD_MAX_CELLS); the elevation alone would take {_gib(8.0 * n)} and a solve about "
-            f"{_gib(25.0 * n)}. Crop or coarsen the grid, or raise the limit if the machine has the memory."
+            f"{what}: {count(r, '')} x {count(c, '')} = {count(n, ',')} cells is above the limit of {cap:,} cells "
+            f"(offroad.limits.max_cells, environment OFFROAD_MAX_CELLS); the elevation alone would take {size(8)} "
+            f"and a solve about {size(25)}. Crop or coarsen the grid, or raise the limit if the machine has the memory."
         )
+
+
+def core_max_samples() -> int:
+    """``limits.max_samples`` as the compiled core takes it, a 64-bit integer: clamped to +-(2**63 - 1).
+
+    No run comes near 2**63 samples, so a larger limit means the same; a limit that is not
+    positive is passed on, for the core to refuse naming it.
+    """
+    return max(-_CORE_MAX, min(int(limits.max_samples), _CORE_MAX))
 
 
 def check_samples(n, what: str) -> None:

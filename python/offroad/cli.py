@@ -105,17 +105,9 @@ class _Point:
         """(row, col) on the terrain, or OffroadError naming the option, the point and the problem."""
         a, b = self.a, self.b
         try:
-            if coords == "cell":
-                if not (a.is_integer() and b.is_integer()):
-                    raise OffroadError("with --coords cell it must be two integers row,col")
-                rows, cols = terrain.shape
-                r, c = int(a), int(b)
-                if not (0 <= r < rows and 0 <= c < cols):
-                    swapped = 0 <= c < rows and 0 <= r < cols
-                    raise OffroadError(f"cell ({r}, {c}) is off the grid: rows 0..{rows - 1}, cols 0..{cols - 1}"
-                                       + ("; the other way round it would be on it: give row,col" if swapped else ""))
-                return r, c
-            return terrain.to_cell((a, b), coords)
+            if coords == "cell" and not (a.is_integer() and b.is_integer()):
+                raise OffroadError("with --coords cell it must be two integers row,col")
+            return terrain.to_cell((int(a), int(b)) if coords == "cell" else (a, b), coords)
         except (OffroadError, ValueError) as exc:
             raise OffroadError(f"{self.option} {self.text} ({_COORD_WORDS[coords]}): {exc}") from None
 
@@ -217,7 +209,7 @@ def _stage_summary(log) -> dict:
 def _plan(args: argparse.Namespace) -> int:
     from .io import OutputDir
     from .report import Report
-    from .study import StageLog, plan_study, table_markdown
+    from .study import StageLog, plan_file_names, plan_study, table_markdown
 
     log = StageLog(_progress_factory(args))
     _check_common(args)
@@ -228,10 +220,7 @@ def _plan(args: argparse.Namespace) -> int:
     conditions = _conditions(args)
     out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover])
     with out:
-        out.check_names(["routes.geojson", "table_I.csv", "table_I.md", "summary.json", "report.html", "terrain.png",
-                         "routes.png", "obstacles.png"]
-                        + [f"{kind}_{c}_{n}.{ext}" for c in conditions for n in names
-                           for kind, ext in (("values", "tif"), ("policy", "tif"), ("values", "png"))])
+        out.check_names(plan_file_names(names, conditions, grids=not args.no_grids) + ["summary.json", "report.html"])
         terrain = _load_for_planning(args, log)
         s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
         goals = {}
@@ -276,7 +265,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from .io import OutputDir
     from .local_path import TPSMConfig, trajectory_from_route
     from .report import Report
-    from .study import StageLog, plan_study, route_surface, simulate_study
+    from .study import SIMULATION_FILES, StageLog, plan_file_names, plan_study, route_surface, simulate_study
 
     log = StageLog(_progress_factory(args))
     _check_common(args)
@@ -297,9 +286,8 @@ def _simulate(args: argparse.Namespace) -> int:
     (label, cond), = conditions.items()
     out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover, args.config])
     with out:
-        out.check_names(["routes.geojson", "table_I.csv", "table_I.md", "summary.json", "report.html",
-                         "trajectory.csv", "tpsm_trace.csv", "simulation.csv", "local_path.png", "speed_profile.png",
-                         "tracking.png", "path_3d.png"])
+        out.check_names(plan_file_names(["route"], conditions, grids=False, figures=False) + list(SIMULATION_FILES)
+                        + ["summary.json", "report.html"])
         terrain = _load_for_planning(args, log)
         s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
         g = _free_cell(terrain, goal.cell(terrain, args.coords), goal, args.coords)
@@ -315,12 +303,6 @@ def _simulate(args: argparse.Namespace) -> int:
         with log("trajectory", "planning the local path and the trajectory"):
             surface = route_surface(terrain, route)
             traj = trajectory_from_route(route, terrain, config, slope_limit=cond, surface=surface)
-        from ._limits import check_samples
-
-        check_samples(traj.duration * 100 + 1, "the simulation's outputs (every 0.01 s)")
-        if args.control_rate:
-            check_samples(traj.duration * args.control_rate + 1, f"--control-rate {args.control_rate:g} Hz over "
-                                                                 f"{traj.duration:.1f} s")
         sim = simulate_study(terrain, route, out, config=config, slope_limit=cond, trajectory=traj, surface=surface,
                              control_rate=args.control_rate or None, initial_offset=offset,
                              label=f"route, {label}", stages=log)

@@ -11,42 +11,17 @@ and plant are what make errors of the paper's size.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import asdict, dataclass
 from typing import Optional, Tuple
 
 import numpy as np
 
 from . import _core
+from ._checks import _is_bool, _number, _real, _real_array
 from ._core import OffroadError
-from ._limits import check_samples, limits as _limits
+from ._limits import core_max_samples
 
 __all__ = ["VehicleParams", "ActuatorLimits", "SimulationResult", "simulate", "closed_form_error"]
-
-
-def _is_bool(v) -> bool:
-    return isinstance(v, (bool, np.bool_)) or (isinstance(v, np.ndarray) and v.dtype.kind == "b")
-
-
-def _real(v, what: str) -> float:
-    """A real number: int, float, NumPy scalar or 0-d array of one; never bool or str. OffroadError naming ``what``."""
-    if isinstance(v, np.ndarray) and v.ndim == 0 and v.dtype.kind in "iuf":
-        v = v.item()
-    if _is_bool(v) or not isinstance(v, numbers.Real):
-        raise OffroadError(f"{what} must be a number, got {v!r}"[:300])
-    try:
-        return float(v)
-    except OverflowError:  # an int beyond float's range
-        raise OffroadError(f"{what} must be a finite number, got {v!r}"[:300]) from None
-
-
-def _number(owner: str, name: str, v, *, positive=True, allow_inf=False, expect: Optional[str] = None) -> float:
-    what = f"{owner}.{name}" if owner else name
-    v = _real(v, what)
-    if math.isnan(v) or (math.isinf(v) and not allow_inf) or (positive and not v > 0):
-        expect = expect or f"{'> 0' if positive else 'finite'}{' (inf for no limit)' if allow_inf else ''}"
-        raise OffroadError(f"{what} must be {expect}, got {v!r}")
-    return v
 
 
 def _pair(v, what: str, unit: str) -> Tuple[float, float]:
@@ -59,36 +34,6 @@ def _pair(v, what: str, unit: str) -> Tuple[float, float]:
     if len(items) != 2:
         raise OffroadError(f"{what} must be a pair of numbers ({unit}), got {v!r}"[:300])
     return _real(items[0], f"{what}[0]"), _real(items[1], f"{what}[1]")
-
-
-def _reals(v, what: str, unit: str, flatten: bool = False) -> np.ndarray:
-    """A 1-D float array from real numbers, refusing strings, bools and objects; counted against max_samples."""
-    if isinstance(v, (str, bytes)):
-        raise OffroadError(f"{what} must be an array of {unit}, got {v!r}"[:300])
-    try:
-        a = np.asarray(v)
-    except (TypeError, ValueError):
-        raise OffroadError(f"{what} must be an array of {unit}, got {v!r}"[:300]) from None
-    if a.dtype.kind not in "iuf" or (a.dtype == object) or (
-            isinstance(v, (list, tuple)) and any(_is_bool(x) for x in np.asarray(v, dtype=object).ravel())):
-        raise OffroadError(f"{what} must be an array of {unit} (real numbers, not bools), got {v!r}"[:300])
-    a = np.atleast_1d(a).astype(float, copy=False)
-    if flatten:
-        a = a.ravel()
-    if a.ndim != 1:
-        raise OffroadError(f"{what} must be 1-D, got shape {a.shape}")
-    check_samples(a.size, what)
-    return a
-
-
-def _times(v, what: str) -> np.ndarray:
-    """A 1-D array of finite times [s] (see _reals)."""
-    a = _reals(v, what, "times in seconds")
-    bad = ~np.isfinite(a)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise OffroadError(f"{what}[{k}] = {a[k]} is not a finite time")
-    return a
 
 
 @dataclass(frozen=True)
@@ -172,10 +117,11 @@ class SimulationResult:
     min_normal_force : [N]; ``contact_lost`` True if it went below 0 (at ``first_contact_loss`` s)
     time_saturated : output spacing summed over outputs where a limit binds [s]
     ok : True only when the trajectory was driven to ``t_end``, or to its planned
-        stop (``stopped``: it brakes to rest, ``v_end`` below ``min_speed``, and the
-        run ends where the speed falls to ``min_speed``, since the control law is
-        singular at v_T = 0). Anything else is False: a CVODE failure, the car
-        leaving the surface, or the speed falling to ``min_speed`` elsewhere (a
+        stop (``stopped``: it ends braking to a ``v_end`` of at most 2 ``min_speed``,
+        and the run ends where the speed falls to ``min_speed`` on that braking,
+        since the control law is singular at v_T = 0). Anything else is False: a
+        CVODE failure, the car leaving the surface, or the speed falling to
+        ``min_speed`` elsewhere (a
         corner or crest whose cap is below it), with ``message`` saying what
         happened: the flag, the time, the arc length, the fraction driven, the
         cap that caused it and what to change
@@ -290,7 +236,7 @@ def simulate(
         Start from this state instead (then ``initial_offset`` must be (0, 0)):
         to continue a run (its ``state[-1]``, with ``t_start`` its last time),
         or to put a new trajectory under a car already moving. ``v`` must be
-        at least ``min_speed``.
+        above ``min_speed``.
     t_start : float
         Time on the trajectory at which the run starts [s] (default 0); the
         outputs and control samples count from there.
@@ -316,12 +262,14 @@ def simulate(
     min_speed : float
         The control law is singular at v_T = 0: the run ends where the speed
         falls to this (found between outputs too). At the trajectory's planned
-        stop (braking to ``v_end`` below it) that is a normal end (``ok`` and
-        ``stopped``); anywhere else ``ok`` is False and ``message`` names the
-        speed cap that caused it (a tight corner: raise ``rho`` or
-        ``psi_dot_max``; a crest: the normal-force margin) or says to lower
-        ``min_speed``. Started matched to the trajectory, its speed at
-        ``t_start`` must be at least this (refused up front otherwise).
+        stop (its final braking to a ``v_end`` of at most twice this: the car
+        lags a little) that is a normal end (``ok`` and ``stopped``); anywhere
+        else ``ok`` is False and ``message`` names the speed cap that caused
+        it (a tight corner: raise ``rho`` or ``psi_dot_max``; a crest: the
+        normal-force margin) or says the car could not follow. The start must
+        be above it: ``initial_state``'s ``v``, or started matched to the
+        trajectory its speed at ``t_start`` (refused up front otherwise: a
+        fall that starts at ``min_speed`` would not be seen).
 
     Returns
     -------
@@ -365,31 +313,24 @@ def simulate(
                            f"got {max_steps!r}"[:300])
     state0 = None
     if initial_state is not None:
-        try:
-            st = _reals(initial_state, "initial_state", "(x, y, psi, v, delta)", flatten=True)
+        try:  # the core names a value that is not finite
+            st = _real_array(initial_state, "initial_state", "(x, y, psi, v, delta)", flatten=True, finite=False)
         except OffroadError:
             st = None
         if st is None or st.size != 5:
             raise OffroadError(f"initial_state must be (x, y, psi, v, delta), got {initial_state!r}"[:300])
         state0 = [float(v) for v in st]
-    times = [] if output_times is None else _times(output_times, "output_times")
+    times = [] if output_times is None else _real_array(output_times, "output_times", "times in seconds")
     if output_times is not None and len(times) == 0:
         raise OffroadError("output_times must hold at least one time (None for every output_dt)")
-    # Outputs and control samples, counted before the core allocates them.
-    duration = float(core_traj.duration)
-    end = duration if t_end is None else t_end_v
-    span = end - t_start
-    if 0 <= t_start < duration and span > 0 and end <= duration * (1 + 1e-12):  # else the core names the bad time
-        if output_times is None:
-            check_samples(math.floor(span / output_dt) + 2, f"simulate: output_dt = {output_dt!r} s over {span:.6g} s")
-        if rate > 0:
-            check_samples(math.ceil(span * rate), f"simulate: control_rate = {rate!r} Hz over {span:.6g} s")
+    # The core checks t_start and t_end, and counts the outputs and control samples
+    # against max_samples before it allocates them, naming offroad.limits.max_samples.
     d = _core.simulate(
         core_traj, surface, vehicle.wheelbase, vehicle.mass, vehicle.gravity, k1, k2, rtol=rtol,
         atol=atol, output_dt=output_dt, control_rate=rate, initial_offset=(ox, oy),
         t_end=t_end_v, bdf=method == "bdf", max_steps=max_steps,
         min_speed=min_speed, output_times=[float(v) for v in times], initial_state=state0,
-        t_start=t_start, max_samples=int(_limits.max_samples), **limits._core_args(),
+        t_start=t_start, max_samples=core_max_samples(), **limits._core_args(),
     )
     options = {"rtol": rtol, "atol": atol, "output_dt": output_dt, "control_rate": control_rate,
                "initial_offset": [ox, oy], "method": method, "t_start": t_start,

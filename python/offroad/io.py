@@ -66,14 +66,12 @@ def _rasterio_crs(terrain):
 
 
 def write_geotiff(path, array, terrain, *, nodata=None, description: str = "", dtype=None,
-                  convert: Optional[Callable[[np.ndarray], np.ndarray]] = None, resampling: str = "average",
-                  cog: bool = True, compress: str = "deflate") -> Path:
+                  convert: Optional[Callable[[np.ndarray], np.ndarray]] = None, resampling: str = "average") -> Path:
     """Band 1 = ``array`` on the terrain's grid, with its transform and CRS (none for a local terrain).
 
     Written as a Cloud Optimized GeoTIFF (GDAL's COG driver: 512 x 512 tiles,
     DEFLATE with the predictor that suits the type, overviews down to one tile
-    made with ``resampling``, ``nodata`` set) unless ``cog=False`` (a tiled,
-    compressed GeoTIFF without overviews). The array is converted to ``dtype``
+    made with ``resampling``, ``nodata`` set). The array is converted to ``dtype``
     (default its own) strip by strip (``convert`` is applied to each strip
     first), so no full-size copy is made: a read-only view of a solver's
     values can be passed as it is. Whole or not at all.
@@ -113,17 +111,11 @@ def write_geotiff(path, array, terrain, *, nodata=None, description: str = "", d
                     ds.write(np.ascontiguousarray(strip, dtype=out_dtype), 1, window=Window(0, r0, cols, r1 - r0))
                 if description:
                     ds.set_band_description(1, description)
-            # 2. the COG (or compressed GeoTIFF) copy, compressed on every core
-            opts = dict(COMPRESS=compress.upper(), PREDICTOR=3 if floating else 2, NUM_THREADS="ALL_CPUS",
-                        BIGTIFF="IF_SAFER")
-            if compress.lower() in ("deflate", "zstd"):
-                opts["LEVEL"] = 1  # fast; LEVEL 6 costs twice the time for a few % of size on these grids
-            if cog:
-                rasterio.shutil.copy(src_tmp, dst_tmp, driver="COG", BLOCKSIZE=block, OVERVIEWS="AUTO",
-                                     RESAMPLING=resampling.upper(), **opts)
-            else:
-                rasterio.shutil.copy(src_tmp, dst_tmp, driver="GTiff", TILED="YES", BLOCKXSIZE=block,
-                                     BLOCKYSIZE=block, **opts)
+            # 2. the COG copy (overviews, compression on every core). LEVEL 6 took 1.7x the time of
+            # LEVEL 1 for a file 4 % smaller on an 8000 x 8000 value grid.
+            rasterio.shutil.copy(src_tmp, dst_tmp, driver="COG", BLOCKSIZE=block, OVERVIEWS="AUTO",
+                                 RESAMPLING=resampling.upper(), COMPRESS="DEFLATE", LEVEL=1,
+                                 PREDICTOR=3 if floating else 2, NUM_THREADS="ALL_CPUS", BIGTIFF="IF_SAFER")
         _publish(dst_tmp, p)
     except BaseException:
         Path(dst_tmp).unlink(missing_ok=True)
@@ -344,10 +336,9 @@ class OutputDir:
         if self.state != "open":
             raise OffroadError(f"the output folder {self.path} is already {self.state}")
         self.check_names(self.names)
-        files = [p for p in self.staging.rglob("*") if p.is_file()]
-        stray = [p for p in files if p.name.startswith(".") and p.name.endswith((".tmp", ".tif"))]
-        for p in stray:  # temporaries of a writer that was interrupted
-            p.unlink()
+        for p in self.staging.rglob(".*"):  # temporaries of a writer that was interrupted
+            if p.is_file() and p.name.endswith((".tmp", ".tif")):
+                p.unlink()
         published = False
         if not self.path.exists():
             try:

@@ -11,18 +11,29 @@ chunk at a time where they are needed, never all at once in float64.
 
 Before laspy reads anything the header's sizes and counts are checked against
 the file (version, header size, offset to the points, number of VLRs and
-extended VLRs, point format; garbage there makes laspy loop over billions of
-records), then its scales (finite, > 0) and offsets (finite, within 1e9: no
-map has coordinates beyond), the point records against the file size and, for
-LAZ, the chunk table (a garbage chunk count or chunk size makes lazrs abort
-the whole process on an allocation it cannot make; the parallel decoder is
-only used while a chunk's points take at most ``_PAR_CHUNK_BYTES``). Any
+extended VLRs, at most ``_MAX_VLRS`` of each, point format; garbage there
+makes laspy loop over billions of records), then its scales (finite, > 0) and
+offsets (finite, within 1e9: no map has coordinates beyond), the point records
+against the file size and, for LAZ, the chunk table (a garbage chunk count or
+chunk size makes lazrs abort the whole process on an allocation it cannot
+make; the parallel decoder is only used while a chunk's points take at most
+``_PAR_CHUNK_BYTES``; an offset to the table of -1 means it is in the file's
+last 8 bytes, LASzip's convention for a writer that could not seek back). A
+LAZ file without a chunk table (its writer stopped before writing it: the
+offset points at itself, or is -1 with no offset at the end) is decoded in
+sequence, if the header's point count is one its size can hold (at most
+``_POINTS_PER_BYTE`` points a byte of compressed data, and the same while it
+is decoded). The point arrays are allocated for the header's count when the
+file can hold that many (a LAZ file: ``_POINTS_PER_BYTE`` points a byte;
+untouched pages cost no memory), else they grow as the points come. Any
 failure while opening or reading the file (laspy's and lazrs's exceptions and
-panics, numpy's, the OS's) becomes an :class:`offroad.OffroadError` naming
-the file, what is wrong and, for a cut file, asking whether it is truncated;
-what laspy logs meanwhile goes into the error or the terrain's warnings
-instead of stderr. The grid covers the points themselves, not the header's
-bounds (real files get those wrong; a warning says so when they miss points).
+panics, numpy's, the OS's) becomes an :class:`offroad.OffroadError` naming the
+file, what is wrong and, for a cut file, asking whether it is truncated; what
+laspy logs meanwhile goes into the error or the terrain's warnings instead of
+stderr. The grid covers the points themselves, not the header's bounds (real
+files get those wrong; a warning says so when they miss points), and not the
+noise points (classes 7 and 18): a stray return kilometres away does not
+stretch the grid.
 
 Gridding
 --------
@@ -33,7 +44,10 @@ of its ground points (ASPRS class 2) or, in a tile with no ground class, its
 lowest return (noise classes 7 and 18 left out). Water (9) and building (6)
 points block their cells; vegetation (3-5) blocks a cell where it stands more
 than ``vegetation_height`` above the cell's ground. A grid above
-``offroad.limits.max_cells`` is refused before it is allocated.
+``offroad.limits.max_cells`` is refused before it is allocated. Without a
+resolution, the cell is the 1-2-5 value giving about 2 points (ground points
+if there are any) per cell over the points' box, or along the points' line
+when they lie on one.
 
 Holes
 -----
@@ -41,8 +55,8 @@ Cells without a ground point are filled by linear interpolation in the
 Delaunay triangulation of the measured cells' centres, inside their convex
 hull; outside it (and everywhere when the hull has no area) they stay nodata.
 A plane is reproduced exactly. The triangulation of all the measured cells is
-no longer built (over 3.5 million cells, with Qhull's point location on them,
-it took minutes); it is not needed:
+not built (over 3.5 million cells, with Qhull's point location on them, it
+took minutes); it is not needed:
 
     A Delaunay triangle covering a hole cell p holds four lattice points, so
     its area is at least 1 (Pick) and its circumradius R at least 0.877. For
@@ -55,6 +69,12 @@ it took minutes); it is not needed:
     vertex of a triangle over a hole component (4-connected holes) is a
     measured 4-neighbour of the component: its *ring*.
 
+    Conversely, a triangle of the Delaunay triangulation of a set of measured
+    cells holding the ring of p's component, covering p, has no measured cell
+    inside its circumcircle (the cells inside are 4-connected to p, and the
+    first measured cell on a 4-path from p would be a ring cell inside it):
+    it is a Delaunay triangle of all the measured cells.
+
 Hence the triangles over a component are those of the Delaunay triangulation
 of its ring, or of any set of measured cells holding the ring:
 
@@ -65,38 +85,49 @@ of its ring, or of any set of measured cells holding the ring:
   every hole of that shape at once;
 - the other components (larger ones, or touching the grid's edge) in one
   triangulation of all their rings per band of rows (a band per core, in
-  threads: Qhull lets go of the GIL); triangles whose circumcircle holds a
-  measured cell (the nearest cell to its centre is strictly inside) are not
-  Delaunay triangles of all the cells and are dropped, the rest rasterised
-  onto the holes with exact integer arithmetic (a cell on an edge belongs to
-  the edge).
+  threads: Qhull lets go of the GIL; each band works on its own rows of a
+  map of the bands, built once); its triangles are rasterised onto the
+  band's holes with exact integer arithmetic (a cell on an edge belongs to
+  the edge) and interpolated a batch at a time (``_RASTER_BATCH`` cells), so
+  the memory the filling needs beyond a few bytes a grid cell (the labels,
+  the band map, a band's running counts of holes per row) is that of a
+  batch per band, however large the holes.
 
 Weights are exact barycentric coordinates of the cell in its triangle. Where
 the Delaunay triangulation is not unique (four or more cells on one circle,
 common on a grid: a one-cell hole sits on a diagonal of the square of its
 four neighbours, and either diagonal is Delaunay) Qhull's choice can differ
 from the one a triangulation of all the cells makes: both are linear
-interpolations and equal on planes, but on other surfaces such cells can
-differ by up to the two diagonals' difference. On the paraboloid
+interpolations and equal on planes, but on other surfaces they differ, and
+on large symmetric holes by much. On z = 100 + 10 sin(r / 17) cos(c / 23) +
+0.05 r (r, c in cells), 400 x 400 cells with 30 % random gaps and diamond
+holes of 145 cells (a cell dilated 8 times; merged with the gaps around them,
+up to 181), scipy's interpolation over all the measured cells and this one
+differ on 15,340 of the 77,979 filled cells by more than 1e-6, on 168 (all in
+holes of 157 to 181 cells) by more than 0.5 and by 0.96 at most (0.98 on
+another draw of the layout), and are as far from the surface (0.176 and 0.177
+RMS). On the paraboloid
 z = x^2 + y^2, whose interpolant does not depend on the choice, the two agree
 to rounding (tested against scipy's interpolation over all the cells).
 """
 from __future__ import annotations
 
+import io
 import logging
 import math
-import numbers
 import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
 
+from ._checks import _real
 from ._core import OffroadError
-from ._limits import check_cells, limits
-from .terrain import OBSTACLE_CODES, Terrain, _combine, _crs_label, _to_crs, _unit_factor, _vertical_factor
+from ._limits import check_cells
+from .terrain import (OBSTACLE_CODES, Terrain, _LOCAL, _combine, _crs_label, _horizontal_factor, _show, _to_crs,
+                      _unit_factor, _vertical_factor)
 
 __all__ = ["grid_lidar", "lidar_info", "ASPRS_CLASSES"]
 
@@ -111,32 +142,25 @@ _VEGETATION = (3, 4, 5)
 _NOISE = (7, 18)
 
 _CHUNK = 1_000_000  # points read (and scaled) at a time: about 30 MB of point records
-_LAS_HEADER_MIN = 227  # bytes of a LAS 1.0-1.2 header
+_HEADER_SIZE = {0: 227, 1: 227, 2: 227, 3: 235, 4: 375}  # bytes, by LAS 1.x minor version
 _MAX_COORD = 1e9  # |x|, |y|, |z| and header offsets beyond this are not map coordinates
+_MAX_VLRS = 10_000  # (extended) variable-length records: real files hold a handful; laspy reads each
+_POINTS_PER_BYTE = 64  # a LAZ without a chunk table: at most this many points a byte of compressed data
 _SMALL_HOLE = 8  # hole components of up to this many cells use the per-shape tables
 _PAR_CHUNK_BYTES = 1 << 28  # the parallel LAZ decoder is used while one chunk's points take at most this
-_RASTER_BATCH = 1 << 21  # (triangle, row) pairs rasterised at a time
+_RASTER_BATCH = 1 << 18  # hole cells (and triangle rows) interpolated at a time, per thread
 _THREADS: Optional[int] = None  # threads for the hole filling (None: the usable cores, at most 4)
 _BAND_CELLS = 50_000  # hole cells per band (thread) at least
 
 
 # --- messages ---------------------------------------------------------------------------------------------
-def _show(path) -> str:
-    """The path as printable text: bytes that are not UTF-8 (a non-UTF-8 file name) as \\xNN escapes."""
-    return _printable(os.fspath(path) if not isinstance(path, str) else path)
-
-
-def _printable(text: str) -> str:
-    return str(text).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-
-
 def _why(exc: BaseException) -> str:
     """A dependency's exception as one printable line: its type and message."""
     msg = " ".join(str(exc).split()) or "no message"
     if len(msg) > 300:
         msg = msg[:300] + "..."
-    return _printable(f"{type(exc).__module__.split('.')[0]}.{type(exc).__name__}: {msg}"
-                      if type(exc).__module__ not in ("builtins",) else f"{type(exc).__name__}: {msg}")
+    return _show(f"{type(exc).__module__.split('.')[0]}.{type(exc).__name__}: {msg}"
+                 if type(exc).__module__ not in ("builtins",) else f"{type(exc).__name__}: {msg}")
 
 
 def _count(k: int, word: str) -> str:
@@ -144,7 +168,20 @@ def _count(k: int, word: str) -> str:
 
 
 def _error(path, text: str) -> OffroadError:
-    return OffroadError(_printable(f"{_show(path)}: {text}"))
+    return OffroadError(_show(f"{_show(path)}: {text}"))
+
+
+def _arg(name: str, value, expected: str) -> OffroadError:
+    """A bad argument's error, on one line whatever the value's repr (a 2-D array's spans several)."""
+    return OffroadError(" ".join(f"{name}={value!r}: expected {expected}".split()))
+
+
+def _decimals(*vals: float) -> int:
+    """The fewest decimals (up to 9) that write each of ``vals`` as it was given."""
+    for d in range(10):
+        if all(float(f"{v:.{d}f}") == v for v in vals):
+            return d
+    return 9
 
 
 # --- reading ----------------------------------------------------------------------------------------------
@@ -164,6 +201,7 @@ class _Cloud:
     crs: object
     crs_error: Optional[str]
     notes: List[str] = field(default_factory=list)
+    _extents: Dict[int, Tuple[float, float]] = field(default_factory=dict, repr=False)
 
     def __len__(self) -> int:
         return len(self.cls)
@@ -173,17 +211,33 @@ class _Cloud:
         raw = (self.X, self.Y, self.Z)[axis][lo:hi]
         return raw * self.scales[axis] + self.offsets[axis]
 
-    def extent(self, axis: int) -> Tuple[float, float]:
+    def extent(self, axis: int, where: Optional[np.ndarray] = None) -> Tuple[float, float]:
+        """The smallest and largest coordinate ``axis`` of the points (of those ``where`` is True), scaled.
+
+        The extent of all the points is computed once (until :meth:`take`)."""
+        if where is None and axis in self._extents:
+            return self._extents[axis]
         raw = (self.X, self.Y, self.Z)[axis]
         s, o = self.scales[axis], self.offsets[axis]
-        return float(raw.min() * s + o), float(raw.max() * s + o)
+        if where is None:
+            lo, hi = raw.min(), raw.max()
+        else:
+            lo = raw.min(where=where, initial=np.iinfo(raw.dtype).max)
+            hi = raw.max(where=where, initial=np.iinfo(raw.dtype).min)
+        got = float(lo * s + o), float(hi * s + o)
+        if where is None:
+            self._extents[axis] = got
+        return got
 
     def take(self, keep: np.ndarray) -> None:
         self.X, self.Y, self.Z, self.cls = self.X[keep], self.Y[keep], self.Z[keep], self.cls[keep]
+        self._extents.clear()
 
 
 def _check_header(p: Path, h, size: int) -> None:
-    """Refuses header values that cannot describe points, naming the field, the value and what was expected."""
+    """Refuses header values that cannot describe points, naming the field, the value and what was expected.
+
+    (The offset to the points against the file size was checked by :func:`_precheck`.)"""
     for i, axis in enumerate("xyz"):
         s, o = float(h.scales[i]), float(h.offsets[i])
         if not (math.isfinite(s) and s > 0):
@@ -193,9 +247,6 @@ def _check_header(p: Path, h, size: int) -> None:
             raise _error(p, f"the header's {axis} offset is {o!r}; expected a finite number within "
                             f"+-{_MAX_COORD:.0e} (map coordinates); the header is corrupt")
     start = int(h.offset_to_point_data)
-    if size < start:
-        raise _error(p, f"the file ends at byte {size:,}, before its point records, which the header says "
-                        f"start at byte {start:,}; is it truncated?")
     n = int(h.point_count)
     if n == 0:
         raise _error(p, "the LiDAR file holds no points (the header's point count is 0)")
@@ -225,7 +276,7 @@ class _LaspyLog(logging.Handler):
         except Exception:  # noqa: BLE001 - a log record that cannot be formatted is dropped
             return
         if msg not in self.messages and len(self.messages) < 5:
-            self.messages.append(_printable(msg[:300]))
+            self.messages.append(_show(msg[:300]))
 
     def __enter__(self) -> "_LaspyLog":
         logging.getLogger("laspy").addHandler(self)
@@ -257,9 +308,6 @@ def _failure(exc: BaseException) -> bool:
     return not isinstance(exc, (KeyboardInterrupt, SystemExit, GeneratorExit))
 
 
-_HEADER_SIZE = {0: 227, 1: 227, 2: 227, 3: 235, 4: 375}  # bytes, by LAS 1.x minor version
-
-
 def _precheck(p: Path, f, size: int) -> None:
     """The header's sizes and counts against the file, before laspy reads them (garbage there makes it loop
     over billions of records or read past the end)."""
@@ -285,6 +333,9 @@ def _precheck(p: Path, f, size: int) -> None:
         raise _error(p, f"the header announces {n_vlrs:,} variable-length records; the {start - header_size:,} bytes "
                         f"between the header and the point data hold at most {(start - header_size) // 54:,} "
                         "(a corrupt header?)")
+    if n_vlrs > _MAX_VLRS:
+        raise _error(p, f"the header announces {n_vlrs:,} variable-length records; expected at most {_MAX_VLRS:,} "
+                        "(real files hold a few; a corrupt header?)")
     if fmt_id > 10:
         raise _error(p, f"the header's point format is {fmt_id}; expected 0 to 10 (a corrupt header?)")
     if minor >= 4:
@@ -292,6 +343,9 @@ def _precheck(p: Path, f, size: int) -> None:
         if n_evlrs and (evlr_start < start or evlr_start > size or n_evlrs * 60 > size - evlr_start):
             raise _error(p, f"the header announces {n_evlrs:,} extended VLRs from byte {evlr_start:,}; the file "
                             f"holds {size:,} bytes (from byte {start:,} on) and each takes 60 or more; is it truncated?")
+        if n_evlrs > _MAX_VLRS:
+            raise _error(p, f"the header announces {n_evlrs:,} extended VLRs; expected at most {_MAX_VLRS:,} "
+                            "(real files hold a few; a corrupt header?)")
         pos = evlr_start
         for i in range(n_evlrs):
             f.seek(pos + 20)
@@ -305,7 +359,8 @@ def _precheck(p: Path, f, size: int) -> None:
 
 def _laz_backend(p: Path, f, h, size: int):
     """The lazrs decoder to use, after checking the LAZ chunk table against the file (a garbage chunk count or
-    size makes lazrs abort the process on an allocation it cannot make, which no exception handler catches).
+    size makes lazrs abort the process on an allocation it cannot make, which no exception handler catches);
+    None for a file without a chunk table, to be read by :func:`_points_without_table`.
 
     The parallel decoder takes one buffer of a chunk's points per chunk, so it is used only when a chunk
     holds at most ``_PAR_CHUNK_BYTES``; the sequential one streams.
@@ -330,17 +385,27 @@ def _laz_backend(p: Path, f, h, size: int):
     start = int(h.offset_to_point_data)
     f.seek(start)
     table_at = struct.unpack("<q", f.read(8))[0]
-    data_end = table_at if table_at != -1 else size
-    if table_at != -1 and not (start + 8 <= table_at <= size - 8):
+    if table_at == -1 and size >= start + 16:  # written at the end of the file by a writer that could not seek
+        f.seek(size - 8)
+        at_end = struct.unpack("<q", f.read(8))[0]
+        table_at = at_end if start + 8 <= at_end <= size - 16 else None
+    elif table_at in (-1, start):  # LASzip's mark of a writer stopped before it wrote the table
+        table_at = None
+    if table_at is None:  # no chunk table: lazrs reads the chunks one after another
+        room = size - start - 8
+        if variable and int(h.point_format.id) < 6:
+            raise _error(p, "the LAZ file has variable-size chunks but no chunk table; is it truncated?")
+        if n > _POINTS_PER_BYTE * room:
+            raise _error(p, f"the header announces {n:,} points, but the LAZ file has no chunk table and "
+                            f"{room:,} bytes of compressed points, room for at most {_POINTS_PER_BYTE * room:,} "
+                            "(a corrupt header or a truncated file?)")
+        return None
+    if not (start + 8 <= table_at <= size - 8):
         raise _error(p, f"the LAZ chunk table is said to start at byte {table_at:,}, outside the file's point data "
                         f"(bytes {start + 8:,} to {size - 8:,}); is the file truncated?")
-    if table_at == -1:  # no chunk table (an interrupted writer): only the sequential decoder can read it
-        if variable:
-            raise _error(p, "the LAZ file has variable-size chunks but no chunk table; is it truncated?")
-        return laspy.LazBackend.Lazrs
     f.seek(table_at)
     _, n_chunks = struct.unpack("<II", f.read(8))
-    room = data_end - start - 8
+    room = table_at - start - 8
     if n_chunks == 0 or n_chunks > room // max(item_size, 1) + 1:
         raise _error(p, f"the LAZ chunk table announces {n_chunks:,} chunks; the {room:,} bytes of compressed "
                         f"points can hold 1 to {room // max(item_size, 1) + 1:,} (a corrupt or truncated file?)")
@@ -366,6 +431,59 @@ def _laz_backend(p: Path, f, h, size: int):
     return laspy.LazBackend.LazrsParallel if biggest * item_size <= _PAR_CHUNK_BYTES else laspy.LazBackend.Lazrs
 
 
+class _Unseekable(io.RawIOBase):
+    """A file read as a stream that cannot seek. lazrs looks for the chunk table first; on a seekable file
+    without one it loses its place, on a stream it skips the table's offset and decodes the chunks in turn."""
+
+    def __init__(self, f) -> None:
+        super().__init__()
+        self._f = f
+
+    def readable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return False
+
+    def readinto(self, b) -> int:
+        data = self._f.read(len(b))
+        b[:len(data)] = data
+        return len(data)
+
+    def seek(self, *args) -> int:
+        raise io.UnsupportedOperation("the LAZ points are read as a stream")
+
+    def tell(self) -> int:
+        raise io.UnsupportedOperation("the LAZ points are read as a stream")
+
+
+def _points_without_table(p: Path, f, h, selection) -> Iterator:
+    """The points of a LAZ file with no chunk table, ``_CHUNK`` at a time, decoded in sequence by lazrs.
+
+    A decoder fed garbage (zeros, say) can turn a few bytes into millions of points: more than
+    ``_POINTS_PER_BYTE`` points a byte read so far ends the reading."""
+    import laspy
+    import lazrs
+
+    start, n = int(h.offset_to_point_data), int(h.point_count)
+    record = h.vlrs[h.vlrs.index("LasZipVlr")].record_data
+    fmt = h.point_format
+    f.seek(start)
+    decoder = lazrs.LasZipDecompressor(_Unseekable(f), record, selection.to_lazrs())
+    got = 0
+    while got < n:
+        k = min(_CHUNK, n - got)
+        buf = bytearray(k * fmt.size)
+        decoder.decompress_many(buf)
+        got += k
+        used = f.tell() - start
+        if got > _POINTS_PER_BYTE * used + _CHUNK:
+            raise _error(p, f"the LAZ file has no chunk table and its first {used:,} bytes of compressed points "
+                            f"decode to {got:,} points, more than {_POINTS_PER_BYTE} a byte: they are not points "
+                            "(a corrupt file?)")
+        yield laspy.PackedPointRecord.from_buffer(buf, fmt, k)
+
+
 def _read_cloud_logged(p: Path) -> _Cloud:
     try:
         size = p.stat().st_size
@@ -376,14 +494,47 @@ def _read_cloud_logged(p: Path) -> _Cloud:
         return _read_open(p, f, size)
 
 
+def _gather(p: Path, chunks, n: int, cap: int):
+    """The raw X, Y, Z and class of the ``n`` points ``chunks`` yields, in arrays of ``cap`` points at first,
+    grown as the points come."""
+    got = 0
+    try:
+        X, Y, Z = (np.empty(cap, np.int32) for _ in range(3))  # pages are only taken as the points arrive
+        cls = np.empty(cap, np.uint8)
+        for chunk in chunks:
+            k = len(chunk)
+            if got + k > len(cls):
+                grow = max(got + k, min(2 * len(cls), n))
+                X, Y, Z = (np.concatenate([a[:got], np.empty(grow - got, np.int32)]) for a in (X, Y, Z))
+                cls = np.concatenate([cls[:got], np.empty(grow - got, np.uint8)])
+            a = chunk.array
+            X[got:got + k] = a["X"]
+            Y[got:got + k] = a["Y"]
+            Z[got:got + k] = a["Z"]
+            cls[got:got + k] = chunk.classification
+            got += k
+    except OffroadError:
+        raise
+    except BaseException as exc:  # noqa: BLE001
+        if not _failure(exc):
+            raise
+        raise _error(p, f"the point records could not be read whole ({got:,} of the {n:,} points the header "
+                        f"announces were read); is the file truncated? ({_why(exc)})") from None
+    if got != n:
+        raise _error(p, f"the header announces {n:,} points but only {got:,} could be read; is the file truncated?")
+    if got < len(cls):
+        X, Y, Z, cls = X[:got], Y[:got], Z[:got], cls[:got]
+    return X, Y, Z, cls
+
+
 def _read_open(p: Path, f, size: int) -> _Cloud:
     magic = f.read(4)
     if size == 0:
         raise _error(p, "the file is empty")
     if magic != b"LASF" and not (len(magic) < 4 and b"LASF".startswith(magic)):
         raise _error(p, f"not a LAS/LAZ file laspy can read (it starts with {magic!r}, not the LAS signature b'LASF')")
-    if size < _LAS_HEADER_MIN:
-        raise _error(p, f"the file holds {size} bytes, fewer than the {_LAS_HEADER_MIN} of the smallest LAS header; "
+    if size < _HEADER_SIZE[0]:
+        raise _error(p, f"the file holds {size} bytes, fewer than the {_HEADER_SIZE[0]} of the smallest LAS header; "
                         "is it truncated?")
     _precheck(p, f, size)
     import laspy
@@ -414,10 +565,15 @@ def _read_open(p: Path, f, size: int) -> _Cloud:
             if not _failure(exc):
                 raise
             raise _error(p, f"the LAS header is corrupt ({_why(exc)})") from None
+        chunks = None
         if compressed:
             here = f.tell()
-            reader.laz_backend = _laz_backend(p, f, h, size)
+            backend = _laz_backend(p, f, h, size)
             f.seek(here)
+            if backend is None:
+                chunks = _points_without_table(p, f, h, selection)
+            else:
+                reader.laz_backend = backend
         try:
             crs, crs_error = h.parse_crs(), None
         except Exception as exc:  # noqa: BLE001 - a broken CRS record is reported, not fatal
@@ -428,33 +584,10 @@ def _read_open(p: Path, f, size: int) -> _Cloud:
                 crs_error = (f"its {len(records)} LASF_Projection record{'s' if len(records) > 1 else ''} "
                              f"(record id {', '.join(str(v.record_id) for v in records)}) {'hold' if len(records) > 1 else 'holds'} "
                              "no CRS laspy understands")
-        # LAZ: trust the count only as far as the file size allows (a LAZ point takes a byte or more).
-        cap = n if not compressed else min(n, 64 * size)
-        X, Y, Z = (np.empty(cap, np.int32) for _ in range(3))
-        cls = np.empty(cap, np.uint8)
-        got = 0
-        try:
-            for chunk in reader.chunk_iterator(_CHUNK):
-                k = len(chunk)
-                if got + k > len(cls):
-                    grow = max(got + k, 2 * len(cls))
-                    X, Y, Z = (np.concatenate([a[:got], np.empty(grow - got, np.int32)]) for a in (X, Y, Z))
-                    cls = np.concatenate([cls[:got], np.empty(grow - got, np.uint8)])
-                a = chunk.array
-                X[got:got + k] = a["X"]
-                Y[got:got + k] = a["Y"]
-                Z[got:got + k] = a["Z"]
-                cls[got:got + k] = chunk.classification
-                got += k
-        except BaseException as exc:  # noqa: BLE001
-            if not _failure(exc):
-                raise
-            raise _error(p, f"the point records could not be read whole ({got:,} of the {n:,} points the header "
-                            f"announces were read); is the file truncated? ({_why(exc)})") from None
-        if got != n:
-            raise _error(p, f"the header announces {n:,} points but only {got:,} could be read; is the file truncated?")
-    if got < len(cls):
-        X, Y, Z, cls = X[:got], Y[:got], Z[:got], cls[:got]
+        # a LAS file's count was checked against its size; a LAZ file's is taken for the allocation while a
+        # file of this size can hold that many (it costs address space, not memory), else the arrays grow
+        cap = n if not compressed or n <= _POINTS_PER_BYTE * size else min(n, _CHUNK)
+        X, Y, Z, cls = _gather(p, chunks if chunks is not None else reader.chunk_iterator(_CHUNK), n, cap)
     cloud = _Cloud(X, Y, Z, cls, scales, offsets, fmt, mins, maxs, crs, crs_error)
     for axis, name in enumerate("xyz"):
         lo, hi = cloud.extent(axis)
@@ -481,14 +614,24 @@ def _bounds_warning(p: Path, cloud: _Cloud) -> Optional[str]:
             + "; the grid covers the points")
 
 
-def _file_crs(path: Path, cloud: _Cloud, crs):
-    if crs is not None:
-        return (None if isinstance(crs, str) and crs.lower() == "local" else _to_crs(crs)), "given by the caller"
+def _given_crs(crs):
+    """``crs=`` resolved once, before the file is read (a bad one is refused first): None when not given,
+    else a 1-tuple of the pyproj CRS, or of None for 'local'."""
+    if crs is None:
+        return None
+    if isinstance(crs, str) and crs.lower() == _LOCAL:
+        return (None,)
+    return (_to_crs(crs),)
+
+
+def _file_crs(path: Path, cloud: _Cloud, given):
+    if given is not None:
+        return given[0], "given by the caller"
     if cloud.crs is None:
         err = cloud.crs_error
         raise _error(path,
                      f"the LiDAR file has no CRS record{f' that can be read ({err})' if err else ''}; pass crs= "
-                     "(--crs on the command line; e.g. 'EPSG:6339', or 'local' for metre coordinates with no known CRS)")
+                     f"(--crs on the command line; e.g. 'EPSG:6339', or '{_LOCAL}' for metre coordinates with no known CRS)")
     try:
         return _to_crs(cloud.crs), "from the file"
     except Exception as exc:  # noqa: BLE001
@@ -556,48 +699,51 @@ def lidar_info(path) -> dict:
 
 
 # --- arguments --------------------------------------------------------------------------------------------
-def _is_real(v) -> bool:
-    return isinstance(v, (numbers.Real, np.floating, np.integer)) and not isinstance(v, (bool, np.bool_))
-
-
 def _resolution(resolution) -> Tuple[float, float]:
     from .planning import _cell_size
 
-    bad = isinstance(resolution, (str, bytes, bool, np.bool_)) or (
-        isinstance(resolution, (tuple, list)) and any(not _is_real(v) for v in resolution))
     try:
-        if bad:
-            raise ValueError("cell_size must be a number or a pair (dx, dy) in metres")
         return _cell_size(resolution)
     except (ValueError, TypeError) as exc:
-        raise OffroadError(f"resolution={resolution!r}: expected a finite number of metres > 0 or a pair (dx, dy) "
-                           f"of them ({exc})") from None
+        raise _arg("resolution", resolution,
+                   f"a finite number of metres > 0 or a pair (dx, dy) of them ({exc})") from None
+
+
+def _finite(v, what: str) -> float:
+    """A real number (offroad's rule: no bools, no strings, ints beyond float refused) that is finite, else NaN."""
+    try:
+        f = _real(v, what)
+    except OffroadError:
+        return math.nan
+    return f if math.isfinite(f) else math.nan
 
 
 def _check_args(vegetation_height, fill_holes, bounds):
-    if not (_is_real(vegetation_height) and math.isfinite(float(vegetation_height)) and float(vegetation_height) >= 0):
-        raise OffroadError(f"vegetation_height={vegetation_height!r}: expected a finite number of metres >= 0")
+    """vegetation_height as a float and the window (west, south, east, north) or None."""
+    vh = _finite(vegetation_height, "vegetation_height")
+    if not vh >= 0:
+        raise _arg("vegetation_height", vegetation_height, "a finite number of metres >= 0")
     if not isinstance(fill_holes, (bool, np.bool_)):
-        raise OffroadError(f"fill_holes={fill_holes!r}: expected True or False")
+        raise _arg("fill_holes", fill_holes, "True or False")
     if bounds is None:
-        return None
+        return vh, None
     try:
-        vals = list(bounds)
+        vals = [] if isinstance(bounds, (str, bytes)) else list(bounds)
     except TypeError:
-        vals = None
-    if vals is None or len(vals) != 4 or not all(_is_real(v) and math.isfinite(float(v)) for v in vals):
-        raise OffroadError(f"bounds={bounds!r}: expected four finite numbers (west, south, east, north) in the "
-                           "file's CRS units")
-    w, s, e, n = (float(v) for v in vals)
+        vals = []
+    vals = [_finite(v, "bounds") for v in vals]
+    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
+        raise _arg("bounds", bounds, "four finite numbers (west, south, east, north) in the file's CRS units")
+    w, s, e, n = vals
     if not (w < e and s < n):
-        raise OffroadError(f"bounds={bounds!r}: expected west < east and south < north (west, south, east, north)")
-    return w, s, e, n
+        raise _arg("bounds", bounds, "west < east and south < north (west, south, east, north)")
+    return vh, (w, s, e, n)
 
 
 def _nice(v: float) -> float:
     """The 1-2-5 value nearest above v."""
     e = math.floor(math.log10(v))
-    for m in (1, 2, 5, 10):
+    for m in (1, 2, 5):
         if m * 10 ** e >= v * (1 - 1e-9):
             return float(m * 10 ** e)
     return float(10 ** (e + 1))
@@ -621,7 +767,8 @@ def grid_lidar(
     resolution in the file's CRS units; elevation and cell size come out in
     metres whatever the file's units (feet and US survey feet are converted
     from the CRS; z takes the CRS's vertical unit, or its horizontal one when it
-    has none, the usual case for LAS files).
+    has none, the usual case for LAS files). The grid covers the points other
+    than noise (classes 7 and 18).
 
     ``terrain.info`` records the ground source, the filled fraction, the number
     of points used and the points per class.
@@ -635,18 +782,17 @@ def grid_lidar(
     """
     p = Path(path)
     res = None if resolution is None else _resolution(resolution)
-    window = _check_args(vegetation_height, fill_holes, bounds)
+    vegetation_height, window = _check_args(vegetation_height, fill_holes, bounds)
     zf_given = _unit_factor(z_unit, "z_unit") if z_unit is not None else None
-    if crs is not None and not (isinstance(crs, str) and crs.lower() == "local"):
-        _to_crs(crs)  # a bad crs= is refused before the file is read
+    given = _given_crs(crs)
     cloud = _read_cloud(p)
-    the_crs, crs_source = _file_crs(p, cloud, crs)
+    the_crs, crs_source = _file_crs(p, cloud, given)
     hf = 1.0
     if the_crs is not None:
         if the_crs.is_geographic:
             raise _error(p, f"LiDAR in a geographic CRS ({_crs_label(the_crs)}) is not supported; reproject it "
                             "to a projected CRS (or pass crs= if the file's CRS tag is wrong)")
-        hf = float(the_crs.axis_info[0].unit_conversion_factor)
+        hf = _horizontal_factor(the_crs)
     if zf_given is not None:
         zf, z_note = zf_given, "given by the caller"
     else:
@@ -664,8 +810,11 @@ def grid_lidar(
             keep[i:i + _CHUNK] = (x >= w) & (x <= e) & (y >= s) & (y <= n)
         if not keep.any():
             (x0, x1), (y0, y1) = cloud.extent(0), cloud.extent(1)
-            raise _error(p, f"no points in the requested area x {w:g}..{e:g}, y {s:g}..{n:g} "
-                            f"(the file covers x {x0:.6g}..{x1:.6g}, y {y0:.6g}..{y1:.6g})")
+            d = _decimals(*window)
+            q = 10 ** d
+            raise _error(p, f"no points in the requested area x {w:.{d}f}..{e:.{d}f}, y {s:.{d}f}..{n:.{d}f} "
+                            f"(the file covers x {math.floor(x0 * q) / q:.{d}f}..{math.ceil(x1 * q) / q:.{d}f}, "
+                            f"y {math.floor(y0 * q) / q:.{d}f}..{math.ceil(y1 * q) / q:.{d}f})")
         if not keep.all():
             cloud.take(keep)
         del keep
@@ -674,38 +823,40 @@ def grid_lidar(
     ground = cls == _GROUND
     has_ground = bool(ground.any())
     src_pts = ground if has_ground else ~noise
-    del noise
     n_src = int(np.count_nonzero(src_pts))
     if n_src == 0:
         raise _error(p, f"no ground or usable points (all {len(cls)} are noise, classes 7 and 18)")
-    (x_min, x_max), (y_min, y_max) = cloud.extent(0), cloud.extent(1)
+    usable = ~noise if noise.any() else None  # the grid covers the points other than noise
+    del noise
+    (x_min, x_max), (y_min, y_max) = cloud.extent(0, usable), cloud.extent(1, usable)
+    del usable
     if res is None:
-        area = (x_max - x_min) * (y_max - y_min) * hf * hf
-        density = n_src / max(area, 1e-9)
-        res_m = _nice(math.sqrt(2.0 / density))
+        dx, dy = (x_max - x_min) * hf, (y_max - y_min) * hf  # metres
+        line = 2.0 * (dx + dy) ** 2 / n_src  # points on a line: the area giving 2 a cell along it
+        area = max(dx * dy, line, 1e-9)
+        res_m = _nice(math.sqrt(2.0 / (n_src / area)))
         rx = ry = res_m
-        res_note = f"chosen: about 2 {'ground ' if has_ground else ''}points per cell ({density:.3g} per m^2)"
+        kind = "ground " if has_ground else ""
+        res_note = (f"chosen: about 2 {kind}points per cell ({n_src / area:.3g} per m^2)" if dx * dy >= line else
+                    f"chosen: about 2 {kind}points per cell along the points' line ({n_src / (dx + dy):.3g} per m)")
     else:
         rx, ry = res
         res_note = "given by the caller"
+    what = f"{_show(p)}: a {rx:g} x {ry:g} m grid over these points"
     sx, sy = rx / hf, ry / hf  # map units
+    # the origin in cells and the span in cells, finite (Python's float division overflows to inf, and the
+    # floor of inf is an OverflowError)
+    layout = (x_min / sx, y_max / sy, (x_max - x_min) / sx, (y_max - y_min) / sy) if sx > 0 and sy > 0 else (math.nan,)
+    if not all(math.isfinite(v) for v in layout):
+        raise OffroadError(f"{what} cannot be laid out (cell {sx!r} x {sy!r} map units for coordinates up to "
+                           f"{max(abs(x_min), abs(x_max), abs(y_min), abs(y_max)):.6g} spanning "
+                           f"{x_max - x_min:.6g} x {y_max - y_min:.6g}); resolution={resolution!r} is out of range")
     x_lo = math.floor(x_min / sx) * sx
     if x_lo > x_min:  # rounding of the product (a cell far smaller than the coordinates)
         x_lo -= sx
     y_hi = math.ceil(y_max / sy) * sy
     if y_hi <= y_max:  # a point on the north edge belongs to the cell below it; or rounding
         y_hi += sy
-    what = f"{_show(p)}: a {rx:g} x {ry:g} m grid over these points"
-    if not all(math.isfinite(v) for v in (sx, sy, x_lo, y_hi)):
-        raise OffroadError(f"{what} cannot be laid out (cell {sx!r} x {sy!r} map units, origin {x_lo!r}, {y_hi!r}); "
-                           f"resolution={resolution!r} is out of range for coordinates up to "
-                           f"{max(abs(x_max), abs(y_max)):.6g}")
-    cols_f, rows_f = (x_max - x_lo) / sx + 1, (y_hi - y_min) / sy + 1
-    if not cols_f * rows_f <= 1e15:  # beyond any limit: say so without counting the cells exactly
-        raise OffroadError(f"{what}: about {rows_f:.3g} x {cols_f:.3g} cells is above the limit of "
-                           f"{int(limits.max_cells):,} cells (offroad.limits.max_cells, environment OFFROAD_MAX_CELLS); "
-                           f"resolution={resolution!r} is far too fine for points spanning "
-                           f"{x_max - x_min:.6g} x {y_max - y_min:.6g} map units")
     cols = int(math.floor((x_max - x_lo) / sx)) + 1
     rows = int(math.floor((y_hi - y_min) / sy)) + 1
     check_cells(rows, cols, what)
@@ -733,7 +884,7 @@ def grid_lidar(
     measured = measured.reshape(rows, cols)
     filled = np.zeros((rows, cols), dtype=bool)
     if fill_holes and not measured.all() and np.count_nonzero(measured) >= 3:
-        elev, filled = _fill(elev, measured)
+        elev, filled = _fill(elev, measured, out=elev)
     from affine import Affine
 
     transform = Affine(sx, 0.0, x_lo, 0.0, -sy, y_hi)
@@ -747,7 +898,7 @@ def grid_lidar(
     veg = (cls >= _VEGETATION[0]) & (cls <= _VEGETATION[-1])
     vc = cell[veg]
     above = (cloud.Z[veg] * sz + oz) * zf - flat[vc]
-    tall = above > float(vegetation_height)  # False where the ground is nodata (NaN)
+    tall = above > vegetation_height  # False where the ground is nodata (NaN)
     hit = np.zeros(n, dtype=bool)
     hit[vc[tall]] = True
     _combine(obst, hit.reshape(rows, cols), OBSTACLE_CODES["vegetation"])
@@ -766,7 +917,7 @@ def grid_lidar(
         "crs_source": crs_source,
         "z_unit_m": zf,
         "z_unit_note": z_note,
-        "vegetation_height_m": float(vegetation_height),
+        "vegetation_height_m": vegetation_height,
     }
     if not has_ground:
         warns.append(f"{_show(p)}: the tile has no ground class (2); the DEM uses the lowest return per cell")
@@ -775,14 +926,17 @@ def grid_lidar(
 
 
 def _bin(cloud: _Cloud, x_lo: float, y_hi: float, sx: float, sy: float, rows: int, cols: int) -> np.ndarray:
-    """The cell (row * cols + col) of every point, a chunk at a time (the float64 coordinates never whole)."""
+    """The cell (row * cols + col) of every point, a chunk at a time (the float64 coordinates never whole).
+
+    Points off the grid (noise, which does not set the grid's extent) go to its nearest edge cell."""
     n = len(cloud)
     cell = np.empty(n, dtype=np.int32 if rows * cols < 2 ** 31 else np.int64)
     for i in range(0, n, _CHUNK):
-        col = ((cloud.scaled(0, i, i + _CHUNK) - x_lo) / sx).astype(np.int64)
-        np.clip(col, 0, cols - 1, out=col)
-        row = ((y_hi - cloud.scaled(1, i, i + _CHUNK)) / sy).astype(np.int64)
+        col = (cloud.scaled(0, i, i + _CHUNK) - x_lo) / sx
+        np.clip(col, 0, cols - 1, out=col)  # before the cast: a far noise point is no integer overflow
+        row = (y_hi - cloud.scaled(1, i, i + _CHUNK)) / sy
         np.clip(row, 0, rows - 1, out=row)
+        col, row = col.astype(np.int64), row.astype(np.int64)
         row *= cols
         row += col
         cell[i:i + _CHUNK] = row
@@ -790,6 +944,25 @@ def _bin(cloud: _Cloud, x_lo: float, y_hi: float, sx: float, sy: float, rows: in
 
 
 # --- hole filling (see the module's docstring) ------------------------------------------------------------
+def _ragged(starts: np.ndarray, lens: np.ndarray) -> np.ndarray:
+    """``concatenate([arange(s, s + k) for s, k in zip(starts, lens)])`` without a Python loop (int64)."""
+    lens = np.asarray(lens, dtype=np.int64)
+    ends = np.cumsum(lens)
+    total = int(ends[-1]) if len(ends) else 0
+    return np.repeat(np.asarray(starts, dtype=np.int64) - (ends - lens), lens) + np.arange(total)
+
+
+def _batches(cells: np.ndarray, per: int) -> Iterator[Tuple[int, int]]:
+    """Consecutive slices (a, b) of items whose ``cells`` add up to at most ``per`` (or one item alone)."""
+    ends = np.cumsum(cells)
+    a = 0
+    while a < len(cells):
+        base = int(ends[a - 1]) if a else 0
+        b = max(int(np.searchsorted(ends, base + per, side="right")), a + 1)
+        yield a, b
+        a = b
+
+
 def _ring4(mask: np.ndarray) -> np.ndarray:
     """Cells 4-adjacent to ``mask`` and not in it."""
     out = np.zeros_like(mask)
@@ -822,31 +995,32 @@ def _span(t, r, tr, tc):
     return lo, hi
 
 
-def _raster(tr: np.ndarray, tc: np.ndarray, target: np.ndarray):
+def _raster(tr: np.ndarray, tc: np.ndarray, target: np.ndarray) -> Iterator[Tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """The cells of ``target`` in closed triangles with integer vertex rows ``tr`` and columns ``tc`` (T, 3).
 
-    Returns rows, columns and the triangle of each (a cell on a shared edge once per triangle). Exact:
-    integer arithmetic throughout. Zero-area triangles are skipped.
+    Yields them a batch of at most ``_RASTER_BATCH`` cells (and triangle rows) at a time: rows, columns and
+    the triangle (its index in ``tr``) of each, int32 where the grid allows (a cell on a shared edge once per
+    triangle, in the order of the triangles). Exact: integer arithmetic throughout. Zero-area triangles are
+    skipped.
     """
     rows, cols = target.shape
+    it = np.int32 if max(rows, cols, len(tr)) < 2 ** 31 - 1 else np.int64
     tr = tr.astype(np.int64)
     tc = tc.astype(np.int64)
     area2 = (tr[:, 1] - tr[:, 0]) * (tc[:, 2] - tc[:, 0]) - (tr[:, 2] - tr[:, 0]) * (tc[:, 1] - tc[:, 0])
     tids = np.flatnonzero(area2 != 0)
+    if not len(tids):
+        return
     tr, tc = tr[tids], tc[tids]
-    cum = np.zeros((rows, cols + 1), dtype=np.int32)  # targets per row up to each column
+    cum = np.zeros((rows, cols + 1), dtype=np.int32 if cols < 2 ** 31 - 1 else np.int64)  # targets up to a column
     np.cumsum(target, axis=1, out=cum[:, 1:])
     rlo = np.maximum(tr.min(axis=1), 0)
     height = np.maximum(np.minimum(tr.max(axis=1), rows - 1) - rlo + 1, 0)
-    ends = np.cumsum(height)
-    out: List[Tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    start = 0
-    while start < len(tids):
-        base = int(ends[start - 1]) if start else 0
-        stop = max(int(np.searchsorted(ends, base + _RASTER_BATCH, side="right")), start + 1)
-        h = height[start:stop]
-        t = np.repeat(np.arange(start, stop), h)
-        r = rlo[t] + (np.arange(len(t)) - np.repeat(np.cumsum(h) - h, h))
+    per = _RASTER_BATCH
+    for a, b in _batches(height, per):  # (triangle, row) pairs
+        h = height[a:b]
+        t = np.repeat(np.arange(a, b), h)
+        r = _ragged(rlo[a:b], h)
         lo, hi = _span(t, r, tr, tc)
         np.maximum(lo, 0, out=lo)
         np.minimum(hi, cols - 1, out=hi)
@@ -855,19 +1029,24 @@ def _raster(tr: np.ndarray, tc: np.ndarray, target: np.ndarray):
         ok = cum[r, hi + 1] > cum[r, lo]  # spans with a target in them
         t, r, lo, hi = t[ok], r[ok], lo[ok], hi[ok]
         k = hi - lo + 1
-        tt, rr = np.repeat(t, k), np.repeat(r, k)
-        cc = np.repeat(lo, k) + (np.arange(len(tt)) - np.repeat(np.cumsum(k) - k, k))
-        inside = target[rr, cc]
-        out.append((rr[inside], cc[inside], tids[tt[inside]]))
-        start = stop
-    if not out:
-        e = np.zeros(0, np.int64)
-        return e, e, e
-    return tuple(np.concatenate(a) for a in zip(*out))
+        if len(k) and int(k.max()) > per:  # spans longer than a batch, in pieces
+            pieces = (k + per - 1) // per
+            piece = _ragged(np.zeros(len(k), np.int64), pieces)
+            sel = np.repeat(np.arange(len(k)), pieces)
+            t, r, lo, hi = t[sel], r[sel], lo[sel] + piece * per, hi[sel]
+            hi = np.minimum(hi, lo + per - 1)
+            k = hi - lo + 1
+        for c, d in _batches(k, per):  # cells
+            kk = k[c:d]
+            tt, rr = np.repeat(t[c:d], kk), np.repeat(r[c:d], kk)
+            cc = _ragged(lo[c:d], kk)
+            inside = target[rr, cc]
+            yield rr[inside].astype(it), cc[inside].astype(it), tids[tt[inside]].astype(it)
 
 
 def _weights(r, c, vr, vc) -> np.ndarray:
     """Barycentric weights (n, 3) of cells (r, c) in triangles with integer vertices (vr, vc) (n, 3)."""
+    r, c, vr, vc = (np.asarray(a, dtype=np.int64) for a in (r, c, vr, vc))  # exact products
     r1, r2, r3 = vr[:, 0], vr[:, 1], vr[:, 2]
     c1, c2, c3 = vc[:, 0], vc[:, 1], vc[:, 2]
     d = (r2 - r1) * (c3 - c1) - (r3 - r1) * (c2 - c1)
@@ -903,7 +1082,7 @@ def _shape_table(key: int) -> Tuple[np.ndarray, ...]:
     hole[1:-1, 1:-1] = np.array([(mask >> k) & 1 for k in range(h * w)], dtype=bool).reshape(h, w)
     rr, rc = np.nonzero(_ring4(hole))
     simp = Delaunay(np.column_stack([rr, rc]).astype(np.float64)).simplices
-    pr, pc, pt = _raster(rr[simp], rc[simp], hole)
+    pr, pc, pt = (np.concatenate(a).astype(np.int64) for a in zip(*_raster(rr[simp], rc[simp], hole)))
     _, first = np.unique(pr * (w + 2) + pc, return_index=True)  # a cell on a shared edge: its first triangle
     pr, pc, pt = pr[first], pc[first], pt[first]
     if len(pr) != int(hole.sum()):  # cannot happen: a ring's hull holds what it encloses
@@ -914,69 +1093,97 @@ def _shape_table(key: int) -> Tuple[np.ndarray, ...]:
     return got
 
 
-def _fill(elev: np.ndarray, measured: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Linear interpolation of the holes inside the convex hull of the measured cells (see the docstring)."""
+def _hole_cells(labels: np.ndarray) -> Iterator[Tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Rows, columns and labels of the labelled cells, in row-major order, about ``_RASTER_BATCH`` at a time."""
+    rows, cols = labels.shape
+    step = max(1, _RASTER_BATCH // max(cols, 1))
+    for r0 in range(0, rows, step):
+        block = labels[r0:r0 + step]
+        hr, hc = np.nonzero(block)
+        lab = block[hr, hc]
+        hr += r0
+        yield hr, hc, lab
+
+
+def _fill(elev: np.ndarray, measured: np.ndarray, out: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray]:
+    """Linear interpolation of the holes inside the convex hull of the measured cells (see the docstring).
+
+    Returns the filled elevation (``out``, which may be ``elev`` itself: only holes are written, only measured
+    cells read; by default a copy) and the mask of the filled cells."""
     from scipy import ndimage
 
     rows, cols = measured.shape
-    holes = ~measured
-    out = elev.copy()
+    if out is None:
+        out = elev.copy()
     filled = np.zeros_like(measured)
-    labels, ncomp = ndimage.label(holes)  # 4-connected components
-    hr, hc = np.nonzero(holes)
-    lab = labels[hr, hc]
-    size = np.bincount(lab, minlength=ncomp + 1)
+    labels, ncomp = ndimage.label(~measured)  # 4-connected components
+    size = np.zeros(ncomp + 1, dtype=np.int64)
     rmin = np.full(ncomp + 1, rows, dtype=np.int64)
     rmax = np.full(ncomp + 1, -1, dtype=np.int64)
     cmin = np.full(ncomp + 1, cols, dtype=np.int64)
     cmax = np.full(ncomp + 1, -1, dtype=np.int64)
-    np.minimum.at(rmin, lab, hr)
-    np.maximum.at(rmax, lab, hr)
-    np.minimum.at(cmin, lab, hc)
-    np.maximum.at(cmax, lab, hc)
+    for hr, hc, lab in _hole_cells(labels):
+        np.add.at(size, lab, 1)
+        np.minimum.at(rmin, lab, hr)
+        np.maximum.at(rmax, lab, hr)
+        np.minimum.at(cmin, lab, hc)
+        np.maximum.at(cmax, lab, hc)
     small = (size <= _SMALL_HOLE) & (rmin > 0) & (cmin > 0) & (rmax < rows - 1) & (cmax < cols - 1)
     small[0] = False
-    # small enclosed components: one table per shape (the box of up to 8 cells is at most 4 x 5: 20 bits)
-    sel = small[lab]
-    if sel.any():
-        comps = np.flatnonzero(small)
-        h, w = rmax - rmin + 1, cmax - cmin + 1
-        ls = lab[sel]
-        bits = np.zeros(ncomp + 1, dtype=np.int64)
-        np.bitwise_or.at(bits, ls, np.int64(1) << ((hr[sel] - rmin[ls]) * w[ls] + (hc[sel] - cmin[ls])))
-        del ls
-        keys, inv = np.unique(_shape_key(h[comps], w[comps], bits[comps]), return_inverse=True)
-        tables = [_shape_table(int(k)) for k in keys]
-        lens = np.array([len(t[0]) for t in tables])
-        starts = np.cumsum(lens) - lens
-        cat = [np.concatenate([t[i] for t in tables]) for i in range(5)]
-        k = lens[inv]
-        idx = np.repeat(starts[inv], k) + (np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k))
-        r0, c0 = np.repeat(rmin[comps], k), np.repeat(cmin[comps], k)
-        pr, pc = r0 + cat[0][idx], c0 + cat[1][idx]
-        out[pr, pc] = _interpolate(elev, r0[:, None] + cat[2][idx], c0[:, None] + cat[3][idx], cat[4][idx])
-        filled[pr, pc] = True
-        del idx, r0, c0, pr, pc
-    del hr, hc, lab, sel
+    if small.any():
+        _fill_small(elev, labels, small, rmin, rmax, cmin, cmax, out, filled)
     # the other components: triangulations of their rings, one per band of rows, in threads (Qhull lets go of
     # the GIL); a component goes with the band of its first row, and its ring is all its triangles need
     large = np.flatnonzero(~small[1:]) + 1
     if len(large):
         bands = _bands(rmin[large], size[large], rows)
-        band_of = np.full(ncomp + 1, -1, dtype=np.int64)
-        band_of[large] = bands
-        jobs = [(labels, band_of, g) for g in range(int(bands.max()) + 1)]
+        nb = int(bands.max()) + 1
+        comp_band = np.full(ncomp + 1, -1, dtype=np.int8 if nb < 128 else np.int32)
+        comp_band[large] = bands
+        band_map = comp_band[labels]  # the band of every cell of a large component, -1 elsewhere
+        del labels, comp_band
+        first = np.full(nb, rows, dtype=np.int64)
+        last = np.full(nb, -1, dtype=np.int64)
+        np.minimum.at(first, bands, rmin[large])
+        np.maximum.at(last, bands, rmax[large])
+        jobs = [(g, max(int(first[g]) - 1, 0), min(int(last[g]) + 2, rows)) for g in range(nb)]  # rows with the ring
+
+        def job(args):
+            _fill_band(elev, measured, band_map, *args, out, filled)
+
         if len(jobs) > 1:
             from concurrent.futures import ThreadPoolExecutor
 
             with ThreadPoolExecutor(len(jobs)) as pool:
-                results = list(pool.map(lambda job: _fill_band(elev, measured, *job), jobs))
+                list(pool.map(job, jobs))
         else:
-            results = [_fill_band(elev, measured, *jobs[0])]
-        for pr, pc, vals in results:
-            out[pr, pc] = vals
-            filled[pr, pc] = True
+            job(jobs[0])
     return out, filled
+
+
+def _fill_small(elev, labels, small, rmin, rmax, cmin, cmax, out, filled) -> None:
+    """The small enclosed components: one table per shape (the box of up to 8 cells is at most 4 x 5: 20 bits),
+    applied to ``_RASTER_BATCH`` cells at a time."""
+    h, w = rmax - rmin + 1, cmax - cmin + 1
+    bits = np.zeros(len(small), dtype=np.int64)
+    for hr, hc, lab in _hole_cells(labels):
+        sel = small[lab]
+        ls = lab[sel]
+        np.bitwise_or.at(bits, ls, np.int64(1) << ((hr[sel] - rmin[ls]) * w[ls] + (hc[sel] - cmin[ls])))
+    comps = np.flatnonzero(small)
+    keys, inv = np.unique(_shape_key(h[comps], w[comps], bits[comps]), return_inverse=True)
+    tables = [_shape_table(int(k)) for k in keys]
+    lens = np.array([len(t[0]) for t in tables])
+    starts = np.cumsum(lens) - lens
+    cat = [np.concatenate([t[i] for t in tables]) for i in range(5)]
+    k = lens[inv]  # cells of each component
+    for a, b in _batches(k, _RASTER_BATCH):
+        kk = k[a:b]
+        idx = _ragged(starts[inv[a:b]], kk)
+        r0, c0 = np.repeat(rmin[comps[a:b]], kk), np.repeat(cmin[comps[a:b]], kk)
+        pr, pc = r0 + cat[0][idx], c0 + cat[1][idx]
+        out[pr, pc] = _interpolate(elev, r0[:, None] + cat[2][idx], c0[:, None] + cat[3][idx], cat[4][idx])
+        filled[pr, pc] = True
 
 
 def _bands(first_row: np.ndarray, cells: np.ndarray, rows: int) -> np.ndarray:
@@ -996,19 +1203,22 @@ def _bands(first_row: np.ndarray, cells: np.ndarray, rows: int) -> np.ndarray:
     return np.searchsorted(edges, first_row, side="right")
 
 
-def _fill_band(elev, measured, labels, band_of, g):
-    """Values of the holes of the large components in band ``g``: rows, columns, values."""
-    other = band_of[labels] == g
-    rr, rc = np.nonzero(_ring4(other) & measured)
-    tri = _delaunay(rr, rc)
+def _fill_band(elev, measured, band_map, g: int, r0: int, r1: int, out, filled) -> None:
+    """Fills the holes of the large components in band ``g``, which lie with their ring in rows r0:r1, writing
+    ``out`` and ``filled`` a batch at a time (the other bands write other cells)."""
+    target = band_map[r0:r1] == g
+    rr, rc = np.nonzero(_ring4(target) & measured[r0:r1])
+    tri = _delaunay(rr + r0, rc)  # the grid's own rows: Qhull breaks ties (cocircular cells) by the coordinates
     if tri is None:
-        e = np.zeros(0, np.int64)
-        return e, e, np.zeros(0)
-    simp = _delaunay_of_all(tri, rr, rc, measured)
-    tr, tc = rr[simp], rc[simp]
-    pr, pc, pt = _raster(tr, tc, other)
-    vr, vc = tr[pt], tc[pt]
-    return pr, pc, _interpolate(elev, vr, vc, _weights(pr, pc, vr, vc))
+        return
+    tr, tc = rr[tri.simplices], rc[tri.simplices]
+    del tri, rr, rc
+    for pr, pc, pt in _raster(tr, tc, target):
+        vr, vc = tr[pt], tc[pt]
+        vals = _interpolate(elev, vr + r0, vc, _weights(pr, pc, vr, vc))
+        pr += r0
+        out[pr, pc] = vals
+        filled[pr, pc] = True
 
 
 def _delaunay(rr: np.ndarray, rc: np.ndarray):
@@ -1021,30 +1231,3 @@ def _delaunay(rr: np.ndarray, rc: np.ndarray):
         return Delaunay(np.column_stack([rr, rc]).astype(np.float64))
     except (QhullError, ValueError):  # all on a line: nothing inside
         return None
-
-
-def _delaunay_of_all(tri, rr, rc, measured) -> np.ndarray:
-    """The triangles of ``tri`` that can be Delaunay triangles of all the measured cells.
-
-    A triangle over a hole has a circumradius of at least 0.87 cell, so the cell nearest its circumcentre is
-    strictly inside the circumcircle: where that cell is measured the triangle is not Delaunay among all the
-    cells and covers no hole of this set (the triangulation of a subset spans the measured areas between the
-    holes with such triangles).
-    """
-    simp = tri.simplices
-    r, c = rr[simp].astype(np.float64), rc[simp].astype(np.float64)
-    ax, ay = r[:, 0], c[:, 0]
-    bx, by = r[:, 1] - ax, c[:, 1] - ay
-    cx, cy = r[:, 2] - ax, c[:, 2] - ay
-    d = 2.0 * (bx * cy - by * cx)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ux = ax + (cy * (bx * bx + by * by) - by * (cx * cx + cy * cy)) / d
-        uy = ay + (bx * (cx * cx + cy * cy) - cx * (bx * bx + by * by)) / d
-    rows, cols = measured.shape
-    ok = np.isfinite(ux) & np.isfinite(uy)
-    qr = np.where(ok, np.rint(ux), -1).astype(np.int64)
-    qc = np.where(ok, np.rint(uy), -1).astype(np.int64)
-    ingrid = ok & (qr >= 0) & (qr < rows) & (qc >= 0) & (qc < cols)
-    drop = np.zeros(len(simp), dtype=bool)
-    drop[ingrid] = measured[qr[ingrid], qc[ingrid]]
-    return simp[~drop]

@@ -42,9 +42,9 @@ from typing import List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from . import _core
+from ._checks import _holds_bool, _number, _real, _real_array
 from ._core import OffroadError
-from ._limits import check_samples, limits as _limits
-from .control import _real
+from ._limits import check_samples, core_max_samples
 
 __all__ = [
     "TPSMConfig",
@@ -269,28 +269,29 @@ class Trajectory:
 
         ``t``: a finite number or 1-D array of real numbers, at most ``offroad.limits.max_samples`` of them.
         """
-        tt = _finite_1d(t, "t", "times in seconds", "Trajectory.sample(t)")
+        tt = _real_array(t, "t", "times in seconds", what="Trajectory.sample(t)")
         r, v, a, s, speed, acc = self._core.sample(tt)
         return TrajectorySample(tt, r, v, a, s, speed, acc)
 
     def evaluate(self, s) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (n, 2), unit tangents (n, 2) and signed curvatures at arc lengths ``s`` (clamped to [0, length])."""
-        ss = _finite_1d(s, "s", "arc lengths in metres", "Trajectory.evaluate(s)")
+        ss = _real_array(s, "s", "arc lengths in metres", what="Trajectory.evaluate(s)")
         pos, tan, kappa, _ = self._core.path.evaluate(ss)
         return pos, tan, kappa
 
     def time_at(self, s) -> np.ndarray:
-        """Time at which arc length ``s`` is reached (clamped to [0, length])."""
-        ss = np.asarray(s)
-        flat = _finite_1d(ss.ravel() if ss.ndim else ss, "s", "arc lengths in metres", "Trajectory.time_at(s)")
-        return np.asarray(self._core.time_at(flat.reshape(ss.shape)))
+        """Time at which arc length ``s`` is reached (clamped to [0, length]); an array of the shape of ``s``."""
+        flat = _real_array(s, "s", "arc lengths in metres", what="Trajectory.time_at(s)", flatten=True)
+        return np.asarray(self._core.time_at(flat.reshape(np.shape(s))))
 
     def normal_force(self, s, v) -> float:
-        """Normal force [N] at arc length s and speed v (m g without a surface)."""
-        s_, v_ = _real(s, "s"), _real(v, "v")
-        if not (math.isfinite(s_) and math.isfinite(v_)):
-            raise OffroadError(f"s and v must be finite, got {s!r} and {v!r}")
-        return self._core.normal_force(s_, v_)
+        """Normal force [N] at arc length s and speed v (m g without a surface).
+
+        ``s`` and ``v`` must be finite real numbers, and ``v``'s square finite too (below 1e154 m/s).
+        """
+        s_ = _number("", "s", s, positive=False, expect="a finite arc length [m]")
+        v_ = _number("", "v", v, positive=False, expect="a finite speed [m/s]")
+        return self._core.normal_force(s_, v_)  # the core refuses a v whose square overflows, naming v
 
     def slow_stretches(self, min_speed: float = 0.05) -> List[dict]:
         """Where the planned speed falls below ``min_speed`` (the controller's floor, see :func:`offroad.simulate`).
@@ -300,33 +301,12 @@ class Trajectory:
         cap_speed, corner and radius (for a turn) and cause (in words, with what to change). A stretch
         that is not at the end cannot be driven by :func:`offroad.simulate` with this ``min_speed``.
         """
-        v = _real(min_speed, "min_speed")
-        if not (math.isfinite(v) and v > 0):
-            raise OffroadError(f"min_speed must be a finite speed > 0 m/s, got {min_speed!r}")
+        v = _number("", "min_speed", min_speed, expect="a finite speed > 0 m/s")
         return self._core.slow_stretches(v)
 
     def __repr__(self) -> str:
         outs = "/".join(p["output"] for p in self.tpsm_trace)
         return f"<Trajectory {self.length:.3f} m in {self.duration:.3f} s, {len(self.pieces)} pieces, TPSM {outs}>"
-
-
-def _finite_1d(v, name: str, unit: str, what: str) -> np.ndarray:
-    """A finite scalar or 1-D array of real numbers as float64, at most offroad.limits.max_samples of them."""
-    if isinstance(v, (str, bytes)):
-        raise OffroadError(f"{name} must be a number or 1-D array of {unit}, got {v!r}"[:300])
-    try:
-        a = np.asarray(v)
-    except (TypeError, ValueError):
-        raise OffroadError(f"{name} must be a number or 1-D array of {unit}, got {v!r}"[:300]) from None
-    if a.dtype.kind not in "iuf" or a.ndim > 1:
-        raise OffroadError(f"{name} must be a finite number or 1-D array of {unit}, got {v!r}"[:300])
-    check_samples(a.size, what)
-    a = np.ascontiguousarray(np.atleast_1d(a), dtype=float)
-    bad = ~np.isfinite(a)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise OffroadError(f"{name}[{k}] = {a[k]} is not finite: {name} must be finite {unit}")
-    return a
 
 
 def _waypoints(waypoints) -> np.ndarray:
@@ -336,7 +316,7 @@ def _waypoints(waypoints) -> np.ndarray:
             w = np.asarray(waypoints)
         except (TypeError, ValueError):
             w = None
-    if w is None or w.dtype.kind not in "iuf" or w.ndim != 2 or w.shape[1] != 2:
+    if w is None or w.dtype.kind not in "iuf" or w.ndim != 2 or w.shape[1] != 2 or _holds_bool(waypoints):
         raise OffroadError(f"waypoints must be an (N, 2) array of x, y in metres, got {waypoints!r}"[:300])
     check_samples(w.shape[0], "waypoints")
     w = w.astype(float, copy=False)
@@ -364,24 +344,31 @@ class _SurfaceAdapter:
         return tuple(float(v) for v in s(x, y))
 
 
-def terrain_surface(terrain):
+def terrain_surface(terrain, window=None):
     """The C2 surface of a terrain in its metric frame; nodata cells filled with the nearest valid elevation.
 
     The fill only keeps the spline defined: the planner never routes through
     nodata cells, but their neighbours' curvature near them is not to be trusted.
+    ``window=(r0, r1, c0, c1)`` splines only those rows and columns (half-open),
+    still in the whole terrain's metric frame (a large DEM's spline takes 16
+    numbers a cell).
     """
-    z = terrain.elevation
+    rows, cols = terrain.shape
+    r0, r1, c0, c1 = (0, rows, 0, cols) if window is None else window
+    z = terrain.elevation[r0:r1, c0:c1]
     bad = ~np.isfinite(z)
-    if not bad.any():
-        return _core.Surface.from_terrain(terrain)
     if bad.all():
-        raise OffroadError("the terrain has no finite elevation to build a surface from")
-    from scipy import ndimage
+        raise OffroadError("the terrain has no finite elevation to build a surface from"
+                           + ("" if window is None else f" in rows {r0}..{r1 - 1}, cols {c0}..{c1 - 1}"))
+    if not bad.any() and window is None:
+        return _core.Surface.from_terrain(terrain)
+    if bad.any():
+        from scipy import ndimage
 
-    idx = ndimage.distance_transform_edt(bad, return_distances=False, return_indices=True)
-    filled = z[tuple(idx)]
-    rows = z.shape[0]
-    return _core.Surface.from_grid(filled, terrain.cell_size, origin=(0.0, (rows - 1) * terrain.cell_size[1]))
+        idx = ndimage.distance_transform_edt(bad, return_distances=False, return_indices=True)
+        z = z[tuple(idx)]
+    dx, dy = terrain.cell_size
+    return _core.Surface.from_grid(np.ascontiguousarray(z), terrain.cell_size, origin=(c0 * dx, (rows - 1 - r0) * dy))
 
 
 def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None, *, surface=None,
@@ -431,11 +418,8 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
             surface = terrain_surface(terrain)
     step = 0.25 * min(dx, dy) if terrain is not None else 0.1
     if arc_sample_step is not None:
-        v = _real(arc_sample_step, "arc_sample_step")
-        if not (math.isfinite(v) and v > 0):
-            raise OffroadError(f"arc_sample_step must be a length > 0 m, got {arc_sample_step!r}")
-        step = v
-    cap = int(_limits.max_samples)
+        step = _number("", "arc_sample_step", arc_sample_step, expect="a length > 0 m and finite")
+    cap = core_max_samples()
     path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step, cap)
     adapter = None if surface is None else (surface if isinstance(surface, _core.Surface) else _SurfaceAdapter(surface))
     core = _core.Trajectory(path, surface=adapter, max_samples=cap, **config._core_args())

@@ -49,21 +49,30 @@ def _elevation(elevation) -> np.ndarray:
 
 
 def _cell_size(cell_size) -> Tuple[float, float]:
-    if isinstance(cell_size, (str, bytes, bool, np.bool_)):
-        raise ValueError(f"cell_size must be a number or a pair (dx, dy) in metres, got {cell_size!r}")
+    from ._checks import _holds_bool, _is_bool, _real
+
+    what = f"cell_size must be a number or a pair (dx, dy) in metres, got {cell_size!r}"
+    # bools alone, as a bool array or inside a pair are refused: NumPy and float() would take True as 1 m
+    if isinstance(cell_size, (str, bytes)) or _is_bool(cell_size) or _holds_bool(cell_size):
+        raise ValueError(what)
     if isinstance(cell_size, np.ndarray) and cell_size.ndim == 0:
         cell_size = cell_size.item()
     if isinstance(cell_size, numbers.Real):
-        dx = dy = float(cell_size)
+        pair = (cell_size, cell_size)
     else:
         try:
-            dx, dy = (float(v) for v in cell_size)
-        except (TypeError, ValueError):
-            raise ValueError(f"cell_size must be a number or a pair (dx, dy) in metres, got {cell_size!r}") from None
-    for name, v in (("dx", dx), ("dy", dy)):
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"cell_size {name} must be a finite number > 0 m, got {v!r} (cell_size={cell_size!r})")
-    return dx, dy
+            pair = tuple(cell_size)
+        except TypeError:
+            raise ValueError(what) from None
+        if len(pair) != 2 or any(isinstance(v, (str, bytes)) for v in pair):
+            raise ValueError(what)
+    out = []
+    for name, v in zip(("dx", "dy"), pair):
+        f = _real(v, f"cell_size {name}")  # an OffroadError (a ValueError) for a non-number or an int beyond float
+        if not (math.isfinite(f) and f > 0):
+            raise ValueError(f"cell_size {name} must be a finite number > 0 m, got {f!r} (cell_size={cell_size!r})")
+        out.append(f)
+    return out[0], out[1]
 
 
 def _cell(value, name: str, shape: Tuple[int, int]) -> Tuple[int, int]:

@@ -7,15 +7,17 @@ for files only).
 
 Rasters of any size are drawn: what goes to the screen is first reduced by
 :func:`downsample` to at most :data:`MAX_PLOT_CELLS` cells (block means for
-elevation, the lowest obstacle code or any-blocked for masks, block minima for
-cost-to-go), straight from the full array in strips, so that a figure of a
-16000 x 16000 grid needs no full-size temporary. The axes keep the full grid's
-extent. Figures that would show nothing (an obstacle map with no obstacle, a
-terrain with no elevation data) carry a one-line note, :func:`empty_note`, for
-a report to print instead.
+elevation, block minima for cost-to-go; for obstacles a block is drawn blocked
+when at least half its cells are, with its most common reason), straight from
+the full array in strips, so that a figure of a 16000 x 16000 grid needs no
+full-size temporary. The axes keep the full grid's extent, and a map drawn
+from blocks says so. A terrain without obstacle cells or without elevation
+data has a one-line note instead (:func:`obstacles_note`, :func:`terrain_note`,
+cheap checks on the data), for a report to print in place of the figure.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Iterator, Optional, Tuple
 
@@ -44,6 +46,7 @@ __all__ = [
     "plot_values",
     "save_figure",
     "save_replanning_figures",
+    "terrain_note",
 ]
 
 #: Colours of the paper's three destinations.
@@ -52,7 +55,8 @@ ROUTE_COLOURS = {"red": "#d62728", "green": "#2ca02c", "blue": "#1f4fd6"}
 #: Colours of the TPSM outputs in the figures.
 TPSM_COLOURS = {"ACC": "#2a9d3f", "CV": "#1f5fbf", "DEC": "#d1452c"}
 
-#: Most cells of a raster that a figure draws (a map figure is about a million pixels).
+#: Most cells of a raster that a figure draws: 1000 x 1000, more than the pixels of a square map of this module
+#: saved at 110 dpi (0.26-0.46 Mpx, the report's) or at 150 dpi (0.48-0.86 Mpx, :func:`save_figure`'s).
 MAX_PLOT_CELLS = 1_000_000
 
 #: Cells of the 3-D terrain surface (about 120 x 120).
@@ -65,7 +69,7 @@ _STRIP_CELLS = 1 << 21
 #: Colour of nodata cells on the elevation map.
 _NODATA_COLOUR = "#5a4a6a"
 
-_HOW = ("mean", "min", "max", "nearest", "code")
+_HOW = ("mean", "min", "max", "code")
 
 
 # --------------------------------------------------------------------------------------
@@ -92,38 +96,35 @@ class Downsampled:
         """True when blocks hold more than one cell."""
         return self.step != (1, 1)
 
-    def extent(self, cell_size, scale: float = 1.0, *, grid_rows: Optional[int] = None, offset=(0, 0)):
+    def extent(self, terrain, scale: float = 1.0, *, offset=(0, 0)):
         """``imshow`` extent (left, right, bottom, top) of the blocks in the terrain's metric frame, times ``scale``.
 
-        Cell (row, col) of the grid is centred at (col dx, (grid_rows - 1 - row) dy)
-        (:meth:`offroad.Terrain.metric_xy_of`); ``offset`` = (row, col) of this
-        array's first cell in the grid (a window of it), ``grid_rows`` the grid's
-        rows (default: this array's). Partial blocks are drawn whole: the image
+        The frame is :meth:`offroad.Terrain.metric_xy_of`'s, at the outer edges
+        of the blocks; ``offset`` = (row, col) of this array's first cell in the
+        terrain's grid (a window of it). Partial blocks are drawn whole: the image
         may reach past the grid by less than one block, so set the axes limits to
         the grid's extent (:func:`grid_extent`).
         """
-        dx, dy = _pair(cell_size)
         fr, fc = self.step
         nbr, nbc = self.data.shape
-        rows = self.shape[0] if grid_rows is None else int(grid_rows)
         r0, c0 = offset
-        left, right = (c0 - 0.5) * dx, (c0 + nbc * fc - 0.5) * dx
-        top, bottom = (rows - r0 - 0.5) * dy, (rows - r0 - nbr * fr - 0.5) * dy
-        return [left * scale, right * scale, bottom * scale, top * scale]
+        x, y = terrain.metric_xy_of(np.array([r0 + nbr * fr - 0.5, r0 - 0.5]),
+                                    np.array([c0 - 0.5, c0 + nbc * fc - 0.5]))
+        return [float(v) * scale for v in (x[0], x[1], y[0], y[1])]
 
-    def centres(self, cell_size, scale: float = 1.0, *, grid_rows: Optional[int] = None, offset=(0, 0)):
-        """(x, y): 1-D arrays of the block centres (the middle of the cells each block holds), times ``scale``."""
-        dx, dy = _pair(cell_size)
+    def centres(self, terrain, scale: float = 1.0):
+        """(x, y): 1-D arrays of the block centres (the middle of the cells each block holds), times ``scale``.
+
+        For an array of the terrain's whole grid, in its metric frame (:meth:`offroad.Terrain.metric_xy_of`).
+        """
+        rows, cols = self.shape
         fr, fc = self.step
-        rows_full, cols_full = self.shape
         nbr, nbc = self.data.shape
-        rows = rows_full if grid_rows is None else int(grid_rows)
-        r0, c0 = offset
         c_first = np.arange(nbc) * fc
-        c_mid = 0.5 * (c_first + np.minimum(c_first + fc, cols_full) - 1)
         r_first = np.arange(nbr) * fr
-        r_mid = 0.5 * (r_first + np.minimum(r_first + fr, rows_full) - 1)
-        return (c0 + c_mid) * dx * scale, (rows - 1 - (r0 + r_mid)) * dy * scale
+        x, _ = terrain.metric_xy_of(0.0, 0.5 * (c_first + np.minimum(c_first + fc, cols) - 1))
+        _, y = terrain.metric_xy_of(0.5 * (r_first + np.minimum(r_first + fr, rows) - 1), 0.0)
+        return x * scale, y * scale
 
 
 def _pair(cell_size) -> Tuple[float, float]:
@@ -134,13 +135,18 @@ def _pair(cell_size) -> Tuple[float, float]:
 
 
 def _block_step(shape, max_cells: int) -> int:
-    rows, cols = shape
+    """The least block side f with ceil(rows / f) * ceil(cols / f) <= max_cells (a binary search: that count falls with f)."""
+    rows, cols = (int(v) for v in shape)
     if rows * cols <= max_cells:
         return 1
-    f = max(1, int(np.ceil(np.sqrt(rows * cols / max_cells))))
-    while -(-rows // f) * -(-cols // f) > max_cells:
-        f += 1
-    return f
+    lo, hi = max(1, math.isqrt(rows * cols // max_cells)), max(rows, cols)  # lo fails (or is 1), hi gives one block
+    while lo < hi:
+        f = (lo + hi) // 2
+        if -(-rows // f) * -(-cols // f) <= max_cells:
+            hi = f
+        else:
+            lo = f + 1
+    return lo
 
 
 def downsample(a, max_cells: Optional[int] = MAX_PLOT_CELLS, how: str = "mean", *,
@@ -159,11 +165,10 @@ def downsample(a, max_cells: Optional[int] = MAX_PLOT_CELLS, how: str = "mean", 
         How a block becomes one value:
         ``'mean'`` the mean of its finite cells, NaN where it has none (elevation);
         ``'min'`` / ``'max'`` the least / greatest cell, NaN ignored (``'min'`` for
-        cost-to-go: a block reaches the goal when one of its cells does; ``'max'``
-        on a mask: blocked when any cell is);
-        ``'code'`` the lowest non-zero code, 0 where all cells are 0 (obstacle
-        reasons, as :meth:`offroad.Terrain.resample` keeps them);
-        ``'nearest'`` the cell nearest the block's centre (any categorical data).
+        cost-to-go: a block reaches the goal when one of its cells does);
+        ``'code'`` for obstacle codes (uint8) or a blocked mask (bool): blocked
+        when at least half the block's cells are, with its most common code (a
+        tie: the lower code, the precedence of the terrain's codes), else 0.
     step : int, optional
         Force the block side ``f`` (then ``max_cells`` is not used).
 
@@ -172,13 +177,15 @@ def downsample(a, max_cells: Optional[int] = MAX_PLOT_CELLS, how: str = "mean", 
     Downsampled
         ``.data`` (``ceil(rows / f) x ceil(cols / f)``; float64 for 'mean', else
         ``a``'s dtype), ``.step`` ``(f, f)``, ``.shape`` of ``a`` and
-        ``.extent(cell_size)`` / ``.centres(cell_size)`` in the terrain's metric frame.
+        ``.extent(terrain)`` / ``.centres(terrain)`` in the terrain's metric frame.
     """
     if how not in _HOW:
         raise ValueError(f"how must be one of {', '.join(_HOW)}, got {how!r}")
     a = a if isinstance(a, np.ndarray) else np.asarray(a)
     if a.ndim != 2 or a.size == 0:
         raise ValueError(f"downsample needs a non-empty 2-D array, got shape {a.shape}")
+    if how == "code" and a.dtype not in (np.uint8, np.bool_):
+        raise ValueError(f"how='code' needs uint8 obstacle codes or a bool mask, got dtype {a.dtype}")
     rows, cols = a.shape
     if step is not None:
         f = int(step)
@@ -193,10 +200,6 @@ def downsample(a, max_cells: Optional[int] = MAX_PLOT_CELLS, how: str = "mean", 
     if f == 1:
         return Downsampled(a, (1, 1), (rows, cols), how)
     nbr, nbc = -(-rows // f), -(-cols // f)
-    if how == "nearest":
-        ir = np.minimum(np.arange(nbr) * f + f // 2, rows - 1)
-        ic = np.minimum(np.arange(nbc) * f + f // 2, cols - 1)
-        return Downsampled(a[np.ix_(ir, ic)], (f, f), (rows, cols), how)
     out = np.empty((nbr, nbc), dtype=np.float64 if how == "mean" else a.dtype)
     per = max(1, _STRIP_CELLS // max(1, cols * f))  # block rows per strip
     for b0 in range(0, nbr, per):
@@ -216,6 +219,10 @@ def _reduce_rows(strip, fh: int, fw: int, how: str) -> np.ndarray:
     Rows are reduced first (a streaming pass over whole rows), then the column
     blocks with ``reduceat`` on what is left (``fh`` times smaller).
     """
+    if how == "code":
+        from .terrain import _block_codes
+
+        return _block_codes(strip, fh, fw)
     n, cols = strip.shape
     b = strip.reshape(n // fh, fh, cols)
     starts = np.arange(0, cols, fw)
@@ -230,20 +237,11 @@ def _reduce_rows(strip, fh: int, fw: int, how: str) -> np.ndarray:
         count = np.add.reduceat(ok.sum(axis=1), starts, axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(count > 0, total / np.maximum(count, 1), np.nan)
-    if how in ("min", "max"):
-        if b.dtype.kind == "f":
-            f = np.fmin if how == "min" else np.fmax  # NaN ignored
-        else:
-            f = np.minimum if how == "min" else np.maximum
-        return f.reduceat(f.reduce(b, axis=1), starts, axis=1)
-    # 'code': the lowest non-zero code
-    if b.dtype == np.uint8:  # 0 - 1 wraps to 255, above every code: the minimum is the lowest non-zero code
-        m = np.minimum.reduce(b - np.uint8(1), axis=1)
-        return np.minimum.reduceat(m, starts, axis=1) + np.uint8(1)
-    x = np.asarray(b, dtype=np.int64)
-    big = np.iinfo(np.int64).max
-    m = np.minimum.reduceat(np.where(x != 0, x, big).min(axis=1), starts, axis=1)
-    return np.where(m == big, 0, m).astype(b.dtype)
+    if b.dtype.kind == "f":
+        f = np.fmin if how == "min" else np.fmax  # NaN ignored
+    else:
+        f = np.minimum if how == "min" else np.maximum
+    return f.reduceat(f.reduce(b, axis=1), starts, axis=1)
 
 
 def _strips(a) -> Iterator[np.ndarray]:
@@ -254,21 +252,31 @@ def _strips(a) -> Iterator[np.ndarray]:
         yield a[r0:r0 + per]
 
 
-def _finite_stats(a) -> Tuple[float, float, int]:
-    """(min, max, number of non-finite cells) of ``a``, read in strips; min and max NaN when no cell is finite."""
-    lo, hi, bad = np.inf, -np.inf, 0
+def _finite_stats(a, *, positive: bool = False) -> Tuple[int, float, float]:
+    """(finite cells, least, greatest finite value) of ``a``, read in strips; NaN, NaN when there is no such value.
+
+    With ``positive``, the least and greatest are of the finite values over 0 (a log colour scale).
+    """
+    n, lo, hi = 0, np.inf, -np.inf
     for s in _strips(a):
         mn, mx = float(s.min()), float(s.max())
         if np.isfinite(mn) and np.isfinite(mx):  # NaN would show in both: every cell is finite
+            n += s.size
+            if positive and mn <= 0:
+                if mx <= 0:
+                    continue
+                mn = float(np.where(s > 0, s, np.inf).min())
             lo, hi = min(lo, mn), max(hi, mx)
             continue
         ok = np.isfinite(s)
         k = int(np.count_nonzero(ok))
-        bad += s.size - k
-        if k:
+        n += k
+        if positive:
+            ok &= s > 0
+        if k and ok.any():
             lo = min(lo, float(np.where(ok, s, np.inf).min()))
             hi = max(hi, float(np.where(ok, s, -np.inf).max()))
-    return (lo, hi, bad) if lo <= hi else (float("nan"), float("nan"), bad)
+    return (n, lo, hi) if lo <= hi else (n, float("nan"), float("nan"))
 
 
 def _coarser(d: Downsampled, max_cells: int) -> Downsampled:
@@ -279,25 +287,11 @@ def _coarser(d: Downsampled, max_cells: int) -> Downsampled:
     return Downsampled(c.data, (d.step[0] * c.step[0], d.step[1] * c.step[1]), d.shape, d.how)
 
 
-def _code_counts(codes) -> np.ndarray:
-    """Number of cells of each code 0..255 (or more), read in strips (only the non-zero cells are binned)."""
-    counts = np.zeros(256, dtype=np.int64)
-    for s in _strips(codes):
-        nz = s[s != 0]
-        counts[0] += s.size - nz.size
-        if nz.size:
-            c = np.bincount(nz.astype(np.intp, copy=False), minlength=256)
-            if len(c) > len(counts):
-                counts = np.concatenate([counts, np.zeros(len(c) - len(counts), np.int64)])
-            counts[:len(c)] += c
-    return counts
-
-
 def grid_extent(terrain, scale: float = 1.0):
     """(left, right, bottom, top) of the whole grid in the terrain's metric frame (cell edges), times ``scale``."""
     rows, cols = terrain.shape
-    dx, dy = _pair(terrain.cell_size)
-    return [-dx / 2 * scale, (cols - 0.5) * dx * scale, -dy / 2 * scale, (rows - 0.5) * dy * scale]
+    x, y = terrain.metric_xy_of(np.array([rows - 0.5, -0.5]), np.array([-0.5, cols - 0.5]))
+    return [float(v) * scale for v in (x[0], x[1], y[0], y[1])]
 
 
 def _units(terrain) -> Tuple[float, str]:
@@ -348,6 +342,12 @@ def _proportion(terrain) -> float:
     return (rows * dy) / (cols * dx)
 
 
+def _shape_kind(terrain) -> str:
+    """'tall' (more than twice as high as wide on the ground), 'wide' (less than half as high) or 'normal'."""
+    r = _proportion(terrain)
+    return "tall" if r > 2.0 else ("wide" if r < 0.5 else "normal")
+
+
 def _map_layout(terrain, base, colorbar: bool = False) -> Tuple[Tuple[float, float], str]:
     """(figsize, kind) of a one-map figure: 'tall' and 'wide' grids get a figure of their proportions.
 
@@ -355,14 +355,15 @@ def _map_layout(terrain, base, colorbar: bool = False) -> Tuple[Tuple[float, flo
     """
     w, h = base
     r = _proportion(terrain)
-    if r > 2.0:
-        return (max(4.4, (h - 1.4) / r + 3.4 + (1.0 if colorbar else 0.0)), h), "tall"
-    if r < 0.5:
-        return (w, max(2.4, (w - 1.2) * r + 2.0 + (0.8 if colorbar else 0.0))), "wide"
-    return (w, h), "normal"
+    kind = _shape_kind(terrain)
+    if kind == "tall":
+        return (max(4.4, (h - 1.4) / r + 3.4 + (1.0 if colorbar else 0.0)), h), kind
+    if kind == "wide":
+        return (w, max(2.4, (w - 1.2) * r + 2.0 + (0.8 if colorbar else 0.0))), kind
+    return (w, h), kind
 
 
-def _map_axes(ax, terrain, scale, unit, kind: str = "normal"):
+def _map_axes(ax, terrain, scale, unit):
     """Labels, equal aspect and the limits of the whole grid on a map; few ticks across a narrow strip."""
     from matplotlib.ticker import MaxNLocator
 
@@ -372,12 +373,12 @@ def _map_axes(ax, terrain, scale, unit, kind: str = "normal"):
     ax.set_aspect("equal")
     ax.set_xlabel(f"x ({unit}, east)")
     ax.set_ylabel(f"y ({unit}, north)")
-    r = _proportion(terrain)
-    if r > 2.0:
+    kind, r = _shape_kind(terrain), _proportion(terrain)
+    if kind == "tall":
         ax.set_anchor("E")  # next to the legend or colour bar on its right
         ax.xaxis.set_major_locator(MaxNLocator(nbins=max(1, int(6 / r)) + 1))
         ax.tick_params(axis="x", labelrotation=90)
-    elif r < 0.5:
+    elif kind == "wide":
         ax.yaxis.set_major_locator(MaxNLocator(nbins=max(1, int(6 * r)) + 1))
 
 
@@ -425,11 +426,21 @@ def _blocks_label(d: Downsampled, what: str = "mean") -> str:
     return f" ({what} of {f} x {f} cell blocks)" if d.downsampled else ""
 
 
+#: What a map of obstacles drawn from blocks shows (after the block's size).
+_BLOCKED_RULE = "drawn blocked where at least half the cells are"
+
+
+def _obstacle_blocks_label(d: Downsampled) -> str:
+    """' (8 x 8 cell blocks, drawn blocked where at least half the cells are)' for a map drawn from blocks, else ''."""
+    f = d.step[0]
+    return f" ({f} x {f} cell blocks, {_BLOCKED_RULE})" if d.downsampled else ""
+
+
 def _shaded_relief(ax, terrain, scale, max_cells, *, vmax=1.3, alpha=0.9, tint=True):
     """Hillshade (and a translucent elevation tint) of the terrain, from its block means. Returns the Downsampled."""
     dx, dy = _pair(terrain.cell_size)
     d = downsample(terrain.elevation, max_cells, "mean")
-    ext = d.extent((dx, dy), scale)
+    ext = d.extent(terrain, scale)
     ax.imshow(_hillshade(d.data, dx * d.step[1], dy * d.step[0]), extent=ext, origin="upper", cmap="gray",
               vmin=0, vmax=vmax, alpha=alpha, interpolation="nearest" if d.data.size < 2500 else "antialiased")
     if tint and np.isfinite(d.data).any():
@@ -447,26 +458,41 @@ def empty_note(fig) -> Optional[str]:
 
     :func:`plot_obstacles` of a terrain without obstacle cells and
     :func:`plot_terrain` of a terrain without elevation data carry such a
-    note; a report prints it in place of the figure (``Report.note``).
-    Accepts a figure or an Axes.
+    note. To skip drawing such a figure, ask the data first:
+    :func:`obstacles_note`, :func:`terrain_note`. Accepts a figure or an Axes.
     """
     fig = fig if hasattr(fig, "savefig") else getattr(fig, "figure", fig)
     return getattr(fig, "_offroad_empty_note", None)
 
 
+def _every_cell(shape, what: str, state: str) -> str:
+    """'WHAT: the one cell is STATE' or 'WHAT: all N cells (rows x cols) are STATE'."""
+    rows, cols = shape
+    if rows * cols == 1:
+        return f"{what}: the one cell is {state}"
+    return f"{what}: all {_count(rows * cols)} cells ({rows} x {cols}) are {state}"
+
+
 def obstacles_note(terrain) -> Optional[str]:
     """``'no obstacle cells: all N cells are free'`` when the terrain has no obstacle, else None.
 
-    The cheap check (no drawing) behind :func:`plot_obstacles`' empty note:
-    call it first to skip the figure.
+    The cheap check (no drawing; it stops at the first strip of rows with an
+    obstacle) behind :func:`plot_obstacles`' empty note: call it first to skip the figure.
     """
-    counts = _code_counts(terrain.obstacles)
-    if counts[1:].any():
+    if any(s.any() for s in _strips(terrain.obstacles)):
         return None
-    rows, cols = terrain.shape
-    if rows * cols == 1:
-        return "no obstacle cells: the one cell is free"
-    return f"no obstacle cells: all {_count(rows * cols)} cells ({rows} x {cols}) are free"
+    return _every_cell(terrain.shape, "no obstacle cells", "free")
+
+
+def terrain_note(terrain) -> Optional[str]:
+    """``'no elevation data: all N cells are nodata'`` when no cell has an elevation, else None.
+
+    The cheap check (no drawing; it stops at the first strip of rows with an
+    elevation) behind :func:`plot_terrain`'s empty note: call it first to skip the figure.
+    """
+    if any(np.isfinite(s).any() for s in _strips(terrain.elevation)):
+        return None
+    return _every_cell(terrain.shape, "no elevation data", "nodata")
 
 
 def _count(n: int) -> str:
@@ -485,15 +511,25 @@ def _percent(frac: float) -> str:
     return f"{100 * frac:.1f}%"
 
 
-def _metres(v: float) -> str:
-    """A length for a title: 0, 0.35, 2.5, 12, 2400 (m)."""
+#: Where a quantity of a title moves to a larger unit: unit -> (from, size, larger unit, decimals).
+_LARGER_UNIT = {"m": (10_000.0, 1e3, "km", 1), "s": (3600.0, 3600.0, "h", 2)}
+
+
+def _amount(v: float, unit: str) -> str:
+    """A length or a duration for a title: '0.012 m', '74.1 m', '2400 m', '12.3 km'; '3.5 s', '250 s', '1.25 h'.
+
+    Three significant digits under 100, whole units from 100, the larger unit
+    from 10 km or one hour; '?' when not finite.
+    """
     if not np.isfinite(v):
         return "?"
-    if v == 0:
-        return "0"
-    if abs(v) < 10:
-        return f"{v:.2g}"
-    return f"{v:.0f}"
+    if unit in _LARGER_UNIT:
+        at, size, larger, decimals = _LARGER_UNIT[unit]
+        if abs(v) >= at:
+            return f"{v / size:.{decimals}f} {larger}"
+    if abs(v) >= 100:
+        return f"{v:.0f} {unit}"
+    return f"{v:.3g} {unit}"
 
 
 def _axes(ax, **kw):
@@ -509,7 +545,7 @@ def _axes(ax, **kw):
 # Local path, speed, tracking
 # --------------------------------------------------------------------------------------
 
-#: Most points drawn along a local path (a path of many km is sampled more coarsely).
+#: Most points of the lines and arcs of a local path (a path of many km is sampled more coarsely).
 _PATH_SAMPLES = 200_000
 
 
@@ -531,8 +567,10 @@ def plot_local_path(trajectory, ax=None, *, show_waypoints: bool = True, show_ci
 
     Lines and arcs are drawn in different colours; the fillet circles are
     dashed, their centres marked (up to 60 arcs); breakpoints (ends of
-    pieces) are dots. Paths of any length: at most about 200 000 points are
-    drawn, and labels only where there are few.
+    pieces) are dots. Paths of any length: the lines and arcs take at most
+    200 000 points (:data:`_PATH_SAMPLES`), unless the path has so many pieces
+    that the few points each needs (2 a straight segment, 8 an arc, and a
+    break between pieces) are more; labels only where there are few.
     """
     ax = _axes(ax)
     w = np.asarray(trajectory.waypoints, dtype=float)
@@ -542,11 +580,14 @@ def plot_local_path(trajectory, ax=None, *, show_waypoints: bool = True, show_ci
         ms = 5 if len(w) <= 200 else 2
         ax.plot(w[:, 0], w[:, 1], "--", color="0.55", lw=1.0, zorder=1, label="waypoint legs")
         ax.plot(w[:, 0], w[:, 1], "s", color="0.25", ms=ms, zorder=3, label="waypoints")
-    density = min(samples_per_metre, _PATH_SAMPLES / max(length, 1e-9))
+    # a piece takes max(least, ceil(L density) + 1) <= least + L density + 2 points, and one more for the break
+    # after it: the budget left after those fixed points is shared out along the length
+    least = {"line": 2, "arc": 8}
+    fixed = sum(least[p["kind"]] + 3 for p in pieces)
+    density = min(samples_per_metre, max(0, _PATH_SAMPLES - fixed) / max(length, 1e-9))
     s_of = {"line": [], "arc": []}
     for piece in pieces:
-        n = max(2, int(np.ceil(piece["length"] * density)) + 1) if piece["kind"] == "line" else \
-            max(8, int(np.ceil(piece["length"] * density)) + 1)
+        n = max(least[piece["kind"]], int(np.ceil(piece["length"] * density)) + 1)
         s_of[piece["kind"]].append(np.linspace(piece["s0"], piece["s0"] + piece["length"], n))
     for kind, colour, label in (("line", "#1f5fbf", "straight segment"), ("arc", "#d1452c", "fillet arc")):
         if not s_of[kind]:
@@ -588,25 +629,8 @@ def plot_local_path(trajectory, ax=None, *, show_waypoints: bool = True, show_ci
     ax.set_ylabel("y (m, north)")
     ax.grid(True, lw=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title or f"Local path: {_length(length)}, {len(pieces)} piece{'s' if len(pieces) != 1 else ''}")
+    ax.set_title(title or f"Local path: {_amount(length, 'm')}, {len(pieces)} piece{'s' if len(pieces) != 1 else ''}")
     return ax
-
-
-def _length(m: float) -> str:
-    """A path length for a title: '0.012 m', '74.1 m', '12.3 km'."""
-    if m >= 10_000:
-        return f"{m / 1e3:.1f} km"
-    if m >= 100:
-        return f"{m:.0f} m"
-    return f"{m:.3g} m"
-
-
-def _duration(s: float) -> str:
-    if s >= 3600:
-        return f"{s / 3600:.2f} h"
-    if s >= 100:
-        return f"{s:.0f} s"
-    return f"{s:.3g} s"
 
 
 def plot_speed_profile(trajectory, ax=None, *, against: str = "s", title: Optional[str] = None):
@@ -654,7 +678,7 @@ def plot_speed_profile(trajectory, ax=None, *, against: str = "s", title: Option
     ax.set_ylim(bottom=0)
     ax.grid(True, lw=0.3)
     ax.legend(loc="lower right", fontsize=8, ncol=4)
-    ax.set_title(title or f"Speed profile by TPSM output ({_duration(float(trajectory.duration))})")
+    ax.set_title(title or f"Speed profile by TPSM output ({_amount(float(trajectory.duration), 's')})")
     return ax
 
 
@@ -755,7 +779,7 @@ def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] 
     :func:`downsample`), the surface about 120 x 120 (or blocks of ``stride``
     cells). Works on any grid: one cell, a flat or nodata-only terrain (no
     contours then), a huge one. Without elevation data the figure carries an
-    :func:`empty_note`.
+    :func:`empty_note` (:func:`terrain_note` tells before drawing).
     """
     import matplotlib.pyplot as plt
 
@@ -763,23 +787,23 @@ def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] 
     rows, cols = z.shape
     dx, dy = _pair(terrain.cell_size)
     scale, unit = _units(terrain)
-    zmin, zmax, n_bad = _finite_stats(z)
-    has_data = bool(np.isfinite(zmin))
+    n_finite, zmin, zmax = _finite_stats(z)
+    n_bad = z.size - n_finite
+    has_data = n_finite > 0
     relief = zmax - zmin if has_data else float("nan")
-    r = _proportion(terrain)
-    if r < 0.5:  # a wide strip: the surface over the map
-        fig = plt.figure(figsize=(9.0, max(5.5, 9.0 * r + 5.0)), constrained_layout=True)
+    kind = _shape_kind(terrain)
+    if kind == "wide":  # a wide strip: the surface over the map
+        fig = plt.figure(figsize=(9.0, max(5.5, 9.0 * _proportion(terrain) + 5.0)), constrained_layout=True)
         gs = fig.add_gridspec(2, 1, height_ratios=(1.3, 1))
-        ax3, ax = fig.add_subplot(gs[0], projection="3d"), fig.add_subplot(gs[1])
     else:  # side by side; a tall strip leaves the surface more room
-        fig = plt.figure(figsize=(12.5, 5.4) if r <= 2 else (10.5, 6.4), constrained_layout=True)
-        gs = fig.add_gridspec(1, 2, width_ratios=(1, 1) if r <= 2 else (2.2, 1))
-        ax3, ax = fig.add_subplot(gs[0], projection="3d"), fig.add_subplot(gs[1])
-    kind = "tall" if r > 2 else ("wide" if r < 0.5 else "normal")
+        fig = plt.figure(figsize=(10.5, 6.4) if kind == "tall" else (12.5, 5.4), constrained_layout=True)
+        gs = fig.add_gridspec(1, 2, width_ratios=(2.2, 1) if kind == "tall" else (1, 1))
+    ax3, ax = fig.add_subplot(gs[0], projection="3d"), fig.add_subplot(gs[1])
     # constrained layout does not see the 3-D axes' z label: leave room for it between the panels
     fig.get_layout_engine().set(wspace=0.07, hspace=0.05)
     # bounded colours: a flat terrain gets a 1 m wide colour range around its height
     vmin, vmax = (zmin, zmax) if relief > 0 else ((zmin - 0.5, zmax + 0.5) if has_data else (0.0, 1.0))
+    ext = grid_extent(terrain, scale)
 
     # --- the map's blocks first: the surface and the contours are drawn from them
     d = downsample(z, max_cells, "mean")
@@ -787,13 +811,13 @@ def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] 
     # --- 3-D surface
     surf = downsample(z, None, "mean", step=stride) if stride else _coarser(d, _SURFACE_CELLS)
     if has_data:
-        x, y = surf.centres((dx, dy), scale)
+        x, y = surf.centres(terrain, scale)
         zs = surf.data
-        if len(x) < 2:  # one column of blocks: a strip between its edges
-            x = np.array([-0.5 * dx, (cols - 0.5) * dx]) * scale
+        if len(x) < 2:  # one column of blocks: a strip between the grid's edges
+            x = np.array(ext[:2])
             zs = np.repeat(zs, 2, axis=1)
         if len(y) < 2:
-            y = np.array([(rows - 0.5) * dy, -0.5 * dy]) * scale
+            y = np.array([ext[3], ext[2]])
             zs = np.repeat(zs, 2, axis=0)
         X, Y = np.meshgrid(x, y)
         ax3.plot_surface(X, Y, np.ma.masked_invalid(zs), cmap="terrain", vmin=vmin, vmax=vmax, linewidth=0,
@@ -802,7 +826,6 @@ def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] 
             ax3.set_zlim(zmin - 0.5, zmax + 0.5)
     else:
         ax3.text2D(0.5, 0.5, "no elevation data", transform=ax3.transAxes, ha="center", va="center", color="0.3")
-    ext = grid_extent(terrain, scale)
     ax3.set_xlim(ext[0], ext[1])
     ax3.set_ylim(ext[2], ext[3])
     _label_3d(ax3, f"x ({unit})", f"y ({unit})", "z (m)")
@@ -820,31 +843,35 @@ def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] 
     # --- map with contours
     if has_data:
         cmap = plt.get_cmap("terrain").with_extremes(bad=_NODATA_COLOUR)  # nodata apart from the white peaks
-        im = ax.imshow(d.data.astype(np.float32), extent=d.extent((dx, dy), scale), origin="upper", cmap=cmap,
+        im = ax.imshow(d.data.astype(np.float32), extent=d.extent(terrain, scale), origin="upper", cmap=cmap,
                        vmin=vmin, vmax=vmax, interpolation="nearest" if d.data.size < 2500 else "antialiased")
         if n_bad:
             from matplotlib.patches import Patch
 
-            ax.legend(handles=[Patch(color=_NODATA_COLOUR, label="nodata")], loc="upper right", fontsize=8)
+            label = "nodata" + (" (a block with no elevation)" if d.downsampled else "")
+            ax.legend(handles=[Patch(color=_NODATA_COLOUR, label=label)], loc="upper right", fontsize=8)
         _map_colorbar(fig, ax, im, kind, "elevation (m)")
         c = _coarser(d, _CONTOUR_CELLS)
         levels = np.unique(np.linspace(zmin, zmax, 16)) if relief > 0 else []
         if len(levels) >= 2 and min(c.data.shape) >= 2 and np.count_nonzero(np.isfinite(c.data)) >= 4:
-            cx, cy = c.centres((dx, dy), scale)
+            cx, cy = c.centres(terrain, scale)
             ax.contour(cx, cy, np.ma.masked_invalid(c.data), levels=levels, colors="k", linewidths=0.4, alpha=0.6)
     else:
         if kind == "normal":
             _no_data(ax, "no elevation data:\nevery cell is nodata")
-        _mark_empty(fig, "no elevation data: the one cell is nodata" if rows * cols == 1 else
-                    f"no elevation data: all {_count(rows * cols)} cells ({rows} x {cols}) are nodata")
-    _map_axes(ax, terrain, scale, unit, kind)
+        _mark_empty(fig, _every_cell(terrain.shape, "no elevation data", "nodata"))
+    _map_axes(ax, terrain, scale, unit)
     if d.downsampled:
         ax.set_title(f"map: {_blocks_label(d).strip()[1:-1]}", fontsize=9)
-    what = f"relief {_metres(relief)} m" if has_data else "no elevation data"
+    what = f"relief {_amount(relief, 'm')}" if has_data else "no elevation data"
     nodata = f", {_percent(n_bad / z.size)} nodata" if has_data and n_bad else ""
     fig.suptitle(_wrap(title or f"Terrain: {rows} x {cols} cells of {dx:.3g} x {dy:.3g} m, {what}{nodata}",
                        fig.get_figwidth(), 12))
     return fig
+
+
+#: Colour (and opacity) of the obstacles under the routes.
+_ROUTE_OBSTACLES = ("#000000", 0.5)
 
 
 def plot_routes(terrain, routes, start, goals, *, title: Optional[str] = None, ax=None,
@@ -854,11 +881,14 @@ def plot_routes(terrain, routes, start, goals, *, title: Optional[str] = None, a
     ``routes`` is a list of dicts with ``name`` (a goal name, coloured by
     :data:`ROUTE_COLOURS` when it is red/green/blue), ``condition`` ('dry' solid,
     'wet' dashed) and ``route``; ``goals`` maps names to cells. Unreachable
-    routes are marked with a cross at their goal and listed in the legend; a
-    route of one cell (start = goal) is a dot. The shaded relief and the
-    obstacles are drawn from at most ``max_cells`` blocks (:func:`downsample`).
+    routes are listed in the legend, marked with a cross at their goal when
+    ``goals`` has it; a route of one cell (start = goal) is a dot. The shaded
+    relief and the obstacles are drawn from at most ``max_cells`` blocks
+    (:func:`downsample`; the legend says when the obstacles are).
     """
     import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
 
     size, kind = _map_layout(terrain, (8.4, 7.0))
     own = ax is None
@@ -866,13 +896,16 @@ def plot_routes(terrain, routes, start, goals, *, title: Optional[str] = None, a
         fig, ax = plt.subplots(figsize=size, constrained_layout=True)
     else:
         fig = ax.figure
-    dx, dy = _pair(terrain.cell_size)
     scale, unit = _units(terrain)
     _shaded_relief(ax, terrain, scale, max_cells)
-    blocked = downsample(terrain.obstacles, max_cells, "max")
+    blocked = downsample(terrain.obstacles, max_cells, "code")
+    extra = []
     if np.any(blocked.data):
-        ax.imshow(np.ma.masked_equal(blocked.data != 0, False), extent=blocked.extent((dx, dy), scale),
-                  origin="upper", cmap="Greys", alpha=0.5, vmin=0, vmax=1, interpolation="nearest")
+        colour, alpha = _ROUTE_OBSTACLES
+        ax.imshow(np.ma.masked_equal(blocked.data != 0, False), extent=blocked.extent(terrain, scale),
+                  origin="upper", cmap=ListedColormap([colour]), alpha=alpha, vmin=0, vmax=1,
+                  interpolation="nearest")
+        extra.append(Patch(color=colour, alpha=alpha, label="obstacle" + _obstacle_blocks_label(blocked)))
     palette = list(ROUTE_COLOURS.values())
     for k, item in enumerate(routes):
         name, cond, r = item["name"], item["condition"], item["route"]
@@ -881,39 +914,23 @@ def plot_routes(terrain, routes, start, goals, *, title: Optional[str] = None, a
         if r.reachable:
             x, y = _cells_xy(terrain, r.cells, scale)
             ax.plot(x, y, style, color=colour, lw=2.2 if cond == "dry" else 1.8, marker="o" if len(x) == 1 else None,
-                    label=f"{name} {cond}: {_length(r.length_m)}, max {r.max_slope_deg:.2f} deg")
+                    label=f"{name} {cond}: {_amount(r.length_m, 'm')}, max {r.max_slope_deg:.2f} deg")
         elif name in goals:
             gx, gy = _cells_xy(terrain, goals[name], scale)
             ax.plot(gx, gy, "x", color=colour, ms=14, mew=3, label=f"{name} {cond}: unreachable")
+        else:  # no goal cell to mark: listed all the same
+            ax.plot([], [], ls="none", color=colour, label=f"{name} {cond}: unreachable")
     sx, sy = _cells_xy(terrain, start, scale)
     ax.plot(sx, sy, "o", color="k", mfc="yellow", ms=11, label="start", zorder=5)
     for name, cell in goals.items():
         gx, gy = _cells_xy(terrain, cell, scale)
         ax.plot(gx, gy, "*", color=ROUTE_COLOURS.get(name, "k"), mec="k", ms=16, zorder=5)
         ax.annotate(name, (gx[0], gy[0]), textcoords="offset points", xytext=(8, 6), fontsize=9, weight="bold")
-    _map_axes(ax, terrain, scale, unit, kind)
-    _map_legend(fig, ax, kind, own, fontsize=7.5, framealpha=0.85)
+    _map_axes(ax, terrain, scale, unit)
+    handles, _ = ax.get_legend_handles_labels()
+    _map_legend(fig, ax, kind, own, handles=handles + extra, fontsize=7.5, framealpha=0.85)
     _map_title(fig, ax, own, title or "Routes: dry (solid) and wet (dashed) slope limits")
     return fig
-
-
-def _value_stats(v) -> Tuple[int, float, float]:
-    """(finite cells, least positive finite value, greatest positive finite value), read in strips."""
-    n, lo, hi = 0, np.inf, -np.inf
-    for s in _strips(v):
-        mn, mx = float(s.min()), float(s.max())
-        if np.isfinite(mn) and np.isfinite(mx):  # every cell finite
-            n += s.size
-            lo = min(lo, mn if mn > 0 else float(np.where(s > 0, s, np.inf).min()))
-            hi = max(hi, mx)
-            continue
-        ok = np.isfinite(s)
-        k = int(np.count_nonzero(ok))
-        if k:
-            n += k
-            lo = min(lo, float(np.where(ok & (s > 0), s, np.inf).min()))
-            hi = max(hi, float(np.where(ok, s, -np.inf).max()))
-    return n, lo, (hi if hi > 0 else -np.inf)
 
 
 def plot_values(terrain, solution, *, title: Optional[str] = None, start=None, max_cells: int = MAX_PLOT_CELLS):
@@ -929,14 +946,13 @@ def plot_values(terrain, solution, *, title: Optional[str] = None, start=None, m
     size, kind = _map_layout(terrain, (8.0, 6.4), colorbar=True)
     fig, ax = plt.subplots(figsize=size, constrained_layout=True)
     v = solution.values if isinstance(solution.values, np.ndarray) else np.asarray(solution.values, dtype=float)
-    dx, dy = _pair(terrain.cell_size)
     scale, unit = _units(terrain)
     d = downsample(v, max_cells, "min")
-    ext = d.extent((dx, dy), scale)
+    ext = d.extent(terrain, scale)
     small = np.asarray(d.data, dtype=float)
     reach_small = np.isfinite(small)
     ax.imshow(reach_small, extent=ext, origin="upper", cmap="Greys_r", vmin=-1, vmax=1.5, interpolation="nearest")
-    n_finite, lo, hi = _value_stats(v)
+    n_finite, lo, hi = _finite_stats(v, positive=True)
     coloured = reach_small & (small > 0)
     if coloured.any() and np.isfinite(lo):
         if not hi > lo:  # one value: a decade around it
@@ -956,7 +972,7 @@ def plot_values(terrain, solution, *, title: Optional[str] = None, start=None, m
         reach = "no other cell reaches the goal"
     else:
         reach = f"{_percent(n_finite / total)} of cells reach the goal (grey: cannot)"
-    _map_axes(ax, terrain, scale, unit, kind)
+    _map_axes(ax, terrain, scale, unit)
     _map_title(fig, ax, True, title or f"Cost to go, {lim}: {reach}{_blocks_label(d, 'least')}", fontsize=10)
     _map_legend(fig, ax, kind, True, fontsize=8, **({"loc": "lower right"} if kind == "normal" else {}))
     return fig
@@ -970,10 +986,12 @@ OBSTACLE_COLOURS = {"nodata": "#000000", "water": "#2b7bba", "building": "#b8322
 def plot_obstacles(terrain, *, title: Optional[str] = None, max_cells: int = MAX_PLOT_CELLS):
     """The obstacle cells coloured by reason (water, building, vegetation, nodata, steep, ...).
 
-    Blocks of a downsampled map take the lowest code among their cells (as
-    :meth:`offroad.Terrain.resample` does); the counts in the legend are of the
-    full grid. A terrain without obstacles gives a figure with an
-    :func:`empty_note` (and the words on the map).
+    A map downsampled to at most ``max_cells`` blocks draws a block blocked
+    when at least half its cells are, in the colour of its most common reason
+    (the title says so); the counts in the legend are of the full grid's cells
+    (:meth:`offroad.Terrain.obstacle_counts`). A terrain without obstacles
+    gives a figure with an :func:`empty_note` (and the words on the map);
+    :func:`obstacles_note` tells before drawing.
     """
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
@@ -983,33 +1001,32 @@ def plot_obstacles(terrain, *, title: Optional[str] = None, max_cells: int = MAX
 
     size, kind = _map_layout(terrain, (8.0, 6.4))
     fig, ax = plt.subplots(figsize=size, constrained_layout=True)
-    dx, dy = _pair(terrain.cell_size)
     scale, unit = _units(terrain)
     _shaded_relief(ax, terrain, scale, max_cells, vmax=1.2, alpha=1.0, tint=False)
-    counts = _code_counts(terrain.obstacles)
-    codes = [int(c) for c in np.flatnonzero(counts) if c]
+    counts = terrain.obstacle_counts(by_code=True)
     reasons = getattr(terrain, "obstacle_reasons", OBSTACLE_REASONS)
-    handles = []
-    if codes:
+    handles, blocks = [], ""
+    if counts:
         d = downsample(terrain.obstacles, max_cells, "code")
-        lut = np.zeros(max(256, len(counts)), np.int16)
+        blocks = _obstacle_blocks_label(d)
+        lut = np.zeros(256, np.int16)
         cols = []
-        for i, c in enumerate(codes):
+        for i, (c, n) in enumerate(counts.items()):
             lut[c] = i + 1
             name = reasons.get(c, f"code {c}")
             cols.append(OBSTACLE_COLOURS.get(name, "#888888"))
-            handles.append(Patch(color=cols[-1], label=f"{name}: {_count(counts[c])} cells"))
-        idx = np.ma.masked_equal(lut[np.asarray(d.data, dtype=np.intp)], 0)
-        ax.imshow(idx, extent=d.extent((dx, dy), scale), origin="upper", cmap=ListedColormap(cols), vmin=0.5,
-                  vmax=len(codes) + 0.5, interpolation="nearest")
+            handles.append(Patch(color=cols[-1], label=f"{name}: {_count(n)} cells"))
+        idx = np.ma.masked_equal(lut[d.data], 0)
+        ax.imshow(idx, extent=d.extent(terrain, scale), origin="upper", cmap=ListedColormap(cols), vmin=0.5,
+                  vmax=len(cols) + 0.5, interpolation="nearest")
     else:
-        _mark_empty(fig, obstacles_note(terrain))
-    free = counts[0] / max(1, int(counts.sum()))
-    handles.append(Patch(color="#dddddd", label=f"free: {_percent(free)}"))
+        _mark_empty(fig, _every_cell(terrain.shape, "no obstacle cells", "free"))
+    total = terrain.shape[0] * terrain.shape[1]
+    handles.append(Patch(color="#dddddd", label=f"free: {_percent((total - sum(counts.values())) / total)}"))
     _map_legend(fig, ax, kind, True, handles=handles, fontsize=8)
-    _map_axes(ax, terrain, scale, unit, kind)
+    _map_axes(ax, terrain, scale, unit)
     text = title or "Obstacle cells by reason"
-    _map_title(fig, ax, True, text if codes else f"{text}: none, every cell is free")
+    _map_title(fig, ax, True, f"{text}{blocks}" if counts else f"{text}: none, every cell is free")
     return fig
 
 
@@ -1051,10 +1068,9 @@ def _window(result, terrain, margin):
         c = np.array([box[2], box[3]])
         pts.append(np.column_stack(terrain.metric_xy_of(r, c)))
     pts = np.vstack([np.atleast_2d(p) for p in pts if len(p)])
-    dx, dy = terrain.cell_size
-    rows, cols = terrain.shape
-    x0, x1 = max(-dx / 2, pts[:, 0].min() - margin), min((cols - 0.5) * dx, pts[:, 0].max() + margin)
-    y0, y1 = max(-dy / 2, pts[:, 1].min() - margin), min((rows - 0.5) * dy, pts[:, 1].max() + margin)
+    left, right, bottom, top = grid_extent(terrain)
+    x0, x1 = max(left, pts[:, 0].min() - margin), min(right, pts[:, 0].max() + margin)
+    y0, y1 = max(bottom, pts[:, 1].min() - margin), min(top, pts[:, 1].max() + margin)
     return x0, x1, y0, y1
 
 
@@ -1072,28 +1088,31 @@ def _hidden_box(result):
     return int(rr[0]), int(rr[-1]), int(cc[0]), int(cc[-1])
 
 
-def _map(ax, result, terrain, known, window, max_cells: int = MAX_PLOT_CELLS):
+def _map(ax, result, terrain, known, window, max_cells: int = MAX_PLOT_CELLS) -> Downsampled:
     """Hillshade, prior obstacles, obstacles known (sensed) and still hidden, in the terrain's metric frame.
 
-    Only the cells inside ``window`` are drawn (a frame shows a small part of a large grid).
+    Only the cells inside ``window`` are drawn (a frame shows a small part of a
+    large grid), from at most ``max_cells`` blocks: a block shows a layer when
+    at least half its cells are in it. Returns the elevation's blocks (their
+    ``step`` is the layers').
     """
     from matplotlib.colors import ListedColormap
 
     rows, cols = terrain.shape
-    dx, dy = terrain.cell_size
+    dx, dy = _pair(terrain.cell_size)
     x0, x1, y0, y1 = window
     c0, c1 = max(0, int(np.floor(x0 / dx + 0.5)) - 1), min(cols, int(np.floor(x1 / dx + 0.5)) + 2)
     r0, r1 = max(0, rows - 1 - int(np.floor(y1 / dy + 0.5)) - 1), min(rows, rows - int(np.floor(y0 / dy + 0.5)) + 1)
     sub = (slice(r0, r1), slice(c0, c1))
-    where = dict(grid_rows=rows, offset=(r0, c0))
     z = downsample(terrain.elevation[sub], max_cells, "mean")
-    extent = z.extent((dx, dy), **where)
+    extent = z.extent(terrain, offset=(r0, c0))
     ax.imshow(_hillshade(z.data, dx * z.step[1], dy * z.step[0]), cmap="gray", vmin=-0.3, vmax=1.3, extent=extent,
               origin="upper", interpolation="nearest", zorder=0)
-    # the layers at the same blocks (a block shows the strongest layer among its cells)
-    true_b = downsample(result.true_blocked[sub], max_cells, "max").data
-    known_b = downsample(known[sub], max_cells, "max").data
-    prior_b = downsample(result.prior_obstacles[sub], max_cells, "max").data
+    # the layers at the same blocks
+    f = z.step[0]
+    true_b = downsample(result.true_blocked[sub], step=f, how="code").data
+    known_b = downsample(known[sub], step=f, how="code").data
+    prior_b = downsample(result.prior_obstacles[sub], step=f, how="code").data
     layers = np.zeros(true_b.shape, dtype=np.int8)
     layers[true_b & ~known_b] = 1
     layers[known_b & ~prior_b] = 2
@@ -1106,12 +1125,15 @@ def _map(ax, result, terrain, known, window, max_cells: int = MAX_PLOT_CELLS):
     ax.set_aspect("equal")
     ax.set_xlabel("x (m, east)")
     ax.set_ylabel("y (m, north)")
+    return z
 
 
-def _legend_handles():
+def _legend_handles(blocks: Downsampled):
     from matplotlib.patches import Patch
 
-    return [Patch(color=REPLAN_COLOURS["prior"], label="obstacle on the map"),
+    f = blocks.step[0]
+    how = f" ({f} x {f} cell blocks, drawn where at least half the cells are)" if blocks.downsampled else ""
+    return [Patch(color=REPLAN_COLOURS["prior"], label="obstacle on the map" + how),
             Patch(color=REPLAN_COLOURS["sensed"], label="obstacle sensed"),
             Patch(color=REPLAN_COLOURS["hidden"], label="obstacle not (yet) sensed")]
 
@@ -1138,8 +1160,7 @@ def plot_replanning(result, terrain=None, ax=None, *, margin: float = 15.0, titl
     terrain = result.terrain if terrain is None else terrain
     ax = _axes(ax, figsize=(7.5, 6.5))
     window = _window(result, terrain, margin)
-    _map(ax, result, terrain, result.known_obstacles, window)
-    handles = _legend_handles()
+    handles = _legend_handles(_map(ax, result, terrain, result.known_obstacles, window))
     first = True
     for e in result.events:
         if e.trajectory is not None:
@@ -1195,7 +1216,7 @@ def plot_replanning_frames(result, terrain=None, *, margin: float = 15.0, ncols:
     outside pyplot, so that many frames do not pile up as open windows: save
     them with :func:`save_figure` or ``fig.savefig``, show one with
     ``display(fig)`` in a notebook); with ``ncols=k`` one pyplot figure with the
-    frames on a grid of k columns.
+    frames on a grid of k columns (fewer when there are fewer frames).
     """
     import matplotlib.pyplot as plt
     from matplotlib.figure import Figure
@@ -1212,6 +1233,7 @@ def plot_replanning_frames(result, terrain=None, *, margin: float = 15.0, ncols:
         return figs
     if isinstance(ncols, bool) or not isinstance(ncols, int) or ncols < 1:
         raise ValueError(f"ncols must be a positive integer or None, got {ncols!r}")
+    ncols = max(1, min(ncols, len(events)))  # no empty columns past the last frame
     nrows = int(np.ceil(len(events) / ncols))
     fig, axs = plt.subplots(nrows, ncols, figsize=(figsize_per_frame[0] * ncols, figsize_per_frame[1] * nrows),
                             constrained_layout=True, squeeze=False)
@@ -1225,7 +1247,7 @@ def plot_replanning_frames(result, terrain=None, *, margin: float = 15.0, ncols:
 
 def _frame(ax, result, terrain, k, window, small=False):
     e = result.events[k]
-    _map(ax, result, terrain, e.known_obstacles, window)
+    blocks = _map(ax, result, terrain, e.known_obstacles, window)
     driven = result.path_xy[:max(1, e.path_index)]
     ax.plot(driven[:, 0], driven[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=1.6, zorder=4, label="driven")
     prev = next((p for p in reversed(result.events[:k]) if p.trajectory is not None), None)
@@ -1248,9 +1270,10 @@ def _frame(ax, result, terrain, k, window, small=False):
     ax.plot([gx], [gy], "*", color="#e0a800", mec="k", ms=11, zorder=6)
     rl = f"route {e.route_length_m:.1f} m" if e.route_length_m is not None else "no route"
     mode = str(e.repair.mode).replace("_", " ")
+    f = blocks.step[0]
     ax.set_title(f"#{e.index} {e.kind} at t = {e.t:.1f} s: {rl}\n"
                  f"{e.cells_changed} cell{'' if e.cells_changed == 1 else 's'} changed, {mode} "
-                 f"{1e3 * e.solve_seconds:.2f} ms",
+                 f"{1e3 * e.solve_seconds:.2f} ms" + (f"\nmap of {f} x {f} cell blocks" if blocks.downsampled else ""),
                  fontsize=8 if small else 10)
     if not small or k == 0:
         ax.legend(loc="best", fontsize=6 if small else 7, framealpha=0.85)

@@ -10,6 +10,7 @@ is rounded; the files keep the full values).
 from __future__ import annotations
 
 import base64
+import decimal
 import html
 import math
 import numbers
@@ -18,6 +19,10 @@ import re
 from pathlib import Path
 from typing import Iterable, List, Optional, Sequence, Tuple
 from urllib.parse import quote
+
+import numpy as np
+
+from .terrain import _show
 
 __all__ = ["Report", "human_text"]
 
@@ -58,26 +63,43 @@ _NUMERIC = re.compile(r"^[-+\u2212]?(\d[\d\u2009,]*(\.\d*)?|\.\d+)([eE][-+]?\d+)
 _EMPTY = ("", "N/A", "-", "\u2014", "inf", "nan")
 
 
-def _round(x: float) -> str:
-    """A number for people: four significant digits (at least two decimals) from 1 up, three under 1."""
-    if x == 0 or not math.isfinite(x):
-        return f"{x:g}"
-    a = abs(x)
-    if a >= 1:
-        decimals = max(2, 4 - len(str(int(a))))
-    else:
-        decimals = 2 - int(math.floor(math.log10(a)))
-    return f"{x:.{decimals}f}"
+def _round(m: "re.Match") -> str:
+    """A number of ``_LONG_DECIMAL`` for people: four significant digits (at least two decimals) from 1 up, three under 1.
+
+    Rounded in decimal from the digits as written (half up), so that the sign,
+    and the integer part of a number too long for a float, stay as they are.
+    """
+    sign, whole, frac = m.groups()
+    x = decimal.Decimal(f"{whole}.{frac}")
+    if x == 0:
+        return f"{sign}0"
+    digits = len(whole.lstrip("0"))
+    decimals = max(2, 4 - digits) if digits else 2 - x.adjusted()  # adjusted(): the place of the first digit
+    with decimal.localcontext() as ctx:
+        ctx.prec = len(whole) + len(frac) + 2
+        return f"{sign}{x.quantize(decimal.Decimal(1).scaleb(-decimals), rounding=decimal.ROUND_HALF_UP):f}"
 
 
 def human_text(text: str) -> str:
-    """``text`` with every number of more than four decimals rounded (``0.04838332158`` -> ``0.0484``, ``26.24409731`` -> ``26.24``)."""
-    return _LONG_DECIMAL.sub(lambda m: _round(float(m.group(0))), str(text))
+    """``text`` with every number of more than four decimals rounded (``0.04838332158`` -> ``0.0484``, ``26.24409731`` -> ``26.24``).
+
+    The sign is kept as written (``+1.234567`` -> ``+1.235``) and the integer
+    part is never rounded, however long (a 400-digit number stays 400 digits).
+    """
+    return _LONG_DECIMAL.sub(_round, str(text))
+
+
+def _utf8(text: str) -> str:
+    """``text`` that can be written as UTF-8: the bytes of a name that is not UTF-8 (surrogate escapes) as \\xNN."""
+    try:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    except UnicodeEncodeError:  # a lone surrogate that is no escaped byte
+        return text.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 def _inline(text: str) -> str:
     """Escaped HTML of a run of text: numbers rounded, dates and number-unit pairs kept on one line."""
-    out = html.escape(human_text(text))
+    out = html.escape(_utf8(human_text(text)))
     out = _DATE.sub(lambda m: f'<span class="nw">{m.group(0)}</span>', out)
     out = _UNIT.sub("\u00a0", out)
     return _TAN.sub("tan\u00a0", out)
@@ -87,7 +109,7 @@ def _fmt(v) -> str:
     """A table cell's value as text."""
     if v is None:
         return "N/A"
-    if isinstance(v, bool):
+    if isinstance(v, (bool, np.bool_)):
         return "yes" if v else "no"
     if isinstance(v, numbers.Integral):
         return str(int(v))
@@ -102,7 +124,7 @@ def _fmt(v) -> str:
 
 
 def _is_number(v, text: str) -> bool:
-    if isinstance(v, bool):
+    if isinstance(v, (bool, np.bool_)):
         return False
     if isinstance(v, numbers.Real):
         return True
@@ -123,6 +145,11 @@ def _column_kinds(rows: Sequence[Sequence], texts: List[List[str]], ncols: int) 
     return kinds
 
 
+def _quote(rel: str) -> str:
+    """A relative path as a URL path: its bytes percent-encoded (a name that is not UTF-8 too), '/' between parts."""
+    return quote(os.fsencode(Path(rel).as_posix()))
+
+
 class Report:
     """Builds the report section by section; :meth:`html` gives the page.
 
@@ -131,7 +158,8 @@ class Report:
     title, intro : str
     base : path, optional
         The folder the report will be written to: figure captions then link to
-        their PNG, and :meth:`files` can check that the files exist.
+        their PNG (a figure outside it is shown, not linked), and :meth:`files`
+        refuses a name that resolves outside it.
     """
 
     def __init__(self, title: str, intro: str = "", *, base=None):
@@ -175,23 +203,26 @@ class Report:
         out.append("</tbody></table></div>")
         self.parts.append("".join(out))
 
-    def _href(self, path: Path) -> Optional[str]:
+    def _href(self, path) -> Optional[str]:
+        """The link from the report (in ``base``) to ``path``; None without a base or for a path outside it."""
         if self.base is None:
             return None
         try:
             rel = os.path.relpath(Path(path).resolve(), self.base.resolve())
         except ValueError:  # another drive
             return None
-        return None if rel.startswith("..") else quote(Path(rel).as_posix())
+        if rel == os.pardir or rel.startswith(os.pardir + os.sep):  # "..hidden.png" is inside
+            return None
+        return _quote(rel)
 
     def figure(self, png, caption: str) -> None:
         """The PNG embedded as a data URI, with its caption and its file's name (a link with ``base``)."""
         png = Path(png)
         data = base64.b64encode(png.read_bytes()).decode("ascii")
         href = self._href(png)
-        name = html.escape(png.name)
+        name = html.escape(_show(png.name))
         ref = f'<a href="{href}"><code>{name}</code></a>' if href else f"<code>{name}</code>"
-        img = f'<img alt="{html.escape(human_text(caption))}" src="data:image/png;base64,{data}">'
+        img = f'<img alt="{html.escape(_utf8(human_text(caption)))}" src="data:image/png;base64,{data}">'
         if href:  # a tap on a phone opens the picture at full size
             img = f'<a href="{href}">{img}</a>'
         self.parts.append(f"<figure>{img}<figcaption>{_inline(caption)} ({ref})</figcaption></figure>")
@@ -205,13 +236,26 @@ class Report:
                 self.figure(png, caption)
 
     def files(self, names: Sequence[str]) -> None:
-        """The files of the report's folder as links (relative to the report, which sits in that folder)."""
-        items = "".join(f'<li><a href="{quote(Path(str(n)).as_posix())}">{html.escape(str(n))}</a></li>'
-                        for n in names)
-        self.parts.append(f'<ul class="files">{items}</ul>')
+        """The files of the report's folder as links (names relative to it: the report sits in that folder).
+
+        A name that leaves the folder (absolute, through ``..``, or, with
+        ``base``, resolving outside it) raises ValueError. The files are not
+        required to exist yet (the report lists itself before it is written).
+        """
+        items = []
+        for n in names:
+            text = os.fspath(n) if isinstance(n, os.PathLike) else str(n)
+            rel = os.path.normpath(text)
+            inside = text != "" and not os.path.isabs(text) and rel != os.pardir \
+                and not rel.startswith(os.pardir + os.sep)
+            href = (self._href(self.base / rel) if self.base is not None else _quote(rel)) if inside else None
+            if href is None:
+                raise ValueError(f"{_show(text)!r} is not a file of the report's folder")
+            items.append(f'<li><a href="{href}">{html.escape(_show(text))}</a></li>')
+        self.parts.append(f'<ul class="files">{"".join(items)}</ul>')
 
     def html(self) -> str:
         body = "\n".join(self.parts)
         return ('<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
                 '<meta name="viewport" content="width=device-width, initial-scale=1">'
-                f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>\n{body}\n</body></html>\n")
+                f"<title>{html.escape(_utf8(self.title))}</title><style>{_CSS}</style></head><body>\n{body}\n</body></html>\n")

@@ -22,7 +22,8 @@ from ._core import OffroadError
 from .io import OutputDir, route_features
 from .planning import solve_grid
 
-__all__ = ["GRID_DTYPES", "StageLog", "TABLE_COLUMNS", "plan_study", "simulate_study", "table_markdown"]
+__all__ = ["GRID_DTYPES", "SIMULATION_FILES", "StageLog", "TABLE_COLUMNS", "plan_file_names", "plan_study", "route_surface",
+           "simulate_study", "table_markdown"]
 
 #: Columns of the Table I CSV, in order.
 TABLE_COLUMNS = ["terrain", "path", "condition", "date", "slope_limit_deg", "start_row", "start_col", "goal_row",
@@ -111,6 +112,25 @@ def _solve(terrain, goal, limit, weights):
         return solve_grid(terrain, goal, slope_limit=limit, weights=(0.0, 1.0)), True
 
 
+def plan_file_names(goal_names, conditions, *, prefix: str = "", grids: bool = True, figures: bool = True) -> List[str]:
+    """The files :func:`plan_study` writes for these goals and conditions (to refuse an input among them up front)."""
+    names = [f"{prefix}{n}" for n in ("routes.geojson", "table_I.csv", "table_I.md")]
+    for cond in conditions:
+        for goal in goal_names:
+            if grids:
+                names += [f"{prefix}values_{cond}_{goal}.tif", f"{prefix}policy_{cond}_{goal}.tif"]
+        if figures:
+            names.append(f"{prefix}values_{cond}_{next(iter(goal_names))}.png")
+    if figures:
+        names += [f"{prefix}{n}" for n in ("terrain.png", "routes.png", "obstacles.png")]
+    return names
+
+
+#: The files :func:`simulate_study` writes (before its prefix).
+SIMULATION_FILES = ("trajectory.csv", "tpsm_trace.csv", "simulation.csv", "local_path.png", "speed_profile.png",
+                    "tracking.png", "path_3d.png")
+
+
 def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]], conditions: Dict[str, object],
                out: OutputDir, *, label: str = "terrain", prefix: str = "", grids: bool = True,
                figures: bool = True, progress=None, weights="paper", grid_dtype: str = "float32",
@@ -148,6 +168,7 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     if grid_dtype not in GRID_DTYPES:
         raise OffroadError(f"grid_dtype must be one of {GRID_DTYPES}, got {grid_dtype!r}")
     log = stages if stages is not None else StageLog(progress)
+    out.check_names(plan_file_names(goals, conditions, prefix=prefix, grids=grids, figures=figures))
     rows, routes, figs = [], [], []
     timings = {}
     first = next(iter(goals))
@@ -155,10 +176,9 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     for cond, c in conditions.items():
         limit, date, reasons = _condition_limit(c)
         for name, goal in goals.items():
-            t0 = time.perf_counter()
             with log(f"solve {cond} {name}", f"solving {label} {cond} -> {name} ({shape})"):
                 sol, no_move = _solve(terrain, goal, limit, weights)
-            timings[f"{cond}/{name}"] = time.perf_counter() - t0
+            timings[f"{cond}/{name}"] = log.stages[-1]["seconds"]
             r = sol.route(start)
             routes.append({"name": name, "condition": cond, "route": r, "date": date, "terrain": label,
                            "slope_limit": limit})
@@ -202,15 +222,11 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
         from . import plots
 
         with log("figures", "drawing the terrain and route figures"):
-            fig = plots.plot_terrain(terrain, title=f"{label}: terrain")
-            empty = plots.empty_note(fig)
+            empty = plots.terrain_note(terrain)  # a map that would show nothing: one line in the report instead
             if empty is None:
-                figs.append((out.figure(f"{prefix}terrain.png", fig),
+                figs.append((out.figure(f"{prefix}terrain.png", plots.plot_terrain(terrain, title=f"{label}: terrain")),
                              f"{label}: the terrain as a surface and a contour map (the paper's Fig. 2)"))
             else:
-                import matplotlib.pyplot as plt
-
-                plt.close(fig)
                 figs.append((None, f"{label}: {empty}"))
             figs.append((out.figure(f"{prefix}routes.png", plots.plot_routes(
                 terrain, routes, start, goals, title=f"{label}: routes, dry (solid) and wet (dashed)")),
@@ -260,28 +276,16 @@ SURFACE_MARGIN_CELLS = 32
 def route_surface(terrain, route, margin_cells: int = SURFACE_MARGIN_CELLS):
     """The C2 surface of the terrain around a route, in the terrain's own metric frame.
 
-    Only the route's bounding box plus ``margin_cells`` is splined (the spline
-    of a whole large DEM would take 16 numbers a cell), with nodata cells filled
-    by the nearest valid elevation as :func:`offroad.local_path.terrain_surface` does.
+    Only the route's bounding box plus ``margin_cells`` is splined
+    (:func:`offroad.local_path.terrain_surface` with a window).
     """
-    from . import _core
+    from .local_path import terrain_surface
 
     cells = np.asarray(route.cells)
     rows, cols = terrain.shape
     r0, c0 = (max(0, int(v) - margin_cells) for v in cells.min(axis=0))
     r1, c1 = (min(n, int(v) + margin_cells + 1) for v, n in zip(cells.max(axis=0), (rows, cols)))
-    z = terrain.elevation[r0:r1, c0:c1]
-    bad = ~np.isfinite(z)
-    if bad.all():
-        raise OffroadError("the terrain has no finite elevation around the route to build a surface from")
-    if bad.any():
-        from scipy import ndimage
-
-        idx = ndimage.distance_transform_edt(bad, return_distances=False, return_indices=True)
-        z = z[tuple(idx)]
-    dx, dy = terrain.cell_size
-    return _core.Surface.from_grid(np.ascontiguousarray(z), terrain.cell_size,
-                                   origin=(c0 * dx, (rows - 1 - r0) * dy))
+    return terrain_surface(terrain, (r0, r1, c0, c1))
 
 
 def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=None, prefix: str = "",

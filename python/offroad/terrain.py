@@ -156,6 +156,44 @@ def _combine(obstacles: np.ndarray, mask: np.ndarray, code: int) -> None:
     obstacles[replace] = code
 
 
+def _block_codes(codes: np.ndarray, fh: int, fw: int) -> np.ndarray:
+    """One obstacle code per block of ``fh`` x ``fw`` cells, for a coarser picture of ``codes``.
+
+    A block is blocked when at least half its cells are, and takes its most
+    common non-zero code (a tie goes to the lower code, the precedence of
+    :func:`_combine`); else it is 0. ``codes`` is uint8 (or bool: the result is
+    then bool) with a multiple of ``fh`` rows; the last column of blocks holds
+    the columns left over (it may be narrower than ``fw``).
+    """
+    a = codes.view(np.uint8) if codes.dtype == np.bool_ else codes
+    if a.dtype != np.uint8:
+        raise TypeError(f"obstacle codes must be uint8 or bool, got {codes.dtype}")
+    n, cols = a.shape
+    b = a.reshape(n // fh, fh, cols)
+    starts = np.arange(0, cols, fw)
+    cells = fh * np.diff(np.append(starts, cols))  # cells of a block, per column of blocks
+
+    def count(mask):
+        return np.add.reduceat(mask.sum(axis=1, dtype=np.int64), starts, axis=1)
+
+    blocked = count(b != 0)
+    out = np.zeros(blocked.shape, np.uint8)
+    major = 2 * blocked >= cells
+    if major.any():
+        present = np.flatnonzero(np.bincount(a.reshape(-1), minlength=256)[1:]) + 1
+        if len(present) == 1:
+            out[major] = present[0]
+        else:
+            best = np.zeros(blocked.shape, np.int64)
+            for c in present:  # ascending: a later code wins only with strictly more cells
+                k = count(b == c)
+                more = k > best
+                best[more] = k[more]
+                out[more] = c
+            out[~major] = 0
+    return out.view(np.bool_) if codes.dtype == np.bool_ else out
+
+
 @dataclass
 class Terrain:
     """An elevation grid in metres, its metric cell size, georeference and obstacles.
@@ -314,9 +352,7 @@ class Terrain:
             raise OffroadError(f"point ({x!r}, {y!r}) must be two numbers (map x, y or lon, lat)") from None
         if not (math.isfinite(px) and math.isfinite(py)):
             raise OffroadError(f"point ({x!r}, {y!r}) is not finite")
-        if crs is not None:
-            px, py = (float(v) for v in self._transformer(crs, to_terrain=True).transform(px, py))
-        col_f, row_f = _apply(~self.transform, px, py)
+        row_f, col_f, px, py = self._grid_position(px, py, crs)
         rows, cols = self.shape
         if not (0 <= row_f < rows and 0 <= col_f < cols):
             w, s, e, n = self.bounds
@@ -331,13 +367,17 @@ class Terrain:
             )
         return int(math.floor(row_f)), int(math.floor(col_f))
 
+    def _grid_position(self, x: float, y: float, crs=None):
+        """(row, col) as fractions of cells, and the map (x, y), of a point in the terrain's CRS or in ``crs``."""
+        if crs is not None:
+            x, y = (float(v) for v in self._transformer(crs, to_terrain=True).transform(x, y))
+        col_f, row_f = _apply(~self.transform, x, y)
+        return row_f, col_f, x, y
+
     def _on_map(self, x, y, crs=None) -> bool:
         """Whether map point (x, y) (in ``crs`` when given) falls on the grid; False when it cannot be converted."""
         try:
-            px, py = float(x), float(y)
-            if crs is not None:
-                px, py = (float(v) for v in self._transformer(crs, to_terrain=True).transform(px, py))
-            col_f, row_f = _apply(~self.transform, px, py)
+            row_f, col_f, _, _ = self._grid_position(float(x), float(y), crs)
         except Exception:  # noqa: BLE001 - only a hint
             return False
         rows, cols = self.shape
@@ -348,7 +388,18 @@ class Terrain:
         if coords == "cell":
             from .planning import _cell
 
-            return _cell(point, "point", self.shape)
+            try:
+                return _cell(point, "point", self.shape)
+            except ValueError as exc:
+                rows, cols = self.shape
+                try:
+                    r, c = (int(v) for v in point)
+                except (TypeError, ValueError):
+                    raise exc from None
+                if "off the grid" in str(exc) and 0 <= c < rows and 0 <= r < cols:
+                    raise OffroadError(f"{exc}; ({c}, {r}), the other way round, would be on it: give the cell as "
+                                       "row,col") from None
+                raise
         try:
             a, b = point
         except (TypeError, ValueError):
@@ -482,10 +533,22 @@ class Terrain:
         return self._derive(self.elevation, obst, self.transform, self.cell_size, f"{reason} mask")
 
     # --- reporting ----------------------------------------------------------------------
-    def obstacle_counts(self) -> Dict[str, int]:
-        """Number of cells per obstacle reason (reasons with no cell are left out)."""
-        codes, counts = np.unique(self.obstacles, return_counts=True)
-        return {self.obstacle_reasons.get(int(c), f"code {int(c)}"): int(n) for c, n in zip(codes, counts) if c}
+    def obstacle_counts(self, *, by_code: bool = False) -> Dict:
+        """Number of cells per obstacle reason, in code order (reasons with no cell are left out).
+
+        ``by_code=True`` keys them by code instead of name. Counted with a
+        bincount over strips of rows: no sort and no full-size temporary.
+        """
+        o = self.obstacles
+        rows, cols = o.shape
+        per = max(1, (1 << 20) // max(1, cols))
+        counts = np.zeros(256, dtype=np.int64)
+        for r0 in range(0, rows, per):
+            counts += np.bincount(o[r0:r0 + per].reshape(-1), minlength=256)
+        codes = np.flatnonzero(counts[1:]) + 1
+        if by_code:
+            return {int(c): int(counts[c]) for c in codes}
+        return {self.obstacle_reasons.get(int(c), f"code {int(c)}"): int(counts[c]) for c in codes}
 
     def summary(self) -> dict:
         """A JSON-ready description: grid, CRS, cell size, elevation range, obstacles, warnings."""
@@ -663,8 +726,13 @@ def load_terrain(
 
 
 def _show(path) -> str:
-    """A path as printable text: bytes that are not UTF-8 (a name such as ``os.fsdecode(b"dem\\xff.tif")``) as \\xNN."""
-    return os.fspath(path).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    """A path (or any text) as printable text: bytes that are not UTF-8 (a name such as
+    ``os.fsdecode(b"dem\\xff.tif")``) and control characters as \\xNN. The one helper of every reader's messages."""
+    text = os.fspath(path) if isinstance(path, (os.PathLike, bytes)) else str(path)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    text = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    return re.sub(r"[\x00-\x1f\x7f]", lambda m: f"\\x{ord(m.group()):02x}", text)
 
 
 def _open_raster(p: Path):
@@ -742,7 +810,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
         if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
             raise OffroadError(f"{_show(p)}: the raster is rotated or not north-up (transform {tuple(t)[:6]}); warp it first")
         rows, cols = ds.height, ds.width
-        check_cells(rows, cols, f"{p}: the raster")
+        check_cells(rows, cols, f"{_show(p)}: the raster")
         dtype = np.dtype(ds.dtypes[band - 1])
         if dtype.kind not in "biuf":
             raise OffroadError(f"{_show(p)}: band {band} holds {dtype} values; expected real numbers (elevations)")
@@ -771,7 +839,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
             if -180 <= w <= 180 and -180 <= e <= 180 and -90 <= s <= 90 and -90 <= n <= 90 and t.a < 0.1:
                 hint = " Its coordinates look like degrees: pass crs='EPSG:4326' if they are WGS84 lon/lat."
             raise OffroadError(
-                f"{p}: the raster has no CRS (no .prj or georeference), so its cell size in metres is unknown; "
+                f"{_show(p)}: the raster has no CRS (no .prj or georeference), so its cell size in metres is unknown; "
                 f"pass crs= (--crs on the command line; e.g. 'EPSG:26915', or 'local' for metre coordinates with no known CRS).{hint}"
             )
         if isinstance(crs, str) and crs.lower() == _LOCAL:
@@ -795,7 +863,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
     if n_odd:
         vals = np.unique(z[odd])
         shown = ", ".join(f"{v:.6g}" for v in vals[:3]) + (", ..." if vals.size > 3 else "")
-        warn.append(f"{p}: {n_odd} cell(s) hold {shown} m, outside any elevation on Earth ({lo:g}..{hi:g} m): taken as "
+        warn.append(f"{_show(p)}: {n_odd} cell(s) hold {shown} m, outside any elevation on Earth ({lo:g}..{hi:g} m): taken as "
                     "nodata (an undeclared nodata value?); declare the raster's nodata value, or check z_unit")
         z[odd] = np.nan
     del odd
@@ -817,7 +885,7 @@ def _read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
         notes.append(f"geographic grid: dx {min(dxs):.3f}..{max(dxs):.3f} m over the rows, "
                      f"{cell[0]:.3f} m at the centre latitude {lat_c:.4f} is used")
         if spread > 0.01:
-            warn.append(f"{p}: the east-west cell size varies by {100 * spread:.1f}% between the north and south rows; "
+            warn.append(f"{_show(p)}: the east-west cell size varies by {100 * spread:.1f}% between the north and south rows; "
                         "slopes use the centre value. Reproject to a projected CRS for exact slopes.")
     else:
         f = _horizontal_factor(the_crs)
@@ -837,7 +905,7 @@ def _apply_landcover(t: Terrain, p: Path, classes: Optional[Mapping[int, str]]) 
     from ._limits import check_cells
 
     with _open_raster(p) as ds:
-        check_cells(ds.height, ds.width, f"{p}: the land-cover raster")
+        check_cells(ds.height, ds.width, f"{_show(p)}: the land-cover raster")
         lc_crs = ds.crs
         if lc_crs is None or t.crs is None:
             if (ds.height, ds.width) != t.shape:
@@ -863,15 +931,12 @@ def _apply_landcover(t: Terrain, p: Path, classes: Optional[Mapping[int, str]]) 
     covered = float(cover.mean())
     if covered == 0.0:
         raise OffroadError(
-            f"{p}: the land cover does not overlap the terrain (or holds only nodata there): its bounds "
+            f"{_show(p)}: the land cover does not overlap the terrain (or holds only nodata there): its bounds "
             f"{tuple(round(v, 6) for v in lc_bounds)} in {_crs_label(_to_crs(lc_crs)) if lc_crs else 'its own grid'}, "
             f"the terrain's {tuple(round(v, 6) for v in t.bounds)} in {_crs_label(t.crs) or 'its own grid'}")
-    warns = list(t.warnings)
-    if covered < 1.0:
-        warns.append(f"{p}: the land cover covers {100 * covered:.1f}% of the terrain; the rest has no land-cover "
-                     "obstacles")
-    t = Terrain(t.elevation, t.cell_size, obstacles=t.obstacles, crs=t.crs, transform=t.transform, source=t.source,
-                warnings=tuple(warns), info=dict(t.info), obstacle_reasons=dict(t.obstacle_reasons))
+    if covered < 1.0:  # t is load_terrain's own, fresh terrain: its warnings pass on to the derived ones
+        t.warnings += (f"{_show(p)}: the land cover covers {100 * covered:.1f}% of the terrain; the rest has no "
+                       "land-cover obstacles",)
     out = t
     for reason in sorted(set(mapping.values()), key=lambda r: OBSTACLE_CODES[r]):
         mask = np.isin(lc, [k for k, v in mapping.items() if v == reason])

@@ -23,31 +23,53 @@ snowfall, snow depth), deg C and m/s:
   ``quality["presumed_zero"]``. MFLAG and QFLAG must be codes of the GHCN-Daily
   readme, a weather type (WT**) must be 1 or -9999, and the slots of days a
   month does not have (e.g. 31 April) must be -9999.
-- ``"lcd-hourly-csv"``: Local Climatological Data hourly CSV, units inferred as
-  above. The daily summary (REPORT_TYPE SOD) is preferred; a field the day's SOD
-  lacks is aggregated from the hourly rows: precipitation as the sum of the FM-15
+- ``"lcd-hourly-csv"``: Local Climatological Data hourly CSV (the layout NCEI
+  has written since 2019: ``REPORT_TYPE``, ``Hourly*`` / ``Daily*`` columns; the
+  older one, ``REPORTTPYE``, ``HOURLY*`` / ``DAILY*``, is refused as not
+  supported), units inferred as above. The daily summary (REPORT_TYPE SOD)
+  gives a day's fields; a field the day's SOD lacks is aggregated from the
+  hourly rows: maximum and minimum temperature from all hourly reports, mean
+  temperature and wind from FM-15. Precipitation is summed from the FM-15
   routine reports only (FM-16 specials repeat the accumulation since the last
-  routine report) and only when at least 20 FM-15 reports carry a value, one of
-  them before 02:00 and one at or after 22:00 (a file cut before 22:00 gives
-  no total for its last day, rather than a dry one); maximum and minimum temperature from all hourly
-  reports, mean temperature and wind from FM-15. Two FM-15 reports with the same
-  time are refused (their precipitation would be counted twice). Weather types
-  come from every hourly report of the day plus the SOD ``DailyWeather``:
-  METAR codes (``-RA``, ``FZDZ``, ``BR``...; ``GL`` glaze and ``FG+`` heavy fog in
-  ``DailyWeather``) and, in the middle (AW) section of ``HourlyPresentWeatherType``
-  ("AU | AW | MW"), WMO code table 4680 numbers (e.g. 41 "precipitation, slight
-  or moderate"); a code that is none of these is an error, not ignored. A row
-  belongs to the calendar day of its DATE (local standard time). In
-  ``lcd_USW00014939_2023.csv`` the SOD rows are stamped ``T00:00:00`` (other LCD
-  files stamp them ``T23:59:00``) yet summarise that same day, not the day
-  before: 2023-01-18's SOD gives 20.8 mm as does the sum of that day's FM-15
-  reports, while 2023-01-17's is 0. The SOD of 2023-02-26 (7.6 mm, RA TS) covers
-  a whole day of which the file has hourly rows only up to 13:36, all dry.
+  routine report; two FM-15 reports with the same time are refused, they would
+  be counted twice). Each routine report (at hh:54 here) holds what fell since
+  the one before, so the sum of a day spans its 24 hours only when the day is
+  *complete*: each clock hour 00..23 holds an FM-15 report whose
+  ``HourlyPrecipitation`` is a value (a number or T; not blank or M). The sum of
+  an incomplete day (hours lost, a file ending before the day's last hour) is
+  a lower bound, not a total: it may prove the day wet
+  (:meth:`WeatherRecord.classify` counts it towards the threshold) but the day
+  has no total, so it is never decided dry (it is missing: ``missing="error"``
+  raises). The reasons say "summed from N of 24 hourly reports" wherever an
+  amount comes from hourly reports. Where the day has an SOD total as well, the
+  larger of the SOD total and the sum (complete or not) is used: a sum above
+  the SOD total contradicts it, and the wet reading wins (the FM-15 sum runs
+  from 23:54 of the day before to 23:54, the SOD total midnight to midnight, so
+  they may differ by a few tenths of a mm: in ``lcd_USW00014939_2023.csv``
+  7.8 mm against 7.6 on 2023-01-02, 8.4 against 8.1 on 2023-02-14; refusing
+  such a file would refuse real data). ``quality`` counts the days whose total
+  comes from hourly reports (``prcp_days_from_hourly``), those with a lower
+  bound only (``prcp_days_partial``) and names those whose sum exceeds the SOD
+  total (``prcp_hourly_above_daily``: date to [SOD, sum] in mm). Weather types
+  come from every hourly report of the day plus the SOD ``DailyWeather``: METAR
+  codes (``-RA``, ``FZDZ``, ``BR``...; ``PE`` and ``IP``, the ice-pellet codes
+  of before 1998, as ``PL``; ``GL`` glaze and ``FG+`` heavy fog in
+  ``DailyWeather``) and, in the middle (AW) section of
+  ``HourlyPresentWeatherType`` ("AU | AW | MW"), WMO code table 4680 numbers
+  (e.g. 41 "precipitation, slight or moderate"); a code that is none of these
+  is an error, not ignored. A row belongs to the calendar day of its DATE
+  (local standard time). In ``lcd_USW00014939_2023.csv`` the SOD rows are
+  stamped ``T00:00:00`` (other LCD files stamp them ``T23:59:00``) yet
+  summarise that same day, not the day before: 2023-01-18's SOD gives 20.8 mm
+  as does the sum of that day's FM-15 reports, while 2023-01-17's is 0. The SOD
+  of 2023-02-26 (7.6 mm, RA TS) covers a whole day of which the file has hourly
+  rows only up to 13:36, all dry.
 
 A trace ("T", MFLAG T) is 0.0 mm, remembered in :attr:`WeatherRecord.trace`.
-LCD values with the "s" (suspect) suffix are kept and counted. A record covers
-every day from its first to its last date; days the file lacks are missing. A
-file holding more than one station is refused.
+LCD values with the "s" (suspect) suffix are kept and counted, and checked as
+the value without the suffix (``9999s`` is a missing-value code as ``9999``
+is). A record covers every day from its first to its last date; days the file
+lacks are missing. A file holding more than one station is refused.
 
 Every file is checked before anything is decided on it. Wherever the
 decision could be misled, a value that cannot be right is an error naming the
@@ -62,9 +84,13 @@ never a number used as read:
   be negative (``-0.00`` included) nor exceed :data:`MAX_PRCP_MM`,
   :data:`MAX_SNOW_MM`, :data:`MAX_SNWD_MM` (an LCD hourly report:
   :data:`MAX_HOURLY_PRCP_MM`; a day summed from hourly reports:
-  :data:`MAX_PRCP_MM`); weather types must be codes of their format;
+  :data:`MAX_PRCP_MM`): the most extreme values measured with a margin (see
+  ``_BOUNDS`` in the source for each record and margin); weather types must be
+  codes of their format;
 - a value written only with nines, at least four of them (``9999``, ``99.99``,
-  ``-999.9``), is a missing-value code of some other format, not this one's;
+  ``-999.9``), is a missing-value code of some other format, not this one's
+  (the bounds alone would not catch all of them: 9999 mm of snow depth is
+  within :data:`MAX_SNWD_MM`);
 - temperatures must lie within :data:`MIN_TEMP_C` .. :data:`MAX_TEMP_C`, wind
   speeds within 0 .. :data:`MAX_WIND_MS`. They do not enter the decision, so
   one that cannot be right (beyond the records, negative wind, a nines code)
@@ -75,13 +101,16 @@ never a number used as read:
   file in deg F). The bounds apply after unit conversion; the messages give
   both values;
 - dates must exist (no 2015-02-30), lie between :data:`EARLIEST_DATE` and
-  tomorrow (UTC), and appear once;
+  tomorrow (UTC), and appear once (in a ``.dly`` file: every day slot holding a
+  value);
 - the text must be UTF-8 (a BOM is allowed; an error names the byte offset of
   the first byte that is not), hold no NUL byte, and a CSV file must end with a
   line break (a file cut after a complete-looking field is otherwise
   indistinguishable from a whole one); CRLF and CR line ends are accepted;
 - a CSV header may not name a column twice, nor spell a known column
-  differently (``prcp``, ``WT 16``): it would be silently ignored.
+  differently (``prcp``, ``WT 16``): it would be silently ignored; nor may it
+  repeat further down (two files concatenated);
+- a file names one station: a blank station cell is an error naming its line.
 
 Quality-flagged values (GHCN QFLAG) are missing before these checks, as GHCN's
 own bounds check (QFLAG X) flags values beyond the world records.
@@ -99,8 +128,8 @@ import dataclasses
 import datetime as _dt
 import io
 import numbers
-import os
 import re
+import stat
 import warnings
 from pathlib import Path
 from typing import Callable, Dict, List, NamedTuple, Optional, Tuple, Union
@@ -109,36 +138,69 @@ import numpy as np
 
 from ._core import OffroadError
 from .planning import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
-from .terrain import OffroadWarning
+from .terrain import OffroadWarning, _show
 
 __all__ = ["DEFAULT_WET_FLAGS", "GHCN_WEATHER_TYPES", "Condition", "WeatherDataMissing", "WeatherRecord",
            "WeatherRules", "load_weather"]
 
 # ----------------------------------------------------------------------------- physical bounds
-# Values beyond these are errors (see the module docstring). Each is a world record with a margin of
-# about 10 % (so that a new record or a rounding does not refuse a real file) and well below the
-# sentinel-like values a wrong file holds (99.99 in = 2540 mm, 9999 mm...).
 
-#: Largest precipitation of one day accepted, mm. World record of 24-hour rainfall: 1825 mm,
-#: Foc-Foc, La Reunion, 7-8 January 1966 (WMO World Weather and Climate Extremes Archive).
-MAX_PRCP_MM = 2000.0
-#: Largest precipitation of one LCD hourly report (FM-15, FM-16) accepted, mm. World record of
-#: 1-hour rainfall: 305 mm, Holt, Missouri, 22 June 1947 (WMO archive).
-MAX_HOURLY_PRCP_MM = 350.0
-#: Largest snowfall of one day accepted, mm. 1925 mm (75.8 in) in 24 hours, Silver Lake, Colorado,
-#: 14-15 April 1921, the US record (NOAA NCEI State Climate Extremes Committee); WMO keeps no
-#: snowfall record.
-MAX_SNOW_MM = 2100.0
-#: Largest snow depth accepted, mm. The greatest measured: 11.82 m, Mount Ibuki, Japan, 14 February
-#: 1927 (Japan Meteorological Agency); 11.46 m (451 in), Tamarack, California, 11 March 1911, is the
-#: North American record.
-MAX_SNWD_MM = 13000.0
-#: Lowest and highest air temperature accepted, deg C. World records: -89.2 C, Vostok, Antarctica,
-#: 21 July 1983, and 56.7 C (134 F), Furnace Creek (Death Valley), California, 10 July 1913 (WMO archive).
-MIN_TEMP_C, MAX_TEMP_C = -95.0, 60.0
-#: Largest wind speed accepted, m/s. No average exceeds the world-record 3-second gust: 113.3 m/s
-#: (408 km/h), Barrow Island, Australia, 10 April 1996 (WMO archive).
-MAX_WIND_MS = 125.0
+class _Bound(NamedTuple):
+    lo: float
+    hi: float
+    what: str    # the quantity, as the messages name it
+    record: str  # the most extreme value measured, which the bound stands on, as the messages quote it
+
+
+# Values beyond these bounds are errors (the amounts) or made missing (temperatures, wind): see the module
+# docstring. This table is the one source of the bounds, of the MAX_* / MIN_* constants and of the records the
+# messages quote. Each bound lies beyond the most extreme value measured (official: the WMO World Weather and
+# Climate Extremes Archive, unless said otherwise), with a margin so that a new record or a rounding does not
+# refuse a real file: an error on a real file is worse than accepting a value beyond a record. Where a higher
+# unofficial value is published (not in the WMO archive), the bound covers it too. The margins, as they are:
+#
+# - precipitation of a day: 2000 mm, 9.6 % above 1825 mm;
+# - precipitation of an LCD hourly report: 450 mm, 12 % above the unofficial 401 mm of Shangdi (48 % above the
+#   official 305 mm of Holt, which fell in 42 minutes);
+# - snowfall of a day: 3000 mm, 17 % above the unofficial 2560 mm of Capracotta (56 % above the 1925 mm of
+#   Silver Lake, the US record; WMO keeps no snowfall record);
+# - snow depth: 13000 mm, 10 % above 11.82 m (Mount Ibuki, the greatest measured; 11.46 m (451 in), Tamarack,
+#   California, 11 March 1911, is the North American record);
+# - temperature: -95 C, 5.8 C below -89.2 C, and 60 C, 3.3 C above 56.7 C (134 F);
+# - wind speed: 125 m/s, 10 % above the world-record 3-second gust, which no average (AWND, hourly speeds)
+#   reaches.
+#
+# The bounds are not what catches another format's missing-value code: 9999 mm of snow depth, 99.99 in
+# (2540 mm) of snowfall lie within them. _nines does (values written with nines only).
+_BOUNDS: Dict[str, _Bound] = {
+    "prcp_mm": _Bound(0.0, 2000.0, "precipitation", "1825 mm in 24 h, Foc-Foc, La Reunion, 7-8 January 1966"),
+    "hourly_prcp_mm": _Bound(0.0, 450.0, "hourly precipitation",
+                             "305 mm in 42 minutes, Holt, Missouri, 22 June 1947; unofficially 401 mm in 1 h, "
+                             "Shangdi, Inner Mongolia, China, 3 July 1975"),
+    "snow_mm": _Bound(0.0, 3000.0, "snowfall", "1925 mm in 24 h, Silver Lake, Colorado, 14-15 April 1921, the US "
+                      "record (NOAA NCEI State Climate Extremes Committee); unofficially 2560 mm in about 18 h, "
+                      "Capracotta, Italy, 5 March 2015"),
+    "snwd_mm": _Bound(0.0, 13000.0, "snow depth", "11.82 m, Mount Ibuki, Japan, 14 February 1927 (Japan "
+                      "Meteorological Agency)"),
+    "tmax_c": _Bound(-95.0, 60.0, "temperature", "-89.2 C, Vostok, Antarctica, 21 July 1983, and 56.7 C, Furnace "
+                     "Creek (Death Valley), California, 10 July 1913"),
+    "awnd_ms": _Bound(0.0, 125.0, "wind speed", "a 113.3 m/s (408 km/h) 3-second gust, Barrow Island, Australia, "
+                      "10 April 1996"),
+}
+_BOUNDS["tmin_c"] = _BOUNDS["tavg_c"] = _BOUNDS["tmax_c"]
+
+#: Largest precipitation of one day accepted, mm (also for a day summed from LCD hourly reports).
+MAX_PRCP_MM = _BOUNDS["prcp_mm"].hi
+#: Largest precipitation of one LCD hourly report (FM-15, FM-16) accepted, mm.
+MAX_HOURLY_PRCP_MM = _BOUNDS["hourly_prcp_mm"].hi
+#: Largest snowfall of one day accepted, mm.
+MAX_SNOW_MM = _BOUNDS["snow_mm"].hi
+#: Largest snow depth accepted, mm.
+MAX_SNWD_MM = _BOUNDS["snwd_mm"].hi
+#: Lowest and highest air temperature accepted, deg C.
+MIN_TEMP_C, MAX_TEMP_C = _BOUNDS["tmax_c"].lo, _BOUNDS["tmax_c"].hi
+#: Largest wind speed accepted, m/s.
+MAX_WIND_MS = _BOUNDS["awnd_ms"].hi
 #: Earliest date accepted. GHCN-Daily's earliest observations are from 1763 (Milan, ITE00100554).
 EARLIEST_DATE = np.datetime64("1750-01-01", "D")
 #: Longest lookback accepted by :class:`WeatherRules` (days).
@@ -155,7 +217,8 @@ _PHENOMENA = {  # METAR present-weather phenomena (the LCD codes), and GL (glaze
     "DZ": "drizzle", "RA": "rain", "SN": "snow", "SG": "snow", "IC": "ice_crystals", "PL": "ice_pellets",
     "GR": "hail", "GS": "hail", "UP": "unknown_precipitation", "BR": "mist", "FG": "fog", "HZ": "haze",
     "FU": "haze", "DU": "dust", "SA": "dust", "PO": "dust", "SS": "dust", "DS": "dust", "VA": "dust",
-    "PY": "spray", "SQ": "squall", "FC": "tornado", "GL": "glaze"}
+    "PY": "spray", "SQ": "squall", "FC": "tornado", "GL": "glaze",
+    "PE": "ice_pellets", "IP": "ice_pellets"}  # PE (METAR) and IP (US SAO): ice pellets before PL, 1998
 
 
 def _ranges(*spec) -> Dict[int, Tuple[str, ...]]:
@@ -194,8 +257,6 @@ _LCD_COLUMNS = {  # field: (SOD column, hourly column, how the hourly rows are a
 }
 _LCD_NEEDED = ("HourlyPrecipitation", "HourlyPresentWeatherType", "DailyPrecipitation", "DailyWeather",
                "DailySnowfall", "DailySnowDepth")
-_LCD_MIN_HOURS = 20
-_LCD_FIRST_BEFORE, _LCD_LAST_FROM = 2 * 60, 22 * 60  # minutes of the day: the day's FM-15 reports must span them
 _DLY_WIDTH = 269
 _DLY_MFLAGS, _DLY_QFLAGS = " BDHKLOPTW", " DGIKLMNORSTWXZ"  # GHCN-Daily readme.txt, section III
 _US = dict(zip(FIELDS, [lambda v: v * 25.4] * 3 + [lambda v: (v - 32.0) * 5.0 / 9.0] * 3 + [lambda v: v * 0.44704]))
@@ -207,17 +268,6 @@ _MISSING = ("error", "nearest", "dry")
 #: Amounts within this of a threshold count as equal to it (far below the 0.1 mm resolution of any NOAA
 #: amount; absorbs the rounding of unit conversion and summation).
 _EPS_MM = 1e-6
-
-#: field: (lowest, highest, what it is, the record the bound stands on)
-_BOUNDS = {
-    "prcp_mm": (0.0, MAX_PRCP_MM, "precipitation", "1825 mm in 24 h, Foc-Foc, La Reunion, 1966"),
-    "snow_mm": (0.0, MAX_SNOW_MM, "snowfall", "1925 mm in 24 h, Silver Lake, Colorado, 1921"),
-    "snwd_mm": (0.0, MAX_SNWD_MM, "snow depth", "11.82 m, Mount Ibuki, Japan, 1927"),
-    "tmax_c": (MIN_TEMP_C, MAX_TEMP_C, "temperature", "-89.2 C, Vostok, 1983, and 56.7 C, Death Valley, 1913"),
-    "awnd_ms": (0.0, MAX_WIND_MS, "wind speed", "a 113.3 m/s gust, Barrow Island, Australia, 1996"),
-}
-_BOUNDS["tmin_c"] = _BOUNDS["tavg_c"] = _BOUNDS["tmax_c"]
-_HOURLY_PRCP_BOUND = (0.0, MAX_HOURLY_PRCP_MM, "hourly precipitation", "305 mm in 1 h, Holt, Missouri, 1947")
 
 DateLike = Union[str, _dt.date, np.datetime64]
 _SNOWY = ("prcp_mm", "snow_mm", "snwd_mm")  # the fields that can hold a trace
@@ -246,7 +296,9 @@ class WeatherRules:
         Wet when the precipitation of the day and the ``lookback_days - 1``
         days before adds up to at least this (and more than 0). Default 2.5 mm
         (0.1 in), the usual floor of a "wetting" rain: less is mostly held by
-        vegetation and litter or evaporates.
+        vegetation and litter or evaporates. The lower bound of a day without a
+        total (an incomplete day of LCD hourly reports) counts towards it: it
+        can make the window wet, never a day dry.
     lookback_days : int
         Days summed, the day itself included, 1 to :data:`MAX_LOOKBACK_DAYS`.
         Default 3: soil stays soft for a day or two after rain.
@@ -410,11 +462,22 @@ class WeatherRecord:
     quality : dict
         Counts of values rejected or kept with reservations; ``out_of_bounds``:
         per column, the temperatures and wind speeds beyond the world records
-        (or written as another format's missing-value code) made missing.
+        (or written as another format's missing-value code) made missing. LCD:
+        ``suspect_values``, ``prcp_days_from_hourly``, ``prcp_days_partial`` and
+        ``prcp_hourly_above_daily`` (see the module docstring).
     warnings : tuple of str
         What was made missing and why, naming the first value (line, column,
         value as written); also issued as :class:`offroad.OffroadWarning` by
         :func:`load_weather`.
+    prcp_hours : numpy.ndarray
+        int, aligned with ``dates``: where a day's precipitation (its total or
+        its lower bound) is the sum of LCD hourly reports, how many of the 24
+        clock hours they cover (24: complete); 0 where it comes from a daily
+        total or there is none.
+    prcp_lower_mm : numpy.ndarray
+        float, aligned with ``dates``: the sum of the hourly reports of a day
+        that has no precipitation total because its hours are incomplete, a
+        lower bound of what fell (``prcp_mm`` is NaN there); NaN elsewhere.
     """
 
     path: Path
@@ -430,7 +493,16 @@ class WeatherRecord:
     columns: Tuple[str, ...]
     quality: Dict[str, object]
     warnings: Tuple[str, ...] = ()
+    prcp_hours: Optional[np.ndarray] = None
+    prcp_lower_mm: Optional[np.ndarray] = None
     _cache: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        n = len(self.dates)
+        if self.prcp_hours is None:
+            self.prcp_hours = np.zeros(n, np.int8)
+        if self.prcp_lower_mm is None:
+            self.prcp_lower_mm = np.full(n, np.nan)
 
     def __getattr__(self, name):
         daily = self.__dict__.get("daily")
@@ -452,6 +524,11 @@ class WeatherRecord:
         return self.dates[-1].astype(object)
 
     @property
+    def _file(self) -> str:
+        """The file's name as the messages show it."""
+        return _show(self.path.name)
+
+    @property
     def flags(self) -> Dict[str, np.ndarray]:
         """Per flag name present in the record, a bool array aligned with ``dates``."""
         out: Dict[str, np.ndarray] = {}
@@ -464,7 +541,7 @@ class WeatherRecord:
         d = _as_day(date)
         i = int((d - self.dates[0]).astype(int))
         if not 0 <= i < len(self.dates):
-            raise OffroadError(f"{_shown(self.path.name)}: {d} is outside the weather record of station "
+            raise OffroadError(f"{self._file}: {d} is outside the weather record of station "
                                f"{self.station} ({self.start}..{self.end})")
         return i
 
@@ -480,7 +557,9 @@ class WeatherRecord:
         -------
         dict
             ``date`` (ISO), the seven daily fields (float, None = missing),
-            ``trace`` (field to bool) and ``weather`` (flag to list of codes).
+            ``trace`` (field to bool), ``weather`` (flag to list of codes),
+            ``prcp_hours`` and ``prcp_lower_mm`` (None = none; see the
+            attributes).
 
         Raises
         ------
@@ -492,6 +571,8 @@ class WeatherRecord:
         out.update({k: (None if np.isnan(v[i]) else float(v[i])) for k, v in self.daily.items()})
         out["trace"] = {k: bool(v[i]) for k, v in self.trace.items()}
         out["weather"] = {k: list(v) for k, v in sorted(self.weather[i].items())}
+        out["prcp_hours"] = int(self.prcp_hours[i])
+        out["prcp_lower_mm"] = None if np.isnan(self.prcp_lower_mm[i]) else float(self.prcp_lower_mm[i])
         return out
 
     def _evaluate(self, rules: WeatherRules) -> dict:
@@ -499,14 +580,16 @@ class WeatherRecord:
             return self._cache[rules]
         n, L = len(self.dates), rules.lookback_days
         p = self.daily["prcp_mm"]
-        have = np.isfinite(p)
-        cs = np.concatenate([[0.0], np.cumsum(np.where(have, p, 0.0))])
-        cn = np.concatenate([[0], np.cumsum(have)])
+        have = np.isfinite(p)  # a total: the day can be decided on
+        amount = np.where(have, p, self.prcp_lower_mm)  # or a lower bound: it can prove the window wet, no more
+        known = np.isfinite(amount)
+        cs = np.concatenate([[0.0], np.cumsum(np.where(known, amount, 0.0))])
+        cn = np.concatenate([[0], np.cumsum(known)])
         i = np.arange(n)
         lo = np.maximum(i - L + 1, 0)
         acc, navail = cs[i + 1] - cs[lo], cn[i + 1] - cn[lo]
         with np.errstate(invalid="ignore"):
-            ev = {"have": have, "acc": acc, "lo": lo,
+            ev = {"have": have, "known": known, "acc": acc, "lo": lo,
                   "rain": (navail > 0) & (acc > _EPS_MM) & (acc >= rules.rain_mm - _EPS_MM),
                   "snwd": self.daily["snwd_mm"] > rules.snow_depth_mm + _EPS_MM,
                   "snow": self.daily["snow_mm"] > rules.snowfall_mm + _EPS_MM,
@@ -523,22 +606,25 @@ class WeatherRecord:
             out.append(f"snow depth {self.daily['snwd_mm'][i]:.0f} mm on {d} (wet above {rules.snow_depth_mm:g} mm)")
         if ev["snow"][i]:
             out.append(f"snowfall {self.daily['snow_mm'][i]:.0f} mm on {d} (wet above {rules.snowfall_mm:g} mm)")
-        window = self.dates[ev["lo"][i]:i + 1]
-        have = ev["have"][ev["lo"][i]:i + 1]
+        lo = ev["lo"][i]
+        window = self.dates[lo:i + 1]
+        have, known = ev["have"][lo:i + 1], ev["known"][lo:i + 1]
         span = f"on {d}" + (f" and the {L - 1} days before" if L > 1 else "")
-        if have.any():
+        if known.any():
             verdict = "(threshold" if ev["rain"][i] else "(below the threshold"
-            out.append(f"PRCP {ev['acc'][i]:.1f} mm {span} {verdict} {rules.rain_mm:g} mm)")
-        traced = window[self.trace["prcp_mm"][ev["lo"][i]:i + 1]]
+            least = "at least " if (known & ~have).any() else ""
+            out.append(f"PRCP {least}{ev['acc'][i]:.1f} mm {span} {verdict} {rules.rain_mm:g} mm)")
+        out += [self._hourly_note(j) for j in range(lo, i + 1) if self.prcp_hours[j]]
+        traced = window[self.trace["prcp_mm"][lo:i + 1]]
         if traced.size:
             out.append(f"trace of precipitation on {', '.join(map(str, traced))} (counted as 0 mm)")
-        lost = [str(x) for x in window[~have]]
+        lost = [str(x) for x in window[~known]]
         before = L - len(window)
         if before:
             lost.insert(0, f"{before} day(s) before the record starts ({self.start})")
         if lost:
             out.append(f"no precipitation data on {', '.join(lost)}"
-                       + (f" (lookback uses {int(have.sum())} of {L} days)" if L > 1 and have.any() else ""))
+                       + (f" (lookback uses {int(known.sum())} of {L} days)" if L > 1 and known.any() else ""))
         if self.trace["snwd_mm"][i]:
             out.append(f"trace of snow on the ground on {d} (counted as 0 mm)")
         if not ev["wet"][i]:
@@ -547,10 +633,20 @@ class WeatherRecord:
                        + f"; no wet weather type reported on {d}")
         return out
 
+    def _hourly_note(self, j: int) -> str:
+        """Where day ``j``'s precipitation comes from LCD hourly reports: how many, and what it is."""
+        d, hours = self.dates[j], int(self.prcp_hours[j])
+        said = f"PRCP of {d} summed from {hours} of 24 hourly reports"
+        if np.isnan(self.daily["prcp_mm"][j]):
+            return (f"{said}: {self.prcp_lower_mm[j]:.1f} mm, a lower bound, not a total ({24 - hours} clock hour(s) "
+                    "without a report)")
+        daily = self.quality.get("prcp_hourly_above_daily", {}).get(str(d))
+        return said + ("" if daily is None else f", above the daily summary's {daily[0]:.1f} mm (the larger is used)")
+
     def _nearest(self, i: int, ev: dict) -> int:
         idx = np.flatnonzero(ev["have"])
         if idx.size == 0:
-            raise WeatherDataMissing(f"{_shown(self.path.name)}: no day of the record has precipitation data; "
+            raise WeatherDataMissing(f"{self._file}: no day of the record has precipitation data; "
                                      "missing='nearest' cannot help")
         dist = np.abs(idx - i)
         return int(idx[np.flatnonzero(dist == dist.min())[0]])  # the earlier day on a tie
@@ -566,7 +662,9 @@ class WeatherRecord:
         rules : WeatherRules, optional
             Default ``WeatherRules()``.
         missing : {"error", "nearest", "dry"}
-            For a day with no precipitation observation and no wet sign:
+            For a day with no precipitation total (none observed, or only an
+            incomplete day of LCD hourly reports below the threshold) and no
+            wet sign:
             ``"error"`` raises :class:`WeatherDataMissing`; ``"nearest"`` decides
             on the nearest day with precipitation data (the earlier on a tie);
             ``"dry"`` assumes dry. The reasons say which was done.
@@ -610,18 +708,20 @@ class WeatherRecord:
                     reasons += self._reasons(i, rules, ev)
                     continue
                 d = self.dates[i]
+                whole, partial = (" for the whole day", [self._hourly_note(i)]) if self.prcp_hours[i] else ("", [])
                 if missing == "error":
                     raise WeatherDataMissing(
-                        f"{_shown(self.path.name)}: no precipitation data on {d} at station {self.station} and no "
+                        f"{self._file}: no precipitation data on {d}{whole} at station {self.station} and no "
                         f"wet weather type or snow that day (record {self.start}..{self.end}); "
-                        "pass missing='nearest' or missing='dry' to decide anyway")
+                        + "".join(f"{x}; " for x in partial)
+                        + "pass missing='nearest' or missing='dry' to decide anyway")
                 if missing == "dry":
-                    reasons.append(f"no precipitation data on {d}: assumed dry (missing='dry')")
+                    reasons += [f"no precipitation data on {d}{whole}: assumed dry (missing='dry')"] + partial
                     continue
                 j = self._nearest(i, ev)
                 k = j - i
-                reasons.append(f"no precipitation data on {d}: used the nearest day with data, "
-                               f"{self.dates[j]} ({abs(k)} day(s) {'later' if k > 0 else 'earlier'}; missing='nearest')")
+                reasons += [f"no precipitation data on {d}{whole}: used the nearest day with data, {self.dates[j]} "
+                            f"({abs(k)} day(s) {'later' if k > 0 else 'earlier'}; missing='nearest')"] + partial
                 reasons += self._reasons(j, rules, ev)
                 wet_days += [j] if ev["wet"][j] else []
         wet = bool(wet_days)
@@ -651,16 +751,6 @@ class WeatherRecord:
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def _shown(path) -> str:
-    """A path as text that can be printed and encoded anywhere: bytes that are not UTF-8 (a file name
-    such as ``os.fsdecode(b"wx\\xff.csv")``) as ``\\xff``, control characters escaped."""
-    try:
-        s = os.fsencode(path).decode("utf-8", "backslashreplace")
-    except (TypeError, ValueError):
-        s = str(path).encode("utf-8", "backslashreplace").decode("utf-8")
-    return re.sub(r"[\x00-\x1f\x7f]", lambda m: f"\\x{ord(m.group()):02x}", s)
-
 
 def _as_day(x) -> np.datetime64:
     if isinstance(x, _dt.date):  # datetime.datetime too (and pandas.Timestamp; NaT falls through)
@@ -708,8 +798,14 @@ class _Numbers(NamedTuple):
     values: np.ndarray   # floats in the file's units, NaN = missing, 0 = trace
     trace: np.ndarray    # bool
     suspect: int         # LCD "s" suffixes
-    raw: np.ndarray      # the stripped strings as written
-    numeric: np.ndarray  # the stripped strings read as numbers (for the units inference)
+    raw: np.ndarray      # the stripped strings as written (for the messages)
+    text: np.ndarray     # the same without the LCD "s" suffix (what the checks read)
+    nines: np.ndarray    # bool: a number written with nines only, another format's missing-value code (_nines)
+
+    @property
+    def evidence(self) -> np.ndarray:
+        """The numbers as written, missing-value codes of other formats aside (for the units inference)."""
+        return self.text[np.isfinite(self.values) & ~self.trace & ~self.nines]
 
 
 def _numbers(path, column, raw, lines, missing=("", "-9999"), lcd=False) -> _Numbers:
@@ -717,7 +813,7 @@ def _numbers(path, column, raw, lines, missing=("", "-9999"), lcd=False) -> _Num
     not a plain decimal is an error naming the line, the column and the value."""
     raw = np.char.strip(np.asarray(raw, dtype=str))
     suspect = np.char.endswith(raw, "s") if lcd else np.zeros(raw.shape, bool)
-    s = np.where(suspect, np.char.rstrip(raw, "s"), raw)
+    s = np.where(suspect, np.char.rstrip(raw, "s"), raw) if suspect.any() else raw
     trace = (s == "T") if lcd else np.zeros(s.shape, bool)
     ok = ~(np.isin(s, missing) | trace)
     good = _plain_decimal(s[ok])
@@ -726,10 +822,10 @@ def _numbers(path, column, raw, lines, missing=("", "-9999"), lcd=False) -> _Num
         raise OffroadError(f"{path}, line {lines[k]}, column {column}: cannot read {str(raw[k])!r} as a number; "
                            "expected a plain decimal such as 12 or -0.5" + (", T (trace), M or blank" if lcd else
                                                                              " or a blank"))
-    out = np.full(s.shape, np.nan)
-    out[ok] = s[ok].astype(float)
+    out, nines = np.full(s.shape, np.nan), np.zeros(s.shape, bool)
+    out[ok], nines[ok] = s[ok].astype(float), _nines(s[ok])
     out[trace] = 0.0
-    return _Numbers(out, trace, int(suspect.sum()), raw, s[ok])
+    return _Numbers(out, trace, int(suspect.sum()), raw, s, nines)
 
 
 def _nines(raw: np.ndarray) -> np.ndarray:
@@ -745,19 +841,23 @@ def _nines(raw: np.ndarray) -> np.ndarray:
 _SOFT = ("tmax_c", "tmin_c", "tavg_c", "awnd_ms")  # not used by the decision: impossible values are made missing
 
 
-def _check_values(path, field, v, raw, where: Callable[[int], str], unit: str, missing_text: str,
-                  bounds=None, column: str = "", notes: Optional[List[str]] = None) -> np.ndarray:
-    """Impossible values (see the module docstring): ``v`` the values in mm, deg C or m/s (NaN = missing), ``raw``
-    the same values as written, ``where(k)`` the place of the k-th. Vectorised. For the fields the decision uses,
-    an error naming the first; for temperatures and wind (``notes`` given), the mask of the impossible values
-    (which the caller makes missing) and a note naming how many and the first."""
+def _check_values(path, field, v, text, where: Callable[[int], str], unit: str, missing_text: str, *,
+                  raw=None, nines=None, bounds: Optional[_Bound] = None, column: str = "",
+                  notes: Optional[List[str]] = None) -> np.ndarray:
+    """Impossible values (see the module docstring): ``v`` the values in mm, deg C or m/s (NaN = missing), ``text``
+    the same values as written (an LCD "s" suffix removed), ``raw`` as written for the messages (default ``text``),
+    ``nines`` their :func:`_nines` mask if known, ``where(k)`` the place of the k-th. Vectorised. For the fields the
+    decision uses, an error naming the first; for temperatures and wind (``notes`` given), the mask of the
+    impossible values (which the caller makes missing) and a note naming how many and the first."""
     lo, hi, what, record = _BOUNDS[field] if bounds is None else bounds
-    v, raw = np.asarray(v, float).ravel(), np.asarray(raw, dtype=str).ravel()
+    v = np.asarray(v, float).ravel()
     have = np.isfinite(v)
     if not have.any():
         return np.zeros(v.shape, bool)
-    sentinel = have & _nines(raw)
-    negative = have & (lo == 0) & np.char.startswith(raw, "-")
+    text = np.asarray(text, dtype=str).ravel()
+    raw = text if raw is None else np.asarray(raw, dtype=str).ravel()
+    sentinel = have & (_nines(text) if nines is None else np.asarray(nines, bool).ravel())
+    negative = have & (lo == 0) & np.char.startswith(text, "-")
     with np.errstate(invalid="ignore"):
         out = have & ((v < lo) | (v > hi))
     bad = sentinel | negative | out
@@ -783,7 +883,7 @@ def _check_values(path, field, v, raw, where: Callable[[int], str], unit: str, m
 
 
 def _check_dates(path, dates: np.ndarray, where: Callable[[int], str]) -> None:
-    """Dates (datetime64[D]) between EARLIEST_DATE and tomorrow (UTC)."""
+    """Dates (datetime64[D], 1-D) between EARLIEST_DATE and tomorrow (UTC)."""
     latest = np.datetime64(_dt.datetime.now(_dt.timezone.utc).date().isoformat(), "D") + 1
     bad = (dates < EARLIEST_DATE) | (dates > latest)
     if bad.any():
@@ -801,8 +901,8 @@ def _units(path, units, precip: List[np.ndarray], temps: List[np.ndarray]) -> Tu
     if units is not None:
         return units, f"{units} (given)"
     ev = []
+    # the numbers as written, other formats' missing-value codes aside (refused later, with their line)
     p = np.concatenate(precip) if precip else np.zeros(0, str)
-    p = p[~_nines(p)]  # another format's missing-value code: refused later, with its line
     decimals = set(np.unique(_decimals(p)).tolist()) - {0}
     if len(decimals) > 1 or decimals - {1, 2}:
         raise OffroadError(f"{path}: cannot tell the units (us or metric): precipitation is written with "
@@ -813,7 +913,6 @@ def _units(path, units, precip: List[np.ndarray], temps: List[np.ndarray]) -> Tu
     elif decimals == {1}:
         ev.append(("metric", "one-decimal precipitation (mm)"))
     t = np.concatenate(temps) if temps else np.zeros(0, str)
-    t = t[~_nines(t)]
     if np.char.find(t, ".").max(initial=-1) >= 0:
         ev.append(("metric", "fractional temperatures (deg C)"))
     elif t.size:
@@ -838,12 +937,21 @@ def _convert(field: str, v: np.ndarray, units: str) -> np.ndarray:
     return v
 
 
-def _one(path, what, values) -> str:
-    u = sorted({v.strip() for v in values})
-    if len(u) > 1:
-        raise OffroadError(f"{path}: more than one {what} in one file ({', '.join(u[:5])}"
-                           f"{', ...' if len(u) > 5 else ''}); load one station per file")
-    return u[0] if u else ""
+def _one(path, what, values, where: Callable[[int], str]) -> str:
+    """The one value of a column that names the station (or its name) on every row; ``where(k)`` the place of
+    the k-th. A blank cell among named ones, or a second value, is an error naming its line."""
+    s = np.char.strip(np.asarray(values, dtype=str))
+    if s.size == 0 or (s == s[0]).all():
+        return str(s[0]) if s.size else ""
+    named = s[s != ""]
+    if named.size < s.size and (named == named[0]).all():
+        k = int(np.flatnonzero(s == "")[0])
+        raise OffroadError(f"{path}, {where(k)}: blank, where the other rows name the {what} {named[0]}; "
+                           f"expected the {what} on every row")
+    u = np.unique(named)
+    k = int(np.flatnonzero(s != s[0])[0])
+    raise OffroadError(f"{path}, {where(k)}: {str(s[k])!r} after {str(s[0])!r}: more than one {what} in one file "
+                       f"({', '.join(u[:5].tolist())}{', ...' if len(u) > 5 else ''}); load one station per file")
 
 
 def _merge(weather: Weather, flag: str, code: str) -> None:
@@ -906,27 +1014,47 @@ def _present_weather(text: str, daily: bool = False) -> List[Tuple[str, str]]:
     return sorted(out)
 
 
-def _build(path, fmt, station, name, units, units_source, dates, values, trace, weather,
-           columns, quality, lines=None, notes=()) -> WeatherRecord:
+def _first_duplicate(keys: np.ndarray) -> Optional[Tuple[int, int]]:
+    """Positions ``(i, j)``, ``i < j``, of the first two occurrences of the smallest key that occurs twice, or
+    None."""
+    order = np.argsort(keys, kind="stable")
+    dup = np.flatnonzero(keys[order][1:] == keys[order][:-1])
+    return (int(order[dup[0]]), int(order[dup[0] + 1])) if dup.size else None
+
+
+class _File(NamedTuple):
+    """The file read (``path``) and its name as the messages show it (``str()``, as in ``f"{file}: ..."``)."""
+    path: Path
+    shown: str
+
+    def __str__(self) -> str:
+        return self.shown
+
+
+def _build(file: _File, fmt, station, name, units, units_source, dates, values, trace, weather,
+           columns, quality, lines=None, notes=(), prcp_hours=None, prcp_lower_mm=None) -> WeatherRecord:
     """Scatter per-date values (dates unique) onto every day from first to last."""
-    order = np.argsort(dates, kind="stable")
-    ds = dates[order]
-    dup = np.flatnonzero(ds[1:] == ds[:-1])
-    if dup.size:
-        where = (f" (line {lines[order[dup[0] + 1]]}), first on line {lines[order[dup[0]]]}" if lines is not None
-                 else "")
-        raise OffroadError(f"{path}: date {ds[dup[0]]} appears twice{where}; expected one row per day")
-    n, idx = int((ds[-1] - ds[0]).astype(int)) + 1, (dates - ds[0]).astype(int)
+    dup = _first_duplicate(dates)
+    if dup is not None:
+        i, j = dup
+        where = f" (line {lines[j]}), first on line {lines[i]}" if lines is not None else ""
+        raise OffroadError(f"{file}: date {dates[i]} appears twice{where}; expected one row per day")
+    first = dates.min()
+    n, idx = int((dates.max() - first).astype(int)) + 1, (dates - first).astype(int)
     daily, tr = {f: np.full(n, np.nan) for f in FIELDS}, {f: np.zeros(n, bool) for f in _SNOWY}
     for target, source in ((daily, values), (tr, trace)):
         for f, v in source.items():
             target[f][idx] = v
+    hours, lower = np.zeros(n, np.int8), np.full(n, np.nan)
+    if prcp_hours is not None:  # LCD
+        hours[idx], lower[idx] = prcp_hours, prcp_lower_mm
     wx: List[Weather] = [{} for _ in range(n)]
     for k, w in zip(idx, weather):
         wx[k] = w
-    return WeatherRecord(path=path, station=station, name=name, format=fmt, units=units, units_source=units_source,
-                         dates=ds[0] + np.arange(n), daily=daily, trace=tr, weather=tuple(wx), columns=tuple(columns),
-                         quality=quality, warnings=tuple(notes))
+    return WeatherRecord(path=file.path, station=station, name=name, format=fmt, units=units,
+                         units_source=units_source, dates=first + np.arange(n), daily=daily, trace=tr,
+                         weather=tuple(wx), columns=tuple(columns), quality=quality, warnings=tuple(notes),
+                         prcp_hours=hours, prcp_lower_mm=lower)
 
 
 def _parse_dates(path, raw, lines, width) -> np.ndarray:
@@ -961,22 +1089,24 @@ def _parse_dates(path, raw, lines, width) -> np.ndarray:
 
 
 def _fail_at(path, lines, bad: np.ndarray, what) -> None:
-    """Raise naming the line of the first true entry of ``bad``; ``what(k)`` says what is wrong."""
-    k = np.flatnonzero(bad)
-    if k.size:
-        raise OffroadError(f"{path}, line {lines[k[0]]}, {what(k[0])}")
+    """Raise naming the line of the first true entry of ``bad`` (per line, or per line and column for a 2-D
+    ``bad``: the first in reading order); ``what(k)`` (2-D: ``what(r, c)``) says what is wrong."""
+    if bad.ndim == 1:
+        k = np.flatnonzero(bad)
+        if k.size:
+            raise OffroadError(f"{path}, line {lines[k[0]]}, {what(k[0])}")
+    elif bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise OffroadError(f"{path}, line {lines[r]}, {what(r, c)}")
 
 
-def _ints(path, lines, field: np.ndarray, what: str) -> np.ndarray:
-    """Fixed-width byte fields -> int64, vectorised; the error names the line (and day)."""
+def _ints(path, lines, field: np.ndarray, what: str) -> Tuple[np.ndarray, np.ndarray]:
+    """Fixed-width byte fields -> (int64, the stripped text), vectorised; the error names the line (and day)."""
     s = np.char.strip(field.astype(str), " ").reshape(len(field), -1)  # fixed width: padded with spaces only
     ok = _plain_decimal(s.ravel()).reshape(s.shape) & (np.char.find(s, ".") < 0)
-    if not ok.all():
-        r, c = np.argwhere(~ok)[0]
-        day = f", day {c + 1}" if s.shape[1] > 1 else ""
-        raise OffroadError(f"{path}, line {lines[r]}, {what}{day}: cannot read "
-                           f"{field.reshape(len(field), -1)[r, c].decode()!r} as an integer")
-    return s.astype(np.int64).reshape(field.shape)
+    _fail_at(path, lines, ~ok, lambda r, c: f"{what}{f', day {c + 1}' if s.shape[1] > 1 else ''}: cannot read "
+                                            f"{field.reshape(len(field), -1)[r, c].decode()!r} as an integer")
+    return s.astype(np.int64).reshape(field.shape), s.reshape(field.shape)
 
 
 # ----------------------------------------------------------------------------- readers
@@ -1002,16 +1132,23 @@ def _check_header(path, header: List[str], line: int) -> None:
 
 
 def _read_csv(path, text: str):
+    """(header, col, lines): the stripped header, ``col(name)`` the column as a str array, the line of each row."""
     reader = csv.reader(io.StringIO(text))
-    header, rows, lines = None, [], []
+    header, rows, lines, header_line = None, [], [], 0
+
+    def repeated(line):
+        raise OffroadError(f"{path}, line {line}: the header repeats (first on line {header_line}): two files "
+                           "concatenated? load them one at a time, or delete the repeated header")
     try:
         for row in reader:
-            if not any(c.strip() for c in row):
+            if not (row and row[0].strip()) and not any(c.strip() for c in row):  # a blank line
                 continue
             if header is None:
-                header = [h.strip() for h in row]
+                header, header_line = [h.strip() for h in row], reader.line_num
                 continue
             if len(row) != len(header):
+                if "DATE" in (c.strip() for c in row):
+                    repeated(reader.line_num)  # that of a file with other columns
                 raise OffroadError(f"{path}, line {reader.line_num}: {len(row)} fields where the header has "
                                    f"{len(header)} (truncated or malformed file?)")
             rows.append(row)
@@ -1024,8 +1161,22 @@ def _read_csv(path, text: str):
         raise OffroadError(f"{path}, line {lines[-1]}: the file ends without a line break after its last line: "
                            "truncated? (a whole NOAA file ends with one; add it if the file is complete)")
     pos = {h: k for k, h in enumerate(header)}
-    columns = list(zip(*rows))
-    return header, (lambda c: np.array(columns[pos[c]], dtype=str)), np.array(lines)
+    columns, cache = list(zip(*rows)), {}
+
+    def col(c):
+        if c not in cache:
+            cache[c] = np.array(columns[pos[c]], dtype=str)
+        return cache[c]
+    lines = np.array(lines)
+    again = np.flatnonzero(np.char.strip(col("DATE")) == "DATE")
+    if again.size:
+        repeated(lines[again[0]])
+    return header, col, lines
+
+
+def _at(lines, column):
+    """``where(k)`` for the k-th row of a CSV column."""
+    return lambda k: f"line {lines[k]}, column {column}"
 
 
 def _read_cdo(path, header, col, lines, fmt, units) -> WeatherRecord:
@@ -1035,10 +1186,10 @@ def _read_cdo(path, header, col, lines, fmt, units) -> WeatherRecord:
         raise OffroadError(f"{path}: none of the needed columns: expected PRCP or weather-type columns "
                            f"WT01..WT22; the header has {', '.join(header)}")
     legacy = fmt == "ghcnd-cdo-csv-legacy"
-    station = _one(path, "station", col("STATION")) if "STATION" in header else ""
+    station = _one(path, "station", col("STATION"), _at(lines, "STATION")) if "STATION" in header else ""
     station = station[6:] if station.startswith("GHCND:") else station
     name_col = "STATION_NAME" if "STATION_NAME" in header else "NAME"
-    name = _one(path, "station name", col(name_col)) if name_col in header else ""
+    name = _one(path, "station name", col(name_col), _at(lines, name_col)) if name_col in header else ""
     dates = _parse_dates(path, col("DATE"), lines, 8 if legacy else 10)
     parsed = {e: _numbers(path, e, col(e), lines) for e in elements}
     quality: Dict[str, object] = {}
@@ -1052,8 +1203,8 @@ def _read_cdo(path, header, col, lines, fmt, units) -> WeatherRecord:
             _fail_at(path, lines, np.isfinite(v) & (v != np.round(v)), lambda k: f"column {e}: {str(col(e)[k])!r} "
                      "is not an integer; the legacy layout holds GHCN-Daily tenths (standard units are not supported)")
     else:
-        u, usrc = _units(path, units, [parsed["PRCP"].numeric] if "PRCP" in parsed else [],
-                         [parsed[e].numeric for e in ("TMAX", "TMIN", "TAVG") if e in parsed])
+        u, usrc = _units(path, units, [parsed["PRCP"].evidence] if "PRCP" in parsed else [],
+                         [parsed[e].evidence for e in ("TMAX", "TMIN", "TAVG") if e in parsed])
     missing_text = "-9999" if legacy else "a blank"
     values, trace = {}, {}
     for e in elements:
@@ -1074,8 +1225,8 @@ def _read_cdo(path, header, col, lines, fmt, units) -> WeatherRecord:
             if f in _SNOWY:
                 trace[f] = (mflag == "T") & np.isfinite(v)
         values[f] = _convert(f, v, u)
-        bad = _check_values(path, f, values[f], parsed[e].raw, lambda k: f"line {lines[k]}, column {e}",
-                            _UNIT_NAMES[u][f], missing_text, column=e, notes=notes)
+        bad = _check_values(path, f, values[f], parsed[e].text, _at(lines, e), _UNIT_NAMES[u][f], missing_text,
+                            nines=parsed[e].nines, column=e, notes=notes)
         if bad.any():
             values[f][bad] = np.nan
             quality.setdefault("out_of_bounds", {})[e] = int(bad.sum())
@@ -1091,12 +1242,28 @@ def _read_cdo(path, header, col, lines, fmt, units) -> WeatherRecord:
                   weather, elements + wts, quality, lines, notes)
 
 
+def _lcd_precipitation(days, daily, daily_trace, summed, summed_trace, hours, quality):
+    """A day's precipitation, mm, from its SOD total ``daily`` and the sum ``summed`` of its FM-15 reports, which
+    cover ``hours`` of the 24 clock hours (see the module docstring): the total (NaN: none), its trace flag, the
+    hours behind an amount summed from hourly reports (0: none) and the lower bound of a day without a total."""
+    above = np.isfinite(daily) & (summed > daily + _EPS_MM)  # NaN compares false
+    from_hourly = above | (np.isnan(daily) & (hours == 24))
+    total = np.where(from_hourly, summed, daily)
+    lower = np.where(np.isnan(total), summed, np.nan)
+    quality["prcp_days_from_hourly"] = int(from_hourly.sum())
+    quality["prcp_days_partial"] = int(np.isfinite(lower).sum())
+    quality["prcp_hourly_above_daily"] = {str(d): [round(float(x), 3), round(float(y), 3)]
+                                          for d, x, y in zip(days[above], daily[above], summed[above])}
+    return (total, np.where(from_hourly, summed_trace, daily_trace),
+            np.where(from_hourly | np.isfinite(lower), hours, 0).astype(np.int8), lower)
+
+
 def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
     found = [c for c in _LCD_NEEDED if c in header]
     if not found or "REPORT_TYPE" not in header:
         raise OffroadError(f"{path}: none of the needed columns: expected REPORT_TYPE and one of {', '.join(_LCD_NEEDED)}")
-    station = _one(path, "station", col("STATION")) if "STATION" in header else ""
-    name = _one(path, "station name", col("NAME")) if "NAME" in header else ""
+    station = _one(path, "station", col("STATION"), _at(lines, "STATION")) if "STATION" in header else ""
+    name = _one(path, "station name", col("NAME"), _at(lines, "NAME")) if "NAME" in header else ""
     when = _parse_dates(path, col("DATE"), lines, 19)
     rtype = np.char.strip(col("REPORT_TYPE"))
     day = when.astype("datetime64[D]")
@@ -1104,93 +1271,105 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
     days = np.unique(day[sod | hourly])
     if days.size == 0:
         raise OffroadError(f"{path}: no SOD or FM-* report rows")
-    for rows, what in ((sod, "SOD rows for"), (fm15, "FM-15 reports at")):
-        key = (day if what.startswith("SOD") else when)[rows]
-        order = np.argsort(key, kind="stable")
-        dup = np.flatnonzero(key[order][1:] == key[order][:-1])
-        if dup.size:
-            i, j = np.flatnonzero(rows)[order[dup[0]]], np.flatnonzero(rows)[order[dup[0] + 1]]
-            raise OffroadError(f"{path}: two {what} {key[order][dup[0]]} (lines {lines[i]} and {lines[j]}); expected "
-                               + ("one per day" if what.startswith("SOD") else "one routine report at a time"))
+    for rows, key, what, expected in ((sod, day, "SOD rows for", "one per day"),
+                                      (fm15, when, "FM-15 reports at", "one routine report at a time")):
+        at = np.flatnonzero(rows)
+        dup = _first_duplicate(key[at])
+        if dup is not None:
+            i, j = at[dup[0]], at[dup[1]]
+            raise OffroadError(f"{path}: two {what} {key[i]} (lines {lines[i]} and {lines[j]}); expected {expected}")
     di, n = np.searchsorted(days, day), len(days)
     field_of = {c: f for f, spec in _LCD_COLUMNS.items() for c in spec[:2] if c}
     cols = sorted(c for c in field_of if c in header)
     num = {c: _numbers(path, c, col(c), lines, missing=("", "M", "*"), lcd=True) for c in cols}
-    quality: Dict[str, object] = {"suspect_values": sum(x.suspect for x in num.values()), "prcp_days_from_hourly": 0}
+    quality: Dict[str, object] = {"suspect_values": sum(x.suspect for x in num.values())}
     notes: List[str] = []
     u, usrc = _units(path, units,
-                     [num[c].numeric for c in ("HourlyPrecipitation", "DailyPrecipitation") if c in num],
-                     [num[c].numeric for c in ("HourlyDryBulbTemperature", "DailyMaximumDryBulbTemperature",
-                                               "DailyMinimumDryBulbTemperature") if c in num])
+                     [num[c].evidence for c in ("HourlyPrecipitation", "DailyPrecipitation") if c in num],
+                     [num[c].evidence for c in ("HourlyDryBulbTemperature", "DailyMaximumDryBulbTemperature",
+                                                "DailyMinimumDryBulbTemperature") if c in num])
+    per_hour = fm15 | (rtype == "FM-16")  # a routine or special report: its precipitation is of one hour at most
     for c in cols:  # every value, before aggregation
-        f = field_of[c]
-        v = _convert(f, num[c].values, u)
-        where = (lambda c: lambda k: f"line {lines[k]}, column {c}")(c)
-        if c == "HourlyPrecipitation":  # a routine or special report: one hour at most
-            per_hour = np.isin(rtype, ("FM-15", "FM-16"))
-            _check_values(path, f, np.where(per_hour, v, np.nan), num[c].raw, where, _UNIT_NAMES[u][f],
-                          "a blank or M", _HOURLY_PRCP_BOUND)
-            v = np.where(per_hour, np.nan, v)
-        bad = _check_values(path, f, v, num[c].raw, where, _UNIT_NAMES[u][f], "a blank or M", column=c, notes=notes)
+        f, x = field_of[c], num[c]
+        v, unit, where = _convert(f, x.values, u), _UNIT_NAMES[u][f], _at(lines, c)
+        if c == "HourlyPrecipitation":  # an error if any is wrong: nothing to make missing
+            for rows, bounds in ((per_hour, _BOUNDS["hourly_prcp_mm"]), (~per_hour, None)):
+                at = np.flatnonzero(rows)
+                _check_values(path, f, v[at], x.text[at], lambda k: where(at[k]), unit, "a blank or M",
+                              raw=x.raw[at], nines=x.nines[at], bounds=bounds)
+            continue
+        bad = _check_values(path, f, v, x.text, where, unit, "a blank or M", raw=x.raw, nines=x.nines, column=c,
+                            notes=notes)
         if bad.any():
-            num[c].values[bad] = np.nan
+            x.values[bad] = np.nan
             quality.setdefault("out_of_bounds", {})[c] = int(bad.sum())
-    tod = ((when - day) // np.timedelta64(1, "m")).astype(int)  # minutes after midnight
-    values, trace = {}, {}
+    hour = ((when - day) // np.timedelta64(1, "h")).astype(int)  # the clock hour of each row
+    values, trace, nothing = {}, {}, np.full(n, np.nan)
+    hours, summed_trace = np.zeros(n, np.int8), np.zeros(n, bool)
     for f, (dcol, hcol, how) in _LCD_COLUMNS.items():
-        out, tr = np.full(n, np.nan), np.zeros(n, bool)
+        out = nothing
         if hcol in num:
-            v, t = num[hcol].values, num[hcol].trace
+            v = num[hcol].values
             m = (fm15 if how in ("sum", "mean") else hourly) & np.isfinite(v)
             cnt = np.bincount(di[m], minlength=n)
             if how in ("sum", "mean"):
                 tot = np.bincount(di[m], v[m], minlength=n)
                 with np.errstate(invalid="ignore", divide="ignore"):
-                    out = tot if how == "sum" else tot / cnt
-                if how == "sum":
-                    first, last = np.full(n, 24 * 60), np.full(n, -1)
-                    np.minimum.at(first, di[m], tod[m])
-                    np.maximum.at(last, di[m], tod[m])
-                    whole = (cnt >= _LCD_MIN_HOURS) & (first < _LCD_FIRST_BEFORE) & (last >= _LCD_LAST_FROM)
-                    out = np.where(whole, out, np.nan)
-                    tr = np.bincount(di[m & t], minlength=n).astype(bool) & (out == 0)
-                    big = np.flatnonzero(_convert(f, tot, u) > MAX_PRCP_MM)
-                    if big.size:
-                        raise OffroadError(f"{path}: the FM-15 {hcol} reports of {days[big[0]]} add up to "
-                                           f"{_convert(f, tot, u)[big[0]]:.1f} mm, above {MAX_PRCP_MM:g} mm, beyond "
-                                           f"the world record ({_BOUNDS[f][3]}); expected at most {MAX_PRCP_MM:g} mm "
-                                           "in a day")
+                    out = np.where(cnt > 0, tot if how == "sum" else tot / cnt, np.nan)
             else:
                 acc = np.full(n, -np.inf if how == "max" else np.inf)
                 (np.maximum if how == "max" else np.minimum).at(acc, di[m], v[m])
                 out = np.where(cnt > 0, acc, np.nan)
+            if how == "sum":
+                covered = np.zeros((n, 24), bool)
+                covered[di[m], hour[m]] = True
+                hours = covered.sum(1).astype(np.int8)
+                summed_trace = np.bincount(di[m & num[hcol].trace], minlength=n).astype(bool) & (out == 0)
+                mm = _convert(f, out, u)
+                big = np.flatnonzero(mm > MAX_PRCP_MM)
+                if big.size:
+                    raise OffroadError(f"{path}: the FM-15 {hcol} reports of {days[big[0]]} add up to "
+                                       f"{mm[big[0]]:.1f} mm, above {MAX_PRCP_MM:g} mm, beyond the world record "
+                                       f"({_BOUNDS[f].record}); expected at most {MAX_PRCP_MM:g} mm in a day")
+        dv, dt = nothing, np.zeros(n, bool)
         if dcol in num:
-            v, t = np.full(n, np.nan), np.zeros(n, bool)
-            v[di[sod]], t[di[sod]] = num[dcol].values[sod], num[dcol].trace[sod]
-            if f == "prcp_mm":
-                quality["prcp_days_from_hourly"] = int((np.isnan(v) & np.isfinite(out)).sum())
-            tr = np.where(np.isfinite(v), t, tr)
-            out = np.where(np.isfinite(v), v, out)
-        values[f] = _convert(f, out, u)
+            dv, dt = np.full(n, np.nan), np.zeros(n, bool)
+            dv[di[sod]], dt[di[sod]] = num[dcol].values[sod], num[dcol].trace[sod]
+        if f == "prcp_mm":
+            values[f], trace[f], hours, lower = _lcd_precipitation(days, _convert(f, dv, u), dt, _convert(f, out, u),
+                                                                   summed_trace, hours, quality)
+            continue
+        values[f] = _convert(f, np.where(np.isfinite(dv), dv, out), u)
         if f in _SNOWY:
-            trace[f] = tr
+            trace[f] = dt
     weather: List[Weather] = [{} for _ in days]
     for c, rows, label in (("HourlyPresentWeatherType", hourly, ""), ("DailyWeather", sod, "DailyWeather ")):
-        if c in header:
-            text = col(c)
-            for k in np.flatnonzero(rows & (np.char.strip(text) != "")):
-                try:
-                    codes = _present_weather(text[k], daily=bool(label))
-                except ValueError as e:
-                    raise OffroadError(f"{path}, line {lines[k]}, column {c}: {str(text[k])!r}: {e} is not a "
-                                       "present-weather code; expected METAR codes such as -RA, FZDZ, BR, VCTS"
-                                       + ("" if label else " (WMO 4680 numbers in the AW section, the second of "
-                                                           "AU | AW | MW)")) from None
-                for flag, code in codes:
-                    _merge(weather[di[k]], flag, label + code)
+        if c not in header:
+            continue
+        text = col(c)
+        at = np.flatnonzero(rows & (np.char.strip(text) != ""))
+        distinct, first, inverse = np.unique(text[at], return_index=True, return_inverse=True)
+        codes = []  # each distinct text parsed once
+        for t in distinct.tolist():
+            try:
+                codes.append(_present_weather(t, daily=bool(label)))
+            except ValueError as e:
+                codes.append(e)
+        bad = [first[j] for j, x in enumerate(codes) if isinstance(x, ValueError)]
+        if bad:
+            k = at[min(bad)]  # the first line with a text that is not a code
+            raise OffroadError(f"{path}, line {lines[k]}, column {c}: {str(text[k])!r}: {codes[inverse[min(bad)]]} "
+                               "is not a present-weather code; expected METAR codes such as -RA, FZDZ, BR, VCTS"
+                               + ("" if label else " (WMO 4680 numbers in the AW section, the second of "
+                                                   "AU | AW | MW)"))
+        _, once = np.unique(di[at].astype(np.int64) * len(distinct) + inverse, return_index=True)
+        for j in np.sort(once):  # each text once a day, in the order of the rows
+            w = weather[di[at[j]]]
+            for flag, code in codes[inverse[j]]:
+                _merge(w, flag, label + code)
     used = [c for c in header if c in num or c in found]
     return _build(path, "lcd-hourly-csv", station, name, u, usrc, days, values, trace, weather, used, quality,
-                  notes=notes)
+                  notes=notes, prcp_hours=hours, prcp_lower_mm=lower)
 
 
 def _read_dly(path, text, units) -> WeatherRecord:
@@ -1214,70 +1393,60 @@ def _read_dly(path, text, units) -> WeatherRecord:
     group = [("value", "S5"), ("mflag", "S1"), ("qflag", "S1"), ("sflag", "S1")]
     a = np.frombuffer(buf.encode("ascii"), dtype=[("id", "S11"), ("year", "S4"), ("month", "S2"), ("element", "S4"),
                                                   ("days", group, (31,))])
-    station = _one(path, "station", [x.decode() for x in np.unique(a["id"])])
+    station = _one(path, "station", a["id"].astype(str), lambda k: f"line {lines[k]}, ID (characters 1-11)")
 
-    year, month = _ints(path, lines, a["year"], "YEAR"), _ints(path, lines, a["month"], "MONTH")
+    year, month = _ints(path, lines, a["year"], "YEAR")[0], _ints(path, lines, a["month"], "MONTH")[0]
     _fail_at(path, lines, (month < 1) | (month > 12), lambda k: f"MONTH: {month[k]} is not 1..12")
     months = ((year - 1970) * 12 + month - 1).astype("datetime64[M]")
     first = months.astype("datetime64[D]")
     _check_dates(path, first, lambda k: f"line {lines[k]}, YEAR and MONTH (characters 12-17)")
     element = np.char.strip(a["element"].astype(str))
     key = np.char.add(element, np.char.add(a["year"].astype(str), a["month"].astype(str)))
-    order = np.argsort(key, kind="stable")
-    dup = np.flatnonzero(key[order][1:] == key[order][:-1])
-    if dup.size:
-        raise OffroadError(f"{path}: element and month {key[order][dup[0]]} appear on two lines (lines "
-                           f"{lines[order[dup[0]]]} and {lines[order[dup[0] + 1]]})")
+    dup = _first_duplicate(key)
+    if dup is not None:
+        raise OffroadError(f"{path}: element and month {key[dup[0]]} appear on two lines (lines "
+                           f"{lines[dup[0]]} and {lines[dup[1]]})")
     if not np.isin(element, ["PRCP"] + list(GHCN_WEATHER_TYPES)).any():
         raise OffroadError(f"{path}: none of the needed elements: expected PRCP or WT01..WT22; "
                            f"found {', '.join(sorted(set(element)))}")
-    value = _ints(path, lines, a["days"]["value"], "VALUE")
+    value, value_text = _ints(path, lines, a["days"]["value"], "VALUE")
     ndays = ((months + 1).astype("datetime64[D]") - first).astype(int)
     in_month = np.arange(31) < ndays[:, None]
 
-    def where(r, c):
-        return f"line {lines[r]}, {element[r]} day {c + 1} (characters {22 + 8 * c}-{29 + 8 * c})"
+    def slot(r, c):
+        return f"{element[r]} day {c + 1} (characters {22 + 8 * c}-{29 + 8 * c})"
 
-    bad = ~in_month & (value != -9999)
-    if bad.any():
-        r, c = np.argwhere(bad)[0]
-        raise OffroadError(f"{path}, {where(r, c)}: {year[r]:04d}-{month[r]:02d} has no day {c + 1}, yet the slot "
-                           f"holds {value[r, c]}; expected -9999")
+    _fail_at(path, lines, ~in_month & (value != -9999), lambda r, c: f"{slot(r, c)}: {year[r]:04d}-{month[r]:02d} "
+             f"has no day {c + 1}, yet the slot holds {value[r, c]}; expected -9999")
     flags = a["days"]
     for name, allowed in (("mflag", _DLY_MFLAGS), ("qflag", _DLY_QFLAGS)):
-        bad = ~np.isin(flags[name], [ch.encode() for ch in allowed])
-        if bad.any():
-            r, c = np.argwhere(bad)[0]
-            raise OffroadError(f"{path}, {where(r, c)}: {name.upper()} {flags[name][r, c].decode()!r} is not a "
-                               f"GHCN-Daily {name.upper()}; expected blank or one of {', '.join(allowed.strip())}")
+        _fail_at(path, lines, ~np.isin(flags[name], [ch.encode() for ch in allowed]),
+                 lambda r, c: f"{slot(r, c)}: {name.upper()} {flags[name][r, c].decode()!r} is not a GHCN-Daily "
+                              f"{name.upper()}; expected blank or one of {', '.join(allowed.strip())}")
     sf = flags["sflag"].view(np.uint8).reshape(value.shape)
-    bad = ~((sf == 32) | ((sf >= 48) & (sf <= 57)) | ((sf | 32) >= 97) & ((sf | 32) <= 122))
-    if bad.any():
-        r, c = np.argwhere(bad)[0]
-        raise OffroadError(f"{path}, {where(r, c)}: SFLAG {chr(sf[r, c])!r} is not a GHCN-Daily source flag; "
-                           "expected blank, a letter or a digit")
-    valid = in_month & (value != -9999)
-    qbad = valid & (flags["qflag"] != b" ")
-    valid &= ~qbad
+    _fail_at(path, lines, ~((sf == 32) | ((sf >= 48) & (sf <= 57)) | ((sf | 32) >= 97) & ((sf | 32) <= 122)),
+             lambda r, c: f"{slot(r, c)}: SFLAG {chr(sf[r, c])!r} is not a GHCN-Daily source flag; expected blank, "
+                          "a letter or a digit")
+    held = in_month & (value != -9999)
+    dates = first[:, None] + np.arange(31)
+    rr, cc = np.nonzero(held)
+    _check_dates(path, dates[rr, cc], lambda k: f"line {lines[rr[k]]}, {slot(rr[k], cc[k])}")  # each day's own date
+    qbad = held & (flags["qflag"] != b" ")
+    valid = held & ~qbad
     mflag = flags["mflag"]
     is_wt = np.isin(element, list(GHCN_WEATHER_TYPES))[:, None]
-    bad = valid & is_wt & (value != 1)
-    if bad.any():
-        r, c = np.argwhere(bad)[0]
-        raise OffroadError(f"{path}, {where(r, c)}: {value[r, c]}; a weather type is 1 when present, -9999 when "
-                           "absent")
-    dates = first[:, None] + np.arange(31)
+    _fail_at(path, lines, valid & is_wt & (value != 1), lambda r, c: f"{slot(r, c)}: {value[r, c]}; a weather type "
+             "is 1 when present, -9999 when absent")
     start, end = first.min(), (months.max() + 1).astype("datetime64[D]") - 1
     all_days = np.arange(start, end + 1)
-    text_values = np.char.strip(a["days"]["value"].astype(str))
     values, trace, notes, out_of_bounds = {}, {}, [], {}
     for e, f in _ELEMENTS.items():
         v, t = np.full(len(all_days), np.nan), np.zeros(len(all_days), bool)
         m = valid & (element == e)[:, None]
         rr, cc = np.nonzero(m)
         got = value[m] / _TENTHS[f]
-        bad = _check_values(path, f, got, text_values[m], lambda k: where(rr[k], cc[k]), _UNIT_NAMES["tenths"][f],
-                            "-9999", column=e, notes=notes)
+        bad = _check_values(path, f, got, value_text[m], lambda k: f"line {lines[rr[k]]}, {slot(rr[k], cc[k])}",
+                            _UNIT_NAMES["tenths"][f], "-9999", column=e, notes=notes)
         if bad.any():
             got[bad] = np.nan
             out_of_bounds[e] = int(bad.sum())
@@ -1321,6 +1490,13 @@ def _decode(path, data: bytes) -> str:
     return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
+#: Columns of the LCD CSV layout NCEI wrote before 2019 (``REPORTTPYE`` is NOAA's spelling), not supported.
+_OLD_LCD_COLUMNS = frozenset({"REPORTTPYE", "HOURLYPrecip", "HOURLYPRSENTWEATHERTYPE", "DAILYPrecip",
+                              "DAILYSnowfall", "DAILYSnowDepth", "DAILYWeather"})
+_FILE_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+               (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
 def load_weather(path: Union[str, Path], *, units: Optional[str] = None) -> WeatherRecord:
     """Read one station's daily weather from a NOAA file.
 
@@ -1341,15 +1517,16 @@ def load_weather(path: Union[str, Path], *, units: Optional[str] = None) -> Weat
     Raises
     ------
     OffroadError
-        (a :class:`ValueError`) The file is missing, unreadable, empty,
-        truncated, not UTF-8 text or of an unknown format; it has no DATE
-        column or none of the needed columns, or a column twice; a value cannot
-        be read or cannot be right (negative precipitation, beyond the world
-        records, a missing-value code of another format, a date that does not
-        exist: the message names the line, the column and the value as
-        written); it holds more than one station; the units cannot be inferred.
-        The message names the file (bytes of its name that are not UTF-8 as
-        ``\\xNN``).
+        (a :class:`ValueError`) The file is missing, not a regular file,
+        unreadable, empty, truncated, not UTF-8 text or of an unknown format
+        (or an LCD CSV of the layout before 2019); it has no DATE column or
+        none of the needed columns, a column twice or its header twice; a value
+        cannot be read or cannot be right (negative precipitation, beyond the
+        world records, a missing-value code of another format, a date that does
+        not exist: the message names the line, the column and the value as
+        written); it holds more than one station (or a blank station cell); the
+        units cannot be inferred. The message names the file (bytes of its name
+        that are not UTF-8 as ``\\xNN``).
     """
     if units is not None and units not in ("us", "metric"):
         raise OffroadError(f"units must be 'us', 'metric' or None; got {units!r}")
@@ -1357,37 +1534,53 @@ def load_weather(path: Union[str, Path], *, units: Optional[str] = None) -> Weat
         path = Path(path)
     except TypeError:
         raise OffroadError(f"path must be a str or an os.PathLike; got {type(path).__name__}") from None
-    shown = _shown(path)
-    if not path.is_file():
-        raise OffroadError(f"{shown}: weather file not found" + (" (a directory)" if path.is_dir() else ""))
+    shown = _show(path)
+    try:
+        mode = path.stat().st_mode
+    except (FileNotFoundError, NotADirectoryError, ValueError):  # ValueError: a NUL in the path
+        raise OffroadError(f"{shown}: weather file not found") from None
+    except OSError as e:
+        raise OffroadError(f"{shown}: cannot read the weather file: {e.strerror or e}") from None
+    if not stat.S_ISREG(mode):  # reading a FIFO would wait for a writer
+        kind = next((k for test, k in _FILE_KINDS if test(mode)), "not a file")
+        raise OffroadError(f"{shown}: not a regular file ({kind}); expected a weather file")
     try:
         data = path.read_bytes()
     except OSError as e:
         raise OffroadError(f"{shown}: cannot read the weather file: {e.strerror or e}") from None
-    if not data.strip():
+    text = _decode(shown, data) if data.strip() else ""
+    start = re.search(r"\S", text)
+    if start is None:
         raise OffroadError(f"{shown}: the weather file is empty")
-    text = _decode(shown, data)
-    first = next((s for s in text.split("\n") if s.strip()), "")
+    file = _File(path, shown)
+    begin = text.rfind("\n", 0, start.start()) + 1  # the first line that is not blank, and its number
+    end = text.find("\n", begin)
+    first, first_line = text[begin:len(text) if end < 0 else end], text.count("\n", 0, begin) + 1
     if re.match(r"[A-Z0-9]{11}[0-9]{6}[A-Z0-9]{4}[ 0-9-]{5}", first) and "," not in first[:21]:
-        record = _read_dly(shown, text, units)
-    else:
-        header = [h.strip() for h in next(csv.reader([first]))] if "," in first else []
-        lcd = "REPORT_TYPE" in header or any(h.startswith(("Hourly", "Daily")) for h in header)
-        if not ("STATION" in header or "DATE" in header or lcd):
-            raise OffroadError(f"{shown}: unknown weather file format: expected a NOAA CDO GHCN-Daily CSV (header "
-                               "with STATION and DATE), an LCD hourly CSV (REPORT_TYPE, Hourly*/Daily* columns) or a "
-                               f"GHCN-Daily .dly fixed-width file; the first line starts {first[:60]!r}")
-        _check_header(shown, header, text.split("\n").index(first) + 1)  # before the DATE test: 'Date' is a misspelling
-        if "DATE" not in header:
-            raise OffroadError(f"{shown}: no DATE column in the header ({first[:80]}...)")
-        header, col, lines = _read_csv(shown, text)
-        if lcd:
-            record = _read_lcd(shown, header, col, lines, units)
-        else:
-            legacy = "STATION_NAME" in header or re.fullmatch(r"[0-9]{8}", col("DATE")[0].strip()) is not None
-            record = _read_cdo(shown, header, col, lines, "ghcnd-cdo-csv-legacy" if legacy else "ghcnd-cdo-csv",
-                               units)
-    record.path = path  # the readers name the file as shown in messages
+        return _warned(_read_dly(file, text, units))
+    header = [h.strip() for h in next(csv.reader([first]))] if "," in first else []
+    old = _OLD_LCD_COLUMNS.intersection(header)
+    if "REPORTTPYE" in old or (old and "REPORT_TYPE" not in header):
+        raise OffroadError(f"{file}, line {first_line}: an LCD CSV in the layout NCEI wrote before 2019 (columns "
+                           f"{', '.join(sorted(old))}), which is not supported; download the station's LCD CSV "
+                           "again from NCEI, in the current layout (REPORT_TYPE, Hourly*/Daily* columns)")
+    lcd = "REPORT_TYPE" in header or any(h.startswith(("Hourly", "Daily")) for h in header)
+    if not ("STATION" in header or "DATE" in header or lcd):
+        raise OffroadError(f"{file}: unknown weather file format: expected a NOAA CDO GHCN-Daily CSV (header "
+                           "with STATION and DATE), an LCD hourly CSV (REPORT_TYPE, Hourly*/Daily* columns) or a "
+                           f"GHCN-Daily .dly fixed-width file; the first line starts {first[:60]!r}")
+    _check_header(file, header, first_line)  # before the DATE test: 'Date' is a misspelling
+    if "DATE" not in header:
+        raise OffroadError(f"{file}: no DATE column in the header ({first[:80]}...)")
+    header, col, lines = _read_csv(file, text)
+    if lcd:
+        return _warned(_read_lcd(file, header, col, lines, units))
+    legacy = "STATION_NAME" in header or re.fullmatch(r"[0-9]{8}", col("DATE")[0].strip()) is not None
+    return _warned(_read_cdo(file, header, col, lines, "ghcnd-cdo-csv-legacy" if legacy else "ghcnd-cdo-csv", units))
+
+
+def _warned(record: WeatherRecord) -> WeatherRecord:
+    """The record, its warnings issued (as from the caller of :func:`load_weather`)."""
     for w in record.warnings:
-        warnings.warn(w, OffroadWarning, stacklevel=2)
+        warnings.warn(w, OffroadWarning, stacklevel=3)
     return record

@@ -296,6 +296,42 @@ TEST_CASE("slow stretches: where the plan is slower than a speed, and which cap 
   CHECK(st[1].t1 == doctest::Approx(t.duration()));
   CHECK(st[1].t1 - st[1].t0 == doctest::Approx(0.05 / l.decel_max).epsilon(1e-9));
   CHECK(t.max_speed(st[0].t0, st[0].t1) <= 0.05 * (1 + 1e-9));
-  CHECK(t.slow_stretches(0.001).empty() == false);  // the stop is below every speed
-  CHECK(t.slow_stretches(0.001).size() == 1);
+  CHECK(t.slow_stretches(0.001).size() == 1);  // the stop is below every speed
+}
+
+TEST_CASE("slow stretches at two corners: each names its own turn, at the lowest phase boundary inside it") {
+  // Two tight corners, each 0.4 rad/s x 0.01 m = 0.004 m/s; the lowest point is where the line's cap
+  // (v0) meets the arc's, and the lower of the two caps is named.
+  ProfileLimits l;
+  l.v0 = 2.0;
+  l.psi_dot_max = 0.4;
+  const FilletPath path({Vec2(0, 0), Vec2(10, 0), Vec2(10, 10), Vec2(20, 10)}, 0.01);
+  const Trajectory t(path, l);
+  const auto st = t.slow_stretches(0.05);
+  REQUIRE(st.size() == 2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    CHECK(st[k].source == SpeedCap::Turn);
+    CHECK(st[k].corner == static_cast<int>(k + 1));
+    CHECK(st[k].lowest == doctest::Approx(0.004).epsilon(1e-9));  // 0.4 rad/s x 0.01 m
+    // the lowest speed is the minimum over the phases inside the stretch
+    double lowest = 1e300;
+    for (const TrajectoryPhase& p : t.phases())
+      if (p.t0 >= st[k].t0 && p.t0 <= st[k].t1) lowest = std::min(lowest, p.v0);
+    CHECK(st[k].lowest == doctest::Approx(lowest).epsilon(1e-12));
+  }
+}
+
+TEST_CASE("normal_force refuses a speed whose square overflows, naming v") {
+  ProfileLimits l;
+  const FilletPath path({Vec2(0, 0), Vec2(10, 0), Vec2(10, 10)}, 6.0);
+  const SurfaceDerivatives crest = [](double, double) { return std::array<double, 5>{0, 0, -0.01, 0, -0.01}; };
+  for (const Trajectory& t : {Trajectory(path, l), Trajectory(path, l, crest)}) {
+    CHECK(offroad::testing::message_of([&] { t.normal_force(1.0, 1e160); })
+              .find("v must be a finite speed whose square is finite (|v| below 1e154 m/s), got 1e+160") == 0);
+    CHECK(offroad::testing::message_of([&] { t.normal_force(1.0, std::nan("")); }).find("v must be") == 0);
+    CHECK(offroad::testing::message_of([&] { t.normal_force(std::nan(""), 1.0); }).find("s must be a finite arc length") == 0);
+    CHECK(std::isfinite(t.normal_force(1.0, 1e150)));  // a square of 1e300 is finite: a (huge, negative) force
+  }
+  // m (g + v^2 t'Ht) / sqrt(1 + |grad|^2) with t'Ht = -0.01 on the first leg
+  CHECK(Trajectory(path, l, crest).normal_force(1.0, 10.0) == doctest::Approx(l.mass * (l.gravity - 1.0)).epsilon(1e-14));
 }

@@ -449,6 +449,43 @@ TEST_CASE("grid: values and cell sizes that would overflow the spline or lose it
   CHECK_NOTHROW(Surface::from_grid(ok, 1e-3, 1e-3, 5e6, 4e6));  // a UTM origin at 1 mm cells
 }
 
+TEST_CASE("grid: each axis's coordinates are checked against its own cell size") {
+  // 1 um columns and 1000 km rows: x reaches 4e-6 m (4 cells), y 4e9 m (4 cells); each resolves its cells.
+  const RowMatrixXd z = RowMatrixXd::Constant(5, 5, 3.0);
+  const Surface s = Surface::from_grid(z, 1e-6, 1e9, 0.0, 0.0);
+  CHECK(s.bounds().x_max == doctest::Approx(4e-6));
+  CHECK(s.bounds().y_min == doctest::Approx(-4e9));
+  SurfacePoint p;
+  REQUIRE(s.try_eval(2e-6, -2e9, p));
+  CHECK(p.z == doctest::Approx(3.0).epsilon(1e-12));
+  CHECK(all_finite(p));
+  // beyond 1e12 cells along one axis is refused, naming that axis and its cell size
+  const std::string mx = offroad::testing::message_of([&] { Surface::from_grid(z, 1e-6, 1e9, 2e6, 0.0); });
+  CHECK(mx.find("the grid's x coordinates reach 2000000 m, more than 1e+12 cells of 1e-06 m (dx)") == 0);
+  CHECK(mx.find("rounding") != std::string::npos);
+  const std::string my = offroad::testing::message_of([&] { Surface::from_grid(z, 1e9, 1e-6, 0.0, 2e6); });
+  CHECK(my.find("the grid's y coordinates reach 2000000 m, more than 1e+12 cells of 1e-06 m (dy)") == 0);
+  CHECK_NOTHROW(Surface::from_grid(z, 1e9, 1e-6, 2e6, 0.0));  // the same origin on the axis of large cells
+}
+
+TEST_CASE("try_eval: grids give their (always finite) values, analytic surfaces refuse where a value overflows") {
+  const RowMatrixXd z = RowMatrixXd::Constant(4, 5, 1e12);
+  const Surface g = Surface::from_grid(z, 1e-6, 1e-6, 0.0, 0.0);
+  SurfacePoint p;
+  CHECK(g.try_eval(1e-6, -1e-6, p));
+  CHECK(all_finite(p));
+  const Surface steep = Surface::plane(0.0, 1e308, 0.0);
+  p = SurfacePoint{};
+  p.z = 7.0;
+  CHECK_FALSE(steep.try_eval(10.0, 0.0, p));  // z = 1e309: no value, and out untouched
+  CHECK(p.z == 7.0);
+  CHECK(steep.try_eval(1.0, 0.0, p));
+  CHECK(p.z == 1e308);
+  SurfacePoint bad;
+  bad.fxy = std::numeric_limits<double>::quiet_NaN();
+  CHECK_FALSE(all_finite(bad));
+}
+
 TEST_CASE("grid: a 2 x 2 grid is the bilinear patch; 1 x 1 and 1 x 2 are refused") {
   RowMatrixXd z(2, 2);
   z << 1.0, 3.0,   // north row: (0, 0) and (2, 0)

@@ -247,3 +247,122 @@ TEST_CASE("a matched start slower than min_speed is refused; overflowing values 
   CHECK(offroad::testing::message_of([&] { simulate(paper_trajectory(), flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, tol); })
             .find("rtol and atol must be finite and > 0") == 0);
 }
+
+namespace {
+// The straight leg into a 0.005 m/s corner (psi_dot_max 0.5 rad/s x radius 0.01 m), below min_speed 0.05.
+Trajectory slow_corner() {
+  ProfileLimits l;
+  l.v0 = 2.0;
+  l.psi_dot_max = 0.5;
+  return Trajectory(FilletPath({Vec2(0, 0), Vec2(10, 0), Vec2(10, 10)}, 0.01), l);
+}
+}  // namespace
+
+TEST_CASE("a start exactly at min_speed is refused, and just above it the fall is found at once with sparse outputs") {
+  // CVODE marks a root function that is 0 at the start inactive: a start at min_speed would not see the fall.
+  const Trajectory tr = slow_corner();
+  const Surface flat = Surface::plane(0.0, 0.0, 0.0);
+  const SlowStretch st = tr.slow_stretches(0.05).front();
+  const double ts = st.t0 - 0.001;  // braking at 2 m/s^2, 0.052 m/s: 1 ms before the plan itself is below 0.05
+  const double x = tr.at(ts).position.x();
+  SimulationOptions o;
+  o.output_dt = 5.0;
+  o.t_start = ts;
+  o.initial_state = VehicleState{x, 0.0, 0.0, o.min_speed, 0.0};
+  CHECK(offroad::testing::message_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
+            .find("initial_state speed v must be > min_speed 0.05 m/s") == 0);
+  for (double above : {1e-12, 1e-9}) {
+    o.initial_state->v = o.min_speed * (1 + above);
+    const SimulationResult r = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+    INFO(r.message);
+    CHECK(!r.ok);
+    CHECK(!r.stopped);
+    CHECK(r.end_time - ts < 1e-6);  // where it fell, not at an output 5 s later past the corner
+    CHECK(r.t.size() == 2);
+    CHECK(r.t.back() == r.end_time);
+    CHECK(r.state.back().v == doctest::Approx(0.05).epsilon(1e-9));
+    CHECK(r.message.find("'turn' cap") != std::string::npos);  // the plan itself crawls into the corner from here
+  }
+  // matched to the trajectory: its speed at t_start must be above min_speed too (a CV profile at exactly 0.05 m/s)
+  ProfileLimits crawl;
+  crawl.v0 = 0.05;
+  const Trajectory at_min(FilletPath(paper_waypoints(), 6.0), crawl);
+  REQUIRE(at_min.at(0.0).speed == 0.05);
+  SimulationOptions m;
+  m.output_dt = 5.0;
+  CHECK(offroad::testing::message_of([&] { simulate(at_min, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, m); })
+            .find("the trajectory's speed at t_start = 0 s is 0.05 m/s, at min_speed 0.05 m/s") == 0);
+  m.min_speed = 0.04;  // below the plan's speed: it starts, and holding 0.05 m/s it reaches the end
+  const SimulationResult r = simulate(at_min, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, m);
+  INFO(r.message);
+  CHECK(r.ok);
+  CHECK(r.end_time == at_min.duration());
+}
+
+TEST_CASE("braking to a v_end just above min_speed with sampled control is the planned stop") {
+  // The held inputs lag: the car falls to min_speed a millisecond before the end. With v_end up to
+  // 2 min_speed that is the planned stop, as for v_end below min_speed.
+  const Surface flat = Surface::plane(0.0, 0.0, 0.0);
+  for (double v_end : {0.05, 0.0500000001, 0.051, 0.09}) {
+    ProfileLimits l;
+    l.v_end = v_end;
+    const Trajectory tr(FilletPath({Vec2(0, 0), Vec2(10, 0), Vec2(10, 10)}, 6.0), l);
+    for (double output_dt : {0.01, 5.0}) {
+      SimulationOptions o;
+      o.control_rate = 20.0;
+      o.output_dt = output_dt;
+      const SimulationResult r = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+      INFO("v_end = " << v_end << ", output_dt = " << output_dt << ": " << r.message);
+      CHECK(r.ok);
+      CHECK(tr.duration() - r.end_time < 0.01);
+      if (r.stopped) {
+        CHECK(r.state.back().v == doctest::Approx(0.05).epsilon(1e-6));
+        CHECK(r.message.find("the trajectory brought the car to rest") == 0);
+      } else {
+        CHECK(r.end_time == tr.duration());
+      }
+    }
+  }
+  // above 2 min_speed the end is no stop: a fall to min_speed there would be a failure (here it reaches the end)
+  ProfileLimits l;
+  l.v_end = 0.2;
+  const Trajectory tr(FilletPath({Vec2(0, 0), Vec2(10, 0), Vec2(10, 10)}, 6.0), l);
+  SimulationOptions o;
+  o.control_rate = 20.0;
+  const SimulationResult r = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+  CHECK(r.ok);
+  CHECK(!r.stopped);
+  CHECK(r.end_time == tr.duration());
+}
+
+TEST_CASE("a fall where the trajectory is fast is the car not following, not the slow corner ahead") {
+  const Trajectory tr = slow_corner();
+  const Surface flat = Surface::plane(0.0, 0.0, 0.0);
+  const SlowStretch st = tr.slow_stretches(0.05).front();
+  const double ts = st.t0 - 0.475;  // the plan brakes through 1 m/s here, 0.475 s before it is below 0.05 m/s
+  REQUIRE(tr.at(ts).speed == doctest::Approx(1.0).epsilon(1e-9));
+  SimulationOptions o;
+  o.output_dt = 5.0;
+  o.t_start = ts;
+  // 1 m ahead of r_d and slow: the controller brakes hard to let r_d catch up, and v falls to 0.05 at once
+  o.initial_state = VehicleState{tr.at(ts).position.x() + 1.0, 0.0, 0.0, 0.06, 0.0};
+  const SimulationResult r = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
+  INFO(r.message);
+  CHECK(!r.ok);
+  CHECK(r.end_time - ts < 0.01);
+  CHECK(r.message.find("the car could not follow it") != std::string::npos);
+  CHECK(r.message.find("'turn' cap") == std::string::npos);
+}
+
+TEST_CASE("a weight m g that overflows is refused by validate(VehicleParams), and so by simulate") {
+  VehicleParams p;
+  p.mass = 1e300;
+  p.gravity = 1e10;
+  CHECK(offroad::testing::message_of([&] { validate(p); }).find("mass * gravity must be finite (the weight m g [N]), got inf") == 0);
+  SimulationOptions o;
+  CHECK(offroad::testing::message_of([&] {
+          simulate(paper_trajectory(), Surface::plane(0.0, 0.0, 0.0), p, ControlGains{}, ActuatorLimits{}, o);
+        }).find("mass * gravity must be finite") == 0);
+  p.gravity = 1.0;  // 1e300 N is finite: accepted
+  CHECK_NOTHROW(validate(p));
+}

@@ -23,8 +23,10 @@ DATA = REPO / "tests" / "data"
 
 
 def run_cli(*args, timeout: float = 300):
-    """``python -m offroad ARGS`` as a subprocess (what a user runs)."""
-    env = dict(os.environ, MPLBACKEND="Agg")
+    """``python -m offroad ARGS`` as a subprocess (what a user runs), of the offroad under test."""
+    import offroad
+
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(Path(offroad.__file__).resolve().parents[1]))
     return subprocess.run([sys.executable, "-m", "offroad", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout, env=env)
 

@@ -341,11 +341,10 @@ def test_a_simulation_that_fails_late_publishes_nothing(tmp_path, monkeypatch):
 
 def test_concurrent_runs_into_one_folder_leave_one_whole_set(tmp_path, dem):
     out = tmp_path / "o"
-    procs = [run_cli for _ in range(2)]
     results = [None, None]
 
     def go(k):
-        results[k] = procs[k](*plan_args(dem, out), "--condition", "both")
+        results[k] = run_cli(*plan_args(dem, out), "--condition", "both")
 
     threads = [threading.Thread(target=go, args=(k,)) for k in range(2)]
     for t in threads:
@@ -449,7 +448,6 @@ def test_flat_tiny_and_cut_off_terrains_give_the_whole_set(tmp_path, name, z, st
 
 def test_a_terrain_blocked_but_for_a_corridor(tmp_path):
     z = hills(30, 40)
-    z[:, :] = np.where(np.arange(40)[None, :] >= 0, z, z)
     blocked = np.ones((30, 40), dtype=bool)
     blocked[15, :] = False  # one free row
     z[blocked] = -9999.0

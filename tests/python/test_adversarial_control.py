@@ -338,13 +338,31 @@ def test_simulate_method(method):
 
 def test_simulate_resource_limits_follow_the_setting(monkeypatch):
     monkeypatch.setattr(offroad.limits, "max_samples", 50)
-    refused(lambda: _sim(output_dt=0.1), "output_dt", value_text="above the limit of 50")
-    refused(lambda: _sim(output_dt=1.0, control_rate=20.0), "control_rate", value_text="above the limit of 50")
+    # the core counts them, naming the Python setting
+    for kw, name in ((dict(output_dt=0.1), "output_dt"), (dict(output_dt=1.0, control_rate=20.0), "control_rate")):
+        msg = refused(lambda: _sim(**kw), name, value_text="above max_samples 50")
+        assert "offroad.limits.max_samples" in msg
     refused(lambda: _sim(output_times=np.linspace(0, 1, 51)), "output_times", value_text="51")
     refused(lambda: traj().sample(np.zeros(51)), "Trajectory.sample")
     refused(lambda: plan_local_path(np.column_stack([np.arange(60.0), np.zeros(60)])), "waypoints",
             value_text="60")
     assert check_run(_sim(output_dt=1.0)).ok
+
+
+@pytest.mark.parametrize("cap", [2 ** 63 - 1, 2 ** 63, 10 ** 30])
+def test_a_max_samples_beyond_64_bits_means_no_limit(monkeypatch, cap):
+    monkeypatch.setattr(offroad.limits, "max_samples", cap)
+    t = traj(surface=FLAT)
+    assert t.corner_radii.tolist() == [6.0]
+    r = check_run(_sim())
+    assert r.ok and len(r.t) == 89
+    assert offroad._limits.core_max_samples() == 2 ** 63 - 1
+
+
+def test_a_max_samples_that_is_not_positive_is_refused_by_the_core(monkeypatch):
+    monkeypatch.setattr(offroad.limits, "max_samples", -(2 ** 70))
+    refused(lambda: _sim(), "max_samples")
+    refused(lambda: traj(surface=FLAT), "max_samples")
 
 
 def test_wrong_kinds_of_object():
@@ -436,13 +454,38 @@ def test_waypoints_that_are_valid_if_odd():
     assert len(t.corner_radii) == 3 and check_run(simulate(t, FLAT, output_dt=0.5)).ok
 
 
+def _clipping_terrain():
+    """A flat 12 x 12 m terrain whose obstacle cell (x 6.5..7.5, y 0.5..1.5) the rho = 6 m arc of P clips.
+
+    That arc runs from (4, 0) to (10, 6) about (4, 6): it crosses the cell for about 1.1 m, between its
+    start, middle and end, which are all in free cells. Halved (3 m, from (7, 0) about (7, 3)) it stays
+    below y = 0.5 up to x = 7.5, clear of the cell; the legs (y = 0 and x = 10) never touch it.
+    """
+    obstacles = np.zeros((12, 12), dtype=bool)
+    obstacles[10, 7] = True  # row 10 is y = 1; column 7 is x = 7
+    return offroad.Terrain(np.zeros((12, 12)), 1.0, obstacles=obstacles)
+
+
+def _in_the_obstacle(t) -> bool:
+    pos = t.evaluate(np.linspace(0.0, t.length, 4001))[0]
+    return bool(((np.abs(pos[:, 0] - 7.0) < 0.5) & (np.abs(pos[:, 1] - 1.0) < 0.5)).any())
+
+
 @pytest.mark.parametrize("key", sorted(HOSTILE))
 def test_arc_sample_step_hostile(key):
     value, text = HOSTILE[key]
-    if key in ("none", "huge"):
-        plan_local_path(P, arc_sample_step=value)  # None: the default; huge: one sample an arc
+    terrain = _clipping_terrain()
+    if key == "none":  # the default, a quarter cell: the clipping arc is found and halved
+        t = plan_local_path(P, TPSMConfig(rho=6.0), terrain, arc_sample_step=value)
+        assert t.corner_radii.tolist() == [3.0] and not _in_the_obstacle(t)
+        assert t.corner_radii.tolist() == plan_local_path(P, TPSMConfig(rho=6.0), terrain).corner_radii.tolist()
         return
-    refused(lambda: plan_local_path(P, arc_sample_step=value), "arc_sample_step")
+    if key == "huge":  # one step an arc: only its ends and middle are tested, and they miss the obstacle
+        t = plan_local_path(P, TPSMConfig(rho=6.0), terrain, arc_sample_step=value)
+        assert t.corner_radii.tolist() == [6.0] and _in_the_obstacle(t)
+        return
+    refused(lambda: plan_local_path(P, TPSMConfig(rho=6.0), terrain, arc_sample_step=value), "arc_sample_step",
+            value_text=None if key == "nan" else text.lstrip("'").rstrip("'"))
 
 
 def test_trajectory_queries_hostile():
@@ -455,6 +498,28 @@ def test_trajectory_queries_hostile():
     refused(lambda: t.normal_force(True, 1.0), "s")
     refused(lambda: t.slow_stretches(0.0), "min_speed")
     assert t.time_at(np.array([[0.0, t.length]])).shape == (1, 2)
+    # a bool is refused inside a list too (NumPy would make [True, 1.0] the floats [1.0, 1.0]), as for output_times
+    for fn in (t.sample, t.evaluate, t.time_at):
+        refused(lambda: fn([True, 1.0]), "t", "s", value_text="not bools")
+        refused(lambda: fn([[1.0], [np.bool_(False)]]), "t", "s", value_text="not bools")
+        assert np.isfinite(fn([0, 1.0]) if fn is t.time_at else fn([0, 1.0])[1]).all()
+    refused(lambda: _sim(output_times=[1.0, np.bool_(True)]), "output_times", value_text="not bools")
+    refused(lambda: plan_local_path([(0.0, 0.0), (True, 1.0)]), "waypoints")
+
+
+@pytest.mark.parametrize("surface", [None, FLAT])
+def test_normal_force_hostile(surface):
+    t = traj(surface=surface)
+    for key, (value, text) in HOSTILE.items():
+        if key in ("zero", "negative", "huge"):  # speeds of either sign and 1e300 m/s^2... 1e300 squares to inf
+            continue
+        refused(lambda: t.normal_force(1.0, value), "v", value_text=None if key == "nan" else text)
+        refused(lambda: t.normal_force(value, 1.0), "s", value_text=None if key == "nan" else text)
+    refused(lambda: t.normal_force(1.0, 1e160), "v", value_text="1e+160")  # its square overflows: not NaN
+    refused(lambda: t.normal_force(1.0, 10 ** 400), "v")
+    assert t.normal_force(1.0, 1e150) == pytest.approx(1500.0 * 9.80665)  # flat: m g at any speed
+    assert t.normal_force(1.0, -2.0) == t.normal_force(1.0, 2.0) == t.normal_force(-5.0, 0.0)
+    assert t.normal_force(np.float64(1.0), np.array(2.0)) == t.normal_force(1, 2)
 
 
 # --- Surface constructors -------------------------------------------------------------------------
@@ -487,17 +552,9 @@ def test_analytic_surface_hostile(kind, name, key):
             name in POSITIVE and key in ("zero", "negative")):
         refused(lambda: factory(**p), name, value_text=None if key == "nan" else text)
         return
-    if key == "huge":
-        try:
-            s = factory(**p)
-        except ValueError as exc:  # refused: an overflowing curvature or height, named
-            assert "overflows" in str(exc) and name.split("_")[0] in str(exc) or kind in str(exc)
-            return
-        try:
-            z = s(0.5, 0.25)
-        except OffroadError as exc:  # a value that overflows at this point is an error, not inf
-            assert "overflows at point (0.5, 0.25)" in str(exc)
-            return
+    if key == "huge":  # 1e300 alone overflows nothing of any kind: a surface, and the formula's finite value
+        s = factory(**p)
+        z = s(0.5, 0.25)
         with np.errstate(over="ignore", under="ignore"):
             want = formula(0.5, 0.25, p)
         assert math.isfinite(z) and z == pytest.approx(want, rel=1e-9)
@@ -505,6 +562,54 @@ def test_analytic_surface_hostile(kind, name, key):
     s = factory(**p)  # 0 and -1 are ordinary values here
     for x, y in ((0.0, 0.0), (7.5, -3.25), (-20.0, 40.0)):
         assert s(x, y) == pytest.approx(formula(x, y, p), rel=1e-12, abs=1e-12)
+
+
+# Parameters at the edge of a float, each with its one outcome: refused (a curvature that overflows,
+# named), an error where a value overflows at (0.5, 0.25) (not inf), or the formula's finite value.
+EXTREME = [
+    ("gaussian", "height", 1e308, "refused", "gaussian curvature height / sigma^2 overflows (height 1e+308"),
+    ("gaussian", "sigma", 1e-160, "refused", "gaussian curvature height / sigma^2 overflows (height 5, sigma 1e-160)"),
+    ("hills", "wavelength_y", 1e-300, "refused", "hills curvature amplitude (2 pi / wavelength_y)^2 overflows"),
+    ("quadric", "a", 1e308, "overflow", "overflows at point (0.5, 0.25): z = 2.5e+307, fx = inf"),
+    ("quadric", "b", 1e308, "overflow", "overflows at point (0.5, 0.25): z = 6.25e+306, fx = 0.11125, fy = inf"),
+    ("quadric", "c", 1e308, "value", None),
+    ("quadric", "d", 1.7e308, "value", None),
+    ("plane", "slope_x", 1e308, "value", None),
+    ("plane", "z0", 1.7e308, "value", None),
+    ("hills", "amplitude", 1.7e308, "value", None),
+    ("hills", "z0", 1.7976e308, "value", None),
+    ("gaussian", "z0", 1.7e308, "value", None),
+]
+
+
+@pytest.mark.parametrize("kind, name, value, outcome, text", EXTREME)
+def test_analytic_surface_extreme_parameters(kind, name, value, outcome, text):
+    factory, params, formula = ANALYTIC[kind]
+    p = dict(params, **{name: value})
+    if outcome == "refused":
+        with pytest.raises(ValueError) as info:
+            factory(**p)
+        assert text in str(info.value) and not isinstance(info.value, OffroadError)
+        return
+    s = factory(**p)
+    if outcome == "overflow":
+        with pytest.raises(OffroadError) as info:
+            s(0.5, 0.25)
+        assert text in str(info.value) and f"{kind} " in str(info.value)
+        return
+    assert outcome == "value"
+    with np.errstate(over="ignore", under="ignore"):
+        want = formula(0.5, 0.25, p)
+    z = s(0.5, 0.25)
+    assert math.isfinite(z) and z == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind, name", CASES)
+def test_analytic_surface_int_beyond_float(kind, name):
+    factory, params, _ = ANALYTIC[kind]
+    msg = refused(lambda: factory(**dict(params, **{name: 10 ** 400})), f"{kind} {name}",
+                  value_text="beyond the range of a float")
+    assert "Unable to cast" not in msg and len(msg) < 400  # the 401 digits are cut short
 
 
 @pytest.mark.parametrize("kind", sorted(ANALYTIC))
@@ -559,6 +664,24 @@ def test_grid_cell_size_hostile(key):
     z = np.arange(20.0).reshape(4, 5)
     refused(lambda: Surface.from_grid(z, value), "cell_size", value_text=None if key in ("nan",) else text)
     refused(lambda: Surface.from_grid(z, (1.0, value)), "cell_size")
+
+
+@pytest.mark.parametrize("cell_size, origin, name", [
+    (10 ** 400, (0.0, 0.0), "cell_size"),
+    ((1.0, -(10 ** 400)), (0.0, 0.0), "cell_size dy"),
+    (1.0, (10 ** 400, 0.0), "origin x0"),
+    (1.0, (0.0, np.array(10 ** 300) * 10 ** 100), "origin"),  # an object array: not a real number
+])
+def test_grid_ints_beyond_float(cell_size, origin, name):
+    z = np.arange(20.0).reshape(4, 5)
+    msg = refused(lambda: Surface.from_grid(z, cell_size, origin=origin), name)
+    assert "Unable to cast" not in msg and len(msg) < 400
+
+
+def test_points_beyond_float():
+    refused(lambda: FLAT(10 ** 400, 0.0), "x", value_text="is not a finite coordinate")
+    refused(lambda: FLAT.gradient(0.0, -(10 ** 400)), "y", value_text="is not a finite coordinate")
+    assert FLAT(10 ** 300, 0) == 0.0
 
 
 @pytest.mark.parametrize("key", sorted(HOSTILE))

@@ -144,9 +144,10 @@ def assert_alignment(t, path, res):
     assert t.transform.c + t.shape[1] * sx > x.max() and t.transform.f - t.shape[0] * sy <= y.min()
 
 
-def clean_error(excinfo, *needles):
-    """The exception is offroad's own, on one printable line, naming each of ``needles`` (regexes)."""
-    e = excinfo.value
+def clean_error(raised, *needles):
+    """The exception (or ``pytest.raises``' ExceptionInfo of it) is offroad's own, on one printable line, naming
+    each of ``needles`` (regexes)."""
+    e = raised.value if isinstance(raised, pytest.ExceptionInfo) else raised
     assert type(e) is offroad.OffroadError, f"{type(e).__module__}.{type(e).__name__}: {e}"
     msg = str(e)
     msg.encode("utf-8")  # printable: no lone surrogates
@@ -188,8 +189,7 @@ def test_truncated_files_end_in_a_clean_error_naming_the_file(base, kind, tmp_pa
         try:
             t = offroad.load_terrain(p, resolution=1.0)
         except Exception as exc:  # noqa: BLE001 - classified below
-            excinfo = pytest.ExceptionInfo.from_exc_info((type(exc), exc, exc.__traceback__))
-            clean_error(excinfo, name_of(p), r"truncated|not a LAS/LAZ file")
+            clean_error(exc, name_of(p), r"truncated|not a LAS/LAZ file")
             with pytest.raises(Exception) as again:
                 offroad.lidar_info(p)
             clean_error(again, name_of(p))
@@ -234,7 +234,7 @@ def test_fuzzed_headers_end_in_a_clean_error_or_the_points_laspy_reads(base, see
         try:
             t = offroad.load_terrain(p, resolution=1.0, crs=CRS, fill_holes=False)
         except Exception as exc:  # noqa: BLE001
-            clean_error(pytest.ExceptionInfo.from_exc_info((type(exc), exc, exc.__traceback__)), name_of(p))
+            clean_error(exc, name_of(p))
             t = None
     assert all(issubclass(w.category, offroad.OffroadWarning) and p.name in str(w.message) for w in caught)
     if t is not None:
@@ -286,6 +286,119 @@ def test_point_count_larger_than_the_data(base, kind, tmp_path):
         with pytest.raises(Exception) as e:
             offroad.load_terrain(p, resolution=1.0)
         clean_error(e, name_of(p), "truncated", f"{count:,}")
+
+
+def no_chunk_table(path: Path, out: Path, how: str) -> Path:
+    """A copy of a LAZ file as a writer leaves it when it cannot write the chunk table where it belongs:
+    "self" (stopped before writing it: the offset to the table points at itself, LASzip's mark), "-1" (writing
+    to a stream: offset -1 and, as here, no table), "-1 at end" (offset -1, the table and its offset at the end)."""
+    with laspy.open(path) as r:
+        start = r.header.offset_to_point_data
+    data = bytearray(path.read_bytes())
+    table_at = struct.unpack_from("<q", data, start)[0]
+    if how == "-1 at end":
+        struct.pack_into("<q", data, start, -1)
+        data += struct.pack("<q", table_at)
+    else:
+        del data[table_at:]
+        struct.pack_into("<q", data, start, start if how == "self" else -1)
+    out.write_bytes(bytes(data))
+    return out
+
+
+@pytest.mark.parametrize("kind", ["laz14", "laz12"])
+@pytest.mark.parametrize("how", ["self", "-1", "-1 at end"])
+def test_a_laz_without_a_chunk_table_is_read_in_sequence(base, kind, how, tmp_path):
+    path, full = base[kind]
+    p = no_chunk_table(path, tmp_path / "notable.laz", how)
+    t = offroad.load_terrain(p, resolution=1.0)
+    np.testing.assert_array_equal(t.elevation, full.elevation)
+    np.testing.assert_array_equal(t.obstacles, full.obstacles)
+    assert offroad.lidar_info(p)["points"] == full.info["points"]
+    if how != "-1 at end":  # cut inside the points: a clean error, not a lazrs one
+        cut = tmp_path / "notable_cut.laz"
+        cut.write_bytes(p.read_bytes()[:-200])
+        with pytest.raises(Exception) as e:
+            offroad.load_terrain(cut, resolution=1.0)
+        clean_error(e, name_of(cut), "truncated")
+
+
+@pytest.mark.parametrize("kind", ["laz14", "laz12"])
+def test_laz_point_arrays_grow_when_the_count_is_not_trusted(base, kind, monkeypatch):
+    """A LAZ header's count is taken for the allocation only while the file could hold that many points;
+    otherwise the arrays start at one chunk and grow (here: chunks of 64 points, no count trusted)."""
+    path, full = base[kind]
+    monkeypatch.setattr(offroad.lidar, "_POINTS_PER_BYTE", 0)
+    monkeypatch.setattr(offroad.lidar, "_CHUNK", 64)
+    caps = []
+    gather = offroad.lidar._gather
+
+    def spy(p, chunks, n, cap):
+        caps.append((n, cap))
+        return gather(p, chunks, n, cap)
+
+    monkeypatch.setattr(offroad.lidar, "_gather", spy)
+    t = offroad.load_terrain(path, resolution=1.0)
+    assert caps == [(full.info["points"], 64)] and t.info["points"] == full.info["points"] > 4 * 64
+    np.testing.assert_array_equal(t.elevation, full.elevation)
+    np.testing.assert_array_equal(t.obstacles, full.obstacles)
+
+
+@pytest.mark.parametrize("kind", ["laz14", "laz12"])
+def test_a_garbage_point_count_without_a_chunk_table_is_refused_not_allocated(base, kind, tmp_path):
+    """No chunk table to check the header's count against: a count no file of this size can hold is refused
+    before any allocation (no numpy MemoryError), and garbage after the points (zeros, which lazrs decodes to
+    points by the million) ends in a clean error."""
+    path, _ = base[kind]
+    p = no_chunk_table(path, tmp_path / "count.laz", "-1")
+    with laspy.open(path) as r:
+        n = r.header.point_count
+    for count in (2 ** 62, 2 ** 40):
+        if kind == "laz14":
+            patch(p, OFF_POINT_COUNT_14, "<Q", count)
+        else:
+            patch(p, OFF_POINT_COUNT_LEGACY, "<I", min(count, 2 ** 32 - 1))
+        with pytest.raises(Exception) as e:
+            offroad.load_terrain(p, resolution=1.0)
+        clean_error(e, name_of(p), "no chunk table", f"{min(count, 2 ** 32 - 1) if kind == 'laz12' else count:,}")
+    q = tmp_path / "zeros.laz"  # a plausible count over a zero tail
+    q.write_bytes(p.read_bytes() + bytes(200_000))
+    if kind == "laz14":
+        patch(q, OFF_POINT_COUNT_14, "<Q", 5_000_000)
+    else:
+        patch(q, OFF_POINT_COUNT_LEGACY, "<I", 5_000_000)
+    with pytest.raises(Exception) as e:
+        offroad.load_terrain(q, resolution=1.0)
+    clean_error(e, name_of(q), r"truncated|not points")
+    assert n < 5_000_000
+
+
+def test_garbage_vlr_counts_over_a_zero_tail_are_refused_at_once(base, tmp_path):
+    """Counts of (extended) VLRs the file's size allows at their smallest, over zeros: laspy would read each
+    (minutes); more than offroad's cap is refused before laspy reads any."""
+    import time
+
+    path, _ = base["las14"]
+    size = path.stat().st_size
+    p = tmp_path / "evlrs.las"
+    p.write_bytes(path.read_bytes())
+    n = 200_000
+    os.truncate(p, size + 60 * n)  # sparse zeros: 200,000 empty extended VLRs
+    patch(p, 235, "<QI", size, n)
+    t0 = time.perf_counter()
+    with pytest.raises(Exception) as e:
+        offroad.load_terrain(p, resolution=1.0)
+    clean_error(e, name_of(p), f"{n:,} extended VLRs", "at most 10,000")
+    q = tmp_path / "vlrs.las"  # the same with VLRs: the points moved past 200,000 empty ones
+    with laspy.open(path) as r:
+        start, header_size = r.header.offset_to_point_data, 375
+    data = path.read_bytes()
+    q.write_bytes(data[:header_size] + bytes(54 * n) + data[start:])
+    patch(q, 96, "<II", header_size + 54 * n, n)
+    with pytest.raises(Exception) as e:
+        offroad.load_terrain(q, resolution=1.0)
+    clean_error(e, name_of(q), f"{n:,} variable-length records", "at most 10,000")
+    assert time.perf_counter() - t0 < 10
 
 
 @pytest.mark.parametrize("kind", ["las12", "laz14"])
@@ -362,6 +475,39 @@ def test_all_points_at_the_same_place(tmp_path):
         assert_matches_reference(t, p)
 
 
+def test_noise_far_away_does_not_stretch_the_grid(tmp_path):
+    """One high-noise point 20 km east and one low-noise point 5 km south: the grid is the one of the other
+    points (the noise is counted, not gridded)."""
+    x, y, z, cls = points(600, classes=(2, 2, 3, 6, 9))
+    clean = write_tile(tmp_path / "clean.laz", x, y, z, cls)
+    x2, y2 = np.r_[x, X0 + 20_000.0, X0 + 5.0], np.r_[y, Y0 + 7.0, Y0 - 5_000.0]
+    noisy = write_tile(tmp_path / "noisy.laz", x2, y2, np.r_[z, 900.0, -50.0], np.r_[cls, 18, 7])
+    a = offroad.load_terrain(clean, resolution=1.0)
+    b = offroad.load_terrain(noisy, resolution=1.0)
+    assert b.shape == a.shape and b.transform == a.transform
+    np.testing.assert_array_equal(b.elevation, a.elevation)
+    np.testing.assert_array_equal(b.obstacles, a.obstacles)
+    assert b.info["points_per_class"][18] == 1 and b.info["points_per_class"][7] == 1
+    auto_a, auto_b = offroad.load_terrain(clean), offroad.load_terrain(noisy)  # the density of the same area
+    assert auto_b.cell_size == auto_a.cell_size and auto_b.shape == auto_a.shape
+    assert offroad.lidar_info(noisy)["bounds"][2] == pytest.approx(X0 + 20_000.0)  # the file's own extent
+
+
+@pytest.mark.parametrize("axis", ["x", "y"])
+def test_automatic_resolution_on_a_line_of_points(tmp_path, axis):
+    """A 1 km profile line (its box has no area): about 2 points a cell along it, not a refusal."""
+    k = np.arange(2000)
+    along, across = k * 0.5 + 0.25, np.full(2000, 5.3)
+    x, y = (X0 + along, Y0 + across) if axis == "x" else (X0 + across, Y0 + along)
+    p = write_tile(tmp_path / "line.laz", x, y, 100 + 0.01 * along, [2] * 2000)
+    t = offroad.load_terrain(p)
+    assert t.cell_size == (1.0, 1.0)
+    assert "along the points' line" in t.info["resolution_note"]
+    per_cell = 2000 / np.count_nonzero(np.isfinite(t.elevation))
+    assert 1.9 <= per_cell <= 2.1
+    assert_matches_reference(t, p)
+
+
 @pytest.mark.parametrize("step", [(1, 1), (1, 0), (0, 1), (2, 1)])
 def test_collinear_cells_fill_nothing(tmp_path, step):
     """Points whose cells' centres lie on one line: a hull of no area holds no holes."""
@@ -377,15 +523,26 @@ def test_collinear_cells_fill_nothing(tmp_path, step):
 
 
 def test_a_staircase_line_fills_inside_its_hull(tmp_path):
-    """A line of points at a slope the cells cannot follow: the measured cells span an area, and the
-    holes inside their hull are filled (a plane along the line: exactly)."""
+    """A line of points at a slope the cells cannot follow: the measured cells span an area, and the holes
+    inside their hull are filled with the linear interpolant of the measured cells (each cell's value is the
+    mean of its points, so the filled cells are not on the line's plane: they are off it by up to 5 cm)."""
+    from scipy.interpolate import LinearNDInterpolator
+
     s = np.linspace(0, 30, 200)
     p = write_tile(tmp_path / "stairs.laz", X0 + s, Y0 + 0.5 * s, 50 + 0.1 * s, [2] * 200)
     raw = offroad.load_terrain(p, resolution=1.0, fill_holes=False)
     t = offroad.load_terrain(p, resolution=1.0)
     assert_matches_reference(raw, p)
-    filled = np.isfinite(t.elevation) & ~np.isfinite(raw.elevation)
+    measured = np.isfinite(raw.elevation)
+    filled = np.isfinite(t.elevation) & ~measured
     assert 0 < filled.sum() == round(t.info["filled_fraction"] * t.elevation.size)
+    r, c = np.nonzero(measured)
+    rr, cc = np.mgrid[0:t.shape[0], 0:t.shape[1]]
+    ref = LinearNDInterpolator(np.column_stack([r, c]).astype(float), raw.elevation[r, c])(
+        np.column_stack([rr.ravel(), cc.ravel()]).astype(float)).reshape(t.shape)
+    np.testing.assert_array_equal(filled, ~measured & np.isfinite(ref))
+    np.testing.assert_allclose(t.elevation[filled], ref[filled], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(t.elevation[measured], raw.elevation[measured])
 
 
 def test_only_water_points_use_the_lowest_return_and_block_every_cell(tmp_path):
@@ -409,8 +566,11 @@ def test_no_crs_asks_for_one(tmp_path):
     assert_matches_reference(t, p)
 
 
-@pytest.mark.parametrize("record_id, data", [(2112, b"\xff\xfe PROJCS[garbage"), (34735, b"\x01\x00\x01\x00\x00\x00\x05\x00" + b"\x00\xff" * 10)])
-def test_garbage_crs_record_asks_for_one(tmp_path, record_id, data):
+@pytest.mark.parametrize("record_id, data, logged", [
+    (2112, b"\xff\xfe PROJCS[garbage", "Failed to parse"),  # laspy logs that it cannot decode the WKT
+    (34735, b"\x01\x00\x01\x00\x00\x00\x05\x00" + b"\x00\xff" * 10, None),  # laspy logs nothing
+])
+def test_garbage_crs_record_asks_for_one(tmp_path, record_id, data, logged):
     vlr = laspy.VLR(user_id="LASF_Projection", record_id=record_id, description="garbage", record_data=data)
     fmt, ver = (6, "1.4") if record_id == 2112 else (1, "1.2")
     p = write_tile(tmp_path / "badcrs.las", *points(), crs=None, vlrs=[vlr], point_format=fmt, version=ver)
@@ -424,6 +584,11 @@ def test_garbage_crs_record_asks_for_one(tmp_path, record_id, data):
     # what laspy logged on the record (it cannot decode the bytes) is a warning naming the file, not stderr noise
     assert all(issubclass(w.category, offroad.OffroadWarning) and "badcrs.las: laspy: " in str(w.message)
                for w in caught)
+    if logged:
+        assert caught and any(logged in str(w.message) for w in caught)
+        assert any(logged in w for w in t.warnings)
+    else:
+        assert not caught
 
 
 def test_geographic_crs_is_refused(tmp_path):
@@ -461,13 +626,44 @@ def test_a_grid_over_the_cell_limit_is_refused_before_it_is_allocated(base, monk
     assert offroad.load_terrain(path, resolution=1.0).shape == full.shape
 
 
-@pytest.mark.parametrize("bad", [0, 0.0, -1.0, math.nan, math.inf, -math.inf, True, False, "1", "abc", b"1",
-                                 [1.0], (1.0, 2.0, 3.0), (1.0, math.nan), (True, 1.0), {}, object()])
-def test_hostile_resolution(base, bad):
+HOSTILE = [("resolution", bad) for bad in (
+    0, 0.0, -1.0, math.nan, math.inf, -math.inf, True, False, "1", "abc", b"1", [1.0], (1.0, 2.0, 3.0), (1.0, math.nan),
+    (True, 1.0), {}, object(), 10 ** 400, -(10 ** 400), (1, 10 ** 400), np.array([True, True]), [np.True_, 1.0],
+    ("1", 2.0), np.array([1.0, 2.0, 3.0]), np.zeros((2, 2)))
+] + [("vegetation_height", bad) for bad in (
+    math.nan, -1.0, math.inf, "1", True, None, [1.0], 10 ** 400, -(10 ** 400), np.array([1.0]), np.bool_(False))
+] + [("bounds", bad) for bad in (
+    (X0 + 10, Y0, X0, Y0 + 10), (X0, Y0 + 10, X0 + 10, Y0), (X0, Y0, X0, Y0 + 10), (math.nan, Y0, X0 + 10, Y0 + 10),
+    (X0, Y0, math.inf, Y0 + 10), (X0, Y0, X0 + 10), ("a", "b", "c", "d"), (X0, Y0, X0 + 10, True), 5, "bounds",
+    (X0, Y0, 10 ** 400, Y0 + 10), (-(10 ** 400), Y0, X0 + 10, Y0 + 10), "wsen", (X0, Y0, X0 + 10, "4870010"))
+] + [("fill_holes", bad) for bad in ("no", None, 1.5, 1, np.array([True]))]
+
+
+@pytest.mark.parametrize("arg, bad", HOSTILE, ids=[f"{a}-{i}" for i, (a, _) in enumerate(HOSTILE)])
+def test_hostile_arguments(base, arg, bad):
+    """A bad argument is refused before the file is read, naming the argument and its value: ints beyond
+    float's range and bools inside pairs and arrays too (no OverflowError, no True taken as 1 m)."""
     path, _ = base["las14"]
     with pytest.raises(Exception) as e:
-        offroad.load_terrain(path, resolution=bad)
-    clean_error(e, "resolution=", re.escape(repr(bad)), "expected")
+        offroad.load_terrain(path, **{arg: bad})
+    clean_error(e, f"{arg}=", re.escape(" ".join(repr(bad).split())), "expected")  # the repr on one line
+
+
+@pytest.mark.parametrize("arg, good", [("resolution", np.array(2.0)), ("resolution", np.array([1.0, 2.0])),
+                                       ("resolution", (np.int64(1), 2)), ("vegetation_height", np.array(2.5)),
+                                       ("bounds", np.array([X0, Y0, X0 + 10, Y0 + 10])),
+                                       ("bounds", (int(X0), int(Y0), np.float32(X0 + 10), Y0 + 10))])
+def test_numeric_arguments_of_every_kind_are_taken(base, arg, good):
+    path, _ = base["las14"]
+    t = offroad.load_terrain(path, fill_holes=False, **({"resolution": 1.0} | {arg: good}))
+    if arg == "resolution":
+        assert t.cell_size == tuple(float(v) for v in np.broadcast_to(good, 2))
+    if arg == "vegetation_height":
+        assert t.info["vegetation_height_m"] == 2.5
+        assert_matches_reference(t, path, vegetation_height=2.5)
+    if arg == "bounds":
+        w, s_, e_, n = (float(v) for v in good)
+        assert_matches_reference(t, path, keep=lambda x, y: w <= x <= e_ and s_ <= y <= n)
 
 
 def test_extreme_resolutions(base):
@@ -478,17 +674,20 @@ def test_extreme_resolutions(base):
     with pytest.raises(Exception) as e:  # so fine the cell count overflows
         offroad.load_terrain(path, resolution=1e-300)
     clean_error(e, name_of(path), "offroad.limits.max_cells|cannot be laid out")
+    # a count no machine holds, in 3 digits (not a 300-digit integer), with its memory
+    clean_error(e, r": \d\.\d\de\+30\d x \d\.\d\de\+30\d = \d\.\d\de\+60\d cells is above the limit of 500,000,000 cells",
+                r"would take \d\.\d\de\+59\d GiB")
+    for tiny in (1e-320, 5e-324):  # cells of a denormal size: the origin itself overflows
+        with pytest.raises(Exception) as e:
+            offroad.load_terrain(path, resolution=tiny)
+        clean_error(e, name_of(path), "cannot be laid out", re.escape(f"resolution={tiny!r}"))
+    with pytest.raises(Exception) as e:  # a grid beyond the limit by a little: exact counts
+        offroad.load_terrain(path, resolution=5e-4)
+    msg = clean_error(e, name_of(path), r"\d+ x \d+ = \d{1,3}(,\d{3})+ cells is above the limit of 500,000,000 cells")
+    assert "e+" not in msg
     t = offroad.load_terrain(path, resolution=1000.0)  # one cell holds the whole tile
     assert t.shape in ((1, 1), (2, 1))
     assert_matches_reference(t, path)
-
-
-@pytest.mark.parametrize("bad", [math.nan, -1.0, math.inf, "1", True, None, [1.0]])
-def test_hostile_vegetation_height(base, bad):
-    path, _ = base["las14"]
-    with pytest.raises(Exception) as e:
-        offroad.load_terrain(path, vegetation_height=bad)
-    clean_error(e, "vegetation_height=", re.escape(repr(bad)), "expected")
 
 
 @pytest.mark.parametrize("vh", [0, 0.0, 2.5, np.float32(4.0)])
@@ -498,32 +697,18 @@ def test_vegetation_height_values(base, vh):
     assert_matches_reference(t, path, vegetation_height=float(vh))
 
 
-@pytest.mark.parametrize("bad", [(X0 + 10, Y0, X0, Y0 + 10), (X0, Y0 + 10, X0 + 10, Y0), (X0, Y0, X0, Y0 + 10),
-                                 (math.nan, Y0, X0 + 10, Y0 + 10), (X0, Y0, math.inf, Y0 + 10), (X0, Y0, X0 + 10),
-                                 ("a", "b", "c", "d"), (X0, Y0, X0 + 10, True), 5, "bounds"])
-def test_hostile_bounds(base, bad):
-    path, _ = base["las14"]
-    with pytest.raises(Exception) as e:
-        offroad.load_terrain(path, bounds=bad)
-    clean_error(e, "bounds=", re.escape(repr(bad)), "expected")
-
-
 def test_bounds_outside_and_inside_the_data(base):
     path, _ = base["laz14"]
     with pytest.raises(Exception) as e:
         offroad.load_terrain(path, bounds=(0, 0, 10, 10))
     clean_error(e, name_of(path), r"no points in the requested area x 0\.\.10, y 0\.\.10", r"the file covers x 500000\.\.500020")
+    with pytest.raises(Exception) as e:  # a 1 mm window between the points: written to the millimetre
+        offroad.load_terrain(path, bounds=(X0 + 5.0, Y0 + 5.0, X0 + 5.001, Y0 + 5.001), resolution=1.0)
+    clean_error(e, r"no points in the requested area x 500005\.000\.\.500005\.001, y 4870005\.000\.\.4870005\.001",
+                r"the file covers x 500000\.\d{3}\.\.5000(19|20)\.\d{3}")
     w, s, e_, n = X0 + 4.3, Y0 + 2.7, X0 + 13.1, Y0 + 11.9
     t = offroad.load_terrain(path, bounds=(w, s, e_, n), resolution=1.0, fill_holes=False)
     assert_matches_reference(t, path, keep=lambda x, y: w <= x <= e_ and s <= y <= n)
-
-
-def test_hostile_fill_holes(base):
-    path, _ = base["las14"]
-    for bad in ("no", None, 1.5):
-        with pytest.raises(Exception) as e:
-            offroad.load_terrain(path, fill_holes=bad)
-        clean_error(e, "fill_holes=", re.escape(repr(bad)))
 
 
 def test_z_unit_is_applied(base):

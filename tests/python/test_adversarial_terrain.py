@@ -306,3 +306,27 @@ def test_hostile_terrain_methods(call, needle):
 def test_hostile_terrain_constructor(kwargs, needle):
     with pytest.raises((offroad.OffroadError, ValueError), match=needle):
         offroad.Terrain(**kwargs)
+
+
+def test_a_cell_off_the_grid_whose_swap_is_on_it_says_so():
+    t = offroad.Terrain(hills(10, 30), 2.0)
+    with pytest.raises(offroad.OffroadError, match=r"\(5, 20\), the other way round, would be on it"):
+        t.to_cell((20, 5), "cell")
+    with pytest.raises(ValueError) as e:
+        t.to_cell((40, 40), "cell")
+    assert "other way round" not in str(e.value)
+
+
+def test_the_surface_around_a_route_equals_the_whole_terrain_surface_along_it():
+    """study.route_surface splines only a window: at the route the values match the whole DEM's spline."""
+    import offroad.demo
+    from offroad.local_path import terrain_surface
+    from offroad.study import route_surface
+
+    t = offroad.load_terrain(offroad.demo.embedded("minnesota_lidar_1m.tif"))
+    route = offroad.solve_grid(t, (5, 395), slope_limit=offroad.DRY_SLOPE_LIMIT).route((40, 330))
+    x, y = t.metric_xy_of(route.cells[:, 0], route.cells[:, 1])
+    local, whole = route_surface(t, route).eval(x, y), terrain_surface(t).eval(x, y)
+    assert len(x) > 50
+    for k in ("z", "fx", "fy", "fxx", "fxy", "fyy"):
+        np.testing.assert_allclose(local[k], whole[k], rtol=0, atol=1e-9 * (1 + np.abs(whole[k]).max()))

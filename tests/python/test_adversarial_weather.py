@@ -9,6 +9,9 @@ Every case asserts the class of its outcome, one of two:
 - ``ok``: a record whose decision on every day agrees with an independent,
   plain-Python reading of the same bytes (the oracle below: ``csv``, ``float``
   and ``math.fsum``, one value at a time), including the days it cannot decide.
+  The oracle restates the documented rules (it cannot test them); the cases
+  that test a rule itself (LCD hourly coverage, SOD against hourly sums) state
+  their expected amounts and labels by hand.
 
 The files are built in ``tmp_path`` from the real NOAA excerpts in
 ``tests/data/weather`` (see SOURCES.md there) by editing their lines, or from
@@ -22,8 +25,6 @@ import io
 import math
 import os
 import random
-import subprocess
-import sys
 from collections import defaultdict
 from pathlib import Path
 from typing import Callable, Dict, List, NamedTuple, Optional
@@ -31,33 +32,28 @@ from typing import Callable, Dict, List, NamedTuple, Optional
 import numpy as np
 import pytest
 
+import offroad
 from offroad import OffroadError, OffroadWarning
 from offroad.weather import WeatherDataMissing, WeatherRules, load_weather
+from adversarial import assert_clean_error, run_cli
+from weather_data import DLY_2000, DLY_2005, DV, EPS_MM, LCD, REAL, SEA, SEA_2012, SEA_LEGACY, csv_rows, csv_text, write
+from weather_data import sea  # noqa: F401 (a fixture, shared with test_weather.py)
 
-DATA = Path(__file__).resolve().parent.parent / "data" / "weather"
-SEA = DATA / "ghcnd_cdo_USW00024233_2015.csv"
-DV = DATA / "ghcnd_cdo_USC00042319_2021.csv"
-SEA_LEGACY = DATA / "ghcnd_cdo_legacy_USW00024233_2014-11_2015-09.csv"
-SEA_2012 = DATA / "ghcnd_cdo_legacy_USW00024233_2012-01_2012-03.csv"
-DLY_2000 = DATA / "USC00368449_2000.dly"
-DLY_2005 = DATA / "USC00368449_2005.dly"
-LCD = DATA / "lcd_USW00014939_2023-01-13_2023-01-23.csv"
-REAL = {"cdo": SEA, "cdo-dv": DV, "legacy": SEA_LEGACY, "legacy-2012": SEA_2012, "dly-2000": DLY_2000,
-        "dly-2005": DLY_2005, "lcd": LCD}
 UNITS = {SEA: "us", DV: "us", SEA_LEGACY: "tenths", SEA_2012: "tenths", LCD: "metric"}  # what the files are
 
 
 # ----------------------------------------------------------------------------- the oracle
 
 class Day(NamedTuple):
-    prcp: Optional[float]  # mm
+    prcp: Optional[float]  # mm, the day's total
     snow: Optional[float]
     snwd: Optional[float]
     wet_sign: bool  # a wet weather type (default rules)
+    lower: Optional[float] = None  # mm, what the hourly reports of a day without a total add up to, at least
 
 
 WET_WT = {"WT04", "WT05", "WT06", "WT14", "WT15", "WT16", "WT17", "WT18", "WT19"}  # GHCN readme: pellets .. unknown
-WET_METAR = {"RA", "DZ", "SN", "SG", "PL", "GR", "GS", "UP", "GL"}
+WET_METAR = {"RA", "DZ", "SN", "SG", "PL", "PE", "IP", "GR", "GS", "UP", "GL"}
 WET_4680 = (set(range(21, 26)) | set(range(40, 49)) | set(range(50, 59)) | set(range(60, 69)) | set(range(70, 78))
             | set(range(80, 88)) | {89, 92, 93, 95, 96})
 DESCRIPTORS = ("MI", "PR", "BC", "DR", "BL", "SH", "TS", "FZ")
@@ -157,12 +153,17 @@ def _oracle_lcd(path: Path) -> Dict[dt.date, Day]:
     out = {}
     for d, x in days.items():
         sod = x["sod"]
-        prcp = _lcd_value(sod.get("DailyPrecipitation") or "")
-        times = sorted(w for w, _ in x["fm15"])
-        if prcp is None and len(times) >= 20 and times[0].hour < 2 and times[-1].hour >= 22:
-            prcp = math.fsum(v for _, v in x["fm15"])
+        prcp, lower = _lcd_value(sod.get("DailyPrecipitation") or ""), None
+        if x["fm15"]:  # the documented rule: a total when every clock hour has a value, the larger of two totals
+            summed = math.fsum(v for _, v in x["fm15"])
+            if prcp is not None:
+                prcp = max(prcp, summed)
+            elif len({w.hour for w, _ in x["fm15"]}) == 24:
+                prcp = summed
+            else:
+                lower = summed
         out[d] = Day(prcp, _lcd_value(sod.get("DailySnowfall") or ""), _lcd_value(sod.get("DailySnowDepth") or ""),
-                     x["wet"])
+                     x["wet"], lower)
     return out
 
 
@@ -174,16 +175,22 @@ def _oracle(path: Path, like: Path) -> Dict[dt.date, Day]:
 
 
 def _decide(days: Dict[dt.date, Day], d: dt.date, rain_mm=2.5, lookback=3) -> str:
-    """The default rules, one day at a time: 'wet', 'dry' or 'missing'."""
+    """The default rules, one day at a time: 'wet', 'dry' or 'missing'. A lower bound counts towards the
+    threshold (it can prove a day wet) but does not make a day decidable."""
     today = days.get(d)
     wet = today is not None and (today.wet_sign or (today.snwd or 0) > 0 or (today.snow or 0) > 0)
     window = [days.get(d - dt.timedelta(k)) for k in range(lookback)]
-    have = [w.prcp for w in window if w is not None and w.prcp is not None]
+    have = [w.prcp if w.prcp is not None else w.lower for w in window
+            if w is not None and (w.prcp is not None or w.lower is not None)]
     total = math.fsum(have)
-    wet |= bool(have) and total > 0 and total >= rain_mm - 1e-9
+    wet |= bool(have) and total > EPS_MM and total >= rain_mm - EPS_MM
     if wet:
         return "wet"
     return "missing" if today is None or today.prcp is None else "dry"
+
+
+def _any_reason(reasons, text) -> bool:
+    return any(text in r for r in reasons)
 
 
 def _label(rec, d, **kwargs) -> str:
@@ -228,28 +235,10 @@ def assert_error(path, *parts, date=None, kind=OffroadError) -> str:
 
 # ----------------------------------------------------------------------------- building the files
 
-def _write(tmp_path, name, data) -> Path:
-    p = tmp_path / name
-    p.write_bytes(data if isinstance(data, bytes) else data.encode())
-    return p
-
-
-def _rows(path) -> List[List[str]]:
-    with open(path, newline="") as f:
-        return list(csv.reader(f))
-
-
-def _csv_text(rows, like) -> str:
-    out = io.StringIO()
-    quoting = csv.QUOTE_ALL if like in (SEA, DV) else csv.QUOTE_MINIMAL
-    csv.writer(out, quoting=quoting, lineterminator="\n").writerows(rows)
-    return out.getvalue()
-
-
 def _edit(path, date_prefix, column, value, *, n=1):
     """The rows of ``path`` with ``column`` set to ``value`` on the first ``n`` rows whose DATE starts with
     ``date_prefix``, and the line number (1-based) of the first row edited."""
-    rows = _rows(path)
+    rows = csv_rows(path)
     c, r0 = rows[0].index(column), None
     for i, r in enumerate(rows[1:], start=2):
         if r[rows[0].index("DATE")].startswith(date_prefix) and n:
@@ -261,7 +250,7 @@ def _edit(path, date_prefix, column, value, *, n=1):
 
 def _edited(tmp_path, path, date_prefix, column, value, name=None, **kw):
     rows, line = _edit(path, date_prefix, column, value, **kw)
-    return _write(tmp_path, name or f"edit{path.suffix}", _csv_text(rows, path)), line
+    return write(tmp_path, name or f"edit{path.suffix}", csv_text(rows, path)), line
 
 
 def _dly_lines(path) -> List[str]:
@@ -308,7 +297,7 @@ def test_truncated(tmp_path, name, offset, where):
     characters, with or without its line break) holding data; class error otherwise."""
     real = REAL[name]
     data = real.read_bytes()[:offset]
-    p = _write(tmp_path, f"cut{real.suffix}", data)
+    p = write(tmp_path, f"cut{real.suffix}", data)
     tail = data[data.rfind(b"\n") + 1:]
     if real.suffix == ".dly":
         whole = len(tail) in (0, 269)
@@ -322,10 +311,10 @@ def test_truncated(tmp_path, name, offset, where):
         assert_error(p)
 
 
-@pytest.mark.parametrize("name", REAL)
-def test_error_empty_and_whitespace_only(tmp_path, name):
-    for k, data in enumerate((b"", b"   ", b"\n\n", b" \t\r\n \n")):
-        assert_error(_write(tmp_path, f"empty{k}{REAL[name].suffix}", data), "empty")
+@pytest.mark.parametrize("data", [b"", b"   ", b"\n\n", b" \t\r\n \n", " \u3000\n".encode()])
+def test_error_empty_and_whitespace_only(tmp_path, data):
+    """The format is told from the content, so the name (.csv, .dly) does not matter: each input once."""
+    assert_error(write(tmp_path, "empty.csv", data), "empty")
 
 
 # ----------------------------------------------------------------------------- encodings, line ends, bytes
@@ -343,20 +332,30 @@ def test_ok_encodings_and_line_ends(tmp_path, name, how):
         data = "".join(s + ("\n" if k % 7 == 3 else "") for k, s in enumerate(lines)).encode()
     else:
         data = ("\n  \n" + text).encode()
-    assert_agrees(_write(tmp_path, f"x{REAL[name].suffix}", data), REAL[name])
+    assert_agrees(write(tmp_path, f"x{REAL[name].suffix}", data), REAL[name])
 
 
-@pytest.mark.parametrize("name", REAL)
-def test_error_nul_byte(tmp_path, name):
+@pytest.mark.parametrize("name, line, char", [("cdo", 3, 30), ("dly-2005", 0, 0), ("lcd", -1, 5)])
+def test_error_nul_byte(tmp_path, name, line, char):
+    """Refused before the format is told (so one file of each kind, not every file): a data line, the first
+    byte, the last line."""
     lines = REAL[name].read_text().splitlines(True)
-    lines[3] = lines[3][:30] + "\x00" + lines[3][31:]
-    assert_error(_write(tmp_path, f"nul{REAL[name].suffix}", "".join(lines)), "line 4: a NUL byte at offset")
+    lines[line] = lines[line][:char] + "\x00" + lines[line][char + 1:]
+    data = "".join(lines)
+    assert_error(write(tmp_path, f"nul{REAL[name].suffix}", data),
+                 f"line {line % len(lines) + 1}: a NUL byte at offset {data.index(chr(0))}")
 
 
-@pytest.mark.parametrize("name", ["cdo", "legacy", "dly-2005", "lcd"])
-def test_error_utf16(tmp_path, name):
-    p = _write(tmp_path, "u16.csv", REAL[name].read_text().encode("utf-16"))
-    assert_error(p, "not UTF-8 text: byte 0xff at offset 0 (line 1", "UTF-16 byte-order mark")
+@pytest.mark.parametrize("encoding, parts", [
+    ("utf-16", ["not UTF-8 text: byte 0xff at offset 0 (line 1", "UTF-16 byte-order mark"]),  # little-endian, BOM
+    ("utf-16-be", ["line 1: a NUL byte at offset 0"]),  # no BOM: ASCII as UTF-16 is valid UTF-8 with NUL bytes
+])
+def test_error_utf16(tmp_path, encoding, parts):
+    """The bytes of the file decide the outcome, not its format: one case per distinct first bytes."""
+    p = write(tmp_path, "u16.csv", SEA.read_text().encode(encoding))
+    assert_error(p, *parts)
+    big_endian_bom = write(tmp_path, "u16be.csv", b"\xfe\xff" + SEA.read_text().encode("utf-16-be"))
+    assert_error(big_endian_bom, "byte 0xfe at offset 0 (line 1", "UTF-16 byte-order mark")
 
 
 def test_error_latin1_station_name(tmp_path):
@@ -364,9 +363,9 @@ def test_error_latin1_station_name(tmp_path):
     text = DV.read_text().replace("DEATH VALLEY", "VALL\xc9E DE LA MORT")
     data = text.encode("latin-1")
     off = data.index(b"\xc9")
-    assert_error(_write(tmp_path, "latin1.csv", data), f"byte 0xc9 at offset {off} (line 2,", "iconv")
+    assert_error(write(tmp_path, "latin1.csv", data), f"byte 0xc9 at offset {off} (line 2,", "iconv")
     # the same text in UTF-8 is read, name and all
-    rec = load_weather(_write(tmp_path, "utf8.csv", text.encode()))
+    rec = load_weather(write(tmp_path, "utf8.csv", text.encode()))
     assert rec.name == "VALL\xc9E DE LA MORT NATIONAL PARK, CA US"
     assert rec.summary()["conditions"] == load_weather(DV).summary()["conditions"]
 
@@ -374,7 +373,7 @@ def test_error_latin1_station_name(tmp_path):
 def test_error_non_ascii_in_dly(tmp_path):
     lines = _dly_lines(DLY_2005)
     lines[2] = lines[2][:40] + "\xe9" + lines[2][41:]
-    assert_error(_write(tmp_path, "accent.dly", "".join(lines)), "line 3, character 41: '\xe9' is not ASCII")
+    assert_error(write(tmp_path, "accent.dly", "".join(lines)), "line 3, character 41: '\xe9' is not ASCII")
 
 
 def _bytes_name(tmp_path, data: bytes) -> Path:
@@ -408,8 +407,8 @@ def test_ok_quoting_changed(tmp_path, like):
     """Every field quoted, or only where needed: the same record."""
     for k, quoting in enumerate((csv.QUOTE_ALL, csv.QUOTE_MINIMAL)):
         out = io.StringIO()
-        csv.writer(out, quoting=quoting, lineterminator="\n").writerows(_rows(like))
-        assert_agrees(_write(tmp_path, f"q{k}.csv", out.getvalue()), like)
+        csv.writer(out, quoting=quoting, lineterminator="\n").writerows(csv_rows(like))
+        assert_agrees(write(tmp_path, f"q{k}.csv", out.getvalue()), like)
 
 
 def test_error_unbalanced_quote(tmp_path):
@@ -417,13 +416,13 @@ def test_error_unbalanced_quote(tmp_path):
     for k in (10, len(lines) - 3):  # an opening quote without its end swallows what follows
         cut = lines[:k] + [lines[k].replace('"0.0"', '"0.0', 1)] + lines[k + 1:]
         assert cut[k] != lines[k]
-        assert_error(_write(tmp_path, "quote.csv", "".join(cut)), f"line {k + 1}")
+        assert_error(write(tmp_path, "quote.csv", "".join(cut)), f"line {k + 1}")
 
 
 def _drop_columns(tmp_path, like, drop, name="drop.csv"):
-    rows = _rows(like)
+    rows = csv_rows(like)
     keep = [k for k, h in enumerate(rows[0]) if not drop(h)]
-    return _write(tmp_path, name, _csv_text([[r[k] for k in keep] for r in rows], like))
+    return write(tmp_path, name, csv_text([[r[k] for k in keep] for r in rows], like))
 
 
 @pytest.mark.parametrize("like, drop, parts", [
@@ -439,7 +438,7 @@ def test_error_missing_needed_columns(tmp_path, like, drop, parts):
 
 def test_error_dly_without_needed_elements(tmp_path):
     keep = [s for s in _dly_lines(DLY_2005) if s[17:21] in ("TMAX", "TMIN")]
-    assert_error(_write(tmp_path, "temps.dly", "".join(keep)), "none of the needed elements")
+    assert_error(write(tmp_path, "temps.dly", "".join(keep)), "none of the needed elements")
 
 
 def test_missing_column_is_never_dry(tmp_path):
@@ -457,10 +456,10 @@ def test_missing_column_is_never_dry(tmp_path):
                                                 (LCD, "DailyPrecipitation", "DailySnowfall"),
                                                 (SEA, "AWND", "TAVG")])
 def test_error_duplicated_column(tmp_path, like, column, twin):
-    rows = _rows(like)
+    rows = csv_rows(like)
     k, j = rows[0].index(column), rows[0].index(twin)
     rows[0][j] = column
-    assert_error(_write(tmp_path, "twice.csv", _csv_text(rows, like)),
+    assert_error(write(tmp_path, "twice.csv", csv_text(rows, like)),
                  f"line 1: column {column} appears twice (fields {min(k, j) + 1} and {max(k, j) + 1})")
 
 
@@ -469,10 +468,10 @@ def test_error_duplicated_column(tmp_path, like, column, twin):
                                                  (LCD, "DailyPrecipitation", "Daily Precipitation"),
                                                  (LCD, "HourlyPresentWeatherType", "HOURLYPRESENTWEATHERTYPE")])
 def test_error_column_spelled_otherwise(tmp_path, like, column, other):
-    rows = _rows(like)
+    rows = csv_rows(like)
     k = rows[0].index(column)
     rows[0][k] = other
-    assert_error(_write(tmp_path, "renamed.csv", _csv_text(rows, like)),
+    assert_error(write(tmp_path, "renamed.csv", csv_text(rows, like)),
                  f"line 1, field {k + 1}: column {other!r} is not spelled as NOAA writes it", f"expected {column!r}")
 
 
@@ -481,9 +480,9 @@ def test_ok_column_with_an_unknown_name(tmp_path):
     PRCP alone and the oracle, reading WT16 too, shows which days lose a wet sign: 2012-03-04 (0 mm, WT16)
     becomes dry. This is why a near miss of a known name is an error (test above); a wholly different name
     cannot be told from an extra column."""
-    rows = _rows(SEA_2012)
+    rows = csv_rows(SEA_2012)
     rows[0][rows[0].index("WT16")] = "RAIN_FLAG"
-    p = _write(tmp_path, "other.csv", _csv_text(rows, SEA_2012))
+    p = write(tmp_path, "other.csv", csv_text(rows, SEA_2012))
     assert_agrees(p, SEA_2012)
     assert load_weather(SEA_2012).classify("2012-03-04").wet and not load_weather(p).classify("2012-03-04").wet
 
@@ -494,21 +493,21 @@ def test_ok_column_with_an_unknown_name(tmp_path):
 def test_error_duplicate_date(tmp_path, like, prefix):
     lines = like.read_text().splitlines(True)
     k = next(i for i, s in enumerate(lines) if prefix in s)
-    assert_error(_write(tmp_path, "dup.csv", "".join(lines[:k + 1] + [lines[k]] + lines[k + 1:])),
+    assert_error(write(tmp_path, "dup.csv", "".join(lines[:k + 1] + [lines[k]] + lines[k + 1:])),
                  f"appears twice (line {k + 2}), first on line {k + 1}")
 
 
 def test_error_duplicate_dly_month_and_lcd_reports(tmp_path):
     lines = _dly_lines(DLY_2005)
     k = _dly_line_of(lines, "200503PRCP")
-    assert_error(_write(tmp_path, "dup.dly", "".join(lines + [lines[k]])),
+    assert_error(write(tmp_path, "dup.dly", "".join(lines + [lines[k]])),
                  f"PRCP200503 appear on two lines (lines {k + 1} and {len(lines) + 1})")
     lines = LCD.read_text().splitlines(True)
     sod = next(i for i, s in enumerate(lines) if ",SOD," in s and "2023-01-18" in s)
-    assert_error(_write(tmp_path, "sod.csv", "".join(lines + [lines[sod]])),
+    assert_error(write(tmp_path, "sod.csv", "".join(lines + [lines[sod]])),
                  f"two SOD rows for 2023-01-18 (lines {sod + 1} and {len(lines) + 1})")
     fm = next(i for i, s in enumerate(lines) if ",FM-15," in s and "2023-01-18T05" in s)
-    assert_error(_write(tmp_path, "fm15.csv", "".join(lines[:fm + 1] + [lines[fm]] + lines[fm + 1:])),
+    assert_error(write(tmp_path, "fm15.csv", "".join(lines[:fm + 1] + [lines[fm]] + lines[fm + 1:])),
                  f"two FM-15 reports at 2023-01-18T05:54:00 (lines {fm + 1} and {fm + 2})")
 
 
@@ -518,7 +517,7 @@ def test_ok_dates_out_of_order(tmp_path, name):
     lines = real.read_text().splitlines(True)
     head, body = ([], lines) if real.suffix == ".dly" else (lines[:1], lines[1:])
     random.Random(7).shuffle(body)
-    assert_agrees(_write(tmp_path, f"shuffled{real.suffix}", "".join(head + body)), real)
+    assert_agrees(write(tmp_path, f"shuffled{real.suffix}", "".join(head + body)), real)
 
 
 @pytest.mark.parametrize("like, prefix, bad", [
@@ -552,22 +551,22 @@ def test_error_years_0001_and_9999(tmp_path, like, prefix, bad, when):
 def test_error_dly_dates(tmp_path, year, month, parts):
     lines = _dly_lines(DLY_2005)
     lines[3] = lines[3][:11] + year + month + lines[3][17:]
-    assert_error(_write(tmp_path, "date.dly", "".join(lines)), *parts)
+    assert_error(write(tmp_path, "date.dly", "".join(lines)), *parts)
 
 
 @pytest.mark.parametrize("like, column, value", [(SEA, "STATION", "USW00024234"), (SEA_LEGACY, "STATION",
                                                  "GHCND:USW00099999"), (LCD, "STATION", "USW00014940"),
                                                  (DV, "NAME", "DEATH VALLEY 2")])
 def test_error_two_stations(tmp_path, like, column, value):
-    rows = _rows(like)
+    rows = csv_rows(like)
     rows[9][rows[0].index(column)] = value
-    assert_error(_write(tmp_path, "two.csv", _csv_text(rows, like)), "more than one station", value.strip())
+    assert_error(write(tmp_path, "two.csv", csv_text(rows, like)), "more than one station", value.strip())
 
 
 def test_error_two_stations_dly(tmp_path):
     lines = _dly_lines(DLY_2005)
     lines[20] = "USC00368450" + lines[20][11:]
-    assert_error(_write(tmp_path, "two.dly", "".join(lines)), "more than one station", "USC00368450")
+    assert_error(write(tmp_path, "two.dly", "".join(lines)), "more than one station", "USC00368450")
 
 
 # ----------------------------------------------------------------------------- values that are not numbers
@@ -583,10 +582,10 @@ NOT_NUMBERS = ["nan", "NaN", "inf", "-inf", "1e400", "1e1", "0x10", "--1", "+5",
 @pytest.mark.parametrize("bad", NOT_NUMBERS)
 def test_error_not_a_number(tmp_path, like, prefix, column, bad):
     if like == LCD and column == "DailyPrecipitation":  # the SOD row of the day
-        rows = _rows(like)
+        rows = csv_rows(like)
         line = next(i for i, r in enumerate(rows[1:], start=2) if r[1].startswith(prefix) and r[6] == "SOD")
         rows[line - 1][rows[0].index(column)] = bad
-        p = _write(tmp_path, "nan.csv", _csv_text(rows, like))
+        p = write(tmp_path, "nan.csv", csv_text(rows, like))
     else:
         p, line = _edited(tmp_path, like, prefix, column, bad)
     assert_error(p, f"line {line}, column {column}: cannot read {bad!r} as a number")
@@ -596,7 +595,7 @@ def test_error_not_a_number(tmp_path, like, prefix, column, bad):
 def test_error_dly_value_not_an_integer(tmp_path, bad):
     lines = _dly_lines(DLY_2005)
     lines[3] = lines[3][:29] + bad[:5] + lines[3][34:]
-    assert_error(_write(tmp_path, "bad.dly", "".join(lines)), "line 4, VALUE, day 2: cannot read")
+    assert_error(write(tmp_path, "bad.dly", "".join(lines)), "line 4, VALUE, day 2: cannot read")
 
 
 def test_blank_value_is_missing_never_dry(tmp_path):
@@ -615,7 +614,7 @@ IMPOSSIBLE_CDO = [  # column, value as written, what the message says (current l
     ("PRCP", "80.00", "(= 2032 mm) is above 2000 mm"), ("PRCP", "99.99", "looks like a missing-value code"),
     ("PRCP", "-99.99", "looks like a missing-value code"), ("PRCP", "9999", "looks like a missing-value code"),
     ("PRCP", "-9999.0", "looks like a missing-value code"), ("PRCP", "-9999.00", "looks like a missing-value code"),
-    ("SNOW", "-1.0", "is negative"), ("SNOW", "90.0", "(= 2286 mm) is above 2100 mm"),
+    ("SNOW", "-1.0", "is negative"), ("SNOW", "120.0", "(= 3048 mm) is above 3000 mm"),
     ("SNWD", "-0.1", "is negative"), ("SNWD", "600.0", "(= 1.524e+04 mm) is above 13000 mm"),
     ("SNWD", "999.9", "looks like a missing-value code"),
 ]
@@ -646,35 +645,55 @@ def test_error_impossible_dly_amount(tmp_path, element, group, says):
     lines = _dly_lines(DLY_2005)
     k = _dly_line_of(lines, f"200506{element}")
     lines[k] = _dly_set(lines[k], 9, group)
-    assert_error(_write(tmp_path, "bad.dly", "".join(lines)), f"line {k + 1}, {element} day 9 (characters 86-93)",
+    assert_error(write(tmp_path, "bad.dly", "".join(lines)), f"line {k + 1}, {element} day 9 (characters 86-93)",
                  says)
 
 
 @pytest.mark.parametrize("column, value, says, hourly", [
-    ("HourlyPrecipitation", "-0.3", "is negative", True), ("HourlyPrecipitation", "400.0", "above 350 mm", True),
-    ("HourlyPrecipitation", "9999", "missing-value code", True), ("DailyPrecipitation", "-1.0", "is negative", False),
+    ("HourlyPrecipitation", "-0.3", "is negative", True), ("HourlyPrecipitation", "460.0", "above 450 mm", True),
+    ("HourlyPrecipitation", "9999", "missing-value code", True), ("HourlyPrecipitation", "9999s", "code", True),
+    ("HourlyPrecipitation", "-0.3s", "is negative", True), ("DailyPrecipitation", "-1.0", "is negative", False),
+    ("DailyPrecipitation", "99.99s", "missing-value code", False), ("DailySnowDepth", "9999s", "code", False),
+    ("DailySnowfall", "-0s", "is negative", False),
     ("DailyPrecipitation", "2100.0", "above 2000 mm", False), ("DailySnowfall", "-5", "is negative", False),
     ("DailySnowDepth", "99999", "missing-value code", False), ("DailySnowDepth", "-0.0", "is negative", False),
 ])
 def test_error_impossible_lcd_amount(tmp_path, column, value, says, hourly):
-    rows = _rows(LCD)
+    rows = csv_rows(LCD)
     h = rows[0]
     line = next(i for i, r in enumerate(rows[1:], start=2) if r[1].startswith("2023-01-19")
                 and r[h.index("REPORT_TYPE")] == ("FM-15" if hourly else "SOD"))
     rows[line - 1][h.index(column)] = value
-    assert_error(_write(tmp_path, "bad.csv", _csv_text(rows, LCD)), f"line {line}, column {column}: {value!r} mm",
+    assert_error(write(tmp_path, "bad.csv", csv_text(rows, LCD)), f"line {line}, column {column}: {value!r} mm",
                  says)
 
 
 def test_error_lcd_hourly_sum_beyond_a_day(tmp_path):
     """Each report below the hourly bound, their sum above the daily one."""
-    rows = _rows(LCD)
+    rows = csv_rows(LCD)
     h = rows[0]
     for r in rows[1:]:
         if r[1].startswith("2023-01-19") and r[h.index("REPORT_TYPE")] == "FM-15":
             r[h.index("HourlyPrecipitation")] = "300.0"
-    assert_error(_write(tmp_path, "sum.csv", _csv_text(rows, LCD)), "FM-15 HourlyPrecipitation reports of 2023-01-19 "
+    assert_error(write(tmp_path, "sum.csv", csv_text(rows, LCD)), "FM-15 HourlyPrecipitation reports of 2023-01-19 "
                  "add up to 7200.0 mm, above 2000 mm")
+
+
+@pytest.mark.parametrize("like, day, column, value, field, mm", [
+    (LCD, "2023-01-19T05:54", "HourlyPrecipitation", "401.0", "prcp_mm", 401.5),  # Shangdi; the day: + 0.5 mm
+    (LCD, "2023-01-19", "DailySnowfall", "2560", "snow_mm", 2560.0),  # Capracotta
+    (SEA, "2015-06-20", "SNOW", "100.8", "snow_mm", 100.8 * 25.4),  # 2560.3 mm
+    (SEA, "2015-06-20", "PRCP", "78.70", "prcp_mm", 78.7 * 25.4),  # 1999 mm, above Foc-Foc's 1825
+])
+def test_ok_values_beyond_the_official_records_within_the_bounds(tmp_path, like, day, column, value, field, mm):
+    """The bounds cover the unofficial records too (an error on a real file is worse than accepting a record)."""
+    rows = csv_rows(like)
+    h = rows[0]
+    kind = "SOD" if column.startswith("Daily") else "FM-15"
+    r = next(r for r in rows[1:] if r[h.index("DATE")].startswith(day) and (like != LCD or r[6] == kind))
+    r[h.index(column)] = value
+    rec = assert_agrees(write(tmp_path, "record.csv", csv_text(rows, like)), like)
+    assert rec.day(day[:10])[field] == pytest.approx(mm)
 
 
 SOFT = [  # temperatures and wind: made missing, counted and warned (they do not enter the decision)
@@ -709,7 +728,7 @@ def test_ok_impossible_dly_temperature_is_missing(tmp_path, element, group):
     k = _dly_line_of(lines, f"200506{element}")
     lines[k] = _dly_set(lines[k], 9, group)
     with pytest.warns(OffroadWarning, match=f"line {k + 1}, {element} day 9"):
-        rec = assert_agrees(_write(tmp_path, "t.dly", "".join(lines)), DLY_2005)
+        rec = assert_agrees(write(tmp_path, "t.dly", "".join(lines)), DLY_2005)
     assert rec.day("2005-06-09")["tmax_c" if element == "TMAX" else "tmin_c"] is None
     assert rec.quality["out_of_bounds"] == {element: 1}
 
@@ -746,10 +765,10 @@ def test_error_corrupted_weather_type_of_a_wet_day(tmp_path):
     ("DailyWeather", "BR FZRA SN R A", "'R' is not a present-weather code"),
 ])
 def test_error_corrupted_lcd_wet_day(tmp_path, column, value, says):
-    rows = _rows(LCD)
+    rows = csv_rows(LCD)
     line = next(i for i, r in enumerate(rows[1:], start=2) if r[1].startswith("2023-01-18") and r[6] == "SOD")
     rows[line - 1][rows[0].index(column)] = value
-    assert_error(_write(tmp_path, "wet.csv", _csv_text(rows, LCD)), f"line {line}, column {column}", says)
+    assert_error(write(tmp_path, "wet.csv", csv_text(rows, LCD)), f"line {line}, column {column}", says)
 
 
 @pytest.mark.parametrize("code", ["-RX:02 |RA |RA", "-RA:0x |RA |RA", "-RA:02 |R |RA", "|61 |XX", "-RA:02 |RA |RA|RA",
@@ -767,7 +786,7 @@ def test_error_corrupted_present_weather(tmp_path, code):
                                          ("GL", {"glaze"}), ("FG+", {"fog"})])
 def test_ok_present_weather_numbers_and_daily_notation(tmp_path, code, flags):
     """WMO 4680 numbers in the AW section; GL (glaze) and FG+ (heavy fog) of the LCD daily notation."""
-    rows = _rows(LCD)
+    rows = csv_rows(LCD)
     h = rows[0]
     daily = code in ("GL", "FG+")
     for r in rows[1:]:
@@ -776,7 +795,7 @@ def test_ok_present_weather_numbers_and_daily_notation(tmp_path, code, flags):
     line = next(i for i, r in enumerate(rows[1:], start=2) if r[1].startswith("2023-01-15")
                 and r[6] == ("SOD" if daily else "FM-15"))
     rows[line - 1][h.index("DailyWeather" if daily else "HourlyPresentWeatherType")] = code
-    p = _write(tmp_path, "codes.csv", _csv_text(rows, LCD))
+    p = write(tmp_path, "codes.csv", csv_text(rows, LCD))
     rec = assert_agrees(p, LCD)
     assert set(rec.day("2023-01-15")["weather"]) == flags
 
@@ -787,7 +806,7 @@ def test_error_dly_bad_qflag(tmp_path, flag, says):
     lines = _dly_lines(DLY_2005)
     k = _dly_line_of(lines, "200501PRCP")
     lines[k] = _dly_set(lines[k], 4, f"  206 {flag}0")
-    assert_error(_write(tmp_path, "q.dly", "".join(lines)), f"line {k + 1}, PRCP day 4", says)
+    assert_error(write(tmp_path, "q.dly", "".join(lines)), f"line {k + 1}, PRCP day 4", says)
 
 
 @pytest.mark.parametrize("flag", ["t", "Z", "1", "*"])
@@ -795,7 +814,7 @@ def test_error_dly_bad_mflag(tmp_path, flag):
     lines = _dly_lines(DLY_2005)
     k = _dly_line_of(lines, "200501PRCP")
     lines[k] = _dly_set(lines[k], 4, f"  206{flag} 0")
-    assert_error(_write(tmp_path, "m.dly", "".join(lines)), f"line {k + 1}, PRCP day 4",
+    assert_error(write(tmp_path, "m.dly", "".join(lines)), f"line {k + 1}, PRCP day 4",
                  f"MFLAG {flag!r} is not a GHCN-Daily MFLAG")
 
 
@@ -803,7 +822,7 @@ def test_error_dly_bad_sflag(tmp_path):
     lines = _dly_lines(DLY_2005)
     k = _dly_line_of(lines, "200501PRCP")
     lines[k] = _dly_set(lines[k], 4, "  206  #")
-    assert_error(_write(tmp_path, "s.dly", "".join(lines)), f"line {k + 1}, PRCP day 4", "SFLAG '#'")
+    assert_error(write(tmp_path, "s.dly", "".join(lines)), f"line {k + 1}, PRCP day 4", "SFLAG '#'")
 
 
 def test_ok_dly_valid_qflag_makes_the_wet_day_missing(tmp_path):
@@ -811,7 +830,7 @@ def test_ok_dly_valid_qflag_makes_the_wet_day_missing(tmp_path):
     lines = _dly_lines(DLY_2005)
     k = _dly_line_of(lines, "200501PRCP")
     lines[k] = _dly_set(lines[k], 4, "  206 X0")
-    p = _write(tmp_path, "x.dly", "".join(lines))
+    p = write(tmp_path, "x.dly", "".join(lines))
     rec = assert_agrees(p, DLY_2005)
     assert rec.quality["qflag_rejected"]["PRCP"] == 1 and _label(rec, "2005-01-04") != "dry"
 
@@ -821,12 +840,36 @@ def test_error_dly_weather_type_and_month_slots(tmp_path):
     k = _dly_line_of(lines, "200002WT01")
     day = next(d for d in range(1, 30) if lines[k][21 + 8 * (d - 1): 26 + 8 * (d - 1)].strip() == "1")
     lines[k] = _dly_set(lines[k], day, "    7  0")
-    assert_error(_write(tmp_path, "wt.dly", "".join(lines)), f"line {k + 1}, WT01 day {day}", "7; a weather type is 1")
+    assert_error(write(tmp_path, "wt.dly", "".join(lines)), f"line {k + 1}, WT01 day {day}", "7; a weather type is 1")
     lines = _dly_lines(DLY_2000)
     k = _dly_line_of(lines, "200002PRCP")
     lines[k] = _dly_set(lines[k], 31, "   25  0")
-    assert_error(_write(tmp_path, "feb31.dly", "".join(lines)), f"line {k + 1}, PRCP day 31",
+    assert_error(write(tmp_path, "feb31.dly", "".join(lines)), f"line {k + 1}, PRCP day 31",
                  "2000-02 has no day 31, yet the slot holds 25; expected -9999")
+
+
+def test_error_dly_value_after_tomorrow(tmp_path):
+    """January 2005 relabelled as the month of the day after tomorrow (UTC): every slot holding a value is
+    checked, not only the month's first day; the slots after tomorrow must be -9999."""
+    late = dt.datetime.now(dt.timezone.utc).date() + dt.timedelta(2)
+    days = ((late.replace(day=28) + dt.timedelta(4)).replace(day=1) - dt.timedelta(1)).day  # in that month
+    lines = []
+    for s in _dly_lines(DLY_2005):
+        if s[11:17] == "200501":
+            s = f"{s[:11]}{late.year:04d}{late.month:02d}{s[17:]}"
+            for d in range(days + 1, 32):
+                s = _dly_set(s, d, "-9999   ")
+            lines.append(s)
+    k, d = next((k, d) for k, s in enumerate(lines) for d in range(late.day, days + 1)
+                if s[21 + 8 * (d - 1):26 + 8 * (d - 1)] != "-9999")
+    says = (["YEAR and MONTH", f"the date {late} is in the future"] if late.day == 1 else  # the month begins then
+            [f"line {k + 1}, {lines[k][17:21]} day {d} (characters {14 + 8 * d}-{21 + 8 * d}): the date "
+             f"{late.replace(day=d)} is in the future"])
+    assert_error(write(tmp_path, "late.dly", "".join(lines)), *says)
+    if late.day > 1:  # -9999 from the day after tomorrow on: read
+        lines = [s[:21 + 8 * (late.day - 1)] + "-9999   " * (32 - late.day) + s[21 + 8 * 31:] for s in lines]
+        rec = load_weather(write(tmp_path, "ok.dly", "".join(lines)))
+        assert rec.end == late.replace(day=days) and np.isnan(rec.prcp_mm[-(days - late.day + 1):]).all()
 
 
 @pytest.mark.parametrize("width", [268, 270, 100, 22, 1])
@@ -834,50 +877,147 @@ def test_error_dly_wrong_width(tmp_path, width):
     lines = _dly_lines(DLY_2005)
     line = lines[10].rstrip("\n")
     lines[10] = (line + "  ")[:width] + "\n"
-    assert_error(_write(tmp_path, "w.dly", "".join(lines)), f"line 11: {width} characters, a GHCN-Daily .dly line has "
+    assert_error(write(tmp_path, "w.dly", "".join(lines)), f"line 11: {width} characters, a GHCN-Daily .dly line has "
                  "269")
 
 
 # ----------------------------------------------------------------------------- LCD hourly aggregation
 
 def _lcd_without_sod(drop: Callable[[List[str]], bool] = lambda r: False):
-    rows = _rows(LCD)
+    rows = csv_rows(LCD)
     return [rows[0]] + [r for r in rows[1:] if r[6] != "SOD" and not drop(r)]
 
 
-@pytest.mark.parametrize("case, drop, total", [
-    ("19 reports", lambda r: r[1].startswith("2023-01-18T0") and r[6] == "FM-15" and r[1][11:13] < "05", None),
-    ("cut at 21:59", lambda r: r[1].startswith("2023-01-18T2") and r[1][11:13] >= "22", None),
-    ("starts at 02:54", lambda r: r[1].startswith("2023-01-18T0") and r[1][11:13] < "02", None),
-    ("4 hours lost in the middle", lambda r: r[1].startswith("2023-01-18T1") and r[6] == "FM-15"
-     and r[1][11:13] in ("10", "11", "12", "13"), "sum"),
-])
-def test_lcd_hourly_totals_need_a_whole_day(tmp_path, case, drop, total):
-    p = _write(tmp_path, "hourly.csv", _csv_text(_lcd_without_sod(drop), LCD))
-    rec = assert_agrees(p, LCD)
-    got = rec.day("2023-01-18")["prcp_mm"]
-    if total is None:
-        assert got is None
+HOURS = [f"{h:02d}" for h in range(24)]
+#: The amount alone decides: one day, no weather types, snow far above any.
+AMOUNT_ONLY = WeatherRules(lookback_days=1, wet_flags=frozenset(), snow_depth_mm=1e6, snowfall_mm=1e6)
+
+
+def _fm15(day, hours):
+    return lambda r: r[1].startswith(day) and r[6] == "FM-15" and r[1][11:13] in hours
+
+
+# The FM-15 HourlyPrecipitation of 2023-01-18 (mm), hour by hour: 0 from 00:54 to 08:54, then 1, 1.5, 2.5, 3.3,
+# 3.6, 2.8, 1.8, 1.5, 0.5 (09:54..17:54), 0, 0.3, 0.5, 0.5, 0.5, 0.5 (18:54..23:54): 20.8 in all. 2023-01-15: 0 in
+# each of its 24 hours. The expected outcomes below are stated by hand from these, not computed by a rule.
+COVERAGE = [  # case, day, rows dropped, FM-15 rows set to M; expected prcp_mm, prcp_lower_mm, prcp_hours, label
+    ("every hour", "2023-01-18", None, None, 20.8, None, 24, "wet"),
+    ("19 reports, 00..04 lost", "2023-01-18", _fm15("2023-01-18", HOURS[:5]), None, None, 20.8, 19, "wet"),
+    ("cut at 21:59", "2023-01-18", lambda r: r[1].startswith("2023-01-18T2") and r[1][11:13] >= "22", None,
+     None, 19.8, 22, "wet"),
+    ("starts at 02:54", "2023-01-18", lambda r: r[1].startswith("2023-01-18T0") and r[1][11:13] < "02", None,
+     None, 20.8, 22, "wet"),
+    ("4 hours lost in the middle", "2023-01-18", _fm15("2023-01-18", HOURS[10:14]), None, None, 9.9, 20, "wet"),
+    ("09..17 M, 2.3 mm left", "2023-01-18", None, _fm15("2023-01-18", HOURS[9:18]), None, 2.3, 15, "missing"),
+    ("09..16 M, 2.8 mm left", "2023-01-18", None, _fm15("2023-01-18", HOURS[9:17]), None, 2.8, 16, "wet"),
+    ("dry, every hour", "2023-01-15", None, None, 0.0, None, 24, "dry"),
+    ("dry, 23:54 lost", "2023-01-15", _fm15("2023-01-15", ["23"]), None, None, 0.0, 23, "missing"),
+    ("dry, 12:54 M", "2023-01-15", None, _fm15("2023-01-15", ["12"]), None, 0.0, 23, "missing"),
+    ("dry, 20 of 24, 10..13 M", "2023-01-15", None, _fm15("2023-01-15", HOURS[10:14]), None, 0.0, 20, "missing"),
+    ("the file ends at 22:54", "2023-01-23", lambda r: r[1].startswith("2023-01-23T23"), None, None, 0.0, 23,
+     "missing"),
+]
+
+
+def _approx(got, want):
+    return got is None if want is None else got == pytest.approx(want, abs=1e-9)
+
+
+@pytest.mark.parametrize("case, day, drop, blank, prcp, lower, hours, label", COVERAGE, ids=[c[0] for c in COVERAGE])
+def test_lcd_hourly_totals_need_every_clock_hour(tmp_path, case, day, drop, blank, prcp, lower, hours, label):
+    """No SOD rows: a day's total is the sum of its FM-15 reports only when each clock hour 00..23 has one with a
+    value; otherwise the sum is a lower bound, which can prove the day wet but never dry."""
+    rows = _lcd_without_sod(drop or (lambda r: False))
+    for r in rows[1:]:
+        if blank is not None and blank(r):
+            r[11] = "M"
+    rec = assert_agrees(write(tmp_path, "hourly.csv", csv_text(rows, LCD)), LCD)  # every day: the oracle
+    got = rec.day(day)
+    assert _approx(got["prcp_mm"], prcp) and _approx(got["prcp_lower_mm"], lower), got
+    assert got["prcp_hours"] == hours and _label(rec, day, rules=AMOUNT_ONLY) == label
+    said = f"PRCP of {day} summed from {hours} of 24 hourly reports"
+    if label == "missing":
+        with pytest.raises(WeatherDataMissing, match=f"no precipitation data on {day} for the whole day") as e:
+            rec.classify(day, rules=AMOUNT_ONLY)
+        assert f"{said}: {lower:.1f} mm, a lower bound, not a total ({24 - hours} clock hour(s)" in str(e.value)
     else:
-        kept = [float(r[11]) for r in _rows(p)[1:] if r[1].startswith("2023-01-18") and r[6] == "FM-15"
-                and r[11] not in ("", "T")]
-        assert got == pytest.approx(math.fsum(kept)) and len(kept) >= 1
+        assert _any_reason(rec.classify(day, rules=AMOUNT_ONLY).reasons, said)
+
+
+def test_lcd_coverage_counts_clock_hours_not_reports(tmp_path):
+    """24 FM-15 reports on 2023-01-15, but two in the 04 hour (05:54 moved to 04:30) and none in the 05: not
+    complete. And a trace in one hour keeps a complete day whole: 0 mm, a trace, dry."""
+    rows = _lcd_without_sod()
+    moved = next(r for r in rows[1:] if r[1] == "2023-01-15T05:54:00" and r[6] == "FM-15")
+    moved[1] = "2023-01-15T04:30:00"
+    rec = assert_agrees(write(tmp_path, "moved.csv", csv_text(rows, LCD)), LCD)
+    day = rec.day("2023-01-15")
+    assert (day["prcp_mm"], day["prcp_lower_mm"], day["prcp_hours"]) == (None, 0.0, 23)
+    assert _label(rec, "2023-01-15", rules=AMOUNT_ONLY) == "missing"
+    rows = _lcd_without_sod()
+    next(r for r in rows[1:] if r[1] == "2023-01-15T12:54:00" and r[6] == "FM-15")[11] = "T"
+    rec = assert_agrees(write(tmp_path, "trace.csv", csv_text(rows, LCD)), LCD)
+    day = rec.day("2023-01-15")
+    assert (day["prcp_mm"], day["trace"]["prcp_mm"], day["prcp_hours"]) == (0.0, True, 24)
+    assert _label(rec, "2023-01-15", rules=AMOUNT_ONLY) == "dry"
+
+
+SOD_AGAINST_HOURS = [  # case, day, the SOD's DailyPrecipitation (None: as written), FM-15 rows dropped;
+    # expected prcp_mm, prcp_hours, label, prcp_hourly_above_daily
+    ("as written, equal", "2023-01-18", None, None, 20.8, 0, "wet", {}),
+    ("SOD 0, the hours 20.8", "2023-01-18", "0", None, 20.8, 24, "wet", {"2023-01-18": [0.0, 20.8]}),
+    ("SOD 0, 19 hours 20.8", "2023-01-18", "0", _fm15("2023-01-18", HOURS[:5]), 20.8, 19, "wet",
+     {"2023-01-18": [0.0, 20.8]}),
+    ("SOD 30.0, above the hours", "2023-01-18", "30.0", None, 30.0, 0, "wet", {}),
+    ("SOD T, the hours 0.5", "2023-01-19", "T", None, 0.5, 24, "dry", {"2023-01-19": [0.0, 0.5]}),
+    ("SOD 0.4, the hours 0.5", "2023-01-19", "0.4", None, 0.5, 24, "dry", {"2023-01-19": [0.4, 0.5]}),
+    ("SOD 0, a dry day with 23 hours", "2023-01-15", "0", _fm15("2023-01-15", ["12"]), 0.0, 0, "dry", {}),
+]
+
+
+@pytest.mark.parametrize("case, day, daily, drop, prcp, hours, label, above", SOD_AGAINST_HOURS,
+                         ids=[c[0] for c in SOD_AGAINST_HOURS])
+def test_lcd_hourly_sum_above_the_sod_total_wins(tmp_path, case, day, daily, drop, prcp, hours, label, above):
+    """An SOD total below the day's FM-15 sum is contradicted by it: the larger is used (and said), so a daily 0
+    cannot hide 20.8 mm of reported rain. An SOD total covers the whole day: no hourly coverage needed."""
+    rows = [csv_rows(LCD)[0]] + [r for r in csv_rows(LCD)[1:] if drop is None or not drop(r)]
+    if daily is not None:
+        next(r for r in rows[1:] if r[1].startswith(day) and r[6] == "SOD")[rows[0].index("DailyPrecipitation")] = daily
+    rec = assert_agrees(write(tmp_path, "sod.csv", csv_text(rows, LCD)), LCD)
+    got = rec.day(day)
+    assert _approx(got["prcp_mm"], prcp) and got["prcp_hours"] == hours and not got["trace"]["prcp_mm"]
+    assert _label(rec, day, rules=AMOUNT_ONLY) == label and rec.quality["prcp_hourly_above_daily"] == above
+    reasons = rec.classify(day, rules=AMOUNT_ONLY).reasons
+    if above:
+        assert f"PRCP of {day} summed from {hours} of 24 hourly reports, above the daily summary's " \
+               f"{above[day][0]:.1f} mm (the larger is used)" in reasons, reasons
+    else:
+        assert not _any_reason(reasons, "hourly reports")
+
+
+def test_lcd_days_from_hourly_counted_without_a_daily_column(tmp_path):
+    """No DailyPrecipitation column at all: every day's total comes from the hourly reports, and is counted so."""
+    rows = csv_rows(LCD)
+    k = rows[0].index("DailyPrecipitation")
+    rec = assert_agrees(write(tmp_path, "nodaily.csv", csv_text([r[:k] + r[k + 1:] for r in rows], LCD)), LCD)
+    assert rec.quality["prcp_days_from_hourly"] == 11 and (rec.prcp_hours == 24).all()
 
 
 def test_lcd_too_few_reports_is_never_dry(tmp_path):
     """2023-01-15 (dry, no weather codes): with only 19 FM-15 reports and no SOD it cannot be decided."""
     drop = (lambda r: r[1].startswith("2023-01-15T0") and r[6] == "FM-15" and r[1][11:13] < "05")
-    p = _write(tmp_path, "few.csv", _csv_text(_lcd_without_sod(drop), LCD))
-    assert_error(p, "no precipitation data on 2023-01-15", date="2023-01-15", kind=WeatherDataMissing)
+    p = write(tmp_path, "few.csv", csv_text(_lcd_without_sod(drop), LCD))
+    assert_error(p, "no precipitation data on 2023-01-15", "summed from 19 of 24 hourly reports: 0.0 mm, a lower "
+                 "bound", date="2023-01-15", kind=WeatherDataMissing)
 
 
 # ----------------------------------------------------------------------------- units
 
 def _sea_with(tmp_path, edit: Callable[[List[str], List[str]], None], name="u.csv"):
-    rows = _rows(SEA)
+    rows = csv_rows(SEA)
     for r in rows[1:]:
         edit(rows[0], r)
-    return _write(tmp_path, name, _csv_text(rows, SEA))
+    return write(tmp_path, name, csv_text(rows, SEA))
 
 
 def test_units_ambiguity(tmp_path):
@@ -904,11 +1044,6 @@ def test_units_ambiguity(tmp_path):
 
 
 # ----------------------------------------------------------------------------- classify, hostile arguments
-
-@pytest.fixture(scope="module")
-def sea():
-    return load_weather(SEA)
-
 
 HOSTILE_DATES = ["2015-02-30", "2015-3-15", "\uff12\uff10\uff11\uff15-03-15", "2015-03-15T00:00", "", None, 20150315,
                  b"2015-03-15", np.datetime64("2015-03"), np.datetime64("NaT"), np.datetime64("2015"), float("nan"),
@@ -971,7 +1106,7 @@ def test_ok_extreme_rules_agree_with_the_oracle(sea, rules):
 def test_ok_threshold_reached_through_rounding(tmp_path):
     """0.03 + 0.04 + 0.03 in = 0.10 in = 2.54 mm exactly: wet under rain_mm=2.54 (0.1 in), however the sum of
     the converted amounts rounds; after a long wet prefix the running sums the reader uses are large."""
-    rows = _rows(SEA)
+    rows = csv_rows(SEA)
     h = rows[0]
     for r in rows[1:]:
         r[h.index("PRCP")] = "0.50" if r[2] < "2015-12-01" else "0.00"
@@ -979,51 +1114,60 @@ def test_ok_threshold_reached_through_rounding(tmp_path):
             r[h.index(w)] = ""
     for day, v in (("2015-12-10", "0.03"), ("2015-12-11", "0.04"), ("2015-12-12", "0.03")):
         next(r for r in rows if r[2] == day)[h.index("PRCP")] = v
-    rec = load_weather(_write(tmp_path, "round.csv", _csv_text(rows, SEA)))
+    rec = load_weather(write(tmp_path, "round.csv", csv_text(rows, SEA)))
     for thr in (2.54, 0.1 * 25.4, 0.03 * 25.4 + 0.04 * 25.4 + 0.03 * 25.4):
         c = rec.classify("2015-12-12", rules=WeatherRules(rain_mm=thr))
         assert c.wet, (thr, c.reasons)
     assert not rec.classify("2015-12-12", rules=WeatherRules(rain_mm=2.55)).wet
     assert not rec.classify("2015-12-13", rules=WeatherRules(rain_mm=2.54)).wet  # 0.04 + 0.03 in
     assert rec.classify("2015-12-20", rules=WeatherRules(rain_mm=0)).label == "dry"  # zeros stay zero
+    # the tolerance is the documented 1e-6 mm, not more: 2.54 mm reaches a threshold 0.9e-6 above it, not 1.1e-6
+    for above, wet in ((0.9 * EPS_MM, True), (1.1 * EPS_MM, False)):
+        assert rec.classify("2015-12-12", rules=WeatherRules(rain_mm=2.54 + above)).wet is wet, above
 
 
 # ----------------------------------------------------------------------------- the command line
 
-def _cli(*args):
-    import offroad
-
-    env = {**os.environ, "PYTHONPATH": str(Path(offroad.__file__).resolve().parents[1])}  # the offroad under test
-    return subprocess.run([sys.executable, "-m", "offroad", "weather", *map(str, args)], capture_output=True,
-                          text=True, env=env, timeout=120)
+@pytest.fixture
+def under_test(monkeypatch):
+    """run_cli's subprocess imports the offroad under test (this process's), whatever PYTHONPATH was."""
+    monkeypatch.setenv("PYTHONPATH", str(Path(offroad.__file__).resolve().parents[1]))
 
 
-def test_cli_negative_precipitation_exits_2_with_one_line(tmp_path):
+def test_cli_negative_precipitation_exits_2_with_one_line(tmp_path, under_test):
     lines = SEA.read_text().splitlines(True)
     lines[74] = lines[74].replace('"2.20"', '"-9.99"')
-    p = _write(tmp_path, "neg.csv", "".join(lines))
-    r = _cli(p, "--date", "2015-03-15")
-    assert r.returncode == 2 and r.stdout == ""
-    assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1
-    assert r.stderr.startswith(f"offroad weather: error: {p}, line 75, column PRCP: '-9.99' in (= -253.7 mm) is "
-                               "negative"), r.stderr
+    p = write(tmp_path, "neg.csv", "".join(lines))
+    r = run_cli("weather", p, "--date", "2015-03-15", timeout=120)
+    error = assert_clean_error(r, "weather", f"{p}, line 75, column PRCP: '-9.99' in (= -253.7 mm) is negative")
+    assert r.stdout == "" and r.stderr == error + "\n"
+    assert error.startswith(f"offroad weather: error: {p}, line 75")
 
 
-def test_cli_good_file_exits_0():
-    r = _cli(SEA, "--date", "2015-03-15")
+def test_cli_good_file_exits_0(under_test):
+    r = run_cli("weather", SEA, "--date", "2015-03-15", timeout=120)
     assert r.returncode == 0 and "Traceback" not in r.stderr and r.stderr == ""
     assert "WET" in r.stdout and "PRCP 74.9 mm on 2015-03-15" in r.stdout
+
+
+def test_cli_partial_lcd_day_is_an_error_not_dry(tmp_path, under_test):
+    """The command line's default (missing='error') on a day with a lower bound only."""
+    p = write(tmp_path, "partial.csv", csv_text(_lcd_without_sod(lambda r: r[1].startswith("2023-01-15T23")), LCD))
+    r = run_cli("weather", p, "--date", "2023-01-15", timeout=120)
+    assert_clean_error(r, "weather", "no precipitation data on 2023-01-15 for the whole day",
+                       "summed from 23 of 24 hourly reports: 0.0 mm, a lower bound")
+    assert "DRY" not in r.stdout
 
 
 # ----------------------------------------------------------------------------- flags in CSV files
 
 def _with_attributes(tmp_path, flags: List[str]) -> Path:
     """The first rows of the Death Valley file with a PRCP_ATTRIBUTES column ("mflag,qflag,sflag,time")."""
-    rows = _rows(DV)[:len(flags) + 1]
+    rows = csv_rows(DV)[:len(flags) + 1]
     k = rows[0].index("PRCP") + 1
     for r, a in zip(rows, ["PRCP_ATTRIBUTES"] + flags):
         r.insert(k, a)
-    return _write(tmp_path, "attrs.csv", _csv_text(rows, DV))
+    return write(tmp_path, "attrs.csv", csv_text(rows, DV))
 
 
 @pytest.mark.parametrize("flag, says", [("?,,7,0800", "MFLAG '?' is not a GHCN-Daily MFLAG"),
@@ -1037,10 +1181,13 @@ def test_ok_attribute_qflag_and_lcd_suspect_trace(tmp_path):
     rec = load_weather(_with_attributes(tmp_path, [",,7,0800", ",X,7,0800", "T,,7,0800"]))
     assert rec.day("2021-01-02")["prcp_mm"] is None and rec.quality["qflag_rejected"] == {"PRCP": 1}
     assert rec.day("2021-01-03")["trace"]["prcp_mm"] and _label(rec, "2021-01-02") == "missing"
-    rows = _rows(LCD)
-    line = next(i for i, r in enumerate(rows[1:], start=2) if r[1].startswith("2023-01-19") and r[6] == "SOD")
-    rows[line - 1][rows[0].index("DailyPrecipitation")] = "Ts"  # a suspect trace
-    p = _write(tmp_path, "ts.csv", _csv_text(rows, LCD))
+    rows = csv_rows(LCD)
+    for day in ("2023-01-17", "2023-01-19"):  # hourly reports: 0 mm and 0.5 mm
+        line = next(i for i, r in enumerate(rows[1:], start=2) if r[1].startswith(day) and r[6] == "SOD")
+        rows[line - 1][rows[0].index("DailyPrecipitation")] = "Ts"  # a suspect trace
+    p = write(tmp_path, "ts.csv", csv_text(rows, LCD))
     rec = assert_agrees(p, LCD)
-    assert rec.day("2023-01-19")["prcp_mm"] == 0.0 and rec.day("2023-01-19")["trace"]["prcp_mm"]
-    assert rec.quality["suspect_values"] == load_weather(LCD).quality["suspect_values"] + 1
+    assert rec.day("2023-01-17")["prcp_mm"] == 0.0 and rec.day("2023-01-17")["trace"]["prcp_mm"]
+    # the 0.5 mm the FM-15 reports of 2023-01-19 add up to is more than a trace: the larger wins
+    assert rec.day("2023-01-19")["prcp_mm"] == 0.5 and not rec.day("2023-01-19")["trace"]["prcp_mm"]
+    assert rec.quality["suspect_values"] == load_weather(LCD).quality["suspect_values"] + 2

@@ -301,7 +301,7 @@ def test_a_run_continues_from_a_state_at_t_start():
         offroad.simulate(traj, HILL, initial_state=first.state[-1], initial_offset=(0.1, 0.0), t_start=3.0)
     with pytest.raises(ValueError, match=r"t_start must be in \[0, 9.31"):
         offroad.simulate(traj, HILL, t_start=100.0)
-    with pytest.raises(ValueError, match="initial_state speed v must be >= min_speed"):
+    with pytest.raises(ValueError, match="initial_state speed v must be > min_speed"):
         offroad.simulate(traj, HILL, initial_state=(885.0, 418.5, -0.78, 0.0, 0.0))
 
 
@@ -339,3 +339,76 @@ def test_actuator_limits_take_inf_as_no_limit():
     a = offroad.simulate(paper_trajectory(), HILL, limits=offroad.ActuatorLimits(gamma_max=math.inf))
     b = offroad.simulate(paper_trajectory(), HILL)
     np.testing.assert_array_equal(a.state, b.state)
+
+
+# --- min_speed: the start, the planned stop and what a fall is blamed on --------------------------------
+
+SLOW_CORNER = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)]  # rho 0.01 m at 0.5 rad/s: 0.005 m/s in the turn
+FLAT = offroad.Surface.plane(0.0, 0.0, 0.0)
+
+
+def slow_corner():
+    return offroad.plan_local_path(SLOW_CORNER, offroad.TPSMConfig(rho=0.01, psi_dot_max=0.5))
+
+
+def test_a_start_at_min_speed_is_refused_and_just_above_it_the_fall_is_found_at_once():
+    traj = slow_corner()
+    (st,) = traj.slow_stretches(0.05)
+    ts = st["t0"] - 0.001  # the plan brakes through 0.052 m/s here
+    x = float(traj.sample([ts]).position[0, 0])
+    # CVODE would not see a fall from exactly min_speed (a root already 0 at the start is inactive):
+    # the run went through the 0.005 m/s corner and said ok
+    with pytest.raises(ValueError, match=r"initial_state speed v must be > min_speed 0.05 m/s .*got 0.05"):
+        offroad.simulate(traj, FLAT, initial_state=(x, 0.0, 0.0, 0.05, 0.0), t_start=ts, output_dt=5.0)
+    r = offroad.simulate(traj, FLAT, initial_state=(x, 0.0, 0.0, 0.05 * (1 + 1e-12), 0.0), t_start=ts, output_dt=5.0)
+    assert not r.ok and not r.stopped
+    assert r.end_time - ts < 1e-6 and r.t[-1] == r.end_time and len(r.t) == 2  # not at the output 5 s later
+    assert r.state[-1, 3] == pytest.approx(0.05, rel=1e-9)
+    assert "'turn' cap" in r.message and "waypoint 1" in r.message
+    # matched to a plan that holds exactly min_speed: refused too, naming both
+    crawl = offroad.plan_local_path(PAPER, offroad.TPSMConfig(v0=0.05))
+    with pytest.raises(ValueError, match=r"speed at t_start = 0 s is 0.05 m/s, at min_speed 0.05 m/s"):
+        offroad.simulate(crawl, FLAT)
+
+
+@pytest.mark.parametrize("v_end", [0.05, 0.0500000001, 0.051, 0.09])
+@pytest.mark.parametrize("output_dt", [0.01, 5.0])
+def test_braking_to_a_v_end_just_above_min_speed_with_sampled_control_is_the_planned_stop(v_end, output_dt):
+    # The held inputs lag: the car falls to min_speed about a millisecond before the end. That is the
+    # planned stop for any v_end up to 2 min_speed, the lag tolerance of the current speed's test too.
+    traj = offroad.plan_local_path(SLOW_CORNER, offroad.TPSMConfig(v_end=v_end))
+    r = offroad.simulate(traj, FLAT, control_rate=20.0, output_dt=output_dt)
+    assert r.ok, r.message
+    assert traj.duration - r.end_time < 0.01 and r.completed_fraction == pytest.approx(1.0, abs=1e-4)
+    if r.stopped:
+        assert "brought the car to rest" in r.message and r.state[-1, 3] == pytest.approx(0.05, rel=1e-6)
+    else:
+        assert r.end_time == traj.duration
+
+
+def test_a_fall_where_the_trajectory_is_fast_is_the_car_not_following():
+    traj = slow_corner()
+    (st,) = traj.slow_stretches(0.05)
+    ts = st["t0"] - 0.475  # the plan brakes through 1 m/s here, 0.475 s before the slow stretch
+    smp = traj.sample([ts])
+    assert smp.speed[0] == pytest.approx(1.0)
+    # 1 m ahead of r_d at 0.06 m/s: the controller brakes hard and v falls to min_speed at once
+    r = offroad.simulate(traj, FLAT, initial_state=(float(smp.position[0, 0]) + 1.0, 0.0, 0.0, 0.06, 0.0),
+                         t_start=ts, output_dt=5.0)
+    assert not r.ok and r.end_time - ts < 0.01
+    assert "the car could not follow it" in r.message and "'turn' cap" not in r.message
+    # braking into the corner with the plan, the same fall is the corner's
+    going = offroad.simulate(traj, FLAT, output_dt=5.0)
+    assert not going.ok and "'turn' cap" in going.message
+
+
+def test_sample_limits_are_the_cores_naming_the_setting(monkeypatch):
+    monkeypatch.setattr(offroad.limits, "max_samples", 100)
+    with pytest.raises(ValueError, match=r"output_dt 0.01 s gives 933 outputs .*above max_samples 100 "
+                                         r"\(Python: offroad.limits.max_samples\)"):
+        offroad.simulate(paper_trajectory(), HILL)
+    with pytest.raises(ValueError, match=r"control_rate 20 Hz gives 187 control samples .*above max_samples 100"):
+        offroad.simulate(paper_trajectory(), HILL, output_dt=1.0, control_rate=20.0)
+    with pytest.raises(ValueError, match=r"t_end must be in \(1, 9.31"):  # the core names a bad time first
+        offroad.simulate(paper_trajectory(), HILL, t_start=1.0, t_end=0.5, output_dt=1e-9)
+    assert offroad.simulate(paper_trajectory(), HILL, output_dt=0.1).ok

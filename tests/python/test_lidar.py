@@ -284,3 +284,88 @@ def pyproj_crs(code):
     import pyproj
 
     return pyproj.CRS.from_user_input(code)
+
+
+def count_batches(monkeypatch):
+    """Wraps the filling's rasteriser and interpolation to count the batches they work in."""
+    seen = {"raster": 0, "interpolate": 0}
+    raster, interpolate = offroad.lidar._raster, offroad.lidar._interpolate
+
+    def counted_raster(*args):
+        for batch in raster(*args):
+            seen["raster"] += 1
+            yield batch
+
+    def counted_interpolate(*args):
+        seen["interpolate"] += 1
+        return interpolate(*args)
+
+    monkeypatch.setattr(offroad.lidar, "_raster", counted_raster)
+    monkeypatch.setattr(offroad.lidar, "_interpolate", counted_interpolate)
+    return seen
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("seed", [1, 3, 5, 7, 11])
+def test_fill_in_many_batches_is_the_delaunay_interpolant(seed, threads, monkeypatch):
+    """The holes filled a few cells at a time (the batch lowered from 2**18 to 7 cells, so every band and the
+    small holes take many batches): the same cells as in one batch, bit for bit, and scipy's interpolation
+    over all the measured cells on z = r^2 + c^2 (+ a plane)."""
+    from scipy.interpolate import LinearNDInterpolator
+
+    monkeypatch.setattr(offroad.lidar, "_THREADS", threads)
+    monkeypatch.setattr(offroad.lidar, "_BAND_CELLS", 1)
+    measured = hole_masks(seed)
+    rr, cc = np.mgrid[0:measured.shape[0], 0:measured.shape[1]]
+    z = (rr - 7.3) ** 2 + (cc - 11.6) ** 2 + 0.4 * rr - 1.7 * cc
+    elev = np.where(measured, z, np.nan)
+    whole, whole_filled = offroad.lidar._fill(elev, measured)
+    monkeypatch.setattr(offroad.lidar, "_RASTER_BATCH", 7)
+    seen = count_batches(monkeypatch)
+    out, filled = offroad.lidar._fill(elev, measured)
+    assert seen["raster"] > 1 and seen["interpolate"] >= filled.sum() / 8  # at most 7 cells (or one small hole)
+    np.testing.assert_array_equal(filled, whole_filled)
+    np.testing.assert_array_equal(out, whole)  # NaN where not filled
+    r, c = np.nonzero(measured)
+    ref = LinearNDInterpolator(np.column_stack([r, c]).astype(float), z[r, c])(
+        np.column_stack([rr.ravel(), cc.ravel()]).astype(float)).reshape(measured.shape)
+    np.testing.assert_array_equal(filled, ~measured & np.isfinite(ref))
+    np.testing.assert_allclose(out[filled], ref[filled], rtol=1e-12, atol=1e-9)
+
+
+def test_fill_in_place_writes_only_the_holes():
+    measured = hole_masks(9)
+    rr, cc = np.mgrid[0:measured.shape[0], 0:measured.shape[1]]
+    elev = np.where(measured, 3.0 * rr - cc, np.nan)
+    copy, copy_filled = offroad.lidar._fill(elev, measured)
+    work = elev.copy()
+    out, filled = offroad.lidar._fill(work, measured, out=work)
+    assert out is work
+    np.testing.assert_array_equal(filled, copy_filled)
+    np.testing.assert_array_equal(out, copy)
+
+
+def test_fill_memory_does_not_grow_with_the_holes(monkeypatch):
+    """A 1200 x 1200 grid whose middle (a disc of 1.1 million cells) is one hole: the filling allocates (numpy's
+    arrays, as tracemalloc sees them) its grid-sized arrays and a batch, not ~190 bytes per filled cell as it
+    did when it collected every filled cell's vertices and weights before writing any."""
+    import tracemalloc
+
+    monkeypatch.setattr(offroad.lidar, "_RASTER_BATCH", 1 << 14)
+    n = 1200
+    rr, cc = np.ogrid[0:n, 0:n]
+    measured = (rr - n / 2) ** 2 + (cc - n / 2) ** 2 > 590.0 ** 2
+    elev = np.where(measured, 1.0 * rr + 0.5 * cc, np.nan)
+    holes = int((~measured).sum())
+    assert holes > 1_000_000
+    tracemalloc.start()
+    try:
+        out, filled = offroad.lidar._fill(elev, measured, out=elev)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert filled.sum() == holes
+    np.testing.assert_allclose(out, 1.0 * rr + 0.5 * cc, rtol=1e-12)
+    # per grid cell: the labels (4 bytes), the band map (1), the band's cumulative counts (4), its target and
+    # ring (2), the filled mask (1), ...; 32 bytes a cell at most, and ~10 MB for the batches
+    assert peak < 32 * n * n + 10e6, f"{peak / holes:.0f} bytes per filled cell"

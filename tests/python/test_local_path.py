@@ -363,3 +363,40 @@ def test_readme_lpp_examples_run(monkeypatch):
         exec(compile(b, "README.md", "exec"), ns)
     np.testing.assert_allclose(ns["traj"].breakpoints_s[-1], ns["traj"].length)
     assert ns["route"].reachable and ns["traj"].length < ns["route"].length_m
+
+
+def test_normal_force_refuses_a_speed_whose_square_overflows():
+    crest = offroad.Surface.quadric(z0=0.0, a=-0.005, b=-0.005)
+    for surface in (None, crest):
+        t = plan_local_path(PAPER, TPSMConfig(), surface=surface)
+        with pytest.raises(ValueError, match=r"v must be a finite speed whose square is finite .*got 1e\+160"):
+            t.normal_force(1.0, 1e160)  # was NaN on a surface: 1e320 (inf) times a curvature
+        with pytest.raises(ValueError, match="s must be a finite arc length"):
+            t.normal_force(math.inf, 1.0)
+        assert math.isfinite(t.normal_force(1.0, 1e150))
+    # the oracle: m (g + v^2 t'Ht) / sqrt(1 + |grad z|^2) at the start, heading (1, -1) / sqrt 2
+    t = plan_local_path(PAPER, TPSMConfig(), surface=crest)
+    x, y = PAPER[0]
+    fx, fy = -0.01 * x, -0.01 * y
+    tx, ty = 1 / math.sqrt(2), -1 / math.sqrt(2)
+    k = -0.01 * tx * tx - 0.01 * ty * ty
+    assert t.normal_force(0.0, 3.0) == pytest.approx(1500.0 * (9.80665 + 9.0 * k) / math.sqrt(1 + fx * fx + fy * fy),
+                                                     rel=1e-12)
+
+
+def test_queries_and_waypoints_refuse_bools_like_the_simulation_does():
+    t = plan_local_path(PAPER, TPSMConfig())
+    for fn, name in ((t.sample, "t"), (t.evaluate, "s"), (t.time_at, "s")):
+        with pytest.raises(ValueError, match=rf"{name} must be a number or a 1-D array .*not bools"):
+            fn([True, 1.0])
+    with pytest.raises(ValueError, match=r"output_times must be a number or a 1-D array .*not bools"):
+        offroad.simulate(t, offroad.Surface.plane(), output_times=[True, 1.0])
+    with pytest.raises(ValueError, match=r"\(N, 2\) array"):
+        plan_local_path([(0.0, 0.0), (1.0, True)], TPSMConfig())
+    np.testing.assert_array_equal(t.sample([0, 1.0]).t, [0.0, 1.0])  # ints are numbers
+
+
+def test_a_max_samples_beyond_64_bits_plans_as_no_limit(monkeypatch):
+    monkeypatch.setattr(offroad.limits, "max_samples", 2 ** 64)
+    t = plan_local_path(PAPER, TPSMConfig(), surface=offroad.Surface.plane())
+    assert t.corner_radii.tolist() == [6.0]

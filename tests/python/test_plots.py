@@ -156,9 +156,14 @@ def _mean_finite(b):
     return v.mean() if v.size else np.nan
 
 
-def _min_code(b):
+def _display_code(b):
+    """A block of obstacle codes as a map draws it: blocked when at least half its cells are, its most common code
+    (a tie: the lower code)."""
     nz = b[b != 0]
-    return nz.min() if nz.size else 0
+    if 2 * nz.size < b.size:
+        return 0
+    codes, counts = np.unique(nz, return_counts=True)
+    return codes[np.argmax(counts)]  # argmax takes the first of equal counts: the lower code
 
 
 @pytest.mark.parametrize("shape,max_cells", [((23, 37), 40), ((50, 9), 20), ((7, 300), 30), ((64, 64), 64)])
@@ -176,13 +181,22 @@ def test_downsample_matches_a_block_reference(shape, max_cells):
                                   reference_blocks(z, f, lambda b: np.nan if np.isnan(b).all() else np.nanmin(b)))
     np.testing.assert_array_equal(plots.downsample(z, max_cells, "max").data,
                                   reference_blocks(z, f, lambda b: np.nan if np.isnan(b).all() else np.nanmax(b)))
-    codes = rng.choice(np.array([0, 0, 0, 2, 4, 7], np.uint8), size=shape)
-    dc = plots.downsample(codes, max_cells, "code")
-    assert dc.data.dtype == np.uint8
-    np.testing.assert_array_equal(dc.data, reference_blocks(codes, f, _min_code))
+    seen = set()
+    for p_free in (0.5, 0.3):  # about half the cells blocked (both sides of the rule), and most of them
+        codes = rng.choice(np.array([0, 2, 4, 7], np.uint8), size=shape, p=[p_free] + [(1 - p_free) / 3] * 3)
+        dc = plots.downsample(codes, max_cells, "code")
+        assert dc.data.dtype == np.uint8
+        ref = reference_blocks(codes, f, _display_code)
+        np.testing.assert_array_equal(dc.data, ref)
+        seen |= set(np.unique(ref))
+        # a mask: blocked where at least half the block is
+        np.testing.assert_array_equal(plots.downsample(codes != 0, max_cells, "code").data, ref != 0)
+    assert seen == {0, 2, 4, 7}
     np.testing.assert_array_equal(plots.downsample(codes, max_cells, "max").data, reference_blocks(codes, f, np.max))
-    nearest = plots.downsample(codes, max_cells, "nearest").data
-    assert nearest.shape == dc.data.shape and set(np.unique(nearest)) <= {0, 2, 4, 7}
+    with pytest.raises(ValueError, match="how must be"):  # 'nearest' had no caller: gone
+        plots.downsample(codes, max_cells, "nearest")
+    with pytest.raises(ValueError, match="uint8"):
+        plots.downsample(codes.astype(np.int64), max_cells, "code")
     # a finer grid of the same numbers keeps the mean of the whole (no NaN): block means of equal blocks
     v = np.arange(64.0).reshape(8, 8)
     np.testing.assert_array_equal(plots.downsample(v, 4, "mean").data,
@@ -191,18 +205,26 @@ def test_downsample_matches_a_block_reference(shape, max_cells):
 
 def test_downsample_small_arrays_are_not_copied_and_the_extent_is_the_grids():
     z = np.arange(12.0).reshape(3, 4)
+    t = Terrain(z, (2.0, 3.0))
     d = plots.downsample(z)
     assert d.data is z and d.step == (1, 1) and not d.downsampled
-    np.testing.assert_array_equal(d.extent((2.0, 3.0)), [-1.0, 7.0, -1.5, 7.5])
-    x, y = d.centres((2.0, 3.0))
+    np.testing.assert_array_equal(d.extent(t), [-1.0, 7.0, -1.5, 7.5])
+    np.testing.assert_array_equal(plots.grid_extent(t), [-1.0, 7.0, -1.5, 7.5])
+    x, y = d.centres(t)
     np.testing.assert_array_equal(x, [0, 2, 4, 6])
     np.testing.assert_array_equal(y, [6, 3, 0])
+    # the cell centres are the terrain's own (metric_xy_of)
+    np.testing.assert_array_equal(x, t.metric_xy_of(0, np.arange(4))[0])
+    np.testing.assert_array_equal(y, t.metric_xy_of(np.arange(3), 0)[1])
+    # a window of the grid: rows 1.., cols 2..
+    np.testing.assert_array_equal(plots.downsample(z[1:, 2:]).extent(t, offset=(1, 2)), [3.0, 7.0, -1.5, 4.5])
     # 10 x 7 cells in blocks of 3: 4 x 3 blocks reach past the grid by less than one block
     big = plots.downsample(np.zeros((10, 7)), step=3)
+    t = Terrain(np.zeros((10, 7)), 1.0)
     assert big.data.shape == (4, 3)
-    left, right, bottom, top = big.extent((1.0, 1.0))
+    left, right, bottom, top = big.extent(t)
     assert (left, top) == (-0.5, 9.5) and 6.5 <= right < 6.5 + 3 and -0.5 - 3 < bottom <= -0.5
-    x, y = big.centres((1.0, 1.0))
+    x, y = big.centres(t)
     np.testing.assert_array_equal(x, [1, 4, 6])  # the last block holds column 6 alone
     np.testing.assert_array_equal(y, [8, 5, 2, 0])
     with pytest.raises(ValueError, match="how must be"):
@@ -341,39 +363,68 @@ def test_routes_on_a_given_axes_keep_their_title_there():
 # huge grids
 # --------------------------------------------------------------------------------------
 
-def huge_terrain(n, cell=2.0):
-    """An n x n terrain whose arrays are broadcast views (no memory): hills along x, a band of water."""
-    x = np.linspace(0.0, 60.0, n)
-    t = Terrain.__new__(Terrain)  # Terrain() would copy the elevation; the figures only read it
-    t.elevation = np.broadcast_to(50.0 * np.sin(x)[None, :], (n, n))
-    row = np.zeros(n, np.uint8)
-    row[n // 3:n // 3 + n // 50] = 2
-    t.obstacles = np.broadcast_to(row[None, :], (n, n))
-    t.cell_size = (cell, cell)
-    t.obstacle_reasons = dict(OBSTACLE_REASONS)
+def huge_terrain(n, folder, cell=2.0):
+    """An n x n terrain over a read-only memmap of its elevation (shared, not copied): hills along x, a band of water."""
+    path = folder / f"z{n}.npy"
+    mm = np.lib.format.open_memmap(path, mode="w+", dtype=np.float64, shape=(n, n))
+    row = 50.0 * np.sin(np.linspace(0.0, 60.0, n))
+    for r0 in range(0, n, 1024):
+        mm[r0:r0 + 1024] = row
+    mm.flush()
+    del mm
+    z = np.load(path, mmap_mode="r")
+    band = np.zeros(n, np.uint8)
+    band[n // 3:n // 3 + n // 50] = 2
+    t = Terrain(z, cell, obstacles=np.broadcast_to(band[None, :], (n, n)))
+    assert np.shares_memory(t.elevation, z)  # a read-only array is kept, not copied
     return t
 
 
+@pytest.fixture(scope="module")
+def huge_terrains(tmp_path_factory):
+    """huge_terrain(n), made once per n for the module."""
+    made = {}
+
+    def make(n):
+        if n not in made:
+            made[n] = huge_terrain(n, tmp_path_factory.mktemp("huge"))
+        return made[n]
+
+    yield make
+    made.clear()
+
+
+#: The huge-grid test scaled down: the same blocks of 16 x 16 (terrain) and 8 x 8 cells as 16000 and 8000 cells a
+#: side under MAX_PLOT_CELLS, on memmaps of 4000 and 2000 cells a side (128 and 32 MB on disk) with max_cells / 16.
+HUGE_SCALE = 4
+HUGE_MAX_CELLS = plots.MAX_PLOT_CELLS // HUGE_SCALE ** 2
+
+
 @pytest.mark.parametrize("kind", MAPS)
-def test_a_huge_grid_is_drawn_from_a_bounded_raster(kind, tmp_path):
-    n = 16000 if kind == "terrain" else 8000  # 2 GB and 512 MB of float64 (broadcast: no memory)
-    t = huge_terrain(n)
+def test_a_huge_grid_is_drawn_from_a_bounded_raster(kind, huge_terrains, tmp_path):
+    n = (16000 if kind == "terrain" else 8000) // HUGE_SCALE  # a read-only memmap: not in memory
+    t = huge_terrains(n)
+    cap = dict(max_cells=HUGE_MAX_CELLS)
     if kind == "values":
         v = np.broadcast_to(np.linspace(0.0, 1e4, n)[None, :], (n, n))
-        fig = plots.plot_values(t, SimpleNamespace(values=v, goal=(0, 0), slope_limit=DRY_SLOPE_LIMIT))
+        fig = plots.plot_values(t, SimpleNamespace(values=v, goal=(0, 0), slope_limit=DRY_SLOPE_LIMIT), **cap)
     elif kind == "routes":
         k = np.arange(0, n, 97)
         r = SimpleNamespace(reachable=True, cells=np.column_stack([k, k]), length_m=45e3, max_slope_deg=3.0)
-        fig = plots.plot_routes(t, [{"name": "red", "condition": "dry", "route": r}], (0, 0), {"red": (n - 1, n - 1)})
+        fig = plots.plot_routes(t, [{"name": "red", "condition": "dry", "route": r}], (0, 0), {"red": (n - 1, n - 1)},
+                                **cap)
+    elif kind == "terrain":
+        fig = plots.plot_terrain(t, **cap)
     else:
-        fig = draw_map(kind, t)
+        fig = plots.plot_obstacles(t, **cap)
     ext = grid_extent(t, 1e-3)
     ims = images(fig)
     assert ims
+    side = 1000 // HUGE_SCALE
     for im in ims:
         a = im.get_array()
-        assert a.shape[0] * a.shape[1] <= plots.MAX_PLOT_CELLS
-        assert a.shape[:2] == (1000, 1000)  # blocks of 16 x 16 or 8 x 8 cells
+        assert a.shape[0] * a.shape[1] <= HUGE_MAX_CELLS
+        assert a.shape[:2] == (side, side)  # blocks of 16 x 16 or 8 x 8 cells
         left, right, bottom, top = im.get_extent()  # the blocks cover the grid, to the cell
         assert (left, top) == pytest.approx((ext[0], ext[3])) and right == pytest.approx(ext[1])
         assert bottom == pytest.approx(ext[2])
@@ -384,7 +435,7 @@ def test_a_huge_grid_is_drawn_from_a_bounded_raster(kind, tmp_path):
         text = [x.get_text() for x in fig.axes[0].get_legend().get_texts()]
         assert text[0] == f"water: {(n // 50) * n:,} cells".replace(",", "\u2009")
     if kind == "terrain":
-        assert "16000 x 16000 cells" in fig._suptitle.get_text() and "relief 100 m" in fig._suptitle.get_text()
+        assert f"{n} x {n} cells" in fig._suptitle.get_text() and "relief 100 m" in fig._suptitle.get_text()
         assert "16 x 16 cell blocks" in fig.axes[1].get_title()
     if kind == "values":
         assert "16" not in fig._suptitle.get_text() and "8 x 8 cell blocks" in fig._suptitle.get_text()
@@ -522,18 +573,220 @@ def test_replanning_figures_of_a_sealed_goal_and_a_drive_that_never_moves(drives
     paths = plots.save_replanning_figures(tiny, tmp_path / "tiny", dpi=30)
     assert [p.name for p in paths] == ["replanning_summary.png", "replanning_event_00.png", "replanning_frames.png"]
     assert all(p.stat().st_size > 1000 for p in paths)
+    # what is in them: the figures' sizes at 30 dpi (the grid of one frame has one column), each a picture of its own
+    pictures = [plt.imread(p) for p in paths]
+    assert [a.shape[:2] for a in pictures] == [(195, 225), (168, 192), (114, 126)]
+    for a in pictures:
+        assert len(np.unique(a.reshape(-1, a.shape[-1]), axis=0)) > 20  # a drawing, not a blank page
+    assert not np.array_equal(pictures[0][:168, :192], pictures[1])
+    paths = plots.save_replanning_figures(sealed, tmp_path / "sealed", prefix="s", dpi=20, grid_columns=2)
+    assert [p.name for p in paths] == ["s_summary.png"] + [f"s_event_{k:02d}.png" for k in range(len(sealed.events))] \
+        + ["s_frames.png"]
+    frames = [plt.imread(p) for p in paths[1:-1]]
+    assert all(a.shape[:2] == (112, 128) for a in frames)
+    assert all(not np.array_equal(a, b) for a, b in zip(frames, frames[1:]))  # each event its own frame
+    assert plt.imread(paths[-1]).shape[:2] == (76 * math.ceil(len(sealed.events) / 2), 168)
     title = plots.plot_replanning_frames(sealed)[-1].axes[0].get_title()
     assert title.startswith(f"#{sealed.events[-1].index} stop at t = ") and "no route" in title
     assert "\n" in title and "full_solve" not in title  # two lines, words for people
 
 
+def assert_texts_apart(ax):
+    """No two texts of ``ax`` touch, as drawn."""
+    ax.figure.canvas.draw()
+    boxes = [t.get_window_extent() for t in ax.texts]
+    assert all(b.width > 2 and b.height > 2 for b in boxes)  # every one drawn (none off the axes)
+    for m in range(len(boxes)):
+        for n in range(m + 1, len(boxes)):
+            assert not boxes[m].overlaps(boxes[n]), f"{ax.texts[m].get_text()!r} touches {ax.texts[n].get_text()!r}"
+
+
 def test_event_numbers_do_not_crowd(drives):
     r = drives["sealed"]
     ax = plots.plot_replanning(r)
-    pos = np.array([t.xy for t in ax.texts])
-    assert 1 <= len(pos) <= len(r.events) - 1
-    x0, x1 = ax.get_xlim()
-    y0, y1 = ax.get_ylim()
-    room = 0.035 * max(x1 - x0, y1 - y0)
-    d = np.hypot(*(pos[:, None, :] - pos[None, :, :]).transpose(2, 0, 1))
-    assert (d[np.triu_indices(len(pos), 1)] >= room * 0.999).all()
+    assert 1 <= len(ax.texts) <= len(r.events) - 1
+    assert_texts_apart(ax)
+    # events bunched together: some go without a number, and the numbers drawn stay apart
+    fig, ax = plt.subplots(figsize=(7.5, 6.5), constrained_layout=True)
+    window = (0.0, 20.0, 0.0, 20.0)
+    ax.set_xlim(*window[:2])
+    ax.set_ylim(*window[2:])
+    ax.set_aspect("equal")
+    events = [SimpleNamespace(index=k, position=(3 + 0.12 * k, 5 + 0.1 * (k % 4))) for k in range(1, 120)]
+    plots._event_marks(ax, events, window)
+    assert 10 < len(ax.texts) < len(events)
+    assert_texts_apart(ax)
+    # the check sees numbers that touch: every one of them drawn
+    for e in events:
+        ax.annotate(str(e.index), e.position, textcoords="offset points", xytext=(4, 4), fontsize=7)
+    with pytest.raises(AssertionError, match="touches"):
+        assert_texts_apart(ax)
+
+
+# --------------------------------------------------------------------------------------
+# obstacle maps from blocks, the grid's frame, notes before drawing
+# --------------------------------------------------------------------------------------
+
+def legend_labels(fig):
+    legend = fig.legends[0] if fig.legends else fig.axes[0].get_legend()
+    return [t.get_text() for t in legend.get_texts()]
+
+
+def test_scattered_nodata_does_not_paint_the_map_black():
+    # 1% of the cells nodata, scattered: no block of 10 x 10 is half nodata, so the map shows none
+    rng = np.random.default_rng(7)
+    z = hills(400, 400)
+    z[rng.random(z.shape) < 0.01] = np.nan
+    t = Terrain(z, 1.0)
+    n_bad = int(np.isnan(z).sum())
+    fig = plots.plot_obstacles(t, max_cells=40 * 40)
+    idx = images(fig)[1].get_array()
+    assert idx.shape == (40, 40) and np.ma.getmaskarray(idx).all()  # every block drawn free
+    assert legend_labels(fig) == [f"nodata: {n_bad:,} cells".replace(",", "\u2009"),
+                                  f"free: {100 * (1 - n_bad / z.size):.1f}%"]
+    assert "(10 x 10 cell blocks, drawn blocked where at least half the cells are)" in \
+        fig._suptitle.get_text().replace("\n", " ")
+    # blocks of 10 x 10: half nodata and 90 nodata are drawn nodata; none and 49 are not
+    z = np.zeros((20, 20))
+    z[:10, :5] = np.nan  # block (0, 0): 50 cells
+    z[:10, 10:] = np.nan
+    z[np.arange(10), np.arange(10, 20)] = 0.0  # block (0, 1): 90 cells
+    z[10:, 10:] = np.nan
+    z[15:, 10:] = 0.0
+    z[10, 10] = 0.0  # block (1, 1): 49 cells
+    t = Terrain(z, 1.0)
+    assert [int(np.isnan(z[r:r + 10, c:c + 10]).sum()) for r in (0, 10) for c in (0, 10)] == [50, 90, 0, 49]
+    fig = plots.plot_obstacles(t, max_cells=4)
+    np.testing.assert_array_equal(~np.ma.getmaskarray(images(fig)[1].get_array()), [[True, True], [False, False]])
+    np.testing.assert_array_equal(plots.downsample(t.obstacles, 4, "code").data,
+                                  [[offroad.OBSTACLE_CODES["nodata"]] * 2, [0, 0]])
+
+
+def test_obstacle_counts_over_many_strips_are_the_cells():
+    rng = np.random.default_rng(5)
+    o = rng.choice(np.array([0, 0, 0, 2, 3, 200], np.uint8), size=(3001, 777))  # 2.3 M cells: three strips
+    t = Terrain(np.zeros(o.shape), 1.0, obstacles=o)
+    codes, n = np.unique(o, return_counts=True)
+    assert t.obstacle_counts(by_code=True) == {int(c): int(k) for c, k in zip(codes, n) if c}
+    assert t.obstacle_counts() == {OBSTACLE_REASONS[2]: int(n[1]), OBSTACLE_REASONS[3]: int(n[2]), "code 200": int(n[3])}
+    assert list(t.obstacle_counts()) == [OBSTACLE_REASONS[2], OBSTACLE_REASONS[3], "code 200"]  # in code order
+    assert Terrain(np.zeros((2, 2)), 1.0).obstacle_counts() == {}
+
+
+def test_a_block_takes_its_most_common_reason_the_lower_on_a_tie():
+    water, building, user = (offroad.OBSTACLE_CODES[k] for k in ("water", "building", "user"))
+    assert water < building < user
+    o = np.zeros((4, 4), np.uint8)
+    o[:2, :2] = [[building, building], [water, 0]]  # building 2, water 1
+    o[:2, 2:] = [[user, water], [user, water]]  # a tie: the lower code
+    o[2:, :2] = [[user, 0], [0, 0]]  # a quarter blocked: free
+    o[2:, 2:] = [[user, user], [user, user]]
+    d = plots.downsample(o, step=2, how="code").data
+    assert d.tolist() == [[building, water], [0, user]]
+    t = Terrain(np.zeros((4, 4)), 1.0, obstacles=o)
+    fig = plots.plot_obstacles(t, max_cells=4)
+    assert legend_labels(fig) == ["water: 3 cells", "building: 2 cells", "user: 7 cells", "free: 25.0%"]
+
+
+def test_maps_from_blocks_say_so():
+    t = Terrain(hills(60, 60), 1.0, obstacles=np.pad(np.ones((30, 30), bool), ((0, 30), (0, 30))))
+    fig = plots.plot_obstacles(t, max_cells=100)
+    assert fig._suptitle.get_text().replace("\n", " ") == \
+        "Obstacle cells by reason (6 x 6 cell blocks, drawn blocked where at least half the cells are)"
+    assert "blocks" not in plots.plot_obstacles(t)._suptitle.get_text()  # cell for cell: nothing to say
+    sol = solution_for(t, (59, 59))
+    items = [{"name": "red", "condition": "dry", "route": sol.route((40, 0))}]
+    fig = plots.plot_routes(t, items, (40, 0), {"red": (59, 59)}, max_cells=100)
+    assert "obstacle (6 x 6 cell blocks, drawn blocked where at least half the cells are)" in legend_labels(fig)
+    assert "obstacle" in legend_labels(plots.plot_routes(t, items, (40, 0), {"red": (59, 59)}))
+
+
+def test_the_replanning_map_draws_a_layer_where_half_a_block_is_in_it(drives):
+    r = drives["sealed"]
+    window = plots._window(r, r.terrain, 15.0)
+    fig, ax = plt.subplots()
+    blocks = plots._map(ax, r, r.terrain, r.known_obstacles, window, max_cells=100)
+    f = blocks.step[0]
+    assert f > 1
+    layers = ax.get_images()[1].get_array()
+    rows, cols = r.terrain.shape
+    prior = plots.downsample(r.prior_obstacles, step=f, how="code").data
+    assert layers.shape == prior.shape  # the window is the whole of this small grid
+    want = np.zeros(layers.shape, int)
+    known = reference_blocks(r.known_obstacles, f, lambda b: 2 * b.sum() >= b.size).astype(bool)
+    true = reference_blocks(r.true_blocked, f, lambda b: 2 * b.sum() >= b.size).astype(bool)
+    want[true & ~known] = 1
+    want[known & ~prior] = 2
+    want[prior] = 3
+    np.testing.assert_array_equal(layers, want)
+    assert want.any()
+    labels = [h.get_label() for h in plots._legend_handles(blocks)]
+    assert labels[0] == f"obstacle on the map ({f} x {f} cell blocks, drawn where at least half the cells are)"
+
+
+def test_the_grid_frame_is_the_terrains():
+    t = Terrain(np.zeros((5, 8)), (2.0, 3.0))
+    left, right, bottom, top = plots.grid_extent(t)
+    x, y = t.metric_xy_of(np.array([0, 4]), np.array([0, 7]))
+    assert (left, right) == (x[0] - 1.0, x[1] + 1.0) and (bottom, top) == (y[1] - 1.5, y[0] + 1.5)
+    assert plots.grid_extent(t, 1e-3) == pytest.approx([left * 1e-3, right * 1e-3, bottom * 1e-3, top * 1e-3])
+
+
+def test_notes_come_from_the_data_before_any_drawing():
+    assert plots.terrain_note(TERRAINS["all_nan"]) == "no elevation data: all 100 cells (10 x 10) are nodata"
+    assert plots.terrain_note(Terrain(np.array([[np.nan]]), 1.0)) == "no elevation data: the one cell is nodata"
+    assert plots.terrain_note(TERRAINS["part_nan"]) is None and plots.terrain_note(TERRAINS["1x1"]) is None
+    late = np.full((3000, 1000), np.nan)
+    late[-1, -1] = 2.0  # the one elevation in the last strip
+    assert plots.terrain_note(Terrain(late, 1.0)) is None
+    assert plots.empty_note(plots.plot_terrain(TERRAINS["all_nan"])) == plots.terrain_note(TERRAINS["all_nan"])
+    o = np.zeros((3000, 1000), bool)
+    assert plots.obstacles_note(Terrain(np.zeros(o.shape), 1.0, obstacles=o)) == \
+        "no obstacle cells: all 3\u2009000\u2009000 cells (3000 x 1000) are free"
+    o[-1, -1] = True
+    assert plots.obstacles_note(Terrain(np.zeros(o.shape), 1.0, obstacles=o)) is None
+
+
+def test_block_step_is_the_least_that_fits():
+    def linear(rows, cols, m):
+        f = 1
+        while -(-rows // f) * -(-cols // f) > m:
+            f += 1
+        return f
+
+    for rows, cols, m in [(23, 37, 40), (50, 9, 20), (7, 300, 30), (1, 1, 1), (1000, 1, 7), (97, 89, 10), (5, 5, 4)]:
+        assert plots._block_step((rows, cols), m) == linear(rows, cols, m), (rows, cols, m)
+    import time
+
+    t0 = time.perf_counter()
+    assert plots._block_step((1, 10 ** 9), 100) == 10 ** 7  # took 2 s by trying every f
+    assert plots._block_step((3, 10 ** 12), 1) == 10 ** 12
+    assert time.perf_counter() - t0 < 0.05
+
+
+def test_a_grid_of_frames_has_no_empty_columns(drives):
+    r = drives["sealed"]
+    fig = plots.plot_replanning_frames(r, ncols=50)
+    assert len(fig.axes) == len(r.events) and fig.get_figwidth() == pytest.approx(4.2 * len(r.events))
+
+
+def test_an_unreachable_route_without_its_goal_is_listed():
+    t = TERRAINS["3x3"]
+    items = [{"name": "elsewhere", "condition": "wet", "route": SimpleNamespace(reachable=False)},
+             {"name": "red", "condition": "dry", "route": SimpleNamespace(reachable=False)}]
+    fig = plots.plot_routes(t, items, (0, 0), {"red": (2, 2)})
+    assert legend_labels(fig)[:2] == ["elsewhere wet: unreachable", "red dry: unreachable"]
+    line = next(x for x in fig.axes[0].get_lines() if x.get_label() == "elsewhere wet: unreachable")
+    assert len(line.get_xdata()) == 0 and line.get_marker() in ("None", "none", None, "")
+
+
+def test_a_long_path_draws_at_most_the_budget(long_trajectory):
+    ax = plots.plot_local_path(long_trajectory)
+    path = [x for x in ax.get_lines() if x.get_label() in ("straight segment", "fillet arc")]
+    assert len(path) == 2 and sum(len(x.get_xdata()) for x in path) <= plots._PATH_SAMPLES
+
+
+def test_quantities_in_titles():
+    assert [plots._amount(v, "m") for v in (0, 0.012, 0.35, 2.5, 12.34, 74.1, 2400, 12_345, math.nan)] == \
+        ["0 m", "0.012 m", "0.35 m", "2.5 m", "12.3 m", "74.1 m", "2400 m", "12.3 km", "?"]
+    assert [plots._amount(v, "s") for v in (3.5, 250, 4500)] == ["3.5 s", "250 s", "1.25 h"]

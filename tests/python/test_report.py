@@ -83,7 +83,7 @@ def check_page(text, folder: Path):
         assert src.startswith("data:image/png;base64,")
     for href in page.links:  # every link is relative and reaches a file of the report's folder
         assert href and "://" not in href and not href.startswith("/"), href
-        assert (folder / unquote(href)).is_file(), href
+        assert (folder / unquote(href, errors="surrogateescape")).is_file(), href  # the bytes of the name
     for p in page.paragraphs + page.notes:
         m = re.search(r"\b(\w+(?:\W+\w+){1,5})\W+\1\b", p)
         assert m is None, f"repeated words {m.group(0)!r} in {p!r}"
@@ -110,6 +110,97 @@ def test_numbers_in_text_are_rounded_for_people():
     # four decimals or fewer, dates, versions and names stay as written
     same = "breakpoints 4.6066, 14.0314 m on 2015-03-15 with numpy 2.4.6 in file v1.234567.tif"
     assert human_text(same) == same
+    # the sign as written, and integer parts too long for a float kept to the digit
+    assert human_text("+1.234567 and -0.000000123456") == "+1.235 and -0.000000123"
+    big = "1" + "0" * 399 + "7.123456"
+    assert human_text(big) == "1" + "0" * 399 + "7.12"  # was 'inf'
+    assert human_text("123456789012345678901.123456") == "123456789012345678901.12"
+    assert human_text("9.99999 0.999996 0.0000000") == "10.000 1.000 0"
+
+
+def test_cells_of_numpy_booleans_read_like_booleans():
+    from offroad.report import _fmt
+
+    assert [_fmt(v) for v in (True, np.True_, False, np.False_)] == ["yes", "yes", "no", "no"]
+    rep = Report("t")
+    rep.table(["ok", "n"], [[np.True_, 1], [np.False_, 2]])
+    page = Page(rep.html())
+    assert [(c, x) for t, c, x in page.cells if t == "td"] == [("txt", "yes"), ("num", "1"), ("txt", "no"), ("num", "2")]
+
+
+EVIL = '<script>alert("x")</script> & \'q\' "dq" </p><img src=x onerror=alert(1)>'
+
+
+def test_text_is_escaped_everywhere(tmp_path):
+    pic = png(tmp_path / 'a"b<c>&d.png')
+    rep = Report(EVIL, EVIL, base=tmp_path)
+    rep.heading(EVIL)
+    rep.paragraph(EVIL, css='x" onclick="alert(1)')
+    rep.note(EVIL)
+    rep.bullets([EVIL])
+    rep.table([EVIL, "n"], [[EVIL, 1.0], ["AT&T", 2]], caption=EVIL)
+    rep.figure(pic, EVIL)
+    rep.files([pic.name])
+    text = rep.html()
+    assert "<script>" not in text and "<img src=x" not in text and 'onclick="' not in text
+    assert 'class="x&quot; onclick=&quot;alert(1)"' in text  # the quote in css= cannot end the attribute
+    escaped = "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt; &amp; &#x27;q&#x27; &quot;dq&quot; &lt;/p&gt;" \
+              "&lt;img src=x onerror=alert(1)&gt;"
+    for tag in ("title", "h1", "h2", "caption", "th", "td", "li", "figcaption"):
+        assert re.search(f"<{tag}[^>]*>{re.escape(escaped)}", text), tag
+    assert text.count(f"<p>{escaped}</p>") == 1 and f'<p class="figure-note">{escaped}</p>' in text
+    assert f'<p class="x&quot; onclick=&quot;alert(1)">{escaped}</p>' in text
+    assert f'alt="{escaped}"' in text
+    assert '<td class="txt long">AT&amp;T</td>' in text
+    assert "<code>a&quot;b&lt;c&gt;&amp;d.png</code>" in text and 'href="a%22b%3Cc%3E%26d.png"' in text
+    # the parser reads back exactly the text given
+    page = Page(text)
+    assert page.paragraphs[0] == EVIL and page.notes == [EVIL]
+    assert [x for t, c, x in page.cells][:3] == [EVIL, "n", EVIL]
+
+
+def test_files_outside_the_folder_are_refused(tmp_path):
+    (tmp_path / "..hidden.png").write_bytes(png(tmp_path / "h.png").read_bytes())
+    rep = Report("t", base=tmp_path)
+    for bad in ["../outside.csv", "/abs/path.csv", "a/../../x.csv", "..", ""]:
+        with pytest.raises(ValueError, match="not a file of the report's folder"):
+            rep.files([bad])
+    (tmp_path / "link.csv").symlink_to("/etc/hostname")
+    with pytest.raises(ValueError, match="link.csv"):
+        rep.files(["link.csv"])
+    rep.files(["..hidden.png", "a/./b.csv", "sub/../c.csv"])  # inside, however written
+    rep.figure(tmp_path / "..hidden.png", "a name that starts with two dots")
+    page = Page(rep.html())
+    assert page.links == ["..hidden.png", "a/b.csv", "c.csv", "..hidden.png", "..hidden.png"]
+    assert Report("no base").files(["x/y.csv"]) is None
+    with pytest.raises(ValueError):
+        Report("no base").files(["../y.csv"])
+    # a figure outside the folder is shown, not linked
+    other = png(tmp_path.parent / f"{tmp_path.name}_outside.png")
+    rep = Report("t", base=tmp_path)
+    rep.figure(other, "outside")
+    assert "<a " not in rep.html() and f"<code>{other.name}</code>" in rep.html()
+
+
+def test_file_names_that_are_not_utf8(tmp_path):
+    import os
+
+    name = os.fsdecode(b"fig\xff\xfe.png")
+    try:
+        pic = png(tmp_path / name)
+    except (OSError, UnicodeError):
+        pytest.skip("the file system takes no such names")
+    rep = Report(f"plan of {name}", base=tmp_path)
+    rep.paragraph(f"read from {name}")
+    rep.figure(pic, f"the figure {name}")
+    rep.files([name, "report.html"])
+    text = rep.html()
+    data = text.encode("utf-8")  # was a UnicodeEncodeError
+    assert b'href="fig%FF%FE.png"' in data and text.count("fig\\xff\\xfe.png") == 7 and "\ufffd" not in text
+    (tmp_path / "report.html").write_bytes(data)
+    page = check_page(text, tmp_path)  # the links reach the file by its bytes
+    assert os.fsencode(tmp_path / name) in [os.fsencode(tmp_path / unquote(h, errors="surrogateescape"))
+                                           for h in page.links]
 
 
 def test_a_table_scrolls_and_aligns_its_columns_by_content(tmp_path):

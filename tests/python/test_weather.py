@@ -1,15 +1,15 @@
 """NOAA weather ingestion and the dry / wet decision (offroad.weather).
 
-All data are real NOAA excerpts in tests/data/weather/ (see SOURCES.md there);
-bad-input cases are written into tmp_path from those excerpts.
+All data are real NOAA excerpts in tests/data/weather/ (see SOURCES.md there;
+their paths and the helpers are in weather_data.py); bad-input cases are written
+into tmp_path from those excerpts.
 """
 from __future__ import annotations
 
-import csv
 import datetime as dt
 import json
 import math
-from pathlib import Path
+import os
 
 import numpy as np
 import pytest
@@ -18,20 +18,8 @@ from offroad import OffroadWarning
 from offroad.planning import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
 from offroad.weather import (Condition, WeatherDataMissing, WeatherRecord, WeatherRules,
                              load_weather)
-
-DATA = Path(__file__).resolve().parent.parent / "data" / "weather"
-SEA = DATA / "ghcnd_cdo_USW00024233_2015.csv"
-SEA_LEGACY = DATA / "ghcnd_cdo_legacy_USW00024233_2014-11_2015-09.csv"
-SEA_2012 = DATA / "ghcnd_cdo_legacy_USW00024233_2012-01_2012-03.csv"
-DV = DATA / "ghcnd_cdo_USC00042319_2021.csv"
-DLY_2000 = DATA / "USC00368449_2000.dly"
-DLY_2005 = DATA / "USC00368449_2005.dly"
-LCD = DATA / "lcd_USW00014939_2023-01-13_2023-01-23.csv"
-
-
-@pytest.fixture(scope="module")
-def sea():
-    return load_weather(SEA)
+from weather_data import DLY_2000, DLY_2005, DV, LCD, SEA, SEA_2012, SEA_LEGACY, csv_rows, csv_text, write
+from weather_data import sea  # noqa: F401 (a fixture, shared with the adversarial suite)
 
 
 @pytest.fixture(scope="module")
@@ -304,26 +292,26 @@ def test_lcd_units_override(lcd):
     assert us.day("2023-01-18")["tmax_c"] == pytest.approx((1.1 - 32) * 5 / 9)
 
 
-def _rows(path):
-    with open(path, newline="") as f:
-        return list(csv.reader(f))
-
-
 def test_lcd_sod_row_summarises_its_own_calendar_day(tmp_path, lcd):
     """The SOD rows are stamped T00:00:00 of day D and summarise D, not D-1: with the SOD
     rows removed, the FM-15 hourly sums of D reproduce the SOD totals stamped D."""
-    rows = _rows(LCD)
+    rows = csv_rows(LCD)
     col = {h: k for k, h in enumerate(rows[0])}
     sod = [r for r in rows[1:] if r[col["REPORT_TYPE"]].strip() == "SOD"]
     assert len(sod) == 11 and all(r[col["DATE"]].endswith("T00:00:00") for r in sod)
-    no_sod = tmp_path / "no_sod.csv"
-    with open(no_sod, "w", newline="") as f:
-        csv.writer(f, lineterminator="\n").writerows([rows[0]] + [r for r in rows[1:] if r not in sod])
+    no_sod = write(tmp_path, "no_sod.csv", csv_text([rows[0]] + [r for r in rows[1:] if r not in sod], LCD))
     hourly = load_weather(no_sod)
     assert hourly.quality["prcp_days_from_hourly"] == 11 and lcd.quality["prcp_days_from_hourly"] == 0
+    assert hourly.quality["prcp_days_partial"] == 0 and hourly.quality["prcp_hourly_above_daily"] == {}
+    # the SOD totals and the hourly sums agree on every day of the real excerpt: nothing is raised
+    assert lcd.quality["prcp_hourly_above_daily"] == {} and not lcd.prcp_hours.any()
+    assert (hourly.prcp_hours == 24).all() and np.isnan(hourly.prcp_lower_mm).all()
     for d, mm in (("2023-01-18", 20.8), ("2023-01-19", 0.5), ("2023-01-21", 1.8), ("2023-01-15", 0.0)):
-        assert hourly.day(d)["prcp_mm"] == pytest.approx(mm, abs=1e-9), d
+        assert hourly.day(d)["prcp_mm"] == pytest.approx(mm, abs=1e-9), d  # a sum of floats, not rounded
         assert lcd.day(d)["prcp_mm"] == mm
+        assert (hourly.day(d)["prcp_hours"], lcd.day(d)["prcp_hours"]) == (24, 0)
+    assert "PRCP of 2023-01-18 summed from 24 of 24 hourly reports" in hourly.classify("2023-01-18").reasons
+    assert not _any(lcd.classify("2023-01-18").reasons, "hourly reports")  # the SOD total
     assert hourly.day("2023-01-17")["prcp_mm"] == 0.0  # the day before the 20.8 mm: dry hours
     assert hourly.day("2023-01-19")["trace"]["prcp_mm"] is False
     # FM-16 specials repeat the accumulation: adding them would double count
@@ -336,19 +324,28 @@ def test_lcd_sod_row_summarises_its_own_calendar_day(tmp_path, lcd):
 
 
 def test_lcd_partial_day_of_hourly_reports_has_no_total(tmp_path):
-    """Without an SOD row, fewer than 20 FM-15 reports with a precipitation value give no daily total."""
-    rows = _rows(LCD)
+    """Without an SOD row, a day whose FM-15 reports cover only some clock hours (here the file ends at 11:54 of
+    2023-01-23: 12 of 24) has no daily total, only a lower bound; it is never decided dry."""
+    rows = csv_rows(LCD)
     col = {h: k for k, h in enumerate(rows[0])}
     keep = [r for r in rows[1:] if r[col["REPORT_TYPE"]] != "SOD"
             and not (r[col["DATE"]].startswith("2023-01-23") and r[col["DATE"]][11:13] >= "12")]
-    p = tmp_path / "partial.csv"
-    with open(p, "w", newline="") as f:
-        csv.writer(f, lineterminator="\n").writerows([rows[0]] + keep)
+    p = write(tmp_path, "partial.csv", csv_text([rows[0]] + keep, LCD))
     rec = load_weather(p)
     assert rec.day("2023-01-22")["prcp_mm"] == 0.0 and rec.day("2023-01-23")["prcp_mm"] is None
     assert rec.day("2023-01-23")["tmax_c"] is not None  # temperatures need only one report
-    with pytest.raises(WeatherDataMissing, match="2023-01-23"):
+    assert (rec.day("2023-01-23")["prcp_hours"], rec.day("2023-01-23")["prcp_lower_mm"]) == (12, 0.0)
+    assert rec.quality["prcp_days_partial"] == 1 and rec.quality["prcp_days_from_hourly"] == 10
+    note = "PRCP of 2023-01-23 summed from 12 of 24 hourly reports: 0.0 mm, a lower bound, not a total"
+    with pytest.raises(WeatherDataMissing, match="2023-01-23") as e:
         rec.classify("2023-01-23")
+    assert "no precipitation data on 2023-01-23 for the whole day" in str(e.value) and note in str(e.value)
+    c = rec.classify("2023-01-23", missing="dry")
+    assert c.label == "dry" and "no precipitation data on 2023-01-23 for the whole day: assumed dry " \
+        "(missing='dry')" in c.reasons and _any(c.reasons, note)
+    c = rec.classify("2023-01-23", missing="nearest")
+    assert _any(c.reasons, "nearest day with data, 2023-01-22") and _any(c.reasons, note)
+    assert rec.summary()["conditions"]["unknown"] == 1
 
 
 @pytest.mark.parametrize("text, flags", [
@@ -357,17 +354,16 @@ def test_lcd_partial_day_of_hourly_reports_has_no_total(tmp_path):
     ("UP:09", {"unknown_precipitation"}),
     ("VCTS", set()), ("VCSH", set()), ("TSRA", {"thunder", "rain"}), ("-SHRA", {"rain"}), ("BLSN", {"blowing_snow"}),
     ("-FZDZ", {"freezing_drizzle"}), ("+PL", {"ice_pellets"}), ("GS", {"hail"}), ("RASN", {"rain", "snow"}),
+    ("PE", {"ice_pellets"}), ("-IP", {"ice_pellets"}), ("SHPE", {"ice_pellets"}),  # ice pellets before 1998
 ])
 def test_lcd_present_weather_codes(tmp_path, text, flags):
-    rows = _rows(LCD)[:40]
+    rows = csv_rows(LCD)[:40]
     col = {h: k for k, h in enumerate(rows[0])}
     for r in rows[1:]:
         r[col["HourlyPresentWeatherType"]] = ""
         r[col["DailyWeather"]] = ""
     rows[5][col["HourlyPresentWeatherType"]] = text
-    p = tmp_path / "codes.csv"
-    with open(p, "w", newline="") as f:
-        csv.writer(f, lineterminator="\n").writerows(rows)
+    p = write(tmp_path, "codes.csv", csv_text(rows, LCD))
     assert set(load_weather(p).day("2023-01-13")["weather"]) == flags
 
 
@@ -482,44 +478,39 @@ def test_bad_rules(kwargs, match):
 
 # ----------------------------------------------------------------------------- bad input
 
-def _write(tmp_path, name, text):
-    p = tmp_path / name
-    p.write_text(text)
-    return p
-
-
 def test_missing_and_empty_files(tmp_path):
     with pytest.raises(ValueError, match="nowhere.csv: weather file not found"):
         load_weather(tmp_path / "nowhere.csv")
+    with pytest.raises(ValueError, match=r"not a regular file \(a directory\)"):
+        load_weather(tmp_path)
+    os.mkfifo(tmp_path / "pipe.csv")  # reading it would wait for a writer
+    with pytest.raises(ValueError, match=r"pipe\.csv: not a regular file \(a FIFO \(named pipe\)\)"):
+        load_weather(tmp_path / "pipe.csv")
     with pytest.raises(ValueError, match="empty"):
-        load_weather(_write(tmp_path, "empty.csv", ""))
+        load_weather(write(tmp_path, "empty.csv", ""))
     with pytest.raises(ValueError, match="header but no data rows"):
-        load_weather(_write(tmp_path, "header.csv", SEA.read_text().splitlines()[0] + "\n"))
+        load_weather(write(tmp_path, "header.csv", SEA.read_text().splitlines()[0] + "\n"))
 
 
 def test_truncated_files(tmp_path):
     text = SEA.read_text()
     cut = text[: text.index('"2015-02-01"') + 30]
     with pytest.raises(ValueError, match=r"cut\.csv, line 33: .* fields where the header has 15 \(truncated"):
-        load_weather(_write(tmp_path, "cut.csv", cut))
+        load_weather(write(tmp_path, "cut.csv", cut))
     text = DLY_2005.read_text()
     with pytest.raises(ValueError, match=r"cut\.dly, line 5: 100 characters, .* 269 \(truncated"):
-        load_weather(_write(tmp_path, "cut.dly", text[: 4 * 270 + 100]))
+        load_weather(write(tmp_path, "cut.dly", text[: 4 * 270 + 100]))
 
 
 def test_csv_without_the_needed_columns(tmp_path):
-    rows = _rows(DV)
+    rows = csv_rows(DV)
     keep = [rows[0].index(c) for c in ("STATION", "NAME", "DATE", "TMAX", "TMIN")]
-    p = tmp_path / "temps_only.csv"
-    with open(p, "w", newline="") as f:
-        csv.writer(f, quoting=csv.QUOTE_ALL, lineterminator="\n").writerows([[r[k] for k in keep] for r in rows])
+    p = write(tmp_path, "temps_only.csv", csv_text([[r[k] for k in keep] for r in rows], DV))
     with pytest.raises(ValueError, match=r"temps_only\.csv: none of the needed columns: expected PRCP or .*WT01"):
         load_weather(p)
-    lcd_rows = _rows(LCD)
+    lcd_rows = csv_rows(LCD)
     keep = [k for k, h in enumerate(lcd_rows[0]) if not (h.startswith("Daily") or h.startswith("HourlyPre"))]
-    p = tmp_path / "lcd.csv"
-    with open(p, "w", newline="") as f:
-        csv.writer(f, lineterminator="\n").writerows([[r[k] for k in keep] for r in lcd_rows[:50]])
+    p = write(tmp_path, "lcd.csv", csv_text([[r[k] for k in keep] for r in lcd_rows[:50]], LCD))
     with pytest.raises(ValueError, match=r"lcd\.csv: none of the needed columns: .*HourlyPrecipitation"):
         load_weather(p)
 
@@ -527,35 +518,35 @@ def test_csv_without_the_needed_columns(tmp_path):
 def test_no_date_column(tmp_path):
     text = SEA.read_text().replace('"DATE"', '"DAY"', 1)
     with pytest.raises(ValueError, match="no DATE column"):
-        load_weather(_write(tmp_path, "nodate.csv", text))
+        load_weather(write(tmp_path, "nodate.csv", text))
 
 
 def test_garbage_values(tmp_path):
     lines = SEA.read_text().splitlines(True)
     lines[4] = lines[4].replace('"0.40"', '"abc"', 1)  # 2015-01-04, PRCP
     with pytest.raises(ValueError, match=r"garbage\.csv, line 5, column PRCP: cannot read 'abc' as a number"):
-        load_weather(_write(tmp_path, "garbage.csv", "".join(lines)))
+        load_weather(write(tmp_path, "garbage.csv", "".join(lines)))
     lines = SEA.read_text().splitlines(True)
     lines[7] = lines[7].replace('"2015-01-07"', '"2015-13-07"')
     with pytest.raises(ValueError, match=r"line 8, column DATE: cannot read '2015-13-07' as a date"):
-        load_weather(_write(tmp_path, "baddate.csv", "".join(lines)))
+        load_weather(write(tmp_path, "baddate.csv", "".join(lines)))
     lines = SEA.read_text().splitlines(True)
     lines[3] = lines[3].replace('"    1"', '"    7"', 1)
     with pytest.raises(ValueError, match=r"line 4, column WT01: '    7'"):
-        load_weather(_write(tmp_path, "badwt.csv", "".join(lines)))
+        load_weather(write(tmp_path, "badwt.csv", "".join(lines)))
     lines = SEA_2012.read_text().splitlines(True)
     lines[2] = lines[2].replace(",109,", ",10.9,", 1)
     with pytest.raises(ValueError, match=r"line 3, column PRCP: '10.9' is not an integer"):
-        load_weather(_write(tmp_path, "legacy.csv", "".join(lines)))
+        load_weather(write(tmp_path, "legacy.csv", "".join(lines)))
     lines = DLY_2005.read_text().splitlines(True)
     lines[3] = lines[3][:29] + "  x12" + lines[3][34:]
     with pytest.raises(ValueError, match=r"bad\.dly, line 4, VALUE, day 2: cannot read '  x12'"):
-        load_weather(_write(tmp_path, "bad.dly", "".join(lines)))
+        load_weather(write(tmp_path, "bad.dly", "".join(lines)))
 
 
 def test_unknown_format_and_units(tmp_path):
     with pytest.raises(ValueError, match="unknown weather file format"):
-        load_weather(_write(tmp_path, "notes.txt", "hello, world\n1,2\n"))
+        load_weather(write(tmp_path, "notes.txt", "hello, world\n1,2\n"))
     with pytest.raises(ValueError, match="unknown weather file format: not UTF-8"):
         p = tmp_path / "binary.dat"
         p.write_bytes(b"\xff\xfe\x00\x01garbage")
@@ -570,25 +561,45 @@ def test_more_than_one_station_is_refused(tmp_path):
     lines = SEA_2012.read_text().splitlines(True)
     lines[5] = lines[5].replace("GHCND:USW00024233", "GHCND:USW00024234")
     with pytest.raises(ValueError, match="more than one station in one file .*USW00024234"):
-        load_weather(_write(tmp_path, "two.csv", "".join(lines)))
+        load_weather(write(tmp_path, "two.csv", "".join(lines)))
+    lines[5] = lines[5].replace("GHCND:USW00024234", "")  # a blank cell: named, not listed as a station
+    with pytest.raises(ValueError, match=r"blank\.csv, line 6, column STATION: blank, where the other rows name the "
+                                         "station GHCND:USW00024233; expected the station on every row"):
+        load_weather(write(tmp_path, "blank.csv", "".join(lines)))
+
+
+def test_header_repeated_and_old_lcd_layout(tmp_path):
+    lines = SEA.read_text().splitlines(True)
+    with pytest.raises(ValueError, match=r"twice\.csv, line 101: the header repeats \(first on line 1\): two files "
+                                         "concatenated"):
+        load_weather(write(tmp_path, "twice.csv", "".join(lines[:100] + lines[:1] + lines[100:])))
+    lcd = LCD.read_text().splitlines(True)  # another file's header (other columns) after the rows
+    with pytest.raises(ValueError, match=r"line 41: the header repeats"):
+        load_weather(write(tmp_path, "two.csv", "".join(lcd[:40] + lines[:1] + lcd[40:])))
+    # the LCD layout of before 2019 (NOAA's own REPORTTPYE spelling): not taken for a misspelt current one
+    rows = csv_rows(LCD)
+    old = {"REPORT_TYPE": "REPORTTPYE", "DailySnowfall": "DAILYSnowfall", "DailyPrecipitation": "DAILYPrecip",
+           "HourlyPrecipitation": "HOURLYPrecip"}
+    rows[0] = [old.get(h, h) for h in rows[0]]
+    with pytest.raises(ValueError, match=r"old\.csv, line 1: an LCD CSV in the layout NCEI wrote before 2019 .*"
+                                         "REPORTTPYE.*not supported"):
+        load_weather(write(tmp_path, "old.csv", csv_text(rows[:30], LCD)))
 
 
 def test_duplicate_date_is_refused(tmp_path):
     lines = SEA.read_text().splitlines(True)
     with pytest.raises(ValueError, match=r"date 2015-01-03 appears twice \(line 5\)"):
-        load_weather(_write(tmp_path, "dup.csv", "".join(lines[:4] + lines[3:10])))
+        load_weather(write(tmp_path, "dup.csv", "".join(lines[:4] + lines[3:10])))
 
 
 def test_cdo_attributes_columns(tmp_path):
     """CDO 'include data flags' exports add <ELEMENT>_ATTRIBUTES = "mflag,qflag,sflag,time"."""
-    rows = _rows(DV)[:6]
+    rows = csv_rows(DV)[:6]
     k = rows[0].index("PRCP") + 1
     attrs = ["PRCP_ATTRIBUTES", ",,7,0800", "T,,7,0800", ",X,7,0800", ",,7,0800", ",,7,0800"]
     for r, a in zip(rows, attrs):
         r.insert(k, a)
-    p = tmp_path / "attrs.csv"
-    with open(p, "w", newline="") as f:
-        csv.writer(f, quoting=csv.QUOTE_ALL, lineterminator="\n").writerows(rows)
+    p = write(tmp_path, "attrs.csv", csv_text(rows, DV))
     rec = load_weather(p)
     assert rec.day("2021-01-02")["trace"]["prcp_mm"] and rec.day("2021-01-02")["prcp_mm"] == 0.0
     assert rec.day("2021-01-03")["prcp_mm"] is None and rec.quality["qflag_rejected"] == {"PRCP": 1}

@@ -94,7 +94,10 @@ class FilletPath {
   PathPoint at(double s) const;
 
  private:
-  void build(const std::vector<double>& tangent_lengths);
+  /// The pieces from the tangent length at each waypoint, the leg lengths
+  /// (waypoint k to k + 1) and the signed turn angles at each waypoint.
+  void build(const std::vector<double>& tangent_lengths, const std::vector<double>& legs,
+             const std::vector<double>& theta);
 
   std::vector<Vec2> waypoints_;
   double rho_{0.0};

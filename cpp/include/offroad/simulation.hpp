@@ -27,7 +27,7 @@ struct SimulationOptions {
   Eigen::Vector2d initial_offset{0.0, 0.0};  ///< start position minus r_d(t_start) [m]; heading, speed, steering matched
   /// The car's state at t_start instead of one matched to the trajectory (then
   /// initial_offset must be zero): to continue a run, or to start a new
-  /// trajectory from the car's current motion. v must be >= min_speed.
+  /// trajectory from the car's current motion. v must be > min_speed.
   std::optional<VehicleState> initial_state;
   double t_start{0.0};          ///< start time on the trajectory [s]; outputs and control samples count from here
   double t_end{-1.0};           ///< end time [s]; < 0: the trajectory's duration
@@ -35,9 +35,11 @@ struct SimulationOptions {
   long max_steps{200000};       ///< CVODE steps per segment
   /// The run ends when v_T falls to this (the control law is singular at 0;
   /// found by CVODE's root finding, so between outputs too): with ok == true
-  /// where the trajectory brakes to rest at its end (v_end below it), else
-  /// with ok == false and the cause. A matched start needs the trajectory's
-  /// speed at t_start to be at least this.
+  /// on the trajectory's final braking to a v_end of at most 2 min_speed (the
+  /// planned stop: the car lags a little), else with ok == false and the
+  /// cause. The start must be above it (a root that is 0 at the start is not
+  /// seen): initial_state.v, or for a matched start the trajectory's speed at
+  /// t_start, must be > min_speed.
   double min_speed{0.05};
 };
 
@@ -60,7 +62,7 @@ struct SimulationResult {
   /// surface, non-finite values, the speed falling to min_speed anywhere but
   /// the final braking to rest), with the reason in `message`.
   bool ok{false};
-  bool stopped{false};                       ///< the trajectory brought the car to rest at its end (v_end < min_speed)
+  bool stopped{false};                       ///< the speed fell to min_speed on the final braking to v_end <= 2 min_speed
   std::string message;                       ///< what happened (CVODE flag name, time, cause on failure)
   long steps{0}, rhs_evals{0}, restarts{0};  ///< CVODE work
   double trajectory_duration{0};             ///< the trajectory's duration [s]
@@ -79,8 +81,7 @@ struct SimulationResult {
 /// CVODE failure, the car leaving the surface or the speed collapsing ends the
 /// run there with ok == false and the reason in message. Throws
 /// std::invalid_argument for bad options (also more than max_samples outputs
-/// or control samples, and a matched start where the trajectory is slower
-/// than min_speed).
+/// or control samples, and a start, matched or given, not above min_speed).
 SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, const VehicleParams& vehicle,
                           const ControlGains& gains, const ActuatorLimits& limits, const SimulationOptions& options);
 

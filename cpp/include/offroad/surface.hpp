@@ -31,6 +31,12 @@ struct SurfacePoint {
   double fyy{0.0};  ///< d2f/dy2 [1/m]
 };
 
+/// Whether the height and all five derivatives are finite.
+inline bool all_finite(const SurfacePoint& p) noexcept {
+  return std::isfinite(p.z) && std::isfinite(p.fx) && std::isfinite(p.fy) && std::isfinite(p.fxx) &&
+         std::isfinite(p.fxy) && std::isfinite(p.fyy);
+}
+
 enum class SurfaceKind {
   Plane,     ///< z0 + sx x + sy y
   Quadric,   ///< z0 + a x^2 + b y^2 + c x y + d x + e y
@@ -115,7 +121,8 @@ class Surface {
   /// is the map position of the centre of the north-west cell. A 2 x 2 grid is
   /// the bilinear patch through its four cells. Throws std::invalid_argument
   /// for fewer than 2 rows or 2 columns (1 x 1, 1 x N), cell sizes outside
-  /// [1e-6, 1e9] m, a non-finite origin, coordinates beyond 1e12 cells from 0,
+  /// [1e-6, 1e9] m, a non-finite origin, coordinates beyond 1e12 cells from 0
+  /// (each axis in its own cells: |x| up to 1e12 dx, |y| up to 1e12 dy),
   /// or an elevation that is not finite or beyond +-1e12 m (naming the first
   /// such cell and the count: fill or crop first). Within these the spline and
   /// its derivatives are finite everywhere on bounds().
@@ -138,10 +145,12 @@ class Surface {
   /// finite, outside bounds() or a value there is not finite.
   bool try_eval(double x, double y, SurfacePoint& out) const noexcept {
     if (!contains(x, y)) return false;
-    const SurfacePoint p = kind_ == SurfaceKind::Grid ? eval_grid(x, y) : eval_analytic(x, y);
-    if (!(std::isfinite(p.z) && std::isfinite(p.fx) && std::isfinite(p.fy) && std::isfinite(p.fxx) &&
-          std::isfinite(p.fxy) && std::isfinite(p.fyy)))
-      return false;  // an analytic surface far out (a slope of 1e300 at x = 10): no value to give
+    if (kind_ == SurfaceKind::Grid) {  // finite everywhere on bounds(): from_grid bounds the values and cells
+      out = eval_grid(x, y);
+      return true;
+    }
+    const SurfacePoint p = eval_analytic(x, y);
+    if (!all_finite(p)) return false;  // an analytic surface far out (a slope of 1e300 at x = 10): no value to give
     out = p;
     return true;
   }

@@ -111,7 +111,9 @@ class Trajectory {
   /// Speed cap along s used by the profile, as (s0, s1, cap) intervals.
   struct CapInterval { double s0, s1, cap; SpeedCap source; };
   const std::vector<CapInterval>& caps() const { return caps_; }
-  /// Normal force [N] at arc length s and speed v (mass * g on flat ground without a surface).
+  /// Normal force [N] at arc length s and speed v (mass * g on flat ground
+  /// without a surface). Throws std::invalid_argument for a non-finite s or a
+  /// v whose square is not finite.
   double normal_force(double s, double v) const;
   /// The trajectory at time t (clamped to [0, duration]).
   TrajectorySample at(double t) const;

@@ -27,6 +27,8 @@ struct VehicleParams {
   double mass{1500.0};     ///< m [kg], for the normal force
   double gravity{9.80665}; ///< g [m/s^2]
 };
+/// Throws std::invalid_argument naming the field unless all are finite and > 0
+/// and the weight mass * gravity is finite.
 void validate(const VehicleParams& p);
 
 /// (x, y, psi, v_T, delta).
