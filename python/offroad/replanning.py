@@ -434,6 +434,28 @@ class DriveResult:
     field_of_view: Optional[float]
     clearance: float
     config: TPSMConfig
+    #: (n,) int8 at the driven samples: +1 driving forward, -1 in reverse.
+    direction: Optional[np.ndarray] = None
+    #: The cusps driven (where the car came to rest and changed direction), in
+    #: order: dicts with t, x, y, heading (of the car's body), from ('forward' or
+    #: 'reverse': the direction before the cusp), event (index of the plan it
+    #: belongs to) and reason (why the plan needed it).
+    cusps: List[dict] = field(default_factory=list)
+    #: Whether the sensor's view was occluded by obstacles (ray casting).
+    occlusion: bool = False
+
+    @property
+    def reversals(self) -> int:
+        """Number of cusps driven (changes between forward and reverse)."""
+        return len(self.cusps)
+
+    @property
+    def reverse_length_m(self) -> float:
+        """Length driven in reverse [m]."""
+        if len(self.path_xy) < 2 or self.direction is None:
+            return 0.0
+        step = np.hypot(*np.diff(self.path_xy, axis=0).T)
+        return float(np.sum(step[self.direction[1:] < 0]))
 
     @property
     def speed(self) -> np.ndarray:
@@ -946,7 +968,8 @@ def drive(
             true_blocked=d.true_blocked, prior_obstacles=d.prior, sensed=d.sensed, sensed_at=d.sensed_at,
             violations=d.violations,
             collisions=d.collisions, replanner=d.replanner, terrain=terrain, start=start, goal=goal,
-            sensor_range=sensor_range, field_of_view=field_of_view, clearance=clearance, config=config)
+            sensor_range=sensor_range, field_of_view=field_of_view, clearance=clearance, config=config,
+            direction=np.ones(len(t), dtype=np.int8), cusps=[], occlusion=False)
 
     first = d.replanner.last_stats
     route, w, traj, note = d.plan_initial()
