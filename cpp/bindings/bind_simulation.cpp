@@ -53,7 +53,7 @@ void bind_simulation(py::module_& m) {
          double k2, double delta_max, double gamma_max, double accel_min, double accel_max, double rtol, double atol,
          double output_dt, double control_rate, std::pair<double, double> offset, double t_end, bool bdf,
          long max_steps, double min_speed, std::vector<double> output_times,
-         std::optional<std::array<double, 5>> initial_state, double t_start, long max_samples) {
+         std::optional<std::array<double, 5>> initial_state, double t_start, long max_samples, bool reverse) {
         SimulationOptions o;
         if (initial_state) {
           const auto& a = *initial_state;
@@ -65,6 +65,7 @@ void bind_simulation(py::module_& m) {
         o.t_end = t_end, o.bdf = bdf, o.max_steps = max_steps, o.min_speed = min_speed;
         o.output_times = std::move(output_times);
         o.max_samples = max_samples;
+        o.reverse = reverse;
         const VehicleParams p{wheelbase, mass, gravity};
         const ControlGains g{k1, k2};
         ActuatorLimits l;
@@ -103,6 +104,7 @@ void bind_simulation(py::module_& m) {
         d["trajectory_duration"] = r.trajectory_duration, d["trajectory_length"] = r.trajectory_length;
         d["t_start"] = r.t_start, d["t_end"] = r.t_end, d["end_time"] = r.end_time, d["s_end"] = r.s_end;
         d["completed_fraction"] = r.completed_fraction;
+        d["reverse"] = r.reverse;
         return d;
       },
       py::arg("trajectory"), py::arg("surface"), py::arg("wheelbase"), py::arg("mass"), py::arg("gravity"),
@@ -110,7 +112,7 @@ void bind_simulation(py::module_& m) {
       py::arg("accel_max"), py::arg("rtol"), py::arg("atol"), py::arg("output_dt"), py::arg("control_rate"),
       py::arg("initial_offset"), py::arg("t_end"), py::arg("bdf"), py::arg("max_steps"), py::arg("min_speed"),
       py::arg("output_times") = std::vector<double>{}, py::arg("initial_state") = py::none(),
-      py::arg("t_start") = 0.0, py::arg("max_samples") = 10'000'000L,
+      py::arg("t_start") = 0.0, py::arg("max_samples") = 10'000'000L, py::arg("reverse") = false,
       "Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL.");
 }
 

@@ -23,6 +23,8 @@ namespace offroad {
 
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
+
 struct RhsData {
   const Trajectory* trajectory{nullptr};
   const Surface* surface{nullptr};
@@ -31,6 +33,7 @@ struct RhsData {
   const ActuatorLimits* limits{nullptr};
   bool sampled{false};
   double min_speed{0.0};
+  double sign{1.0};  // +1 forward, -1 in reverse: sign * v_T is the speed along the direction of travel
   ControlInputs held{};
   std::string failure;  // why the right-hand side refused a point
 };
@@ -73,9 +76,9 @@ int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
       data.failure = surface_failure(*data.surface, s.x, s.y, t);
       return 1;  // recoverable: CVODE retries with a smaller step, then fails if it persists
     }
-    if (!(s.v > 0)) {
-      data.failure = "the speed v_T reached " + detail::num(s.v) + " m/s at t = " + detail::num(t) +
-                     " s; the control law is singular at v_T = 0";
+    if (!(data.sign * s.v > 0)) {
+      data.failure = "the speed v_T reached " + detail::num(s.v) + " m/s at t = " + detail::num(t) + " s" +
+                     (data.sign < 0 ? " reversing" : "") + "; the control law is singular at v_T = 0";
       return 1;
     }
     const VehicleKinematics k = vehicle_kinematics(s, sp, *data.vehicle);
@@ -100,13 +103,14 @@ int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
   }
 }
 
-// Root of v_T - min_speed: the run ends where the speed falls to min_speed, between outputs too.
+// Root of sign v_T - min_speed (v_T - min_speed forward, -v_T - min_speed in reverse): the run
+// ends where the speed |v_T| falls to min_speed, between outputs too.
 // CVODE marks a root function that is 0 at a (re)start inactive (and one below 0 never falls
 // through 0 again), so every (re)start must be strictly above min_speed: simulate() refuses such
 // a start, and a restart not above it is taken as the fall itself.
 int speed_root(sunrealtype, N_Vector yv, sunrealtype* gout, void* user) {
   const auto& data = *static_cast<const RhsData*>(user);
-  gout[0] = N_VGetArrayPointer(yv)[3] - data.min_speed;
+  gout[0] = data.sign * N_VGetArrayPointer(yv)[3] - data.min_speed;
   return 0;
 }
 
@@ -123,14 +127,36 @@ bool planned_stop(const Trajectory& tr, double t, double min_speed) {
   return true;
 }
 
+// The reverse counterpart of matched_state: at (x, y) with the front axle's
+// horizontal velocity `velocity` (the direction of travel) and v_T < 0, so the
+// body points against it. Steady turn on flat ground: psi_dot = v sin(delta) / l
+// must equal the travel heading's rate kappa |v| = -kappa v, so
+// sin(delta) = -l kappa (clamped to the largest turn, |l kappa| <= 1).
+VehicleState matched_reverse_state(double x, double y, const Eigen::Vector2d& velocity, double curvature,
+                                   const Surface& surface, const VehicleParams& p) {
+  const SurfacePoint sp = surface.eval(x, y);
+  const Vec3 u(velocity.x(), velocity.y(), sp.fx * velocity.x() + sp.fy * velocity.y());
+  VehicleState s;
+  s.x = x, s.y = y;
+  s.v = -u.norm();
+  if (!(s.v < 0)) throw std::invalid_argument("the desired velocity at the start is zero: the controller needs v_T < 0 "
+                                              "in reverse");
+  const VehicleKinematics k = vehicle_kinematics(VehicleState{x, y, 0, 0, 0}, sp, p);
+  const double travel = std::atan2(u.dot(k.j_t), u.dot(k.i_t));  // direction of travel in T; e points opposite
+  s.delta = -std::asin(std::clamp(p.wheelbase * curvature, -1.0, 1.0));
+  s.psi = std::remainder(travel + kPi - s.delta, 2 * kPi);
+  return s;
+}
+
 std::string percent(double f) { return detail::num(std::round(f * 1000.0) / 10.0) + " %"; }
 
 // Why the car's speed fell to min_speed at t, from the planned profile, and what to change.
-std::string slow_cause(const Trajectory& tr, double t, double v_car, double min_speed) {
+std::string slow_cause(const Trajectory& tr, double t, double v_car, double min_speed, bool reverse) {
   using detail::num;
   const TrajectorySample q = tr.at(t);
   const double len = tr.length();
-  std::string msg = "the car's speed fell to " + num(v_car) + " m/s, min_speed " + num(min_speed) +
+  std::string msg = std::string(reverse ? "reversing, the car's speed |v_T| fell to " : "the car's speed fell to ") +
+                    num(std::fabs(v_car)) + " m/s, min_speed " + num(min_speed) +
                     " m/s (the control law is singular at v_T = 0), at t = " + num(t) + " s, s = " + num(q.s) + " m: " +
                     percent(len > 0 ? q.s / len : 0.0) + " of the trajectory's " + num(len) + " m (" +
                     num(tr.duration()) + " s) driven. ";
@@ -251,10 +277,18 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       throw std::invalid_argument("initial_state must be finite, got (x, y, psi, v, delta) = (" + detail::num(s.x) +
                                   ", " + detail::num(s.y) + ", " + detail::num(s.psi) + ", " + detail::num(s.v) +
                                   ", " + detail::num(s.delta) + ")");
-    if (!(s.v > opt.min_speed))
+    if (!opt.reverse && !(s.v > opt.min_speed))
       throw std::invalid_argument("initial_state speed v must be > min_speed " + detail::num(opt.min_speed) +
                                   " m/s (the control law is singular at 0 and the run ends where v falls to "
-                                  "min_speed), got " + detail::num(s.v));
+                                  "min_speed), got " + detail::num(s.v) +
+                                  (s.v < 0 ? "; to drive backwards give reverse = true" : ""));
+    if (opt.reverse && !(s.v < -opt.min_speed))
+      throw std::invalid_argument("reverse: initial_state speed v must be < -min_speed = " +
+                                  detail::num(-opt.min_speed) +
+                                  " m/s (reversing, v_T < 0; the control law is singular at 0 and the run ends where "
+                                  "|v| falls to min_speed), got " + detail::num(s.v) +
+                                  (s.v > 0 ? ": a car moving forwards cannot start a reverse run (bring it to rest, "
+                                             "then start with v < -min_speed)" : ""));
   }
   // Amounts of work and memory, before anything is allocated.
   const double span = t_end - t0, cap = static_cast<double>(opt.max_samples);
@@ -281,6 +315,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   data.limits = &limits;
   data.sampled = opt.control_rate > 0;
   data.min_speed = opt.min_speed;
+  data.sign = opt.reverse ? -1.0 : 1.0;
 
   // Start: the given state, or r_d(t_start) plus the offset with the velocity matched to the desired one.
   const TrajectorySample d0 = trajectory.at(t0);
@@ -299,10 +334,12 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
                                 " min_speed " + detail::num(opt.min_speed) +
                                 " m/s (the control law is singular at 0 and the run ends where the speed falls to "
                                 "min_speed), so a car matched to it cannot start" + why +
-                                "; or give initial_state with v > min_speed");
+                                (opt.reverse ? "; or give initial_state with v < -min_speed"
+                                             : "; or give initial_state with v > min_speed"));
   }
-  const VehicleState s0 =
-      opt.initial_state ? *opt.initial_state : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
+  const VehicleState s0 = opt.initial_state ? *opt.initial_state
+                          : opt.reverse     ? matched_reverse_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle)
+                                            : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
 
   // Restart times: breakpoints and control samples; outputs every output_dt and at t_end.
   std::vector<double> bounds{t0, t_end};
@@ -346,6 +383,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   res.trajectory_duration = trajectory.duration();
   res.trajectory_length = trajectory.length();
   res.t_start = t0, res.t_end = t_end, res.end_time = t0;
+  res.reverse = opt.reverse;
   // The outputs at t with the state s; false (nothing recorded, the reason in
   // record_failure) off the surface or where a value is not finite.
   std::string record_failure;
@@ -408,7 +446,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       res.stopped = true;
     } else {
       res.ok = false;
-      res.message = slow_cause(trajectory, t, s.v, opt.min_speed);
+      res.message = slow_cause(trajectory, t, s.v, opt.min_speed, opt.reverse);
     }
   };
 
@@ -464,7 +502,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       // min_speed, where the restarted root function would start inactive.
       // That is the fall itself, at b0.
       const VehicleState sb = unpack(y);
-      if (!(sb.v > opt.min_speed)) {
+      if (!(data.sign * sb.v > opt.min_speed)) {
         if ((res.t.empty() || res.t.back() != b0) && !record(b0, sb)) fail();
         else speed_end(b0, sb);
         break;
@@ -537,9 +575,10 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   if (res.ok) {
     res.message = res.stopped ? "the trajectory brought the car to rest at t = " + detail::num(res.end_time) +
                                     " s, " + detail::num(res.trajectory_duration - res.end_time) +
-                                    " s before its end (v_T fell to min_speed " + detail::num(opt.min_speed) +
+                                    " s before its end (" + (opt.reverse ? "reversing, |v_T|" : "v_T") +
+                                    " fell to min_speed " + detail::num(opt.min_speed) +
                                     " m/s, where the control law is singular, while braking to v_end): the run ends there"
-                              : "reached t_end = " + detail::num(res.end_time) + " s";
+                              : "reached t_end = " + detail::num(res.end_time) + " s" + (opt.reverse ? " reversing" : "");
     if (res.first_contact_loss >= 0)
       res.message += "; the normal force fell below 0 at t = " + detail::num(res.first_contact_loss) +
                      " s (min " + detail::num(res.min_normal_force) + " N): the car would leave the ground";

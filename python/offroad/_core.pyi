@@ -354,7 +354,7 @@ def simulate(
     output_dt: float, control_rate: float, initial_offset: Tuple[float, float], t_end: float, bdf: bool,
     max_steps: int, min_speed: float, output_times: List[float] = ...,
     initial_state: Optional[Tuple[float, float, float, float, float]] = None, t_start: float = 0.0,
-    max_samples: int = 10_000_000,
+    max_samples: int = 10_000_000, reverse: bool = False,
 ) -> Dict[str, Any]:
     """Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL.
 

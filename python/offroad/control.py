@@ -132,6 +132,9 @@ class SimulationResult:
     s_end : the trajectory's arc length at ``end_time`` [m]
     completed_fraction : ``s_end / trajectory_length``
     steps, rhs_evals, restarts : CVODE's work
+    reverse : True if the run drove the trajectory backwards (v_T < 0)
+    direction : (n,) int8, +1 forward or -1 reverse at each output (as
+        ``offroad.DriveResult.direction``)
     """
 
     def __init__(self, d: dict, trajectory, surface, vehicle: VehicleParams, gains, options: dict):
@@ -158,6 +161,8 @@ class SimulationResult:
         self.trajectory_length = d["trajectory_length"]
         self.t_start, self.t_end, self.end_time = d["t_start"], d["t_end"], d["end_time"]
         self.s_end, self.completed_fraction = d["s_end"], d["completed_fraction"]
+        self.reverse = bool(d["reverse"])
+        self.direction = np.full(len(self.t), -1 if self.reverse else 1, dtype=np.int8)
         self.trajectory, self.surface, self.vehicle, self.gains, self.options = trajectory, surface, vehicle, gains, options
 
     def summary(self) -> dict:
@@ -192,7 +197,8 @@ class SimulationResult:
         atomic_write_text(path, csv_text(cols, ([*row.tolist(), int(k)] for row, k in zip(data, self.saturated))))
 
     def __repr__(self) -> str:
-        return (f"<SimulationResult {'ok' if self.ok else 'FAILED'} {len(self.t)} samples to t = "
+        return (f"<SimulationResult {'ok' if self.ok else 'FAILED'}{' reverse' if self.reverse else ''} "
+                f"{len(self.t)} samples to t = "
                 f"{self.end_time:.3f} s ({100 * self.completed_fraction:.1f} % of the trajectory), "
                 f"max |E| {self.max_error:.3g} m, "
                 f"min F_N {self.min_normal_force:.4g} N>")
@@ -217,6 +223,7 @@ def simulate(
     min_speed: float = 0.05,
     initial_state=None,
     t_start: float = 0.0,
+    reverse: bool = False,
 ) -> SimulationResult:
     """Simulates the car tracking ``trajectory`` on ``surface`` with the feedback-linearising controller.
 
@@ -236,7 +243,8 @@ def simulate(
         Start from this state instead (then ``initial_offset`` must be (0, 0)):
         to continue a run (its ``state[-1]``, with ``t_start`` its last time),
         or to put a new trajectory under a car already moving. ``v`` must be
-        above ``min_speed``.
+        above ``min_speed`` (in reverse: below ``-min_speed``; at a cusp, where
+        the car rests, continue with ``v = -2 * min_speed``).
     t_start : float
         Time on the trajectory at which the run starts [s] (default 0); the
         outputs and control samples count from there.
@@ -270,6 +278,18 @@ def simulate(
         be above it: ``initial_state``'s ``v``, or started matched to the
         trajectory its speed at ``t_start`` (refused up front otherwise: a
         fall that starts at ``min_speed`` would not be seen).
+
+    reverse : bool
+        Drive the trajectory backwards (default False): the front axle still
+        tracks r_d(t), with v_T < 0 and the body against the direction of
+        travel. A matched start has ``psi`` = travel heading + pi - delta,
+        ``v`` = -speed and the reverse steady-turn steering
+        ``delta = -asin(l kappa)``; the run ends where ``|v_T|`` falls to
+        ``min_speed``. Reversing with the front axle tracked has unstable
+        heading (internal) dynamics: a heading error grows with an e-folding
+        length of about the wheelbase while the position is still tracked
+        (through a line-arc joint the body jackknifes within about 12 m):
+        keep reverse stretches short, a few wheelbases.
 
     Returns
     -------
@@ -306,6 +326,9 @@ def simulate(
     t_end_v = -1.0 if t_end is None else _real(t_end, "t_end")
     if t_end is not None and not t_end_v >= 0:  # a negative t_end would mean "the duration" to the core
         raise OffroadError(f"t_end must be a time in (t_start, duration] s or None, got {t_end!r}")
+    if not isinstance(reverse, (bool, np.bool_)):
+        raise OffroadError(f"reverse must be True or False, got {reverse!r}"[:300])
+    reverse = bool(reverse)
     if isinstance(max_steps, (np.integer,)) and not _is_bool(max_steps):
         max_steps = int(max_steps)
     if _is_bool(max_steps) or not isinstance(max_steps, int) or not 1 <= max_steps <= 2 ** 31 - 1:
@@ -330,11 +353,11 @@ def simulate(
         atol=atol, output_dt=output_dt, control_rate=rate, initial_offset=(ox, oy),
         t_end=t_end_v, bdf=method == "bdf", max_steps=max_steps,
         min_speed=min_speed, output_times=[float(v) for v in times], initial_state=state0,
-        t_start=t_start, max_samples=core_max_samples(), **limits._core_args(),
+        t_start=t_start, max_samples=core_max_samples(), reverse=reverse, **limits._core_args(),
     )
     options = {"rtol": rtol, "atol": atol, "output_dt": output_dt, "control_rate": control_rate,
                "initial_offset": [ox, oy], "method": method, "t_start": t_start,
-               "initial_state": state0, "min_speed": min_speed}
+               "initial_state": state0, "min_speed": min_speed, "reverse": reverse}
     return SimulationResult(d, trajectory, surface, vehicle, (k1, k2), options)
 
 

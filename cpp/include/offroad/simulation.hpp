@@ -27,7 +27,8 @@ struct SimulationOptions {
   Eigen::Vector2d initial_offset{0.0, 0.0};  ///< start position minus r_d(t_start) [m]; heading, speed, steering matched
   /// The car's state at t_start instead of one matched to the trajectory (then
   /// initial_offset must be zero): to continue a run, or to start a new
-  /// trajectory from the car's current motion. v must be > min_speed.
+  /// trajectory from the car's current motion. v must be > min_speed (in
+  /// reverse: v < -min_speed).
   std::optional<VehicleState> initial_state;
   double t_start{0.0};          ///< start time on the trajectory [s]; outputs and control samples count from here
   double t_end{-1.0};           ///< end time [s]; < 0: the trajectory's duration
@@ -41,6 +42,17 @@ struct SimulationOptions {
   /// seen): initial_state.v, or for a matched start the trajectory's speed at
   /// t_start, must be > min_speed.
   double min_speed{0.05};
+  /// Drive the trajectory backwards: the front axle still tracks r_d(t), but
+  /// v_T < 0 and the body points against the direction of travel (psi = travel
+  /// heading + pi - delta). The matched start has v = -speed and the reverse
+  /// steady-turn steering delta = -asin(l kappa) (from psi_dot = v sin(delta) / l
+  /// on flat ground); the run ends where |v_T| falls to min_speed (root of
+  /// -v_T - min_speed) and initial_state.v must be < -min_speed. Reversing with
+  /// the front axle as the tracked point has unstable internal (heading)
+  /// dynamics: a heading error grows with an e-folding length of about the
+  /// wheelbase while the position is still tracked exactly (through a line-arc
+  /// joint the body jackknifes on a 12 m reverse): keep reverse stretches short.
+  bool reverse{false};
 };
 
 /// The run, sampled at the output times, and its summary.
@@ -71,6 +83,7 @@ struct SimulationResult {
   double end_time{0};                        ///< the time the integration reached [s] (t_end when it got there)
   double s_end{0};                           ///< the trajectory's arc length at end_time [m]
   double completed_fraction{0};              ///< s_end / trajectory_length: how much of the trajectory was driven
+  bool reverse{false};                       ///< the run drove the trajectory backwards (v_T < 0)
 };
 
 /// Simulates the car tracking `trajectory` (in the surface's x, y frame) with
