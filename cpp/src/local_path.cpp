@@ -267,10 +267,10 @@ std::size_t FilletPath::piece_at(double s) const {
   return it == pieces_.begin() ? 0 : static_cast<std::size_t>(it - pieces_.begin() - 1);
 }
 
-PathPoint FilletPath::at(double s) const {
-  s = std::clamp(s, 0.0, length_);
-  const PathPiece& p = pieces_[piece_at(s)];
-  const double sigma = std::clamp(s - p.s0, 0.0, p.length);
+namespace {
+
+// Position and heading of a piece at sigma from its start (as FilletPath::at).
+PathPoint piece_point(const PathPiece& p, double sigma) {
   PathPoint out;
   out.curvature = p.curvature;
   if (p.kind == PathPiece::Kind::Line) {
@@ -284,6 +284,55 @@ PathPoint FilletPath::at(double s) const {
     out.position = p.p0 + Vec2(std::sin(h) - std::sin(p.heading0), std::cos(p.heading0) - std::cos(h)) / p.curvature;
   }
   return out;
+}
+
+}  // namespace
+
+PathPoint FilletPath::at(double s) const {
+  s = std::clamp(s, 0.0, length_);
+  const PathPiece& p = pieces_[piece_at(s)];
+  return piece_point(p, std::clamp(s - p.s0, 0.0, p.length));
+}
+
+FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, std::vector<double> radii, std::vector<PathPiece> pieces)
+    : waypoints_(std::move(waypoints)), rho_(rho), radii_(std::move(radii)), pieces_(std::move(pieces)) {
+  length_ = pieces_.empty() ? 0.0 : pieces_.back().s0 + pieces_.back().length;
+}
+
+
+FilletPath FilletPath::slice(double s0, double s1) const {
+  const double tol = 1e-12 * (1.0 + length_);
+  if (!(std::isfinite(s0) && std::isfinite(s1) && s0 >= 0 && s1 <= length_ + tol && s1 - s0 > tol))
+    throw std::invalid_argument("slice(s0, s1) needs 0 <= s0 < s1 <= the path's length " + detail::num(length_) +
+                                " m (finite, s1 - s0 > " + detail::num(tol) + " m), got s0 = " + detail::num(s0) +
+                                ", s1 = " + detail::num(s1));
+  s1 = std::min(s1, length_);
+  std::vector<PathPiece> out;
+  std::vector<Vec2> waypoints;
+  std::vector<double> radii;
+  for (const PathPiece& p : pieces_) {
+    const double a = std::max(s0, p.s0), b = std::min(s1, p.s0 + p.length);
+    if (b - a <= 1e-12 * (1.0 + std::fabs(b))) continue;
+    const PathPoint start = piece_point(p, a - p.s0);
+    PathPiece q = p;
+    q.s0 = out.empty() ? 0.0 : out.back().s0 + out.back().length;
+    q.length = b - a;
+    q.p0 = start.position;
+    q.heading0 = start.heading;
+    if (waypoints.empty()) waypoints.push_back(start.position);
+    if (q.kind == PathPiece::Kind::Arc) {  // the corner it rounds: its start plus the tangent length along its tangent
+      const double r = 1.0 / std::fabs(q.curvature), turn = std::fabs(q.curvature) * q.length;
+      waypoints.push_back(q.p0 + start.tangent * (r * std::tan(turn / 2)));
+      radii.push_back(r);
+      q.corner = static_cast<int>(waypoints.size() - 1);
+    }
+    out.push_back(q);
+  }
+  if (out.empty()) {  // cannot happen for s1 - s0 > tol, but never hand out an empty path
+    throw std::invalid_argument("slice(" + detail::num(s0) + ", " + detail::num(s1) + ") holds no piece");
+  }
+  waypoints.push_back(piece_point(out.back(), out.back().length).position);
+  return FilletPath(std::move(waypoints), rho_, std::move(radii), std::move(out));
 }
 
 }  // namespace offroad

@@ -37,6 +37,7 @@ const char* to_string(SpeedCap cap) {
     case SpeedCap::Turn: return "turn";
     case SpeedCap::NormalForce: return "normal_force";
     case SpeedCap::End: return "end";
+    case SpeedCap::Known: return "known space";
   }
   return "?";
 }
@@ -66,6 +67,15 @@ void validate(const ProfileLimits& l) {
           "a finite length > 0 m");
   detail::require(std::isfinite(l.mass * l.gravity), "mass * gravity", l.mass * l.gravity, "finite (the weight m g [N])");
   detail::require(l.max_samples > 0, "max_samples", static_cast<double>(l.max_samples), "> 0");
+  for (std::size_t k = 0; k < l.speed_limits.size(); ++k) {
+    const SpeedLimit& q = l.speed_limits[k];
+    const std::string at = "speed_limits[" + std::to_string(k) + "] = (" + detail::num(q.s0) + ", " +
+                           detail::num(q.s1) + ", " + detail::num(q.v) + ")";
+    if (!(std::isfinite(q.s0) && std::isfinite(q.s1) && q.s0 < q.s1))
+      throw std::invalid_argument(at + ": s0 and s1 must be finite arc lengths [m] with s0 < s1");
+    if (!(std::isfinite(q.v * q.v) && q.v >= 0))
+      throw std::invalid_argument(at + ": v must be a speed >= 0 m/s below 1e154");
+  }
 }
 
 double Trajectory::normal_force(double s, double v) const {
@@ -139,6 +149,35 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
         caps_.back().s1 = b;
       else
         caps_.push_back({a, b, c, src});
+    }
+  }
+  // The caller's limits: split the intervals at their ends and take the lower cap.
+  for (std::size_t k = 0; k < L.speed_limits.size(); ++k) {
+    const SpeedLimit& q = L.speed_limits[k];
+    const double a = std::max(q.s0, 0.0), b = std::min(q.s1, path_.length());
+    if (!(b - a > 1e-12 * (1.0 + std::fabs(b)))) continue;  // beyond the path
+    if (q.v == 0.0)
+      throw std::invalid_argument(
+          "speed_limits[" + std::to_string(k) + "] = (" + detail::num(q.s0) + ", " + detail::num(q.s1) +
+          ", 0): a limit of 0 m/s is a stop before s0, which a profile cannot drive through; plan to the stop "
+          "instead (the path sliced at s0 with v_end = 0: Python Trajectory.retimed(0, s0, v_end=0))");
+    std::vector<CapInterval> next;
+    for (const CapInterval& c : caps_) {
+      const double lo = std::max(c.s0, a), hi = std::min(c.s1, b);
+      if (!(hi > lo) || !(q.v < c.cap)) {
+        next.push_back(c);
+        continue;
+      }
+      if (lo > c.s0) next.push_back({c.s0, lo, c.cap, c.source});
+      next.push_back({lo, hi, q.v, SpeedCap::Known});
+      if (hi < c.s1) next.push_back({hi, c.s1, c.cap, c.source});
+    }
+    caps_.clear();
+    for (const CapInterval& c : next) {  // merge equal neighbours again
+      if (!caps_.empty() && caps_.back().cap == c.cap && caps_.back().source == c.source)
+        caps_.back().s1 = c.s1;
+      else
+        caps_.push_back(c);
     }
   }
   const std::size_t m = caps_.size();
@@ -361,6 +400,9 @@ std::vector<SlowStretch> Trajectory::slow_stretches(double speed) const {
                                      " m/s") +
                    "; raise rho (or space the waypoints so the fillet is not shrunk) or " +
                    (yaw <= lat ? "psi_dot_max" : "lateral_accel_max");
+      } else if (cause->source == SpeedCap::Known) {
+        st.cause = "a known speed limit of " + num(cause->cap) + " m/s from s = " + num(cause->s0) + " to " +
+                   num(cause->s1) + " m (ProfileLimits.speed_limits, Python speed_limits=)";
       } else if (cause->source == SpeedCap::NormalForce) {
         st.cause = "the normal-force cap at s = " + num(st.s_lowest) + " m (F_N >= normal_force_margin " +
                    num(L.normal_force_margin) + " x m g over the surface's curvature there): " + num(cause->cap) +

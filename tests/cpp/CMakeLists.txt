@@ -7,6 +7,7 @@ add_executable(offroad_tests
   test_grid_graph.cpp
   test_local_path.cpp
   test_replanner.cpp
+  test_retime.cpp
   test_reverse.cpp
   test_vehicle.cpp
   test_route_planner.cpp

@@ -92,8 +92,18 @@ class FilletPath {
   std::size_t piece_at(double s) const;
   /// The path at arc length s (clamped to [0, length]).
   PathPoint at(double s) const;
+  /// The same geometry between arc lengths s0 and s1 (0 <= s0 < s1 <= length,
+  /// finite; an s1 beyond the length by rounding is taken as the length), with
+  /// arc length re-based at 0: slice(s0, s1).at(s - s0) is at(s). Pieces are
+  /// cut where s0 and s1 fall, arcs keep their radii; the waypoints are the
+  /// slice's ends and, for each arc, the meeting point of its end tangents
+  /// (the corner it rounds, at index `corner`), corner_radii their radii.
+  /// Throws std::invalid_argument for bad s0, s1.
+  FilletPath slice(double s0, double s1) const;
 
  private:
+  /// A path from its parts (for slice).
+  FilletPath(std::vector<Vec2> waypoints, double rho, std::vector<double> radii, std::vector<PathPiece> pieces);
   /// The pieces from the tangent length at each waypoint, the leg lengths
   /// (waypoint k to k + 1) and the signed turn angles at each waypoint.
   void build(const std::vector<double>& tangent_lengths, const std::vector<double>& legs,

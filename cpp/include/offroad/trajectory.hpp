@@ -28,8 +28,15 @@ enum class TpsmOutput { ACC, DEC, CV };
 const char* to_string(TpsmOutput output);
 
 /// What a phase is governed by (which limit the TPSM answers to).
-enum class SpeedCap { Nominal, Turn, NormalForce, End };
+/// Known: a speed limit given by the caller (ProfileLimits::speed_limits), to_string "known space".
+enum class SpeedCap { Nominal, Turn, NormalForce, End, Known };
 const char* to_string(SpeedCap cap);
+
+/// A speed limit the caller knows of on the arc-length interval [s0, s1] (e.g.
+/// from what the sensors have seen): v in m/s, finite and > 0.
+struct SpeedLimit {
+  double s0{0}, s1{0}, v{0};
+};
 
 /// Limits and vehicle data of the speed profile (Python: offroad.TPSMConfig).
 struct ProfileLimits {
@@ -50,6 +57,14 @@ struct ProfileLimits {
   /// Most normal-force samples along the path (length / normal_force_step);
   /// more is refused before any is taken (Python: offroad.limits.max_samples).
   long max_samples{10'000'000};
+  /// Caller's speed limits, merged into the caps (the lowest one holds where
+  /// they overlap, source SpeedCap::Known): the profile brakes to them like to
+  /// any other cap. In any order; each with finite s0 < s1 and a finite v > 0
+  /// (intervals beyond the path are ignored, parts beyond it cut off). v = 0 (a
+  /// stop before s0) is refused where it overlaps the path: the profile cannot
+  /// drive through a stop; plan to it instead, Trajectory(path.slice(0, s0),
+  /// limits with v_end = 0).
+  std::vector<SpeedLimit> speed_limits;
 };
 void validate(const ProfileLimits& limits);
 
@@ -139,9 +154,10 @@ class Trajectory {
 /// The TPSM transition table as implemented (documented in docs and README):
 /// rule 1: not p0 (the normal force would fail ahead at this speed) -> DEC;
 /// rule 2: p0, a turn ahead or under way that is not feasible at this speed (not p4) -> DEC;
-/// rule 3: p0, the end of the path ahead with a lower end speed -> DEC;
+/// rule 3: p0, the end of the path ahead with a lower end speed, or a known
+///         speed limit (ProfileLimits::speed_limits) ahead below this speed -> DEC;
 /// rule 4: p0, p2 (below the allowed speed), nothing ahead to brake for -> ACC;
-/// rule 5: p0, p3 (at the allowed speed: v0, a turn's or the normal force's) -> CV.
+/// rule 5: p0, p3 (at the allowed speed: v0, a turn's, the normal force's or a known limit) -> CV.
 int tpsm_rule(TpsmOutput output, SpeedCap cap);
 
 }  // namespace offroad
