@@ -17,6 +17,8 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <vector>
 
 namespace py = pybind11;
 
@@ -175,6 +177,11 @@ Coordinates in metres, x east, y north.)doc")
         return out;
       }, "The pieces as dicts: kind, s0, length, start, heading, curvature, radius, corner.")
       .def(
+          "slice", [](const FilletPath& p, double s0, double s1) { return std::make_shared<FilletPath>(p.slice(s0, s1)); },
+          py::arg("s0"), py::arg("s1"),
+          "The same geometry between arc lengths s0 and s1 (0 <= s0 < s1 <= length), arc length re-based at 0: "
+          "pieces cut, arcs keep their radii; waypoints are the ends and each arc's corner.")
+      .def(
           "evaluate",
           [](const FilletPath& p, const Eigen::Ref<const Eigen::VectorXd>& s) {
             Waypoints pos(s.size(), 2), tan(s.size(), 2);
@@ -195,20 +202,23 @@ A fillet path with the TPSM's speed profile: r_d(t) and its derivatives.)doc")
       .def(py::init([](std::shared_ptr<FilletPath> path, double v0, double psi_dot_max, double accel_max,
                        double decel_max, double lateral_accel_max, double v_start, double v_end, double mass,
                        double gravity, double normal_force_margin, double normal_force_step, py::object surface,
-                       long max_samples) {
+                       long max_samples, const std::vector<std::tuple<double, double, double>>& speed_limits) {
              ProfileLimits l;
              l.v0 = v0, l.psi_dot_max = psi_dot_max, l.accel_max = accel_max, l.decel_max = decel_max;
              l.lateral_accel_max = lateral_accel_max, l.v_start = v_start, l.v_end = v_end, l.mass = mass;
              l.gravity = gravity, l.normal_force_margin = normal_force_margin, l.normal_force_step = normal_force_step;
              l.max_samples = max_samples;
+             for (const auto& [a, b, v] : speed_limits) l.speed_limits.push_back(SpeedLimit{a, b, v});
              return std::make_shared<Trajectory>(*path, l, python_surface(surface));
            }),
            py::arg("path"), py::arg("v0"), py::arg("psi_dot_max"), py::arg("accel_max"), py::arg("decel_max"),
            py::arg("lateral_accel_max"), py::arg("v_start"), py::arg("v_end"), py::arg("mass"), py::arg("gravity"),
            py::arg("normal_force_margin"), py::arg("normal_force_step"), py::arg("surface") = py::none(),
            py::arg("max_samples") = 10'000'000L,
+           py::arg("speed_limits") = std::vector<std::tuple<double, double, double>>{},
            "The fastest profile along path under the limits (see offroad.TPSMConfig); surface: an object with "
-           "derivatives(x, y) -> (fx, fy, fxx, fxy, fyy), or such a callable, for the normal-force cap.")
+           "derivatives(x, y) -> (fx, fy, fxx, fxy, fyy), or such a callable, for the normal-force cap; "
+           "speed_limits: (s0, s1, v) caps the caller knows of (source 'known space'; v > 0).")
       .def_property_readonly("path", [](const Trajectory& t) { return std::make_shared<FilletPath>(t.path()); },
                              "The fillet path (a copy).")
       .def_property_readonly("length", &Trajectory::length, "Path length [m].")

@@ -234,6 +234,8 @@ class FilletPath:
     @property
     def pieces(self) -> List[Dict[str, Any]]:
         """The pieces as dicts: kind, s0, length, start, heading, curvature, radius, corner."""
+    def slice(self, s0: float, s1: float) -> FilletPath:
+        """The same geometry between arc lengths s0 and s1, arc length re-based at 0."""
     def evaluate(self, s: npt.ArrayLike) -> Tuple[npt.NDArray[np.float64], ...]:
         """(positions, unit tangents, signed curvature, heading) at arc lengths s."""
 
@@ -244,6 +246,7 @@ class Trajectory:
         self, path: FilletPath, v0: float, psi_dot_max: float, accel_max: float, decel_max: float,
         lateral_accel_max: float, v_start: float, v_end: float, mass: float, gravity: float,
         normal_force_margin: float, normal_force_step: float, surface: Any = None, max_samples: int = 10_000_000,
+        speed_limits: List[Tuple[float, float, float]] = ...,
     ) -> None: ...
     @property
     def path(self) -> FilletPath:

@@ -22,7 +22,8 @@ rule      condition                                                output
 1         not p0: the normal force would fail ahead                DEC
 2         p0, not p4: a turn ahead or under way needs a lower      DEC
           speed than v_T
-3         p0, the end of the path ahead with a lower end speed     DEC
+3         p0, the end of the path ahead with a lower end speed,    DEC
+          or a known speed limit (``speed_limits``) below v_T
 4         p0, p2, nothing ahead to brake for                        ACC
 5         p0, p3 (at v0, a turn's speed or the normal force's)      CV
 ========  =======================================================  ======
@@ -35,7 +36,7 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import List, NamedTuple, Optional, Tuple
 
@@ -208,15 +209,58 @@ class TrajectorySample(NamedTuple):
     tangential_acceleration: np.ndarray  # ds2/dt2 [m/s^2]
 
 
-class Trajectory:
-    """A time-parameterised trajectory along a fillet path (see :func:`plan_local_path`)."""
+def _speed_limits(limits, what: str = "speed_limits") -> List[Tuple[float, float, float]]:
+    """The caller's speed limits as sorted (s0, s1, v) float triples: finite, s0 < s1, v > 0."""
+    if limits is None:
+        return []
+    if isinstance(limits, (str, bytes)):
+        raise OffroadError(f"{what} must be a list of (s0, s1, v) intervals, got {limits!r}"[:300])
+    try:
+        items = list(limits)
+    except TypeError:
+        raise OffroadError(f"{what} must be a list of (s0, s1, v) intervals, got {limits!r}"[:300]) from None
+    check_samples(len(items), what)
+    out = []
+    for k, item in enumerate(items):
+        try:
+            triple = list(item)
+        except TypeError:
+            triple = None
+        if triple is None or len(triple) != 3 or isinstance(item, (str, bytes)):
+            raise OffroadError(f"{what}[{k}] must be (s0, s1, v) [m, m, m/s], got {item!r}"[:300])
+        s0 = _real(triple[0], f"{what}[{k}].s0")
+        s1 = _real(triple[1], f"{what}[{k}].s1")
+        v = _real(triple[2], f"{what}[{k}].v")
+        if not (math.isfinite(s0) and math.isfinite(s1) and s0 < s1):
+            raise OffroadError(f"{what}[{k}] = {item!r}: s0 and s1 must be finite arc lengths [m] with s0 < s1"[:300])
+        if not (math.isfinite(v) and v >= 0 and math.isfinite(v * v)):
+            raise OffroadError(f"{what}[{k}] = {item!r}: v must be a finite speed >= 0 m/s"[:300])
+        if v == 0:
+            raise OffroadError(f"{what}[{k}] = {item!r}: a limit of 0 m/s is a stop before s0, which a profile "
+                               f"cannot drive through; plan to the stop instead: trajectory.retimed(0, s0, v_end=0)"[:300])
+        out.append((s0, s1, v))
+    return sorted(out)
 
-    def __init__(self, core, config: TPSMConfig, waypoints: np.ndarray, terrain=None, surface=None):
+
+def _core_surface(surface):
+    return None if surface is None else (surface if isinstance(surface, _core.Surface) else _SurfaceAdapter(surface))
+
+
+class Trajectory:
+    """A time-parameterised trajectory along a fillet path (see :func:`plan_local_path`).
+
+    ``speed_limits`` holds the caller's speed limits it was planned with, as
+    sorted (s0, s1, v) intervals along its own arc length.
+    """
+
+    def __init__(self, core, config: TPSMConfig, waypoints: np.ndarray, terrain=None, surface=None,
+                 speed_limits=()):
         self._core = core
         self.config = config
         self.waypoints = waypoints
         self.terrain = terrain
         self.surface = surface
+        self.speed_limits = list(speed_limits)
 
     @property
     def length(self) -> float:
@@ -254,15 +298,47 @@ class Trajectory:
 
         Keys: output ('ACC', 'DEC', 'CV'), rule (row of the table in this
         module's docstring), cap (what the phase brakes for or holds: 'nominal',
-        'turn', 'normal_force', 'end'), s0, s1, t0, t1, v0, v1, accel and
+        'turn', 'normal_force', 'end', 'known space' for ``speed_limits``), s0, s1, t0, t1, v0, v1, accel and
         propositions {'p0': ..., 'p4': ...}.
         """
         return self._core.phases
 
     @property
     def speed_caps(self) -> List[Tuple[float, float, float, str]]:
-        """The speed limit along s as (s0, s1, cap [m/s], source) intervals."""
+        """The speed limit along s as (s0, s1, cap [m/s], source) intervals; source 'known space' for ``speed_limits``."""
         return self._core.caps
+
+    def retimed(self, s0: float = 0.0, s1: Optional[float] = None, *, v_start: Optional[float] = None,
+                v_end="config", speed_limits=None) -> "Trajectory":
+        """A new trajectory on the stretch [s0, s1] of this one's path, with a fresh speed profile.
+
+        The path is :meth:`offroad._core.FilletPath.slice`: exactly the same
+        geometry, arc length re-based at 0 (``new.evaluate(s - s0)`` is
+        ``self.evaluate(s)``). The profile has this trajectory's TPSMConfig and
+        surface, with ``v_start`` (None: as fast as the path allows; e.g. the
+        car's current speed) and ``v_end`` ('config' keeps the config's, None
+        leaves the end free, 0 stops at s1) overridden. ``speed_limits``:
+        (s0, s1, v) intervals along *this* trajectory's arc length (as ``s0``
+        and ``s1``), moved to the slice's; None keeps this trajectory's own
+        ``speed_limits``, [] drops them. ``s1`` defaults to the length.
+        """
+        a = _number("", "s0", s0, positive=False, expect="a finite arc length [m]")
+        b = self.length if s1 is None else _number("", "s1", s1, positive=False, expect="a finite arc length [m]")
+        if not (0 <= a < b <= self.length * (1 + 1e-12)):
+            raise OffroadError(f"retimed(s0, s1) needs 0 <= s0 < s1 <= the length {self.length!r} m, got s0 = {s0!r}, "
+                               f"s1 = {s1!r}")
+        if isinstance(v_end, str):
+            if v_end != "config":
+                raise OffroadError(f"v_end must be a speed >= 0 m/s, None (free) or 'config', got {v_end!r}")
+            v_end = self.config.v_end
+        config = replace(self.config, v_start=v_start, v_end=v_end)  # TPSMConfig checks both
+        limits = self.speed_limits if speed_limits is None else _speed_limits(speed_limits)
+        moved = [(max(lo, a) - a, min(hi, b) - a, v) for lo, hi, v in limits if min(hi, b) > max(lo, a)]
+        path = self._core.path.slice(a, min(b, self.length))
+        core = _core.Trajectory(path, surface=_core_surface(self.surface), max_samples=core_max_samples(),
+                                speed_limits=moved, **config._core_args())
+        return Trajectory(core, config, np.asarray(path.waypoints), terrain=self.terrain, surface=self.surface,
+                          speed_limits=moved)
 
     def sample(self, t) -> TrajectorySample:
         """r_d, its first and second derivatives, s, speed and ds2/dt2 at times ``t`` (clamped to [0, duration]).
@@ -372,7 +448,7 @@ def terrain_surface(terrain, window=None):
 
 
 def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None, *, surface=None,
-                    arc_sample_step: Optional[float] = None) -> Trajectory:
+                    arc_sample_step: Optional[float] = None, speed_limits=None) -> Trajectory:
     """Fillet path and TPSM trajectory through ``waypoints``.
 
     Parameters
@@ -397,6 +473,14 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
         arc between two free samples can still clip an obstacle's corner by up
         to half the spacing; give a finer step to bound that. At most
         ``offroad.limits.max_samples`` samples on the arcs (more is refused).
+    speed_limits : list of (s0, s1, v), optional
+        Speed limits the caller knows of (e.g. space the sensors have not
+        cleared), in m/s on arc-length intervals [s0, s1] m along the path:
+        merged into the speed caps (source 'known space' in
+        :attr:`Trajectory.speed_caps` and :attr:`Trajectory.tpsm_trace`), so
+        the profile brakes to them like to any other cap. Any order (sorted);
+        finite, s0 < s1, v > 0. A limit of 0 (a stop) is refused: plan to the
+        stop instead (``trajectory.retimed(0, s0, v_end=0)``).
 
     The waypoints (at most ``offroad.limits.max_samples``) must be finite, within
     +-1e150 m, and no two consecutive ones the same point (closer than 1e-9 of
@@ -419,11 +503,12 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
     step = 0.25 * min(dx, dy) if terrain is not None else 0.1
     if arc_sample_step is not None:
         step = _number("", "arc_sample_step", arc_sample_step, expect="a length > 0 m and finite")
+    limits = _speed_limits(speed_limits)
     cap = core_max_samples()
     path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step, cap)
-    adapter = None if surface is None else (surface if isinstance(surface, _core.Surface) else _SurfaceAdapter(surface))
-    core = _core.Trajectory(path, surface=adapter, max_samples=cap, **config._core_args())
-    return Trajectory(core, config, w, terrain=terrain, surface=surface)
+    core = _core.Trajectory(path, surface=_core_surface(surface), max_samples=cap, speed_limits=limits,
+                            **config._core_args())
+    return Trajectory(core, config, w, terrain=terrain, surface=surface, speed_limits=limits)
 
 
 def route_waypoints(route, terrain, *, shortcut: bool = True, slope_limit=None) -> np.ndarray:
