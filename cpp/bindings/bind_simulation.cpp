@@ -53,7 +53,7 @@ void bind_simulation(py::module_& m) {
          double k2, double delta_max, double gamma_max, double accel_min, double accel_max, double rtol, double atol,
          double output_dt, double control_rate, std::pair<double, double> offset, double t_end, bool bdf,
          long max_steps, double min_speed, std::vector<double> output_times,
-         std::optional<std::array<double, 5>> initial_state, double t_start, long max_samples, bool reverse) {
+         std::optional<std::array<double, 5>> initial_state, double t_start, long max_samples, bool reverse, const std::string& reverse_point) {
         SimulationOptions o;
         if (initial_state) {
           const auto& a = *initial_state;
@@ -66,6 +66,9 @@ void bind_simulation(py::module_& m) {
         o.output_times = std::move(output_times);
         o.max_samples = max_samples;
         o.reverse = reverse;
+        if (reverse_point != "front" && reverse_point != "mirror")
+          throw std::invalid_argument("reverse_point must be 'front' or 'mirror', got '" + reverse_point + "'");
+        o.reverse_point = reverse_point == "mirror" ? ReversePoint::Mirror : ReversePoint::Front;
         const VehicleParams p{wheelbase, mass, gravity};
         const ControlGains g{k1, k2};
         ActuatorLimits l;
@@ -112,7 +115,7 @@ void bind_simulation(py::module_& m) {
       py::arg("accel_max"), py::arg("rtol"), py::arg("atol"), py::arg("output_dt"), py::arg("control_rate"),
       py::arg("initial_offset"), py::arg("t_end"), py::arg("bdf"), py::arg("max_steps"), py::arg("min_speed"),
       py::arg("output_times") = std::vector<double>{}, py::arg("initial_state") = py::none(),
-      py::arg("t_start") = 0.0, py::arg("max_samples") = 10'000'000L, py::arg("reverse") = false,
+      py::arg("t_start") = 0.0, py::arg("max_samples") = 10'000'000L, py::arg("reverse") = false, py::arg("reverse_point") = "mirror",
       "Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL.");
 }
 

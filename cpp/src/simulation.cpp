@@ -25,6 +25,83 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// Reversing, the body heading that keeps the front axle on the path and stays
+// bounded: psi*(s), the solution of the no-slip zero dynamics
+// d psi / ds = sin(h(s) - psi) / l (flat ground; h the path's heading), which
+// is unstable for increasing s (driving backwards) and stable for decreasing s:
+// integrated backwards (RK4) from the end's steady turn, sampled every ds,
+// Hermite in between.
+struct ReverseHeading {
+  const FilletPath* path{nullptr};
+  double l{1.0}, ds{1.0};
+  std::vector<double> psi;
+
+  double slope(double s, double p) const { return std::sin(path->at(s).heading - p) / l; }
+  void build(const FilletPath& fp, double wheelbase) {
+    path = &fp, l = wheelbase;
+    const double len = fp.length();
+    const double n = std::clamp(std::ceil(len / std::min(0.01, l / 100)), 1.0, 1e6);
+    const auto m = static_cast<std::size_t>(n);
+    ds = len / n;
+    psi.assign(m + 1, 0.0);
+    const PathPoint end = fp.at(len);
+    psi[m] = end.heading + kPi + std::asin(std::clamp(l * end.curvature, -1.0, 1.0));
+    for (std::size_t i = m; i > 0; --i) {
+      const double s1 = ds * static_cast<double>(i), h = -ds, p = psi[i];
+      const double k1 = slope(s1, p), k2 = slope(s1 + h / 2, p + h / 2 * k1);
+      const double k3 = slope(s1 + h / 2, p + h / 2 * k2), k4 = slope(s1 + h, p + h * k3);
+      psi[i - 1] = p + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    }
+  }
+  double at(double s) const {
+    const double x = std::clamp(s / ds, 0.0, static_cast<double>(psi.size() - 1));
+    const auto i = std::min(static_cast<std::size_t>(x), psi.size() - 2);
+    const double u = x - static_cast<double>(i), a = psi[i], b = psi[i + 1];
+    const double ma = slope(ds * static_cast<double>(i), a) * ds, mb = slope(ds * static_cast<double>(i + 1), b) * ds;
+    const double u2 = u * u, u3 = u2 * u;
+    return (2 * u3 - 3 * u2 + 1) * a + (u3 - 2 * u2 + u) * ma + (-2 * u3 + 3 * u2) * b + (u3 - u2) * mb;
+  }
+};
+
+// Reversing with the mirror point: the control law for P = r - 2 l i_B (the
+// front axle mirrored about the rear one), tracking P_d = r_d - 2 l b(psi*),
+// b = (cos psi*, sin psi*). With l psi_ddot = a_T sin(delta) + v gamma cos(delta)
+// (flat ground), P_ddot = a_T (c, -s) + v gamma (-s, -c) + omega_B x r_dot +
+// 2 l psi_dot^2 i_B in (i_B, j_B), c, s of delta: the matrix is its own inverse.
+// Exact on flat ground (E_P'' + k1 E_P' + k2 E_P = 0, the internal dynamics
+// stable reversing, the front axle on r_d when the car is on psi*); on a surface
+// the terrain's rotation is left out of the inputs' effect (feedback absorbs it).
+ControlInputs mirror_law(const VehicleKinematics& k, const VehicleState& s, const TrajectorySample& q,
+                         const ReverseHeading& rh, const ControlGains& g, const ActuatorLimits& limits) {
+  const double l = rh.l;
+  const PathPoint pp = rh.path->at(q.s);
+  const double ps = rh.at(q.s), d1 = std::sin(pp.heading - ps) / l;   // psi*, dpsi*/ds
+  const double d2 = std::cos(pp.heading - ps) * (pp.curvature - d1) / l;  // d2psi*/ds2
+  const Eigen::Vector2d b(std::cos(ps), std::sin(ps)), bp(-std::sin(ps), std::cos(ps));
+  const double w = d1 * q.speed;  // psi*'s rate
+  const Eigen::Vector2d pd = q.position - 2 * l * b;
+  const Eigen::Vector2d pd_dot = q.velocity - 2 * l * w * bp;
+  const Eigen::Vector2d pd_ddot = q.acceleration - 2 * l * ((d2 * q.speed * q.speed + d1 * q.accel) * bp - w * w * b);
+  const Vec3 p_dot3 = k.velocity - 2 * l * k.omega_b.cross(k.i_b);
+  const Eigen::Vector2d p(s.x - 2 * l * k.i_b.x(), s.y - 2 * l * k.i_b.y()), p_dot(p_dot3.x(), p_dot3.y());
+  const Eigen::Vector2d cmd = pd_ddot + g.k1 * (pd_dot - p_dot) + g.k2 * (pd - p);
+  const Vec3 drift = k.omega_b.cross(k.velocity) + 2 * l * k.psi_dot * k.psi_dot * k.i_b;
+  const Vec3 wv = Vec3(cmd.x(), cmd.y(), 0.0) - drift;
+  const Eigen::Vector2d ib(k.i_b.x(), k.i_b.y()), jb(k.j_b.x(), k.j_b.y());
+  const Eigen::Vector2d wh(wv.x(), wv.y());
+  const double wi = ib.dot(wh) / ib.squaredNorm(), wj = jb.dot(wh) / jb.squaredNorm();
+  const double c = std::cos(s.delta), sn = std::sin(s.delta);
+  ControlInputs u;
+  u.a_t_raw = c * wi - sn * wj;
+  u.gamma_raw = (-sn * wi - c * wj) / s.v;
+  u.a_t = std::clamp(u.a_t_raw, limits.accel_min, limits.accel_max);
+  if (u.a_t != u.a_t_raw) u.saturated |= kSatAccel;
+  u.gamma = std::clamp(u.gamma_raw, -limits.gamma_max, limits.gamma_max);
+  if (u.gamma != u.gamma_raw) u.saturated |= kSatGamma;
+  apply_steering_stop(u, s.delta, limits);
+  return u;
+}
+
 struct RhsData {
   const Trajectory* trajectory{nullptr};
   const Surface* surface{nullptr};
@@ -34,6 +111,7 @@ struct RhsData {
   bool sampled{false};
   double min_speed{0.0};
   double sign{1.0};  // +1 forward, -1 in reverse: sign * v_T is the speed along the direction of travel
+  const ReverseHeading* mirror{nullptr};  // reversing with the mirror point
   ControlInputs held{};
   std::string failure;  // why the right-hand side refused a point
 };
@@ -48,7 +126,6 @@ DesiredMotion desired_of(const TrajectorySample& s) {
   return d;
 }
 
-DesiredMotion desired_at(const Trajectory& tr, double t) { return desired_of(tr.at(t)); }
 
 // Why the surface gives no point under the car at (x, y) at time t.
 std::string surface_failure(const Surface& surface, double x, double y, double t) {
@@ -58,9 +135,15 @@ std::string surface_failure(const Surface& surface, double x, double y, double t
 
 // The inputs applied at state s: the control law's (continuous control) or the
 // held ones (sampled), with the steering stop in both cases.
+// The control law's inputs at time t (the front axle's, or reversing with the mirror point its law).
+ControlInputs law_at(const RhsData& data, const VehicleKinematics& k, const VehicleState& s, const TrajectorySample& q) {
+  return data.mirror ? mirror_law(k, s, q, *data.mirror, *data.gains, *data.limits)
+                     : control_law(k, s, desired_of(q), *data.gains, *data.limits);
+}
+
 ControlInputs applied_inputs(const RhsData& data, const VehicleKinematics& k, const VehicleState& s,
-                             const DesiredMotion& d) {
-  ControlInputs u = data.sampled ? data.held : control_law(k, s, d, *data.gains, *data.limits);
+                             const TrajectorySample& q) {
+  ControlInputs u = data.sampled ? data.held : law_at(data, k, s, q);
   if (data.sampled) apply_steering_stop(u, s.delta, *data.limits);
   return u;
 }
@@ -83,7 +166,7 @@ int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void* user) {
     }
     const VehicleKinematics k = vehicle_kinematics(s, sp, *data.vehicle);
     const ControlInputs u =
-        applied_inputs(data, k, s, data.sampled ? DesiredMotion{} : desired_at(*data.trajectory, t));
+        applied_inputs(data, k, s, data.sampled ? TrajectorySample{} : data.trajectory->at(t));
     yd[0] = k.velocity.x();
     yd[1] = k.velocity.y();
     yd[2] = k.psi_dot;
@@ -316,6 +399,11 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   data.sampled = opt.control_rate > 0;
   data.min_speed = opt.min_speed;
   data.sign = opt.reverse ? -1.0 : 1.0;
+  ReverseHeading reverse_heading;
+  if (opt.reverse && opt.reverse_point == ReversePoint::Mirror) {
+    reverse_heading.build(trajectory.path(), vehicle.wheelbase);
+    data.mirror = &reverse_heading;
+  }
 
   // Start: the given state, or r_d(t_start) plus the offset with the velocity matched to the desired one.
   const TrajectorySample d0 = trajectory.at(t0);
@@ -337,9 +425,16 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
                                 (opt.reverse ? "; or give initial_state with v < -min_speed"
                                              : "; or give initial_state with v > min_speed"));
   }
-  const VehicleState s0 = opt.initial_state ? *opt.initial_state
-                          : opt.reverse     ? matched_reverse_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle)
-                                            : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
+  VehicleState s0 = opt.initial_state ? *opt.initial_state
+                    : opt.reverse     ? matched_reverse_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle)
+                                      : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
+  if (!opt.initial_state && data.mirror) {
+    // matched to psi*: the body heading the path needs here (the steady turn on a long line or
+    // arc, swung ahead of a turn), the steering so the front axle moves along r_d
+    const double travel = s0.psi + s0.delta - kPi;
+    s0.psi = std::remainder(data.mirror->at(d0.s), 2 * kPi);
+    s0.delta = std::remainder(travel + kPi - s0.psi, 2 * kPi);
+  }
 
   // Restart times: breakpoints and control samples; outputs every output_dt and at t_end.
   std::vector<double> bounds{t0, t_end};
@@ -395,7 +490,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     }
     const VehicleKinematics k = vehicle_kinematics(s, sp, vehicle);
     const TrajectorySample ds = trajectory.at(t);
-    const ControlInputs u = applied_inputs(data, k, s, desired_of(ds));
+    const ControlInputs u = applied_inputs(data, k, s, ds);
     const double fn = normal_force(k, vehicle_acceleration(k, s, u.a_t, u.gamma), vehicle);
     const double values[] = {s.x, s.y, s.psi, s.v, s.delta, sp.z, k.roll, k.pitch, fn, u.a_t, u.gamma};
     for (double v : values) {
@@ -427,7 +522,7 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       return false;
     }
     const VehicleKinematics k = vehicle_kinematics(s, sp, vehicle);
-    data.held = control_law(k, s, desired_at(trajectory, t), gains, limits);
+    data.held = law_at(data, k, s, trajectory.at(t));
     if (!(std::isfinite(data.held.a_t) && std::isfinite(data.held.gamma))) {
       record_failure = "the control inputs are not finite at t = " + detail::num(t) + " s (a_T = " +
                        detail::num(data.held.a_t) + ", gamma = " + detail::num(data.held.gamma) + ")";

@@ -357,7 +357,7 @@ def simulate(
     output_dt: float, control_rate: float, initial_offset: Tuple[float, float], t_end: float, bdf: bool,
     max_steps: int, min_speed: float, output_times: List[float] = ...,
     initial_state: Optional[Tuple[float, float, float, float, float]] = None, t_start: float = 0.0,
-    max_samples: int = 10_000_000, reverse: bool = False,
+    max_samples: int = 10_000_000, reverse: bool = False, reverse_point: str = "mirror",
 ) -> Dict[str, Any]:
     """Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL.
 

@@ -224,6 +224,7 @@ def simulate(
     initial_state=None,
     t_start: float = 0.0,
     reverse: bool = False,
+    reverse_point: str = "mirror",
 ) -> SimulationResult:
     """Simulates the car tracking ``trajectory`` on ``surface`` with the feedback-linearising controller.
 
@@ -280,16 +281,27 @@ def simulate(
         fall that starts at ``min_speed`` would not be seen).
 
     reverse : bool
-        Drive the trajectory backwards (default False): the front axle still
-        tracks r_d(t), with v_T < 0 and the body against the direction of
-        travel. A matched start has ``psi`` = travel heading + pi - delta,
-        ``v`` = -speed and the reverse steady-turn steering
-        ``delta = -asin(l kappa)``; the run ends where ``|v_T|`` falls to
-        ``min_speed``. Reversing with the front axle tracked has unstable
-        heading (internal) dynamics: a heading error grows with an e-folding
-        length of about the wheelbase while the position is still tracked
-        (through a line-arc joint the body jackknifes within about 12 m):
-        keep reverse stretches short, a few wheelbases.
+        Drive the trajectory backwards (default False): the front axle follows
+        r_d(t) with v_T < 0 and the body against the direction of travel; the
+        run ends where ``|v_T|`` falls to ``min_speed``. ``run.reverse`` and
+        ``run.direction`` say so.
+    reverse_point : 'mirror' or 'front'
+        Reversing only: the point the controller tracks. 'front' tracks the
+        front axle exactly (matched start: psi = travel heading + pi - delta,
+        delta = -asin(l kappa)), but its heading (internal) dynamics are
+        unstable reversing: a heading error grows with an e-folding length of
+        about the wheelbase (0.05 rad becomes 0.16, 0.53 and 2.5 rad after 3, 6
+        and 12 m straight) and through a line-arc joint the body jackknifes.
+        'mirror' (default, the remedy) tracks P = r - 2 l i_B (the front axle
+        mirrored about the rear one) to r_d - 2 l (cos psi*, sin psi*), psi*(s)
+        the bounded body heading that keeps the front axle on the path: its
+        internal dynamics are those of driving forwards, so a heading error
+        decays (0.05 rad to 0.03, 0.01 and 0.001 rad after 3, 6 and 12 m) with
+        a lateral error of the front axle of up to about 4 l times it
+        meanwhile, and a car on psi* (a matched start: psi = psi*(s); on a
+        long line or an arc the steady turn, ahead of a turn swung into it)
+        drives with the front axle exactly on r_d. Exact on flat ground; on a
+        surface the terrain's rotation is left out of the inputs' effect.
 
     Returns
     -------
@@ -329,6 +341,8 @@ def simulate(
     if not isinstance(reverse, (bool, np.bool_)):
         raise OffroadError(f"reverse must be True or False, got {reverse!r}"[:300])
     reverse = bool(reverse)
+    if not isinstance(reverse_point, str) or reverse_point not in ("mirror", "front"):
+        raise OffroadError(f"reverse_point must be 'mirror' or 'front', got {reverse_point!r}"[:300])
     if isinstance(max_steps, (np.integer,)) and not _is_bool(max_steps):
         max_steps = int(max_steps)
     if _is_bool(max_steps) or not isinstance(max_steps, int) or not 1 <= max_steps <= 2 ** 31 - 1:
@@ -353,11 +367,13 @@ def simulate(
         atol=atol, output_dt=output_dt, control_rate=rate, initial_offset=(ox, oy),
         t_end=t_end_v, bdf=method == "bdf", max_steps=max_steps,
         min_speed=min_speed, output_times=[float(v) for v in times], initial_state=state0,
-        t_start=t_start, max_samples=core_max_samples(), reverse=reverse, **limits._core_args(),
+        t_start=t_start, max_samples=core_max_samples(), reverse=reverse, reverse_point=reverse_point,
+        **limits._core_args(),
     )
     options = {"rtol": rtol, "atol": atol, "output_dt": output_dt, "control_rate": control_rate,
                "initial_offset": [ox, oy], "method": method, "t_start": t_start,
-               "initial_state": state0, "min_speed": min_speed, "reverse": reverse}
+               "initial_state": state0, "min_speed": min_speed, "reverse": reverse,
+               "reverse_point": reverse_point}
     return SimulationResult(d, trajectory, surface, vehicle, (k1, k2), options)
 
 

@@ -172,30 +172,69 @@ TEST_CASE("a cusp: a forward run to rest, then a reverse run from its last state
   }
 }
 
-TEST_CASE("reverse heading deviation (the unstable zero dynamics) after 3, 6 and 12 m, matched and 0.05 rad off") {
+TEST_CASE("reverse heading deviation after 3, 6 and 12 m, matched and 0.05 rad off: front point grows, mirror decays") {
   const double l = VehicleParams{}.wheelbase;
   for (bool curved : {false, true})
-    for (double len : {3.0, 6.0, 12.0}) {
-      const Trajectory tr(curved ? pure_arc(6.0, len / 6.0) : FilletPath({Vec2(0, 0), Vec2(len, 0)}, 6.0),
-                          ProfileLimits{});
-      const double kappa = tr.path().pieces()[0].curvature;
-      const auto deviation = [&](const SimulationResult& r) {
-        const VehicleState& s = r.state.back();
-        return wrap(s.psi - (tr.path().at(tr.at(r.t.back()).s).heading + kPi + std::asin(l * kappa)));
-      };
-      SimulationOptions o;
-      o.reverse = true;
-      const SimulationResult matched = run(tr, o);
-      REQUIRE(matched.ok);
-      o.initial_state = matched.state.front();
-      o.initial_state->psi += 0.05;
-      const SimulationResult off = run(tr, o);
-      REQUIRE(off.ok);
-      MESSAGE(std::string(curved ? "arc " : "straight ") << len << " m: heading deviation matched " << deviation(matched)
-                                              << " rad, from 0.05 rad off " << deviation(off) << " rad");
-      CHECK(std::fabs(deviation(matched)) < 1e-6);
-      // grows about as 0.05 exp(s / l) while small (straight: 0.16, 0.53 rad after 3, 6 m), then saturates
-      CHECK(std::fabs(deviation(off)) > 0.05 * std::exp(len / l) * (len > 6 ? 0.1 : 0.7));
-      CHECK(off.max_error < 0.01);  // the position is still tracked
-    }
+    for (double len : {3.0, 6.0, 12.0})
+      for (ReversePoint point : {ReversePoint::Front, ReversePoint::Mirror}) {
+        const Trajectory tr(curved ? pure_arc(6.0, len / 6.0) : FilletPath({Vec2(0, 0), Vec2(len, 0)}, 6.0),
+                            ProfileLimits{});
+        const double kappa = tr.path().pieces()[0].curvature;
+        const auto deviation = [&](const SimulationResult& r) {  // from the steady turn (psi* here)
+          const VehicleState& s = r.state.back();
+          return wrap(s.psi - (tr.path().at(tr.at(r.t.back()).s).heading + kPi + std::asin(l * kappa)));
+        };
+        SimulationOptions o;
+        o.reverse = true;
+        o.reverse_point = point;
+        const SimulationResult matched = run(tr, o);
+        REQUIRE(matched.ok);
+        o.initial_state = matched.state.front();
+        o.initial_state->psi += 0.05;
+        const SimulationResult off = run(tr, o);
+        REQUIRE(off.ok);
+        const bool front = point == ReversePoint::Front;
+        MESSAGE(std::string(front ? "front " : "mirror ") << std::string(curved ? "arc " : "straight ") << len << " m: heading deviation matched "
+                                               << deviation(matched) << " rad, from 0.05 rad off " << deviation(off)
+                                               << " rad, max |E| " << off.max_error << " m, final |E| "
+                                               << std::hypot(off.error.back().x(), off.error.back().y()) << " m");
+        CHECK(std::fabs(deviation(matched)) < 1e-6);
+        CHECK(matched.max_error < 1e-8);
+        if (front) {
+          // grows about as 0.05 exp(s / l) while small (straight: 0.16, 0.53 rad after 3, 6 m), then saturates
+          CHECK(std::fabs(deviation(off)) > 0.05 * std::exp(len / l) * (len > 6 ? 0.1 : 0.7));
+          CHECK(off.max_error < 0.01);  // the position is still tracked
+        } else {
+          // decays: below 0.035, 0.015 and 0.002 rad after 3, 6 and 12 m; the front axle strays meanwhile
+          CHECK(std::fabs(deviation(off)) < (len < 4 ? 0.035 : len < 8 ? 0.015 : 0.002));
+          CHECK(off.max_error < 0.25);
+          if (len > 8) CHECK(std::hypot(off.error.back().x(), off.error.back().y()) < 0.01);
+        }
+      }
+}
+
+TEST_CASE("reversing through a line-arc joint: the front point jackknifes, the mirror point follows the path") {
+  const double th = kPi / 3;
+  const FilletPath path({Vec2(0, 0), Vec2(6, 0), Vec2(6 + 6 * std::cos(th), 6 * std::sin(th))}, 6.0);
+  REQUIRE(path.pieces().size() == 3);
+  const Trajectory tr(path, ProfileLimits{});
+  SimulationOptions o;
+  o.reverse = true;
+  o.reverse_point = ReversePoint::Front;
+  const SimulationResult front = run(tr, o);
+  INFO(front.message);
+  double worst = 0.0;
+  for (const VehicleState& s : front.state) worst = std::max(worst, std::fabs(s.delta));
+  CHECK(worst > 2.5);  // steering beyond 140 deg: the body has swung round
+  o.reverse_point = ReversePoint::Mirror;
+  const SimulationResult mirror = run(tr, o);
+  INFO(mirror.message);
+  CHECK(mirror.ok);
+  CHECK(mirror.max_error < 1e-6);  // matched to psi*: the front axle stays on r_d
+  worst = 0.0;
+  for (const VehicleState& s : mirror.state) worst = std::max(worst, std::fabs(s.delta));
+  CHECK(worst < 0.6);
+  // the matched start is swung ahead of the turn: psi* differs from the line's heading + pi
+  CHECK(std::fabs(wrap(mirror.state.front().psi - kPi)) > 0.05);
+  CHECK(std::fabs(wrap(mirror.state.front().psi + mirror.state.front().delta - kPi)) < 1e-12);
 }

@@ -84,3 +84,28 @@ def test_cusp_forward_to_rest_then_reverse_from_its_last_state():
     assert (rb.state[:, 3] < 0).all()
     assert np.abs(wrap(rb.state[:, 2] - math.atan2(5, 10))).max() < 1e-9  # the body keeps its heading
     assert np.hypot(*(rb.state[-1, :2] - (2.0, 1.0))) < 1e-3
+
+
+def test_reverse_through_a_joint_front_point_jackknifes_mirror_point_follows():
+    th = math.pi / 3
+    tr = offroad.plan_local_path([(0.0, 0.0), (6.0, 0.0), (6 + 6 * math.cos(th), 6 * math.sin(th))])
+    assert [p["kind"] for p in tr.pieces] == ["line", "arc", "line"]
+    front = offroad.simulate(tr, FLAT, reverse=True, reverse_point="front")
+    assert np.abs(front.state[:, 4]).max() > 2.5  # the body swung round (the front axle still on r_d)
+    mirror = offroad.simulate(tr, FLAT, reverse=True)  # 'mirror' is the default
+    assert mirror.ok and mirror.max_error < 1e-6, mirror.message
+    assert np.abs(mirror.state[:, 4]).max() < 0.6
+    assert mirror.summary()["reverse_point"] == "mirror"
+    with pytest.raises(OffroadError, match="reverse_point must be 'mirror' or 'front'"):
+        offroad.simulate(tr, FLAT, reverse=True, reverse_point="rear")
+
+
+def test_mirror_point_heading_error_decays_front_point_grows():
+    tr = offroad.plan_local_path([(0.0, 0.0), (12.0, 0.0)])
+    start = (0.0, 0.0, math.pi + 0.05, -2.0, 0.0)
+    grow = offroad.simulate(tr, FLAT, reverse=True, reverse_point="front", initial_state=start)
+    decay = offroad.simulate(tr, FLAT, reverse=True, initial_state=start)
+    assert grow.ok and decay.ok
+    assert abs(wrap(grow.state[-1, 2] - math.pi)) > 1.0
+    assert abs(wrap(decay.state[-1, 2] - math.pi)) < 0.002
+    assert decay.max_error < 0.25 and decay.error[-1] < 0.01

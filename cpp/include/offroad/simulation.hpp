@@ -14,6 +14,12 @@
 
 namespace offroad {
 
+/// Which point the controller tracks when reversing (SimulationOptions::reverse_point).
+enum class ReversePoint {
+  Front,   ///< the front axle, as forwards: exact, but the heading is unstable reversing
+  Mirror,  ///< the front axle mirrored about the rear one, P = r - 2 l i_B: stable heading
+};
+
 struct SimulationOptions {
   double rtol{1e-10};           ///< CVODE relative tolerance, in (0, 1)
   double atol{1e-10};           ///< CVODE absolute tolerance (all states), in (0, 1)
@@ -34,7 +40,7 @@ struct SimulationOptions {
   double t_end{-1.0};           ///< end time [s]; < 0: the trajectory's duration
   bool bdf{false};              ///< false: Adams with fixed-point iteration (non-stiff); true: BDF with Newton
   long max_steps{200000};       ///< CVODE steps per segment
-  /// The run ends when v_T falls to this (the control law is singular at 0;
+  /// The run ends when v_T (reversing: -v_T) falls to this (the control law is singular at 0;
   /// found by CVODE's root finding, so between outputs too): with ok == true
   /// on the trajectory's final braking to a v_end of at most 2 min_speed (the
   /// planned stop: the car lags a little), else with ok == false and the
@@ -42,17 +48,32 @@ struct SimulationOptions {
   /// seen): initial_state.v, or for a matched start the trajectory's speed at
   /// t_start, must be > min_speed.
   double min_speed{0.05};
-  /// Drive the trajectory backwards: the front axle still tracks r_d(t), but
-  /// v_T < 0 and the body points against the direction of travel (psi = travel
-  /// heading + pi - delta). The matched start has v = -speed and the reverse
-  /// steady-turn steering delta = -asin(l kappa) (from psi_dot = v sin(delta) / l
-  /// on flat ground); the run ends where |v_T| falls to min_speed (root of
-  /// -v_T - min_speed) and initial_state.v must be < -min_speed. Reversing with
-  /// the front axle as the tracked point has unstable internal (heading)
-  /// dynamics: a heading error grows with an e-folding length of about the
-  /// wheelbase while the position is still tracked exactly (through a line-arc
-  /// joint the body jackknifes on a 12 m reverse): keep reverse stretches short.
+  /// Drive the trajectory backwards: the front axle follows r_d(t), but v_T < 0
+  /// and the body points against the direction of travel (psi = travel heading
+  /// + pi - delta). The matched start has v = -speed and, with reverse_point
+  /// Front, the reverse steady-turn steering delta = -asin(l kappa) (from
+  /// psi_dot = v sin(delta) / l on flat ground; Mirror: see there); the run ends
+  /// where |v_T| falls to min_speed (root of -v_T - min_speed) and
+  /// initial_state.v must be < -min_speed. Reversing with the front axle as the
+  /// tracked point has unstable internal (heading) dynamics: a heading error
+  /// grows with an e-folding length of about the wheelbase while the position is
+  /// still tracked exactly (through a line-arc joint the body jackknifes on a
+  /// 12 m reverse): hence reverse_point Mirror, the default.
   bool reverse{false};
+  /// Reversing only. Front: the front axle tracks r_d exactly (unstable heading).
+  /// Mirror (the remedy): the controller tracks P = r - 2 l i_B to
+  /// r_d - 2 l (cos psi*, sin psi*), psi*(s) the bounded body heading that
+  /// keeps the front axle on the path (the no-slip zero dynamics integrated
+  /// backwards from the path's end, where they are stable). Its internal
+  /// dynamics are those of driving forwards, so a heading error decays (e-folding
+  /// length about l) and the front axle returns to the path; a car on psi* is
+  /// driven with the front axle exactly on r_d. Exact on flat ground; on a
+  /// surface approximate (psi* from the horizontal path, the terrain's rotation
+  /// left out of the inputs' effect: 0.1 m of error on the tests' hills). A
+  /// matched start has psi = psi*(s) (on a line far from turns and on an arc the
+  /// steady turn above; ahead of a turn the body is swung into it) and the
+  /// steering that moves the front axle along r_d.
+  ReversePoint reverse_point{ReversePoint::Mirror};
 };
 
 /// The run, sampled at the output times, and its summary.
