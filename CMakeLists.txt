@@ -71,6 +71,7 @@ add_library(offroad
   cpp/src/dijkstra.cpp
   cpp/src/grid_graph.cpp
   cpp/src/local_path.cpp
+  cpp/src/reeds_shepp.cpp
   cpp/src/replanner.cpp
   cpp/src/route_planner.cpp
   cpp/src/simulation.cpp

@@ -15,7 +15,8 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 VPY := $(VENV)/bin/python
 VBIN := $(abspath $(VENV))/bin
 CMAKE := $(VBIN)/cmake
-DEB_PACKAGES := g++ make libeigen3-dev libsundials-dev doctest-dev
+# libompl-dev: OMPL's Reeds-Shepp state space, the oracle of tests/cpp/test_reeds_shepp.cpp (tests only)
+DEB_PACKAGES := g++ make libeigen3-dev libsundials-dev doctest-dev libompl-dev
 PY_PACKAGES := scikit-build-core pybind11 cmake ninja numpy scipy rasterio "laspy[lazrs]" pyproj matplotlib pytest hypothesis
 
 .PHONY: all deps venv install cpp-test cpp-sanitize cpp-tsan cpp-consumer py-test test demo bench clean

@@ -15,3 +15,22 @@ target_link_libraries(offroad_tests PRIVATE offroad::offroad doctest::doctest)
 target_compile_options(offroad_tests PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 offroad_sanitize(offroad_tests)
 doctest_discover_tests(offroad_tests)
+
+# Reeds-Shepp against OMPL (Debian libompl-dev): a test oracle only, built when
+# OMPL is found; the library itself does not depend on it.
+find_package(ompl CONFIG QUIET)
+if(ompl_FOUND OR OMPL_FOUND)
+  # Only libompl itself: its config also lists Boost's development libraries,
+  # which the headers we use do not need.
+  find_library(OFFROAD_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} NO_DEFAULT_PATH)
+endif()
+if((ompl_FOUND OR OMPL_FOUND) AND OFFROAD_OMPL_LIBRARY)
+  message(STATUS "offroad tests: OMPL ${OMPL_VERSION} found, building the Reeds-Shepp oracle test")
+  add_executable(offroad_rs_oracle main.cpp test_reeds_shepp.cpp)
+  target_include_directories(offroad_rs_oracle SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+  target_link_libraries(offroad_rs_oracle PRIVATE offroad::offroad doctest::doctest ${OFFROAD_OMPL_LIBRARY})
+  offroad_sanitize(offroad_rs_oracle)
+  doctest_discover_tests(offroad_rs_oracle)
+else()
+  message(STATUS "offroad tests: OMPL not found (Debian: libompl-dev), skipping the Reeds-Shepp oracle test")
+endif()

@@ -6,6 +6,7 @@
 #include "offroad/errors.hpp"
 #include "offroad/grid_graph.hpp"
 #include "offroad/local_path.hpp"
+#include "offroad/reeds_shepp.hpp"
 #include "offroad/replanner.hpp"
 #include "offroad/route_planner.hpp"
 #include "offroad/simulation.hpp"
