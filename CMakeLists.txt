@@ -70,6 +70,7 @@ add_library(offroad
   cpp/src/build_info.cpp
   cpp/src/dijkstra.cpp
   cpp/src/grid_graph.cpp
+  cpp/src/join_search.cpp
   cpp/src/local_path.cpp
   cpp/src/reeds_shepp.cpp
   cpp/src/replanner.cpp

@@ -160,18 +160,20 @@ constexpr const char* kWords[18] = {"LRL", "RLR", "LRLR", "RLRL", "LRSL", "RLSR"
 
 struct Collector {
   double radius;
-  std::vector<RSPath>* out;
+  std::vector<RSWord>* out;
   void add(int word, double a, double b, double c, double d = 0.0, double e = 0.0) const {
     const double len[5] = {a, b, c, d, e};
-    RSPath p;
+    RSWord p;
     p.radius = radius;
     const char* w = kWords[word];
     for (int k = 0; w[k] != '\0'; ++k) {
       // Segments within rounding of zero (the formulas accept -1e-15) are left out.
       if (std::fabs(len[k]) <= 1e-12) continue;
-      p.segments.push_back(RSSegment{w[k], len[k] * radius});
+      p.kinds[p.count] = w[k];
+      p.lengths[p.count] = len[k] * radius;
+      ++p.count;
     }
-    out->push_back(std::move(p));
+    out->push_back(p);
   }
 };
 
@@ -266,16 +268,37 @@ std::string RSPath::word() const {
   return w;
 }
 
-std::vector<RSPath> reeds_shepp_candidates(const Pose2& from, const Pose2& to, double radius) {
+double RSWord::length() const {
+  double s = 0.0;
+  for (int k = 0; k < count; ++k) s += std::fabs(lengths[k]);
+  return s;
+}
+
+RSPath RSWord::path() const {
+  RSPath p;
+  p.radius = radius;
+  for (int k = 0; k < count; ++k) p.segments.push_back(RSSegment{kinds[k], lengths[k]});
+  return p;
+}
+
+void reeds_shepp_words(const Pose2& from, const Pose2& to, double radius, std::vector<RSWord>& out) {
   if (!(std::isfinite(radius) && radius > 0))
     throw std::invalid_argument("the turning radius must be a finite length > 0 m, got " + detail::num(radius));
   check_pose(from, "the start");
   check_pose(to, "the goal");
+  out.clear();
   const double dx = to.x - from.x, dy = to.y - from.y, c = std::cos(from.heading), s = std::sin(from.heading);
   const double x = (c * dx + s * dy) / radius, y = (-s * dx + c * dy) / radius, phi = to.heading - from.heading;
-  std::vector<RSPath> out;
-  out.reserve(48);
   all_words(x, y, phi, Collector{radius, &out});
+}
+
+std::vector<RSPath> reeds_shepp_candidates(const Pose2& from, const Pose2& to, double radius) {
+  std::vector<RSWord> words;
+  words.reserve(48);
+  reeds_shepp_words(from, to, radius, words);
+  std::vector<RSPath> out;
+  out.reserve(words.size());
+  for (const RSWord& w : words) out.push_back(w.path());
   return out;
 }
 

@@ -5,6 +5,7 @@
 #include "offroad/build_info.hpp"
 #include "offroad/errors.hpp"
 #include "offroad/grid_graph.hpp"
+#include "offroad/join_search.hpp"
 #include "offroad/local_path.hpp"
 #include "offroad/reeds_shepp.hpp"
 #include "offroad/replanner.hpp"

@@ -48,6 +48,20 @@ struct RSPath {
   std::string word() const;
 };
 
+/// A candidate in a fixed-size form (no heap memory), for searches that try
+/// many of them.
+struct RSWord {
+  char kinds[5]{};
+  double lengths[5]{};  ///< [m], signed
+  int count{0};
+  double radius{1.0};
+  double length() const;
+  RSPath path() const;
+};
+
+/// Every candidate into `out` (cleared first; its capacity is reused).
+void reeds_shepp_words(const Pose2& from, const Pose2& to, double radius, std::vector<RSWord>& out);
+
 /// Every Reeds-Shepp candidate from `from` to `to` with turning radius
 /// `radius` > 0 (throws std::invalid_argument otherwise, or on non-finite poses).
 std::vector<RSPath> reeds_shepp_candidates(const Pose2& from, const Pose2& to, double radius);

@@ -1,0 +1,660 @@
+// The hybrid-A* join search with Reeds-Shepp analytic expansions.
+//
+// Design after Nav2's Smac Hybrid-A* planner: nodes keep continuous poses and
+// are binned by (row, col, heading bin, direction) for the closed set; the
+// motion primitives are arcs left / right at the minimum turning radius and a
+// straight, forward and in reverse; the search ends by an analytic expansion
+// (a Reeds-Shepp path) to a target pose on the route. The heuristic is the
+// route planner's cost-to-go V at the node's cell.
+
+#include "offroad/join_search.hpp"
+
+#include "detail/format.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <queue>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+namespace offroad {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+char kind_of(int steer) { return steer > 0 ? 'L' : (steer < 0 ? 'R' : 'S'); }
+int steer_of(char kind) { return kind == 'L' ? 1 : (kind == 'R' ? -1 : 0); }
+
+// Feasibility of points and pieces on the known map.
+class Terrain {
+ public:
+  Terrain(const JoinMap& m, double margin)
+      : m_(m), margin_(margin), cell_min_(std::min(m.dx, m.dy)),
+        need_z_(std::isfinite(m.slope_limit)) {}
+
+  void want_elevation(bool on) { need_z_ = need_z_ || on; }
+  double margin() const { return margin_; }
+
+  bool cell_blocked(Index row, Index col) const {
+    const Index i = row * m_.cols + col;
+    return m_.blocked[i] != 0 || !std::isfinite(m_.elevation[i]);
+  }
+
+  // The cell holding a point, or false when it is off the grid.
+  bool cell_of(double x, double y, Index& row, Index& col) const {
+    const double c = std::floor(x / m_.dx + 0.5), j = std::floor(y / m_.dy + 0.5);
+    if (!(c >= 0 && j >= 0 && c < static_cast<double>(m_.cols) && j < static_cast<double>(m_.rows))) return false;
+    col = static_cast<Index>(c);
+    row = m_.rows - 1 - static_cast<Index>(j);
+    return true;
+  }
+
+  // The box of half-width margin around (x, y) lies on the grid and touches
+  // no blocked cell (touching counted, with a 1e-9 cell slack).
+  bool box_free(double x, double y) const {
+    const double u0 = (x - margin_) / m_.dx + 0.5, u1 = (x + margin_) / m_.dx + 0.5;
+    const double w0 = (y - margin_) / m_.dy + 0.5, w1 = (y + margin_) / m_.dy + 0.5;
+    if (!(u0 >= 0 && w0 >= 0 && u1 <= static_cast<double>(m_.cols) && w1 <= static_cast<double>(m_.rows))) return false;
+    const Index c0 = std::max<Index>(0, static_cast<Index>(std::floor(u0 - 1e-9)));
+    const Index c1 = std::min<Index>(m_.cols - 1, static_cast<Index>(std::floor(u1 + 1e-9)));
+    const Index j0 = std::max<Index>(0, static_cast<Index>(std::floor(w0 - 1e-9)));
+    const Index j1 = std::min<Index>(m_.rows - 1, static_cast<Index>(std::floor(w1 + 1e-9)));
+    for (Index j = j0; j <= j1; ++j) {
+      const Index row = m_.rows - 1 - j;
+      for (Index c = c0; c <= c1; ++c)
+        if (cell_blocked(row, c)) return false;
+    }
+    return true;
+  }
+
+  // Bilinear elevation between cell centres; corners with no finite
+  // elevation are left out (the weights of the others renormalised); NaN when
+  // no corner with a positive weight has one.
+  double elevation(double x, double y) const {
+    const double fc = x / m_.dx, fj = y / m_.dy;
+    const Index c0 = std::clamp<Index>(static_cast<Index>(std::floor(fc)), 0, m_.cols - 1);
+    const Index j0 = std::clamp<Index>(static_cast<Index>(std::floor(fj)), 0, m_.rows - 1);
+    const Index c1 = std::min<Index>(c0 + 1, m_.cols - 1), j1 = std::min<Index>(j0 + 1, m_.rows - 1);
+    const double a = std::clamp(fc - static_cast<double>(c0), 0.0, 1.0);
+    const double b = std::clamp(fj - static_cast<double>(j0), 0.0, 1.0);
+    const Index r0 = m_.rows - 1 - j0, r1 = m_.rows - 1 - j1;
+    const double w[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
+    const double z[4] = {m_.elevation[r0 * m_.cols + c0], m_.elevation[r0 * m_.cols + c1],
+                         m_.elevation[r1 * m_.cols + c0], m_.elevation[r1 * m_.cols + c1]};
+    double sum = 0.0, wsum = 0.0;
+    for (int k = 0; k < 4; ++k)
+      if (w[k] > 0 && std::isfinite(z[k])) sum += w[k] * z[k], wsum += w[k];
+    return wsum > 0 ? sum / wsum : std::numeric_limits<double>::quiet_NaN();
+  }
+
+  bool pose_free(double x, double y) const {
+    if (!box_free(x, y)) return false;
+    return !need_z_ || std::isfinite(elevation(x, y));
+  }
+
+  // Sweeps samples k = 1..n (at arc length k * length / n) given by
+  // point(k, x, y); the start (k = 0) at (x0, y0) is taken as checked. Adds
+  // the sum of |dz| between slope samples (at most one cell apart) to dz_sum.
+  // Returns the last free k (n when all are free).
+  template <class Point>
+  int sweep(double x0, double y0, double length, int n, Point&& point, double& dz_sum) const {
+    const double ds = length / n;
+    const int stride = std::max(1, static_cast<int>(std::floor(cell_min_ / ds + 1e-9)));
+    double z_ref = need_z_ ? elevation(x0, y0) : 0.0;
+    int k_ref = 0;
+    for (int k = 1; k <= n; ++k) {
+      double x, y;
+      point(k, x, y);
+      if (!box_free(x, y)) return k - 1;
+      if (need_z_ && (k - k_ref >= stride || k == n)) {
+        const double z = elevation(x, y);
+        if (!std::isfinite(z)) return k - 1;
+        const double dz = std::fabs(z - z_ref);
+        if (dz > m_.slope_limit * ds * (k - k_ref) * (1 + 1e-12)) return k - 1;
+        dz_sum += dz;
+        z_ref = z;
+        k_ref = k;
+      }
+    }
+    return n;
+  }
+
+ private:
+  const JoinMap& m_;
+  double margin_;
+  double cell_min_;
+  bool need_z_;
+};
+
+// Local offsets (start pose at the origin heading +x) of the samples of one primitive.
+struct Primitive {
+  int steer{0};
+  int direction{1};
+  double length{0.0};
+  std::vector<double> xl, yl;  // samples 1..n
+  double end_x{0.0}, end_y{0.0}, end_heading{0.0};
+  int n{1};
+};
+
+Primitive make_primitive(int steer, int direction, double length, double radius, double h) {
+  Primitive p;
+  p.steer = steer;
+  p.direction = direction;
+  p.length = length;
+  p.n = std::max(1, static_cast<int>(std::ceil(length / h - 1e-9)));
+  for (int k = 1; k <= p.n; ++k) {
+    const Pose2 e = rs_advance(Pose2{}, kind_of(steer), direction * length * k / p.n, radius);
+    p.xl.push_back(e.x);
+    p.yl.push_back(e.y);
+    if (k == p.n) p.end_x = e.x, p.end_y = e.y, p.end_heading = e.heading;
+  }
+  return p;
+}
+
+struct Node {
+  double x, y, heading;
+  double g;
+  int parent;
+  std::int8_t direction;  // of the motion that reached it; the start: start_direction
+  std::int8_t steer;
+  bool in_first;          // no cusp yet
+  bool closed;
+  double first_len;       // length driven so far while in_first
+  int cusps;
+};
+
+struct Piece {
+  int direction;
+  int steer;
+  double length;
+};
+
+double wrap_2pi(double a) {
+  a = std::fmod(a, 2 * kPi);
+  return a < 0 ? a + 2 * kPi : a;
+}
+
+std::string pose_text(const Pose2& p) {
+  return "(" + detail::num(p.x) + ", " + detail::num(p.y) + ", " + detail::num(p.heading) + ")";
+}
+
+void require_finite_pose(const Pose2& p, const std::string& name) {
+  if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.heading)))
+    throw std::invalid_argument(name + " must be finite (x, y, heading), got " + pose_text(p));
+}
+
+void validate_map(const JoinMap& m) {
+  if (!(m.rows > 0 && m.cols > 0))
+    throw std::invalid_argument("the grid must have at least one row and column, got " + std::to_string(m.rows) + " x " +
+                                std::to_string(m.cols));
+  if (!m.blocked || !m.elevation) throw std::invalid_argument("the grid's blocked and elevation arrays are missing");
+  if (!(std::isfinite(m.dx) && m.dx > 0 && std::isfinite(m.dy) && m.dy > 0))
+    throw std::invalid_argument("the cell size must be finite and > 0 m, got (" + detail::num(m.dx) + ", " +
+                                detail::num(m.dy) + ")");
+  if (!(m.slope_limit >= 0))
+    throw std::invalid_argument("slope_limit must be >= 0 (inf for none), got " + detail::num(m.slope_limit));
+}
+
+// Turns pieces (in driving order) into segments, samples and cusps. Pieces
+// shorter than 1e-6 m are left out (FilletPath cannot round a corner that small).
+void build_output(const Pose2& start, const std::vector<Piece>& raw, double radius, double margin, JoinResult& out) {
+  std::vector<Piece> pieces;
+  for (const Piece& p : raw) {
+    if (p.length < 1e-6) continue;
+    if (!pieces.empty() && pieces.back().direction == p.direction && pieces.back().steer == p.steer)
+      pieces.back().length += p.length;
+    else
+      pieces.push_back(p);
+  }
+  out.segments.clear();
+  out.path.clear();
+  out.cusps.clear();
+  out.length = out.reverse_length = 0.0;
+  Pose2 body = start;
+  std::size_t i = 0;
+  while (i < pieces.size()) {
+    std::size_t j = i;
+    while (j < pieces.size() && pieces[j].direction == pieces[i].direction) ++j;
+    const int dir = pieces[i].direction;
+    if (!out.segments.empty()) out.cusps.push_back(body);
+    JoinSegment seg;
+    seg.direction = dir;
+    // Waypoints in the travel frame: corners of the arcs (each at most 90 deg).
+    double h = body.heading + (dir < 0 ? kPi : 0.0);
+    Vec2 p(body.x, body.y);
+    seg.waypoints.push_back(p);
+    struct Run {
+      double length, kappa;
+    };
+    std::vector<Run> runs;  // for the samples
+    for (std::size_t k = i; k < j; ++k) {
+      const Piece& pc = pieces[k];
+      seg.length += pc.length;
+      const double kappa = pc.steer * dir / radius;  // travel-frame curvature
+      if (pc.steer == 0) {
+        p += pc.length * Vec2(std::cos(h), std::sin(h));
+        runs.push_back({pc.length, 0.0});
+        continue;
+      }
+      const double total = pc.length / radius;
+      const int m = std::max(1, static_cast<int>(std::ceil(total / (kPi / 2) - 1e-9)));
+      const double theta = total / m, t = radius * std::tan(theta / 2);
+      for (int q = 0; q < m; ++q) {
+        const Vec2 corner = p + t * Vec2(std::cos(h), std::sin(h));
+        seg.waypoints.push_back(corner);
+        h += (kappa > 0 ? 1.0 : -1.0) * theta;
+        p = corner + t * Vec2(std::cos(h), std::sin(h));
+      }
+      runs.push_back({pc.length, kappa});
+    }
+    seg.waypoints.push_back(p);  // the end (after a line, or the last arc's exit tangent point)
+    // Samples along the segment at spacing <= margin, both ends included.
+    const int n = std::max(1, static_cast<int>(std::ceil(seg.length / margin - 1e-9)));
+    const Vec2 p0(body.x, body.y);
+    const double h0 = body.heading + (dir < 0 ? kPi : 0.0);
+    for (int k = 0; k <= n; ++k) {
+      double s = seg.length * k / n;
+      Vec2 q = p0;
+      double hh = h0;
+      for (const Run& r : runs) {
+        const double take = std::min(s, r.length);
+        if (r.kappa == 0.0) {
+          q += take * Vec2(std::cos(hh), std::sin(hh));
+        } else {
+          const double h1 = hh + r.kappa * take;
+          q += Vec2(std::sin(h1) - std::sin(hh), std::cos(hh) - std::cos(h1)) / r.kappa;
+          hh = h1;
+        }
+        s -= take;
+        if (s <= 0) break;
+      }
+      out.path.push_back(JoinSample{q.x(), q.y(), std::remainder(hh, 2 * kPi), dir});
+    }
+    // The body pose at the segment's end.
+    for (std::size_t k = i; k < j; ++k) body = rs_advance(body, kind_of(pieces[k].steer), dir * pieces[k].length, radius);
+    out.length += seg.length;
+    if (dir < 0) out.reverse_length += seg.length;
+    out.segments.push_back(std::move(seg));
+    i = j;
+  }
+}
+
+}  // namespace
+
+double free_run(const JoinMap& map, const Pose2& pose, int direction, double curvature, double max_length,
+                double margin) {
+  validate_map(map);
+  require_finite_pose(pose, "pose");
+  if (direction != 1 && direction != -1) throw std::invalid_argument("direction must be +1 or -1, got " + std::to_string(direction));
+  if (!std::isfinite(curvature)) throw std::invalid_argument("curvature must be finite, got " + detail::num(curvature));
+  if (!(std::isfinite(max_length) && max_length >= 0))
+    throw std::invalid_argument("max_length must be a finite length >= 0 m, got " + detail::num(max_length));
+  if (margin <= 0) margin = 0.1 * std::min(map.dx, map.dy);
+  if (!std::isfinite(margin)) throw std::invalid_argument("margin must be finite, got " + detail::num(margin));
+  Terrain terrain(map, margin);
+  if (!terrain.pose_free(pose.x, pose.y)) return 0.0;
+  if (max_length == 0.0) return 0.0;
+  const int n = std::max(1, static_cast<int>(std::ceil(max_length / margin - 1e-9)));
+  const double radius = curvature == 0.0 ? 1.0 : 1.0 / std::fabs(curvature);
+  const char kind = curvature > 0 ? 'L' : (curvature < 0 ? 'R' : 'S');
+  double dz = 0.0;
+  const int k = terrain.sweep(pose.x, pose.y, max_length, n,
+                              [&](int i, double& x, double& y) {
+                                const Pose2 e = rs_advance(pose, kind, direction * max_length * i / n, radius);
+                                x = e.x, y = e.y;
+                              },
+                              dz);
+  return max_length * k / n;
+}
+
+JoinResult join_search(const JoinMap& map, const double* values, double alpha_m, double alpha_d, const Pose2& start,
+                       const std::vector<Pose2>& targets, const std::vector<double>& target_costs,
+                       const JoinOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // ---- inputs
+  validate_map(map);
+  if (!values) throw std::invalid_argument("the value function array is missing");
+  if (!(std::isfinite(alpha_m) && alpha_m >= 0)) throw std::invalid_argument("alpha_m must be finite and >= 0, got " + detail::num(alpha_m));
+  if (!(std::isfinite(alpha_d) && alpha_d > 0)) throw std::invalid_argument("alpha_d must be finite and > 0, got " + detail::num(alpha_d));
+  require_finite_pose(start, "the start pose");
+  if (targets.empty()) throw std::invalid_argument("there are no targets to join");
+  if (target_costs.size() != targets.size())
+    throw std::invalid_argument("target_costs has " + std::to_string(target_costs.size()) + " entries for " +
+                                std::to_string(targets.size()) + " targets");
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    require_finite_pose(targets[k], "target " + std::to_string(k));
+    if (!(target_costs[k] >= 0))
+      throw std::invalid_argument("target cost " + std::to_string(k) + " must be >= 0 (inf: unreachable), got " +
+                                  detail::num(target_costs[k]));
+  }
+  JoinOptions o = options;
+  const double R = o.turning_radius;
+  if (!(std::isfinite(R) && R > 0)) throw std::invalid_argument("turning_radius must be a finite radius > 0 m, got " + detail::num(R));
+  if (o.start_direction < -1 || o.start_direction > 1)
+    throw std::invalid_argument("start_direction must be +1, -1 or 0, got " + std::to_string(o.start_direction));
+  if (!(std::isfinite(o.first_cusp_min) && o.first_cusp_min >= 0))
+    throw std::invalid_argument("first_cusp_min must be a finite length >= 0 m, got " + detail::num(o.first_cusp_min));
+  if (o.heading_bins < 4 || o.heading_bins > 7200)
+    throw std::invalid_argument("heading_bins must be in 4..7200, got " + std::to_string(o.heading_bins));
+  if (!std::isfinite(o.step)) throw std::invalid_argument("step must be finite, got " + detail::num(o.step));
+  if (o.step <= 0) o.step = 1.5 * std::max(map.dx, map.dy);
+  if (!(std::isfinite(o.reverse_factor) && o.reverse_factor > 0))
+    throw std::invalid_argument("reverse_factor must be finite and > 0, got " + detail::num(o.reverse_factor));
+  if (!std::isfinite(o.cusp_penalty_m)) throw std::invalid_argument("cusp_penalty must be finite, got " + detail::num(o.cusp_penalty_m));
+  if (o.cusp_penalty_m < 0) o.cusp_penalty_m = R;
+  if (!std::isfinite(o.margin)) throw std::invalid_argument("margin must be finite, got " + detail::num(o.margin));
+  if (o.margin <= 0) o.margin = 0.1 * std::min(map.dx, map.dy);
+  if (o.max_expansions <= 0) throw std::invalid_argument("max_expansions must be > 0, got " + std::to_string(o.max_expansions));
+  if (!std::isfinite(o.analytic_reach)) throw std::invalid_argument("analytic_reach must be finite, got " + detail::num(o.analytic_reach));
+  if (o.analytic_reach <= 0) o.analytic_reach = std::max(6 * R, 12 * o.step);
+  if (o.analytic_candidates < 1) throw std::invalid_argument("analytic_candidates must be >= 1, got " + std::to_string(o.analytic_candidates));
+  if (o.analytic_targets < 1) throw std::invalid_argument("analytic_targets must be >= 1, got " + std::to_string(o.analytic_targets));
+  if (o.analytic_every < 1) throw std::invalid_argument("analytic_every must be >= 1, got " + std::to_string(o.analytic_every));
+  if (!(o.max_seconds < kInf)) throw std::invalid_argument("max_seconds must be finite (<= 0 for none), got " + detail::num(o.max_seconds));
+  if (o.improve_expansions < 0) throw std::invalid_argument("improve_expansions must be >= 0, got " + std::to_string(o.improve_expansions));
+
+  JoinResult out;
+  const auto finish = [&](JoinResult& r) -> JoinResult {
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return std::move(r);
+  };
+  Terrain terrain(map, o.margin);
+  terrain.want_elevation(alpha_m > 0);
+  const double h = o.margin;  // sample spacing of every check
+  const double coarse = std::max(h, 0.5 * std::min(map.dx, map.dy));
+  const double dz_weight = alpha_m / ((map.dx + map.dy) / 2);
+  const double cusp_cost = alpha_d * o.cusp_penalty_m;
+
+  if (!terrain.pose_free(start.x, start.y)) {
+    out.reason = "the start pose " + pose_text(start) + " is blocked: its box of half-width " + detail::num(o.margin) +
+                 " m touches an obstacle or unknown cell or leaves the grid";
+    return finish(out);
+  }
+  bool any_target = false;
+  for (double c : target_costs) any_target = any_target || std::isfinite(c);
+  if (!any_target) {
+    out.reason = "no target has a finite cost-to-go";
+    return finish(out);
+  }
+
+  // ---- primitives: {left, straight, right} x {forward, reverse}
+  std::vector<Primitive> prims;
+  for (int dir : {1, -1})
+    for (int steer : {1, 0, -1}) prims.push_back(make_primitive(steer, dir, o.step, R, h));
+
+  const auto value_at = [&](double x, double y) {
+    Index row, col;
+    if (!terrain.cell_of(x, y, row, col)) return kInf;
+    const double v = values[row * map.cols + col];
+    return v < kInf ? v : kInf;  // NaN counts as unreachable
+  };
+  const double bin_width = 2 * kPi / o.heading_bins;
+  const auto bin_key = [&](double x, double y, double heading, int dir, std::int64_t& key) {
+    Index row, col;
+    if (!terrain.cell_of(x, y, row, col)) return false;
+    const std::int64_t hb = static_cast<std::int64_t>(std::floor(wrap_2pi(heading) / bin_width + 0.5)) % o.heading_bins;
+    key = ((static_cast<std::int64_t>(row) * map.cols + col) * o.heading_bins + hb) * 3 + (dir + 1);
+    return true;
+  };
+
+  std::vector<Node> nodes;
+  nodes.reserve(static_cast<std::size_t>(std::min<long>(o.max_expansions, 200000)) * 4);
+  std::unordered_map<std::int64_t, int> bins;
+  bins.reserve(static_cast<std::size_t>(std::min<long>(o.max_expansions, 200000)) * 4);
+  using Entry = std::pair<double, int>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> open;
+
+  nodes.push_back(Node{start.x, start.y, start.heading, 0.0, -1, static_cast<std::int8_t>(o.start_direction), 0, true,
+                       false, 0.0, 0});
+  {
+    std::int64_t key;
+    bin_key(start.x, start.y, start.heading, o.start_direction, key);
+    bins[key] = 0;
+  }
+  open.push({value_at(start.x, start.y), 0});
+
+  // Whether a move in direction `dir` may follow node n, and whether it is a cusp.
+  const auto move_ok = [&](const Node& n, int dir, bool& cusp) {
+    cusp = n.direction != 0 && dir != n.direction;
+    if (dir < 0 && !o.allow_reverse &&
+        !(n.in_first && o.start_direction < 0 && n.first_len < o.first_cusp_min))
+      return false;
+    if (cusp && n.in_first && n.first_len < o.first_cusp_min - 1e-9) return false;
+    return true;
+  };
+
+  // The best join so far.
+  double best_cost = kInf;
+  int best_node = -1, best_target = -1;
+  RSPath best_rs;
+  long first_found_at = -1;
+  long expansions = 0;
+  long since_analytic = 0;
+
+  struct Candidate {
+    double bound;
+    double base;  // cost without the slope term
+    const RSWord* path;
+  };
+  std::vector<Candidate> cands;
+  std::vector<RSWord> words;
+  words.reserve(48);
+  cands.reserve(48);
+  std::vector<std::pair<double, int>> order;
+
+  const auto try_analytic = [&](int ni) {
+    const Node n = nodes[static_cast<std::size_t>(ni)];
+    order.clear();
+    for (std::size_t k = 0; k < targets.size(); ++k) {
+      if (!std::isfinite(target_costs[k])) continue;
+      const double d = std::hypot(targets[k].x - n.x, targets[k].y - n.y);
+      if (d > o.analytic_reach) continue;
+      const double lb = n.g + alpha_d * d + target_costs[k];
+      if (lb < best_cost) order.push_back({lb, static_cast<int>(k)});
+    }
+    std::sort(order.begin(), order.end());
+    if (order.size() > static_cast<std::size_t>(o.analytic_targets)) order.resize(static_cast<std::size_t>(o.analytic_targets));
+    for (const auto& [lb, k] : order) {
+      if (lb >= best_cost) break;
+      reeds_shepp_words(Pose2{n.x, n.y, n.heading}, targets[static_cast<std::size_t>(k)], R, words);
+      cands.clear();
+      for (const RSWord& p : words) {
+        if (p.count == 0) {
+          if (n.direction < 0) continue;  // arrived in reverse: the car could not go on forward
+        } else if (p.lengths[p.count - 1] <= 0) {
+          continue;  // the car continues forward along the route
+        }
+        double fwd = 0, rev = 0;
+        int cusps = 0;
+        int prev = n.direction;
+        bool in_first = n.in_first, bad = false;
+        double first_len = n.first_len;
+        for (int q = 0; q < p.count; ++q) {
+          const double glen = p.lengths[q];
+          const int dir = glen < 0 ? -1 : 1;
+          if (dir < 0 && !o.allow_reverse) {
+            bad = true;
+            break;
+          }
+          if (prev != 0 && dir != prev) {
+            if (in_first && first_len < o.first_cusp_min - 1e-9) {
+              bad = true;
+              break;
+            }
+            in_first = false;
+            ++cusps;
+          }
+          if (in_first) first_len += std::fabs(glen);
+          (dir < 0 ? rev : fwd) += std::fabs(glen);
+          prev = dir;
+        }
+        if (bad) continue;
+        const double base = n.g + alpha_d * (fwd + o.reverse_factor * rev) + cusp_cost * cusps;
+        const double bound = base + target_costs[static_cast<std::size_t>(k)];
+        if (bound < best_cost) cands.push_back({bound, base, &p});
+      }
+      std::sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) { return a.bound < b.bound; });
+      int checked = 0;
+      for (const Candidate& c : cands) {
+        if (checked >= o.analytic_candidates || c.bound >= best_cost) break;
+        ++checked;
+        // A coarse pass first (samples half a cell apart, boxes only): most
+        // colliding candidates are rejected by it at a tenth of the cost.
+        bool free = true;
+        {
+          Pose2 p{n.x, n.y, n.heading};
+          for (int q = 0; q < c.path->count; ++q) {
+            const char kind = c.path->kinds[q];
+            const double glen = c.path->lengths[q], len = std::fabs(glen);
+            const int m = std::max(1, static_cast<int>(std::ceil(len / coarse - 1e-9)));
+            for (int i = 1; i <= m && free; ++i) {
+              const Pose2 e = rs_advance(p, kind, glen * i / m, R);
+              free = terrain.box_free(e.x, e.y);
+            }
+            if (!free) break;
+            p = rs_advance(p, kind, glen, R);
+          }
+        }
+        if (!free) continue;
+        // Collision and slope check along the Reeds-Shepp path.
+        Pose2 p{n.x, n.y, n.heading};
+        double dz = 0.0;
+        for (int q = 0; q < c.path->count; ++q) {
+          const char kind = c.path->kinds[q];
+          const double glen = c.path->lengths[q], len = std::fabs(glen);
+          const int m = std::max(1, static_cast<int>(std::ceil(len / h - 1e-9)));
+          const Pose2 p0 = p;
+          const int got = terrain.sweep(p0.x, p0.y, len, m,
+                                        [&](int i, double& x, double& y) {
+                                          const Pose2 e = rs_advance(p0, kind, glen * i / m, R);
+                                          x = e.x, y = e.y;
+                                        },
+                                        dz);
+          if (got < m) {
+            free = false;
+            break;
+          }
+          p = rs_advance(p0, kind, glen, R);
+        }
+        if (!free) continue;
+        const double cost = c.base + dz_weight * dz + target_costs[static_cast<std::size_t>(k)];
+        if (cost < best_cost) {
+          best_cost = cost;
+          best_node = ni;
+          best_target = k;
+          best_rs = c.path->path();
+          if (first_found_at < 0) first_found_at = expansions;
+        }
+        break;  // the cheapest free candidate of this target
+      }
+    }
+  };
+
+  bool exhausted = false, out_of_time = false;
+  const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  while (true) {
+    if (o.max_seconds > 0 && (expansions & 31) == 0 && elapsed() > o.max_seconds) {
+      out_of_time = true;
+      break;
+    }
+    if (open.empty()) {
+      exhausted = true;
+      break;
+    }
+    const auto [f, ni] = open.top();
+    if (best_node >= 0 && (f >= best_cost || expansions - first_found_at >= o.improve_expansions)) break;
+    if (expansions >= o.max_expansions) break;
+    open.pop();
+    Node& cur = nodes[static_cast<std::size_t>(ni)];
+    if (cur.closed) continue;
+    {
+      std::int64_t key;
+      bin_key(cur.x, cur.y, cur.heading, cur.direction, key);
+      const auto it = bins.find(key);
+      if (it == bins.end() || it->second != ni) continue;  // replaced by a cheaper node of its bin
+    }
+    cur.closed = true;
+    ++expansions;
+    // Analytic expansion: every expansion near the targets, sparser farther away.
+    {
+      double near = kInf;
+      for (std::size_t k = 0; k < targets.size(); ++k)
+        if (std::isfinite(target_costs[k])) near = std::min(near, std::hypot(targets[k].x - cur.x, targets[k].y - cur.y));
+      // Within reach: every analytic_every-th expansion (and always at the start).
+      ++since_analytic;
+      if (near <= o.analytic_reach && (ni == 0 || since_analytic >= o.analytic_every)) {
+        since_analytic = 0;
+        try_analytic(ni);
+      }
+    }
+    const Node n = nodes[static_cast<std::size_t>(ni)];  // a copy: push_back below may move the nodes
+    const double c = std::cos(n.heading), s = std::sin(n.heading);
+    for (const Primitive& pr : prims) {
+      bool cusp;
+      if (!move_ok(n, pr.direction, cusp)) continue;
+      const double ex = n.x + c * pr.end_x - s * pr.end_y, ey = n.y + s * pr.end_x + c * pr.end_y;
+      const double eh = n.heading + pr.end_heading;
+      std::int64_t key;
+      if (!bin_key(ex, ey, eh, pr.direction, key)) continue;
+      const auto it = bins.find(key);
+      const double base_g = n.g + alpha_d * pr.length * (pr.direction < 0 ? o.reverse_factor : 1.0) + (cusp ? cusp_cost : 0.0);
+      if (it != bins.end()) {
+        const Node& old = nodes[static_cast<std::size_t>(it->second)];
+        if (old.closed || old.g <= base_g) continue;  // cannot improve (the slope term only adds)
+      }
+      const double hv = value_at(ex, ey);
+      if (!(hv < kInf)) continue;
+      double dz = 0.0;
+      const int got = terrain.sweep(n.x, n.y, pr.length, pr.n,
+                                    [&](int i, double& x, double& y) {
+                                      const double xl = pr.xl[static_cast<std::size_t>(i - 1)], yl = pr.yl[static_cast<std::size_t>(i - 1)];
+                                      x = n.x + c * xl - s * yl;
+                                      y = n.y + s * xl + c * yl;
+                                    },
+                                    dz);
+      if (got < pr.n) continue;
+      const double g = base_g + dz_weight * dz;
+      if (it != bins.end() && nodes[static_cast<std::size_t>(it->second)].g <= g) continue;
+      Node child{ex, ey, eh, g, ni, static_cast<std::int8_t>(pr.direction), static_cast<std::int8_t>(pr.steer),
+                 n.in_first && !cusp, false, n.in_first && !cusp ? n.first_len + pr.length : 0.0, n.cusps + (cusp ? 1 : 0)};
+      const int ci = static_cast<int>(nodes.size());
+      nodes.push_back(child);
+      bins[key] = ci;
+      open.push({g + hv, ci});
+    }
+  }
+  out.expansions = expansions;
+  if (best_node < 0) {
+    if (exhausted)
+      out.reason = "every pose reachable from the car was expanded (" + std::to_string(expansions) +
+                   "): boxed in on the known map";
+    else if (out_of_time)
+      out.reason = "no join within " + detail::num(o.max_seconds) + " s (" + std::to_string(expansions) + " expansions)";
+    else
+      out.reason = "no join within " + std::to_string(expansions) + " expansions";
+    return finish(out);
+  }
+  // ---- the path: primitives from the start, then the Reeds-Shepp path
+  std::vector<Piece> pieces;
+  for (int ni = best_node; ni > 0; ni = nodes[static_cast<std::size_t>(ni)].parent) {
+    const Node& n = nodes[static_cast<std::size_t>(ni)];
+    pieces.push_back(Piece{n.direction, n.steer, o.step});
+  }
+  std::reverse(pieces.begin(), pieces.end());
+  for (const RSSegment& g : best_rs.segments) pieces.push_back(Piece{g.length < 0 ? -1 : 1, steer_of(g.kind), std::fabs(g.length)});
+  out.ok = true;
+  out.target = best_target;
+  out.cost = best_cost;
+  build_output(start, pieces, R, o.margin, out);
+  return finish(out);
+}
+
+}  // namespace offroad
