@@ -115,6 +115,7 @@ if(OFFROAD_BUILD_PYTHON)
   pybind11_add_module(_core MODULE
     cpp/bindings/module.cpp
     cpp/bindings/bind_info.cpp
+    cpp/bindings/bind_join.cpp
     cpp/bindings/bind_local_path.cpp
     cpp/bindings/bind_replan.cpp
     cpp/bindings/bind_route.cpp

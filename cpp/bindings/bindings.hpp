@@ -10,4 +10,5 @@ void bind_replan(pybind11::module_& m);
 void bind_local_path(pybind11::module_& m);
 void bind_surface(pybind11::module_& m);
 void bind_simulation(pybind11::module_& m);
+void bind_join(pybind11::module_& m);
 }  // namespace offroad::python

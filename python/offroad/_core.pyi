@@ -360,3 +360,31 @@ def simulate(
 
     max_samples is a 64-bit integer (offroad._limits.core_max_samples clamps the setting to it).
     """
+
+def join_search(
+    blocked: npt.ArrayLike, elevation: npt.ArrayLike, cell_size: Union[float, Tuple[float, float]],
+    slope_limit: float, values: npt.ArrayLike, alpha_m: float, alpha_d: float,
+    start: Tuple[float, float, float], targets: npt.ArrayLike, target_costs: npt.ArrayLike, *,
+    turning_radius: float, start_direction: int = 1, first_cusp_min: float = 0.0, heading_bins: int = 72,
+    step: float = 0.0, allow_reverse: bool = True, reverse_factor: float = 2.0, cusp_penalty: float = -1.0,
+    margin: float = -1.0, max_expansions: int = 20000, analytic_reach: float = -1.0, analytic_targets: int = 4,
+    analytic_every: int = 1, improve_expansions: int = 500, max_seconds: float = 0.0,
+) -> Dict[str, Any]:
+    """Hybrid-A* join search from the car's pose to a pose on the route, ended by a Reeds-Shepp path driven forward last.
+
+    Returns ok, reason, target, cost, length, reverse_length, expansions, seconds, segments (dicts: direction,
+    length, waypoints (n, 2)), path (m, 4): x, y, travel heading, direction, cusps (c, 3): x, y, body heading.
+    Releases the GIL.
+    """
+
+def reeds_shepp(
+    from_: Tuple[float, float, float], to: Tuple[float, float, float], radius: float,
+) -> List[Tuple[str, float]]:
+    """The shortest Reeds-Shepp path as (kind, length) segments: kind 'L', 'S' or 'R'; length [m], < 0 in reverse."""
+
+def free_run(
+    blocked: npt.ArrayLike, elevation: npt.ArrayLike, cell_size: Union[float, Tuple[float, float]],
+    slope_limit: float, pose: Tuple[float, float, float], direction: int, curvature: float, max_length: float,
+    margin: float = -1.0,
+) -> float:
+    """Free length [m] along one arc (curvature > 0 turns left driven forward) or straight from pose, up to max_length."""

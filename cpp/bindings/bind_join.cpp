@@ -1,0 +1,261 @@
+// Bindings of the join search (hybrid A* with Reeds-Shepp expansions), the
+// Reeds-Shepp curves and the free-run probe.
+
+#include "bindings.hpp"
+
+#include "offroad/join_search.hpp"
+#include "offroad/reeds_shepp.hpp"
+
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace py = pybind11;
+
+namespace offroad::python {
+
+namespace {
+
+using U8Array = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
+using F64Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+std::string repr_of(const py::handle& v) { return py::repr(v).cast<std::string>(); }
+
+std::pair<double, double> cell_size_of(const py::object& v) {
+  const auto fail = [&]() {
+    return std::invalid_argument("cell_size must be a number or a pair (dx, dy) in metres, got " + repr_of(v));
+  };
+  if (py::isinstance<py::str>(v) || py::isinstance<py::bytes>(v)) throw fail();
+  double dx = 0.0, dy = 0.0;
+  if (py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v) ||
+      (py::isinstance<py::array>(v) && py::reinterpret_borrow<py::array>(v).ndim() == 0)) {
+    dx = dy = v.cast<double>();
+  } else {
+    try {
+      std::tie(dx, dy) = v.cast<std::pair<double, double>>();
+    } catch (const py::cast_error&) {
+      throw fail();
+    }
+  }
+  if (!(std::isfinite(dx) && dx > 0 && std::isfinite(dy) && dy > 0))
+    throw std::invalid_argument("cell_size must be finite and > 0 m, got " + repr_of(v));
+  return {dx, dy};
+}
+
+Pose2 pose_of(const py::object& v, const char* name) {
+  const auto fail = [&]() {
+    return std::invalid_argument(std::string(name) + " must be a pose (x, y, heading) of finite numbers, got " + repr_of(v));
+  };
+  if (py::isinstance<py::str>(v) || py::isinstance<py::bytes>(v)) throw fail();
+  std::vector<double> p;
+  try {
+    p = v.cast<std::vector<double>>();
+  } catch (const py::cast_error&) {
+    throw fail();
+  }
+  if (p.size() != 3 || !(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]))) throw fail();
+  return Pose2{p[0], p[1], p[2]};
+}
+
+// The map arrays, checked: (rows, cols) each, the same shape.
+struct MapArrays {
+  U8Array blocked;
+  F64Array elevation;
+  JoinMap map;
+};
+
+MapArrays map_of(const py::object& blocked, const py::object& elevation, const py::object& cell_size, double slope_limit) {
+  MapArrays m;
+  m.blocked = U8Array::ensure(blocked);
+  m.elevation = F64Array::ensure(elevation);
+  if (!m.blocked || m.blocked.ndim() != 2)
+    throw std::invalid_argument("blocked must be a 2-D array (rows, cols) of 0 / nonzero, got " + repr_of(blocked));
+  if (!m.elevation || m.elevation.ndim() != 2)
+    throw std::invalid_argument("elevation must be a 2-D float array (rows, cols), got " + repr_of(elevation));
+  if (m.blocked.shape(0) != m.elevation.shape(0) || m.blocked.shape(1) != m.elevation.shape(1))
+    throw std::invalid_argument("blocked has shape (" + std::to_string(m.blocked.shape(0)) + ", " +
+                                std::to_string(m.blocked.shape(1)) + ") but elevation (" +
+                                std::to_string(m.elevation.shape(0)) + ", " + std::to_string(m.elevation.shape(1)) + ")");
+  if (m.blocked.shape(0) < 1 || m.blocked.shape(1) < 1) throw std::invalid_argument("the grid is empty");
+  const auto [dx, dy] = cell_size_of(cell_size);
+  if (!(slope_limit >= 0)) throw std::invalid_argument("slope_limit must be >= 0 (inf for none), got " + repr_of(py::float_(slope_limit)));
+  m.map.blocked = m.blocked.data();
+  m.map.elevation = m.elevation.data();
+  m.map.rows = m.blocked.shape(0);
+  m.map.cols = m.blocked.shape(1);
+  m.map.dx = dx;
+  m.map.dy = dy;
+  m.map.slope_limit = slope_limit;
+  return m;
+}
+
+py::array_t<double> rows_array(std::size_t n, std::size_t width) {
+  return py::array_t<double>({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(width)});
+}
+
+py::dict result_dict(const JoinResult& r) {
+  py::dict d;
+  d["ok"] = r.ok;
+  d["reason"] = r.reason;
+  d["target"] = r.target;
+  d["cost"] = r.ok ? r.cost : std::numeric_limits<double>::infinity();
+  d["length"] = r.length;
+  d["reverse_length"] = r.reverse_length;
+  d["expansions"] = r.expansions;
+  d["seconds"] = r.seconds;
+  py::list segs;
+  for (const JoinSegment& g : r.segments) {
+    py::dict s;
+    s["direction"] = g.direction;
+    s["length"] = g.length;
+    auto w = rows_array(g.waypoints.size(), 2);
+    auto v = w.mutable_unchecked<2>();
+    for (std::size_t k = 0; k < g.waypoints.size(); ++k) {
+      v(static_cast<py::ssize_t>(k), 0) = g.waypoints[k].x();
+      v(static_cast<py::ssize_t>(k), 1) = g.waypoints[k].y();
+    }
+    s["waypoints"] = w;
+    segs.append(s);
+  }
+  d["segments"] = segs;
+  auto path = rows_array(r.path.size(), 4);
+  {
+    auto v = path.mutable_unchecked<2>();
+    for (std::size_t k = 0; k < r.path.size(); ++k) {
+      const auto i = static_cast<py::ssize_t>(k);
+      v(i, 0) = r.path[k].x, v(i, 1) = r.path[k].y, v(i, 2) = r.path[k].travel_heading;
+      v(i, 3) = r.path[k].direction;
+    }
+  }
+  d["path"] = path;
+  auto cusps = rows_array(r.cusps.size(), 3);
+  {
+    auto v = cusps.mutable_unchecked<2>();
+    for (std::size_t k = 0; k < r.cusps.size(); ++k) {
+      const auto i = static_cast<py::ssize_t>(k);
+      v(i, 0) = r.cusps[k].x, v(i, 1) = r.cusps[k].y, v(i, 2) = r.cusps[k].heading;
+    }
+  }
+  d["cusps"] = cusps;
+  return d;
+}
+
+}  // namespace
+
+void bind_join(py::module_& m) {
+  m.def(
+      "join_search",
+      [](const py::object& blocked, const py::object& elevation, const py::object& cell_size, double slope_limit,
+         const py::object& values, double alpha_m, double alpha_d, const py::object& start, const py::object& targets,
+         const py::object& target_costs, double turning_radius, int start_direction, double first_cusp_min,
+         int heading_bins, double step, bool allow_reverse, double reverse_factor, double cusp_penalty, double margin,
+         long max_expansions, double analytic_reach, int analytic_targets, int analytic_every, long improve_expansions,
+         double max_seconds) {
+        MapArrays ma = map_of(blocked, elevation, cell_size, slope_limit);
+        const F64Array v = F64Array::ensure(values);
+        if (!v || v.ndim() != 2 || v.shape(0) != ma.map.rows || v.shape(1) != ma.map.cols)
+          throw std::invalid_argument("values must be a float array of the grid's shape (" + std::to_string(ma.map.rows) +
+                                      ", " + std::to_string(ma.map.cols) + "), got " +
+                                      (v ? "shape " + repr_of(py::cast(std::vector<py::ssize_t>(v.shape(), v.shape() + v.ndim())))
+                                         : repr_of(values)));
+        const Pose2 s = pose_of(start, "start");
+        const F64Array t = F64Array::ensure(targets);
+        if (!t || t.ndim() != 2 || t.shape(1) != 3 || t.shape(0) < 1)
+          throw std::invalid_argument("targets must be a (K, 3) float array of poses (x, y, heading), K >= 1, got " +
+                                      repr_of(targets));
+        const F64Array c = F64Array::ensure(target_costs);
+        if (!c || c.ndim() != 1 || c.shape(0) != t.shape(0))
+          throw std::invalid_argument("target_costs must be a (K,) float array, K = " + std::to_string(t.shape(0)) +
+                                      " targets, got " + repr_of(target_costs));
+        std::vector<Pose2> tv(static_cast<std::size_t>(t.shape(0)));
+        std::vector<double> cv(static_cast<std::size_t>(t.shape(0)));
+        {
+          const auto tu = t.unchecked<2>();
+          const auto cu = c.unchecked<1>();
+          for (py::ssize_t k = 0; k < t.shape(0); ++k) {
+            tv[static_cast<std::size_t>(k)] = Pose2{tu(k, 0), tu(k, 1), tu(k, 2)};
+            cv[static_cast<std::size_t>(k)] = cu(k);
+          }
+        }
+        JoinOptions o;
+        o.turning_radius = turning_radius;
+        o.start_direction = start_direction;
+        o.first_cusp_min = first_cusp_min;
+        o.heading_bins = heading_bins;
+        o.step = step;
+        o.allow_reverse = allow_reverse;
+        o.reverse_factor = reverse_factor;
+        o.cusp_penalty_m = cusp_penalty;
+        o.margin = margin;
+        o.max_expansions = max_expansions;
+        o.analytic_reach = analytic_reach;
+        o.analytic_targets = analytic_targets;
+        o.analytic_every = analytic_every;
+        o.improve_expansions = improve_expansions;
+        o.max_seconds = max_seconds;
+        JoinResult r;
+        {
+          py::gil_scoped_release release;
+          r = join_search(ma.map, v.data(), alpha_m, alpha_d, s, tv, cv, o);
+        }
+        return result_dict(r);
+      },
+      py::arg("blocked"), py::arg("elevation"), py::arg("cell_size"), py::arg("slope_limit"), py::arg("values"),
+      py::arg("alpha_m"), py::arg("alpha_d"), py::arg("start"), py::arg("targets"), py::arg("target_costs"), py::kw_only(),
+      py::arg("turning_radius"), py::arg("start_direction") = 1, py::arg("first_cusp_min") = 0.0,
+      py::arg("heading_bins") = 72, py::arg("step") = 0.0, py::arg("allow_reverse") = true,
+      py::arg("reverse_factor") = 2.0, py::arg("cusp_penalty") = -1.0, py::arg("margin") = -1.0,
+      py::arg("max_expansions") = 20000, py::arg("analytic_reach") = -1.0, py::arg("analytic_targets") = 4,
+      py::arg("analytic_every") = 1, py::arg("improve_expansions") = 500, py::arg("max_seconds") = 0.0,
+      R"doc(
+Hybrid-A* join search from the car's pose to a pose on the grid route, forward
+and in reverse at the minimum turning radius, ended by a Reeds-Shepp path whose
+last segment is forward. Frame: cell (row, col) centre at x = col dx,
+y = (rows - 1 - row) dy. blocked (rows, cols) nonzero = obstacle; elevation
+(rows, cols), NaN = blocked; values: the route planner's V (inf = unreachable);
+start (x, y, heading); targets (K, 3) poses on the route with target_costs (K,).
+cusp_penalty < 0: turning_radius [m]; margin <= 0: 0.1 min(dx, dy); step <= 0:
+1.5 max(dx, dy); analytic_reach <= 0: max(6 turning_radius, 12 step);
+max_seconds <= 0: no time budget. Returns a dict: ok, reason, target, cost,
+length, reverse_length, expansions, seconds, segments (list of dicts: direction,
+length, waypoints (n, 2) for FilletPath(waypoints, turning_radius)), path (m, 4):
+x, y, travel heading, direction at spacing <= margin (each segment's ends
+included), cusps (c, 3): x, y, body heading. Releases the GIL.)doc");
+
+  m.def(
+      "reeds_shepp",
+      [](const py::object& from, const py::object& to, double radius) {
+        const Pose2 a = pose_of(from, "from"), b = pose_of(to, "to");
+        const auto best = reeds_shepp_shortest(a, b, radius);
+        std::vector<std::pair<std::string, double>> out;
+        if (best)
+          for (const RSSegment& g : best->segments) out.emplace_back(std::string(1, g.kind), g.length);
+        return out;
+      },
+      py::arg("from_"), py::arg("to"), py::arg("radius"),
+      "The shortest Reeds-Shepp path between poses (x, y, heading) with turning radius > 0: a list of (kind, length) "
+      "with kind 'L', 'S' or 'R' and the length in metres, < 0 in reverse.");
+
+  m.def(
+      "free_run",
+      [](const py::object& blocked, const py::object& elevation, const py::object& cell_size, double slope_limit,
+         const py::object& pose, int direction, double curvature, double max_length, double margin) {
+        MapArrays ma = map_of(blocked, elevation, cell_size, slope_limit);
+        const Pose2 p = pose_of(pose, "pose");
+        py::gil_scoped_release release;
+        return free_run(ma.map, p, direction, curvature, max_length, margin);
+      },
+      py::arg("blocked"), py::arg("elevation"), py::arg("cell_size"), py::arg("slope_limit"), py::arg("pose"),
+      py::arg("direction"), py::arg("curvature"), py::arg("max_length"), py::arg("margin") = -1.0,
+      "Free length [m] along one arc (signed curvature, > 0 turns the body left driven forward) or straight (0) from "
+      "pose (x, y, heading) in direction +1 / -1, up to max_length, with the join search's box and slope checks; "
+      "0 when the pose itself is not free. margin <= 0: 0.1 min(dx, dy).");
+}
+
+}  // namespace offroad::python
