@@ -49,14 +49,14 @@ TEST_CASE("Reeds-Shepp: the shortest candidate equals OMPL's distance; every can
       CHECK(p.segments.size() <= 5);
       const Pose2 e = rs_point(a, p, p.length());
       const double err = std::max({std::fabs(e.x - b.x), std::fabs(e.y - b.y), std::fabs(angle_diff(e.heading, b.heading))});
-      worst_end = std::max(worst_end, err / std::max(1.0, radius));
-      CHECK_MESSAGE(err <= 1e-9 * std::max(1.0, radius), "trial " << trial << " word " << p.word() << " misses by " << err);
+      worst_end = std::max(worst_end, err);
+      CHECK_MESSAGE(err <= 1e-9, "trial " << trial << " word " << p.word() << " misses by " << err);
       ++candidates;
     }
     ++pairs;
   }
   MESSAGE("pairs " << pairs << ", candidates " << candidates << ", worst relative length error " << worst_len
-                   << ", worst end error / radius " << worst_end);
+                   << ", worst end error [m, rad] " << worst_end);
   CHECK(pairs >= 2000);
 }
 
