@@ -184,3 +184,56 @@ def test_bad_inputs_raise_clear_errors():
         _core.reeds_shepp((0, 0, 0), (1, 1, 0), -1.0)
     with pytest.raises(ValueError, match="direction must be"):
         _core.free_run(blocked, z, D, np.inf, (2.0, 2.0, 0.0), 0, 0.0, 1.0)
+
+
+def _bilinear(z, x, y):
+    """Independent bilinear elevation between cell centres (cell centre x = col D, y = (rows - 1 - row) D)."""
+    n_rows, n_cols = z.shape
+    fc, fj = x / D, y / D
+    c0 = np.clip(np.floor(fc).astype(int), 0, n_cols - 1)
+    j0 = np.clip(np.floor(fj).astype(int), 0, n_rows - 1)
+    c1, j1 = np.minimum(c0 + 1, n_cols - 1), np.minimum(j0 + 1, n_rows - 1)
+    a, b = np.clip(fc - c0, 0, 1), np.clip(fj - j0, 0, 1)
+    r0, r1 = n_rows - 1 - j0, n_rows - 1 - j1
+    return ((1 - a) * (1 - b) * z[r0, c0] + a * (1 - b) * z[r0, c1] + (1 - a) * b * z[r1, c0]
+            + a * b * z[r1, c1])
+
+
+def test_a_ridge_steeper_than_the_slope_limit_is_driven_around():
+    n, limit = 80, 0.3
+    z = np.zeros((n, n))
+    xs, ys = np.arange(n) * D, (n - 1 - np.arange(n)) * D
+    z[np.ix_((ys >= 15) & (ys <= 25), (xs >= 12) & (xs <= 14))] = 3.0  # a 3 m high ridge across the way
+    blocked = np.zeros((n, n), np.uint8)
+    goal = (n - 1 - int(30 / D), int(35 / D))
+    values = _core.solve_grid(z, D, D, goal, limit, None, "explicit", 0.0, 1.0, "dijkstra").values.copy()
+    targets, costs = _targets(values, np.arange(20.0, 31.0, 2.0), 30.0, 0.0)
+    r = _core.join_search(blocked, z, D, limit, values, 0.0, 1.0, (5.0, 20.0, 0.0), targets, costs,
+                          turning_radius=R)
+    assert r["ok"], r["reason"]
+    p = r["path"]
+    # independent slope check over chords of about one cell (every 10th sample, <= 0.5 m apart)
+    zs = _bilinear(z, p[::10, 0], p[::10, 1])
+    ds = np.hypot(np.diff(p[::10, 0]), np.diff(p[::10, 1]))
+    assert (np.abs(np.diff(zs)) <= limit * ds + 0.05).all()
+    assert np.abs(_bilinear(z, p[:, 0], p[:, 1])).max() < 1.0  # never up the ridge
+    _check_geometry(r)
+    # the same search without a slope limit drives straight over it
+    flat = _core.join_search(blocked, z, D, np.inf, values, 0.0, 1.0, (5.0, 20.0, 0.0), targets, costs,
+                             turning_radius=R)
+    assert flat["ok"]
+    assert _bilinear(z, flat["path"][:, 0], flat["path"][:, 1]).max() > 1.0
+    assert flat["cost"] < r["cost"]  # alpha_m = 0: the climb costs nothing, the detour does
+
+
+def test_unknown_elevation_blocks_like_an_obstacle():
+    blocked, z, values = _scene(80, (5.0, 20.0))
+    xs, ys = np.arange(80) * D, (79 - np.arange(80)) * D
+    z[np.ix_((ys >= 2) & (ys <= 38), (xs >= 21) & (xs <= 21.5))] = np.nan  # the wall as a NaN band
+    targets, costs = _targets(values, np.arange(18.0, 7.5, -1.0), 20.0, math.pi)
+    r = _core.join_search(blocked, z, D, np.inf, values, 0.0, 1.0, (20.0, 20.0, 0.0), targets, costs,
+                          turning_radius=R, start_direction=0)
+    assert r["ok"], r["reason"]
+    assert len(r["cusps"]) >= 1
+    _check_clear(np.isnan(z).astype(np.uint8), r["path"])
+    _check_geometry(r)
