@@ -237,3 +237,20 @@ def test_unknown_elevation_blocks_like_an_obstacle():
     assert len(r["cusps"]) >= 1
     _check_clear(np.isnan(z).astype(np.uint8), r["path"])
     _check_geometry(r)
+
+
+def test_cost_is_distance_plus_slope_term_plus_the_target_cost():
+    n, k, alpha_m = 80, 0.1, 2.0
+    xs = np.arange(n) * D
+    z = np.tile(k * xs, (n, 1))  # a uniform ramp up towards +x
+    blocked = np.zeros((n, n), np.uint8)
+    goal = (n - 1 - int(20 / D), int(35 / D))
+    values = _core.solve_grid(z, D, D, goal, np.inf, None, "explicit", alpha_m, 1.0, "dijkstra").values.copy()
+    targets, costs = _targets(values, np.arange(10.0, 31.0, 2.0), 20.0, 0.0)
+    r = _core.join_search(blocked, z, D, np.inf, values, alpha_m, 1.0, (5.0, 20.0, 0.0), targets, costs,
+                          turning_radius=R, reverse_factor=3.0)
+    assert r["ok"], r["reason"]
+    assert len(r["segments"]) == 1 and r["reverse_length"] == 0.0
+    # straight up the ramp: alpha_d L + alpha_m (k L) / ((dx + dy) / 2) + V(target)
+    expect = r["length"] * (1.0 + alpha_m * k / D) + costs[r["target"]]
+    assert r["cost"] == pytest.approx(expect, rel=1e-9)
