@@ -559,6 +559,7 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
   };
 
   bool exhausted = false, out_of_time = false;
+  long no_value = 0;  // moves into cells with V = inf (not entered)
   const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   while (true) {
     if (o.max_seconds > 0 && (expansions & 31) == 0 && elapsed() > o.max_seconds) {
@@ -611,7 +612,10 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
         if (old.closed || old.g <= base_g) continue;  // cannot improve (the slope term only adds)
       }
       const double hv = value_at(ex, ey);
-      if (!(hv < kInf)) continue;
+      if (!(hv < kInf)) {
+        ++no_value;
+        continue;
+      }
       double dz = 0.0;
       const int got = terrain.sweep(n.x, n.y, pr.length, pr.n,
                                     [&](int i, double& x, double& y) {
@@ -635,7 +639,8 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
   if (best_node < 0) {
     if (exhausted)
       out.reason = "every pose reachable from the car was expanded (" + std::to_string(expansions) +
-                   "): boxed in on the known map";
+                   "): boxed in on the known map" +
+                   (no_value > 0 ? " (" + std::to_string(no_value) + " moves into cells the route planner cannot reach the goal from were not taken)" : std::string());
     else if (out_of_time)
       out.reason = "no join within " + detail::num(o.max_seconds) + " s (" + std::to_string(expansions) + " expansions)";
     else
