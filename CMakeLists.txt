@@ -70,7 +70,9 @@ add_library(offroad
   cpp/src/build_info.cpp
   cpp/src/dijkstra.cpp
   cpp/src/grid_graph.cpp
+  cpp/src/join_search.cpp
   cpp/src/local_path.cpp
+  cpp/src/reeds_shepp.cpp
   cpp/src/replanner.cpp
   cpp/src/route_planner.cpp
   cpp/src/simulation.cpp
@@ -113,6 +115,7 @@ if(OFFROAD_BUILD_PYTHON)
   pybind11_add_module(_core MODULE
     cpp/bindings/module.cpp
     cpp/bindings/bind_info.cpp
+    cpp/bindings/bind_join.cpp
     cpp/bindings/bind_local_path.cpp
     cpp/bindings/bind_replan.cpp
     cpp/bindings/bind_route.cpp
