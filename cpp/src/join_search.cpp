@@ -60,6 +60,11 @@ class Terrain {
   // The box of half-width margin around (x, y) lies on the grid and touches
   // no blocked cell (touching counted, with a 1e-9 cell slack).
   bool box_free(double x, double y) const {
+    // the point itself within the hull of the cell centres: the terrain's surface (bilinear between
+    // centres) ends there, half a cell inside the grid's edge
+    if (!(x >= 0 && y >= 0 && x <= static_cast<double>(m_.cols - 1) * m_.dx &&
+          y <= static_cast<double>(m_.rows - 1) * m_.dy))
+      return false;
     const double u0 = (x - margin_) / m_.dx + 0.5, u1 = (x + margin_) / m_.dx + 0.5;
     const double w0 = (y - margin_) / m_.dy + 0.5, w1 = (y + margin_) / m_.dy + 0.5;
     if (!(u0 >= 0 && w0 >= 0 && u1 <= static_cast<double>(m_.cols) && w1 <= static_cast<double>(m_.rows))) return false;

@@ -234,11 +234,16 @@ def run_demo(out_dir, *, progress=None) -> dict:
                       f"The car drove {d['driven_length_m']:.1f} m in {d['duration_s']:.1f} s; the last route planned "
                       f"is {d['final_route_length_m'] or 0:.1f} m long; {d['sensed_obstacle_cells']} of the "
                       f"{d['hidden_obstacle_cells']} hidden obstacle cells were sensed, and the car entered a sensed "
-                      f"obstacle {d['violations']} times.")
-        rep.table(["event", "kind", "t (s)", "cells changed", "repair", "solve (ms)", "new route (m)"],
+                      f"obstacle {d['violations']} times. New routes are joined to the car's motion by a search in "
+                      f"its state space (position, heading, forward or reverse, at the {scenario.config.rho:g} m "
+                      f"turning radius).")
+        rep.table(["event", "kind", "t (s)", "cells changed", "repair", "solve (ms)", "event (ms)", "legs",
+                   "new route (m)"],
                   [[e["index"], e["kind"], e["t"], e["cells_changed"], e["repair"].get("mode"),
-                    1e3 * e["solve_seconds"] if e["solve_seconds"] is not None else None, e["route_length_m"]]
+                    1e3 * e["solve_seconds"] if e["solve_seconds"] is not None else None, 1e3 * e["seconds"],
+                    " ".join("fwd" if k > 0 else "rev" for k in e["directions"]) or "-", e["route_length_m"]]
                    for e in d["events"]])
+        rep.reversals(drive)  # how often and where the car backed up, and why each cusp was needed
         rep.figure(out.figure("replanning.png", plots.plot_replanning(drive, scenario.terrain)),
                    "The drive: the map's fence (grey), obstacles sensed (red) and never sensed (pink), every plan (light "
                    "blue), the final route (green) and the path driven (black), numbered where the plan changed")

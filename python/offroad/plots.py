@@ -24,9 +24,13 @@ from typing import Iterator, Optional, Tuple
 import numpy as np
 
 __all__ = [
+    "CUSP_LABEL",
+    "CUSP_MARKER",
     "MAX_PLOT_CELLS",
     "OBSTACLE_COLOURS",
     "REPLAN_COLOURS",
+    "REVERSE_LABEL",
+    "REVERSE_STYLE",
     "ROUTE_COLOURS",
     "TPSM_COLOURS",
     "Downsampled",
@@ -1050,7 +1054,68 @@ def save_figure(fig, path, dpi: int = 150):
 
 #: Colours of the replanning figures.
 REPLAN_COLOURS = {"prior": "#5a5a5a", "sensed": "#d1452c", "hidden": "#f2a29a", "driven": "#111111",
-                  "plan": "#1f5fbf", "old_plan": "#8fb3e8", "final": "#2a9d3f", "sensor": "#e0a800"}
+                  "plan": "#1f5fbf", "old_plan": "#8fb3e8", "final": "#2a9d3f", "sensor": "#e0a800",
+                  "reverse": "#8e24aa", "cusp": "#ff6f00"}
+
+#: Label and style of the stretches driven in reverse, and of the cusps, in the replanning figures.
+REVERSE_LABEL = "driven in reverse"
+REVERSE_STYLE = "--"
+CUSP_LABEL = "cusp (stop, change of direction)"
+CUSP_MARKER = "D"
+
+
+def _reverse_split(result, n: Optional[int] = None):
+    """(forward_xy, reverse_xy) of the first n driven samples, NaN between runs; reverse_xy None without reverse.
+
+    Sample k is driven in reverse when ``result.direction[k] < 0``: the step
+    from sample k - 1 to k is (the convention of ``DriveResult.reverse_length_m``),
+    so a reverse run is drawn from the sample before its first reverse sample
+    (the cusp where the car stood) to its last one, and the forward path
+    around it keeps the samples that end or start a forward step.
+    """
+    xy = np.asarray(result.path_xy, dtype=float)
+    n = len(xy) if n is None else max(1, min(int(n), len(xy)))
+    xy = xy[:n]
+    direction = getattr(result, "direction", None)
+    if direction is None or n < 2:
+        return xy, None
+    d = np.asarray(direction)
+    if d.shape != (len(result.path_xy),):
+        raise ValueError(f"result.direction must have one entry per driven sample ({len(result.path_xy)}), "
+                         f"got shape {d.shape}")
+    rev_step = d[1:n] < 0  # step k-1 -> k, for k = 1..n-1
+    if not rev_step.any():
+        return xy, None
+    on_rev = np.zeros(n, dtype=bool)
+    on_rev[1:] |= rev_step
+    on_rev[:-1] |= rev_step
+    on_fwd = np.zeros(n, dtype=bool)
+    on_fwd[1:] |= ~rev_step
+    on_fwd[:-1] |= ~rev_step
+    fwd = np.where(on_fwd[:, None], xy, np.nan)
+    rev = np.where(on_rev[:, None], xy, np.nan)
+    # NaN breaks each line between its runs; a cusp's sample is on both (the forward run ends, the reverse starts)
+    return fwd, rev
+
+
+def _cusps(result, t_max: Optional[float] = None):
+    """(k, 2) positions of the cusps driven (up to t_max)."""
+    cusps = getattr(result, "cusps", None) or []
+    pts = [(float(c["x"]), float(c["y"])) for c in cusps if t_max is None or float(c["t"]) <= t_max + 1e-9]
+    return np.array(pts, dtype=float).reshape(-1, 2)
+
+
+def _driven(ax, result, n=None, *, lw, label, t_max=None, small=False):
+    """The driven path (its first n samples): forward in black, reverse stretches dashed purple, cusps marked."""
+    fwd, rev = _reverse_split(result, n)
+    ax.plot(fwd[:, 0], fwd[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=lw, zorder=4, label=label)
+    if rev is not None:
+        ax.plot(rev[:, 0], rev[:, 1], REVERSE_STYLE, color=REPLAN_COLOURS["reverse"], lw=lw, zorder=4,
+                label=REVERSE_LABEL)
+    cusps = _cusps(result, t_max)
+    if len(cusps):
+        ax.plot(cusps[:, 0], cusps[:, 1], CUSP_MARKER, ms=4 if small else 6, mfc=REPLAN_COLOURS["cusp"], mec="k",
+                mew=0.6, ls="none", zorder=6, label=CUSP_LABEL)
 
 
 def _window(result, terrain, margin):
@@ -1155,7 +1220,10 @@ def plot_replanning(result, terrain=None, ax=None, *, margin: float = 15.0, titl
     Hillshade of the terrain; obstacles of the map (grey), sensed (red) and
     never sensed (pink); every planned trajectory (light blue, thin), the final
     route (green), the driven path (black) with the places where the plan
-    changed (numbered), start and goal. Returns the axes.
+    changed (numbered), start and goal. Stretches driven in reverse
+    (``result.direction < 0``) are dashed purple ("driven in reverse") and
+    each cusp of ``result.cusps`` is a diamond; a drive without them draws
+    neither. Returns the axes.
     """
     terrain = result.terrain if terrain is None else terrain
     ax = _axes(ax, figsize=(7.5, 6.5))
@@ -1172,8 +1240,7 @@ def plot_replanning(result, terrain=None, ax=None, *, margin: float = 15.0, titl
     if fr is not None and fr.reachable:
         xy = _route_xy(fr, terrain)
         ax.plot(xy[:, 0], xy[:, 1], ":", color=REPLAN_COLOURS["final"], lw=2.0, zorder=3, label="final route (grid)")
-    ax.plot(result.path_xy[:, 0], result.path_xy[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=1.8, zorder=4,
-            label="driven path")
+    _driven(ax, result, lw=1.8, label="driven path")
     _event_marks(ax, result.events[1:], window)
     sx, sy = terrain.metric_xy_of(*result.start)
     gx, gy = terrain.metric_xy_of(*result.goal)
@@ -1210,7 +1277,8 @@ def plot_replanning_frames(result, terrain=None, *, margin: float = 15.0, ncols:
 
     Each frame shows the map as known at the event (obstacles sensed so far
     in red, those not yet sensed in pink), the sensor's range around the
-    vehicle, the path driven so far, the plan being dropped (light blue) and
+    vehicle, the path driven so far (its reverse stretches and cusps as in
+    :func:`plot_replanning`), the plan being dropped (light blue) and
     the new one (blue), with the time, the cells changed and the solve time.
     With ``ncols=None`` returns a list of figures, one per event (created
     outside pyplot, so that many frames do not pile up as open windows: save
@@ -1248,8 +1316,7 @@ def plot_replanning_frames(result, terrain=None, *, margin: float = 15.0, ncols:
 def _frame(ax, result, terrain, k, window, small=False):
     e = result.events[k]
     blocks = _map(ax, result, terrain, e.known_obstacles, window)
-    driven = result.path_xy[:max(1, e.path_index)]
-    ax.plot(driven[:, 0], driven[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=1.6, zorder=4, label="driven")
+    _driven(ax, result, max(1, e.path_index), lw=1.6, label="driven", t_max=e.t, small=small)
     prev = next((p for p in reversed(result.events[:k]) if p.trajectory is not None), None)
     if prev is not None:
         xy = _trajectory_xy(prev.trajectory)

@@ -14,11 +14,14 @@ The loop, each ``sense_interval`` seconds of driving:
 
 1. **Sense**: the cells whose centres lie within ``sensor_range`` of the
    vehicle (and, with ``field_of_view``, within half of it either side of the
-   heading; the cells within half a cell are always seen) show their true
-   state. There is no occlusion. Newly seen obstacle cells join the known map.
+   direction of travel; the cells within half a cell are always seen) show
+   their true state. With ``occlusion=True`` a cell is seen only if the line
+   of sight to its centre crosses no obstacle (ray casting on the grid,
+   :func:`offroad.sensing.visible_window`); the default, ``False``, sees
+   through walls. Newly seen obstacle cells join the known map.
 2. **Decide**: a replan is needed when a newly known obstacle lies on the
    rest of the current route (its grid cells ahead of the vehicle) or within
-   1.5 ``clearance`` of the rest of the trajectory.
+   1.5 ``clearance`` of the rest of the plan (every leg still to drive).
 3. **Repair**: the cells known since the last repair are blocked in the
    :class:`Replanner`; the values and policy then equal a full solve on the
    known map with the same weights. The weights are those of the first solve
@@ -27,20 +30,37 @@ The loop, each ``sense_interval`` seconds of driving:
    every sensed cell would change every value of the grid. Cells sensed while
    they do not touch the plan wait and go in with the next repair (and at the
    end, so that ``result.replanner`` matches the final known map).
-4. **Join**: the new trajectory starts at the vehicle's position along the
-   direction of its horizontal velocity, at its speed (``TPSMConfig.v_start``):
-   a straight of the braking distance ``v^2 / (2 decel_max)``, a lead-in of
-   1, 2, 4 or 8 cells (the shortest that works; then the same without the
-   braking straight), then the new route from the cell at the end of the
-   lead-in, entered at its farthest waypoint that a straight, obstacle-free
-   segment within the slope limit reaches. The closed-loop simulation
-   continues from the vehicle's exact state (``simulate(initial_state=...)``),
-   so position and velocity are continuous.
-5. **Drive** the next stretch (the CVODE closed loop of :func:`offroad.simulate`).
+4. **Join in the vehicle's state space**: from the car's pose (position,
+   direction of its front wheel, rolling forward or in reverse, speed) a
+   hybrid-A* search in (x, y, heading, direction) with arcs of the minimum
+   turning radius ``config.rho`` forward and reverse (C++,
+   ``offroad._core.join_search``; reverse length costs twice, each cusp
+   ``rho`` more) reaches, by a Reeds-Shepp expansion whose last segment is
+   forward, a pose on the new grid route (points about a cell apart along its
+   shortcut polyline, heading along it). The value function of the repaired
+   route planner is the search's heuristic and the cost-to-go of each target.
+   The first stretch keeps its direction for at least the braking distance of
+   the current speed. The plan is a list of legs, one per direction, each a
+   TPSM trajectory through fillet waypoints that reproduce the search's arcs:
+   a leg ending in a cusp brakes to rest (``v_end = 0``), the next starts from
+   rest the other way (the model cannot stand still: the car restarts at 2
+   ``min_speed``, the integrator restarted there) and is driven with
+   ``simulate(reverse=True)`` when it backs up (at most ``reverse_speed``).
+   Each cusp carries the reason it was needed (what a forward probe of the
+   three arcs at the minimum radius found, or that backing up was cheaper).
+5. **Speed that respects what is known** (``known_space=True``): each leg's
+   profile never exceeds the speed from which the car stops before the first
+   point of its path within half a cell of ground the sensor has not seen
+   (there it is held to 4 ``min_speed``, from which it stops within a
+   centimetre), and within a cell of obstacles sensed during the drive it is
+   held to ``near_obstacle_speed``. As the seen ground grows ahead, the
+   profile is planned again on the same path (``Trajectory.retimed``: a
+   *retime*, counted in ``result.retimes``), so the car does not crawl.
+6. **Drive** the next stretch (the CVODE closed loop of :func:`offroad.simulate`).
 
-If the goal cannot be reached on the known map (sealed off), the vehicle
-brakes to a stop along its heading and :func:`drive` returns with
-``reached == False`` and the reason.
+If the goal cannot be reached on the known map (sealed off), or no join is
+found, the vehicle brakes to rest along its current path (known to be free)
+and :func:`drive` returns with ``reached == False``, ``stopped`` and the reason.
 
 The vehicle is its reference point (the front axle centre of the car model).
 It "enters" a cell when it is more than ``clearance`` (default 1 % of a cell)
@@ -54,6 +74,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import time
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Dict, List, Optional, Tuple
 
@@ -64,6 +85,7 @@ from ._core import OffroadError
 from .control import ActuatorLimits, VehicleParams, simulate
 from .local_path import TPSMConfig, Trajectory, plan_local_path, route_waypoints, terrain_surface
 from .planning import _cell, _slope_limit, _solver_args
+from .sensing import visible_window
 from .terrain import OBSTACLE_CODES
 
 __all__ = [
@@ -358,6 +380,14 @@ class ReplanEvent:
     known_obstacles: np.ndarray
     path_index: int
     note: str = ""
+    #: The plan's legs as (trajectory, direction): +1 forward, -1 reverse, a cusp between two.
+    legs: List[Tuple[Any, int]] = field(default_factory=list)
+    #: Why each cusp of the plan was needed (one per cusp).
+    cusp_reasons: List[str] = field(default_factory=list)
+    #: The state-space join search's figures (None for the initial plan).
+    join: Optional[dict] = None
+    #: Wall-clock time of the event: repair, join search and trajectories [s].
+    seconds: float = 0.0
 
     def to_dict(self) -> dict:
         """The event's figures (no arrays, no trajectory) as a JSON-ready dict."""
@@ -366,7 +396,9 @@ class ReplanEvent:
             "heading": self.heading, "speed": self.speed, "cell": list(self.cell),
             "cells_changed": self.cells_changed, "repair": self.repair.to_dict(), "solve_seconds": self.solve_seconds,
             "route_reachable": bool(self.route.reachable), "route_length_m": self.route_length_m,
-            "route_reason": self.route.reason, "note": self.note,
+            "route_reason": self.route.reason, "note": self.note, "seconds": self.seconds,
+            "directions": [int(d) for _, d in self.legs], "cusp_reasons": list(self.cusp_reasons),
+            "join": self.join,
         }
 
 
@@ -443,6 +475,11 @@ class DriveResult:
     cusps: List[dict] = field(default_factory=list)
     #: Whether the sensor's view was occluded by obstacles (ray casting).
     occlusion: bool = False
+    #: Times the speed profile was planned again on the same path as the known ground grew.
+    retimes: int = 0
+    #: (rows, cols) bool: cells the car stopped before without the sensor ever seeing them (hidden behind
+    #: the corner between two obstacles even from next to them), then treated as obstacles.
+    unseen_blocked: Optional[np.ndarray] = None
 
     @property
     def reversals(self) -> int:
@@ -493,12 +530,16 @@ class DriveResult:
             "sensed_obstacle_cells": int((self.known_obstacles & ~self.prior_obstacles).sum()),
             "hidden_obstacle_cells": int((self.true_blocked & ~self.prior_obstacles).sum()),
             "violations": len(self.violations), "collisions": len(self.collisions),
+            "occlusion": self.occlusion, "reversals": self.reversals, "reverse_length_m": self.reverse_length_m,
+            "retimes": self.retimes, "cusps": [dict(c) for c in self.cusps],
+            "unseen_blocked_cells": int(self.unseen_blocked.sum()) if self.unseen_blocked is not None else 0,
             "events": [e.to_dict() for e in self.events],
         }
 
     def __repr__(self) -> str:
         return (f"<DriveResult {'reached' if self.reached else 'NOT reached'} in {self.duration:.1f} s, "
-                f"{self.replans} replans, {len(self.violations)} violations: {self.reason}>")
+                f"{self.replans} replans, {self.reversals} reversals, {len(self.violations)} violations: "
+                f"{self.reason}>")
 
 
 class _Grid:
@@ -566,12 +607,57 @@ class _Grid:
         return top * (1 - tr) + bottom * tr
 
 
+class _KnownMap:
+    """What :func:`offroad.plan_local_path` reads of a terrain (its obstacles and cell size), for the known map."""
+
+    def __init__(self, known, cell_size, terrain):
+        self.obstacles, self.cell_size, self._terrain = known, cell_size, terrain
+
+    def __getattr__(self, name):  # everything else as the terrain's
+        return getattr(self._terrain, name)
+
+
+@dataclass
+class _Leg:
+    """One directional stretch of a plan: driven forward (+1) or in reverse (-1), from rest to rest at a cusp."""
+
+    path: Trajectory           # the whole leg (its geometry; arc length s along it)
+    traj: Trajectory           # what is driven: the leg from s = offset, to rest at the horizon if there is one
+    direction: int
+    corridor: Tuple[np.ndarray, np.ndarray]  # in the path's arc length
+    offset: float = 0.0        # the path's s where traj starts
+    horizon: float = math.inf  # the path's s before which the car stops: ground not yet seen (inf: none)
+    v_end: Optional[float] = None  # the leg's end speed (0 before a cusp)
+    reason: str = ""           # why the cusp at its end was needed ('' for the last leg)
+    truncated: bool = False    # the path ends short of the goal (the route beyond is planned later)
+
+    @property
+    def stops_short(self) -> bool:
+        """traj stops at the horizon, before the end of the leg."""
+        return self.offset + self.traj.length < self.path.length * (1 - 1e-12) - 1e-9
+
+
+@dataclass
+class _Plan:
+    legs: List[_Leg]
+    route: Any
+    waypoints: Optional[np.ndarray]
+    note: str
+    join: Optional[dict] = None
+    sealed: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.legs)
+
+
 class _Drive:
     """State of one drive (see :func:`drive`)."""
 
     def __init__(self, terrain, start, goal, true_blocked, sensor_range, fov, slope_limit, config, weights, method,
                  max_fraction, vehicle, gains, control_rate, limits, surface, shortcut, clearance, sense_interval,
-                 output_dt, rtol, atol, min_speed):
+                 output_dt, rtol, atol, min_speed, occlusion, allow_reverse, reverse_speed, near_obstacle_speed,
+                 known_space, join_expansions):
         self.terrain, self.start, self.goal = terrain, start, goal
         self.grid = _Grid(terrain)
         self.prior = terrain.obstacles != 0
@@ -579,90 +665,112 @@ class _Drive:
         self.known = self.prior.copy()
         self.sensed = np.zeros(terrain.shape, dtype=bool)
         self.sensed_at = np.full(terrain.shape, np.inf)
-        self.sensor_range, self.fov = sensor_range, fov
+        self.sensor_range, self.fov, self.occlusion = sensor_range, fov, occlusion
         self.slope_limit, self.config = slope_limit, config
         self.vehicle, self.gains, self.control_rate, self.limits = vehicle, gains, control_rate, limits
         self.surface, self.shortcut, self.clearance = surface, shortcut, clearance
         self.sense_interval, self.output_dt, self.rtol, self.atol = sense_interval, output_dt, rtol, atol
         self.min_speed = min_speed
+        self.allow_reverse, self.reverse_speed = allow_reverse, reverse_speed
+        self.near_obstacle_speed, self.known_space = near_obstacle_speed, known_space
+        self.join_expansions = join_expansions
+        self.analytic_targets = 8  # Reeds-Shepp expansions tried per node (the cheapest-looking targets first)
+        #: metres of route planned ahead each time (extended as the car goes): at least 60 m, 8 sensor ranges
+        self.path_horizon = max(60.0, 8.0 * sensor_range, 12.0 * config.rho)
+        # reverse legs are short (reverse costs twice, each cusp rho more): the exact front-axle law keeps the
+        # position on the checked path; the mirror point needs its psi* from the end of a leg and stalls on
+        # legs shorter than a turn (seen on the blind corridor)
+        self.reverse_point = "front"
         self.replanner = Replanner(terrain, goal, slope_limit=slope_limit, weights=weights, method=method,
                                    max_fraction=max_fraction)
         self.pending: List[Tuple[int, int]] = []
         self.events: List[ReplanEvent] = []
         self.ts: List[np.ndarray] = []
         self.xs: List[np.ndarray] = []
+        self.dirs: List[np.ndarray] = []
         self.n_samples = 0
         self.violations: List[dict] = []
         self.collisions: List[dict] = []
-        # cell centres, for sensing
-        self.cy_of_row = (self.grid.rows - 1 - np.arange(self.grid.rows)) * self.grid.dy
-        self.cx_of_col = np.arange(self.grid.cols) * self.grid.dx
+        self.cusps: List[dict] = []
+        self.retimes = 0
+        self.elevation = np.ascontiguousarray(terrain.elevation, dtype=np.float64)
+        self.margin = 0.1 * min(self.grid.dx, self.grid.dy)
+        # masks kept up to date as cells become known (no whole-grid pass per event)
+        k = self.prior
+        near = k.copy()
+        near[1:, :] |= k[:-1, :]
+        near[:-1, :] |= k[1:, :]
+        near2 = near.copy()
+        near2[:, 1:] |= near[:, :-1]
+        near2[:, :-1] |= near[:, 1:]
+        self.near_known = near2  # known obstacle within one cell (8-neighbourhood)
+        self.unknown = ~self.prior  # not seen by the sensor and not known blocked
+        self.sensed_obstacles = np.zeros(terrain.shape, dtype=bool)
+        self.any_sensed_obstacle = False
+        self.unseen_blocked = np.zeros(terrain.shape, dtype=bool)  # see block_unseen
 
     # --- maps ---------------------------------------------------------------------------------
     def known_terrain(self):
-        extra = self.known & ~self.prior
-        return self.terrain.with_obstacles(extra, reason="user") if extra.any() else self.terrain
+        """The known map as plan_local_path reads it (obstacles, cell size): no copy of the terrain."""
+        return _KnownMap(self.known, self.terrain.cell_size, self.terrain)
 
     def sense(self, p, heading, t) -> np.ndarray:
         """Cells newly known blocked from position p at time t (and heading, with a field of view)."""
-        g, R = self.grid, self.sensor_range
-        r, c = g.cell(p)
-        nr, nc = int(math.ceil(R / g.dy)) + 1, int(math.ceil(R / g.dx)) + 1
-        r0, r1 = max(0, r - nr), min(g.rows, r + nr + 1)
-        c0, c1 = max(0, c - nc), min(g.cols, c + nc + 1)
-        if r0 >= r1 or c0 >= c1:
+        g = self.grid
+        r0, c0, seen = visible_window(self.true_blocked, (g.dx, g.dy), p, self.sensor_range, heading=heading,
+                                      field_of_view=self.fov, occlusion=self.occlusion, faces=True)
+        if seen.size == 0:
             return np.zeros((0, 2), dtype=np.int64)
-        ddx = self.cx_of_col[c0:c1][None, :] - p[0]
-        ddy = self.cy_of_row[r0:r1][:, None] - p[1]
-        d2 = ddx * ddx + ddy * ddy
-        seen = d2 <= R * R
-        if self.fov is not None:
-            ang = np.arctan2(ddy, ddx) - heading
-            ang = (ang + np.pi) % (2 * np.pi) - np.pi
-            near = d2 <= (0.5 * max(g.dx, g.dy)) ** 2
-            seen &= (np.abs(ang) <= 0.5 * self.fov) | near
-        self.sensed[r0:r1, c0:c1] |= seen
-        window = self.sensed_at[r0:r1, c0:c1]
+        h, w = seen.shape
+        self.sensed[r0:r0 + h, c0:c0 + w] |= seen
+        self.unknown[r0:r0 + h, c0:c0 + w] &= ~seen
+        window = self.sensed_at[r0:r0 + h, c0:c0 + w]
         window[seen & np.isinf(window)] = t
-        new = seen & self.true_blocked[r0:r1, c0:c1] & ~self.known[r0:r1, c0:c1]
+        new = seen & self.true_blocked[r0:r0 + h, c0:c0 + w] & ~self.known[r0:r0 + h, c0:c0 + w]
         cells = np.argwhere(new) + np.array([r0, c0])
         if len(cells):
             self.known[cells[:, 0], cells[:, 1]] = True
+            self.mark_known(cells)
             self.pending.extend(map(tuple, cells.tolist()))
         return cells
 
     # --- checks ---------------------------------------------------------------------------------
-    def segment_ok(self, a, b) -> bool:
-        """Straight a -> b: no point inside a known obstacle (beyond the clearance) and within the slope limit."""
-        length = float(np.hypot(*(b - a)))
-        if length == 0.0:
-            return True
-        h = 0.5 * self.clearance
-        n = int(math.ceil(length / h)) + 1
-        u = np.linspace(0.0, 1.0, n)[:, None]
-        pts = a + u * (b - a)
-        if self.grid.intrudes(self.known, pts, 0.25 * self.clearance).any():
-            return False
-        m = int(math.ceil(length / min(self.grid.dx, self.grid.dy))) + 1
-        u = np.linspace(0.0, 1.0, m + 1)
-        z = self.grid.bilinear(a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]))
-        if not np.all(np.isfinite(z)):
-            return False
-        return bool(np.all(np.abs(np.diff(z)) <= self.slope_limit * length / m * (1 + 1e-12)))
-
-    def path_samples(self, traj: Trajectory):
-        s = np.linspace(0.0, traj.length, int(math.ceil(traj.length / self.clearance)) + 1)
+    def path_samples(self, traj: Trajectory, step: Optional[float] = None):
+        step = self.clearance if step is None else step
+        s = np.linspace(0.0, traj.length, int(math.ceil(traj.length / step)) + 1)
         pos, _, _ = traj.evaluate(s)
         return s, pos
 
     def path_ok(self, traj: Trajectory) -> bool:
-        _, pos = self.path_samples(traj)
-        return not self.grid.intrudes(self.known, pos, 0.25 * self.clearance).any()
+        """No point of the path more than a quarter clearance inside a known obstacle, nor off the grid.
+
+        Samples a quarter cell apart where no known obstacle is within a cell (every point of the
+        path is within an eighth of a cell of one of them, so in a free cell), and the clearance
+        apart around the others (as :meth:`_Grid.intrudes` wants).
+        """
+        g = self.grid
+        h = 0.25 * min(g.dx, g.dy)
+        s, pos = self.path_samples(traj, h)
+        r, c = g.rc(pos[:, 0], pos[:, 1])
+        inside = g.inside(r, c)
+        if not inside.all():
+            return False
+        flag = self.near_known[r, c]
+        if not flag.any():
+            return True
+        ks = np.flatnonzero(flag)
+        m = int(math.ceil(2 * h / self.clearance)) + 1
+        fine = np.clip((s[ks][:, None] + np.linspace(-h, h, m)[None, :]).ravel(), 0.0, traj.length)
+        pos_f, _, _ = traj.evaluate(fine)
+        return not g.intrudes(self.known, pos_f, 0.25 * self.clearance).any()
 
     def corridor(self, traj: Trajectory):
-        """(cells, last s) of the cells within 1.5 clearance of the path: what a new obstacle must miss."""
-        s, pos = self.path_samples(traj)
-        cells = self.grid.box_cells(pos, 1.5 * self.clearance)
+        """(cells, last s) of the cells within 1.5 clearance of the path (a superset: samples a quarter cell
+        apart, each with a box of 1.5 clearance plus half the spacing): what a new obstacle must miss."""
+        g = self.grid
+        h = 0.25 * min(g.dx, g.dy)
+        s, pos = self.path_samples(traj, h)
+        cells = g.box_cells(pos, 1.5 * self.clearance + 0.5 * h)
         ss = np.repeat(s, 4)
         flat = cells.ravel()
         ok = flat >= 0
@@ -671,6 +779,17 @@ class _Drive:
         flat, ss = flat[order], ss[order]
         last = np.r_[flat[1:] != flat[:-1], True]
         return flat[last], ss[last]
+
+    def mark_known(self, cells):
+        """Book-keeping of newly known obstacle cells: the near-obstacle mask and the sensed-obstacle mask."""
+        rows, cols = self.grid.rows, self.grid.cols
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                r = np.clip(cells[:, 0] + dr, 0, rows - 1)
+                c = np.clip(cells[:, 1] + dc, 0, cols - 1)
+                self.near_known[r, c] = True
+        self.sensed_obstacles[cells[:, 0], cells[:, 1]] = True
+        self.any_sensed_obstacle = True
 
     def check_driven(self, t, xy):
         tol = self.clearance
@@ -681,122 +800,337 @@ class _Drive:
                 out.append({"t": float(t[k]), "x": float(xy[k, 0]), "y": float(xy[k, 1]),
                             "cell": self.grid.cell(xy[k])})
 
+    # --- speed that respects what is known --------------------------------------------------------------
+    def _touches(self, mask, pos, half):
+        """Samples whose box of half-width ``half`` touches a cell of mask (off the grid: not)."""
+        g = self.grid
+        out = np.zeros(len(pos), dtype=bool)
+        for sx in (-half, 0.0, half):
+            for sy in (-half, 0.0, half):
+                r, c = g.rc(pos[:, 0] + sx, pos[:, 1] + sy)
+                ok = g.inside(r, c)
+                hit = np.zeros(len(pos), dtype=bool)
+                hit[ok] = mask[r[ok], c[ok]]
+                out |= hit
+        return out
+
+    def known_limits(self, path: Trajectory, s_from: float, v_start: Optional[float]):
+        """(speed_limits, horizon) of the known-space rule on a leg's path from arc length s_from.
+
+        The horizon is the arc length of the first point whose neighbourhood (half a
+        cell) holds ground the sensor has not seen: the car is to come to rest
+        before it (never faster than it can stop on ground known free), at least the
+        braking distance of ``v_start`` ahead. Within a cell of an obstacle sensed
+        during the drive, at most ``near_obstacle_speed``. Arc lengths are the path's.
+        """
+        if not self.known_space or path.length - s_from <= 0:
+            return [], math.inf
+        g = self.grid
+        h = 0.25 * min(g.dx, g.dy)
+        s = np.linspace(s_from, path.length, int(math.ceil((path.length - s_from) / h)) + 1)
+        pos, _, _ = path.evaluate(s)
+        limits = []
+        unknown = self._touches(self.unknown, pos, 0.5 * min(g.dx, g.dy))
+        horizon = math.inf
+        brake = 0.0 if v_start is None else 1.05 * v_start * v_start / (2.0 * self.config.decel_max) + 1e-3
+        if unknown.any():
+            k = int(np.argmax(unknown))
+            horizon = max(float(s[k]), s_from + brake, s_from + 1e-2)
+            if horizon >= path.length:
+                horizon = math.inf
+        if self.near_obstacle_speed is not None and self.any_sensed_obstacle:
+            near = self._touches(self.sensed_obstacles, pos, max(g.dx, g.dy))
+            if near.any():
+                edges = np.flatnonzero(np.diff(np.r_[0, near.astype(np.int8), 0]))
+                for a, b in zip(edges[::2], edges[1::2]):
+                    s0, s1 = float(s[a]), float(s[min(b, len(s) - 1)])
+                    if s0 < s_from + brake:
+                        continue  # too close to brake for: the car is already there
+                    if s1 > s0:
+                        limits.append((s0, s1, self.near_obstacle_speed))
+        return _merge_limits(limits), horizon
+
+    def driven(self, path: Trajectory, s_from: float, v_start, v_end, truncated=False) -> Tuple[Trajectory, float]:
+        """(trajectory to drive, horizon): the path from s_from under the known-space rule (and, on a
+        path that ends short of the goal, to rest at its end)."""
+        limits, horizon = self.known_limits(path, s_from, v_start)
+        if truncated and not math.isfinite(horizon):
+            horizon = path.length
+        if math.isfinite(horizon) and horizon >= path.length:
+            return path.retimed(s_from, None, v_start=v_start, v_end=0.0, speed_limits=limits), horizon
+        if math.isfinite(horizon):
+            return path.retimed(s_from, horizon, v_start=v_start, v_end=0.0, speed_limits=limits), horizon
+        if not limits and s_from == 0.0:
+            return path, horizon
+        return path.retimed(s_from, None, v_start=v_start, v_end=v_end, speed_limits=limits), horizon
+
+    def unseen_ahead(self, leg: _Leg) -> np.ndarray:
+        """Cells not yet seen within half a cell of the leg's path around its horizon (the car is at rest before it)."""
+        g = self.grid
+        cell = min(g.dx, g.dy)
+        a, b = max(0.0, leg.horizon - 0.5 * cell), min(leg.path.length, leg.horizon + cell)
+        s = np.linspace(a, b, int(math.ceil((b - a) / (0.25 * cell))) + 1)
+        pos, _, _ = leg.path.evaluate(s)
+        half = 0.5 * cell
+        out = []
+        for sx in (-half, 0.0, half):
+            for sy in (-half, 0.0, half):
+                r, c = g.rc(pos[:, 0] + sx, pos[:, 1] + sy)
+                ok = g.inside(r, c)
+                r, c = r[ok], c[ok]
+                hit = self.unknown[r, c]
+                out.append(np.column_stack([r[hit], c[hit]]))
+        cells = np.unique(np.vstack(out), axis=0) if out else np.zeros((0, 2), dtype=np.int64)
+        return cells.astype(np.int64).reshape(-1, 2)
+
+    def block_unseen(self, cells: np.ndarray) -> None:
+        """Ground the sensor cannot see even from next to it (behind a corner between two obstacles) is
+        treated as an obstacle: the car does not drive onto ground it has not seen."""
+        if not len(cells):
+            return
+        self.known[cells[:, 0], cells[:, 1]] = True
+        self.unknown[cells[:, 0], cells[:, 1]] = False
+        self.unseen_blocked[cells[:, 0], cells[:, 1]] = True
+        self.mark_known(cells)
+        self.pending.extend(map(tuple, cells.tolist()))
+
     # --- planning ---------------------------------------------------------------------------------
     def heading_speed(self, state):
+        """Direction of the reference point's horizontal velocity and its (unsigned) horizontal speed."""
         k = _core.vehicle_kinematics(float(state[0]), float(state[1]), float(state[2]), float(state[3]),
                                      float(state[4]), self.surface, self.vehicle.wheelbase, self.vehicle.mass,
                                      self.vehicle.gravity)
         vx, vy = k["velocity"][0], k["velocity"][1]
         return math.atan2(vy, vx), math.hypot(vx, vy)
 
-    def trajectory(self, waypoints, known_terrain, v_start, v_end="config"):
-        cfg = self.config if v_start is None else replace(self.config, v_start=float(v_start))
-        if v_end != "config":
-            cfg = replace(cfg, v_end=v_end)
-        last_error = None
-        for rho in (cfg.rho, cfg.rho / 2, cfg.rho / 4):
-            try:
-                traj = plan_local_path(waypoints, replace(cfg, rho=rho), known_terrain, surface=self.surface,
-                                       arc_sample_step=0.5 * self.clearance)
-            except ValueError as exc:  # OffroadError, or a refused reversal
-                last_error = str(exc)
-                continue
-            if self.path_ok(traj):
-                return traj, None
-            last_error = "the path enters a known obstacle"
-        return None, last_error
+    def leg_config(self, direction, v_start, v_end):
+        v0 = self.config.v0 if direction > 0 else min(self.config.v0, self.reverse_speed)
+        if v_start is not None:
+            v0 = max(v0, v_start)
+        return replace(self.config, v0=v0, v_start=v_start, v_end=v_end)
 
-    def route_waypoints(self, route, known_terrain):
-        return route_waypoints(route, known_terrain, shortcut=self.shortcut, slope_limit=self.slope_limit)
+    def make_leg(self, waypoints, direction, v_start, v_end, known_terrain, reason="", truncated=False):
+        """(leg, None) for the waypoints driven in one direction, or (None, why not)."""
+        cfg = self.leg_config(direction, v_start, v_end)
+        try:
+            traj = plan_local_path(waypoints, cfg, known_terrain, surface=self.surface,
+                                   arc_sample_step=0.5 * self.clearance)
+            if self.known_space and v_start is not None and v_start > 2 * self.min_speed:
+                brake = v_start * v_start / (2.0 * self.config.decel_max)
+                _, raw = self.known_limits(traj, 0.0, None)
+                if raw < brake:
+                    return None, (f"ground not yet seen {raw:.2g} m ahead, within the braking distance "
+                                  f"{brake:.2g} m of {v_start:.3g} m/s")
+            if not self.path_ok(traj):
+                return None, "the path enters a known obstacle"
+            driven, horizon = self.driven(traj, 0.0, v_start, v_end, truncated)
+        except ValueError as exc:  # OffroadError
+            return None, str(exc)
+        return _Leg(traj, driven, int(direction), self.corridor(traj), 0.0, horizon, v_end, reason,
+                    truncated), None
+
+    def route_waypoints(self, route, known_terrain=None):
+        """(waypoints, truncated): the route's first ``path_horizon`` metres as a shortcut polyline.
+
+        Shortcut on a window of the grid around those cells only (the work does not grow with
+        the grid or the route); ``truncated`` when the route goes on beyond (the plan is then
+        extended before the car gets there: a trajectory never reaches beyond ground seen).
+        """
+        cells = np.asarray(route.cells, dtype=np.int64)
+        g = self.grid
+        steps = np.diff(cells, axis=0)
+        lengths = np.hypot(steps[:, 0] * g.dy, steps[:, 1] * g.dx)
+        along = np.r_[0.0, np.cumsum(lengths)]
+        n = int(np.searchsorted(along, self.path_horizon, side="right"))
+        truncated = n < len(cells)
+        cells = np.ascontiguousarray(cells[:max(n, 2)])
+        if self.shortcut and len(cells) > 2:
+            r0, c0 = np.maximum(cells.min(axis=0) - 2, 0)
+            r1, c1 = np.minimum(cells.max(axis=0) + 3, [g.rows, g.cols])
+            keep = _core.shortcut_route(np.ascontiguousarray(self.elevation[r0:r1, c0:c1]), g.dx, g.dy,
+                                        np.ascontiguousarray(self.known[r0:r1, c0:c1], dtype=np.uint8),
+                                        np.ascontiguousarray(cells - [r0, c0]), self.slope_limit) + [r0, c0]
+        else:
+            keep = _core.merge_straight_moves(cells)
+        xy = np.column_stack([keep[:, 1] * g.dx, (g.rows - 1 - keep[:, 0]) * g.dy]).astype(float)
+        return xy, truncated
 
     def plan_initial(self):
         route = self.replanner.route(self.start)
         if not route.reachable:
-            return route, None, None, f"no route on the prior map: {route.reason}"
+            return _Plan([], route, None, f"no route on the prior map: {route.reason}", sealed=True)
         if route.cell_count < 2:
-            return route, None, None, "start == goal: there is nothing to drive"
+            return _Plan([], route, None, "start == goal: there is nothing to drive")
         kt = self.known_terrain()
-        w = self.route_waypoints(route, kt)
-        traj, err = self.trajectory(w, kt, None)
-        if traj is None:
-            return route, w, None, f"no trajectory along the first route: {err}"
-        return route, w, traj, "the first plan, from the start cell centre"
+        w, truncated = self.route_waypoints(route)
+        leg, err = self.make_leg(w, +1, self.config.v_start, self.config.v_end, kt, truncated=truncated)
+        if leg is None:
+            return _Plan([], route, w, f"no trajectory along the first route: {err}")
+        return _Plan([leg], route, w, "the first plan, from the start cell centre")
 
-    def plan_from(self, state):
-        """(route, waypoints, trajectory, note) of a new plan joined to the current motion; trajectory None if none."""
+    def targets(self, W, horizon_m):
+        """Poses along the route polyline W about a cell apart (the join search's goals), their cost-to-go and leg."""
+        g = self.grid
+        h = min(g.dx, g.dy)
+        am, ad = self.replanner.weights
+        V = self.values
+        seg = np.diff(W, axis=0)
+        L = np.hypot(seg[:, 0], seg[:, 1])
+        if len(L) == 0:
+            return np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.int64)
+        before = np.r_[0.0, np.cumsum(L)[:-1]]
+        keep = before <= horizon_m
+        idx = np.flatnonzero(keep)
+        n = np.maximum(1, np.ceil(L[idx] / h).astype(np.int64))
+        leg = np.repeat(idx, n)
+        u = np.concatenate([np.arange(k) / k for k in n])  # few legs (shortcut polyline): fine
+        pts = W[leg] + u[:, None] * seg[leg]
+        heading = np.arctan2(seg[leg, 1], seg[leg, 0])
+        rr, cc = g.rc(W[leg + 1, 0], W[leg + 1, 1])
+        cost = V[rr, cc] + ad * (1.0 - u) * L[leg]
+        if keep.all():  # the goal itself, arrived at along the last leg
+            rg, cg = g.rc(W[-1, 0], W[-1, 1])
+            pts = np.vstack([pts, W[-1]])
+            heading = np.r_[heading, heading[-1]]
+            cost = np.r_[cost, V[rg, cg]]
+            leg = np.r_[leg, len(L) - 1]
+        poses = np.column_stack([pts, heading])
+        return np.ascontiguousarray(poses), np.ascontiguousarray(cost, dtype=np.float64), leg
+
+    def cusp_reason(self, pose, before_dir) -> str:
+        """Why the car turns back at a cusp: how far it could go on in its direction at the turning radius."""
+        g = self.grid
+        rho = self.config.rho
+        look = 2.0 * rho
+        runs = []
+        for name, k in (("left", 1.0 / rho), ("straight", 0.0), ("right", -1.0 / rho)):
+            runs.append((name, _core.free_run(self.known.view(np.uint8), self.elevation, (g.dx, g.dy),
+                                              self.slope_limit, (float(pose[0]), float(pose[1]), float(pose[2])),
+                                              int(before_dir), k, look, self.margin)))
+        way = "forward" if before_dir > 0 else "in reverse"
+        free = ", ".join(f"{n} {r:.2g} m" for n, r in runs)
+        if max(r for _, r in runs) < look - 1e-9:
+            return (f"going on {way} is blocked within {look:.3g} m at the {rho:.3g} m turning radius ({free} free "
+                    f"before a known obstacle, the map edge or a slope over the limit)")
+        if before_dir < 0:
+            return (f"the car has backed far enough: backing on is open ({free} free), but from here it turns "
+                    f"onto the route forward")
+        return (f"going on forward is open ({free} free) but longer: backing up and turning was cheaper (reverse "
+                f"counts {self.reverse_factor:g}x its length, each cusp {rho:.3g} m more)")
+
+    reverse_factor = 2.0
+
+    def plan_from(self, state, direction):
+        """A new plan joined to the car's current motion (legs with cusps), or one with no legs and the reason."""
         g = self.grid
         p = np.array([float(state[0]), float(state[1])])
-        heading, speed = self.heading_speed(state)
-        u = np.array([math.cos(heading), math.sin(heading)])
+        travel, speed = self.heading_speed(state)
+        rolling = direction if direction != 0 else (1 if state[3] >= 0 else -1)
+        pose_heading = travel if rolling > 0 else travel + math.pi  # the front wheel's direction
         here = g.cell(p)
         route_here = self.replanner.route(here)
         if not route_here.reachable:
-            return route_here, None, None, f"the goal is sealed off: {route_here.reason}"
-        v_start = min(speed, self.config.v0)
-        brake = v_start * v_start / (2 * self.config.decel_max)
+            return _Plan([], route_here, None, f"the goal is sealed off: {route_here.reason}", sealed=True)
+        self.values = self.replanner.values
         kt = self.known_terrain()
-        tried = []
-        # first with a straight of the braking distance before the lead-in, then without (the first
-        # corner's arc may then start at once, if its radius allows the current speed)
-        for lead_cells, braking in [(k, b) for b in (True, False) for k in (1, 2, 4, 8)]:
-            lead = lead_cells * max(g.dx, g.dy)
-            what = f"a {lead_cells}-cell lead-in" + (" after the braking distance" if braking else "")
-            m = p + (brake if braking else 0.0) * u
-            q = m + lead * u
-            qc = g.cell(q)
-            if not (0 <= qc[0] < g.rows and 0 <= qc[1] < g.cols):
-                tried.append(f"{what} leaves the grid")
-                continue
-            if not self.segment_ok(p, q):
-                tried.append(f"{what} is blocked or too steep")
-                continue
-            route = self.replanner.route(qc)
-            if not route.reachable:
-                tried.append(f"no route from the end of {what} {qc}")
-                continue
-            w = self.route_waypoints(route, kt) if route.cell_count > 1 else g.centre(qc)[None, :]
-            # enter the route at its farthest waypoint a clear straight from q reaches (scanning forward)
-            k = 0
-            for j in range(1, len(w)):
-                if self.segment_ok(q, w[j]):
-                    k = j
-                else:
-                    break
-            pts = [p] + ([m] if braking and brake > 1e-3 * lead else []) + [q] + list(w[k:])
-            wps = [pts[0]]
-            for pt in pts[1:]:
-                if np.hypot(*(pt - wps[-1])) > 1e-6 * lead:
-                    wps.append(pt)
-            if len(wps) < 2:
-                tried.append(f"{what}: degenerate waypoints")
-                continue
-            wps = np.array(wps)
-            traj, err = self.trajectory(wps, kt, v_start)
-            if traj is None:
-                tried.append(f"{what}: {err}")
-                continue
-            note = (f"joined at speed {v_start:.3g} m/s: " + (f"straight {brake:.3g} m (braking distance) + " if braking
-                                                               else "") +
-                    f"lead-in {lead:.3g} m along the heading, then the route from {qc} at its waypoint {k}")
-            return route, wps, traj, note
-        return route_here, None, None, "no trajectory joins the new route to the current motion (" + "; ".join(tried) + ")"
+        truncated = False
+        if route_here.cell_count > 1:
+            W, truncated = self.route_waypoints(route_here)
+        else:
+            W = np.array([g.centre(here), g.centre(here) + 1e-3 * np.array([math.cos(travel), math.sin(travel)])])
+        rho = self.config.rho
+        targets, costs, legs_of = self.targets(W, horizon_m=max(40.0, 12.0 * rho))
+        cap = self.config.v0 if direction >= 0 else min(self.config.v0, self.reverse_speed)
+        v_start = min(speed, cap) if direction != 0 else 2.0 * self.min_speed
+        first = 1.05 * v_start * v_start / (2.0 * self.config.decel_max) + 1e-3 if direction != 0 else 0.0
+        def search(pose, start_direction, first_min, margin=None):
+            return _core.join_search(self.known.view(np.uint8), self.elevation, (g.dx, g.dy), self.slope_limit,
+                                     self.values, self.replanner.alpha_m, self.replanner.alpha_d,
+                                     (float(pose[0]), float(pose[1]), float(pose[2])), targets, costs,
+                                     turning_radius=rho, start_direction=int(start_direction),
+                                     first_cusp_min=first_min, allow_reverse=self.allow_reverse,
+                                     reverse_factor=self.reverse_factor,
+                                     margin=self.margin if margin is None else margin,
+                                     max_expansions=self.join_expansions, analytic_targets=self.analytic_targets)
 
-    def brake_trajectory(self, state):
-        heading, speed = self.heading_speed(state)
-        v = min(max(speed, self.min_speed), self.config.v0 * 1.5)
-        d = 1.02 * v * v / (2 * self.config.decel_max) + 1e-3
-        p = np.array([float(state[0]), float(state[1])])
-        w = np.array([p, p + d * np.array([math.cos(heading), math.sin(heading)])])
-        cfg = replace(self.config, v_start=v, v_end=0.0, v0=max(self.config.v0, v))
-        return plan_local_path(w, cfg, surface=self.surface)
+        res = search((p[0], p[1], pose_heading), direction, first)
+        if not res["ok"] and "start pose" in res["reason"]:
+            # the car passes close by an obstacle's corner (a grid route may pass through the corner
+            # between two blocked cells): search with a finer margin (its samples are as fine)
+            for margin in (0.25 * self.margin, 0.4 * self.clearance):
+                res = search((p[0], p[1], pose_heading), direction, first, margin)
+                if res["ok"] or "start pose" not in res["reason"]:
+                    break
+        stub = None
+        step = 1.5 * max(g.dx, g.dy)  # the search's primitive length
+        if not res["ok"] and direction != 0 and first < step:
+            # a slow car close to an obstacle: the search's primitives are longer than its braking distance.
+            # Brake to rest along the motion first (a stub of the braking distance), then search from rest.
+            sign = 1.0 if direction > 0 else -1.0
+            free = _core.free_run(self.known.view(np.uint8), self.elevation, (g.dx, g.dy), self.slope_limit,
+                                  (float(p[0]), float(p[1]), float(pose_heading)), int(direction), 0.0, first,
+                                  self.margin)
+            if free >= first * (1 - 1e-9):
+                q = p + sign * first * np.array([math.cos(pose_heading), math.sin(pose_heading)])
+                res2 = search((q[0], q[1], pose_heading), 0, 0.0)
+                if res2["ok"]:
+                    res, stub = res2, np.array([p, q])
+                    res["length"] = float(res["length"]) + first
+                    res["reverse_length"] = float(res["reverse_length"]) + (first if direction < 0 else 0.0)
+        if not res["ok"]:
+            return _Plan([], route_here, None, f"no join onto the new route: {res['reason']}", join=res)
+        k = int(legs_of[int(res["target"])])
+        segs = list(res["segments"])
+        cusp_list = [tuple(c) for c in np.asarray(res["cusps"]).reshape(-1, 3)]
+        if stub is not None:
+            segs.insert(0, {"direction": int(direction), "waypoints": stub, "length": first})
+            if len(segs) > 1 and segs[1]["direction"] != direction:
+                cusp_list.insert(0, (stub[1, 0], stub[1, 1], pose_heading))
+        legs: List[_Leg] = []
+        cusp_poses = np.asarray(cusp_list, dtype=float).reshape(-1, 3)
+        n_cusp = 0
+        for i, seg in enumerate(segs):
+            w = np.asarray(seg["waypoints"], dtype=float)
+            last = i == len(segs) - 1
+            if last:
+                w = _dedupe(np.vstack([w, W[k + 1:]]))
+            else:
+                w = _dedupe(w)
+            if len(w) < 2:
+                continue
+            d = int(seg["direction"])
+            vs = (v_start if v_start > self.min_speed else 2.0 * self.min_speed) if not legs else 2.0 * self.min_speed
+            ve = self.config.v_end if last else 0.0
+            reason = ""
+            if not last:
+                if int(segs[i + 1]["direction"]) != d:
+                    pose = cusp_poses[n_cusp] if n_cusp < len(cusp_poses) else np.r_[w[-1], pose_heading]
+                    n_cusp += 1
+                    reason = self.cusp_reason(pose, d)
+                else:
+                    reason = "a stop, to plan on from rest: the car was slower than the search's primitives allow"
+            leg, err = self.make_leg(w, d, vs, ve, kt, reason, truncated=truncated and last)
+            if leg is None:
+                return _Plan([], route_here, None, f"the joined path has no trajectory ({err})", join=res)
+            legs.append(leg)
+        if not legs:
+            return _Plan([], route_here, None, "the join search returned an empty path", join=res)
+        wps = np.vstack([np.asarray(s["waypoints"], dtype=float) for s in segs] + [W[k + 1:]])
+        n_cusps = sum(a.direction != b.direction for a, b in zip(legs[:-1], legs[1:]))
+        note = ((f"braked to rest over {first:.2g} m, then " if stub is not None else "") +f"joined at {v_start:.3g} m/s by a {res['length']:.3g} m state-space path"
+                + (f" with {n_cusps} cusp{'s' if n_cusps != 1 else ''} ({res['reverse_length']:.3g} m in reverse)"
+                   if n_cusps else "")
+                + f" onto the route from {here} ({res['expansions']} search nodes)")
+        return _Plan(legs, route_here, wps, note, join=res)
 
     # --- driving ---------------------------------------------------------------------------------
-    def run(self, traj, state, t_start, t_end):
+    def run(self, traj, state, t_start, t_end, direction):
         return simulate(traj, self.surface, vehicle=self.vehicle, gains=self.gains, control_rate=self.control_rate,
                         limits=self.limits, rtol=self.rtol, atol=self.atol, output_dt=self.output_dt,
-                        t_start=t_start, t_end=t_end, initial_state=state, min_speed=self.min_speed)
+                        t_start=t_start, t_end=t_end, initial_state=state, min_speed=self.min_speed,
+                        reverse=direction < 0, reverse_point=self.reverse_point)
 
-    def record(self, t_offset, run, first: bool):
+    def record(self, t_offset, run, first: bool, direction: int):
         t = np.asarray(run.t) + t_offset
         x = np.asarray(run.state)
         if not first and len(t):
@@ -805,22 +1139,77 @@ class _Drive:
             self.check_driven(t, x[:, :2])
             self.ts.append(t)
             self.xs.append(x)
+            self.dirs.append(np.full(len(t), direction, dtype=np.int8))
             self.n_samples += len(t)
 
-    def event(self, kind, t, state_xy, heading, speed, cell, new_cells, stats, route, waypoints, traj, note):
+    def event(self, kind, t, state_xy, heading, speed, cell, new_cells, stats, plan: _Plan, seconds=None):
+        legs = plan.legs
         self.events.append(ReplanEvent(
             index=len(self.events), kind=kind, t=float(t), position=(float(state_xy[0]), float(state_xy[1])),
             heading=float(heading), speed=float(speed), cell=tuple(int(v) for v in cell),
             cells_changed=len(new_cells), new_cells=np.asarray(new_cells, dtype=np.int64).reshape(-1, 2),
-            repair=stats, solve_seconds=stats.seconds, route=route,
-            route_length_m=route.length_m if route.reachable else None,
-            waypoints=None if waypoints is None else np.asarray(waypoints), trajectory=traj,
-            known_obstacles=self.known.copy(), path_index=self.n_samples, note=note))
+            repair=stats, solve_seconds=stats.seconds, route=plan.route,
+            route_length_m=plan.route.length_m if plan.route.reachable else None,
+            waypoints=None if plan.waypoints is None else np.asarray(plan.waypoints),
+            trajectory=legs[0].traj if legs else None,
+            known_obstacles=self.known.copy(), path_index=self.n_samples, note=plan.note,
+            legs=[(leg.path, leg.direction) for leg in legs], cusp_reasons=[leg.reason for leg in legs[:-1]],
+            join=None if plan.join is None else {k: plan.join[k] for k in
+                                                 ("ok", "reason", "length", "reverse_length", "expansions",
+                                                  "seconds", "cost")},
+            seconds=float(stats.seconds if seconds is None else seconds)))
 
     def apply_pending(self) -> Tuple[RepairStats, np.ndarray]:
         cells = np.array(self.pending, dtype=np.int64).reshape(-1, 2)
         self.pending = []
         return self.replanner.block(cells, SENSED_CODE), cells
+
+    def brake_on(self, leg: _Leg, t_traj: float, state):
+        """A trajectory braking to rest along the current leg (the path known free), else along the heading."""
+        smp = leg.traj.sample([t_traj])
+        s0, v = leg.offset + float(smp.s[0]), float(smp.speed[0])
+        d = 1.05 * v * v / (2 * self.config.decel_max) + 1e-3
+        if v > self.min_speed and s0 + d <= leg.path.length:
+            try:
+                return leg.path.retimed(s0, s0 + d, v_start=v, v_end=0.0, speed_limits=[])
+            except ValueError:
+                pass
+        return self.brake_trajectory(state, leg.direction)
+
+    def brake_trajectory(self, state, direction):
+        heading, speed = self.heading_speed(state)
+        v = min(max(speed, 2 * self.min_speed), self.config.v0 * 1.5)
+        d = 1.02 * v * v / (2 * self.config.decel_max) + 1e-3
+        p = np.array([float(state[0]), float(state[1])])
+        w = np.array([p, p + d * np.array([math.cos(heading), math.sin(heading)])])
+        cfg = replace(self.config, v_start=v, v_end=0.0, v0=max(self.config.v0, v))
+        return plan_local_path(w, cfg, surface=self.surface)
+
+
+def _dedupe(w: np.ndarray) -> np.ndarray:
+    """Waypoints without consecutive near-duplicates (closer than 1e-6 m)."""
+    if len(w) < 2:
+        return w
+    keep = np.r_[True, np.hypot(*np.diff(w, axis=0).T) > 1e-6]
+    return w[keep]
+
+
+def _merge_limits(limits):
+    """Speed limits (s0, s1, v) sorted, overlaps resolved to the lower speed."""
+    if not limits:
+        return []
+    pts = sorted({p for a, b, _ in limits for p in (a, b)})
+    out = []
+    for a, b in zip(pts[:-1], pts[1:]):
+        m = 0.5 * (a + b)
+        vs = [v for s0, s1, v in limits if s0 <= m <= s1]
+        if vs:
+            v = min(vs)
+            if out and out[-1][2] == v and out[-1][1] == a:
+                out[-1] = (out[-1][0], b, v)
+            else:
+                out.append((a, b, v))
+    return out
 
 
 def _positive(name, v, allow_none=False) -> Optional[float]:
@@ -841,6 +1230,7 @@ def drive(
     slope_limit,
     config: Optional[TPSMConfig] = None,
     field_of_view: Optional[float] = None,
+    occlusion: bool = False,
     sense_interval: float = 0.5,
     weights="paper",
     method: str = "value_iteration",
@@ -857,6 +1247,11 @@ def drive(
     rtol: float = 1e-9,
     atol: float = 1e-9,
     min_speed: float = 0.05,
+    allow_reverse: bool = True,
+    reverse_speed: float = 1.0,
+    near_obstacle_speed: Optional[float] = None,
+    known_space: bool = True,
+    join_expansions: int = 20000,
 ) -> DriveResult:
     """Drives from ``start`` to ``goal``, sensing obstacles the map did not have and replanning around them.
 
@@ -876,12 +1271,16 @@ def drive(
     slope_limit : float or Condition
         As for :func:`offroad.solve_grid`.
     config : TPSMConfig, optional
-        The local path planner (fillet radius, speeds, limits). ``v_start``
-        (the speed at the start, None = v0) must be None or at least
-        ``min_speed``; ``v_end`` applies to the end of every trajectory (None
-        leaves it free, 0 stops at the goal).
+        The local path planner (fillet radius = the car's minimum turning
+        radius ``rho``, speeds, limits). ``v_start`` (the speed at the start,
+        None = v0) must be None or at least ``min_speed``; ``v_end`` applies to
+        the end of every trajectory (None leaves it free, 0 stops at the goal).
     field_of_view : float, optional
-        Opening of the sensor in degrees, centred on the heading (None: all round).
+        Opening of the sensor in degrees, centred on the direction of travel (None: all round).
+    occlusion : bool
+        False (the default): the sensor sees every cell in range. True: it sees
+        as a sensor does, a cell only when the line of sight to its centre
+        crosses no obstacle of the true world (:func:`offroad.sensing.visible_window`).
     sense_interval : float
         Seconds of driving between two sensings (and replanning decisions).
     weights : 'paper', 'balanced' or (alpha_m, alpha_d)
@@ -903,14 +1302,26 @@ def drive(
         first route's length over v0.
     output_dt : float
         Spacing of the driven samples [s].
+    allow_reverse : bool
+        Whether joins may back up (cusps); default True.
+    reverse_speed : float
+        Top speed in reverse [m/s] (and at most v0).
+    near_obstacle_speed : float, optional
+        Top speed within a cell of an obstacle sensed during the drive; default half of v0.
+    known_space : bool
+        The known-space speed rule (default True): never faster than the car
+        can stop before ground its sensor has not seen.
+    join_expansions : int
+        Most nodes the state-space join search expands per replanning.
 
     Returns
     -------
     DriveResult
-        ``.reached``, ``.reason``, ``.path_xy``, ``.events`` (each replanning:
-        time, cells changed, new route length, solve time), ``.final_route``,
-        ``.violations`` (empty: the vehicle never entered a cell known to be
-        blocked) and more; ``.summary()`` for JSON.
+        ``.reached``, ``.reason``, ``.path_xy``, ``.direction``, ``.cusps``,
+        ``.events`` (each replanning: time, cells changed, new route length,
+        the join, timings), ``.final_route``, ``.violations`` (empty: the
+        vehicle never entered a cell known to be blocked) and more;
+        ``.summary()`` for JSON.
     """
     from .terrain import Terrain
 
@@ -930,9 +1341,15 @@ def drive(
         if f > 360:
             raise OffroadError(f"field_of_view must be at most 360 degrees, got {field_of_view!r}")
         fov = math.radians(f)
+    for name, flag in (("occlusion", occlusion), ("allow_reverse", allow_reverse), ("known_space", known_space)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise OffroadError(f"{name} must be True or False, got {flag!r}")
     sense_interval = _positive("sense_interval", sense_interval)
     output_dt = _positive("output_dt", output_dt)
     min_speed = _positive("min_speed", min_speed)
+    reverse_speed = _positive("reverse_speed", reverse_speed)
+    if isinstance(join_expansions, bool) or not isinstance(join_expansions, numbers.Integral) or join_expansions < 1:
+        raise OffroadError(f"join_expansions must be an integer >= 1, got {join_expansions!r}")
     limit = _slope_limit(slope_limit)
     config = TPSMConfig() if config is None else config
     if not isinstance(config, TPSMConfig):
@@ -940,6 +1357,11 @@ def drive(
     if config.v_start is not None and config.v_start < min_speed:
         raise OffroadError(f"config.v_start must be None or at least min_speed = {min_speed} m/s (the car model "
                            f"cannot start from rest: its control law is singular at v = 0), got {config.v_start}")
+    near_obstacle_speed = (0.5 * config.v0 if near_obstacle_speed is None
+                           else _positive("near_obstacle_speed", near_obstacle_speed))
+    if reverse_speed <= 2 * min_speed or near_obstacle_speed <= 2 * min_speed:
+        raise OffroadError(f"reverse_speed and near_obstacle_speed must exceed 2 min_speed = {2 * min_speed} m/s, "
+                           f"got {reverse_speed} and {near_obstacle_speed}")
     vehicle = VehicleParams() if vehicle is None else vehicle
     dx, dy = terrain.cell_size
     clearance = 0.01 * min(dx, dy) if clearance is None else _positive("clearance", clearance)
@@ -953,7 +1375,8 @@ def drive(
 
     d = _Drive(terrain, start, goal, (terrain.obstacles != 0) | true_extra, sensor_range, fov, limit, config, weights,
                method, max_fraction, vehicle, gains, control_rate, limits, surface, shortcut, clearance,
-               sense_interval, output_dt, rtol, atol, min_speed)
+               sense_interval, output_dt, rtol, atol, min_speed, bool(occlusion), bool(allow_reverse), reverse_speed,
+               near_obstacle_speed, bool(known_space), int(join_expansions))
     g = d.grid
     p0 = g.centre(start)
 
@@ -962,6 +1385,7 @@ def drive(
             d.apply_pending()
         t = np.concatenate(d.ts) if d.ts else np.zeros(1)
         x = np.concatenate(d.xs) if d.xs else np.array([[p0[0], p0[1], 0.0, 0.0, 0.0]])
+        direction = np.concatenate(d.dirs) if d.dirs else np.ones(1, dtype=np.int8)
         return DriveResult(
             reached=reached, reason=reason, stopped=stopped, t=t, states=x, path_xy=x[:, :2].copy(),
             events=d.events, final_route=final_route, weights=d.replanner.weights, known_obstacles=d.known.copy(),
@@ -969,91 +1393,169 @@ def drive(
             violations=d.violations,
             collisions=d.collisions, replanner=d.replanner, terrain=terrain, start=start, goal=goal,
             sensor_range=sensor_range, field_of_view=field_of_view, clearance=clearance, config=config,
-            direction=np.ones(len(t), dtype=np.int8), cusps=[], occlusion=False)
+            direction=direction, cusps=d.cusps, occlusion=bool(occlusion), retimes=d.retimes,
+            unseen_blocked=d.unseen_blocked)
 
     first = d.replanner.last_stats
-    route, w, traj, note = d.plan_initial()
+    plan = d.plan_initial()
     heading0 = 0.0
-    if traj is not None:
-        _, tan, _ = traj.evaluate([0.0])
+    carry = np.zeros((0, 2), dtype=np.int64)
+    if plan.ok:
+        _, tan, _ = plan.legs[0].traj.evaluate([0.0])
         heading0 = math.atan2(tan[0, 1], tan[0, 0])
+        carry = d.sense(p0, heading0, 0.0)  # decided on in the loop's first pass
+        if not d.pending:  # what the sensor sees at the start sets the first trajectory's speed
+            leg0 = plan.legs[0]
+            traj0, hz = d.driven(leg0.path, 0.0, config.v_start, config.v_end)
+            plan.legs[0] = replace(leg0, traj=traj0, horizon=hz)
     v_init = config.v0 if config.v_start is None else config.v_start
-    d.event("initial" if traj is not None else "stop", 0.0, p0, heading0, v_init if traj is not None else 0.0, start,
-            [], first, route, w, traj, note)
-    if traj is None:
-        return finish(False, note, True, route)
+    d.event("initial" if plan.ok else "stop", 0.0, p0, heading0, v_init if plan.ok else 0.0, start, [], first, plan)
+    if not plan.ok:
+        return finish(False, plan.note, True, plan.route)
     if max_time is None:
-        max_time = 60.0 + 10.0 * route.length_m / config.v0
+        max_time = 60.0 + 10.0 * plan.route.length_m / config.v0
 
-    final_route = route
+    final_route = plan.route
     state = None  # None: the first stretch starts matched to the first trajectory
     t_global, t_traj, t_offset = 0.0, 0.0, 0.0
+    li = 0  # the leg being driven
+    force = False  # replan whatever was sensed (the car stopped before ground it cannot see)
+    extend = False  # the replan extends a plan that ends short of the goal
     p, heading = p0, heading0
-    corridor = d.corridor(traj)
-    route_cells = np.asarray(route.cells)
+    route_cells = np.asarray(plan.route.cells)
     route_k = 0
+    look_ahead = config.v0 * config.v0 / (2 * config.decel_max) + config.v0 * sense_interval + max(dx, dy)
     while True:
+        leg = plan.legs[li]
         # 1. sense
         new = d.sense(p, heading, t_global)
+        if len(carry):
+            new, carry = np.vstack([carry, new]), carry[:0]
+        s_now = float(leg.traj.sample([t_traj]).s[0])
         # 2. decide: does a newly known obstacle lie on what is ahead?
+        hit = False
         if len(new):
-            s_now = float(traj.sample([t_traj]).s[0])
             flat = new[:, 0] * g.cols + new[:, 1]
-            pos = np.searchsorted(corridor[0], flat)
-            pos = np.minimum(pos, max(0, len(corridor[0]) - 1))
-            hit = len(corridor[0]) > 0 and bool(np.any((corridor[0][pos] == flat) & (corridor[1][pos] >= s_now - 1e-9)))
-            if len(route_cells):
+            for j in range(li, len(plan.legs)):
+                cells, last_s = plan.legs[j].corridor
+                if not len(cells):
+                    continue
+                pos = np.minimum(np.searchsorted(cells, flat), len(cells) - 1)
+                on = cells[pos] == flat
+                if j == li:
+                    on &= last_s[pos] >= leg.offset + s_now - 1e-9
+                if on.any():
+                    hit = True
+                    break
+            if not hit and len(route_cells):
                 ahead = route_cells[route_k:]
-                hit = hit or bool(np.any((ahead[:, None, 0] == new[None, :, 0]) & (ahead[:, None, 1] == new[None, :, 1])))
-            if hit:
-                # 3. repair, 4. join
-                stats, cells = d.apply_pending()
-                if state is None:  # not moved yet: plan again from the start, as at first
-                    hd, sp = heading, float(traj.sample([0.0]).speed[0])
-                    new_route, wps, new_traj, note = d.plan_initial()
-                    note = "before moving: " + note
+                hit = bool(np.any((ahead[:, None, 0] == new[None, :, 0]) & (ahead[:, None, 1] == new[None, :, 1])))
+        if not hit and not force and state is not None and leg.truncated and li == len(plan.legs) - 1 \
+                and leg.path.length - (leg.offset + s_now) <= look_ahead + max(dx, dy):
+            force, extend = True, True  # the planned path ends ahead, short of the goal: plan the route on
+        if hit or force:
+            force = False
+            # 3. repair, 4. join
+            tic = time.perf_counter()
+            stats, cells = d.apply_pending()
+            if state is None:  # not moved yet: plan again from the start, as at first
+                hd, sp = heading, float(leg.traj.sample([0.0]).speed[0])
+                new_plan = d.plan_initial()
+                new_plan.note = "before moving: " + new_plan.note
+            else:
+                hd, sp = d.heading_speed(state)
+                at_rest = abs(float(state[3])) <= 2.0 * min_speed * (1 + 1e-9)
+                new_plan = d.plan_from(state, 0 if at_rest else leg.direction)
+            seconds = time.perf_counter() - tic
+            if not new_plan.ok:
+                # the goal is sealed off, or there is no way onto the new route: brake to a stop on the path
+                d.event("stop", t_global, p, hd, sp, g.cell(p), cells, stats, new_plan, seconds)
+                stopped, stop_note = True, ""
+                if state is None:
+                    stop_note = "; the vehicle did not move"
                 else:
-                    hd, sp = d.heading_speed(state)
-                    new_route, wps, new_traj, note = d.plan_from(state)
-                if new_traj is None:
-                    # the goal is sealed off, or there is no way onto the new route: brake to a stop
-                    d.event("stop", t_global, p, hd, sp, g.cell(p), cells, stats, new_route, None, None, note)
-                    stopped, stop_note = True, ""
-                    if state is None:
-                        stop_note = "; the vehicle did not move"
-                    else:
-                        try:
-                            bt = d.brake_trajectory(state)
-                        except ValueError as exc:
-                            return finish(False, f"{note}; braking along the heading is not possible ({exc})",
-                                          False, new_route)
-                        run = d.run(bt, np.asarray(state), 0.0, bt.duration)
-                        d.record(t_global, run, first=False)
-                        v_end = float(run.state[-1, 3])
-                        stopped = v_end <= 2 * min_speed
-                        t_global += float(run.t[-1])
-                        stop_note = (f"; the vehicle braked to {v_end:.3g} m/s at ({run.state[-1, 0]:.2f}, "
-                                     f"{run.state[-1, 1]:.2f}), t = {t_global:.2f} s")
-                    return finish(False, note + stop_note, stopped, new_route)
-                d.event("replan", t_global, p, hd, sp, new_route.cells[0], cells, stats, new_route, wps, new_traj,
-                        note)
-                final_route, traj, t_traj, t_offset = new_route, new_traj, 0.0, t_global
-                corridor = d.corridor(traj)
-                route_cells, route_k = np.asarray(new_route.cells), 0
+                    try:
+                        bt = d.brake_on(leg, t_traj, state)
+                    except ValueError as exc:
+                        return finish(False, f"{new_plan.note}; braking is not possible ({exc})", False,
+                                      new_plan.route)
+                    run = d.run(bt, np.asarray(state), 0.0, bt.duration, leg.direction)
+                    d.record(t_global, run, first=False, direction=leg.direction)
+                    v_end = float(abs(run.state[-1, 3]))
+                    stopped = v_end <= 2 * min_speed
+                    t_global += float(run.t[-1])
+                    stop_note = (f"; the vehicle braked to {v_end:.3g} m/s at ({run.state[-1, 0]:.2f}, "
+                                 f"{run.state[-1, 1]:.2f}), t = {t_global:.2f} s")
+                    if not new_plan.sealed and stopped and (run.ok or run.stopped):
+                        # at rest on the known path: plan again from rest (any direction, no braking distance)
+                        state = np.array(run.state[-1], dtype=float)
+                        p = state[:2].copy()
+                        tic = time.perf_counter()
+                        hd, _ = d.heading_speed(state)
+                        d.sense(p, hd, t_global)  # what the car sees from where it came to rest
+                        rest_cells = np.array(d.pending, dtype=np.int64).reshape(-1, 2)
+                        rest_stats = d.apply_pending()[0] if len(rest_cells) else d.replanner.last_stats
+                        rest_plan = d.plan_from(state, 0)
+                        if rest_plan.ok:
+                            rest_plan.note = f"from rest, after braking ({new_plan.note}): {rest_plan.note}"
+                            hd, _ = d.heading_speed(state)
+                            d.event("replan", t_global, p, hd, 0.0, rest_plan.route.cells[0], rest_cells, rest_stats,
+                                    rest_plan, time.perf_counter() - tic)
+                            plan, li, t_traj, t_offset = rest_plan, 0, 0.0, t_global
+                            final_route = plan.route
+                            route_cells, route_k = np.asarray(plan.route.cells), 0
+                            state[3] = 2.0 * min_speed * plan.legs[0].direction
+                            heading = hd
+                            continue
+                        stop_note += f"; from rest: {rest_plan.note}"
+                        if rest_plan.sealed:  # the goal turned out sealed off: that is the reason
+                            d.event("stop", t_global, p, hd, 0.0, g.cell(p), rest_cells, rest_stats, rest_plan,
+                                    time.perf_counter() - tic)
+                            return finish(False, rest_plan.note + f"; the vehicle is at rest at ({p[0]:.2f}, "
+                                          f"{p[1]:.2f}), t = {t_global:.2f} s", True, rest_plan.route)
+                        new_plan = rest_plan
+                return finish(False, new_plan.note + stop_note, stopped, new_plan.route)
+            d.event("extend" if extend and not len(cells) else "replan", t_global, p, hd, sp,
+                    new_plan.route.cells[0], cells, stats, new_plan, seconds)
+            extend = False
+            plan, li, t_traj, t_offset = new_plan, 0, 0.0, t_global
+            if state is not None and abs(float(state[3])) <= 2.0 * min_speed * (1 + 1e-9):
+                state[3] = 2.0 * min_speed * plan.legs[0].direction  # from rest, the way the plan starts
+            final_route = plan.route
+            route_cells, route_k = np.asarray(plan.route.cells), 0
+            leg = plan.legs[0]
+            s_now = 0.0
+        elif d.known_space and state is not None and math.isfinite(leg.horizon) \
+                and leg.horizon - (leg.offset + s_now) <= look_ahead:
+            # the ground seen ahead has grown: plan the speed again on the same path, to a farther horizon
+            v_ref = float(leg.traj.sample([t_traj]).speed[0])
+            s_path = leg.offset + s_now
+            try:
+                _, hz = d.known_limits(leg.path, s_path, v_ref)
+                if hz > leg.horizon + 0.25 * min(dx, dy):
+                    tail, hz = d.driven(leg.path, s_path, v_ref, leg.v_end)
+                else:
+                    tail = None
+            except ValueError:
+                tail = None
+            if tail is not None:
+                d.retimes += 1
+                plan.legs[li] = leg = replace(leg, traj=tail, offset=s_path, horizon=hz)
+                t_traj, t_offset = 0.0, t_global
         # 5. drive a stretch
-        t_end = min(t_traj + sense_interval, traj.duration)
-        if traj.duration - t_end < 1e-9 * (1 + traj.duration):
-            t_end = traj.duration
-        run = d.run(traj, None if state is None else np.asarray(state), t_traj, t_end)
-        d.record(t_offset, run, first=state is None)
+        t_end = min(t_traj + sense_interval, leg.traj.duration)
+        if leg.traj.duration - t_end < 1e-9 * (1 + leg.traj.duration):
+            t_end = leg.traj.duration
+        run = d.run(leg.traj, None if state is None else np.asarray(state), t_traj, t_end, leg.direction)
+        d.record(t_offset, run, first=state is None, direction=leg.direction)
         if run.stopped:  # the trajectory brought the car to rest (v_end = 0): its end, for what follows
-            t_end = traj.duration
+            t_end = leg.traj.duration
         if not run.ok:
             last = np.asarray(run.state[-1])
             return finish(False, f"the simulation stopped at t = {t_offset + run.t[-1]:.2f} s: {run.message}",
-                          bool(last[3] < 2 * min_speed), final_route)
-        state = np.asarray(run.state[-1])
-        t_global = t_offset + t_end
+                          bool(abs(last[3]) < 2 * min_speed), final_route)
+        state = np.array(run.state[-1], dtype=float)
+        t_global = t_offset + float(run.t[-1]) if run.stopped else t_offset + t_end
         t_traj = t_end
         p = state[:2].copy()
         heading, _ = d.heading_speed(state)
@@ -1061,12 +1563,49 @@ def drive(
             look = route_cells[route_k:route_k + 64]
             cen = np.column_stack([look[:, 1] * dx, (g.rows - 1 - look[:, 0]) * dy])
             route_k += int(np.argmin(np.hypot(cen[:, 0] - p[0], cen[:, 1] - p[1])))
-        if t_traj >= traj.duration:
+        if t_traj >= leg.traj.duration and leg.stops_short:
+            # at rest before ground not yet seen: on when it has been seen since, else it counts as blocked
+            s_path = leg.offset + leg.traj.length
+            state[3] = 2.0 * min_speed * leg.direction
+            _, hz = d.known_limits(leg.path, s_path, None)
+            if hz > leg.horizon + 0.25 * min(dx, dy):
+                tail, hz = d.driven(leg.path, s_path, 2.0 * min_speed, leg.v_end)
+                d.retimes += 1
+                plan.legs[li] = replace(leg, traj=tail, offset=s_path, horizon=hz)
+                t_traj, t_offset = 0.0, t_global
+                continue
+            carry = d.unseen_ahead(leg)
+            d.block_unseen(carry)
+            force = bool(len(carry))
+            if not len(carry):  # nothing unseen after all (numerical edge): drive on
+                tail, hz = d.driven(leg.path, s_path, 2.0 * min_speed, leg.v_end)
+                plan.legs[li] = replace(leg, traj=tail, offset=s_path, horizon=math.inf)
+                t_traj, t_offset = 0.0, t_global
+            state[3] = 2.0 * min_speed * leg.direction
+            continue
+        if t_traj >= leg.traj.duration and leg.truncated and li == len(plan.legs) - 1:
+            force, extend = True, True  # at rest at the end of a plan short of the goal: plan the route on
+            state[3] = 2.0 * min_speed * leg.direction
+            continue
+        if t_traj >= leg.traj.duration:
+            if li + 1 < len(plan.legs):  # at rest at the end of a leg: a cusp, or a stop to go on the same way
+                nxt = plan.legs[li + 1]
+                if nxt.direction != leg.direction:
+                    d.cusps.append({"t": t_global, "x": float(p[0]), "y": float(p[1]), "heading": float(state[2]),
+                                    "from": "forward" if leg.direction > 0 else "reverse",
+                                    "event": len(d.events) - 1, "reason": leg.reason})
+                state[3] = 2.0 * min_speed * nxt.direction
+                li, t_traj, t_offset = li + 1, 0.0, t_global
+                continue
             end_cell = g.cell(p)
             if end_cell == goal or np.hypot(*(p - g.centre(goal))) <= 0.5 * max(dx, dy):
                 return finish(True, f"reached the goal {goal} at t = {t_global:.2f} s after "
-                                    f"{sum(e.kind == 'replan' for e in d.events)} replans",
-                              bool(state[3] < 2 * min_speed), final_route)
+                                    f"{sum(e.kind == 'replan' for e in d.events)} replans and {len(d.cusps)} "
+                                    f"reversal{'s' if len(d.cusps) != 1 else ''}",
+                              bool(abs(state[3]) < 2 * min_speed), final_route)
+            if run.stopped:
+                return finish(False, f"the car came to rest at {end_cell}, short of the goal {goal}", True,
+                              final_route)
             return finish(False, f"the trajectory ended at {end_cell}, not at the goal {goal}", False, final_route)
         if t_global > max_time:
             return finish(False, f"gave up after {t_global:.1f} s of driving (max_time {max_time:.1f} s)", False,

@@ -24,7 +24,7 @@ import numpy as np
 
 from .terrain import _show
 
-__all__ = ["Report", "human_text"]
+__all__ = ["Report", "human_text", "reversal_lines"]
 
 _CSS = """
 *, *::before, *::after { box-sizing: border-box; }
@@ -150,6 +150,46 @@ def _quote(rel: str) -> str:
     return quote(os.fsencode(Path(rel).as_posix()))
 
 
+def _num(v, fmt: str) -> str:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return "N/A"
+    return format(x, fmt) if math.isfinite(x) else "N/A"
+
+
+def reversal_lines(result) -> Tuple[str, List[str]]:
+    """The reversals of a drive (:class:`offroad.DriveResult`) in words: (a sentence, one line per cusp).
+
+    The sentence gives the number of reversals (``result.reversals``) and the
+    length driven in reverse (``result.reverse_length_m``); each line a cusp
+    of ``result.cusps``: its time, place, the car's heading, the change of
+    direction, the plan it belongs to and the reason. Plain text: the
+    :class:`Report` escapes it (see :meth:`Report.reversals`).
+    """
+    cusps = list(getattr(result, "cusps", None) or [])
+    n = int(getattr(result, "reversals", len(cusps)))
+    length = float(getattr(result, "reverse_length_m", 0.0) or 0.0)
+    if n == 0 and length == 0.0:
+        sentence = "Reversals: none, the car drove forward all the way."
+    else:
+        sentence = (f"Reversals: {n} (a cusp is where the car came to rest and changed direction); "
+                    f"{length:.1f} m driven in reverse.")
+    lines = []
+    for k, c in enumerate(cusps, 1):
+        before = str(c.get("from", ""))
+        after = {"forward": "reverse", "reverse": "forward"}.get(before, "")
+        change = f"{before} to {after}" if after else (before or "change of direction")
+        heading = c.get("heading")
+        head = f", heading {_num(math.degrees(float(heading)), '.1f')} deg" if heading is not None else ""
+        event = c.get("event")
+        plan = f", plan #{event}" if event is not None else ""
+        reason = str(c.get("reason", "") or "").strip()
+        lines.append(f"Cusp {k} at t = {_num(c.get('t'), '.2f')} s, (x, y) = ({_num(c.get('x'), '.2f')}, "
+                     f"{_num(c.get('y'), '.2f')}) m{head}: {change}{plan}" + (f"; reason: {reason}" if reason else ""))
+    return sentence, lines
+
+
 class Report:
     """Builds the report section by section; :meth:`html` gives the page.
 
@@ -182,6 +222,13 @@ class Report:
 
     def bullets(self, items: Sequence[str]) -> None:
         self.parts.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in items) + "</ul>")
+
+    def reversals(self, result) -> None:
+        """A drive's reversals, for its replanning section: a paragraph, a list of the cusps (:func:`reversal_lines`)."""
+        sentence, lines = reversal_lines(result)
+        self.paragraph(sentence)
+        if lines:
+            self.bullets(lines)
 
     def table(self, header: Sequence[str], rows: Sequence[Sequence], caption: Optional[str] = None) -> None:
         """A table in a box that scrolls sideways when it is wider than the page.

@@ -436,6 +436,7 @@ def test_readme_replanning_examples_run(monkeypatch):
     exec(compile(blocks[0].replace(save, "pass"), "README.md", "exec"), ns)
     assert ns["result"].reached and ns["result"].violations == []
     assert ns["result"].reason.startswith("reached the goal (5, 395)")
+    assert ns["result"].reversals >= 1 and ns["result"].cusps[0]["reason"]  # the example backs up once, and says why
     exec(compile(blocks[1], "README.md", "exec"), ns)
     assert ns["stats"].mode == "incremental" and ns["rp"].route((40, 330)).length_m == pytest.approx(79.4975, abs=1e-4)
 
