@@ -47,7 +47,7 @@ TARGET_P99_S = 0.050
 def latency_case(n: int, seed: int):
     import offroad
     from offroad import TPSMConfig
-    from offroad.replanning import _disc, _line
+    from offroad.replanning import disc_mask, line_mask
 
     rng = np.random.default_rng(seed)
     yy, xx = np.mgrid[0:n, 0:n].astype(float)
@@ -61,11 +61,11 @@ def latency_case(n: int, seed: int):
     for k in range(30, len(cells) - 30, 25):
         r, c = cells[k]
         if rng.random() < 0.5:
-            hidden |= _disc((n, n), (r + rng.integers(-2, 3), c + rng.integers(-2, 3)), rng.uniform(1.5, 4.0))
+            hidden |= disc_mask((n, n), (r + rng.integers(-2, 3), c + rng.integers(-2, 3)), rng.uniform(1.5, 4.0))
         else:
             a = np.array([r, c]) + rng.integers(-6, 7, 2)
             b = a + rng.integers(-8, 9, 2)
-            hidden |= _line((n, n), tuple(a), tuple(b), width=2)
+            hidden |= line_mask((n, n), tuple(a), tuple(b), width=2)
     hidden[start] = hidden[goal] = False
     for cell in (start, goal):
         r, c = cell

@@ -94,11 +94,7 @@ ControlInputs mirror_law(const VehicleKinematics& k, const VehicleState& s, cons
   ControlInputs u;
   u.a_t_raw = c * wi - sn * wj;
   u.gamma_raw = (-sn * wi - c * wj) / s.v;
-  u.a_t = std::clamp(u.a_t_raw, limits.accel_min, limits.accel_max);
-  if (u.a_t != u.a_t_raw) u.saturated |= kSatAccel;
-  u.gamma = std::clamp(u.gamma_raw, -limits.gamma_max, limits.gamma_max);
-  if (u.gamma != u.gamma_raw) u.saturated |= kSatGamma;
-  apply_steering_stop(u, s.delta, limits);
+  apply_limits(u, s.delta, limits);
   return u;
 }
 

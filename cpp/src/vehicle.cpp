@@ -83,12 +83,16 @@ ControlInputs control_law(const VehicleKinematics& k, const VehicleState& s, con
   ControlInputs u;
   u.a_t_raw = cd * wi + sd * wj;
   u.gamma_raw = (-sd * wi + cd * wj) / s.v;
+  apply_limits(u, s.delta, limits);
+  return u;
+}
+
+void apply_limits(ControlInputs& u, double delta, const ActuatorLimits& limits) {
   u.a_t = std::clamp(u.a_t_raw, limits.accel_min, limits.accel_max);
   if (u.a_t != u.a_t_raw) u.saturated |= kSatAccel;
   u.gamma = std::clamp(u.gamma_raw, -limits.gamma_max, limits.gamma_max);
   if (u.gamma != u.gamma_raw) u.saturated |= kSatGamma;
-  apply_steering_stop(u, s.delta, limits);
-  return u;
+  apply_steering_stop(u, delta, limits);
 }
 
 void apply_steering_stop(ControlInputs& u, double delta, const ActuatorLimits& limits) {

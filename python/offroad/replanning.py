@@ -16,9 +16,11 @@ The loop, each ``sense_interval`` seconds of driving:
    vehicle (and, with ``field_of_view``, within half of it either side of the
    direction of travel; the cells within half a cell are always seen) show
    their true state. With ``occlusion=True`` a cell is seen only if the line
-   of sight to its centre crosses no obstacle (ray casting on the grid,
-   :func:`offroad.sensing.visible_window`); the default, ``False``, sees
-   through walls. Newly seen obstacle cells join the known map.
+   of sight to its centre (for an obstacle, or to the middle of one of its
+   faces turned to the sensor) crosses no obstacle: ray casting on the grid,
+   :func:`offroad.sensing.visible_window` with ``faces=True``; a line through
+   the corner between two diagonal obstacles is blocked. The default,
+   ``False``, sees through walls. Newly seen obstacle cells join the known map.
 2. **Decide**: a replan is needed when a newly known obstacle lies on the
    rest of the current route (its grid cells ahead of the vehicle) or within
    1.5 ``clearance`` of the rest of the plan (every leg still to drive).
@@ -95,7 +97,9 @@ __all__ = [
     "Replanner",
     "Scenario",
     "demo_scenario",
+    "disc_mask",
     "drive",
+    "line_mask",
 ]
 
 #: Obstacle code given to sensed cells (the terrain's "user" reason).
@@ -328,8 +332,10 @@ class ReplanEvent:
     ----------
     index : int
     kind : str
-        ``'initial'`` (the plan on the prior map), ``'replan'`` or ``'stop'``
-        (no route any more, or no way onto it: the vehicle brakes).
+        ``'initial'`` (the plan on the prior map), ``'replan'`` (newly sensed
+        obstacles on the plan), ``'extend'`` (the planned path ends ahead,
+        short of the goal: the route is planned on) or ``'stop'`` (no route
+        any more, or no way onto it: the vehicle brakes).
     t : float
         Time of the event [s].
     position : (x, y)
@@ -339,7 +345,7 @@ class ReplanEvent:
     speed : float
         Its horizontal speed [m/s].
     cell : (row, col)
-        Where the new route starts (the cell at the end of the lead-in).
+        Where the new route starts (the car's cell when it was planned).
     cells_changed : int
         Cells newly blocked in the planner by this event (sensed since the last one).
     new_cells : (k, 2) int array
@@ -359,7 +365,7 @@ class ReplanEvent:
     path_index : int
         Number of samples of ``DriveResult.path_xy`` driven before the event.
     note : str
-        How the new trajectory joins the current motion (lead-in used), or why it could not.
+        How the new plan joins the current motion (the state-space path, its cusps), or why it could not.
     """
 
     index: int
@@ -1650,13 +1656,15 @@ class Scenario:
         return drive(**kw)
 
 
-def _disc(shape, centre, radius):
+def disc_mask(shape, centre, radius) -> np.ndarray:
+    """(rows, cols) bool: the cells whose centres lie within ``radius`` cells of ``centre`` (row, col): a pond."""
     rr, cc = np.ogrid[:shape[0], :shape[1]]
     return (rr - centre[0]) ** 2 + (cc - centre[1]) ** 2 <= radius * radius
 
 
-def _line(shape, a, b, width=1):
-    """Cells within width/2 of the segment between cells a and b (row, col)."""
+def line_mask(shape, a, b, width=1) -> np.ndarray:
+    """(rows, cols) bool: the cells within width/2 (+ half a cell) of the segment between cells a and b
+    (row, col): a fallen tree, a wall, a fence."""
     rr, cc = np.mgrid[:shape[0], :shape[1]]
     a, b = np.asarray(a, float), np.asarray(b, float)
     ab = b - a
@@ -1704,15 +1712,15 @@ def demo_scenario(terrain=None) -> Scenario:
     if terrain.shape != (400, 400):
         raise OffroadError(f"demo_scenario is laid out on the embedded 400 x 400 DEM; got a terrain of {terrain.shape}")
     shape = terrain.shape
-    fence = _line(shape, (0, 379), (45, 379), width=1)
+    fence = line_mask(shape, (0, 379), (45, 379), width=1)
     gates = {"north gate": (1, 3), "track gate": (8, 13)}
     for r0, r1 in gates.values():
         fence[r0:r1 + 1, 379] = False
     gate = np.zeros(shape, dtype=bool)
     gate[8:14, 379] = True
     obstacles = {
-        "fallen tree line": _line(shape, (24, 338), (38, 349), width=2),
-        "pond": _disc(shape, (27, 362), 4.5),
+        "fallen tree line": line_mask(shape, (24, 338), (38, 349), width=2),
+        "pond": disc_mask(shape, (27, 362), 4.5),
         "closed corridor": gate,
     }
     start, goal = DEMO_START, DEMO_GOALS["red"]

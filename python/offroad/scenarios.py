@@ -28,7 +28,7 @@ import numpy as np
 from ._core import OffroadError
 from .local_path import TPSMConfig
 from .planning import DRY_SLOPE_LIMIT
-from .replanning import Replanner, Scenario
+from .replanning import Replanner, Scenario, line_mask
 from .terrain import Terrain
 
 __all__ = [
@@ -55,16 +55,6 @@ SENSOR_RANGE = 8.0
 CONFIG = TPSMConfig(v0=2.0, rho=3.0)
 #: The wall rows of the wall scenarios: 30 m north of the start.
 WALL_ROW = 44
-
-
-def _line(shape, a, b, width=1) -> np.ndarray:
-    """Cells within width/2 (+ half a cell) of the segment between cells a and b (row, col): a log, a wall."""
-    rr, cc = np.mgrid[:shape[0], :shape[1]]
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    ab = b - a
-    t = np.clip(((rr - a[0]) * ab[0] + (cc - a[1]) * ab[1]) / float(ab @ ab), 0.0, 1.0)
-    d2 = (rr - a[0] - t * ab[0]) ** 2 + (cc - a[1] - t * ab[1]) ** 2
-    return d2 <= (0.5 * width) ** 2 + 0.25
 
 
 def synthetic_terrain() -> Terrain:
@@ -169,7 +159,7 @@ def zigzag_walls() -> Scenario:
 
 def diagonal_wall() -> Scenario:
     """A 2-cell-wide wall at about 30 degrees across the route, open at both ends."""
-    m = _line(SHAPE, (58, 6), (30, 58), width=2)
+    m = line_mask(SHAPE, (58, 6), (30, 58), width=2)
     return _scenario("diagonal_wall", {"diagonal wall": m},
                      "A diagonal wall, 2 cells wide, from (58, 6) to (30, 58), across the route; it can be passed "
                      "round either end.")
@@ -192,7 +182,7 @@ def _random_field(seed: int) -> np.ndarray:
         ang, half = rng.uniform(0, math.pi), rng.uniform(2.5, 5.0)
         a = (r - half * math.sin(ang), c - half * math.cos(ang))
         b = (r + half * math.sin(ang), c + half * math.cos(ang))
-        m |= _line(SHAPE, a, b, width=2)
+        m |= line_mask(SHAPE, a, b, width=2)
     for cell in (START, GOAL):  # keep 3 m round the start and the goal clear
         m &= (rr - cell[0]) ** 2 + (cc - cell[1]) ** 2 > 9
     return m
@@ -244,8 +234,8 @@ def real_dem(terrain=None) -> Scenario:
         raise OffroadError(f"real_dem is laid out on the embedded 400 x 400 DEM; got a terrain of {terrain.shape}")
     shape = terrain.shape
     trees = {
-        "fallen tree 1": _line(shape, (225, 236), (237, 224), width=2),
-        "fallen tree 2": _line(shape, (207, 218), (218, 207), width=2),
+        "fallen tree 1": line_mask(shape, (225, 236), (237, 224), width=2),
+        "fallen tree 2": line_mask(shape, (207, 218), (218, 207), width=2),
     }
     return _scenario("real_dem", trees,
                      f"The embedded LiDAR DEM (1 m), from {DEM_START} to {DEM_GOAL} (64 m north-west, dry): two "

@@ -358,6 +358,16 @@ def test_an_obstacle_in_sight_at_the_start_replans_before_moving():
     (dict(start=(20, 99)), r"start \(20, 99\) is off the grid"),
     (dict(clearance=0.6), "clearance must be under half a cell"),
     (dict(config="fast"), "config must be an offroad.TPSMConfig"),
+    (dict(occlusion="yes"), "occlusion must be True or False"),
+    (dict(allow_reverse=1), "allow_reverse must be True or False"),
+    (dict(known_space=None), "known_space must be True or False"),
+    (dict(reverse_speed=0.0), "reverse_speed must be a finite number > 0"),
+    (dict(reverse_speed=math.inf), "reverse_speed must be a finite number > 0"),
+    (dict(reverse_speed=0.08), "reverse_speed and near_obstacle_speed must exceed 2 min_speed"),
+    (dict(near_obstacle_speed=-1.0), "near_obstacle_speed must be a finite number > 0"),
+    (dict(join_expansions=0), "join_expansions must be an integer >= 1"),
+    (dict(join_expansions=2.5), "join_expansions must be an integer >= 1"),
+    (dict(join_expansions=True), "join_expansions must be an integer >= 1"),
 ])
 def test_bad_drive_input_names_the_argument(kw, pattern):
     args = dict(terrain=gentle(40, 60), start=(20, 2), goal=(20, 50), true_obstacles=np.zeros((40, 60), bool),
@@ -456,3 +466,51 @@ def test_a_finer_arc_sample_step_keeps_a_fillet_off_an_obstacle_corner():
     assert fine.corner_radii[0] < coarse.corner_radii[0]
     with pytest.raises(ValueError, match="arc_sample_step must be a length > 0 m"):
         offroad.plan_local_path(w, TPSMConfig(), t, arc_sample_step=0.0)
+
+
+def test_without_reverse_the_blind_corridor_cannot_be_left_and_the_drive_says_so():
+    """allow_reverse=False: the same corridor the suite leaves by backing up is a dead end for a car
+    that only drives forward at its turning radius: it stops, at rest, with the search's reason."""
+    from offroad.scenarios import SCENARIOS
+
+    sc = SCENARIOS["blind_corridor"]()
+    r = sc.drive(allow_reverse=False)
+    assert not r.reached and r.reversals == 0 and not (r.direction < 0).any()
+    assert r.stopped and "no join" in r.reason
+    assert r.collisions == [] and r.violations == []
+    back = sc.drive()
+    assert back.reached and back.reversals >= 1
+
+
+def test_the_known_space_rule_keeps_the_car_to_ground_it_has_seen():
+    """known_space=True: at every driven sample, the car could stop (at decel_max) before reaching ground it
+    had not seen yet along the way it went on; with occlusion and walls, that binds."""
+    from offroad.scenarios import SCENARIOS
+
+    sc = SCENARIOS["u_trap"]()
+    dx, dy = sc.terrain.cell_size
+    rows = sc.terrain.shape[0]
+    b = sc.config.decel_max
+
+    def unsafe_samples(r):
+        """Samples (every 5th) from which the car, braking at decel_max along the path it then drove, would
+        reach a cell not seen by then (other than its own): an independent reading of the rule."""
+        xy, t, v = r.path_xy, r.t, np.abs(r.states[:, 3])
+        seg = np.r_[0.0, np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]
+        col = np.floor(xy[:, 0] / dx + 0.5).astype(int)
+        row = rows - 1 - np.floor(xy[:, 1] / dy + 0.5).astype(int)
+        seen_at = r.sensed_at[row, col]
+        bad = []
+        for k in range(0, len(t), 5):
+            j = np.searchsorted(seg, seg[k] + v[k] * v[k] / (2 * b))
+            ahead = slice(k, min(j + 1, len(t)))
+            if not np.all((seen_at[ahead] <= t[k] + 1e-9) | ((row[ahead] == row[k]) & (col[ahead] == col[k]))):
+                bad.append(k)
+        return bad
+
+    r = sc.drive(occlusion=True)
+    assert r.reached and r.retimes > 0 and r.collisions == []
+    assert unsafe_samples(r) == []
+    # the check can fail: without the rule the car outruns what it has seen (and, here, hits hidden walls)
+    reckless = sc.drive(occlusion=True, known_space=False)
+    assert unsafe_samples(reckless) and reckless.collisions

@@ -99,6 +99,10 @@ struct ControlInputs {
 ControlInputs control_law(const VehicleKinematics& k, const VehicleState& s, const DesiredMotion& d,
                           const ControlGains& g, const ActuatorLimits& limits);
 
+/// The limits on the inputs the law asks for (u.a_t_raw, u.gamma_raw): a_T and
+/// gamma clamped into u.a_t, u.gamma with their flags, then the steering stop.
+void apply_limits(ControlInputs& u, double delta, const ActuatorLimits& limits);
+
 /// The steering stop: with delta at its limit, gamma may not push it further
 /// (set to 0 and flagged). Applies to held (sampled) inputs as well.
 void apply_steering_stop(ControlInputs& u, double delta, const ActuatorLimits& limits);
