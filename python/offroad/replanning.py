@@ -1668,7 +1668,8 @@ def line_mask(shape, a, b, width=1) -> np.ndarray:
     rr, cc = np.mgrid[:shape[0], :shape[1]]
     a, b = np.asarray(a, float), np.asarray(b, float)
     ab = b - a
-    t = np.clip(((rr - a[0]) * ab[0] + (cc - a[1]) * ab[1]) / float(ab @ ab), 0.0, 1.0)
+    n2 = float(ab @ ab)
+    t = np.clip(((rr - a[0]) * ab[0] + (cc - a[1]) * ab[1]) / n2, 0.0, 1.0) if n2 > 0 else np.zeros(rr.shape)
     d2 = (rr - a[0] - t * ab[0]) ** 2 + (cc - a[1] - t * ab[1]) ** 2
     return d2 <= (0.5 * width) ** 2 + 0.25
 

@@ -187,3 +187,13 @@ def test_the_real_dem_scenario(built):
         assert min(widths) >= 2
     with pytest.raises(offroad.OffroadError, match="400 x 400"):
         S.real_dem(S.synthetic_terrain())
+
+
+def test_line_and_disc_masks():
+    from offroad.replanning import disc_mask, line_mask
+
+    m = line_mask((9, 9), (4, 1), (4, 7), width=1)
+    assert m[4, 1:8].all() and m.sum() == 7
+    assert line_mask((9, 9), (4, 4), (4, 4), width=1).sum() == 1  # a zero-length line is its cell
+    d = disc_mask((9, 9), (4, 4), 1.0)
+    assert d.sum() == 5 and d[4, 4] and d[3, 4] and not d[3, 3]
