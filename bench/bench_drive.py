@@ -20,7 +20,7 @@ scenarios The suite of offroad.scenarios, each driven with and without
           reversals, collisions (against every true obstacle).
 
 Usage:
-  python bench/bench_drive.py [--n 1000] [--seed 0] [--skip-latency] [--skip-scenarios] [--out FILE]
+  python bench/bench_drive.py [--n 1000] [--seed 0] [--limit dry|wet] [--skip-latency] [--skip-scenarios] [--out FILE]
 
 One JSON object goes to stdout, a table to stderr. Exit code 1 when a
 scenario with a full-knowledge route is not reached or any collision happens.
@@ -44,7 +44,7 @@ from _common import write_report  # noqa: E402
 TARGET_P99_S = 0.050
 
 
-def latency_case(n: int, seed: int):
+def latency_case(n: int, seed: int, limit: float = None):
     import offroad
     from offroad import TPSMConfig
     from offroad.replanning import disc_mask, line_mask
@@ -54,7 +54,8 @@ def latency_case(n: int, seed: int):
     z = 3.0 * np.sin(xx / 97.0) * np.cos(yy / 131.0) + 0.002 * xx + 0.5 * np.sin((xx + yy) / 23.0)
     terrain = offroad.Terrain(z, cell_size=1.0)
     start, goal = (n - 21, 20), (20, n - 21)
-    prior = offroad.solve_grid(z, 1.0, goal, slope_limit=offroad.DRY_SLOPE_LIMIT).route(start)
+    limit = offroad.DRY_SLOPE_LIMIT if limit is None else limit
+    prior = offroad.solve_grid(z, 1.0, goal, slope_limit=limit).route(start)
     cells = np.asarray(prior.cells)
     hidden = np.zeros((n, n), dtype=bool)
     # obstacles on the prior route every ~25 m, and clutter near it
@@ -73,13 +74,14 @@ def latency_case(n: int, seed: int):
     return terrain, start, goal, hidden, prior
 
 
-def run_latency(n: int, seed: int) -> dict:
+def run_latency(n: int, seed: int, limit_name: str = "dry") -> dict:
     import offroad
     from offroad import TPSMConfig
 
-    terrain, start, goal, hidden, prior = latency_case(n, seed)
+    limit = {"dry": offroad.DRY_SLOPE_LIMIT, "wet": offroad.WET_SLOPE_LIMIT}[limit_name]
+    terrain, start, goal, hidden, prior = latency_case(n, seed, limit)
     tic = time.perf_counter()
-    r = offroad.drive(terrain, start, goal, true_obstacles=hidden, sensor_range=8.0, slope_limit=offroad.DRY_SLOPE_LIMIT,
+    r = offroad.drive(terrain, start, goal, true_obstacles=hidden, sensor_range=8.0, slope_limit=limit,
                       config=TPSMConfig(v0=2.0, rho=3.0))
     wall = time.perf_counter() - tic
     ev = [e for e in r.events if e.kind in ("replan", "extend", "stop")]
@@ -87,7 +89,7 @@ def run_latency(n: int, seed: int) -> dict:
     repair = np.array([e.repair.seconds for e in ev])
     join = np.array([(e.join or {}).get("seconds", 0.0) for e in ev])
     out = {
-        "n": n, "seed": seed, "reached": r.reached, "reason": r.reason, "events": len(ev),
+        "n": n, "seed": seed, "limit": limit_name, "reached": r.reached, "reason": r.reason, "events": len(ev),
         "prior_route_m": prior.length_m, "driven_m": r.driven_length_m, "drive_s": r.duration,
         "wall_s": wall, "reversals": r.reversals, "collisions": len(r.collisions), "retimes": r.retimes,
     }
@@ -131,7 +133,7 @@ def run_scenarios() -> list:
 def table(lat, rows) -> str:
     lines = []
     if lat:
-        lines.append(f"latency ({lat['n']} x {lat['n']}, {lat['events']} events, reached={lat['reached']}): "
+        lines.append(f"latency ({lat['n']} x {lat['n']}, {lat['limit']}, {lat['events']} events, reached={lat['reached']}): "
                      f"p50 {lat.get('event_p50_ms', float('nan')):.1f} ms, p99 {lat.get('event_p99_ms', float('nan')):.1f} ms, "
                      f"max {lat.get('event_max_ms', float('nan')):.1f} ms (repair p99 {lat.get('repair_p99_ms', float('nan')):.1f}, "
                      f"join p99 {lat.get('join_p99_ms', float('nan')):.1f}, rest p99 {lat.get('rest_p99_ms', float('nan')):.1f})")
@@ -152,13 +154,14 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=1000, help="latency grid size n (n x n), default 1000")
     ap.add_argument("--seed", type=int, default=0, help="seed of the hidden obstacles (default 0)")
+    ap.add_argument("--limit", choices=("dry", "wet"), default="dry", help="slope limit of the latency drive")
     ap.add_argument("--skip-latency", action="store_true")
     ap.add_argument("--skip-scenarios", action="store_true")
     ap.add_argument("--out", type=Path, help="also write the JSON here (atomically)")
     a = ap.parse_args(argv)
     import offroad
 
-    lat = None if a.skip_latency else run_latency(a.n, a.seed)
+    lat = None if a.skip_latency else run_latency(a.n, a.seed, a.limit)
     rows = [] if a.skip_scenarios else run_scenarios()
     report = {"benchmark": "bench_drive", "when": datetime.datetime.now().isoformat(timespec="seconds"),
               "machine": platform.platform(), "offroad": offroad.__version__, "latency": lat, "scenarios": rows}
