@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import math
 import platform
 import sys
 import time
@@ -46,7 +45,6 @@ TARGET_P99_S = 0.050
 
 def latency_case(n: int, seed: int, limit: float = None):
     import offroad
-    from offroad import TPSMConfig
     from offroad.replanning import disc_mask, line_mask
 
     rng = np.random.default_rng(seed)

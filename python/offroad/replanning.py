@@ -85,7 +85,7 @@ import numpy as np
 from . import _core
 from ._core import OffroadError
 from .control import ActuatorLimits, VehicleParams, simulate
-from .local_path import TPSMConfig, Trajectory, plan_local_path, route_waypoints, terrain_surface
+from .local_path import TPSMConfig, Trajectory, plan_local_path, terrain_surface
 from .planning import _cell, _slope_limit, _solver_args
 from .sensing import visible_window
 from .terrain import OBSTACLE_CODES
@@ -597,20 +597,6 @@ class _Grid:
 
     def centre(self, cell) -> np.ndarray:
         return np.array([cell[1] * self.dx, (self.rows - 1 - cell[0]) * self.dy], dtype=float)
-
-    def bilinear(self, x, y):
-        """Elevation between cell centres (NaN next to a cell without one)."""
-        fc = np.asarray(x, dtype=float) / self.dx
-        fr = (self.rows - 1) - np.asarray(y, dtype=float) / self.dy
-        c0 = np.clip(np.floor(fc).astype(np.int64), 0, max(0, self.cols - 2))
-        r0 = np.clip(np.floor(fr).astype(np.int64), 0, max(0, self.rows - 2))
-        c1 = np.minimum(c0 + 1, self.cols - 1)
-        r1 = np.minimum(r0 + 1, self.rows - 1)
-        tc, tr = np.clip(fc - c0, 0, 1), np.clip(fr - r0, 0, 1)
-        z = self.z
-        top = z[r0, c0] * (1 - tc) + z[r0, c1] * tc
-        bottom = z[r1, c0] * (1 - tc) + z[r1, c1] * tc
-        return top * (1 - tr) + bottom * tr
 
 
 class _KnownMap:
