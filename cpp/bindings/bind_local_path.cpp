@@ -1,5 +1,6 @@
 // Bindings of the local path planner: waypoints, shortcuts, fillet paths, trajectories.
 
+#include <algorithm>
 #include "bindings.hpp"
 #include "route_common.hpp"
 
@@ -91,8 +92,16 @@ SurfaceDerivatives python_surface(py::object surface) {
     return [s](double x, double y) {
       SurfacePoint p;
       if (!s.try_eval(x, y, p)) {
-        const double nan = std::numeric_limits<double>::quiet_NaN();
-        return std::array<double, 5>{nan, nan, nan, nan, nan};  // reported by the profile as off the surface
+        // a path that ends on the surface's edge (a route to a cell of the map's edge) can be evaluated a
+        // rounding error outside it: within 1e-9 of the extent, the edge's value
+        const SurfaceBounds& b = s.bounds();
+        const double tol = 1e-9 * std::max({1.0, std::abs(b.x_min), std::abs(b.x_max), std::abs(b.y_min),
+                                            std::abs(b.y_max)});
+        const double cx = std::clamp(x, b.x_min, b.x_max), cy = std::clamp(y, b.y_min, b.y_max);
+        if (!(std::abs(cx - x) <= tol && std::abs(cy - y) <= tol && s.try_eval(cx, cy, p))) {
+          const double nan = std::numeric_limits<double>::quiet_NaN();
+          return std::array<double, 5>{nan, nan, nan, nan, nan};  // reported by the profile as off the surface
+        }
       }
       return std::array<double, 5>{p.fx, p.fy, p.fxx, p.fxy, p.fyy};
     };

@@ -123,7 +123,16 @@ class Terrain {
         const double z = elevation(x, y);
         if (!std::isfinite(z)) return k - 1;
         const double dz = std::fabs(z - z_ref);
-        if (dz > m_.slope_limit * ds * (k - k_ref) * (1 + 1e-12)) return k - 1;
+        if (k - k_ref >= stride || n < stride) {
+          if (dz > m_.slope_limit * ds * (k - k_ref) * (1 + 1e-12)) return k - 1;
+        } else {
+          // the piece's last, shorter step: its slope over a full cell back along the piece (a bilinear
+          // surface is steeper over short baselines than any grid move; the grid's limit is per cell)
+          double xb, yb;
+          point(k - stride, xb, yb);
+          const double zb = elevation(xb, yb);
+          if (!std::isfinite(zb) || std::fabs(z - zb) > m_.slope_limit * ds * stride * (1 + 1e-12)) return k - 1;
+        }
         dz_sum += dz;
         z_ref = z;
         k_ref = k;

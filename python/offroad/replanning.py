@@ -315,6 +315,8 @@ class Replanner:
         return RepairStats(**self._core.last_stats)
 
     def __repr__(self) -> str:
+        if "_core" not in self.__dict__:  # its construction failed
+            return "<Replanner (not built)>"
         rows, cols = self.shape
         return f"<Replanner {rows}x{cols} goal {self.goal}, weights ({self.alpha_m:.6g}, {self.alpha_d:.6g})>"
 
@@ -1157,16 +1159,23 @@ class _Drive:
         return self.replanner.block(cells, SENSED_CODE), cells
 
     def brake_on(self, leg: _Leg, t_traj: float, state):
-        """A trajectory braking to rest along the current leg (the path known free), else along the heading."""
+        """(trajectory, t0, t1) braking to rest along the current leg (its path is known free): within the
+        braking distance, or the leg's own trajectory to its end when that comes to rest sooner (before a
+        cusp or unseen ground); else, past the end of a leg that does not stop, along the heading."""
         smp = leg.traj.sample([t_traj])
         s0, v = leg.offset + float(smp.s[0]), float(smp.speed[0])
         d = 1.05 * v * v / (2 * self.config.decel_max) + 1e-3
-        if v > self.min_speed and s0 + d <= leg.path.length:
+        end = leg.offset + leg.traj.length
+        if v > self.min_speed and s0 + d <= end:
             try:
-                return leg.path.retimed(s0, s0 + d, v_start=v, v_end=0.0, speed_limits=[])
+                return leg.path.retimed(s0, s0 + d, v_start=v, v_end=0.0, speed_limits=[]), 0.0, None
             except ValueError:
                 pass
-        return self.brake_trajectory(state, leg.direction)
+        if leg.stops_short or (leg.v_end is not None and leg.v_end <= 2 * self.min_speed):
+            if t_traj >= leg.traj.duration * (1 - 1e-12):
+                return None, t_traj, t_traj  # already at rest at its end
+            return leg.traj, t_traj, leg.traj.duration  # it comes to rest at its end, within the braking distance
+        return self.brake_trajectory(state, leg.direction), 0.0, None
 
     def brake_trajectory(self, state, direction):
         heading, speed = self.heading_speed(state)
@@ -1467,20 +1476,27 @@ def drive(
                     stop_note = "; the vehicle did not move"
                 else:
                     try:
-                        bt = d.brake_on(leg, t_traj, state)
+                        bt, b0, b1 = d.brake_on(leg, t_traj, state)
                     except ValueError as exc:
                         return finish(False, f"{new_plan.note}; braking is not possible ({exc})", False,
                                       new_plan.route)
-                    run = d.run(bt, np.asarray(state), 0.0, bt.duration, leg.direction)
-                    d.record(t_global, run, first=False, direction=leg.direction)
-                    v_end = float(abs(run.state[-1, 3]))
+                    if bt is None:  # at rest already
+                        run = None
+                        v_end = float(abs(state[3]))
+                        last_xy = (float(state[0]), float(state[1]))
+                    else:
+                        b1 = bt.duration if b1 is None else b1
+                        run = d.run(bt, np.asarray(state), b0, b1, leg.direction)
+                        d.record(t_global - b0, run, first=False, direction=leg.direction)
+                        v_end = float(abs(run.state[-1, 3]))
+                        t_global += float(run.t[-1]) - b0
+                        last_xy = (float(run.state[-1, 0]), float(run.state[-1, 1]))
                     stopped = v_end <= 2 * min_speed
-                    t_global += float(run.t[-1])
-                    stop_note = (f"; the vehicle braked to {v_end:.3g} m/s at ({run.state[-1, 0]:.2f}, "
-                                 f"{run.state[-1, 1]:.2f}), t = {t_global:.2f} s")
-                    if not new_plan.sealed and stopped and (run.ok or run.stopped):
+                    stop_note = (f"; the vehicle braked to {v_end:.3g} m/s at ({last_xy[0]:.2f}, "
+                                 f"{last_xy[1]:.2f}), t = {t_global:.2f} s")
+                    if not new_plan.sealed and stopped and (run is None or run.ok or run.stopped):
                         # at rest on the known path: plan again from rest (any direction, no braking distance)
-                        state = np.array(run.state[-1], dtype=float)
+                        state = np.array(state if run is None else run.state[-1], dtype=float)
                         p = state[:2].copy()
                         tic = time.perf_counter()
                         hd, _ = d.heading_speed(state)

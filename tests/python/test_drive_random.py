@@ -55,3 +55,77 @@ def test_random_scene(seed, occlusion):
 @pytest.mark.parametrize("seed", [300, 305, 311])
 def test_random_scene_fast_wide_narrow_view(seed, occlusion):
     check(scene(seed, sensor_range=6.0, field_of_view=120.0, config=TPSMConfig(v0=4.0, rho=5.0)), occlusion)
+
+
+def _edge_case():
+    from offroad import Terrain
+
+    t = Terrain(np.zeros((40, 40)), cell_size=1.0)
+    hidden = np.zeros((40, 40), bool)
+    hidden[20, 0:30] = True
+    return Scenario(terrain=t, start=(39, 0), goal=(0, 0), true_obstacles=hidden, sensor_range=6.0,
+                    slope_limit=DRY_SLOPE_LIMIT, config=TPSMConfig(v0=2.0, rho=3.0))
+
+
+def _nodata_case():
+    from offroad import Terrain
+
+    z = np.zeros((80, 80))
+    z[30:40, 25:36] = np.nan  # nodata across the prior route
+    return Scenario(terrain=Terrain(z, cell_size=1.0), start=(74, 30), goal=(10, 30),
+                    true_obstacles=line_mask((80, 80), (50, 20), (50, 45), width=2), sensor_range=8.0,
+                    slope_limit=DRY_SLOPE_LIMIT, config=TPSMConfig(v0=2.0, rho=3.0))
+
+
+def _anisotropic_case():
+    from offroad import Terrain
+
+    hidden = line_mask((60, 120), (30, 20), (30, 100), width=1)
+    hidden[30, 95:100] = False
+    return Scenario(terrain=Terrain(np.zeros((60, 120)), cell_size=(0.5, 1.0)), start=(55, 60), goal=(5, 60),
+                    true_obstacles=hidden, sensor_range=8.0, slope_limit=DRY_SLOPE_LIMIT,
+                    config=TPSMConfig(v0=2.0, rho=3.0))
+
+
+def _lidar_wet_case():
+    from offroad import WET_SLOPE_LIMIT, load_terrain
+    from offroad.demo import embedded_dem_path
+
+    dem = load_terrain(embedded_dem_path())
+    return Scenario(terrain=dem, start=(40, 330), goal=(5, 395), true_obstacles=line_mask(dem.shape, (30, 330),
+                    (30, 345), width=2), sensor_range=10.0, slope_limit=WET_SLOPE_LIMIT,
+                    config=TPSMConfig(v0=2.0, rho=4.0))
+
+
+def _fast_u_trap():
+    from offroad.scenarios import SCENARIOS
+
+    sc = SCENARIOS["u_trap"]()
+    sc.config = TPSMConfig(v0=6.0, rho=6.0)  # braking distance 9 m, beyond the 8 m sensor
+    return sc
+
+
+@pytest.mark.parametrize("occlusion", [False, True], ids=["all-seeing", "occluded"])
+@pytest.mark.parametrize("build, kw", [
+    (_edge_case, {}),            # start and goal on the map's edge: paths end on the surface's edge
+    (_nodata_case, {}),          # nodata cells across the route
+    (_anisotropic_case, dict(weights="balanced")),  # 0.5 x 1 m cells
+    (_lidar_wet_case, {}),       # the real DEM under the wet limit: few directions are within it
+    (_fast_u_trap, {}),          # faster than the sensor allows to stop for: brakes on its own path
+], ids=["map-edge", "nodata", "anisotropic", "lidar-wet", "fast-u-trap"])
+def test_scenes_found_to_break_earlier_versions(build, kw, occlusion):
+    from offroad.scenarios import full_knowledge
+
+    sc = build()
+    r = sc.drive(occlusion=occlusion, **kw)
+    assert full_knowledge(sc, weights=kw.get("weights", "paper")).reachable
+    assert r.reached, r.reason
+    assert r.collisions == [] and r.violations == []
+
+
+def test_a_car_that_cannot_reverse_stops_in_the_u_trap_with_the_reason():
+    from offroad.scenarios import SCENARIOS
+
+    r = SCENARIOS["u_trap"]().drive(occlusion=True, allow_reverse=False)
+    assert not r.reached and r.stopped and "no join" in r.reason
+    assert r.reversals == 0 and r.collisions == []
