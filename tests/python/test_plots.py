@@ -549,7 +549,12 @@ def drives():
     ring[9:12, 9:12] = False
     sealed = drive(Terrain(np.zeros((20, 20)), 1.0), (2, 2), (10, 10), true_obstacles=ring, sensor_range=5.0,
                    slope_limit=DRY_SLOPE_LIMIT, config=CONFIG, weights=(0.5, 0.5))
-    tiny = drive(Terrain(np.zeros((3, 3)), 1.0), (0, 0), (2, 2), true_obstacles=np.zeros((3, 3), bool),
+    # the middle column is a wall on the map: no route, so the car never moves (it once never moved for a
+    # bug: a path ending on the surface's corner was evaluated a rounding error off it)
+    wall = np.zeros((3, 3), bool)
+    wall[:, 1] = True
+    tiny = drive(Terrain(np.zeros((3, 3)), 1.0).with_obstacles(wall), (0, 0), (2, 2),
+                 true_obstacles=np.zeros((3, 3), bool),
                  sensor_range=2.0, slope_limit=DRY_SLOPE_LIMIT, config=TPSMConfig(v0=0.5, rho=0.3),
                  weights=(0.5, 0.5))
     return {"sealed": sealed, "tiny": tiny}
