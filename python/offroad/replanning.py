@@ -50,19 +50,25 @@ The loop, each ``sense_interval`` seconds of driving:
    ``simulate(reverse=True)`` when it backs up (at most ``reverse_speed``).
    Each cusp carries the reason it was needed (what a forward probe of the
    three arcs at the minimum radius found, or that backing up was cheaper).
-5. **Speed that respects what is known** (``known_space=True``): each leg's
-   profile never exceeds the speed from which the car stops before the first
-   point of its path within half a cell of ground the sensor has not seen
-   (there it is held to 4 ``min_speed``, from which it stops within a
-   centimetre), and within a cell of obstacles sensed during the drive it is
-   held to ``near_obstacle_speed``. As the seen ground grows ahead, the
+5. **Speed that respects what is known** (``known_space=True``): the
+   trajectory driven ends at rest before the first point of its path within
+   half a cell of ground the sensor has not seen (at least the braking
+   distance ahead: a new plan that would need unseen ground within it is
+   refused), and within a cell of obstacles sensed during the drive the car
+   keeps to ``near_obstacle_speed``. As the seen ground grows ahead, the
    profile is planned again on the same path (``Trajectory.retimed``: a
-   *retime*, counted in ``result.retimes``), so the car does not crawl.
+   *retime*, counted in ``result.retimes``), so the car does not crawl;
+   ground still unseen when the car stands next to it (behind the corner
+   between two obstacles) counts as blocked (``result.unseen_blocked``).
+   Routes are planned ``max(60 m, 8 sensor ranges, 12 rho)`` ahead and
+   extended as the car goes (events of kind ``'extend'``).
 6. **Drive** the next stretch (the CVODE closed loop of :func:`offroad.simulate`).
 
-If the goal cannot be reached on the known map (sealed off), or no join is
-found, the vehicle brakes to rest along its current path (known to be free)
-and :func:`drive` returns with ``reached == False``, ``stopped`` and the reason.
+If the goal cannot be reached on the known map (sealed off), the vehicle
+brakes to rest along its current path (known to be free) and :func:`drive`
+returns with ``reached == False``, ``stopped`` and the reason. When no join is
+found it brakes to rest the same way, senses again and plans from rest; only
+if that fails too does it stop.
 
 The vehicle is its reference point (the front axle centre of the car model).
 It "enters" a cell when it is more than ``clearance`` (default 1 % of a cell)
@@ -600,6 +606,14 @@ class _Grid:
     def centre(self, cell) -> np.ndarray:
         return np.array([cell[1] * self.dx, (self.rows - 1 - cell[0]) * self.dy], dtype=float)
 
+    def box_probe(self, pos, half):
+        """(rows, cols, on_grid) of 9 points per sample: the corners, edge middles and centre of its box of
+        half-width ``half`` (< one cell). Every cell the box overlaps holds one of them."""
+        for sx in (-half, 0.0, half):
+            for sy in (-half, 0.0, half):
+                r, c = self.rc(pos[:, 0] + sx, pos[:, 1] + sy)
+                yield r, c, self.inside(r, c)
+
 
 class _KnownMap:
     """What :func:`offroad.plan_local_path` reads of a terrain (its obstacles and cell size), for the known map."""
@@ -669,6 +683,7 @@ class _Drive:
         self.near_obstacle_speed, self.known_space = near_obstacle_speed, known_space
         self.join_expansions = join_expansions
         self.analytic_targets = 8  # Reeds-Shepp expansions tried per node (the cheapest-looking targets first)
+        self.reverse_factor = 2.0  # reverse length costs twice (Nav2's default); each cusp rho more
         #: metres of route planned ahead each time (extended as the car goes): at least 60 m, 8 sensor ranges
         self.path_horizon = max(60.0, 8.0 * sensor_range, 12.0 * config.rho)
         # reverse legs are short (reverse costs twice, each cusp rho more): the exact front-axle law keeps the
@@ -797,42 +812,37 @@ class _Drive:
     # --- speed that respects what is known --------------------------------------------------------------
     def _touches(self, mask, pos, half):
         """Samples whose box of half-width ``half`` touches a cell of mask (off the grid: not)."""
-        g = self.grid
         out = np.zeros(len(pos), dtype=bool)
-        for sx in (-half, 0.0, half):
-            for sy in (-half, 0.0, half):
-                r, c = g.rc(pos[:, 0] + sx, pos[:, 1] + sy)
-                ok = g.inside(r, c)
-                hit = np.zeros(len(pos), dtype=bool)
-                hit[ok] = mask[r[ok], c[ok]]
-                out |= hit
+        for r, c, ok in self.grid.box_probe(pos, half):
+            out[ok] |= mask[r[ok], c[ok]]
         return out
 
     def known_limits(self, path: Trajectory, s_from: float, v_start: Optional[float]):
-        """(speed_limits, horizon) of the known-space rule on a leg's path from arc length s_from.
+        """(speed_limits, horizon, seen) of the known-space rule on a leg's path from arc length s_from.
 
         The horizon is the arc length of the first point whose neighbourhood (half a
         cell) holds ground the sensor has not seen: the car is to come to rest
         before it (never faster than it can stop on ground known free), at least the
         braking distance of ``v_start`` ahead. Within a cell of an obstacle sensed
-        during the drive, at most ``near_obstacle_speed``. Arc lengths are the path's.
+        during the drive, at most ``near_obstacle_speed``. ``seen`` is where unseen ground begins,
+        before the braking distance is taken into account (inf: none). Arc lengths are the path's.
         """
         if not self.known_space or path.length - s_from <= 0:
-            return [], math.inf
+            return [], math.inf, math.inf
         g = self.grid
         h = 0.25 * min(g.dx, g.dy)
         s = np.linspace(s_from, path.length, int(math.ceil((path.length - s_from) / h)) + 1)
         pos, _, _ = path.evaluate(s)
         limits = []
         unknown = self._touches(self.unknown, pos, 0.5 * min(g.dx, g.dy))
-        horizon = math.inf
+        horizon = seen = math.inf
         brake = 0.0 if v_start is None else 1.05 * v_start * v_start / (2.0 * self.config.decel_max) + 1e-3
         if unknown.any():
-            k = int(np.argmax(unknown))
-            horizon = max(float(s[k]), s_from + brake, s_from + 1e-2)
+            seen = float(s[int(np.argmax(unknown))])
+            horizon = max(seen, s_from + brake, s_from + 1e-2)
             if horizon >= path.length:
                 horizon = math.inf
-        if self.near_obstacle_speed is not None and self.any_sensed_obstacle:
+        if self.any_sensed_obstacle:
             near = self._touches(self.sensed_obstacles, pos, max(g.dx, g.dy))
             if near.any():
                 edges = np.flatnonzero(np.diff(np.r_[0, near.astype(np.int8), 0]))
@@ -842,21 +852,20 @@ class _Drive:
                         continue  # too close to brake for: the car is already there
                     if s1 > s0:
                         limits.append((s0, s1, self.near_obstacle_speed))
-        return _merge_limits(limits), horizon
+        return limits, horizon, seen  # the TPSM takes the lowest where limits overlap
 
-    def driven(self, path: Trajectory, s_from: float, v_start, v_end, truncated=False) -> Tuple[Trajectory, float]:
-        """(trajectory to drive, horizon): the path from s_from under the known-space rule (and, on a
-        path that ends short of the goal, to rest at its end)."""
-        limits, horizon = self.known_limits(path, s_from, v_start)
+    def driven(self, path: Trajectory, s_from: float, v_start, v_end, truncated=False):
+        """(trajectory to drive, horizon, seen): the path from s_from under the known-space rule (to rest at
+        the horizon, or at the end of a path that stops short of the goal); see :meth:`known_limits`."""
+        limits, horizon, seen = self.known_limits(path, s_from, v_start)
         if truncated and not math.isfinite(horizon):
             horizon = path.length
-        if math.isfinite(horizon) and horizon >= path.length:
-            return path.retimed(s_from, None, v_start=v_start, v_end=0.0, speed_limits=limits), horizon
         if math.isfinite(horizon):
-            return path.retimed(s_from, horizon, v_start=v_start, v_end=0.0, speed_limits=limits), horizon
+            end = None if horizon >= path.length else horizon
+            return path.retimed(s_from, end, v_start=v_start, v_end=0.0, speed_limits=limits), horizon, seen
         if not limits and s_from == 0.0:
-            return path, horizon
-        return path.retimed(s_from, None, v_start=v_start, v_end=v_end, speed_limits=limits), horizon
+            return path, horizon, seen
+        return path.retimed(s_from, None, v_start=v_start, v_end=v_end, speed_limits=limits), horizon, seen
 
     def unseen_ahead(self, leg: _Leg) -> np.ndarray:
         """Cells not yet seen within half a cell of the leg's path around its horizon (the car is at rest before it)."""
@@ -865,17 +874,12 @@ class _Drive:
         a, b = max(0.0, leg.horizon - 0.5 * cell), min(leg.path.length, leg.horizon + cell)
         s = np.linspace(a, b, int(math.ceil((b - a) / (0.25 * cell))) + 1)
         pos, _, _ = leg.path.evaluate(s)
-        half = 0.5 * cell
         out = []
-        for sx in (-half, 0.0, half):
-            for sy in (-half, 0.0, half):
-                r, c = g.rc(pos[:, 0] + sx, pos[:, 1] + sy)
-                ok = g.inside(r, c)
-                r, c = r[ok], c[ok]
-                hit = self.unknown[r, c]
-                out.append(np.column_stack([r[hit], c[hit]]))
-        cells = np.unique(np.vstack(out), axis=0) if out else np.zeros((0, 2), dtype=np.int64)
-        return cells.astype(np.int64).reshape(-1, 2)
+        for r, c, ok in g.box_probe(pos, 0.5 * cell):
+            r, c = r[ok], c[ok]
+            hit = self.unknown[r, c]
+            out.append(np.column_stack([r[hit], c[hit]]))
+        return np.unique(np.vstack(out), axis=0).astype(np.int64).reshape(-1, 2)
 
     def block_unseen(self, cells: np.ndarray) -> None:
         """Ground the sensor cannot see even from next to it (behind a corner between two obstacles) is
@@ -909,21 +913,20 @@ class _Drive:
         try:
             traj = plan_local_path(waypoints, cfg, known_terrain, surface=self.surface,
                                    arc_sample_step=0.5 * self.clearance)
-            if self.known_space and v_start is not None and v_start > 2 * self.min_speed:
-                brake = v_start * v_start / (2.0 * self.config.decel_max)
-                _, raw = self.known_limits(traj, 0.0, None)
-                if raw < brake:
-                    return None, (f"ground not yet seen {raw:.2g} m ahead, within the braking distance "
-                                  f"{brake:.2g} m of {v_start:.3g} m/s")
             if not self.path_ok(traj):
                 return None, "the path enters a known obstacle"
-            driven, horizon = self.driven(traj, 0.0, v_start, v_end, truncated)
+            driven, horizon, seen = self.driven(traj, 0.0, v_start, v_end, truncated)
         except ValueError as exc:  # OffroadError
             return None, str(exc)
+        if v_start is not None and v_start > 2 * self.min_speed:
+            brake = v_start * v_start / (2.0 * self.config.decel_max)
+            if seen < brake:
+                return None, (f"ground not yet seen {seen:.2g} m ahead, within the braking distance "
+                              f"{brake:.2g} m of {v_start:.3g} m/s")
         return _Leg(traj, driven, int(direction), self.corridor(traj), 0.0, horizon, v_end, reason,
                     truncated), None
 
-    def route_waypoints(self, route, known_terrain=None):
+    def route_waypoints(self, route):
         """(waypoints, truncated): the route's first ``path_horizon`` metres as a shortcut polyline.
 
         Shortcut on a window of the grid around those cells only (the work does not grow with
@@ -962,12 +965,12 @@ class _Drive:
             return _Plan([], route, w, f"no trajectory along the first route: {err}")
         return _Plan([leg], route, w, "the first plan, from the start cell centre")
 
-    def targets(self, W, horizon_m):
-        """Poses along the route polyline W about a cell apart (the join search's goals), their cost-to-go and leg."""
+    def targets(self, W, V, horizon_m):
+        """Poses along the route polyline W about a cell apart (the join search's goals), their cost-to-go
+        (from the values V) and leg."""
         g = self.grid
         h = min(g.dx, g.dy)
-        am, ad = self.replanner.weights
-        V = self.values
+        ad = self.replanner.alpha_d
         seg = np.diff(W, axis=0)
         L = np.hypot(seg[:, 0], seg[:, 1])
         if len(L) == 0:
@@ -1012,8 +1015,6 @@ class _Drive:
         return (f"going on forward is open ({free} free) but longer: backing up and turning was cheaper (reverse "
                 f"counts {self.reverse_factor:g}x its length, each cusp {rho:.3g} m more)")
 
-    reverse_factor = 2.0
-
     def plan_from(self, state, direction):
         """A new plan joined to the car's current motion (legs with cusps), or one with no legs and the reason."""
         g = self.grid
@@ -1025,7 +1026,7 @@ class _Drive:
         route_here = self.replanner.route(here)
         if not route_here.reachable:
             return _Plan([], route_here, None, f"the goal is sealed off: {route_here.reason}", sealed=True)
-        self.values = self.replanner.values
+        values = self.replanner.values
         kt = self.known_terrain()
         truncated = False
         if route_here.cell_count > 1:
@@ -1033,13 +1034,13 @@ class _Drive:
         else:
             W = np.array([g.centre(here), g.centre(here) + 1e-3 * np.array([math.cos(travel), math.sin(travel)])])
         rho = self.config.rho
-        targets, costs, legs_of = self.targets(W, horizon_m=max(40.0, 12.0 * rho))
+        targets, costs, legs_of = self.targets(W, values, horizon_m=max(40.0, 12.0 * rho))
         cap = self.config.v0 if direction >= 0 else min(self.config.v0, self.reverse_speed)
         v_start = min(speed, cap) if direction != 0 else 2.0 * self.min_speed
         first = 1.05 * v_start * v_start / (2.0 * self.config.decel_max) + 1e-3 if direction != 0 else 0.0
         def search(pose, start_direction, first_min, margin=None):
             return _core.join_search(self.known.view(np.uint8), self.elevation, (g.dx, g.dy), self.slope_limit,
-                                     self.values, self.replanner.alpha_m, self.replanner.alpha_d,
+                                     values, self.replanner.alpha_m, self.replanner.alpha_d,
                                      (float(pose[0]), float(pose[1]), float(pose[2])), targets, costs,
                                      turning_radius=rho, start_direction=int(start_direction),
                                      first_cusp_min=first_min, allow_reverse=self.allow_reverse,
@@ -1111,7 +1112,8 @@ class _Drive:
             return _Plan([], route_here, None, "the join search returned an empty path", join=res)
         wps = np.vstack([np.asarray(s["waypoints"], dtype=float) for s in segs] + [W[k + 1:]])
         n_cusps = sum(a.direction != b.direction for a, b in zip(legs[:-1], legs[1:]))
-        note = ((f"braked to rest over {first:.2g} m, then " if stub is not None else "") +f"joined at {v_start:.3g} m/s by a {res['length']:.3g} m state-space path"
+        note = ((f"braked to rest over {first:.2g} m, then " if stub is not None else "")
+                + f"joined at {v_start:.3g} m/s by a {res['length']:.3g} m state-space path"
                 + (f" with {n_cusps} cusp{'s' if n_cusps != 1 else ''} ({res['reverse_length']:.3g} m in reverse)"
                    if n_cusps else "")
                 + f" onto the route from {here} ({res['expansions']} search nodes)")
@@ -1175,9 +1177,10 @@ class _Drive:
             if t_traj >= leg.traj.duration * (1 - 1e-12):
                 return None, t_traj, t_traj  # already at rest at its end
             return leg.traj, t_traj, leg.traj.duration  # it comes to rest at its end, within the braking distance
-        return self.brake_trajectory(state, leg.direction), 0.0, None
+        return self.brake_trajectory(state), 0.0, None
 
-    def brake_trajectory(self, state, direction):
+    def brake_trajectory(self, state):
+        """Braking to rest along the direction of travel (in travel order, for either direction)."""
         heading, speed = self.heading_speed(state)
         v = min(max(speed, 2 * self.min_speed), self.config.v0 * 1.5)
         d = 1.02 * v * v / (2 * self.config.decel_max) + 1e-3
@@ -1193,24 +1196,6 @@ def _dedupe(w: np.ndarray) -> np.ndarray:
         return w
     keep = np.r_[True, np.hypot(*np.diff(w, axis=0).T) > 1e-6]
     return w[keep]
-
-
-def _merge_limits(limits):
-    """Speed limits (s0, s1, v) sorted, overlaps resolved to the lower speed."""
-    if not limits:
-        return []
-    pts = sorted({p for a, b, _ in limits for p in (a, b)})
-    out = []
-    for a, b in zip(pts[:-1], pts[1:]):
-        m = 0.5 * (a + b)
-        vs = [v for s0, s1, v in limits if s0 <= m <= s1]
-        if vs:
-            v = min(vs)
-            if out and out[-1][2] == v and out[-1][1] == a:
-                out[-1] = (out[-1][0], b, v)
-            else:
-                out.append((a, b, v))
-    return out
 
 
 def _positive(name, v, allow_none=False) -> Optional[float]:
@@ -1407,7 +1392,7 @@ def drive(
         carry = d.sense(p0, heading0, 0.0)  # decided on in the loop's first pass
         if not d.pending:  # what the sensor sees at the start sets the first trajectory's speed
             leg0 = plan.legs[0]
-            traj0, hz = d.driven(leg0.path, 0.0, config.v_start, config.v_end)
+            traj0, hz, _ = d.driven(leg0.path, 0.0, config.v_start, config.v_end, leg0.truncated)
             plan.legs[0] = replace(leg0, traj=traj0, horizon=hz)
     v_init = config.v0 if config.v_start is None else config.v_start
     d.event("initial" if plan.ok else "stop", 0.0, p0, heading0, v_init if plan.ok else 0.0, start, [], first, plan)
@@ -1539,9 +1524,9 @@ def drive(
             v_ref = float(leg.traj.sample([t_traj]).speed[0])
             s_path = leg.offset + s_now
             try:
-                _, hz = d.known_limits(leg.path, s_path, v_ref)
+                _, hz, _ = d.known_limits(leg.path, s_path, v_ref)
                 if hz > leg.horizon + 0.25 * min(dx, dy):
-                    tail, hz = d.driven(leg.path, s_path, v_ref, leg.v_end)
+                    tail, hz, _ = d.driven(leg.path, s_path, v_ref, leg.v_end, leg.truncated)
                 else:
                     tail = None
             except ValueError:
@@ -1575,9 +1560,9 @@ def drive(
             # at rest before ground not yet seen: on when it has been seen since, else it counts as blocked
             s_path = leg.offset + leg.traj.length
             state[3] = 2.0 * min_speed * leg.direction
-            _, hz = d.known_limits(leg.path, s_path, None)
+            _, hz, _ = d.known_limits(leg.path, s_path, None)
             if hz > leg.horizon + 0.25 * min(dx, dy):
-                tail, hz = d.driven(leg.path, s_path, 2.0 * min_speed, leg.v_end)
+                tail, hz, _ = d.driven(leg.path, s_path, 2.0 * min_speed, leg.v_end, leg.truncated)
                 d.retimes += 1
                 plan.legs[li] = replace(leg, traj=tail, offset=s_path, horizon=hz)
                 t_traj, t_offset = 0.0, t_global
@@ -1586,8 +1571,8 @@ def drive(
             d.block_unseen(carry)
             force = bool(len(carry))
             if not len(carry):  # nothing unseen after all (numerical edge): drive on
-                tail, hz = d.driven(leg.path, s_path, 2.0 * min_speed, leg.v_end)
-                plan.legs[li] = replace(leg, traj=tail, offset=s_path, horizon=math.inf)
+                tail, hz, _ = d.driven(leg.path, s_path, 2.0 * min_speed, leg.v_end, leg.truncated)
+                plan.legs[li] = replace(leg, traj=tail, offset=s_path, horizon=hz)
                 t_traj, t_offset = 0.0, t_global
             state[3] = 2.0 * min_speed * leg.direction
             continue

@@ -90,13 +90,16 @@ def test_the_planner_ends_in_step_with_the_known_map_and_its_route_is_optimal(bu
     np.testing.assert_array_equal(r.replanner.values, ref.values)  # incremental repairs == a full solve, bit for bit
     np.testing.assert_array_equal(r.replanner.policy, ref.policy)
     fr = r.final_route
-    if fr.reachable:
-        start = tuple(int(v) for v in fr.cells[0])
-        # the last plan's route was optimal on the map known when it was planned; a map known later
-        # has only more obstacles, so where the route misses all of them it is still optimal: its
-        # cost equals the final optimum from its start
-        if not r.known_obstacles[fr.cells[:, 0], fr.cells[:, 1]].any():
-            assert fr.cost == pytest.approx(ref.values[start], rel=1e-12)
+    if not reachable_with_full_knowledge(built[name]):
+        assert not fr.reachable  # the sealed goal: the last plan found no route
+        return
+    assert fr.reachable
+    start = tuple(int(v) for v in fr.cells[0])
+    # the last plan's route was optimal on the map known when it was planned; a map known later has only
+    # more obstacles, and the route misses all of them (the car replans when one turns up on it), so it is
+    # still optimal: its cost equals the final optimum from its start
+    assert not r.known_obstacles[fr.cells[:, 0], fr.cells[:, 1]].any()
+    assert fr.cost == pytest.approx(ref.values[start], rel=1e-12)
 
 
 def test_the_blind_corridor_is_left_in_reverse(built):
