@@ -94,6 +94,20 @@ void straight_targets(const Scene& s, double x0, double x1, double y, double eve
   }
 }
 
+// A route of straight_targets, its V from s.solve (alpha_m = 0, alpha_d = 1), joined from `start`.
+struct StraightJoin {
+  std::vector<Pose2> targets;
+  std::vector<double> costs;
+  JoinOptions options;
+  StraightJoin(const Scene& s, double x0, double x1, double y, double every, double turning_radius) {
+    straight_targets(s, x0, x1, y, every, targets, costs);
+    options.turning_radius = turning_radius;
+  }
+  JoinResult run(const Scene& s, const Pose2& start) const {
+    return join_search(s.map(), s.values.data(), 0.0, 1.0, start, targets, costs, options);
+  }
+};
+
 // The fillet waypoints rebuilt with FilletPath give the returned samples.
 void check_fillets(const JoinResult& r, double radius, double margin) {
   std::size_t at = 0;
@@ -125,27 +139,28 @@ void check_clear(const Scene& s, const JoinResult& r, double margin) {
   CHECK(bad == 0);
 }
 
+// Both checks of a returned path (the turning radius 3 m and the margin 0.05 m of the scenes below).
+void check_path(const Scene& s, const JoinResult& r) {
+  check_fillets(r, 3.0, 0.05);
+  check_clear(s, r, 0.05);
+}
+
 }  // namespace
 
 TEST_CASE("join search: open field, target ahead: joined forward, no cusp") {
   Scene s(80, 80, 0.5);
   s.solve(35, 20);
-  std::vector<Pose2> t;
-  std::vector<double> c;
-  straight_targets(s, 8, 30, 20, 2, t, c);
-  JoinOptions o;
-  o.turning_radius = 3.0;
-  const JoinResult r = join_search(s.map(), s.values.data(), 0.0, 1.0, Pose2{5, 20, 0}, t, c, o);
+  const StraightJoin j(s, 8, 30, 20, 2, 3.0);
+  const JoinResult r = j.run(s, Pose2{5, 20, 0});
   REQUIRE_MESSAGE(r.ok, r.reason);
   CHECK(r.cusps.empty());
   CHECK(r.reverse_length == 0.0);
   CHECK(r.segments.size() == 1);
   CHECK(r.segments[0].direction == 1);
   CHECK(r.cost == doctest::Approx(30.0).epsilon(1e-6));  // straight on: 30 m to the goal
-  const Pose2& goal = t[static_cast<std::size_t>(r.target)];
+  const Pose2& goal = j.targets[static_cast<std::size_t>(r.target)];
   CHECK(std::hypot(r.path.back().x - goal.x, r.path.back().y - goal.y) <= 1e-5);
-  check_fillets(r, 3.0, 0.05);
-  check_clear(s, r, 0.05);
+  check_path(s, r);
   MESSAGE("open field: " << r.expansions << " expansions, " << r.seconds * 1e3 << " ms");
 }
 
@@ -153,49 +168,44 @@ TEST_CASE("join search: 1 m in front of a long wall with the route behind: a cus
   Scene s(80, 80, 0.5);
   s.solve(5, 20);  // the route runs west, behind the car
   s.block(21, 2, 21.5, 38);  // the wall, sensed after the route was planned
-  std::vector<Pose2> t;
-  std::vector<double> c;
-  straight_targets(s, 18, 8, 20, 1, t, c);
-  JoinOptions o;
-  o.turning_radius = 3.0;
-  const JoinResult r = join_search(s.map(), s.values.data(), 0.0, 1.0, Pose2{20, 20, 0}, t, c, o);
+  StraightJoin j(s, 18, 8, 20, 1, 3.0);
+  JoinOptions& o = j.options;
+  const JoinResult r = j.run(s, Pose2{20, 20, 0});
   REQUIRE_MESSAGE(r.ok, r.reason);
   CHECK(r.cusps.size() >= 1);
   CHECK(r.reverse_length > 0.0);
   CHECK(r.segments.back().direction == 1);
   CHECK(r.path.back().direction == 1);
-  check_clear(s, r, 0.05);
-  check_fillets(r, 3.0, 0.05);
+  check_path(s, r);
   MESSAGE("wall: " << r.segments.size() << " segments, " << r.cusps.size() << " cusps, " << r.expansions
                    << " expansions, " << r.seconds * 1e3 << " ms");
 
   SUBCASE("rolling forward: the first segment is at least first_cusp_min") {
     o.start_direction = 1;
     o.first_cusp_min = 0.5;
-    const JoinResult f = join_search(s.map(), s.values.data(), 0.0, 1.0, Pose2{20, 20, 0}, t, c, o);
+    const JoinResult f = j.run(s, Pose2{20, 20, 0});
     REQUIRE_MESSAGE(f.ok, f.reason);
     CHECK(f.segments.front().direction == 1);
     CHECK(f.segments.front().length >= 0.5 - 1e-9);
     CHECK(f.cusps.size() >= 1);
-    check_clear(s, f, 0.05);
-    check_fillets(f, 3.0, 0.05);
+    check_path(s, f);
     // braking takes 2 m but the wall is 1 m ahead: no join
     o.first_cusp_min = 2.0;
-    const JoinResult g = join_search(s.map(), s.values.data(), 0.0, 1.0, Pose2{20, 20, 0}, t, c, o);
+    const JoinResult g = j.run(s, Pose2{20, 20, 0});
     CHECK(!g.ok);
     CHECK(g.reason.find("boxed in") != std::string::npos);
   }
   SUBCASE("rolling in reverse: no cusp needed before going forward is allowed only after first_cusp_min") {
     o.start_direction = -1;
     o.first_cusp_min = 1.0;
-    const JoinResult f = join_search(s.map(), s.values.data(), 0.0, 1.0, Pose2{20, 20, 0}, t, c, o);
+    const JoinResult f = j.run(s, Pose2{20, 20, 0});
     REQUIRE_MESSAGE(f.ok, f.reason);
     CHECK(f.segments.front().direction == -1);
     CHECK(f.segments.front().length >= 1.0 - 1e-9);
   }
   SUBCASE("without reverse the car cannot turn") {
     o.allow_reverse = false;
-    const JoinResult f = join_search(s.map(), s.values.data(), 0.0, 1.0, Pose2{20, 20, 0}, t, c, o);
+    const JoinResult f = j.run(s, Pose2{20, 20, 0});
     CHECK(!f.ok);
   }
 }
@@ -208,16 +218,12 @@ TEST_CASE("join search: boxed in a pen smaller than a turn") {
   s.block(13, 16.6, 17, 17);
   s.block(13, 13, 13.4, 17);
   s.block(16.6, 13, 17, 17);
-  std::vector<Pose2> t;
-  std::vector<double> c;
-  straight_targets(s, 20, 25, 5, 1, t, c);
-  JoinOptions o;
-  o.turning_radius = 3.0;
-  const JoinResult r = join_search(s.map(), s.values.data(), 0.0, 1.0, Pose2{15, 15, 0.3}, t, c, o);
+  const StraightJoin j(s, 20, 25, 5, 1, 3.0);
+  const JoinResult r = j.run(s, Pose2{15, 15, 0.3});
   CHECK(!r.ok);
   CHECK_MESSAGE(r.reason.find("boxed in on the known map") != std::string::npos, r.reason);
   CHECK(r.expansions > 1);
-  CHECK(r.expansions < o.max_expansions);
+  CHECK(r.expansions < j.options.max_expansions);
 }
 
 TEST_CASE("join search: reasons and bad inputs") {

@@ -99,14 +99,26 @@ TEST_CASE("a known speed limit: the profile stays under it and brakes to it at d
   CHECK(found);
   CHECK(std::string(to_string(SpeedCap::Known)) == "known space");
   const double s_brake = 20.0 - (2.0 * 2.0 - 0.5 * 0.5) / (2 * l.decel_max);
+  int in_limit = 0, braking = 0, cruising = 0;  // samples checked in each stretch
   for (int i = 0; i <= 6000; ++i) {
     const double t = tr.duration() * i / 6000.0;
     const TrajectorySample q = tr.at(t);
-    if (q.s >= 20.0 && q.s <= 25.0) CHECK(q.speed <= 0.5 + 1e-12);
-    if (q.s >= s_brake && q.s <= 20.0)
+    if (q.s >= 20.0 && q.s <= 25.0) {
+      ++in_limit;
+      CHECK(q.speed <= 0.5 + 1e-12);
+    }
+    if (q.s >= s_brake && q.s <= 20.0) {
+      ++braking;
       CHECK(q.speed == doctest::Approx(std::sqrt(0.25 + 2 * l.decel_max * (20.0 - q.s))).epsilon(1e-9));
-    if (q.s < s_brake - 1e-9 && q.s > 2.0) CHECK(q.speed == doctest::Approx(2.0));
+    }
+    if (q.s < s_brake - 1e-9 && q.s > 2.0) {
+      ++cruising;
+      CHECK(q.speed == doctest::Approx(2.0));
+    }
   }
+  CHECK(in_limit > 100);
+  CHECK(braking > 100);
+  CHECK(cruising > 100);
   bool dec = false;
   for (const TrajectoryPhase& p : tr.phases())
     if (p.output == TpsmOutput::DEC && p.cap == SpeedCap::Known) {

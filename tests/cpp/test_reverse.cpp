@@ -194,21 +194,27 @@ TEST_CASE("reverse heading deviation after 3, 6 and 12 m, matched and 0.05 rad o
         const SimulationResult off = run(tr, o);
         REQUIRE(off.ok);
         const bool front = point == ReversePoint::Front;
-        MESSAGE(std::string(front ? "front " : "mirror ") << std::string(curved ? "arc " : "straight ") << len << " m: heading deviation matched "
-                                               << deviation(matched) << " rad, from 0.05 rad off " << deviation(off)
-                                               << " rad, max |E| " << off.max_error << " m, final |E| "
-                                               << std::hypot(off.error.back().x(), off.error.back().y()) << " m");
+        const double final_error = std::hypot(off.error.back().x(), off.error.back().y());
+        INFO(std::string(front ? "front " : "mirror ") << std::string(curved ? "arc " : "straight ") << len
+                                                       << " m: heading deviation matched " << deviation(matched)
+                                                       << " rad, from 0.05 rad off " << deviation(off)
+                                                       << " rad, max |E| " << off.max_error << " m, final |E| "
+                                                       << final_error << " m");
         CHECK(std::fabs(deviation(matched)) < 1e-6);
         CHECK(matched.max_error < 1e-8);
         if (front) {
           // grows about as 0.05 exp(s / l) while small (straight: 0.16, 0.53 rad after 3, 6 m), then saturates
           CHECK(std::fabs(deviation(off)) > 0.05 * std::exp(len / l) * (len > 6 ? 0.1 : 0.7));
+          // never faster than that (0.05 exp(s / l) is 0.17, 0.55 rad; saturated at 12 m: 2.5, 1.6 rad, below 6.1)
+          CHECK(std::fabs(deviation(off)) < (len > 6 ? 2.8 : 1.05 * 0.05 * std::exp(len / l)));
           CHECK(off.max_error < 0.01);  // the position is still tracked
+          CHECK(final_error < (len < 4 ? 1e-3 : len < 8 ? 1e-5 : 1e-7));  // 3.5e-4, 5.6e-6, 1.4e-9 m
         } else {
           // decays: below 0.035, 0.015 and 0.002 rad after 3, 6 and 12 m; the front axle strays meanwhile
           CHECK(std::fabs(deviation(off)) < (len < 4 ? 0.035 : len < 8 ? 0.015 : 0.002));
+          CHECK(off.max_error > 0.15);  // 0.21 m
           CHECK(off.max_error < 0.25);
-          if (len > 8) CHECK(std::hypot(off.error.back().x(), off.error.back().y()) < 0.01);
+          CHECK(final_error < (len < 4 ? 0.2 : len < 8 ? 0.07 : 0.01));  // 0.15, 0.05, 0.005 m (arc: 0.16, 0.056, 0.006)
         }
       }
 }
