@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -95,8 +96,16 @@ MapArrays map_of(const py::object& blocked, const py::object& elevation, const p
   return m;
 }
 
-py::array_t<double> rows_array(std::size_t n, std::size_t width) {
-  return py::array_t<double>({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(width)});
+// An (n, width) float array, row k filled by fill(items[k], row pointer).
+template <class T, class Fill>
+py::array_t<double> rows_array(const std::vector<T>& items, std::size_t width, Fill&& fill) {
+  py::array_t<double> a({static_cast<py::ssize_t>(items.size()), static_cast<py::ssize_t>(width)});
+  double* row = a.mutable_data();
+  for (const T& item : items) {
+    fill(item, row);
+    row += width;
+  }
+  return a;
 }
 
 py::dict result_dict(const JoinResult& r) {
@@ -114,35 +123,14 @@ py::dict result_dict(const JoinResult& r) {
     py::dict s;
     s["direction"] = g.direction;
     s["length"] = g.length;
-    auto w = rows_array(g.waypoints.size(), 2);
-    auto v = w.mutable_unchecked<2>();
-    for (std::size_t k = 0; k < g.waypoints.size(); ++k) {
-      v(static_cast<py::ssize_t>(k), 0) = g.waypoints[k].x();
-      v(static_cast<py::ssize_t>(k), 1) = g.waypoints[k].y();
-    }
-    s["waypoints"] = w;
+    s["waypoints"] = rows_array(g.waypoints, 2, [](const Vec2& p, double* v) { v[0] = p.x(), v[1] = p.y(); });
     segs.append(s);
   }
   d["segments"] = segs;
-  auto path = rows_array(r.path.size(), 4);
-  {
-    auto v = path.mutable_unchecked<2>();
-    for (std::size_t k = 0; k < r.path.size(); ++k) {
-      const auto i = static_cast<py::ssize_t>(k);
-      v(i, 0) = r.path[k].x, v(i, 1) = r.path[k].y, v(i, 2) = r.path[k].travel_heading;
-      v(i, 3) = r.path[k].direction;
-    }
-  }
-  d["path"] = path;
-  auto cusps = rows_array(r.cusps.size(), 3);
-  {
-    auto v = cusps.mutable_unchecked<2>();
-    for (std::size_t k = 0; k < r.cusps.size(); ++k) {
-      const auto i = static_cast<py::ssize_t>(k);
-      v(i, 0) = r.cusps[k].x, v(i, 1) = r.cusps[k].y, v(i, 2) = r.cusps[k].heading;
-    }
-  }
-  d["cusps"] = cusps;
+  d["path"] = rows_array(r.path, 4, [](const JoinSample& q, double* v) {
+    v[0] = q.x, v[1] = q.y, v[2] = q.travel_heading, v[3] = q.direction;
+  });
+  d["cusps"] = rows_array(r.cusps, 3, [](const Pose2& p, double* v) { v[0] = p.x, v[1] = p.y, v[2] = p.heading; });
   return d;
 }
 

@@ -1,6 +1,5 @@
 // Bindings of the local path planner: waypoints, shortcuts, fillet paths, trajectories.
 
-#include <algorithm>
 #include "bindings.hpp"
 #include "route_common.hpp"
 
@@ -13,6 +12,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <optional>

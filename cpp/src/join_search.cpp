@@ -182,7 +182,6 @@ struct Node {
   bool in_first;          // no cusp yet
   bool closed;
   double first_len;       // length driven so far while in_first
-  int cusps;
 };
 
 struct Piece {
@@ -213,8 +212,7 @@ void validate_map(const JoinMap& m) {
   if (!(std::isfinite(m.dx) && m.dx > 0 && std::isfinite(m.dy) && m.dy > 0))
     throw std::invalid_argument("the cell size must be finite and > 0 m, got (" + detail::num(m.dx) + ", " +
                                 detail::num(m.dy) + ")");
-  if (!(m.slope_limit >= 0))
-    throw std::invalid_argument("slope_limit must be >= 0 (inf for none), got " + detail::num(m.slope_limit));
+  detail::require(m.slope_limit >= 0, "slope_limit", m.slope_limit, ">= 0 (inf for none)");
 }
 
 // Turns pieces (in driving order) into segments, samples and cusps. Pieces
@@ -246,16 +244,18 @@ void build_output(const Pose2& start, const std::vector<Piece>& raw, double radi
     Vec2 p(body.x, body.y);
     seg.waypoints.push_back(p);
     struct Run {
-      double length, kappa;
+      double length, kappa;  // kappa: travel-frame curvature, 0 on a line
+      Vec2 q;                // the travel position and heading at the run's start
+      double h;
     };
     std::vector<Run> runs;  // for the samples
     for (std::size_t k = i; k < j; ++k) {
       const Piece& pc = pieces[k];
       seg.length += pc.length;
       const double kappa = pc.steer * dir / radius;  // travel-frame curvature
+      runs.push_back({pc.length, kappa, Vec2::Zero(), 0.0});
       if (pc.steer == 0) {
         p += pc.length * Vec2(std::cos(h), std::sin(h));
-        runs.push_back({pc.length, 0.0});
         continue;
       }
       const double total = pc.length / radius;
@@ -267,29 +267,31 @@ void build_output(const Pose2& start, const std::vector<Piece>& raw, double radi
         h += (kappa > 0 ? 1.0 : -1.0) * theta;
         p = corner + t * Vec2(std::cos(h), std::sin(h));
       }
-      runs.push_back({pc.length, kappa});
     }
     seg.waypoints.push_back(p);  // the end (after a line, or the last arc's exit tangent point)
+    // The travel pose `take` along a run from its start.
+    const auto along = [](const Run& r, double take, Vec2& q, double& hh) {
+      q = r.q, hh = r.h;
+      if (r.kappa == 0.0) {
+        q += take * Vec2(std::cos(hh), std::sin(hh));
+      } else {
+        const double h1 = hh + r.kappa * take;
+        q += Vec2(std::sin(h1) - std::sin(hh), std::cos(hh) - std::cos(h1)) / r.kappa;
+        hh = h1;
+      }
+    };
+    runs[0].q = Vec2(body.x, body.y);
+    runs[0].h = body.heading + (dir < 0 ? kPi : 0.0);
+    for (std::size_t k = 1; k < runs.size(); ++k) along(runs[k - 1], runs[k - 1].length, runs[k].q, runs[k].h);
     // Samples along the segment at spacing <= margin, both ends included.
     const int n = std::max(1, static_cast<int>(std::ceil(seg.length / margin - 1e-9)));
-    const Vec2 p0(body.x, body.y);
-    const double h0 = body.heading + (dir < 0 ? kPi : 0.0);
     for (int k = 0; k <= n; ++k) {
       double s = seg.length * k / n;
-      Vec2 q = p0;
-      double hh = h0;
-      for (const Run& r : runs) {
-        const double take = std::min(s, r.length);
-        if (r.kappa == 0.0) {
-          q += take * Vec2(std::cos(hh), std::sin(hh));
-        } else {
-          const double h1 = hh + r.kappa * take;
-          q += Vec2(std::sin(h1) - std::sin(hh), std::cos(hh) - std::cos(h1)) / r.kappa;
-          hh = h1;
-        }
-        s -= take;
-        if (s <= 0) break;
-      }
+      std::size_t r = 0;
+      for (; r + 1 < runs.size() && s > runs[r].length; ++r) s -= runs[r].length;
+      Vec2 q;
+      double hh;
+      along(runs[r], std::min(s, runs[r].length), q, hh);
       out.path.push_back(JoinSample{q.x(), q.y(), std::remainder(hh, 2 * kPi), dir});
     }
     // The body pose at the segment's end.
@@ -308,11 +310,10 @@ double free_run(const JoinMap& map, const Pose2& pose, int direction, double cur
   validate_map(map);
   require_finite_pose(pose, "pose");
   if (direction != 1 && direction != -1) throw std::invalid_argument("direction must be +1 or -1, got " + std::to_string(direction));
-  if (!std::isfinite(curvature)) throw std::invalid_argument("curvature must be finite, got " + detail::num(curvature));
-  if (!(std::isfinite(max_length) && max_length >= 0))
-    throw std::invalid_argument("max_length must be a finite length >= 0 m, got " + detail::num(max_length));
+  detail::require(std::isfinite(curvature), "curvature", curvature, "finite");
+  detail::require(std::isfinite(max_length) && max_length >= 0, "max_length", max_length, "a finite length >= 0 m");
   if (margin <= 0) margin = 0.1 * std::min(map.dx, map.dy);
-  if (!std::isfinite(margin)) throw std::invalid_argument("margin must be finite, got " + detail::num(margin));
+  detail::require(std::isfinite(margin), "margin", margin, "finite");
   Terrain terrain(map, margin);
   if (!terrain.pose_free(pose.x, pose.y)) return 0.0;
   if (max_length == 0.0) return 0.0;
@@ -336,8 +337,8 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
   // ---- inputs
   validate_map(map);
   if (!values) throw std::invalid_argument("the value function array is missing");
-  if (!(std::isfinite(alpha_m) && alpha_m >= 0)) throw std::invalid_argument("alpha_m must be finite and >= 0, got " + detail::num(alpha_m));
-  if (!(std::isfinite(alpha_d) && alpha_d > 0)) throw std::invalid_argument("alpha_d must be finite and > 0, got " + detail::num(alpha_d));
+  detail::require(std::isfinite(alpha_m) && alpha_m >= 0, "alpha_m", alpha_m, "finite and >= 0");
+  detail::require(std::isfinite(alpha_d) && alpha_d > 0, "alpha_d", alpha_d, "finite and > 0");
   require_finite_pose(start, "the start pose");
   if (targets.empty()) throw std::invalid_argument("there are no targets to join");
   if (target_costs.size() != targets.size())
@@ -351,28 +352,28 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
   }
   JoinOptions o = options;
   const double R = o.turning_radius;
-  if (!(std::isfinite(R) && R > 0)) throw std::invalid_argument("turning_radius must be a finite radius > 0 m, got " + detail::num(R));
+  detail::require(std::isfinite(R) && R > 0, "turning_radius", R, "a finite radius > 0 m");
   if (o.start_direction < -1 || o.start_direction > 1)
     throw std::invalid_argument("start_direction must be +1, -1 or 0, got " + std::to_string(o.start_direction));
-  if (!(std::isfinite(o.first_cusp_min) && o.first_cusp_min >= 0))
-    throw std::invalid_argument("first_cusp_min must be a finite length >= 0 m, got " + detail::num(o.first_cusp_min));
+  detail::require(std::isfinite(o.first_cusp_min) && o.first_cusp_min >= 0, "first_cusp_min", o.first_cusp_min,
+                  "a finite length >= 0 m");
   if (o.heading_bins < 4 || o.heading_bins > 7200)
     throw std::invalid_argument("heading_bins must be in 4..7200, got " + std::to_string(o.heading_bins));
-  if (!std::isfinite(o.step)) throw std::invalid_argument("step must be finite, got " + detail::num(o.step));
+  detail::require(std::isfinite(o.step), "step", o.step, "finite");
   if (o.step <= 0) o.step = 1.5 * std::max(map.dx, map.dy);
-  if (!(std::isfinite(o.reverse_factor) && o.reverse_factor > 0))
-    throw std::invalid_argument("reverse_factor must be finite and > 0, got " + detail::num(o.reverse_factor));
-  if (!std::isfinite(o.cusp_penalty_m)) throw std::invalid_argument("cusp_penalty must be finite, got " + detail::num(o.cusp_penalty_m));
+  detail::require(std::isfinite(o.reverse_factor) && o.reverse_factor > 0, "reverse_factor", o.reverse_factor,
+                  "finite and > 0");
+  detail::require(std::isfinite(o.cusp_penalty_m), "cusp_penalty", o.cusp_penalty_m, "finite");
   if (o.cusp_penalty_m < 0) o.cusp_penalty_m = R;
-  if (!std::isfinite(o.margin)) throw std::invalid_argument("margin must be finite, got " + detail::num(o.margin));
+  detail::require(std::isfinite(o.margin), "margin", o.margin, "finite");
   if (o.margin <= 0) o.margin = 0.1 * std::min(map.dx, map.dy);
   if (o.max_expansions <= 0) throw std::invalid_argument("max_expansions must be > 0, got " + std::to_string(o.max_expansions));
-  if (!std::isfinite(o.analytic_reach)) throw std::invalid_argument("analytic_reach must be finite, got " + detail::num(o.analytic_reach));
+  detail::require(std::isfinite(o.analytic_reach), "analytic_reach", o.analytic_reach, "finite");
   if (o.analytic_reach <= 0) o.analytic_reach = std::max(6 * R, 12 * o.step);
   if (o.analytic_candidates < 1) throw std::invalid_argument("analytic_candidates must be >= 1, got " + std::to_string(o.analytic_candidates));
   if (o.analytic_targets < 1) throw std::invalid_argument("analytic_targets must be >= 1, got " + std::to_string(o.analytic_targets));
   if (o.analytic_every < 1) throw std::invalid_argument("analytic_every must be >= 1, got " + std::to_string(o.analytic_every));
-  if (!(o.max_seconds < kInf)) throw std::invalid_argument("max_seconds must be finite (<= 0 for none), got " + detail::num(o.max_seconds));
+  detail::require(o.max_seconds < kInf, "max_seconds", o.max_seconds, "finite (<= 0 for none)");
   if (o.improve_expansions < 0) throw std::invalid_argument("improve_expansions must be >= 0, got " + std::to_string(o.improve_expansions));
 
   JoinResult out;
@@ -427,7 +428,7 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> open;
 
   nodes.push_back(Node{start.x, start.y, start.heading, 0.0, -1, static_cast<std::int8_t>(o.start_direction), 0, true,
-                       false, 0.0, 0});
+                       false, 0.0});
   {
     std::int64_t key;
     bin_key(start.x, start.y, start.heading, o.start_direction, key);
@@ -642,7 +643,7 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
       const double g = base_g + dz_weight * dz;
       if (it != bins.end() && nodes[static_cast<std::size_t>(it->second)].g <= g) continue;
       Node child{ex, ey, eh, g, ni, static_cast<std::int8_t>(pr.direction), static_cast<std::int8_t>(pr.steer),
-                 n.in_first && !cusp, false, n.in_first && !cusp ? n.first_len + pr.length : 0.0, n.cusps + (cusp ? 1 : 0)};
+                 n.in_first && !cusp, false, n.in_first && !cusp ? n.first_len + pr.length : 0.0};
       const int ci = static_cast<int>(nodes.size());
       nodes.push_back(child);
       bins[key] = ci;

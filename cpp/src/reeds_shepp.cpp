@@ -13,6 +13,7 @@
 
 #include "detail/format.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>

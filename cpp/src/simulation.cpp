@@ -34,7 +34,7 @@ constexpr double kPi = 3.14159265358979323846;
 struct ReverseHeading {
   const FilletPath* path{nullptr};
   double l{1.0}, ds{1.0};
-  std::vector<double> psi;
+  std::vector<double> psi, dpsi;  // psi* and d psi* / ds at s = i ds (dpsi: the Hermite tangents)
 
   double slope(double s, double p) const { return std::sin(path->at(s).heading - p) / l; }
   void build(const FilletPath& fp, double wheelbase) {
@@ -44,20 +44,23 @@ struct ReverseHeading {
     const auto m = static_cast<std::size_t>(n);
     ds = len / n;
     psi.assign(m + 1, 0.0);
+    dpsi.assign(m + 1, 0.0);
     const PathPoint end = fp.at(len);
     psi[m] = end.heading + kPi + std::asin(std::clamp(l * end.curvature, -1.0, 1.0));
     for (std::size_t i = m; i > 0; --i) {
       const double s1 = ds * static_cast<double>(i), h = -ds, p = psi[i];
-      const double k1 = slope(s1, p), k2 = slope(s1 + h / 2, p + h / 2 * k1);
+      const double k1 = dpsi[i] = slope(s1, p), k2 = slope(s1 + h / 2, p + h / 2 * k1);
       const double k3 = slope(s1 + h / 2, p + h / 2 * k2), k4 = slope(s1 + h, p + h * k3);
       psi[i - 1] = p + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
     }
+    dpsi[0] = slope(0.0, psi[0]);
   }
+  // Called at every right-hand side evaluation: no path look-up, the tangents are tabled.
   double at(double s) const {
     const double x = std::clamp(s / ds, 0.0, static_cast<double>(psi.size() - 1));
     const auto i = std::min(static_cast<std::size_t>(x), psi.size() - 2);
     const double u = x - static_cast<double>(i), a = psi[i], b = psi[i + 1];
-    const double ma = slope(ds * static_cast<double>(i), a) * ds, mb = slope(ds * static_cast<double>(i + 1), b) * ds;
+    const double ma = dpsi[i] * ds, mb = dpsi[i + 1] * ds;
     const double u2 = u * u, u3 = u2 * u;
     return (2 * u3 - 3 * u2 + 1) * a + (u3 - 2 * u2 + u) * ma + (-2 * u3 + 3 * u2) * b + (u3 - u2) * mb;
   }
@@ -122,21 +125,20 @@ DesiredMotion desired_of(const TrajectorySample& s) {
   return d;
 }
 
-
 // Why the surface gives no point under the car at (x, y) at time t.
 std::string surface_failure(const Surface& surface, double x, double y, double t) {
   return (surface.contains(x, y) ? "the surface is not finite at x = " : "the car left the surface at x = ") +
          detail::num(x) + ", y = " + detail::num(y) + " (t = " + detail::num(t) + " s)";
 }
 
-// The inputs applied at state s: the control law's (continuous control) or the
-// held ones (sampled), with the steering stop in both cases.
 // The control law's inputs at time t (the front axle's, or reversing with the mirror point its law).
 ControlInputs law_at(const RhsData& data, const VehicleKinematics& k, const VehicleState& s, const TrajectorySample& q) {
   return data.mirror ? mirror_law(k, s, q, *data.mirror, *data.gains, *data.limits)
                      : control_law(k, s, desired_of(q), *data.gains, *data.limits);
 }
 
+// The inputs applied at state s: the control law's (continuous control) or the
+// held ones (sampled), with the steering stop in both cases.
 ControlInputs applied_inputs(const RhsData& data, const VehicleKinematics& k, const VehicleState& s,
                              const TrajectorySample& q) {
   ControlInputs u = data.sampled ? data.held : law_at(data, k, s, q);

@@ -124,6 +124,13 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
                                   " m path, above max_samples " + std::to_string(L.max_samples) +
                                   " (Python: offroad.limits.max_samples): give a larger normal_force_step");
   }
+  // Appends an interval to caps_, merged into the last one when it has the same cap and source.
+  const auto append_cap = [this](const CapInterval& c) {
+    if (!caps_.empty() && caps_.back().cap == c.cap && caps_.back().source == c.source)
+      caps_.back().s1 = c.s1;
+    else
+      caps_.push_back(c);
+  };
   double fn_prev = std::numeric_limits<double>::quiet_NaN();
   for (const PathPiece& piece : path_.pieces()) {
     double cap = L.v0;
@@ -145,10 +152,7 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
         const double f = std::min({fa, fn_cap(0.5 * (a + b)), fn_prev});
         if (f < c) c = f, src = SpeedCap::NormalForce;
       }
-      if (!caps_.empty() && caps_.back().cap == c && caps_.back().source == src)
-        caps_.back().s1 = b;
-      else
-        caps_.push_back({a, b, c, src});
+      append_cap({a, b, c, src});
     }
   }
   // The caller's limits: split the intervals at their ends and take the lower cap.
@@ -173,12 +177,7 @@ Trajectory::Trajectory(FilletPath path, const ProfileLimits& limits, const Surfa
       if (hi < c.s1) next.push_back({hi, c.s1, c.cap, c.source});
     }
     caps_.clear();
-    for (const CapInterval& c : next) {  // merge equal neighbours again
-      if (!caps_.empty() && caps_.back().cap == c.cap && caps_.back().source == c.source)
-        caps_.back().s1 = c.s1;
-      else
-        caps_.push_back(c);
-    }
+    for (const CapInterval& c : next) append_cap(c);  // merge equal neighbours again
   }
   const std::size_t m = caps_.size();
 
