@@ -41,7 +41,6 @@ class Terrain {
         need_z_(std::isfinite(m.slope_limit)) {}
 
   void want_elevation(bool on) { need_z_ = need_z_ || on; }
-  double margin() const { return margin_; }
 
   bool cell_blocked(Index row, Index col) const {
     const Index i = row * m_.cols + col;

@@ -47,7 +47,9 @@ struct JoinOptions {
   /// Targets tried per analytic attempt: the ones with the lowest lower bound
   /// g + alpha_d * distance + target cost.
   int analytic_targets{4};
-  /// An analytic attempt every this many expansions of nodes within analytic_reach of a target.
+  /// Analytic attempts are made at expansions of nodes within analytic_reach of
+  /// a target, at most one every this many expansions (all expansions counted,
+  /// near or not; the start's always tried).
   int analytic_every{1};
   /// Reeds-Shepp candidates (cheapest first) checked for collision per target and attempt.
   int analytic_candidates{3};
