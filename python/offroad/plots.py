@@ -1108,7 +1108,8 @@ def _cusps(result, t_max: Optional[float] = None):
 def _driven(ax, result, n=None, *, lw, label, t_max=None, small=False):
     """The driven path (its first n samples): forward in black, reverse stretches dashed purple, cusps marked."""
     fwd, rev = _reverse_split(result, n)
-    ax.plot(fwd[:, 0], fwd[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=lw, zorder=4, label=label)
+    if rev is None or not np.isnan(fwd[:, 0]).all():  # a drive all in reverse has no forward line (nor its label)
+        ax.plot(fwd[:, 0], fwd[:, 1], "-", color=REPLAN_COLOURS["driven"], lw=lw, zorder=4, label=label)
     if rev is not None:
         ax.plot(rev[:, 0], rev[:, 1], REVERSE_STYLE, color=REPLAN_COLOURS["reverse"], lw=lw, zorder=4,
                 label=REVERSE_LABEL)

@@ -17,7 +17,7 @@ import numbers
 import os
 import re
 from pathlib import Path
-from typing import Iterable, List, Optional, Sequence, Tuple
+from typing import Iterable, List, Mapping, Optional, Sequence, Tuple
 from urllib.parse import quote
 
 import numpy as np
@@ -89,12 +89,18 @@ def human_text(text: str) -> str:
     return _LONG_DECIMAL.sub(_round, str(text))
 
 
+#: Control characters HTML does not allow in text (tab, line feed and carriage return are whitespace there).
+_CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")
+
+
 def _utf8(text: str) -> str:
-    """``text`` that can be written as UTF-8: the bytes of a name that is not UTF-8 (surrogate escapes) as \\xNN."""
+    """``text`` that can be written as UTF-8 into HTML: the bytes of a name that is not UTF-8 (surrogate escapes)
+    and the control characters HTML forbids (NUL, BEL, ...) as \\xNN."""
     try:
-        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+        text = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
     except UnicodeEncodeError:  # a lone surrogate that is no escaped byte
-        return text.encode("utf-8", "backslashreplace").decode("utf-8")
+        text = text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", text)
 
 
 def _inline(text: str) -> str:
@@ -150,10 +156,11 @@ def _quote(rel: str) -> str:
     return quote(os.fsencode(Path(rel).as_posix()))
 
 
-def _num(v, fmt: str) -> str:
+def _num(v, fmt: str, scale: float = 1.0) -> str:
+    """``v`` times ``scale`` formatted, or N/A for anything that is not a finite number."""
     try:
-        x = float(v)
-    except (TypeError, ValueError):
+        x = float(v) * scale
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond float
         return "N/A"
     return format(x, fmt) if math.isfinite(x) else "N/A"
 
@@ -169,19 +176,21 @@ def reversal_lines(result) -> Tuple[str, List[str]]:
     """
     cusps = list(getattr(result, "cusps", None) or [])
     n = int(getattr(result, "reversals", len(cusps)))
-    length = float(getattr(result, "reverse_length_m", 0.0) or 0.0)
+    length = getattr(result, "reverse_length_m", 0.0) or 0.0
     if n == 0 and length == 0.0:
         sentence = "Reversals: none, the car drove forward all the way."
     else:
         sentence = (f"Reversals: {n} (a cusp is where the car came to rest and changed direction); "
-                    f"{length:.1f} m driven in reverse.")
+                    f"{_num(length, '.1f')} m driven in reverse.")
     lines = []
     for k, c in enumerate(cusps, 1):
-        before = str(c.get("from", ""))
+        if not isinstance(c, Mapping):
+            raise ValueError(f"result.cusps[{k - 1}] must be a dict of the cusp's t, x, y, ..., got {c!r}"[:300])
+        before = str(c.get("from") or "")
         after = {"forward": "reverse", "reverse": "forward"}.get(before, "")
         change = f"{before} to {after}" if after else (before or "change of direction")
         heading = c.get("heading")
-        head = f", heading {_num(math.degrees(float(heading)), '.1f')} deg" if heading is not None else ""
+        head = f", heading {_num(heading, '.1f', 180.0 / math.pi)} deg" if heading is not None else ""
         event = c.get("event")
         plan = f", plan #{event}" if event is not None else ""
         reason = str(c.get("reason", "") or "").strip()

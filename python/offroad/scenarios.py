@@ -28,7 +28,7 @@ import numpy as np
 from ._core import OffroadError
 from .local_path import TPSMConfig
 from .planning import DRY_SLOPE_LIMIT
-from .replanning import Replanner, Scenario, line_mask
+from .replanning import Replanner, Scenario, disc_mask, line_mask
 from .terrain import Terrain
 
 __all__ = [
@@ -171,12 +171,10 @@ RANDOM_SEEDS = (11, 15, 18)
 
 def _random_field(seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    rows, cols = SHAPE
-    rr, cc = np.mgrid[:rows, :cols]
     m = _empty()
     for _ in range(24):  # boulders and ponds
         r, c, rad = rng.integers(22, 67), rng.integers(4, 76), rng.uniform(0.8, 2.6)
-        m |= (rr - r) ** 2 + (cc - c) ** 2 <= rad * rad
+        m |= disc_mask(SHAPE, (r, c), rad)
     for _ in range(8):  # fallen trees: 2-cell-wide lines 5 to 10 m long
         r, c = rng.integers(24, 65), rng.integers(6, 74)
         ang, half = rng.uniform(0, math.pi), rng.uniform(2.5, 5.0)
@@ -184,7 +182,7 @@ def _random_field(seed: int) -> np.ndarray:
         b = (r + half * math.sin(ang), c + half * math.cos(ang))
         m |= line_mask(SHAPE, a, b, width=2)
     for cell in (START, GOAL):  # keep 3 m round the start and the goal clear
-        m &= (rr - cell[0]) ** 2 + (cc - cell[1]) ** 2 > 9
+        m &= ~disc_mask(SHAPE, cell, 3)
     return m
 
 
@@ -230,8 +228,11 @@ def real_dem(terrain=None) -> Scenario:
     from .terrain import load_terrain
 
     terrain = load_terrain(embedded_dem_path()) if terrain is None else terrain
-    if terrain.shape != (400, 400):
-        raise OffroadError(f"real_dem is laid out on the embedded 400 x 400 DEM; got a terrain of {terrain.shape}")
+    if not isinstance(terrain, Terrain) or terrain.shape != (400, 400) or tuple(terrain.cell_size) != (1.0, 1.0):
+        got = (f"a terrain of {terrain.shape} cells of {tuple(terrain.cell_size)} m" if isinstance(terrain, Terrain)
+               else repr(terrain))
+        raise OffroadError(f"real_dem is laid out on the embedded 400 x 400 DEM of 1 m cells (an offroad.Terrain); "
+                           f"got {got}"[:300])
     shape = terrain.shape
     trees = {
         "fallen tree 1": line_mask(shape, (225, 236), (237, 224), width=2),

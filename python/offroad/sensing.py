@@ -43,22 +43,26 @@ Cost: the segments' crossings of the grid lines, computed for all segments
 at once (NumPy; no loop in Python over cells or rays). Each segment is cut in
 up to eight pieces; a summed-area table of the window skips the pieces with no
 blocked cell near them, and the pieces are followed from the sensor out, a
-segment found stopped dropping out. A 30 m sensor on 0.5 m cells (a 123 x
-123 cell window, 11 000 segments) takes about 15-25 ms among 10 % random
-clutter and 5-7 ms among a few walls, several hundred times the call without
-occlusion (0.03 ms); ``test_a_30_m_sensor_on_half_metre_cells_is_fast``
-prints the figures. The drive's own sensor (8 m on 1 m cells) costs about
-0.3 ms.
+segment found stopped dropping out. From a sensor off the grid the
+crossings before a segment enters the window are skipped (off the grid, they
+cannot stop it), so the cost does not grow with the distance. For a 30 m
+sensor on 0.5 m cells (a 123 x 123 cell window, 11 000 segments), occlusion
+made the call about 470 times slower among 10 % random clutter and 150 times
+among a few walls, in one run (ratios, not timings: the test
+``test_a_30_m_sensor_on_half_metre_cells_is_fast`` prints this machine's
+figures). The drive's own sensor (8 m on 1 m cells, with ``faces``) cost
+about a tenth of the 30 m one's.
 """
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Optional, Tuple
 
 import numpy as np
 
+from ._checks import _number
 from ._core import OffroadError
+from .planning import _cell_size as _planning_cell_size
 
 __all__ = ["CORNER_TOLERANCE", "visible_window", "window_bounds"]
 
@@ -67,24 +71,20 @@ __all__ = ["CORNER_TOLERANCE", "visible_window", "window_bounds"]
 CORNER_TOLERANCE = 1e-9
 
 
-def _finite(name, v) -> float:
-    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v)):
-        raise OffroadError(f"{name} must be a finite number, got {v!r}")
-    return float(v)
-
-
 def _cell_size(cell_size) -> Tuple[float, float]:
-    if isinstance(cell_size, numbers.Real) and not isinstance(cell_size, bool):
-        pair = (cell_size, cell_size)
-    else:
-        try:
-            pair = tuple(cell_size)
-        except TypeError:
-            raise OffroadError(f"cell_size must be a number or (dx, dy), got {cell_size!r}") from None
-    if len(pair) != 2 or any(isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v))
-                             or float(v) <= 0 for v in pair):
-        raise OffroadError(f"cell_size must be a number or (dx, dy), finite and > 0, got {cell_size!r}")
-    return float(pair[0]), float(pair[1])
+    """(dx, dy) by :func:`offroad.planning._cell_size`'s rule, its ValueError an OffroadError naming ``cell_size``."""
+    try:
+        return _planning_cell_size(cell_size)
+    except ValueError as e:  # planning's message names cell_size, or cell_size dx / dy
+        msg = str(e)
+        raise OffroadError(msg if msg.startswith("cell_size must be") else f"cell_size must be finite and > 0: {msg}") \
+            from None
+
+
+def _flag(name, v) -> bool:
+    if not isinstance(v, (bool, np.bool_)):
+        raise OffroadError(f"{name} must be True or False, got {v!r}"[:300])
+    return bool(v)
 
 
 def _blocked(blocked) -> np.ndarray:
@@ -104,14 +104,39 @@ def window_bounds(shape, cell_size, position, sensor_range) -> Tuple[int, int, i
     """(r0, r1, c0, c1): the window of the grid :func:`visible_window` looks at (clipped to the grid; may be empty).
 
     The cell of ``position`` plus ``ceil(range / side) + 1`` cells either way,
-    as in ``offroad.replanning._Drive.sense``.
+    as in ``offroad.replanning._Drive.sense``. The arguments are checked as
+    :func:`visible_window` checks them.
     """
-    rows, cols = shape
-    dx, dy = cell_size
-    x, y = position
-    c = int(math.floor(x / dx + 0.5))
-    r = rows - 1 - int(math.floor(y / dy + 0.5))
-    nr, nc = int(math.ceil(sensor_range / dy)) + 1, int(math.ceil(sensor_range / dx)) + 1
+    try:
+        rows, cols = (int(v) for v in shape)
+    except (TypeError, ValueError):
+        raise OffroadError(f"shape must be (rows, cols), got {shape!r}"[:300]) from None
+    dx, dy = _cell_size(cell_size)
+    px, py = _position(position)
+    return _bounds(rows, cols, dx, dy, px, py, _range(sensor_range))
+
+
+def _position(position) -> Tuple[float, float]:
+    try:
+        px, py = position
+    except (TypeError, ValueError):
+        raise OffroadError(f"position must be (x, y), got {position!r}"[:300]) from None
+    return (_number("", "position x", px, positive=False, expect="a finite number [m]"),
+            _number("", "position y", py, positive=False, expect="a finite number [m]"))
+
+
+def _range(sensor_range) -> float:
+    return _number("", "sensor_range", sensor_range, expect="a finite number > 0 [m]")
+
+
+def _bounds(rows, cols, dx, dy, px, py, R) -> Tuple[int, int, int, int]:
+    u, v, nu, nv = px / dx, py / dy, R / dx, R / dy
+    if not all(math.isfinite(q) for q in (u, v, nu, nv)):  # cells of 1e-300 m and the like
+        raise OffroadError(f"position ({px!r}, {py!r}) m and sensor_range {R!r} m are beyond the float range in cells "
+                           f"of ({dx!r}, {dy!r}) m")
+    c = int(math.floor(u + 0.5))
+    r = rows - 1 - int(math.floor(v + 0.5))
+    nr, nc = int(math.ceil(nv)) + 1, int(math.ceil(nu)) + 1
     return max(0, r - nr), min(rows, r + nr + 1), max(0, c - nc), min(cols, c + nc + 1)
 
 
@@ -127,7 +152,8 @@ def visible_window(blocked, cell_size, position, sensor_range, *, heading: float
     cell_size : float or (dx, dy)
         Cell sides [m].
     position : (x, y)
-        The sensor [m], in the grid's metric frame (see the module docstring).
+        The sensor [m], in the grid's metric frame (see the module docstring);
+        with occlusion, at most 2**24 cells from the grid's origin.
     sensor_range : float
         Cells whose centres lie within this distance [m] can be seen.
     heading : float
@@ -158,28 +184,21 @@ def visible_window(blocked, cell_size, position, sensor_range, *, heading: float
     """
     b = _blocked(blocked)
     dx, dy = _cell_size(cell_size)
-    try:
-        px, py = position
-    except (TypeError, ValueError):
-        raise OffroadError(f"position must be (x, y), got {position!r}") from None
-    px, py = _finite("position x", px), _finite("position y", py)
-    if isinstance(sensor_range, bool) or not isinstance(sensor_range, numbers.Real) \
-            or not (math.isfinite(float(sensor_range)) and float(sensor_range) > 0):
-        raise OffroadError(f"sensor_range must be a finite number > 0, got {sensor_range!r}")
-    R = float(sensor_range)
-    heading = _finite("heading", heading)
+    px, py = _position(position)
+    R = _range(sensor_range)
+    heading = _number("", "heading", heading, positive=False, expect="a finite angle [rad]")
     fov = None
     if field_of_view is not None:
-        if isinstance(field_of_view, bool) or not isinstance(field_of_view, numbers.Real) \
-                or not (math.isfinite(float(field_of_view)) and 0 < float(field_of_view) <= 2 * math.pi + 1e-12):
+        fov = _number("", "field_of_view", field_of_view, expect="an angle in (0, 2 pi] radians or None")
+        if fov > 2 * math.pi + 1e-12:
             raise OffroadError(f"field_of_view must be an angle in (0, 2 pi] radians or None, got {field_of_view!r}")
-        fov = float(field_of_view)
+    occlusion, faces = _flag("occlusion", occlusion), _flag("faces", faces)
     rows, cols = b.shape
-    r0, r1, c0, c1 = window_bounds(b.shape, (dx, dy), (px, py), R)
+    r0, r1, c0, c1 = _bounds(rows, cols, dx, dy, px, py, R)
     h, w = max(0, r1 - r0), max(0, c1 - c0)
     if h == 0 or w == 0:
         return r0, c0, np.zeros((h, w), dtype=bool)
-    # the present rule of _Drive.sense
+    # range and field of view (the rule without occlusion)
     ddx = (np.arange(c0, c1) * dx)[None, :] - px
     ddy = ((rows - 1 - np.arange(r0, r1)) * dy)[:, None] - py
     d2 = ddx * ddx + ddy * ddy
@@ -191,6 +210,9 @@ def visible_window(blocked, cell_size, position, sensor_range, *, heading: float
         seen &= (np.abs(ang) <= 0.5 * fov) | near
     if not occlusion:
         return r0, c0, seen
+    if max(abs(px / dx), abs(py / dy)) > _FARTHEST:
+        raise OffroadError(f"position ({px!r}, {py!r}) m is more than 2**24 cells from the grid's origin: too far for "
+                           "occlusion (give occlusion=False)")
     win = b[r0:r1, c0:c1]
     todo = seen & ~near
     if not todo.any() or not win.any():
@@ -222,6 +244,9 @@ def _faces_seen(win, cell, rows, r0, c0, px, py, ti, hidden) -> None:
             hidden[k[sel[clear]]] = False
 
 
+#: Farthest a sensor may be from the grid's origin, in cells, with occlusion: beyond, the rounding of the crossings
+#: (about this times 2**-52 cells) passes the corner tolerance.
+_FARTHEST = 2.0 ** 24
 #: Most pieces a segment is cut in: the quick filter looks for blocked cells round each, and the crossings are
 #: followed piece by piece from the sensor outwards (segments found stopped drop out).
 _PIECES = 8
@@ -263,10 +288,11 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
     for q in range(K):  # the pieces of every segment at once
         ua, ub = u0 + Du * (q / K), u0 + Du * ((q + 1) / K)
         va, vb = v0 + Dv * (q / K), v0 + Dv * ((q + 1) / K)
-        ca = np.clip(np.floor(np.minimum(ua, ub) + 0.5).astype(np.int64) - 1 - c0, 0, w - 1)
-        cb = np.clip(np.floor(np.maximum(ua, ub) + 0.5).astype(np.int64) + 1 - c0, 0, w - 1) + 1
-        ra = np.clip(np.floor(np.minimum(va, vb) + 0.5).astype(np.int64) - 1 - r0, 0, h - 1)
-        rb = np.clip(np.floor(np.maximum(va, vb) + 0.5).astype(np.int64) + 1 - r0, 0, h - 1) + 1
+        # the box's part in the window (empty for a piece wholly outside it: a sensor off the grid)
+        ca = np.clip(np.floor(np.minimum(ua, ub) + 0.5) - 1 - c0, 0, w).astype(np.int64)
+        cb = np.clip(np.floor(np.maximum(ua, ub) + 0.5) + 2 - c0, ca, w).astype(np.int64)
+        ra = np.clip(np.floor(np.minimum(va, vb) + 0.5) - 1 - r0, 0, h).astype(np.int64)
+        rb = np.clip(np.floor(np.maximum(va, vb) + 0.5) + 2 - r0, ra, h).astype(np.int64)
         count = sat[rb, cb] - sat[ra, cb] - sat[rb, ca] + sat[ra, ca]
         count -= tgt & (ra <= tr) & (tr < rb) & (ca <= tc) & (tc < cb)  # the target does not count
         near[q] = count > 0
@@ -305,8 +331,13 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
     # the crossings j of each piece: t_j = (e0 + j) / |D| in [q / K, (q + 1) / K), as bounds B_q <= j < B_q+1
     qs = np.arange(K + 1)[:, None] / K
     e0v, e0h = su * (first_v + 0.5 - u0), sv * (first_h + 0.5 - v0)
-    bnd_v = np.clip(np.ceil(qs * np.abs(Du) - e0v), 0, n_v).astype(np.int64)
-    bnd_h = np.clip(np.ceil(qs * np.abs(Dv) - e0h), 0, n_h).astype(np.int64)
+    # from a sensor off the grid, the crossings before the segment enters the window are off the grid (they
+    # cannot stop it) and are skipped, all but the last (it may lie on the window's edge)
+    t_in = _entry(u0, v0, Du, Dv, (c0 - 0.5, c0 + w - 0.5), (r0 - 0.5, r0 + h - 0.5)) if off_grid else 0.0
+    lo_v = np.maximum(np.ceil(t_in * np.abs(Du) - e0v) - 1, 0)
+    lo_h = np.maximum(np.ceil(t_in * np.abs(Dv) - e0h) - 1, 0)
+    bnd_v = np.clip(np.ceil(qs * np.abs(Du) - e0v), lo_v, n_v).astype(np.int64)
+    bnd_h = np.clip(np.ceil(qs * np.abs(Dv) - e0h), lo_h, n_h).astype(np.int64)
     bnd_v[K], bnd_h[K] = n_v, n_h
     for q in range(K):  # pieces, from the sensor out: all the segments still seen and near a blocked cell
         act = np.flatnonzero(near[q] & ~hidden)
@@ -315,15 +346,9 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
         hid = np.zeros(len(act), dtype=bool)
         tf = target_flat[act][:, None]
         # --- vertical lines: the row there; a corner when it is (almost) on a horizontal line too
-        lo, hi = bnd_v[q, act], bnd_v[q + 1, act]
-        J = int((hi - lo).max())
-        if J > 0:
-            j = (lo[:, None] + np.arange(J)[None, :]).astype(np.float64)
-            v = av[act][:, None] + bv[act][:, None] * j
-            fl = np.floor(v)
-            fr = v - fl
-            corner = np.abs(fr - 0.5) < thr_v[act][:, None]
-            valid = j < hi[:, None]
+        cross = _crossings(bnd_v[q, act], bnd_v[q + 1, act], av[act], bv[act], thr_v[act])
+        if cross is not None:
+            j, fl, fr, corner, valid = cross
             col = col_v[act][:, None] + su[act][:, None] * j
             row = fl + (fr >= 0.5) - (r0 - 1)
             if off_grid:
@@ -349,15 +374,9 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
                 stop = (flat[fc] & (fc != tf[ii, 0])) | (flat[fb] & flat[fd])
                 np.logical_or.at(hid, ii, stop)
         # --- horizontal lines: the column there; corners are the vertical lines' (left out here)
-        lo, hi = bnd_h[q, act], bnd_h[q + 1, act]
-        J = int((hi - lo).max())
-        if J > 0:
-            j = (lo[:, None] + np.arange(J)[None, :]).astype(np.float64)
-            u = ah[act][:, None] + bh[act][:, None] * j
-            fl = np.floor(u)
-            fr = u - fl
-            corner = np.abs(fr - 0.5) < thr_h[act][:, None]
-            valid = j < hi[:, None]
+        cross = _crossings(bnd_h[q, act], bnd_h[q + 1, act], ah[act], bh[act], thr_h[act])
+        if cross is not None:
+            j, fl, fr, corner, valid = cross
             if corner.any():  # a corner whose vertical line is not crossed (the sensor on it) stays ordinary
                 ii, jj = np.nonzero(corner)
                 line = fl[ii, jj] + 0.5
@@ -373,3 +392,30 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
             hid |= hit.any(axis=1)
         hidden[act] = hid
     return hidden
+
+
+def _crossings(lo, hi, a, b, thr):
+    """Crossings lo <= j < hi of grid lines by each segment, at the coordinate a + b j along them.
+
+    (j, floor, fraction, corner, valid) as (n, J) arrays, ``corner`` where the
+    fraction is within ``thr`` of 0.5 (a grid line across), ``valid`` where
+    j < hi (the rows are padded to the longest); None when no segment crosses one.
+    """
+    J = int((hi - lo).max())
+    if J <= 0:
+        return None
+    j = (lo[:, None] + np.arange(J)[None, :]).astype(np.float64)
+    x = a[:, None] + b[:, None] * j
+    fl = np.floor(x)
+    fr = x - fl
+    return j, fl, fr, np.abs(fr - 0.5) < thr[:, None], j < hi[:, None]
+
+
+def _entry(u0, v0, Du, Dv, us, vs) -> np.ndarray:
+    """Per segment (u0, v0) + t (Du, Dv): the least t in [0, 1] at which it is in the box us x vs (slabs)."""
+    t = np.zeros(len(Du))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for p0, d, (a, b) in ((u0, Du, us), (v0, Dv, vs)):
+            ta, tb = (a - p0) / d, (b - p0) / d
+            t = np.maximum(t, np.where(d != 0, np.minimum(ta, tb), 0.0))
+    return np.minimum(t, 1.0)

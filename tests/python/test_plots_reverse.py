@@ -154,3 +154,17 @@ def test_the_figures_with_reverse_save(forward, tmp_path):
     paths = plots.save_replanning_figures(r, tmp_path, prefix="rev", dpi=30)
     assert len(paths) == len(r.events) + 2 and all(p.stat().st_size > 1000 for p in paths)
     assert not plt.get_fignums()
+
+
+def test_a_drive_all_in_reverse_is_one_dashed_line_and_no_empty_forward_line(forward):
+    r = dataclasses.replace(forward, direction=-np.ones(len(forward.path_xy), dtype=np.int8))
+    assert r.reverse_length_m == pytest.approx(forward.driven_length_m, rel=1e-12)
+    ax = plots.plot_replanning(r)
+    np.testing.assert_array_equal(points(line(ax, plots.REVERSE_LABEL)), r.path_xy)
+    assert line(ax, "driven path") is None  # before: an all-NaN line, its label in the legend with nothing drawn
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert plots.REVERSE_LABEL in labels and "driven path" not in labels
+    plt.close(ax.figure)
+    frames = plots.plot_replanning_frames(r)
+    assert line(frames[0].axes[0], "driven") is not None  # one sample driven: no step, nothing in reverse yet
+    assert line(frames[-1].axes[0], "driven") is None and line(frames[-1].axes[0], plots.REVERSE_LABEL) is not None

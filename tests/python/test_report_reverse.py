@@ -91,3 +91,22 @@ def test_cusp_fields_missing_or_odd_read_as_na(forward):
     assert lines == ["Cusp 1 at t = N/A s, (x, y) = (1.00, 2.00) m: reverse to forward"]
     page = Page(Report("x").html())
     assert page.paragraphs == []
+
+
+def test_odd_cusp_fields_never_raise_but_a_cusp_that_is_no_dict_does(forward):
+    odd = [{"t": 10 ** 400, "x": "east", "y": 2.0, "heading": "north", "from": None, "event": None},
+           {"t": 1.0, "x": 0.0, "y": 0.0, "heading": 10 ** 400, "from": "reverse"}]
+    s, lines = reversal_lines(dataclasses.replace(forward, cusps=odd))
+    assert lines == ["Cusp 1 at t = N/A s, (x, y) = (N/A, 2.00) m, heading N/A deg: change of direction",
+                     "Cusp 2 at t = 1.00 s, (x, y) = (0.00, 0.00) m, heading N/A deg: reverse to forward"]
+    with pytest.raises(ValueError, match=r"result.cusps\[0\] must be a dict"):
+        reversal_lines(dataclasses.replace(forward, cusps=[(1.0, 2.0, 3.0)]))
+
+
+def test_control_characters_in_a_reason_are_shown_not_written(forward, tmp_path):
+    rep = Report("drive\x07")
+    rep.reversals(with_reverse(forward, reason="stuck\x00 in\x1b[31m mud\nand\tsand"))
+    text = rep.html()
+    assert not re.search(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]", text)
+    assert "stuck\\x00 in\\x1b[31m mud\nand\tsand" in text and "<title>drive\\x07</title>" in text
+    check_page(text, tmp_path)

@@ -187,6 +187,10 @@ def test_the_real_dem_scenario(built):
         assert min(widths) >= 2
     with pytest.raises(offroad.OffroadError, match="400 x 400"):
         S.real_dem(S.synthetic_terrain())
+    # not a Terrain, or the DEM's shape with other cells: refused too (the scenario's metres would be wrong)
+    for bad in ("dem.tif", np.zeros((400, 400)), offroad.Terrain(np.zeros((400, 400)), (2.0, 2.0))):
+        with pytest.raises(offroad.OffroadError, match="400 x 400 DEM of 1 m cells"):
+            S.real_dem(bad)
 
 
 def test_line_and_disc_masks():

@@ -353,10 +353,45 @@ def test_integer_maps_and_a_single_cell():
     (lambda: visible_window(np.zeros((4, 4)), 1.0, (0, 0), 3.0, heading=math.nan), r"heading must be"),
     (lambda: visible_window(np.zeros((4, 4)), 1.0, (0, 0), 3.0, field_of_view=0.0), r"field_of_view must be"),
     (lambda: visible_window(np.zeros((4, 4)), 1.0, (0, 0), 3.0, field_of_view=7.0), r"field_of_view must be"),
+    # ints beyond float, cells so small that the position in cells overflows, flags that are not bools
+    (lambda: visible_window(np.zeros((4, 4)), 1.0, (10 ** 400, 0), 3.0), r"position x must be a finite number"),
+    (lambda: visible_window(np.zeros((4, 4)), 10 ** 400, (0, 0), 3.0), r"cell_size"),
+    (lambda: visible_window(np.zeros((4, 4)), 1e-300, (1e10, 0), 3.0), r"beyond the float range in cells"),
+    (lambda: visible_window(np.zeros((4, 4)), 1e-10, (0, 0), 1e300), r"beyond the float range in cells"),
+    (lambda: visible_window(np.zeros((4, 4)), 1.0, (0, 0), 3.0, occlusion=None), r"occlusion must be True or False"),
+    (lambda: visible_window(np.zeros((4, 4)), 1.0, (0, 0), 3.0, faces="yes"), r"faces must be True or False"),
+    (lambda: visible_window(np.ones((4, 4), bool), 1.0, (2.0 ** 24 + 1, 0), 2.0 ** 25), r"too far for occlusion"),
+    (lambda: window_bounds((4, 4), 1.0, (math.nan, 0), 3.0), r"position x must be a finite number"),
+    (lambda: window_bounds((4, 4), -1.0, (0, 0), 3.0), r"cell_size"),
 ])
 def test_bad_input_names_the_argument(call, pattern):
     with pytest.raises(OffroadError, match=pattern):
         call()
+
+
+def test_numpy_scalars_and_0_d_arrays_are_numbers():
+    b = np.random.default_rng(2).random((12, 12)) < 0.2
+    want = visible_window(b, 1.0, (5.0, 6.0), 4.0, heading=0.5, field_of_view=2.0)
+    got = visible_window(b, np.array(1.0), np.array([5.0, 6.0]), np.array(4.0), heading=np.float32(0.5),
+                         field_of_view=np.array(2.0))
+    assert got[:2] == want[:2] and np.array_equal(got[2], want[2])
+    assert window_bounds(b.shape, 1.0, (5.0, 6.0), 4.0) == window_bounds(b.shape, (1, 1), np.array([5, 6]), 4)
+
+
+@pytest.mark.parametrize("dist", [1e3, 1e5, 1.6e7])
+def test_a_sensor_far_off_the_grid_with_the_range_to_reach_it(dist):
+    # the segments' crossings off the grid are skipped: before, a sensor 1e6 cells away took 0.6 GB (and 1e7
+    # cells away 6 GB); farther than 2**24 cells from the origin occlusion is refused
+    rng = np.random.default_rng(6)
+    b = rng.random((8, 9)) < 0.3
+    for ang in (0.3, 2.0, 3.5, 5.0):
+        p = (4.2 + dist * math.cos(ang), 3.4 + dist * math.sin(ang))
+        got = as_dict(*visible_window(b, 1.0, p, dist + 20.0))
+        assert got == oracle(b, (1.0, 1.0), p, dist + 20.0), ang
+        assert any(got.values()) and not all(got.values())  # some cells seen, some hidden
+    # with a range that does not reach the grid: an empty window
+    r0, c0, seen = visible_window(b, 1.0, (dist, dist), 10.0)
+    assert seen.size == 0
 
 
 def test_a_30_m_sensor_on_half_metre_cells_is_fast():
