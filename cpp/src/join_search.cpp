@@ -181,6 +181,8 @@ struct Node {
   bool in_first;          // no cusp yet
   bool closed;
   double first_len;       // length driven so far while in_first
+  double piece{0.0};      // length of the primitive that reached it
+  bool at_rest{false};    // reached by the start's braking straight: binned apart from the start (same cell)
 };
 
 struct Piece {
@@ -380,6 +382,10 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return std::move(r);
   };
+  // A car that passes close by an obstacle's corner (a grid route may run through the corner between
+  // two blocked cells) stands nearer to it than the margin: the whole search then keeps the clearance
+  // the car has, the margin halved (and the samples as fine) up to 6 times.
+  for (int k = 0; k < 6 && !Terrain(map, o.margin).pose_free(start.x, start.y); ++k) o.margin *= 0.5;
   Terrain terrain(map, o.margin);
   terrain.want_elevation(alpha_m > 0);
   const double h = o.margin;  // sample spacing of every check
@@ -403,6 +409,12 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
   std::vector<Primitive> prims;
   for (int dir : {1, -1})
     for (int steer : {1, 0, -1}) prims.push_back(make_primitive(steer, dir, o.step, R, h));
+  // A car rolling slower than the primitives are long (its braking distance first_cusp_min < step) may
+  // stop sooner: from the start, also a straight of first_cusp_min in its direction, after which it
+  // may turn back (the car close to a wall it has just seen).
+  std::vector<Primitive> start_prims = prims;
+  const bool braking_stub = o.start_direction != 0 && o.first_cusp_min > 0 && o.first_cusp_min < o.step;
+  if (braking_stub) start_prims.push_back(make_primitive(0, o.start_direction, o.first_cusp_min, R, h));
 
   const auto value_at = [&](double x, double y) {
     Index row, col;
@@ -592,7 +604,7 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
     if (cur.closed) continue;
     {
       std::int64_t key;
-      bin_key(cur.x, cur.y, cur.heading, cur.direction, key);
+      bin_key(cur.x, cur.y, cur.heading, cur.at_rest ? 0 : cur.direction, key);
       const auto it = bins.find(key);
       if (it == bins.end() || it->second != ni) continue;  // replaced by a cheaper node of its bin
     }
@@ -612,13 +624,16 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
     }
     const Node n = nodes[static_cast<std::size_t>(ni)];  // a copy: push_back below may move the nodes
     const double c = std::cos(n.heading), s = std::sin(n.heading);
-    for (const Primitive& pr : prims) {
+    const std::vector<Primitive>& moves = ni == 0 ? start_prims : prims;
+    for (std::size_t m = 0; m < moves.size(); ++m) {
+      const Primitive& pr = moves[m];
+      const bool stub = braking_stub && ni == 0 && m + 1 == moves.size();
       bool cusp;
       if (!move_ok(n, pr.direction, cusp)) continue;
       const double ex = n.x + c * pr.end_x - s * pr.end_y, ey = n.y + s * pr.end_x + c * pr.end_y;
       const double eh = n.heading + pr.end_heading;
       std::int64_t key;
-      if (!bin_key(ex, ey, eh, pr.direction, key)) continue;
+      if (!bin_key(ex, ey, eh, stub ? 0 : pr.direction, key)) continue;
       const auto it = bins.find(key);
       const double base_g = n.g + alpha_d * pr.length * (pr.direction < 0 ? o.reverse_factor : 1.0) + (cusp ? cusp_cost : 0.0);
       if (it != bins.end()) {
@@ -642,7 +657,7 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
       const double g = base_g + dz_weight * dz;
       if (it != bins.end() && nodes[static_cast<std::size_t>(it->second)].g <= g) continue;
       Node child{ex, ey, eh, g, ni, static_cast<std::int8_t>(pr.direction), static_cast<std::int8_t>(pr.steer),
-                 n.in_first && !cusp, false, n.in_first && !cusp ? n.first_len + pr.length : 0.0};
+                 n.in_first && !cusp, false, n.in_first && !cusp ? n.first_len + pr.length : 0.0, pr.length, stub};
       const int ci = static_cast<int>(nodes.size());
       nodes.push_back(child);
       bins[key] = ci;
@@ -665,7 +680,7 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
   std::vector<Piece> pieces;
   for (int ni = best_node; ni > 0; ni = nodes[static_cast<std::size_t>(ni)].parent) {
     const Node& n = nodes[static_cast<std::size_t>(ni)];
-    pieces.push_back(Piece{n.direction, n.steer, o.step});
+    pieces.push_back(Piece{n.direction, n.steer, n.piece});
   }
   std::reverse(pieces.begin(), pieces.end());
   for (const RSSegment& g : best_rs.segments) pieces.push_back(Piece{g.length < 0 ? -1 : 1, steer_of(g.kind), std::fabs(g.length)});

@@ -638,6 +638,7 @@ class _Leg:
     v_end: Optional[float] = None  # the leg's end speed (0 before a cusp)
     reason: str = ""           # why the cusp at its end was needed ('' for the last leg)
     truncated: bool = False    # the path ends short of the goal (the route beyond is planned later)
+    replan_at_end: bool = False  # a way out backed along, short of the goal: plan again where it ends
 
     @property
     def stops_short(self) -> bool:
@@ -1038,52 +1039,24 @@ class _Drive:
         cap = self.config.v0 if direction >= 0 else min(self.config.v0, self.reverse_speed)
         v_start = min(speed, cap) if direction != 0 else 2.0 * self.min_speed
         first = 1.05 * v_start * v_start / (2.0 * self.config.decel_max) + 1e-3 if direction != 0 else 0.0
-        def search(pose, start_direction, first_min, margin=None):
+        def search(pose, start_direction, first_min):
             return _core.join_search(self.known.view(np.uint8), self.elevation, (g.dx, g.dy), self.slope_limit,
                                      values, self.replanner.alpha_m, self.replanner.alpha_d,
                                      (float(pose[0]), float(pose[1]), float(pose[2])), targets, costs,
                                      turning_radius=rho, start_direction=int(start_direction),
                                      first_cusp_min=first_min, allow_reverse=self.allow_reverse,
-                                     reverse_factor=self.reverse_factor,
-                                     margin=self.margin if margin is None else margin,
+                                     reverse_factor=self.reverse_factor, margin=self.margin,
                                      max_expansions=self.join_expansions, analytic_targets=self.analytic_targets)
 
+        # the search itself keeps the clearance a car close by an obstacle has, and lets a slow car stop
+        # within its braking distance before it turns back (JoinOptions.margin, first_cusp_min)
         res = search((p[0], p[1], pose_heading), direction, first)
-        if not res["ok"] and "start pose" in res["reason"]:
-            # the car passes close by an obstacle's corner (a grid route may pass through the corner
-            # between two blocked cells): search with a finer margin (its samples are as fine)
-            for margin in (0.25 * self.margin, 0.4 * self.clearance):
-                res = search((p[0], p[1], pose_heading), direction, first, margin)
-                if res["ok"] or "start pose" not in res["reason"]:
-                    break
-        stub = None
-        step = 1.5 * max(g.dx, g.dy)  # the search's primitive length
-        if not res["ok"] and direction != 0 and first < step:
-            # a slow car close to an obstacle: the search's primitives are longer than its braking distance.
-            # Brake to rest along the motion first (a stub of the braking distance), then search from rest.
-            sign = 1.0 if direction > 0 else -1.0
-            free = _core.free_run(self.known.view(np.uint8), self.elevation, (g.dx, g.dy), self.slope_limit,
-                                  (float(p[0]), float(p[1]), float(pose_heading)), int(direction), 0.0, first,
-                                  self.margin)
-            if free >= first * (1 - 1e-9):
-                q = p + sign * first * np.array([math.cos(pose_heading), math.sin(pose_heading)])
-                res2 = search((q[0], q[1], pose_heading), 0, 0.0)
-                if res2["ok"]:
-                    res, stub = res2, np.array([p, q])
-                    res["length"] = float(res["length"]) + first
-                    res["reverse_length"] = float(res["reverse_length"]) + (first if direction < 0 else 0.0)
         if not res["ok"]:
             return _Plan([], route_here, None, f"no join onto the new route: {res['reason']}", join=res)
         k = int(legs_of[int(res["target"])])
-        segs = list(res["segments"])
-        cusp_list = [tuple(c) for c in np.asarray(res["cusps"]).reshape(-1, 3)]
-        if stub is not None:
-            segs.insert(0, {"direction": int(direction), "waypoints": stub, "length": first})
-            if len(segs) > 1 and segs[1]["direction"] != direction:
-                cusp_list.insert(0, (stub[1, 0], stub[1, 1], pose_heading))
+        segs = res["segments"]  # one per direction: a cusp between two
+        cusp_poses = np.asarray(res["cusps"], dtype=float).reshape(-1, 3)
         legs: List[_Leg] = []
-        cusp_poses = np.asarray(cusp_list, dtype=float).reshape(-1, 3)
-        n_cusp = 0
         for i, seg in enumerate(segs):
             w = np.asarray(seg["waypoints"], dtype=float)
             last = i == len(segs) - 1
@@ -1092,18 +1065,11 @@ class _Drive:
             else:
                 w = _dedupe(w)
             if len(w) < 2:
-                continue
+                return _Plan([], route_here, None, f"the join search returned a degenerate segment {i}", join=res)
             d = int(seg["direction"])
             vs = (v_start if v_start > self.min_speed else 2.0 * self.min_speed) if not legs else 2.0 * self.min_speed
             ve = self.config.v_end if last else 0.0
-            reason = ""
-            if not last:
-                if int(segs[i + 1]["direction"]) != d:
-                    pose = cusp_poses[n_cusp] if n_cusp < len(cusp_poses) else np.r_[w[-1], pose_heading]
-                    n_cusp += 1
-                    reason = self.cusp_reason(pose, d)
-                else:
-                    reason = "a stop, to plan on from rest: the car was slower than the search's primitives allow"
+            reason = "" if last else self.cusp_reason(cusp_poses[i], d)
             leg, err = self.make_leg(w, d, vs, ve, kt, reason, truncated=truncated and last)
             if leg is None:
                 return _Plan([], route_here, None, f"the joined path has no trajectory ({err})", join=res)
@@ -1111,13 +1077,41 @@ class _Drive:
         if not legs:
             return _Plan([], route_here, None, "the join search returned an empty path", join=res)
         wps = np.vstack([np.asarray(s["waypoints"], dtype=float) for s in segs] + [W[k + 1:]])
-        n_cusps = sum(a.direction != b.direction for a, b in zip(legs[:-1], legs[1:]))
-        note = ((f"braked to rest over {first:.2g} m, then " if stub is not None else "")
-                + f"joined at {v_start:.3g} m/s by a {res['length']:.3g} m state-space path"
+        n_cusps = len(legs) - 1
+        note = (f"joined at {v_start:.3g} m/s by a {res['length']:.3g} m state-space path"
                 + (f" with {n_cusps} cusp{'s' if n_cusps != 1 else ''} ({res['reverse_length']:.3g} m in reverse)"
                    if n_cusps else "")
                 + f" onto the route from {here} ({res['expansions']} search nodes)")
         return _Plan(legs, route_here, wps, note, join=res)
+
+    def retrace_plan(self, state, failed: _Plan) -> _Plan:
+        """When no join is found from rest: back out along the way the car came (its last run in one
+        direction, up to two turning radii: driven, so free of what was known then, and checked again),
+        then plan from rest where it ends. Not in reverse without ``allow_reverse``; the drive does not
+        retrace a retrace."""
+        if not self.xs:
+            return failed
+        xy = np.concatenate([x[:, :2] for x in self.xs])[::-1]  # newest first
+        dirs = np.concatenate(self.dirs)[::-1]
+        run = int(np.argmax(dirs != dirs[0])) if (dirs != dirs[0]).any() else len(dirs)
+        xy = xy[:run]
+        along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]
+        cell = min(self.grid.dx, self.grid.dy)
+        back = min(2.0 * self.config.rho, float(along[-1]))
+        if back < 0.5 * cell:
+            return failed
+        marks = np.searchsorted(along, np.arange(0.0, back, 0.25 * cell))
+        w = _dedupe(np.vstack([state[:2], xy[marks[1:]], xy[np.searchsorted(along, back)]]))
+        if len(w) < 2:
+            return failed
+        direction = -int(dirs[0])
+        if direction < 0 and not self.allow_reverse:
+            return failed
+        leg, err = self.make_leg(w, direction, 2.0 * self.min_speed, 0.0, self.known_terrain())
+        if leg is None:
+            return failed
+        return _Plan([replace(leg, replan_at_end=True)], failed.route, w, f"no join from rest ({failed.note}); backing out {back:.2g} m the way "
+                     f"it came, to plan again from there", join=failed.join)
 
     # --- driving ---------------------------------------------------------------------------------
     def run(self, traj, state, t_start, t_end, direction):
@@ -1489,11 +1483,18 @@ def drive(
                         rest_cells = np.array(d.pending, dtype=np.int64).reshape(-1, 2)
                         rest_stats = d.apply_pending()[0] if len(rest_cells) else d.replanner.last_stats
                         rest_plan = d.plan_from(state, 0)
+                        if not rest_plan.ok and not rest_plan.sealed and not leg.replan_at_end:
+                            rest_plan = d.retrace_plan(state, rest_plan)  # once: not back and forth
                         if rest_plan.ok:
                             rest_plan.note = f"from rest, after braking ({new_plan.note}): {rest_plan.note}"
                             hd, _ = d.heading_speed(state)
                             d.event("replan", t_global, p, hd, 0.0, rest_plan.route.cells[0], rest_cells, rest_stats,
                                     rest_plan, time.perf_counter() - tic)
+                            if rest_plan.legs[0].direction != leg.direction:  # at rest, it starts the other way
+                                d.cusps.append({"t": t_global, "x": float(p[0]), "y": float(p[1]),
+                                                "heading": float(state[2]),
+                                                "from": "forward" if leg.direction > 0 else "reverse",
+                                                "event": len(d.events) - 1, "reason": rest_plan.note})
                             plan, li, t_traj, t_offset = rest_plan, 0, 0.0, t_global
                             final_route = plan.route
                             route_cells, route_k = np.asarray(plan.route.cells), 0
@@ -1576,17 +1577,16 @@ def drive(
                 t_traj, t_offset = 0.0, t_global
             state[3] = 2.0 * min_speed * leg.direction
             continue
-        if t_traj >= leg.traj.duration and leg.truncated and li == len(plan.legs) - 1:
+        if t_traj >= leg.traj.duration and (leg.truncated or leg.replan_at_end) and li == len(plan.legs) - 1:
             force, extend = True, True  # at rest at the end of a plan short of the goal: plan the route on
             state[3] = 2.0 * min_speed * leg.direction
             continue
         if t_traj >= leg.traj.duration:
-            if li + 1 < len(plan.legs):  # at rest at the end of a leg: a cusp, or a stop to go on the same way
+            if li + 1 < len(plan.legs):  # at rest at the end of a leg: a cusp, the car starts the other way
                 nxt = plan.legs[li + 1]
-                if nxt.direction != leg.direction:
-                    d.cusps.append({"t": t_global, "x": float(p[0]), "y": float(p[1]), "heading": float(state[2]),
-                                    "from": "forward" if leg.direction > 0 else "reverse",
-                                    "event": len(d.events) - 1, "reason": leg.reason})
+                d.cusps.append({"t": t_global, "x": float(p[0]), "y": float(p[1]), "heading": float(state[2]),
+                                "from": "forward" if leg.direction > 0 else "reverse",
+                                "event": len(d.events) - 1, "reason": leg.reason})
                 state[3] = 2.0 * min_speed * nxt.direction
                 li, t_traj, t_offset = li + 1, 0.0, t_global
                 continue

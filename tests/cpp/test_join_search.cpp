@@ -210,6 +210,37 @@ TEST_CASE("join search: 1 m in front of a long wall with the route behind: a cus
   }
 }
 
+TEST_CASE("join search: a car closer to a wall than the margin, or slower than a primitive is long") {
+  Scene s(80, 80, 0.5);
+  s.solve(5, 20);  // the route runs west, behind the car
+  s.block(21, 2, 21.5, 38);  // the wall's face at x = 20.75
+  StraightJoin j(s, 18, 8, 20, 1, 3.0);
+  JoinOptions& o = j.options;
+  const auto never_inside = [&](const JoinResult& r) {
+    int bad = 0;
+    for (const JoinSample& q : r.path)
+      if (!s.clear_of_obstacles(q.x, q.y, 0.0)) ++bad;
+    CHECK(bad == 0);
+  };
+  SUBCASE("at rest 0.03 m from the wall (margin 0.05 m): the search keeps the clearance the car has") {
+    const JoinResult r = j.run(s, Pose2{20.72, 20, 0});
+    REQUIRE_MESSAGE(r.ok, r.reason);  // was: "the start pose ... is blocked"
+    CHECK(r.segments.front().direction == -1);
+    check_fillets(r, 3.0, 0.025);  // the margin halved once: the car's box of 0.025 m is clear
+    never_inside(r);
+  }
+  SUBCASE("rolling forward 0.15 m from the wall with a braking distance of 0.05 m: stops, then backs up") {
+    o.start_direction = 1;
+    o.first_cusp_min = 0.05;
+    const JoinResult r = j.run(s, Pose2{20.6, 20, 0});
+    REQUIRE_MESSAGE(r.ok, r.reason);  // was: boxed in (every forward primitive, 0.75 m, meets the wall)
+    CHECK(r.segments.front().direction == 1);
+    CHECK(r.segments.front().length == doctest::Approx(0.05).epsilon(1e-9));
+    CHECK(r.cusps.size() >= 1);
+    check_path(s, r);
+  }
+}
+
 TEST_CASE("join search: boxed in a pen smaller than a turn") {
   Scene s(60, 60, 0.5);
   s.solve(25, 5);

@@ -129,3 +129,15 @@ def test_a_car_that_cannot_reverse_stops_in_the_u_trap_with_the_reason():
     r = SCENARIOS["u_trap"]().drive(occlusion=True, allow_reverse=False)
     assert not r.reached and r.stopped and "no join" in r.reason
     assert r.reversals == 0 and r.collisions == []
+
+
+def test_boxed_in_at_rest_the_car_backs_out_the_way_it_came():
+    """random_field_3 with occlusion: the car stops in a pocket the join search cannot leave with its
+    primitives; it backs out along the path it came by (known free), plans again there, and gets through."""
+    from offroad.scenarios import SCENARIOS
+
+    r = SCENARIOS["random_field_3"]().drive(occlusion=True)
+    assert r.reached and r.collisions == [] and r.violations == []
+    backs = [e for e in r.events if "backing out" in e.note]
+    assert backs and all(len(e.legs) == 1 for e in backs)
+    assert any("backing out" in c["reason"] for c in r.cusps)  # the change of direction at rest is a cusp

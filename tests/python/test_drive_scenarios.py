@@ -94,12 +94,23 @@ def test_the_planner_ends_in_step_with_the_known_map_and_its_route_is_optimal(bu
         assert not fr.reachable  # the sealed goal: the last plan found no route
         return
     assert fr.reachable
-    start = tuple(int(v) for v in fr.cells[0])
     # the last plan's route was optimal on the map known when it was planned; a map known later has only
-    # more obstacles, and the route misses all of them (the car replans when one turns up on it), so it is
-    # still optimal: its cost equals the final optimum from its start
-    assert not r.known_obstacles[fr.cells[:, 0], fr.cells[:, 1]].any()
-    assert fr.cost == pytest.approx(ref.values[start], rel=1e-12)
+    # more obstacles. Past its last cell known blocked now (an obstacle sensed on a stretch the car left
+    # for its state-space join), the route misses all of them, so every move there is still optimal:
+    # V(a) = C(a, b) + V(b) in a fresh solve on the final map
+    cells = np.asarray(fr.cells)
+    hit = np.flatnonzero(r.known_obstacles[cells[:, 0], cells[:, 1]])
+    tail = cells[hit[-1] + 1:] if len(hit) else cells
+    assert len(tail) >= 2 and tuple(tail[-1]) == tuple(r.goal)
+    am, ad = r.weights
+    z = t.elevation
+    dx, dy = t.cell_size
+    for a, b in zip(tail[:-1], tail[1:]):
+        d = math.hypot((b[1] - a[1]) * dx, (b[0] - a[0]) * dy)
+        move = am * abs(z[tuple(b)] - z[tuple(a)]) / d + ad * d
+        assert ref.values[tuple(a)] == pytest.approx(move + ref.values[tuple(b)], rel=1e-9)
+    if not len(hit):
+        assert fr.cost == pytest.approx(ref.values[tuple(cells[0])], rel=1e-12)
 
 
 def test_the_blind_corridor_is_left_in_reverse(built):

@@ -33,13 +33,17 @@ struct JoinMap {
 struct JoinOptions {
   double turning_radius{0.0};   ///< minimum turning radius [m], > 0
   int start_direction{0};       ///< +1 the car rolls forward, -1 in reverse, 0 at rest (either)
-  double first_cusp_min{0.0};   ///< the first segment (in start_direction) is at least this long before a cusp [m]
+  /// The first segment (in start_direction) is at least this long before a cusp [m] (the braking
+  /// distance); when shorter than `step`, the start also has a straight of exactly this length.
+  double first_cusp_min{0.0};
   int heading_bins{72};         ///< heading bins of the closed set
   double step{0.0};             ///< primitive arc length [m]; <= 0: 1.5 * max(dx, dy)
   bool allow_reverse{true};
   double reverse_factor{2.0};   ///< cost multiplier of the length driven in reverse (>= 1)
   double cusp_penalty_m{-1.0};  ///< cost alpha_d * this per direction change; < 0: turning_radius
-  double margin{-1.0};          ///< clearance box half-width [m]; <= 0: 0.1 * min(dx, dy)
+  /// Clearance box half-width [m]; <= 0: 0.1 * min(dx, dy). Halved (up to 6 times) while the start's box
+  /// touches a blocked cell: a car passing close by an obstacle's corner keeps the clearance it has.
+  double margin{-1.0};
   long max_expansions{20000};
   /// Targets farther than this (straight-line) from a node are not tried by
   /// the analytic expansion [m]; <= 0: max(6 * turning_radius, 12 * step).
