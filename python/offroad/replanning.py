@@ -67,8 +67,9 @@ The loop, each ``sense_interval`` seconds of driving:
 If the goal cannot be reached on the known map (sealed off), the vehicle
 brakes to rest along its current path (known to be free) and :func:`drive`
 returns with ``reached == False``, ``stopped`` and the reason. When no join is
-found it brakes to rest the same way, senses again and plans from rest; only
-if that fails too does it stop.
+found it brakes to rest the same way, senses again and plans from rest; if
+that fails it backs out the way it came (:meth:`_Drive.retrace_plan`, once)
+and plans again where that ends; only then does it stop.
 
 The vehicle is its reference point (the front axle centre of the car model).
 It "enters" a cell when it is more than ``clearance`` (default 1 % of a cell)
