@@ -19,7 +19,7 @@ def load_peers(path: Path):
 
 def write_report(path, text: str) -> None:
     """Writes ``text`` to ``path`` whole or not at all (offroad's atomic writer), creating the folder."""
-    from offroad.io import atomic_write_text
+    from offroad.output.io import atomic_write_text
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

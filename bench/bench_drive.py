@@ -14,7 +14,7 @@ latency   A 1000 x 1000 grid of 1 m cells (a smooth synthetic terrain, well
           parts: repair (C++), join search (C++), the rest (waypoints, TPSM,
           checks). The target: p99 <= 50 ms (20 Hz).
 
-scenarios The suite of offroad.scenarios, each driven with and without
+scenarios The suite of offroad.replanning.scenarios, each driven with and without
           occlusion: reached or not, driving time, driven length against the
           full-knowledge route (the route planned on the true map), replans,
           reversals, collisions (against every true obstacle).
@@ -37,7 +37,6 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import write_report  # noqa: E402
 
 TARGET_P99_S = 0.050
@@ -105,7 +104,7 @@ def run_latency(n: int, seed: int, limit_name: str = "dry") -> dict:
 
 
 def run_scenarios() -> list:
-    from offroad.scenarios import SCENARIOS, full_knowledge, reachable_with_full_knowledge
+    from offroad.replanning.scenarios import SCENARIOS, full_knowledge, reachable_with_full_knowledge
 
     rows = []
     for name in sorted(SCENARIOS):

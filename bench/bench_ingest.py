@@ -95,7 +95,7 @@ SYN_SHARES = {3: 0.06, 4: 0.07, 5: 0.14, 6: 0.10, 9: 0.06, 1: 0.02, 7: 0.004, 18
 #: is reused only when its metadata has this version, the seed, the points and the size asked for.
 SYN_VERSION = 3
 SYN_SEED = 1
-SMALL_HOLE = 8  # offroad.lidar._SMALL_HOLE: the hole components filled from per-shape tables
+SMALL_HOLE = 8  # offroad.terrain.lidar.SMALL_HOLE: the hole components filled from per-shape tables
 
 
 def ground_z(x, y):
@@ -283,7 +283,7 @@ import json, resource, sys, time, warnings
 t0 = time.perf_counter()
 import numpy as np
 import offroad
-import offroad.lidar as lidar
+import offroad.terrain.lidar as lidar
 t1 = time.perf_counter()
 rss_import = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 stages = {}

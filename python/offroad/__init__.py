@@ -7,26 +7,29 @@ terrain surfaces z = f(x, y), with first and second derivatives, that the
 vehicle model drives on (:class:`Surface`); and online replanning, where
 obstacles sensed while driving are repaired into the value function
 (:class:`Replanner`, :func:`drive`).
+
+The package is layered, and data flows one way (``tests/python/test_architecture.py``
+checks it): :mod:`.base` (errors, constants, checks, limits, grid frames) ->
+:mod:`.terrain` and :mod:`.weather` (ingestion) -> :mod:`.planning` ->
+:mod:`.local_path` -> :mod:`.control` -> :mod:`.replanning` -> :mod:`.output`
+(files, figures, report) -> :mod:`.app` (command line, studies, demo). A module
+imports only from its own layer or the layers before it.
 """
-from ._core import OffroadError, Surface, __version__, eigen_version, sundials_version
-from . import control, plots
-from .control import ActuatorLimits, SimulationResult, VehicleParams, simulate
-from .lidar import grid_lidar, lidar_info
+from ._core import Surface, __version__, eigen_version, sundials_version
+from .base.constants import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
+from .base.errors import OffroadError, OffroadWarning
+from .base.limits import limits
+from .terrain import NLCD_OBSTACLES, OBSTACLE_CODES, OBSTACLE_REASONS, Terrain, grid_lidar, lidar_info, load_terrain
+from .weather import Condition, WeatherDataMissing, WeatherRecord, WeatherRules, load_weather
+from . import planning
+from .planning import GridSolution, Route, cost_weights, plan_route, solve_grid
+from . import local_path
 from .local_path import TPSMConfig, Trajectory, plan_local_path, route_waypoints, trajectory_from_route
+from . import control
+from .control import ActuatorLimits, SimulationResult, VehicleParams, simulate
 from . import replanning
 from .replanning import DriveResult, RepairStats, ReplanEvent, Replanner, drive
-from .planning import (
-    DRY_SLOPE_LIMIT,
-    WET_SLOPE_LIMIT,
-    GridSolution,
-    Route,
-    cost_weights,
-    plan_route,
-    solve_grid,
-)
-from ._limits import limits
-from .weather import Condition, WeatherDataMissing, WeatherRecord, WeatherRules, load_weather
-from .terrain import NLCD_OBSTACLES, OBSTACLE_CODES, OBSTACLE_REASONS, OffroadWarning, Terrain, load_terrain
+from .output import plots
 
 __all__ = [
     "ActuatorLimits",

@@ -17,9 +17,10 @@ from typing import Optional, Tuple
 import numpy as np
 
 from . import _core
-from ._checks import _is_bool, _number, _real, _real_array
-from ._core import OffroadError
-from ._limits import core_max_samples
+from .base.checks import is_bool as _is_bool, number as _number, real as _real, real_array as _real_array
+from .base.errors import OffroadError
+from .base.files import atomic_write_text, csv_text
+from .base.limits import core_max_samples
 
 __all__ = ["VehicleParams", "ActuatorLimits", "SimulationResult", "simulate", "closed_form_error"]
 
@@ -187,8 +188,6 @@ class SimulationResult:
     def to_csv(self, path) -> None:
         """Writes the time series as CSV (whole or not at all). Columns: t, x, y, z, psi, v, delta, x_d, y_d,
         error, roll, pitch, normal_force, a_t, gamma, saturated."""
-        from .io import atomic_write_text, csv_text
-
         cols = ["t", "x", "y", "z", "psi", "v", "delta", "x_d", "y_d", "error", "roll", "pitch",
                 "normal_force", "a_t", "gamma", "saturated"]
         data = np.column_stack([self.t, self.state[:, 0], self.state[:, 1], self.z, self.state[:, 2], self.state[:, 3],

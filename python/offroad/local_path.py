@@ -43,9 +43,10 @@ from typing import List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from . import _core
-from ._checks import _holds_bool, _number, _real, _real_array
-from ._core import OffroadError
-from ._limits import check_samples, core_max_samples
+from .base.checks import holds_bool as _holds_bool, number as _number, real as _real, real_array as _real_array
+from .base.checks import slope_limit as _slope_limit
+from .base.errors import OffroadError
+from .base.limits import check_samples, core_max_samples
 
 __all__ = [
     "TPSMConfig",
@@ -443,8 +444,8 @@ def terrain_surface(terrain, window=None):
 
         idx = ndimage.distance_transform_edt(bad, return_distances=False, return_indices=True)
         z = z[tuple(idx)]
-    dx, dy = terrain.cell_size
-    return _core.Surface.from_grid(np.ascontiguousarray(z), terrain.cell_size, origin=(c0 * dx, (rows - 1 - r0) * dy))
+    origin = terrain.metric_frame.point((r0, c0))  # the window's north-west cell centre, in the metric frame
+    return _core.Surface.from_grid(np.ascontiguousarray(z), terrain.cell_size, origin=(float(origin[0]), float(origin[1])))
 
 
 def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None, *, surface=None,
@@ -527,7 +528,6 @@ def route_waypoints(route, terrain, *, shortcut: bool = True, slope_limit=None) 
     if shortcut:
         if slope_limit is None:
             raise OffroadError("shortcut=True needs slope_limit (the limit the route was planned with)")
-        from .planning import _slope_limit
 
         keep = _core.shortcut_route(terrain.elevation, terrain.cell_size[0], terrain.cell_size[1],
                                     np.ascontiguousarray(terrain.obstacles != 0, dtype=np.uint8), cells,

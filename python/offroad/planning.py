@@ -7,12 +7,14 @@ argument and the value.
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Optional, Tuple, Union
 
 import numpy as np
 
 from . import _core
+from .base import checks
+from .base.constants import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
+from .terrain.model import OBSTACLE_CODES, Terrain
 
 __all__ = [
     "DRY_SLOPE_LIMIT",
@@ -24,10 +26,6 @@ __all__ = [
     "solve_grid",
 ]
 
-#: tan(6.90 deg): the paper's slope limit |dz| / d in dry weather (a 12.10 % grade).
-DRY_SLOPE_LIMIT: float = _core.DRY_SLOPE_LIMIT
-#: tan(2.77 deg): the paper's slope limit |dz| / d in wet weather (a 4.84 % grade).
-WET_SLOPE_LIMIT: float = _core.WET_SLOPE_LIMIT
 
 GridSolution = _core.GridSolution
 Route = _core.Route
@@ -37,76 +35,12 @@ Weights = Union[str, Tuple[float, float]]
 _METHODS = ("value_iteration", "dijkstra")
 
 
-def _elevation(elevation) -> np.ndarray:
-    a = np.asarray(elevation)
-    if a.ndim != 2:
-        raise ValueError(f"elevation must be a 2-D array (rows, cols); got a {a.ndim}-D array of shape {a.shape}")
-    if a.size == 0:
-        raise ValueError(f"elevation is empty (shape {a.shape}); it needs at least one row and one column")
-    if a.dtype.kind not in "biuf":
-        raise ValueError(f"elevation must hold real numbers (metres), got dtype {a.dtype}")
-    return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def _cell_size(cell_size) -> Tuple[float, float]:
-    from ._checks import _holds_bool, _is_bool, _real
-
-    what = f"cell_size must be a number or a pair (dx, dy) in metres, got {cell_size!r}"
-    # bools alone, as a bool array or inside a pair are refused: NumPy and float() would take True as 1 m
-    if isinstance(cell_size, (str, bytes)) or _is_bool(cell_size) or _holds_bool(cell_size):
-        raise ValueError(what)
-    if isinstance(cell_size, np.ndarray) and cell_size.ndim == 0:
-        cell_size = cell_size.item()
-    if isinstance(cell_size, numbers.Real):
-        pair = (cell_size, cell_size)
-    else:
-        try:
-            pair = tuple(cell_size)
-        except TypeError:
-            raise ValueError(what) from None
-        if len(pair) != 2 or any(isinstance(v, (str, bytes)) for v in pair):
-            raise ValueError(what)
-    out = []
-    for name, v in zip(("dx", "dy"), pair):
-        f = _real(v, f"cell_size {name}")  # an OffroadError (a ValueError) for a non-number or an int beyond float
-        if not (math.isfinite(f) and f > 0):
-            raise ValueError(f"cell_size {name} must be a finite number > 0 m, got {f!r} (cell_size={cell_size!r})")
-        out.append(f)
-    return out[0], out[1]
 
 
-def _cell(value, name: str, shape: Tuple[int, int]) -> Tuple[int, int]:
-    try:
-        r, c = value
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r}") from None
-    out = []
-    for v in (r, c):
-        if isinstance(v, (bool, np.bool_)):
-            raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r}")
-        if not isinstance(v, (numbers.Integral, np.integer)):
-            if isinstance(v, numbers.Real) and float(v).is_integer():
-                v = int(v)
-            else:
-                raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r}")
-        out.append(int(v))
-    rows, cols = shape
-    if not (0 <= out[0] < rows and 0 <= out[1] < cols):
-        raise ValueError(f"{name} {tuple(out)} is off the grid: rows 0..{rows - 1}, cols 0..{cols - 1}")
-    return out[0], out[1]
 
 
-def _obstacles(obstacles, shape) -> Optional[np.ndarray]:
-    if obstacles is None:
-        return None
-    a = np.asarray(obstacles)
-    if a.shape != tuple(shape):
-        raise ValueError(f"obstacles must have the shape of elevation {tuple(shape)}, got {a.shape}")
-    if a.dtype == np.uint8:
-        return np.ascontiguousarray(a)
-    if a.dtype.kind in "iu" and a.size and a.min() >= 0 and a.max() <= 255:
-        return np.ascontiguousarray(a, dtype=np.uint8)  # keep reason codes
-    return np.ascontiguousarray(a != 0, dtype=np.uint8)
 
 
 def _weights(weights) -> Tuple[str, float, float]:
@@ -121,27 +55,10 @@ def _weights(weights) -> Tuple[str, float, float]:
     return "explicit", alpha_m, alpha_d
 
 
-def _slope_limit(slope_limit) -> float:
-    if hasattr(slope_limit, "slope_limit") and not isinstance(slope_limit, numbers.Real):
-        slope_limit = slope_limit.slope_limit  # a weather Condition
-    if isinstance(slope_limit, (bool, np.bool_, str, bytes)):
-        raise ValueError(f"slope_limit must be a number (a tangent |dz| / d, e.g. offroad.DRY_SLOPE_LIMIT), "
-                         f"got {slope_limit!r}")
-    try:
-        v = float(slope_limit)
-    except (TypeError, ValueError):
-        raise ValueError(f"slope_limit must be a number (a tangent |dz| / d), got {slope_limit!r}") from None
-    if math.isnan(v) or v < 0:
-        raise ValueError(
-            f"slope_limit must be >= 0: it is a tangent |dz| / d, e.g. offroad.DRY_SLOPE_LIMIT = tan(6.90 deg); got {v!r}"
-        )
-    return v
 
 
 def _from_terrain(elevation, cell_size, goal, obstacles, what: str):
     """(elevation, cell_size, goal, obstacles) when ``elevation`` is a Terrain (its grid, its obstacles)."""
-    from .terrain import Terrain
-
     if not isinstance(elevation, Terrain):  # the argument checks name what is missing
         return elevation, cell_size, goal, obstacles
     t = elevation
@@ -154,23 +71,21 @@ def _from_terrain(elevation, cell_size, goal, obstacles, what: str):
         raise ValueError(f"{what}: the goal is missing")
     obst = t.obstacles
     if obstacles is not None:
-        extra = _obstacles(obstacles, t.shape)
-        from .terrain import OBSTACLE_CODES
-
+        extra = checks.obstacle_mask(obstacles, t.shape)
         user = np.uint8(OBSTACLE_CODES["user"])
         obst = np.where(obst != 0, obst, np.where(extra != 0, user, np.uint8(0))).astype(np.uint8)
     return t.elevation, t.cell_size, goal, obst
 
 
-def _solver_args(elevation, cell_size, goal, slope_limit, obstacles, weights, method, what: str) -> tuple:
+def solver_arguments(elevation, cell_size, goal, slope_limit, obstacles, weights, method, what: str) -> tuple:
     """The checked arguments of the core's solvers: (z, dx, dy, goal, limit, mask, rule, alpha_m, alpha_d, method)."""
     elevation, cell_size, goal, obstacles = _from_terrain(elevation, cell_size, goal, obstacles, what)
-    z = _elevation(elevation)
-    dx, dy = _cell_size(cell_size)
-    g = _cell(goal, "goal", z.shape)
-    mask = _obstacles(obstacles, z.shape)
+    z = checks.elevation_grid(elevation)
+    dx, dy = checks.cell_size(cell_size)
+    g = checks.grid_cell(goal, "goal", z.shape)
+    mask = checks.obstacle_mask(obstacles, z.shape)
     rule, alpha_m, alpha_d = _weights(weights)
-    limit = _slope_limit(slope_limit)
+    limit = checks.slope_limit(slope_limit)
     if method not in _METHODS:
         raise ValueError(f"method must be 'value_iteration' or 'dijkstra', got {method!r}")
     return z, dx, dy, g, limit, mask, rule, alpha_m, alpha_d, method
@@ -235,7 +150,7 @@ def solve_grid(
         For a bad argument, naming it and its value. The solver releases the GIL.
     """
     reasons = getattr(elevation, "obstacle_reasons", None)
-    args = _solver_args(elevation, cell_size, goal, slope_limit, obstacles, weights, method, "solve_grid")
+    args = solver_arguments(elevation, cell_size, goal, slope_limit, obstacles, weights, method, "solve_grid")
     try:
         return _core.solve_grid(*args)
     except _core.OffroadError as exc:
@@ -277,13 +192,11 @@ def plan_route(
     to plan from many starts to one goal, call :func:`solve_grid` once and
     ``.route()`` for each start.
     """
-    from .terrain import Terrain
-
     if isinstance(elevation, Terrain) and goal is None:
         cell_size, start, goal = None, cell_size, start
     elevation, cell_size, goal, obstacles = _from_terrain(elevation, cell_size, goal, obstacles, "plan_route")
-    z = _elevation(elevation)
-    s = _cell(start, "start", z.shape)
+    z = checks.elevation_grid(elevation)
+    s = checks.grid_cell(start, "start", z.shape)
     solution = solve_grid(
         z, cell_size, goal, slope_limit=slope_limit, obstacles=obstacles, weights=weights, method=method
     )
@@ -294,16 +207,14 @@ def cost_weights(
     elevation, cell_size: Optional[CellSize] = None, *, slope_limit: float, obstacles=None, rule: str = "paper"
 ) -> Tuple[float, float]:
     """(alpha_m, alpha_d) that the weight rule ``'paper'`` or ``'balanced'`` gives on this grid (or Terrain)."""
-    from .terrain import Terrain
-
     if isinstance(elevation, Terrain):
         # (0, 0): a stand-in goal, so that an extra cell_size is refused as by solve_grid
         elevation, cell_size, _, obstacles = _from_terrain(elevation, cell_size, (0, 0), obstacles, "cost_weights")
     elif cell_size is None:
         raise ValueError("cost_weights needs cell_size with an elevation array")
-    z = _elevation(elevation)
-    dx, dy = _cell_size(cell_size)
+    z = checks.elevation_grid(elevation)
+    dx, dy = checks.cell_size(cell_size)
     r, _, _ = _weights(rule)
     if r == "explicit":
         raise ValueError(f"rule must be 'paper' or 'balanced', got {rule!r}")
-    return _core.cost_weights(z, dx, dy, _slope_limit(slope_limit), _obstacles(obstacles, z.shape), r)
+    return _core.cost_weights(z, dx, dy, checks.slope_limit(slope_limit), checks.obstacle_mask(obstacles, z.shape), r)

@@ -32,8 +32,8 @@ def run_cli(*args, timeout: float = 300):
 
 
 def main_in_process(*args):
-    """(exit code, stdout, stderr) of ``offroad.cli.main(ARGS)`` in this process (fast; a raised exception fails)."""
-    from offroad.cli import main
+    """(exit code, stdout, stderr) of ``offroad.app.cli.main(ARGS)`` in this process (fast; a raised exception fails)."""
+    from offroad.app.cli import main
 
     out, err = io.StringIO(), io.StringIO()
     with redirect_stdout(out), redirect_stderr(err):

@@ -2,7 +2,7 @@
 
 Each case asserts the class of its outcome (see ``adversarial.py``): a clean
 one-line error with exit code 2 and no results folder, or a correct result.
-Most run ``offroad.cli.main`` in this process (fast); the ``subprocess`` cases
+Most run ``offroad.app.cli.main`` in this process (fast); the ``subprocess`` cases
 run ``python -m offroad`` as a user does.
 """
 from __future__ import annotations
@@ -18,12 +18,13 @@ import pytest
 import rasterio
 
 import offroad
+import offroad.app.cli
 from adversarial import DATA, assert_clean_error, hills, main_in_process, run_cli, staging_left, write_geotiff
 
-import offroad.demo  # noqa: E402
+import offroad.app.demo  # noqa: E402
 
-BOULDER = offroad.demo.embedded("boulder_co_srtm3.asc")
-MINNESOTA = offroad.demo.embedded("minnesota_lidar_1m.tif")
+BOULDER = offroad.app.demo.embedded("boulder_co_srtm3.asc")
+MINNESOTA = offroad.app.demo.embedded("minnesota_lidar_1m.tif")
 SEATTLE = DATA / "weather" / "ghcnd_cdo_USW00024233_2015.csv"
 
 
@@ -65,7 +66,7 @@ def test_western_longitudes_after_a_space(tmp_path, form):
 
 
 def test_negative_offset_and_southern_hemisphere_pairs_parse(tmp_path):
-    from offroad.cli import _join_negative_pairs, _long_options, build_parser
+    from offroad.app.cli import _join_negative_pairs, _long_options, build_parser
 
     opts = _long_options(build_parser())
     argv = ["simulate", "x.tif", "--offset", "-0.3,-0.4", "--start", "-33.9,-18.4", "--goal", "-1e3,2",
@@ -273,9 +274,9 @@ def test_an_input_inside_out_with_an_output_name_is_refused_before_any_work(tmp_
     victim = out / name
     victim.write_bytes(Path(dem).read_bytes())
     (out / "notes.txt").write_text("keep me")
-    import offroad.study
+    import offroad.app.study
 
-    monkeypatch.setattr(offroad.study, "solve_grid", lambda *a, **k: pytest.fail("solved before refusing"))
+    monkeypatch.setattr(offroad.app.study, "solve_grid", lambda *a, **k: pytest.fail("solved before refusing"))
     r = main_in_process(*plan_args(victim, out))
     assert_clean_error(r, "plan", "refusing to overwrite the input", name)
     assert victim.read_bytes() == Path(dem).read_bytes() and (out / "notes.txt").read_text() == "keep me"
@@ -300,15 +301,15 @@ def test_an_existing_out_folder_keeps_other_files_and_gets_the_whole_set(tmp_pat
 
 @pytest.mark.parametrize("stage", ["plot_routes", "plot_terrain", "write_geotiff", "route_features"])
 def test_a_failure_at_any_stage_publishes_nothing(tmp_path, dem, stage, monkeypatch):
-    import offroad.io
-    import offroad.plots
-    import offroad.study
+    import offroad.output.io
+    import offroad.output.plots
+    import offroad.app.study
 
     def boom(*a, **k):
         raise RuntimeError(f"injected failure in {stage}")
 
-    target = {"plot_routes": offroad.plots, "plot_terrain": offroad.plots, "write_geotiff": offroad.io,
-              "route_features": offroad.study}[stage]
+    target = {"plot_routes": offroad.plots, "plot_terrain": offroad.plots, "write_geotiff": offroad.output.io,
+              "route_features": offroad.app.study}[stage]
     monkeypatch.setattr(target, stage, boom)
     out = tmp_path / "deep" / "er" / "o"
     with pytest.raises(RuntimeError, match="injected"):
@@ -318,21 +319,21 @@ def test_a_failure_at_any_stage_publishes_nothing(tmp_path, dem, stage, monkeypa
 
 
 def test_an_interrupt_publishes_nothing(tmp_path, dem, monkeypatch):
-    import offroad.study
+    import offroad.app.study
 
     def interrupt(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(offroad.study, "route_features", interrupt)
+    monkeypatch.setattr(offroad.app.study, "route_features", interrupt)
     code, _, err = main_in_process(*plan_args(dem, tmp_path / "o"))
     assert code == 130 and "nothing was published" in err
     assert not (tmp_path / "o").exists() and staging_left(tmp_path) == []
 
 
 def test_a_simulation_that_fails_late_publishes_nothing(tmp_path, monkeypatch):
-    import offroad.study
+    import offroad.app.study
 
-    monkeypatch.setattr(offroad.study, "simulate_study", lambda *a, **k: (_ for _ in ()).throw(
+    monkeypatch.setattr(offroad.app.study, "simulate_study", lambda *a, **k: (_ for _ in ()).throw(
         offroad.OffroadError("injected: the path cannot be driven")))
     r = main_in_process("simulate", MINNESOTA, "--coords", "cell", "--start", "40,330", "--goal", "5,395",
                         "--out", tmp_path / "o", "--quiet")

@@ -356,7 +356,7 @@ def test_a_max_samples_beyond_64_bits_means_no_limit(monkeypatch, cap):
     assert t.corner_radii.tolist() == [6.0]
     r = check_run(_sim())
     assert r.ok and len(r.t) == 89
-    assert offroad._limits.core_max_samples() == 2 ** 63 - 1
+    assert offroad.base.limits.core_max_samples() == 2 ** 63 - 1
 
 
 def test_a_max_samples_that_is_not_positive_is_refused_by_the_core(monkeypatch):

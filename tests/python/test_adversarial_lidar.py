@@ -212,7 +212,7 @@ def test_zero_byte_and_random_files(tmp_path):
             offroad.load_terrain(p)
         clean_error(e, name_of(p), r"empty|not a LAS/LAZ file|truncated|header")
         with pytest.raises(Exception) as e:
-            offroad.lidar.grid_lidar(p)
+            offroad.terrain.lidar.grid_lidar(p)
         clean_error(e, name_of(p))
 
 
@@ -328,16 +328,16 @@ def test_laz_point_arrays_grow_when_the_count_is_not_trusted(base, kind, monkeyp
     """A LAZ header's count is taken for the allocation only while the file could hold that many points;
     otherwise the arrays start at one chunk and grow (here: chunks of 64 points, no count trusted)."""
     path, full = base[kind]
-    monkeypatch.setattr(offroad.lidar, "_POINTS_PER_BYTE", 0)
-    monkeypatch.setattr(offroad.lidar, "_CHUNK", 64)
+    monkeypatch.setattr(offroad.terrain.lidar, "_POINTS_PER_BYTE", 0)
+    monkeypatch.setattr(offroad.terrain.lidar, "_CHUNK", 64)
     caps = []
-    gather = offroad.lidar._gather
+    gather = offroad.terrain.lidar._gather
 
     def spy(p, chunks, n, cap):
         caps.append((n, cap))
         return gather(p, chunks, n, cap)
 
-    monkeypatch.setattr(offroad.lidar, "_gather", spy)
+    monkeypatch.setattr(offroad.terrain.lidar, "_gather", spy)
     t = offroad.load_terrain(path, resolution=1.0)
     assert caps == [(full.info["points"], 64)] and t.info["points"] == full.info["points"] > 4 * 64
     np.testing.assert_array_equal(t.elevation, full.elevation)
@@ -733,7 +733,7 @@ def test_a_non_utf8_file_name_is_named_printably(base, tmp_path):
     empty = tmp_path / os.fsdecode(b"empty\xfd.laz")
     empty.write_bytes(b"")
     for p, call, what in ((bad, offroad.load_terrain, "truncated"), (bad, offroad.lidar_info, "truncated"),
-                          (empty, offroad.lidar.grid_lidar, "empty")):
+                          (empty, offroad.terrain.lidar.grid_lidar, "empty")):
         with pytest.raises(Exception) as e:
             call(p)
         msg = clean_error(e, re.escape(p.name.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")),

@@ -16,6 +16,7 @@ import rasterio
 from affine import Affine
 
 import offroad
+import offroad.app.demo
 from adversarial import hills, write_geotiff
 
 
@@ -155,7 +156,7 @@ def test_size_limit_is_a_setting(tmp_path, monkeypatch):
 
 
 def test_limits_from_the_environment(monkeypatch):
-    from offroad._limits import Limits
+    from offroad.base.limits import Limits
 
     monkeypatch.setenv("OFFROAD_MAX_CELLS", "1234")
     assert Limits.from_env().max_cells == 1234
@@ -319,11 +320,11 @@ def test_a_cell_off_the_grid_whose_swap_is_on_it_says_so():
 
 def test_the_surface_around_a_route_equals_the_whole_terrain_surface_along_it():
     """study.route_surface splines only a window: at the route the values match the whole DEM's spline."""
-    import offroad.demo
+    import offroad.app.demo
     from offroad.local_path import terrain_surface
-    from offroad.study import route_surface
+    from offroad.app.study import route_surface
 
-    t = offroad.load_terrain(offroad.demo.embedded("minnesota_lidar_1m.tif"))
+    t = offroad.load_terrain(offroad.app.demo.embedded("minnesota_lidar_1m.tif"))
     route = offroad.solve_grid(t, (5, 395), slope_limit=offroad.DRY_SLOPE_LIMIT).route((40, 330))
     x, y = t.metric_xy_of(route.cells[:, 0], route.cells[:, 1])
     local, whole = route_surface(t, route).eval(x, y), terrain_surface(t).eval(x, y)

@@ -10,8 +10,8 @@ import pytest
 import rasterio
 
 import offroad
-from offroad.demo import CASES, WEATHER_DAYS, embedded, read_projected_dem
-from offroad.study import TABLE_COLUMNS
+from offroad.app.demo import CASES, WEATHER_DAYS, embedded, read_projected_dem
+from offroad.app.study import TABLE_COLUMNS
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 FORT_WORTH = DATA / "terrain" / "fort_worth_tx_srtm3_crop.tif"

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import csv
 import math
-import sys
 import threading
 from pathlib import Path
 
@@ -13,7 +12,6 @@ import pytest
 import offroad
 from offroad import _core
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import vehicle_numpy as ref  # noqa: E402
 
 PAPER = [(885.0, 418.5), (892.5, 411.0), (885.0, 403.5)]
@@ -263,7 +261,7 @@ def test_plots_of_the_run(tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from offroad.plots import plot_path_3d, plot_tracking
+    from offroad.output.plots import plot_path_3d, plot_tracking
 
     r = offroad.simulate(paper_trajectory(), HILL, initial_offset=(0.5, 0.0))
     fig = plot_tracking(r)

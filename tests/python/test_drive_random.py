@@ -11,7 +11,7 @@ import pytest
 
 from offroad import DRY_SLOPE_LIMIT, TPSMConfig
 from offroad.replanning import Scenario, disc_mask, line_mask
-from offroad.scenarios import reachable_with_full_knowledge, synthetic_terrain
+from offroad.replanning.scenarios import reachable_with_full_knowledge, synthetic_terrain
 
 TERRAIN = synthetic_terrain()
 
@@ -89,7 +89,7 @@ def _anisotropic_case():
 
 def _lidar_wet_case():
     from offroad import WET_SLOPE_LIMIT, load_terrain
-    from offroad.demo import embedded_dem_path
+    from offroad.app.demo import embedded_dem_path
 
     dem = load_terrain(embedded_dem_path())
     return Scenario(terrain=dem, start=(40, 330), goal=(5, 395), true_obstacles=line_mask(dem.shape, (30, 330),
@@ -98,7 +98,7 @@ def _lidar_wet_case():
 
 
 def _fast_u_trap():
-    from offroad.scenarios import SCENARIOS
+    from offroad.replanning.scenarios import SCENARIOS
 
     sc = SCENARIOS["u_trap"]()
     sc.config = TPSMConfig(v0=6.0, rho=6.0)  # braking distance 9 m, beyond the 8 m sensor
@@ -114,7 +114,7 @@ def _fast_u_trap():
     (_fast_u_trap, {}),          # faster than the sensor allows to stop for: brakes on its own path
 ], ids=["map-edge", "nodata", "anisotropic", "lidar-wet", "fast-u-trap"])
 def test_scenes_found_to_break_earlier_versions(build, kw, occlusion):
-    from offroad.scenarios import full_knowledge
+    from offroad.replanning.scenarios import full_knowledge
 
     sc = build()
     r = sc.drive(occlusion=occlusion, **kw)
@@ -124,7 +124,7 @@ def test_scenes_found_to_break_earlier_versions(build, kw, occlusion):
 
 
 def test_a_car_that_cannot_reverse_stops_in_the_u_trap_with_the_reason():
-    from offroad.scenarios import SCENARIOS
+    from offroad.replanning.scenarios import SCENARIOS
 
     r = SCENARIOS["u_trap"]().drive(occlusion=True, allow_reverse=False)
     assert not r.reached and r.stopped and "no join" in r.reason
@@ -134,7 +134,7 @@ def test_a_car_that_cannot_reverse_stops_in_the_u_trap_with_the_reason():
 def test_boxed_in_at_rest_the_car_backs_out_the_way_it_came():
     """random_field_3 with occlusion: the car stops in a pocket the join search cannot leave with its
     primitives; it backs out along the path it came by (known free), plans again there, and gets through."""
-    from offroad.scenarios import SCENARIOS
+    from offroad.replanning.scenarios import SCENARIOS
 
     r = SCENARIOS["random_field_3"]().drive(occlusion=True)
     assert r.reached and r.collisions == [] and r.violations == []

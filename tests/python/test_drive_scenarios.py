@@ -1,6 +1,6 @@
 """The replanning scenario suite driven end to end (issue: replanning that gets through).
 
-Every scenario of :mod:`offroad.scenarios` is driven with and without
+Every scenario of :mod:`offroad.replanning.scenarios` is driven with and without
 occlusion. Where a full-knowledge route exists the car must reach the goal;
 where none does (the sealed goal) it must stop, at rest, saying so. In every
 case the driven path is checked against the TRUE obstacles by code written
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from offroad import solve_grid
-from offroad.scenarios import SCENARIOS, full_knowledge, reachable_with_full_knowledge
+from offroad.replanning.scenarios import SCENARIOS, full_knowledge, reachable_with_full_knowledge
 
 NAMES = sorted(SCENARIOS)
 

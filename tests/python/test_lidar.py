@@ -228,8 +228,8 @@ def test_fill_is_the_delaunay_interpolant_of_all_the_measured_cells(seed, thread
     measured cells, cell for cell."""
     from scipy.interpolate import LinearNDInterpolator
 
-    monkeypatch.setattr(offroad.lidar, "_THREADS", threads)
-    monkeypatch.setattr(offroad.lidar, "_BAND_CELLS", 1)  # bands however few the holes
+    monkeypatch.setattr(offroad.terrain.lidar, "_THREADS", threads)
+    monkeypatch.setattr(offroad.terrain.lidar, "_BAND_CELLS", 1)  # bands however few the holes
     measured = hole_masks(seed)
     if measured.sum() < 3 or measured.all():
         pytest.skip("nothing to fill")
@@ -239,7 +239,7 @@ def test_fill_is_the_delaunay_interpolant_of_all_the_measured_cells(seed, thread
     r, c = np.nonzero(measured)
     ref = LinearNDInterpolator(np.column_stack([r, c]).astype(float), z[r, c])(np.column_stack([rr.ravel(), cc.ravel()]))
     ref = ref.reshape(measured.shape)
-    out, filled = offroad.lidar._fill(elev, measured)
+    out, filled = offroad.terrain.lidar._fill(elev, measured)
     np.testing.assert_array_equal(filled, ~measured & np.isfinite(ref))
     np.testing.assert_array_equal(filled, ~measured & inside_hull(measured))
     np.testing.assert_allclose(out[filled], ref[filled], rtol=1e-12, atol=1e-9)
@@ -289,7 +289,7 @@ def pyproj_crs(code):
 def count_batches(monkeypatch):
     """Wraps the filling's rasteriser and interpolation to count the batches they work in."""
     seen = {"raster": 0, "interpolate": 0}
-    raster, interpolate = offroad.lidar._raster, offroad.lidar._interpolate
+    raster, interpolate = offroad.terrain.lidar._raster, offroad.terrain.lidar._interpolate
 
     def counted_raster(*args):
         for batch in raster(*args):
@@ -300,8 +300,8 @@ def count_batches(monkeypatch):
         seen["interpolate"] += 1
         return interpolate(*args)
 
-    monkeypatch.setattr(offroad.lidar, "_raster", counted_raster)
-    monkeypatch.setattr(offroad.lidar, "_interpolate", counted_interpolate)
+    monkeypatch.setattr(offroad.terrain.lidar, "_raster", counted_raster)
+    monkeypatch.setattr(offroad.terrain.lidar, "_interpolate", counted_interpolate)
     return seen
 
 
@@ -313,16 +313,16 @@ def test_fill_in_many_batches_is_the_delaunay_interpolant(seed, threads, monkeyp
     over all the measured cells on z = r^2 + c^2 (+ a plane)."""
     from scipy.interpolate import LinearNDInterpolator
 
-    monkeypatch.setattr(offroad.lidar, "_THREADS", threads)
-    monkeypatch.setattr(offroad.lidar, "_BAND_CELLS", 1)
+    monkeypatch.setattr(offroad.terrain.lidar, "_THREADS", threads)
+    monkeypatch.setattr(offroad.terrain.lidar, "_BAND_CELLS", 1)
     measured = hole_masks(seed)
     rr, cc = np.mgrid[0:measured.shape[0], 0:measured.shape[1]]
     z = (rr - 7.3) ** 2 + (cc - 11.6) ** 2 + 0.4 * rr - 1.7 * cc
     elev = np.where(measured, z, np.nan)
-    whole, whole_filled = offroad.lidar._fill(elev, measured)
-    monkeypatch.setattr(offroad.lidar, "_RASTER_BATCH", 7)
+    whole, whole_filled = offroad.terrain.lidar._fill(elev, measured)
+    monkeypatch.setattr(offroad.terrain.lidar, "_RASTER_BATCH", 7)
     seen = count_batches(monkeypatch)
-    out, filled = offroad.lidar._fill(elev, measured)
+    out, filled = offroad.terrain.lidar._fill(elev, measured)
     assert seen["raster"] > 1 and seen["interpolate"] >= filled.sum() / 8  # at most 7 cells (or one small hole)
     np.testing.assert_array_equal(filled, whole_filled)
     np.testing.assert_array_equal(out, whole)  # NaN where not filled
@@ -337,9 +337,9 @@ def test_fill_in_place_writes_only_the_holes():
     measured = hole_masks(9)
     rr, cc = np.mgrid[0:measured.shape[0], 0:measured.shape[1]]
     elev = np.where(measured, 3.0 * rr - cc, np.nan)
-    copy, copy_filled = offroad.lidar._fill(elev, measured)
+    copy, copy_filled = offroad.terrain.lidar._fill(elev, measured)
     work = elev.copy()
-    out, filled = offroad.lidar._fill(work, measured, out=work)
+    out, filled = offroad.terrain.lidar._fill(work, measured, out=work)
     assert out is work
     np.testing.assert_array_equal(filled, copy_filled)
     np.testing.assert_array_equal(out, copy)
@@ -351,7 +351,7 @@ def test_fill_memory_does_not_grow_with_the_holes(monkeypatch):
     did when it collected every filled cell's vertices and weights before writing any."""
     import tracemalloc
 
-    monkeypatch.setattr(offroad.lidar, "_RASTER_BATCH", 1 << 14)
+    monkeypatch.setattr(offroad.terrain.lidar, "_RASTER_BATCH", 1 << 14)
     n = 1200
     rr, cc = np.ogrid[0:n, 0:n]
     measured = (rr - n / 2) ** 2 + (cc - n / 2) ** 2 > 590.0 ** 2
@@ -360,7 +360,7 @@ def test_fill_memory_does_not_grow_with_the_holes(monkeypatch):
     assert holes > 1_000_000
     tracemalloc.start()
     try:
-        out, filled = offroad.lidar._fill(elev, measured, out=elev)
+        out, filled = offroad.terrain.lidar._fill(elev, measured, out=elev)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()

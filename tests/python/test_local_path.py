@@ -322,9 +322,10 @@ def test_shortcuts_refuse_obstacles_and_steep_stretches():
     for limit in (0.1, math.inf):
         cut = offroad.route_waypoints(route, terrain, slope_limit=limit)
         cells = np.column_stack([19 - np.rint(cut[:, 1]).astype(int), np.rint(cut[:, 0]).astype(int)])
-        for a, b in zip(cells[:-1], cells[1:]):
-            if max(abs(a - b)) > 1:
-                assert independent_segment_ok(terrain, tuple(a), tuple(b), limit)
+        long = [(a, b) for a, b in zip(cells[:-1], cells[1:]) if max(abs(a - b)) > 1]
+        assert long, f"limit {limit}: no shortcut longer than one cell to check"
+        for a, b in long:
+            assert independent_segment_ok(terrain, tuple(a), tuple(b), limit)
     with pytest.raises(ValueError, match="needs slope_limit"):
         offroad.route_waypoints(route, terrain)
 
@@ -335,7 +336,7 @@ def test_plots_draw_the_path_and_the_profile(tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from offroad.plots import plot_local_path, plot_speed_profile, save_figure
+    from offroad.output.plots import plot_local_path, plot_speed_profile, save_figure
 
     t = plan_local_path(PAPER, TPSMConfig(rho=6.0))
     fig, (a, b) = plt.subplots(1, 2)

@@ -17,7 +17,7 @@ import pytest
 import rasterio
 
 import offroad
-import offroad.demo
+import offroad.app.demo
 from adversarial import hills, main_in_process, write_geotiff
 
 TAGS = {256: "width", 257: "length", 259: "compression", 322: "tile_width", 323: "tile_length", 324: "tile_offsets",
@@ -130,7 +130,7 @@ def test_float64_grids_on_request(tmp_path, big_dem):
 
 @pytest.mark.parametrize("shape", [(1, 1), (1, 2), (3, 700), (700, 3), (513, 1025)])
 def test_cog_writer_on_odd_shapes(tmp_path, shape):
-    from offroad.io import write_geotiff as write_cog
+    from offroad.output.io import write_geotiff as write_cog
 
     t = offroad.Terrain(np.zeros(shape), 1.0)
     a = np.arange(shape[0] * shape[1], dtype=np.float64).reshape(shape)
@@ -145,7 +145,7 @@ def test_cog_writer_on_odd_shapes(tmp_path, shape):
 
 
 def test_geojson_unreachable_routes_have_null_metrics_and_every_end_is_located(tmp_path):
-    minnesota = offroad.demo.embedded("minnesota_lidar_1m.tif")
+    minnesota = offroad.app.demo.embedded("minnesota_lidar_1m.tif")
     code, _, err = main_in_process("plan", minnesota, "--coords", "cell", "--start", "40,330", "--goal", "5,395",
                                    "--goal", "200,200", "--condition", "both", "--no-grids", "--out", tmp_path / "o",
                                    "--quiet")
@@ -181,7 +181,7 @@ def test_geojson_of_a_terrain_without_crs_gives_map_coordinates(tmp_path):
     z = hills(30, 40)
     t = offroad.Terrain(z, 2.0)
     sol = offroad.solve_grid(t, (25, 35), slope_limit=offroad.DRY_SLOPE_LIMIT)
-    from offroad.io import route_features
+    from offroad.output.io import route_features
 
     fc = route_features(t, [{"route": sol.route((2, 3)), "start": [2, 3], "goal": [25, 35]}])
     p = fc["features"][0]["properties"]

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +19,7 @@ from hypothesis import strategies as st
 import offroad
 from offroad import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT, OffroadError, Replanner, TPSMConfig, drive, solve_grid
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_planning import assert_same_values, build_edges, reference_values  # noqa: E402
+from route_oracle import assert_same_values, build_edges, reference_values  # noqa: E402
 
 # --------------------------------------------------------------------------------------
 # The repair equals a full solve
@@ -452,7 +450,7 @@ def test_readme_replanning_examples_run(monkeypatch):
 
 
 def test_a_finer_arc_sample_step_keeps_a_fillet_off_an_obstacle_corner():
-    from offroad.replanning import _Grid
+    from offroad.replanning.geometry import DriveGrid as _Grid
 
     obst = np.zeros((20, 20), bool)
     obst[11, 9] = True
@@ -471,7 +469,7 @@ def test_a_finer_arc_sample_step_keeps_a_fillet_off_an_obstacle_corner():
 def test_without_reverse_the_blind_corridor_cannot_be_left_and_the_drive_says_so():
     """allow_reverse=False: the same corridor the suite leaves by backing up is a dead end for a car
     that only drives forward at its turning radius: it stops, at rest, with the search's reason."""
-    from offroad.scenarios import SCENARIOS
+    from offroad.replanning.scenarios import SCENARIOS
 
     sc = SCENARIOS["blind_corridor"]()
     r = sc.drive(allow_reverse=False)
@@ -485,7 +483,7 @@ def test_without_reverse_the_blind_corridor_cannot_be_left_and_the_drive_says_so
 def test_the_known_space_rule_keeps_the_car_to_ground_it_has_seen():
     """known_space=True: at every driven sample, the car could stop (at decel_max) before reaching ground it
     had not seen yet along the way it went on; with occlusion and walls, that binds."""
-    from offroad.scenarios import SCENARIOS
+    from offroad.replanning.scenarios import SCENARIOS
 
     sc = SCENARIOS["u_trap"]()
     dx, dy = sc.terrain.cell_size

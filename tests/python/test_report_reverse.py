@@ -4,17 +4,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import offroad
-from offroad.report import Report, reversal_lines
+from offroad.output.report import Report, reversal_lines
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_report import EVIL, Page, check_page  # noqa: E402
+from report_checks import EVIL, Page, check_page  # noqa: E402
 
 
 @pytest.fixture(scope="module")

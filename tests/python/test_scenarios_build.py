@@ -1,4 +1,4 @@
-"""offroad.scenarios: every scenario builds as described and tests replanning.
+"""offroad.replanning.scenarios: every scenario builds as described and tests replanning.
 
 What a drive makes of them (reached, replans, reversals) is tested elsewhere;
 here: the setting, start and goal free in the true world, the route with full
@@ -14,7 +14,7 @@ import pytest
 
 import offroad
 from offroad import DRY_SLOPE_LIMIT, Replanner, TPSMConfig, solve_grid
-from offroad import scenarios as S
+from offroad.replanning import scenarios as S
 from offroad.replanning import Scenario
 
 NAMES = ["wall_gap_left_edge", "wall_gap_right_edge", "wall_gap_middle", "wall_gap_off_centre", "wall_gap_3",

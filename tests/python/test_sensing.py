@@ -1,4 +1,4 @@
-"""offroad.sensing.visible_window: range, field of view and occlusion by ray casting.
+"""offroad.replanning.sensing.visible_window: range, field of view and occlusion by ray casting.
 
 The vectorised ray casting is checked against a slow oracle written
 separately: pure Python in exact rational arithmetic (fractions), every
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from offroad import OffroadError
-from offroad.sensing import visible_window, window_bounds
+from offroad.replanning.sensing import visible_window, window_bounds
 
 
 # --------------------------------------------------------------------------------------
@@ -207,7 +207,7 @@ def test_a_wall_along_the_line_of_sight_shows_its_cells_with_faces():
 
 
 def test_segments_cut_in_pieces_give_the_same(monkeypatch):
-    from offroad import sensing
+    from offroad.replanning import sensing
 
     # small scenes with every segment cut in the most pieces, against the oracle
     monkeypatch.setattr(sensing, "_PIECE_CELLS", 1.0)

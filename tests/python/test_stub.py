@@ -30,13 +30,12 @@ def test_stub_matches_module():
 
 
 def test_public_items_have_docstrings():
-    for name in dir(core):
-        if name.startswith("_"):
-            continue
-        obj = getattr(core, name)
-        if callable(obj):
-            assert obj.__doc__, name
+    functions = [name for name in dir(core) if not name.startswith("_") and callable(getattr(core, name))]
+    assert len(functions) > 10
+    for name in functions:
+        assert getattr(core, name).__doc__, name
     for cls in (core.Route, core.GridSolution, core.Replanner, core.FilletPath, core.Trajectory, core.Surface):
-        for name, attr in vars(cls).items():
-            if not name.startswith("_"):
-                assert attr.__doc__, f"{cls.__name__}.{name}"
+        members = [name for name in vars(cls) if not name.startswith("_")]
+        assert members, cls.__name__
+        for name in members:
+            assert vars(cls)[name].__doc__, f"{cls.__name__}.{name}"

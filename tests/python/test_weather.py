@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from offroad import OffroadWarning
-from offroad.planning import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
+from offroad import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
 from offroad.weather import (Condition, WeatherDataMissing, WeatherRecord, WeatherRules,
                              load_weather)
 from weather_data import DLY_2000, DLY_2005, DV, LCD, SEA, SEA_2012, SEA_LEGACY, csv_rows, csv_text, write

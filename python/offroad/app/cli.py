@@ -9,8 +9,18 @@ import sys
 import time
 from pathlib import Path
 from typing import List, Optional, Tuple
+from .._core import __version__
+from . import demo, study
+from ..base.constants import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
+from ..base.errors import OffroadError
+from ..base.limits import limits
+from ..local_path import TPSMConfig, trajectory_from_route
+from ..output.io import OutputDir
+from ..output.report import Report
+from ..terrain.lidar import lidar_info
+from ..terrain.load import load_terrain
+from ..weather.readers import load_weather
 
-from ._core import OffroadError
 
 __all__ = ["main"]
 
@@ -58,9 +68,8 @@ def _progress_factory(args):
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
 
-    summary = run_demo(args.out, progress=_progress_factory(args))
+    summary = demo.run_demo(args.out, progress=_progress_factory(args))
     if args.json:
         print(json.dumps({k: v for k, v in summary.items() if k != "table_markdown"}, indent=1, default=str))
         return EXIT_OK
@@ -132,7 +141,6 @@ def _free_cell(terrain, cell, point: _Point, coords: str) -> Tuple[int, int]:
 def _load_for_planning(args, log):
     import warnings
 
-    from .terrain import load_terrain
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -147,7 +155,6 @@ def _load_weather(path, command: str):
     """load_weather, its warnings printed as one line each on stderr (they are kept in record.warnings)."""
     import warnings
 
-    from .weather import load_weather
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -158,7 +165,6 @@ def _load_weather(path, command: str):
 
 
 def _conditions(args) -> dict:
-    from .planning import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
 
     if args.weather:
         if not args.date:
@@ -207,11 +213,8 @@ def _stage_summary(log) -> dict:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from .io import OutputDir
-    from .report import Report
-    from .study import StageLog, plan_file_names, plan_study, table_markdown
 
-    log = StageLog(_progress_factory(args))
+    log = study.StageLog(_progress_factory(args))
     _check_common(args)
     start = _Point("--start", args.start)
     goal_points = [_Point("--goal", g) for g in args.goal]
@@ -220,13 +223,13 @@ def _plan(args: argparse.Namespace) -> int:
     conditions = _conditions(args)
     out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover])
     with out:
-        out.check_names(plan_file_names(names, conditions, grids=not args.no_grids) + ["summary.json", "report.html"])
+        out.check_names(study.plan_file_names(names, conditions, grids=not args.no_grids) + ["summary.json", "report.html"])
         terrain = _load_for_planning(args, log)
         s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
         goals = {}
         for name, g in zip(names, goal_points):
             goals[name] = _free_cell(terrain, g.cell(terrain, args.coords), g, args.coords)
-        res = plan_study(terrain, s, goals, conditions, out, label=Path(args.terrain).stem, grids=not args.no_grids,
+        res = study.plan_study(terrain, s, goals, conditions, out, label=Path(args.terrain).stem, grids=not args.no_grids,
                          weights=weights, grid_dtype=args.grid_dtype, stages=log)
         with log("report", "writing the report"):
             rep = Report(f"offroad plan: {Path(args.terrain).name}", base=out.staging)
@@ -252,7 +255,7 @@ def _plan(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=1, default=str))
     else:
-        print(table_markdown(res["rows"], list(conditions)))
+        print(study.table_markdown(res["rows"], list(conditions)))
         print(f"\nReport: {summary['report']}")
     if res["unreachable"]:
         bad = [f"{r['path']} {r['condition']}" for r in res["rows"] if not r["reachable"]]
@@ -262,12 +265,8 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .io import OutputDir
-    from .local_path import TPSMConfig, trajectory_from_route
-    from .report import Report
-    from .study import SIMULATION_FILES, StageLog, plan_file_names, plan_study, route_surface, simulate_study
 
-    log = StageLog(_progress_factory(args))
+    log = study.StageLog(_progress_factory(args))
     _check_common(args)
     start = _Point("--start", args.start)
     goal = _Point("--goal", args.goal)
@@ -286,14 +285,14 @@ def _simulate(args: argparse.Namespace) -> int:
     (label, cond), = conditions.items()
     out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover, args.config])
     with out:
-        out.check_names(plan_file_names(["route"], conditions, grids=False, figures=False) + list(SIMULATION_FILES)
+        out.check_names(study.plan_file_names(["route"], conditions, grids=False, figures=False) + list(study.SIMULATION_FILES)
                         + ["summary.json", "report.html"])
         terrain = _load_for_planning(args, log)
         s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
         g = _free_cell(terrain, goal.cell(terrain, args.coords), goal, args.coords)
         if s == g:
             raise OffroadError(f"--start {start} and --goal {goal} are the same cell {s}: there is no path to drive")
-        res = plan_study(terrain, s, {"route": g}, conditions, out, label=Path(args.terrain).stem, grids=False,
+        res = study.plan_study(terrain, s, {"route": g}, conditions, out, label=Path(args.terrain).stem, grids=False,
                          figures=False, weights=weights, stages=log)
         route = res["routes"][0]["route"]
         if not route.reachable:
@@ -301,9 +300,9 @@ def _simulate(args: argparse.Namespace) -> int:
             print(f"offroad simulate: goal unreachable: {route.reason}", file=sys.stderr)
             return EXIT_UNREACHABLE
         with log("trajectory", "planning the local path and the trajectory"):
-            surface = route_surface(terrain, route)
+            surface = study.route_surface(terrain, route)
             traj = trajectory_from_route(route, terrain, config, slope_limit=cond, surface=surface)
-        sim = simulate_study(terrain, route, out, config=config, slope_limit=cond, trajectory=traj, surface=surface,
+        sim = study.simulate_study(terrain, route, out, config=config, slope_limit=cond, trajectory=traj, surface=surface,
                              control_rate=args.control_rate or None, initial_offset=offset,
                              label=f"route, {label}", stages=log)
         s_ = sim["summary"]
@@ -372,13 +371,11 @@ def _print_mapping(d: dict, indent: str = "") -> None:
 def _info(args: argparse.Namespace) -> int:
     import warnings
 
-    from . import lidar_info, load_terrain
 
     kind = _kind(args.file, args.kind)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         if kind == "weather":
-            from .weather import load_weather
 
             result = {"kind": "weather", **load_weather(args.file).summary()}
         elif kind == "lidar":
@@ -419,7 +416,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="offroad", description="Data-driven route planning for off-road driving (Rastgoftar et al., ACC 2018)."
     )
-    from . import __version__
 
     parser.add_argument("--version", action="version", version=f"offroad {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -566,7 +562,6 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"offroad {args.command}: error: {message}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except MemoryError:
-        from ._limits import limits
 
         print(f"offroad {args.command}: error: out of memory; the inputs are larger than this machine can hold "
               f"(offroad.limits: max_cells {limits.max_cells:,}, max_samples {limits.max_samples:,}; "

@@ -22,6 +22,9 @@ from dataclasses import dataclass
 from typing import Iterator, Optional, Tuple
 
 import numpy as np
+from ..base.files import atomic_write_bytes
+from ..base.frame import GridFrame
+from ..terrain.model import OBSTACLE_REASONS, block_codes
 
 __all__ = [
     "CUSP_LABEL",
@@ -224,9 +227,8 @@ def _reduce_rows(strip, fh: int, fw: int, how: str) -> np.ndarray:
     blocks with ``reduceat`` on what is left (``fh`` times smaller).
     """
     if how == "code":
-        from .terrain import _block_codes
 
-        return _block_codes(strip, fh, fw)
+        return block_codes(strip, fh, fw)
     n, cols = strip.shape
     b = strip.reshape(n // fh, fh, cols)
     starts = np.arange(0, cols, fw)
@@ -1001,7 +1003,6 @@ def plot_obstacles(terrain, *, title: Optional[str] = None, max_cells: int = MAX
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    from .terrain import OBSTACLE_REASONS
 
     size, kind = _map_layout(terrain, (8.0, 6.4))
     fig, ax = plt.subplots(figsize=size, constrained_layout=True)
@@ -1039,7 +1040,6 @@ def save_figure(fig, path, dpi: int = 150):
     import io
     from pathlib import Path
 
-    from .io import atomic_write_bytes
 
     fig = fig if hasattr(fig, "savefig") else fig.figure
     p = Path(path)
@@ -1167,8 +1167,10 @@ def _map(ax, result, terrain, known, window, max_cells: int = MAX_PLOT_CELLS) ->
     rows, cols = terrain.shape
     dx, dy = _pair(terrain.cell_size)
     x0, x1, y0, y1 = window
-    c0, c1 = max(0, int(np.floor(x0 / dx + 0.5)) - 1), min(cols, int(np.floor(x1 / dx + 0.5)) + 2)
-    r0, r1 = max(0, rows - 1 - int(np.floor(y1 / dy + 0.5)) - 1), min(rows, rows - int(np.floor(y0 / dy + 0.5)) + 1)
+    frame = GridFrame.metric((rows, cols), (dx, dy))
+    (r_top, c_left), (r_bottom, c_right) = frame.nearest_cell(x0, y1), frame.nearest_cell(x1, y0)
+    c0, c1 = max(0, c_left - 1), min(cols, c_right + 2)
+    r0, r1 = max(0, r_top - 1), min(rows, r_bottom + 2)
     sub = (slice(r0, r1), slice(c0, c1))
     z = downsample(terrain.elevation[sub], max_cells, "mean")
     extent = z.extent(terrain, offset=(r0, c0))

@@ -6,8 +6,8 @@ cells whose centres lie within the range; with a field of view, within half
 of it either side of the heading; the cells within half a cell always),
 optionally with occlusion by ray casting against the true world's obstacles.
 
-Frame: as in :mod:`offroad.replanning`, cell (row, col) is the box of side
-(dx, dy) centred at x = col dx, y = (rows - 1 - row) dy.
+Frame: the metric frame of :mod:`offroad.base.frame`; cell (row, col) is the
+box of side (dx, dy) centred on its point there.
 
 Occlusion
 ---------
@@ -60,9 +60,9 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from ._checks import _number
-from ._core import OffroadError
-from .planning import _cell_size as _planning_cell_size
+from ..base import checks
+from ..base.errors import OffroadError
+from ..base.frame import GridFrame
 
 __all__ = ["CORNER_TOLERANCE", "visible_window", "window_bounds"]
 
@@ -74,7 +74,7 @@ CORNER_TOLERANCE = 1e-9
 def _cell_size(cell_size) -> Tuple[float, float]:
     """(dx, dy) by :func:`offroad.planning._cell_size`'s rule, its ValueError an OffroadError naming ``cell_size``."""
     try:
-        return _planning_cell_size(cell_size)
+        return checks.cell_size(cell_size)
     except ValueError as e:  # planning's message names cell_size, or cell_size dx / dy
         msg = str(e)
         raise OffroadError(msg if msg.startswith("cell_size must be") else f"cell_size must be finite and > 0: {msg}") \
@@ -121,12 +121,12 @@ def _position(position) -> Tuple[float, float]:
         px, py = position
     except (TypeError, ValueError):
         raise OffroadError(f"position must be (x, y), got {position!r}"[:300]) from None
-    return (_number("", "position x", px, positive=False, expect="a finite number [m]"),
-            _number("", "position y", py, positive=False, expect="a finite number [m]"))
+    return (checks.number("", "position x", px, positive=False, expect="a finite number [m]"),
+            checks.number("", "position y", py, positive=False, expect="a finite number [m]"))
 
 
 def _range(sensor_range) -> float:
-    return _number("", "sensor_range", sensor_range, expect="a finite number > 0 [m]")
+    return checks.number("", "sensor_range", sensor_range, expect="a finite number > 0 [m]")
 
 
 def _bounds(rows, cols, dx, dy, px, py, R) -> Tuple[int, int, int, int]:
@@ -134,8 +134,7 @@ def _bounds(rows, cols, dx, dy, px, py, R) -> Tuple[int, int, int, int]:
     if not all(math.isfinite(q) for q in (u, v, nu, nv)):  # cells of 1e-300 m and the like
         raise OffroadError(f"position ({px!r}, {py!r}) m and sensor_range {R!r} m are beyond the float range in cells "
                            f"of ({dx!r}, {dy!r}) m")
-    c = int(math.floor(u + 0.5))
-    r = rows - 1 - int(math.floor(v + 0.5))
+    r, c = GridFrame.metric((rows, cols), (dx, dy)).nearest_cell(px, py)
     nr, nc = int(math.ceil(nv)) + 1, int(math.ceil(nu)) + 1
     return max(0, r - nr), min(rows, r + nr + 1), max(0, c - nc), min(cols, c + nc + 1)
 
@@ -186,10 +185,10 @@ def visible_window(blocked, cell_size, position, sensor_range, *, heading: float
     dx, dy = _cell_size(cell_size)
     px, py = _position(position)
     R = _range(sensor_range)
-    heading = _number("", "heading", heading, positive=False, expect="a finite angle [rad]")
+    heading = checks.number("", "heading", heading, positive=False, expect="a finite angle [rad]")
     fov = None
     if field_of_view is not None:
-        fov = _number("", "field_of_view", field_of_view, expect="an angle in (0, 2 pi] radians or None")
+        fov = checks.number("", "field_of_view", field_of_view, expect="an angle in (0, 2 pi] radians or None")
         if fov > 2 * math.pi + 1e-12:
             raise OffroadError(f"field_of_view must be an angle in (0, 2 pi] radians or None, got {field_of_view!r}")
     occlusion, faces = _flag("occlusion", occlusion), _flag("faces", faces)
@@ -199,8 +198,8 @@ def visible_window(blocked, cell_size, position, sensor_range, *, heading: float
     if h == 0 or w == 0:
         return r0, c0, np.zeros((h, w), dtype=bool)
     # range and field of view (the rule without occlusion)
-    ddx = (np.arange(c0, c1) * dx)[None, :] - px
-    ddy = ((rows - 1 - np.arange(r0, r1)) * dy)[:, None] - py
+    cx, cy = GridFrame.metric((rows, cols), (dx, dy)).xy(np.arange(r0, r1)[:, None], np.arange(c0, c1)[None, :])
+    ddx, ddy = cx - px, cy - py
     d2 = ddx * ddx + ddy * ddy
     seen = d2 <= R * R
     near = d2 <= (0.5 * max(dx, dy)) ** 2
@@ -229,7 +228,7 @@ def visible_window(blocked, cell_size, position, sensor_range, *, heading: float
 def _faces_seen(win, cell, rows, r0, c0, px, py, ti, hidden) -> None:
     """Clears ``hidden`` for the blocked targets one of whose faces towards the sensor is in sight."""
     dx, dy = cell
-    u0, v0 = px / dx, (rows - 1) - py / dy
+    v0, u0 = (float(q) for q in GridFrame.metric((rows, 1), cell).fractional(px, py))
     k = np.flatnonzero(hidden & win[ti[:, 0], ti[:, 1]])
     if not len(k):
         return
@@ -273,7 +272,7 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
     h, w = win.shape
     n = len(targets)
     hidden = np.zeros(n, dtype=bool)
-    u0, v0 = px / dx, (rows - 1) - py / dy  # the sensor in (col, row) units
+    v0, u0 = (float(q) for q in GridFrame.metric((rows, 1), cell).fractional(px, py))  # the sensor in cells
     tr, tc = targets[:, 0], targets[:, 1]
     gr, gc = tr + r0, tc + c0  # the targets' grid rows and cols
     ut, vt = (gc.astype(np.float64), gr.astype(np.float64)) if ends is None else (ends[:, 0], ends[:, 1])

@@ -21,8 +21,8 @@ from typing import Iterable, List, Mapping, Optional, Sequence, Tuple
 from urllib.parse import quote
 
 import numpy as np
+from ..base.text import show
 
-from .terrain import _show
 
 __all__ = ["Report", "human_text", "reversal_lines"]
 
@@ -276,7 +276,7 @@ class Report:
         png = Path(png)
         data = base64.b64encode(png.read_bytes()).decode("ascii")
         href = self._href(png)
-        name = html.escape(_show(png.name))
+        name = html.escape(show(png.name))
         ref = f'<a href="{href}"><code>{name}</code></a>' if href else f"<code>{name}</code>"
         img = f'<img alt="{html.escape(_utf8(human_text(caption)))}" src="data:image/png;base64,{data}">'
         if href:  # a tap on a phone opens the picture at full size
@@ -306,8 +306,8 @@ class Report:
                 and not rel.startswith(os.pardir + os.sep)
             href = (self._href(self.base / rel) if self.base is not None else _quote(rel)) if inside else None
             if href is None:
-                raise ValueError(f"{_show(text)!r} is not a file of the report's folder")
-            items.append(f'<li><a href="{href}">{html.escape(_show(text))}</a></li>')
+                raise ValueError(f"{show(text)!r} is not a file of the report's folder")
+            items.append(f'<li><a href="{href}">{html.escape(show(text))}</a></li>')
         self.parts.append(f'<ul class="files">{"".join(items)}</ul>')
 
     def html(self) -> str:

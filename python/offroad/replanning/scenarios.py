@@ -25,11 +25,16 @@ from typing import Callable, Dict, Tuple
 
 import numpy as np
 
-from ._core import OffroadError
-from .local_path import TPSMConfig
-from .planning import DRY_SLOPE_LIMIT
-from .replanning import Replanner, Scenario, disc_mask, line_mask
-from .terrain import Terrain
+from ..base.constants import DRY_SLOPE_LIMIT
+from ..base.errors import OffroadError
+from ..base.frame import GridFrame
+from ..data import embedded_dem_path
+from ..local_path import TPSMConfig
+from ..terrain.load import load_terrain
+from ..terrain.model import Terrain
+from .geometry import disc_mask, line_mask
+from .replanner import Replanner
+from .scenario import Scenario
 
 __all__ = [
     "CONFIG",
@@ -61,7 +66,7 @@ def synthetic_terrain() -> Terrain:
     """The 80 x 80 m terrain of 1 m cells: a 3 % slope up to the north and low undulations, no obstacles."""
     rows, cols = SHAPE
     r, c = np.mgrid[:rows, :cols].astype(float)
-    y = rows - 1 - r
+    _, y = GridFrame.metric(SHAPE, (1.0, 1.0)).xy(r, c)  # metres north of the south row
     z = 100.0 + 0.03 * y + 0.25 * np.sin(c / 9.0) * np.cos(r / 11.0)
     return Terrain(z, (1.0, 1.0), source="offroad.scenarios synthetic slope")
 
@@ -224,9 +229,6 @@ def real_dem(terrain=None) -> Scenario:
     6.2 deg). Two fallen trees, 2 cells wide and 15 to 17 m long, lie across
     the route; none of them is on the map.
     """
-    from .demo import embedded_dem_path
-    from .terrain import load_terrain
-
     terrain = load_terrain(embedded_dem_path()) if terrain is None else terrain
     if not isinstance(terrain, Terrain) or terrain.shape != (400, 400) or tuple(terrain.cell_size) != (1.0, 1.0):
         got = (f"a terrain of {terrain.shape} cells of {tuple(terrain.cell_size)} m" if isinstance(terrain, Terrain)

@@ -17,10 +17,14 @@ from contextlib import contextmanager
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
+from ..base.errors import OffroadError
+from ..control import simulate
+from ..local_path import TPSMConfig, terrain_surface, trajectory_from_route
+from ..output import plots
+from ..output.io import OutputDir, route_features
+from ..planning import solve_grid
+from ..terrain.crs import crs_label
 
-from ._core import OffroadError
-from .io import OutputDir, route_features
-from .planning import solve_grid
 
 __all__ = ["GRID_DTYPES", "SIMULATION_FILES", "StageLog", "TABLE_COLUMNS", "plan_file_names", "plan_study", "route_surface",
            "simulate_study", "table_markdown"]
@@ -163,7 +167,6 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
         map without obstacles) and its caption the line that says so (:meth:`Report.figures`),
         ``solve_seconds`` per solve, ``unreachable`` (count).
     """
-    from .terrain import _crs_label
 
     if grid_dtype not in GRID_DTYPES:
         raise OffroadError(f"grid_dtype must be one of {GRID_DTYPES}, got {grid_dtype!r}")
@@ -204,7 +207,6 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
                                 resampling="nearest",
                                 description="action 1..8 = E, NE, N, NW, W, SW, S, SE; 9 = goal; 0 = none")
             if figures and name == first:
-                from . import plots
 
                 with log(f"figure values {cond}", f"drawing the value function of {cond} -> {name}"):
                     figs.append((out.figure(f"{prefix}values_{cond}_{first}.png", plots.plot_values(
@@ -219,7 +221,6 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
         out.csv(f"{prefix}table_I.csv", TABLE_COLUMNS, ([row[k] for k in TABLE_COLUMNS] for row in rows))
         out.text(f"{prefix}table_I.md", table_markdown(rows, list(conditions)) + "\n")
     if figures:
-        from . import plots
 
         with log("figures", "drawing the terrain and route figures"):
             empty = plots.terrain_note(terrain)  # a map that would show nothing: one line in the report instead
@@ -239,7 +240,7 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
             else:  # a map that would show nothing: one line in the report instead
                 figs.append((None, f"{label}: {empty}"))
     return {
-        "terrain": label, "source": terrain.source, "shape": list(terrain.shape), "crs": _crs_label(terrain.crs),
+        "terrain": label, "source": terrain.source, "shape": list(terrain.shape), "crs": crs_label(terrain.crs),
         "cell_size_m": list(terrain.cell_size), "start": list(start), "goals": {k: list(v) for k, v in goals.items()},
         "rows": rows, "routes": routes, "figures": figs, "solve_seconds": timings,
         "unreachable": sum(1 for r in rows if not r["reachable"]),
@@ -279,7 +280,6 @@ def route_surface(terrain, route, margin_cells: int = SURFACE_MARGIN_CELLS):
     Only the route's bounding box plus ``margin_cells`` is splined
     (:func:`offroad.local_path.terrain_surface` with a window).
     """
-    from .local_path import terrain_surface
 
     cells = np.asarray(route.cells)
     rows, cols = terrain.shape
@@ -302,9 +302,6 @@ def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=N
     ``end_time_s`` and ``completed_fraction`` (of the length) say how far the simulation got, and
     ``ok`` whether it drove the trajectory to its end (``message`` says why not).
     """
-    from . import plots
-    from .control import simulate
-    from .local_path import TPSMConfig, trajectory_from_route
 
     log = stages if stages is not None else StageLog(progress)
     config = config or TPSMConfig(v0=2.0, rho=4.0, psi_dot_max=1.0)
@@ -318,9 +315,7 @@ def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=N
         # trajectory samples every 0.1 s, with map and lon/lat coordinates
         t = np.linspace(0.0, traj.duration, max(2, int(math.ceil(traj.duration / 0.1)) + 1))
         smp = traj.sample(t)
-        rows = terrain.shape[0]
-        dx, dy = terrain.cell_size
-        col, row = smp.position[:, 0] / dx, (rows - 1) - smp.position[:, 1] / dy
+        row, col = terrain.metric_frame.fractional(smp.position[:, 0], smp.position[:, 1])
         mx, my = terrain.xy_of(row, col)
         if terrain.crs is not None:
             lon, lat = terrain.lonlat_of(row, col)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from ._core import OffroadError
+from .._core import OffroadError
 
 __all__ = ["Limits", "limits", "check_cells", "check_samples", "core_max_samples"]
 

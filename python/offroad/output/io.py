@@ -9,8 +9,6 @@ behind. No path registered as an input is ever written.
 """
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import os
@@ -20,14 +18,17 @@ from pathlib import Path
 from typing import Callable, Iterable, List, Optional, Sequence
 
 import numpy as np
+from ..base.errors import OffroadError
+from ..base.files import UMASK, atomic_write_bytes, atomic_write_text, csv_text, publish
+from .plots import save_figure
+from ..terrain.crs import crs_label
 
-from ._core import OffroadError
 
 __all__ = ["OutputDir", "atomic_write_bytes", "atomic_write_text", "route_features", "write_geotiff"]
 
 
-_UMASK = os.umask(0)
-os.umask(_UMASK)
+
+
 
 #: Rows of a grid converted and written at a time (a strip of the GeoTIFF writers).
 STRIP_ROWS = 512
@@ -35,28 +36,10 @@ STRIP_ROWS = 512
 GDAL_CACHE_MB = 256
 
 
-def _publish(tmp: str, p: Path) -> None:
-    """Gives the temporary file the usual permissions (mkstemp makes it 0600) and renames it into place."""
-    os.chmod(tmp, 0o666 & ~_UMASK)
-    os.replace(tmp, p)
 
 
-def atomic_write_bytes(path, data: bytes) -> Path:
-    """Writes ``data`` to ``path`` through a temporary file and a rename."""
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix="." + p.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        _publish(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return p
 
 
-def atomic_write_text(path, text: str) -> Path:
-    return atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def _rasterio_crs(terrain):
@@ -116,7 +99,7 @@ def write_geotiff(path, array, terrain, *, nodata=None, description: str = "", d
             rasterio.shutil.copy(src_tmp, dst_tmp, driver="COG", BLOCKSIZE=block, OVERVIEWS="AUTO",
                                  RESAMPLING=resampling.upper(), COMPRESS="DEFLATE", LEVEL=1,
                                  PREDICTOR=3 if floating else 2, NUM_THREADS="ALL_CPUS", BIGTIFF="IF_SAFER")
-        _publish(dst_tmp, p)
+        publish(dst_tmp, p)
     except BaseException:
         Path(dst_tmp).unlink(missing_ok=True)
         raise
@@ -164,7 +147,6 @@ def route_features(terrain, routes: Sequence[dict]) -> dict:
     in the collection's ``terrain_crs``; a terrain without a CRS gives map x, y
     and says so in ``coordinates``.
     """
-    from .terrain import _crs_label
 
     feats = []
     wgs84 = terrain.crs is not None
@@ -191,7 +173,7 @@ def route_features(terrain, routes: Sequence[dict]) -> dict:
         feats.append({"type": "Feature", "geometry": geometry, "properties": _jsonable(props)})
     return {
         "type": "FeatureCollection",
-        "terrain_crs": _crs_label(terrain.crs) if terrain.crs is not None else None,
+        "terrain_crs": crs_label(terrain.crs) if terrain.crs is not None else None,
         "terrain_crs_wkt": terrain.crs.to_wkt() if terrain.crs is not None else None,
         "coordinates": "WGS84 longitude, latitude (RFC 7946)" if wgs84 else "map x, y of a terrain without a CRS",
         "features": feats,
@@ -217,13 +199,6 @@ def _jsonable(v):
     return v
 
 
-def csv_text(header: Sequence[str], rows: Iterable[Sequence]) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    for row in rows:
-        w.writerow(["" if v is None else (repr(float(v)) if isinstance(v, (float, np.floating)) else v) for v in row])
-    return buf.getvalue()
 
 
 class OutputDir:
@@ -271,7 +246,7 @@ class OutputDir:
         except OSError as exc:
             self._remove_created()
             raise OffroadError(f"--out {self.path}: cannot write in {target.parent} ({exc.strerror})") from None
-        os.chmod(self.staging, 0o777 & ~_UMASK)
+        os.chmod(self.staging, 0o777 & ~UMASK)
         self.names: List[str] = []
         self.state = "open"
 
@@ -322,7 +297,6 @@ class OutputDir:
         """Saves a figure (or an Axes' figure) as PNG and closes it; returns the staging path (to embed it)."""
         import matplotlib.pyplot as plt
 
-        from .plots import save_figure
 
         fig = fig if hasattr(fig, "savefig") else fig.figure
         try:

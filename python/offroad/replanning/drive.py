@@ -84,248 +84,24 @@ from __future__ import annotations
 import math
 import numbers
 import time
-from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Dict, List, Optional, Tuple
+from dataclasses import dataclass, replace
+from typing import Any, List, Optional, Tuple
 
 import numpy as np
 
-from . import _core
-from ._core import OffroadError
-from .control import ActuatorLimits, VehicleParams, simulate
-from .local_path import TPSMConfig, Trajectory, plan_local_path, terrain_surface
-from .planning import _cell, _slope_limit, _solver_args
+from .. import _core
+from ..base import checks
+from ..base.errors import OffroadError
+from ..terrain.model import Terrain
+from ..control import ActuatorLimits, VehicleParams, simulate
+from ..local_path import TPSMConfig, Trajectory, plan_local_path, terrain_surface
+from .geometry import DriveGrid
+from .replanner import RepairStats, Replanner, SENSED_CODE
+from .result import DriveResult, ReplanEvent
 from .sensing import visible_window
-from .terrain import OBSTACLE_CODES
-
-__all__ = [
-    "DriveResult",
-    "RepairStats",
-    "ReplanEvent",
-    "Replanner",
-    "Scenario",
-    "demo_scenario",
-    "disc_mask",
-    "drive",
-    "line_mask",
-]
-
-#: Obstacle code given to sensed cells (the terrain's "user" reason).
-SENSED_CODE = OBSTACLE_CODES["user"]
+__all__ = ["drive"]
 
 
-# --------------------------------------------------------------------------------------
-# Replanner: a solution kept up to date as cells change
-# --------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class RepairStats:
-    """What one update of a :class:`Replanner` did.
-
-    Attributes
-    ----------
-    mode : str
-        ``'incremental'`` (repaired from the changed cells), ``'full_solve'``
-        (solved again: the repair would have touched more than
-        ``max_fraction`` of the grid, or the goal is or was blocked) or
-        ``'unchanged'`` (no cell changed state).
-    reason : str
-        Why a full solve was done ('' otherwise).
-    blocked, freed : int
-        Cells that changed to blocked / to free.
-    reset : int
-        Cells whose optimal route ran through a newly blocked cell (their
-        values were recomputed).
-    settled, relaxed : int
-        Cells settled and moves relaxed by the repair's propagation.
-    values_changed, policy_updates : int
-        Cells whose value changed / whose action was recomputed (incremental only).
-    seconds : float
-        Wall-clock time of the repair or solve (in C++, without Python overhead).
-    """
-
-    mode: str
-    reason: str
-    blocked: int
-    freed: int
-    reset: int
-    settled: int
-    relaxed: int
-    values_changed: int
-    policy_updates: int
-    seconds: float
-
-    def to_dict(self) -> dict:
-        """The fields as a dict (JSON-ready)."""
-        return asdict(self)
-
-
-def _cells_arg(cells, shape, name: str = "cells") -> np.ndarray:
-    """(N, 2) int64 cells from pairs, an (N, 2) array or a boolean mask of the grid's shape."""
-    a = np.asarray(cells)
-    if a.dtype == np.bool_:
-        if a.shape != tuple(shape):
-            raise OffroadError(f"{name} as a mask must have the grid's shape {tuple(shape)}, got {a.shape}")
-        return np.ascontiguousarray(np.argwhere(a), dtype=np.int64)
-    if a.size == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    if a.ndim == 1 and a.shape[0] == 2:
-        a = a.reshape(1, 2)
-    if a.ndim != 2 or a.shape[1] != 2 or a.dtype.kind not in "iuf":
-        raise OffroadError(f"{name} must be (row, col) pairs (an (N, 2) array) or a boolean mask, got shape {a.shape}"
-                           f" and dtype {a.dtype}")
-    if a.dtype.kind == "f":
-        if not np.all(np.isfinite(a)) or not np.all(a == np.floor(a)):
-            raise OffroadError(f"{name} must hold integer (row, col) pairs, got {a[:3].tolist()}...")
-    a = a.astype(np.int64)
-    rows, cols = shape
-    bad = (a[:, 0] < 0) | (a[:, 0] >= rows) | (a[:, 1] < 0) | (a[:, 1] >= cols)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise OffroadError(f"{name}[{k}] = {tuple(a[k].tolist())} is off the grid: rows 0..{rows - 1}, cols 0..{cols - 1}")
-    return np.ascontiguousarray(a)
-
-
-def _code(reason) -> int:
-    from .terrain import OBSTACLE_CODES
-
-    if isinstance(reason, str):
-        if reason not in OBSTACLE_CODES:
-            raise OffroadError(f"reason must be one of {sorted(OBSTACLE_CODES)} or a code 1..255, got {reason!r}")
-        return OBSTACLE_CODES[reason]
-    if isinstance(reason, bool) or not isinstance(reason, numbers.Integral) or not 1 <= int(reason) <= 255:
-        raise OffroadError(f"reason must be an obstacle name or a code 1..255, got {reason!r}")
-    return int(reason)
-
-
-class Replanner:
-    """A grid's value function towards one goal, kept up to date as cells are blocked or freed.
-
-    Call as ``Replanner(elevation, cell_size, goal, ...)`` or
-    ``Replanner(terrain, goal, ...)`` (the terrain's obstacles are used, plus
-    any in ``obstacles``). The first solve is a full one; each later
-    :meth:`update` (:meth:`block`, :meth:`free`) repairs the values from the
-    changed cells: the cells whose optimal route ran through a newly blocked
-    cell (a subtree of the policy tree, found by walking the policy backwards)
-    are reset and recomputed, together with the freed cells, by a Dijkstra
-    propagation from the cells around them. The values and the policy
-    afterwards are bit for bit those of :func:`offroad.solve_grid` on the
-    changed map with the same weights (the tests check this on random grids).
-    Past ``max_fraction`` of the grid the repair gives way to a full solve.
-
-    The cost weights are resolved once, on the map the Replanner starts from
-    (``weights='paper'`` or ``'balanced'`` average over its allowed moves),
-    and kept: ``alpha_m``, ``alpha_d``. To compare with a fresh solve, pass
-    ``weights=replanner.weights`` to :func:`offroad.solve_grid`.
-
-    Parameters
-    ----------
-    elevation, cell_size, goal, slope_limit, obstacles, weights, method
-        As for :func:`offroad.solve_grid`.
-    max_fraction : float
-        Share of the grid's cells (0..1) past which an update solves again
-        instead of repairing (default 0.1; measured in ``bench/bench_replan.py``).
-    """
-
-    def __init__(self, elevation, cell_size=None, goal=None, *, slope_limit, obstacles=None, weights="paper",
-                 method: str = "value_iteration", max_fraction: float = 0.1):
-        args = _solver_args(elevation, cell_size, goal, slope_limit, obstacles, weights, method, "Replanner")
-        self._core = _core.Replanner(*args, self._fraction(max_fraction))
-
-    @staticmethod
-    def _fraction(f) -> float:
-        if isinstance(f, bool) or not isinstance(f, numbers.Real) or not 0.0 <= float(f) <= 1.0:
-            raise OffroadError(f"max_fraction must be a number in [0, 1] (a share of the grid's cells), got {f!r}")
-        return float(f)
-
-    def update(self, cells, codes) -> RepairStats:
-        """Sets obstacle codes (0 frees a cell) and repairs.
-
-        ``cells``: (row, col) pairs or a boolean mask; ``codes``: one code
-        (0..255) for all of them or one per cell.
-        """
-        c = _cells_arg(cells, self.shape)
-        k = np.asarray(codes)
-        if k.dtype == np.bool_ or k.dtype.kind not in "iu":
-            raise OffroadError(f"codes must be integers 0..255, got dtype {k.dtype}")
-        if k.ndim == 0:
-            k = np.full(len(c), int(k), dtype=np.int64)
-        if k.shape != (len(c),):
-            raise OffroadError(f"codes must be one code or one per cell ({len(c)}), got shape {k.shape}")
-        if k.size and (k.min() < 0 or k.max() > 255):
-            raise OffroadError(f"codes must be 0..255, got {int(k.min())}..{int(k.max())}")
-        return RepairStats(**self._core.update(c, np.ascontiguousarray(k, dtype=np.uint8)))
-
-    def block(self, cells, reason="user") -> RepairStats:
-        """Blocks cells (pairs or a mask) for ``reason`` (an obstacle name or code) and repairs."""
-        code = _code(reason)
-        c = _cells_arg(cells, self.shape)
-        return self.update(c, np.full(len(c), code, dtype=np.uint8))
-
-    def free(self, cells) -> RepairStats:
-        """Frees cells (pairs or a mask) and repairs; a cell without a finite elevation cannot be freed."""
-        c = _cells_arg(cells, self.shape)
-        return self.update(c, np.zeros(len(c), dtype=np.uint8))
-
-    def solve_again(self) -> RepairStats:
-        """A full solve on the current cells with the kept weights (what every repair equals)."""
-        return RepairStats(**self._core.solve_again())
-
-    def route(self, start):
-        """:class:`offroad.Route` from ``start`` (row, col) along the current policy."""
-        return self._core.route(_cell(start, "start", self.shape))
-
-    def value(self, cell) -> float:
-        """V of one cell (inf where the goal cannot be reached)."""
-        return self._core.value(_cell(cell, "cell", self.shape))
-
-    @property
-    def values(self) -> np.ndarray:
-        """(rows, cols) float64: a copy of the current cost-to-go V."""
-        return self._core.values
-
-    @property
-    def policy(self) -> np.ndarray:
-        """(rows, cols) uint8: a copy of the current policy (1..8 moves E, NE, ..., SE; 9 goal; 0 none)."""
-        return self._core.policy
-
-    @property
-    def obstacles(self) -> np.ndarray:
-        """(rows, cols) uint8: the current obstacle codes (0 = free)."""
-        return self._core.obstacles
-
-    @property
-    def weights(self) -> Tuple[float, float]:
-        """(alpha_m, alpha_d), resolved at the first solve and kept."""
-        return self._core.alpha_m, self._core.alpha_d
-
-    alpha_m = property(lambda self: self._core.alpha_m, doc="Slope weight, kept from the first solve.")
-    alpha_d = property(lambda self: self._core.alpha_d, doc="Distance weight [per metre], kept from the first solve.")
-    goal = property(lambda self: self._core.goal, doc="The goal (row, col).")
-    slope_limit = property(lambda self: self._core.slope_limit, doc="Largest allowed |dz| / d of a move.")
-    shape = property(lambda self: self._core.shape, doc="(rows, cols).")
-    cell_size = property(lambda self: self._core.cell_size, doc="(dx, dy) in metres.")
-    method = property(lambda self: self._core.method, doc="Solver of the full solves.")
-
-    @property
-    def max_fraction(self) -> float:
-        """Share of the grid past which an update solves again instead of repairing."""
-        return self._core.max_fraction
-
-    @max_fraction.setter
-    def max_fraction(self, f) -> None:
-        self._core.max_fraction = self._fraction(f)
-
-    @property
-    def last_stats(self) -> RepairStats:
-        """Statistics of the last update (or of the first solve)."""
-        return RepairStats(**self._core.last_stats)
-
-    def __repr__(self) -> str:
-        if "_core" not in self.__dict__:  # its construction failed
-            return "<Replanner (not built)>"
-        rows, cols = self.shape
-        return f"<Replanner {rows}x{cols} goal {self.goal}, weights ({self.alpha_m:.6g}, {self.alpha_d:.6g})>"
 
 
 # --------------------------------------------------------------------------------------
@@ -333,287 +109,10 @@ class Replanner:
 # --------------------------------------------------------------------------------------
 
 
-@dataclass
-class ReplanEvent:
-    """One (re)planning of :func:`drive`.
-
-    Attributes
-    ----------
-    index : int
-    kind : str
-        ``'initial'`` (the plan on the prior map), ``'replan'`` (newly sensed
-        obstacles on the plan), ``'extend'`` (the planned path ends ahead,
-        short of the goal: the route is planned on) or ``'stop'`` (no route
-        any more, or no way onto it: the vehicle brakes).
-    t : float
-        Time of the event [s].
-    position : (x, y)
-        The vehicle's reference point [m] (terrain metric frame).
-    heading : float
-        Direction of its horizontal velocity [rad], from +x towards +y.
-    speed : float
-        Its horizontal speed [m/s].
-    cell : (row, col)
-        Where the new route starts (the car's cell when it was planned).
-    cells_changed : int
-        Cells newly blocked in the planner by this event (sensed since the last one).
-    new_cells : (k, 2) int array
-        Those cells.
-    repair : RepairStats
-        What the planner's update did (the first solve for the initial event).
-    solve_seconds : float
-        ``repair.seconds``.
-    route : offroad.Route
-        The new route (unreachable, with its reason, on a ``'stop'`` event).
-    route_length_m : float or None
-    waypoints : (N, 2) array or None
-        Waypoints of the new trajectory (starting at the vehicle).
-    trajectory : offroad.Trajectory or None
-    known_obstacles : (rows, cols) bool
-        The known map at the event (prior obstacles and everything sensed).
-    path_index : int
-        Number of samples of ``DriveResult.path_xy`` driven before the event.
-    note : str
-        How the new plan joins the current motion (the state-space path, its cusps), or why it could not.
-    """
-
-    index: int
-    kind: str
-    t: float
-    position: Tuple[float, float]
-    heading: float
-    speed: float
-    cell: Tuple[int, int]
-    cells_changed: int
-    new_cells: np.ndarray
-    repair: RepairStats
-    solve_seconds: float
-    route: Any
-    route_length_m: Optional[float]
-    waypoints: Optional[np.ndarray]
-    trajectory: Optional[Trajectory]
-    known_obstacles: np.ndarray
-    path_index: int
-    note: str = ""
-    #: The plan's legs as (trajectory, direction): +1 forward, -1 reverse, a cusp between two.
-    legs: List[Tuple[Any, int]] = field(default_factory=list)
-    #: Why each cusp of the plan was needed (one per cusp).
-    cusp_reasons: List[str] = field(default_factory=list)
-    #: The state-space join search's figures (None for the initial plan).
-    join: Optional[dict] = None
-    #: Wall-clock time of the event: repair, join search and trajectories [s].
-    seconds: float = 0.0
-
-    def to_dict(self) -> dict:
-        """The event's figures (no arrays, no trajectory) as a JSON-ready dict."""
-        return {
-            "index": self.index, "kind": self.kind, "t": self.t, "position": list(self.position),
-            "heading": self.heading, "speed": self.speed, "cell": list(self.cell),
-            "cells_changed": self.cells_changed, "repair": self.repair.to_dict(), "solve_seconds": self.solve_seconds,
-            "route_reachable": bool(self.route.reachable), "route_length_m": self.route_length_m,
-            "route_reason": self.route.reason, "note": self.note, "seconds": self.seconds,
-            "directions": [int(d) for _, d in self.legs], "cusp_reasons": list(self.cusp_reasons),
-            "join": self.join,
-        }
 
 
-@dataclass
-class DriveResult:
-    """What :func:`drive` did.
-
-    Attributes
-    ----------
-    reached : bool
-        The vehicle reached the goal cell.
-    reason : str
-        What happened: reached at t, or why not (goal sealed off, no way onto
-        the new route, simulation failure, time limit).
-    stopped : bool
-        The vehicle is at rest at the end (it braked to a stop, or never moved).
-    t : (n,) array
-        Times of the driven samples [s].
-    states : (n, 5) array
-        x, y, psi, v_T, delta at those times.
-    path_xy : (n, 2) array
-        The driven path of the reference point [m] (terrain metric frame).
-    events : list of ReplanEvent
-        The initial plan and every replanning, in order.
-    final_route : offroad.Route
-        The route of the last plan (from the cell where it starts).
-    weights : (alpha_m, alpha_d)
-        The frozen cost weights (resolved on the prior map).
-    known_obstacles, true_blocked, prior_obstacles, sensed : (rows, cols) bool
-        At the end: the known map, the true one (terrain obstacles and
-        ``true_obstacles``), the map's own obstacles, and the cells the sensor
-        has seen.
-    sensed_at : (rows, cols) float
-        When each cell was first seen [s] (inf: never).
-    violations : list of dict
-        Samples at which the vehicle was inside a cell known blocked at the
-        time (more than ``clearance``): t, x, y, cell. Empty when all went well.
-    collisions : list of dict
-        The same against every true obstacle, sensed or not.
-    replanner : Replanner
-        The planner at the end, synchronised with the final known map.
-    """
-
-    reached: bool
-    reason: str
-    stopped: bool
-    t: np.ndarray
-    states: np.ndarray
-    path_xy: np.ndarray
-    events: List[ReplanEvent]
-    final_route: Any
-    weights: Tuple[float, float]
-    known_obstacles: np.ndarray
-    true_blocked: np.ndarray
-    prior_obstacles: np.ndarray
-    sensed: np.ndarray
-    sensed_at: np.ndarray
-    violations: List[dict]
-    collisions: List[dict]
-    replanner: Replanner
-    terrain: Any
-    start: Tuple[int, int]
-    goal: Tuple[int, int]
-    sensor_range: float
-    field_of_view: Optional[float]
-    clearance: float
-    config: TPSMConfig
-    #: (n,) int8 at the driven samples: +1 driving forward, -1 in reverse.
-    direction: Optional[np.ndarray] = None
-    #: The cusps driven (where the car came to rest and changed direction), in
-    #: order: dicts with t, x, y, heading (of the car's body), from ('forward' or
-    #: 'reverse': the direction before the cusp), event (index of the plan it
-    #: belongs to) and reason (why the plan needed it).
-    cusps: List[dict] = field(default_factory=list)
-    #: Whether the sensor's view was occluded by obstacles (ray casting).
-    occlusion: bool = False
-    #: Times the speed profile was planned again on the same path as the known ground grew.
-    retimes: int = 0
-    #: (rows, cols) bool: cells the car stopped before without the sensor ever seeing them (hidden behind
-    #: the corner between two obstacles even from next to them), then treated as obstacles.
-    unseen_blocked: Optional[np.ndarray] = None
-
-    @property
-    def reversals(self) -> int:
-        """Number of cusps driven (changes between forward and reverse)."""
-        return len(self.cusps)
-
-    @property
-    def reverse_length_m(self) -> float:
-        """Length driven in reverse [m]."""
-        if len(self.path_xy) < 2 or self.direction is None:
-            return 0.0
-        step = np.hypot(*np.diff(self.path_xy, axis=0).T)
-        return float(np.sum(step[self.direction[1:] < 0]))
-
-    @property
-    def speed(self) -> np.ndarray:
-        """v_T at the driven samples [m/s]."""
-        return self.states[:, 3] if len(self.states) else np.zeros(0)
-
-    @property
-    def replans(self) -> int:
-        """Number of replanning events (initial plan not counted)."""
-        return sum(e.kind == "replan" for e in self.events)
-
-    @property
-    def duration(self) -> float:
-        """Driving time [s]."""
-        return float(self.t[-1]) if len(self.t) else 0.0
-
-    @property
-    def driven_length_m(self) -> float:
-        """Length of the driven path (horizontal) [m]."""
-        if len(self.path_xy) < 2:
-            return 0.0
-        return float(np.sum(np.hypot(*np.diff(self.path_xy, axis=0).T)))
-
-    def summary(self) -> dict:
-        """The drive's figures as a JSON-ready dict."""
-        fr = self.final_route
-        return {
-            "reached": self.reached, "reason": self.reason, "stopped": self.stopped,
-            "start": list(self.start), "goal": list(self.goal), "duration_s": self.duration,
-            "driven_length_m": self.driven_length_m, "replans": self.replans,
-            "final_route_length_m": fr.length_m if fr is not None and fr.reachable else None,
-            "weights": list(self.weights), "sensor_range_m": self.sensor_range,
-            "field_of_view_deg": self.field_of_view, "clearance_m": self.clearance,
-            "sensed_cells": int(self.sensed.sum()),
-            "sensed_obstacle_cells": int((self.known_obstacles & ~self.prior_obstacles).sum()),
-            "hidden_obstacle_cells": int((self.true_blocked & ~self.prior_obstacles).sum()),
-            "violations": len(self.violations), "collisions": len(self.collisions),
-            "occlusion": self.occlusion, "reversals": self.reversals, "reverse_length_m": self.reverse_length_m,
-            "retimes": self.retimes, "cusps": [dict(c) for c in self.cusps],
-            "unseen_blocked_cells": int(self.unseen_blocked.sum()) if self.unseen_blocked is not None else 0,
-            "events": [e.to_dict() for e in self.events],
-        }
-
-    def __repr__(self) -> str:
-        return (f"<DriveResult {'reached' if self.reached else 'NOT reached'} in {self.duration:.1f} s, "
-                f"{self.replans} replans, {self.reversals} reversals, {len(self.violations)} violations: "
-                f"{self.reason}>")
 
 
-class _Grid:
-    """Cell geometry of a terrain in its metric frame (cell (row, col) centred at (col dx, (rows - 1 - row) dy))."""
-
-    def __init__(self, terrain):
-        self.rows, self.cols = terrain.shape
-        self.dx, self.dy = terrain.cell_size
-        self.z = terrain.elevation
-
-    def rc(self, x, y):
-        col = np.floor(np.asarray(x, dtype=float) / self.dx + 0.5).astype(np.int64)
-        row = self.rows - 1 - np.floor(np.asarray(y, dtype=float) / self.dy + 0.5).astype(np.int64)
-        return row, col
-
-    def cell(self, xy) -> Tuple[int, int]:
-        r, c = self.rc(xy[0], xy[1])
-        return int(r), int(c)
-
-    def inside(self, r, c):
-        return (r >= 0) & (r < self.rows) & (c >= 0) & (c < self.cols)
-
-    def blocked_at(self, mask, x, y):
-        """True where (x, y) lies in a cell of ``mask`` or off the grid."""
-        r, c = self.rc(x, y)
-        ok = self.inside(r, c)
-        out = ~ok
-        out[ok] = mask[r[ok], c[ok]]
-        return out
-
-    def intrudes(self, mask, xy, b):
-        """Points whose L-inf distance to the free cells exceeds b (all four corners of their box blocked)."""
-        xy = np.atleast_2d(xy)
-        res = np.ones(len(xy), dtype=bool)
-        for sx in (-b, b):
-            for sy in (-b, b):
-                res &= self.blocked_at(mask, xy[:, 0] + sx, xy[:, 1] + sy)
-        return res
-
-    def box_cells(self, xy, b):
-        """Flat indices of the cells within L-inf distance b of each point (4 per point, -1 off the grid)."""
-        out = []
-        for sx in (-b, b):
-            for sy in (-b, b):
-                r, c = self.rc(xy[:, 0] + sx, xy[:, 1] + sy)
-                ok = self.inside(r, c)
-                out.append(np.where(ok, r * self.cols + c, -1))
-        return np.stack(out, axis=1)
-
-    def centre(self, cell) -> np.ndarray:
-        return np.array([cell[1] * self.dx, (self.rows - 1 - cell[0]) * self.dy], dtype=float)
-
-    def box_probe(self, pos, half):
-        """(rows, cols, on_grid) of 9 points per sample: the corners, edge middles and centre of its box of
-        half-width ``half`` (< one cell). Every cell the box overlaps holds one of them."""
-        for sx in (-half, 0.0, half):
-            for sy in (-half, 0.0, half):
-                r, c = self.rc(pos[:, 0] + sx, pos[:, 1] + sy)
-                yield r, c, self.inside(r, c)
 
 
 class _KnownMap:
@@ -669,7 +168,7 @@ class _Drive:
                  output_dt, rtol, atol, min_speed, occlusion, allow_reverse, reverse_speed, near_obstacle_speed,
                  known_space, join_expansions):
         self.terrain, self.start, self.goal = terrain, start, goal
-        self.grid = _Grid(terrain)
+        self.grid = DriveGrid(terrain)
         self.prior = terrain.obstacles != 0
         self.true_blocked = true_blocked
         self.known = self.prior.copy()
@@ -757,7 +256,7 @@ class _Drive:
 
         Samples a quarter cell apart where no known obstacle is within a cell (every point of the
         path is within an eighth of a cell of one of them, so in a free cell), and the clearance
-        apart around the others (as :meth:`_Grid.intrudes` wants).
+        apart around the others (as :meth:`DriveGrid.intrudes` wants).
         """
         g = self.grid
         h = 0.25 * min(g.dx, g.dy)
@@ -951,7 +450,7 @@ class _Drive:
                                         np.ascontiguousarray(cells - [r0, c0]), self.slope_limit) + [r0, c0]
         else:
             keep = _core.merge_straight_moves(cells)
-        xy = np.column_stack([keep[:, 1] * g.dx, (g.rows - 1 - keep[:, 0]) * g.dy]).astype(float)
+        xy = g.centres(keep)
         return xy, truncated
 
     def plan_initial(self):
@@ -1304,13 +803,12 @@ def drive(
         vehicle never entered a cell known to be blocked) and more;
         ``.summary()`` for JSON.
     """
-    from .terrain import Terrain
 
     if not isinstance(terrain, Terrain):
         raise OffroadError(f"terrain must be an offroad.Terrain, got {type(terrain).__name__}")
     shape = terrain.shape
-    start = _cell(start, "start", shape)
-    goal = _cell(goal, "goal", shape)
+    start = checks.grid_cell(start, "start", shape)
+    goal = checks.grid_cell(goal, "goal", shape)
     true_extra = np.asarray(true_obstacles)
     if true_extra.shape != shape:
         raise OffroadError(f"true_obstacles must have the terrain's shape {shape}, got {true_extra.shape}")
@@ -1331,7 +829,7 @@ def drive(
     reverse_speed = _positive("reverse_speed", reverse_speed)
     if isinstance(join_expansions, bool) or not isinstance(join_expansions, numbers.Integral) or join_expansions < 1:
         raise OffroadError(f"join_expansions must be an integer >= 1, got {join_expansions!r}")
-    limit = _slope_limit(slope_limit)
+    limit = checks.slope_limit(slope_limit)
     config = TPSMConfig() if config is None else config
     if not isinstance(config, TPSMConfig):
         raise OffroadError(f"config must be an offroad.TPSMConfig, got {type(config).__name__}")
@@ -1556,7 +1054,7 @@ def drive(
         heading, _ = d.heading_speed(state)
         if len(route_cells):  # progress along the route: the nearest of the next route cells
             look = route_cells[route_k:route_k + 64]
-            cen = np.column_stack([look[:, 1] * dx, (g.rows - 1 - look[:, 0]) * dy])
+            cen = g.centres(look)
             route_k += int(np.argmin(np.hypot(cen[:, 0] - p[0], cen[:, 1] - p[1])))
         if t_traj >= leg.traj.duration and leg.stops_short:
             # at rest before ground not yet seen: on when it has been seen since, else it counts as blocked
@@ -1606,126 +1104,3 @@ def drive(
                           final_route)
 
 
-# --------------------------------------------------------------------------------------
-# A scenario on the embedded DEM
-# --------------------------------------------------------------------------------------
-
-
-@dataclass
-class Scenario:
-    """Everything :func:`drive` needs for one replanning scenario.
-
-    ``scenario.drive(**overrides)`` runs it; ``scenario.kwargs()`` gives the
-    keyword arguments. ``obstacles`` names the hidden obstacles (each a
-    boolean mask), ``description`` says what they are.
-    """
-
-    terrain: Any
-    start: Tuple[int, int]
-    goal: Tuple[int, int]
-    true_obstacles: np.ndarray
-    sensor_range: float
-    slope_limit: float
-    config: TPSMConfig
-    field_of_view: Optional[float] = None
-    obstacles: Dict[str, np.ndarray] = field(default_factory=dict)
-    description: str = ""
-
-    def kwargs(self) -> dict:
-        """The arguments of :func:`drive`."""
-        return dict(terrain=self.terrain, start=self.start, goal=self.goal, true_obstacles=self.true_obstacles,
-                    sensor_range=self.sensor_range, slope_limit=self.slope_limit, config=self.config,
-                    field_of_view=self.field_of_view)
-
-    def drive(self, **overrides) -> DriveResult:
-        """:func:`drive` on this scenario (keyword arguments override or add to :meth:`kwargs`)."""
-        kw = self.kwargs()
-        kw.update(overrides)
-        return drive(**kw)
-
-
-def disc_mask(shape, centre, radius) -> np.ndarray:
-    """(rows, cols) bool: the cells whose centres lie within ``radius`` cells of ``centre`` (row, col): a pond."""
-    rr, cc = np.ogrid[:shape[0], :shape[1]]
-    return (rr - centre[0]) ** 2 + (cc - centre[1]) ** 2 <= radius * radius
-
-
-def line_mask(shape, a, b, width=1) -> np.ndarray:
-    """(rows, cols) bool: the cells within width/2 (+ half a cell) of the segment between cells a and b
-    (row, col): a fallen tree, a wall, a fence."""
-    rr, cc = np.mgrid[:shape[0], :shape[1]]
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    ab = b - a
-    n2 = float(ab @ ab)
-    t = np.clip(((rr - a[0]) * ab[0] + (cc - a[1]) * ab[1]) / n2, 0.0, 1.0) if n2 > 0 else np.zeros(rr.shape)
-    d2 = (rr - a[0] - t * ab[0]) ** 2 + (cc - a[1] - t * ab[1]) ** 2
-    return d2 <= (0.5 * width) ** 2 + 0.25
-
-
-def demo_scenario(terrain=None) -> Scenario:
-    """The replanning scenario of the demo on the embedded Minnesota 1 m LiDAR DEM.
-
-    The vehicle drives from the demo's start (40, 330) to its red goal
-    (5, 395) under the dry slope limit, an 80 m route along the edge of a
-    plateau. The map (``scenario.terrain``) is the DEM with a fence on it: a
-    line of obstacle cells running north-south at column 379 with two gates,
-    the one the route takes (rows 8 to 13) and a narrower one further north
-    (rows 1 to 3). The true world (``scenario.true_obstacles``) adds, none of
-    them on the map:
-
-    - a fallen tree line: a 2-cell-wide trunk lying across the route about
-      16 m from the start;
-    - a pond: standing water of radius 4.5 m on the route further on;
-    - a closed corridor: the route's gate in the fence is shut, so the vehicle
-      has to go round by the northern gate.
-
-    Parameters
-    ----------
-    terrain : offroad.Terrain, optional
-        The embedded DEM (``python/offroad/data/minnesota_lidar_1m.tif``) by
-        default; a terrain of the same 400 x 400 shape can be given.
-
-    Returns
-    -------
-    Scenario
-        ``scenario.drive()`` runs :func:`drive` with a 12 m all-round sensor and
-        ``TPSMConfig(v0=2.0, rho=4.0)``; ``scenario.obstacles`` has each hidden
-        obstacle's mask and ``scenario.obstacles_on_map`` the fence.
-    """
-    from .demo import DEMO_GOALS, DEMO_START, embedded_dem_path
-    from .planning import DRY_SLOPE_LIMIT
-    from .terrain import load_terrain
-
-    if terrain is None:
-        terrain = load_terrain(embedded_dem_path())
-    if terrain.shape != (400, 400):
-        raise OffroadError(f"demo_scenario is laid out on the embedded 400 x 400 DEM; got a terrain of {terrain.shape}")
-    shape = terrain.shape
-    fence = line_mask(shape, (0, 379), (45, 379), width=1)
-    gates = {"north gate": (1, 3), "track gate": (8, 13)}
-    for r0, r1 in gates.values():
-        fence[r0:r1 + 1, 379] = False
-    gate = np.zeros(shape, dtype=bool)
-    gate[8:14, 379] = True
-    obstacles = {
-        "fallen tree line": line_mask(shape, (24, 338), (38, 349), width=2),
-        "pond": disc_mask(shape, (27, 362), 4.5),
-        "closed corridor": gate,
-    }
-    start, goal = DEMO_START, DEMO_GOALS["red"]
-    true = np.zeros(shape, dtype=bool)
-    for m in obstacles.values():
-        true |= m
-    true[start] = False
-    true[goal] = False
-    mapped = terrain.with_obstacles(fence, reason="user")
-    true &= mapped.obstacles == 0
-    sc = Scenario(
-        terrain=mapped, start=start, goal=goal, true_obstacles=true, sensor_range=12.0,
-        slope_limit=DRY_SLOPE_LIMIT, config=TPSMConfig(v0=2.0, rho=4.0), obstacles=obstacles,
-        description=("From the demo start (40, 330) to the red goal (5, 395), dry, 80 m: a fallen tree line "
-                     "across the route, a pond on it further on and, at the end, the gate the route takes through "
-                     "a mapped fence is shut (the northern gate is open); none of them is on the map. A 12 m "
-                     "all-round sensor, v0 = 2 m/s."))
-    sc.obstacles_on_map = {"fence": fence}
-    return sc

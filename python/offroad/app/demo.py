@@ -17,11 +17,20 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
+from .study import TABLE_COLUMNS, plan_study, simulate_study, table_markdown
+from ..base.errors import OffroadError
+from ..data import LIDAR_GOALS, LIDAR_START, embedded, embedded_dem_path
+from ..local_path import TPSMConfig, plan_local_path
+from ..output import plots
+from ..output.io import OutputDir
+from ..output.report import Report
+from ..replanning.scenario import demo_scenario
+from ..terrain.load import load_terrain
+from ..weather.readers import load_weather
 
 __all__ = ["CASES", "DEMO_GOALS", "DEMO_START", "WEATHER_DAYS", "DemoDem", "embedded", "embedded_dem_path",
            "read_projected_dem", "run_demo", "format_route_table"]
@@ -54,7 +63,7 @@ CASES: Tuple[Case, ...] = (
          (180, 60), {"red": (27, 35), "green": (178, 208), "blue": (84, 101)},
          "EPSG:4326 GeoTIFF; cells about 78 x 92 m."),
     Case("lidar", "Hilly, 1 m LiDAR: central Minnesota", "minnesota_lidar_1m.tif", None,
-         (40, 330), {"red": (5, 395), "green": (12, 280), "blue": (200, 200)},
+         LIDAR_START, dict(LIDAR_GOALS),
          "EPSG:26915 (UTM 15N) bare-earth LiDAR DEM, 1 m cells."),
 )
 
@@ -63,14 +72,6 @@ DEMO_START: Tuple[int, int] = CASES[2].start
 DEMO_GOALS: Dict[str, Tuple[int, int]] = dict(CASES[2].goals)
 
 
-def embedded(name: str) -> Path:
-    """Path of an embedded data file (see data/SOURCES.md)."""
-    return Path(str(resources.files("offroad") / "data" / name))
-
-
-def embedded_dem_path() -> Path:
-    """Path of the embedded Minnesota 1 m LiDAR DEM."""
-    return embedded("minnesota_lidar_1m.tif")
 
 
 @dataclass
@@ -86,11 +87,9 @@ class DemoDem:
 
 def read_projected_dem(path) -> DemoDem:
     """A projected, metre DEM via :func:`offroad.load_terrain` (kept for scripts written against 0.1)."""
-    from .terrain import load_terrain
 
     t = load_terrain(path)
     if t.crs is None or not t.crs.is_projected or t.crs.axis_info[0].unit_conversion_factor != 1.0:
-        from ._core import OffroadError
 
         raise OffroadError(f"{path}: CRS {t.crs} is not a projected CRS in metres")
     epsg = t.crs.to_epsg()
@@ -99,25 +98,17 @@ def read_projected_dem(path) -> DemoDem:
 
 def format_route_table(rows: List[dict], conditions=("dry", "wet")) -> str:
     """The paper's Table I for the demo's routes, as Markdown."""
-    from .study import table_markdown
 
     return table_markdown(rows, list(conditions))
 
 
 def run_demo(out_dir, *, progress=None) -> dict:
     """Runs the study; writes the report and its files to ``out_dir``; returns a JSON-ready summary."""
-    from .io import OutputDir
 
     t_start = time.perf_counter()
     weather_path = embedded(WEATHER_FILE)
     inputs = [embedded(c.file) for c in CASES] + [weather_path, embedded("nebraska_classes_2-7.laz")]
     with OutputDir(out_dir, inputs=inputs) as out:  # published on a clean exit; nothing half-written on an error
-        from . import plots
-        from .local_path import TPSMConfig, plan_local_path
-        from .report import Report
-        from .study import TABLE_COLUMNS, plan_study, simulate_study
-        from .terrain import load_terrain
-        from .weather import load_weather
 
         record = load_weather(weather_path)
         conditions = {label: record.classify(day) for label, day in WEATHER_DAYS.items()}
@@ -216,7 +207,6 @@ def run_demo(out_dir, *, progress=None) -> dict:
         rep.figures(sim["figures"])
 
         # Online replanning: obstacles the map does not have, found by the car's sensor while it drives.
-        from .replanning import demo_scenario
 
         scenario = demo_scenario(terrain)
         step = progress("driving the replanning scenario") if progress else None

@@ -78,7 +78,7 @@ took minutes); it is not needed:
 Hence the triangles over a component are those of the Delaunay triangulation
 of its ring, or of any set of measured cells holding the ring:
 
-- a component of up to ``_SMALL_HOLE`` cells away from the grid's edge (most
+- a component of up to ``SMALL_HOLE`` cells away from the grid's edge (most
   holes: single cells and small gaps) is interpolated in the triangulation of
   its ring alone, which depends only on the component's shape: one table of
   vertices and weights per shape, computed once (and cached), applied to
@@ -123,11 +123,12 @@ from typing import Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
 
-from ._checks import _real
-from ._core import OffroadError
-from ._limits import check_cells
-from .terrain import (OBSTACLE_CODES, Terrain, _LOCAL, _combine, _crs_label, _horizontal_factor, _show, _to_crs,
-                      _unit_factor, _vertical_factor)
+from ..base import checks
+from ..base.errors import OffroadError
+from ..base.limits import check_cells
+from ..base.text import show
+from .crs import LOCAL, crs_label, horizontal_factor, to_crs, unit_factor, vertical_factor
+from .model import OBSTACLE_CODES, Terrain, combine_obstacles
 
 __all__ = ["grid_lidar", "lidar_info", "ASPRS_CLASSES"]
 
@@ -146,7 +147,7 @@ _HEADER_SIZE = {0: 227, 1: 227, 2: 227, 3: 235, 4: 375}  # bytes, by LAS 1.x min
 _MAX_COORD = 1e9  # |x|, |y|, |z| and header offsets beyond this are not map coordinates
 _MAX_VLRS = 10_000  # (extended) variable-length records: real files hold a handful; laspy reads each
 _POINTS_PER_BYTE = 64  # a LAZ without a chunk table: at most this many points a byte of compressed data
-_SMALL_HOLE = 8  # hole components of up to this many cells use the per-shape tables
+SMALL_HOLE = 8  # hole components of up to this many cells use the per-shape tables
 _PAR_CHUNK_BYTES = 1 << 28  # the parallel LAZ decoder is used while one chunk's points take at most this
 _RASTER_BATCH = 1 << 18  # hole cells (and triangle rows) interpolated at a time, per thread
 _THREADS: Optional[int] = None  # threads for the hole filling (None: the usable cores, at most 4)
@@ -159,7 +160,7 @@ def _why(exc: BaseException) -> str:
     msg = " ".join(str(exc).split()) or "no message"
     if len(msg) > 300:
         msg = msg[:300] + "..."
-    return _show(f"{type(exc).__module__.split('.')[0]}.{type(exc).__name__}: {msg}"
+    return show(f"{type(exc).__module__.split('.')[0]}.{type(exc).__name__}: {msg}"
                  if type(exc).__module__ not in ("builtins",) else f"{type(exc).__name__}: {msg}")
 
 
@@ -168,7 +169,7 @@ def _count(k: int, word: str) -> str:
 
 
 def _error(path, text: str) -> OffroadError:
-    return OffroadError(_show(f"{_show(path)}: {text}"))
+    return OffroadError(show(f"{show(path)}: {text}"))
 
 
 def _arg(name: str, value, expected: str) -> OffroadError:
@@ -276,7 +277,7 @@ class _LaspyLog(logging.Handler):
         except Exception:  # noqa: BLE001 - a log record that cannot be formatted is dropped
             return
         if msg not in self.messages and len(self.messages) < 5:
-            self.messages.append(_show(msg[:300]))
+            self.messages.append(show(msg[:300]))
 
     def __enter__(self) -> "_LaspyLog":
         logging.getLogger("laspy").addHandler(self)
@@ -299,7 +300,7 @@ def _read_cloud(p: Path) -> _Cloud:
             if log.messages:
                 raise OffroadError(f"{exc} [laspy: {'; '.join(log.messages)}]") from None
             raise
-    cloud.notes = [f"{_show(p)}: laspy: {m}" for m in log.messages]
+    cloud.notes = [f"{show(p)}: laspy: {m}" for m in log.messages]
     return cloud
 
 
@@ -610,7 +611,7 @@ def _bounds_warning(p: Path, cloud: _Cloud) -> Optional[str]:
             bad.append(f"{name} {lo:.6g}..{hi:.6g} (header {hlo:.6g}..{hhi:.6g})")
     if not bad:
         return None
-    return (f"{_show(p)}: the header's bounds do not hold all the points: " + ", ".join(bad)
+    return (f"{show(p)}: the header's bounds do not hold all the points: " + ", ".join(bad)
             + "; the grid covers the points")
 
 
@@ -619,9 +620,9 @@ def _given_crs(crs):
     else a 1-tuple of the pyproj CRS, or of None for 'local'."""
     if crs is None:
         return None
-    if isinstance(crs, str) and crs.lower() == _LOCAL:
+    if isinstance(crs, str) and crs.lower() == LOCAL:
         return (None,)
-    return (_to_crs(crs),)
+    return (to_crs(crs),)
 
 
 def _file_crs(path: Path, cloud: _Cloud, given):
@@ -631,9 +632,9 @@ def _file_crs(path: Path, cloud: _Cloud, given):
         err = cloud.crs_error
         raise _error(path,
                      f"the LiDAR file has no CRS record{f' that can be read ({err})' if err else ''}; pass crs= "
-                     f"(--crs on the command line; e.g. 'EPSG:6339', or '{_LOCAL}' for metre coordinates with no known CRS)")
+                     f"(--crs on the command line; e.g. 'EPSG:6339', or '{LOCAL}' for metre coordinates with no known CRS)")
     try:
-        return _to_crs(cloud.crs), "from the file"
+        return to_crs(cloud.crs), "from the file"
     except Exception as exc:  # noqa: BLE001
         raise _error(path, f"the LiDAR file's CRS record cannot be used ({_why(exc)}); pass crs=") from None
 
@@ -648,16 +649,16 @@ def _crs_check(crs, x: float, y: float) -> Optional[str]:
     try:
         lon, lat = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(xc, yc)
     except pyproj.exceptions.ProjError:
-        return f"the centre of the points ({xc:.1f}, {yc:.1f}) cannot be converted to lon/lat in {_crs_label(crs)}"
+        return f"the centre of the points ({xc:.1f}, {yc:.1f}) cannot be converted to lon/lat in {crs_label(crs)}"
     if not (math.isfinite(lon) and math.isfinite(lat)):
-        return f"the centre of the points ({xc:.1f}, {yc:.1f}) has no lon/lat in {_crs_label(crs)}"
+        return f"the centre of the points ({xc:.1f}, {yc:.1f}) has no lon/lat in {crs_label(crs)}"
     area = crs.area_of_use
     if area is None:
         return None
     margin = 1.0  # degrees: tiles near a zone edge are fine
     w, s, e, n = area.bounds
     if not (w - margin <= lon <= e + margin and s - margin <= lat <= n + margin):
-        return (f"suspicious CRS: under {_crs_label(crs)} the points' centre lies at lon {lon:.3f}, lat {lat:.3f}, "
+        return (f"suspicious CRS: under {crs_label(crs)} the points' centre lies at lon {lon:.3f}, lat {lat:.3f}, "
                 f"outside that CRS's area of use ({' - '.join(area.name.split(' - ')[:2])}: lon {w:g}..{e:g}, lat {s:g}..{n:g}); "
                 "the file's CRS tag is probably wrong. Pass crs= with the right one.")
     return None
@@ -679,7 +680,7 @@ def lidar_info(path) -> dict:
         raise _error(p, "no such file")
     cloud = _read_cloud(p)
     try:
-        crs = _to_crs(cloud.crs)
+        crs = to_crs(cloud.crs)
     except Exception:  # noqa: BLE001
         crs = None
     counts = np.bincount(cloud.cls, minlength=256)
@@ -689,7 +690,7 @@ def lidar_info(path) -> dict:
         "source": str(p),
         "format": cloud.format.replace(" point format", ", point format"),
         "points": int(len(cloud)),
-        "crs": _crs_label(crs),
+        "crs": crs_label(crs),
         "horizontal_unit": crs.axis_info[0].unit_name if crs is not None and crs.axis_info else None,
         "bounds": [x0, y0, x1, y1],
         "z_range": [z0, z1],
@@ -700,10 +701,8 @@ def lidar_info(path) -> dict:
 
 # --- arguments --------------------------------------------------------------------------------------------
 def _resolution(resolution) -> Tuple[float, float]:
-    from .planning import _cell_size
-
     try:
-        return _cell_size(resolution)
+        return checks.cell_size(resolution)
     except (ValueError, TypeError) as exc:
         raise _arg("resolution", resolution,
                    f"a finite number of metres > 0 or a pair (dx, dy) of them ({exc})") from None
@@ -712,7 +711,7 @@ def _resolution(resolution) -> Tuple[float, float]:
 def _finite(v, what: str) -> float:
     """A real number (offroad's rule: no bools, no strings, ints beyond float refused) that is finite, else NaN."""
     try:
-        f = _real(v, what)
+        f = checks.real(v, what)
     except OffroadError:
         return math.nan
     return f if math.isfinite(f) else math.nan
@@ -783,22 +782,22 @@ def grid_lidar(
     p = Path(path)
     res = None if resolution is None else _resolution(resolution)
     vegetation_height, window = _check_args(vegetation_height, fill_holes, bounds)
-    zf_given = _unit_factor(z_unit, "z_unit") if z_unit is not None else None
+    zf_given = unit_factor(z_unit, "z_unit") if z_unit is not None else None
     given = _given_crs(crs)
     cloud = _read_cloud(p)
     the_crs, crs_source = _file_crs(p, cloud, given)
     hf = 1.0
     if the_crs is not None:
         if the_crs.is_geographic:
-            raise _error(p, f"LiDAR in a geographic CRS ({_crs_label(the_crs)}) is not supported; reproject it "
+            raise _error(p, f"LiDAR in a geographic CRS ({crs_label(the_crs)}) is not supported; reproject it "
                             "to a projected CRS (or pass crs= if the file's CRS tag is wrong)")
-        hf = _horizontal_factor(the_crs)
+        hf = horizontal_factor(the_crs)
     if zf_given is not None:
         zf, z_note = zf_given, "given by the caller"
     else:
-        vf = _vertical_factor(the_crs)
+        vf = vertical_factor(the_crs)
         zf, z_note = (vf, "the CRS's vertical unit") if vf else (hf, "the horizontal unit (no vertical CRS)")
-    warns = list(cloud.notes) + [f"{_show(p)}: {w}" for w in [_crs_check(the_crs, *_centre(cloud))] if w]
+    warns = list(cloud.notes) + [f"{show(p)}: {w}" for w in [_crs_check(the_crs, *_centre(cloud))] if w]
     bw = _bounds_warning(p, cloud)
     if bw:
         warns.append(bw)
@@ -842,7 +841,7 @@ def grid_lidar(
     else:
         rx, ry = res
         res_note = "given by the caller"
-    what = f"{_show(p)}: a {rx:g} x {ry:g} m grid over these points"
+    what = f"{show(p)}: a {rx:g} x {ry:g} m grid over these points"
     sx, sy = rx / hf, ry / hf  # map units
     # the origin in cells and the span in cells, finite (Python's float division overflows to inf, and the
     # floor of inf is an OverflowError)
@@ -889,19 +888,19 @@ def grid_lidar(
 
     transform = Affine(sx, 0.0, x_lo, 0.0, -sy, y_hi)
     obst = np.zeros((rows, cols), dtype=np.uint8)
-    _combine(obst, ~np.isfinite(elev), OBSTACLE_CODES["nodata"])
+    combine_obstacles(obst, ~np.isfinite(elev), OBSTACLE_CODES["nodata"])
     flat = elev.ravel()
     for code, c in (("water", _WATER), ("building", _BUILDING)):
         hit = np.zeros(n, dtype=bool)
         hit[cell[cls == c]] = True
-        _combine(obst, hit.reshape(rows, cols), OBSTACLE_CODES[code])
+        combine_obstacles(obst, hit.reshape(rows, cols), OBSTACLE_CODES[code])
     veg = (cls >= _VEGETATION[0]) & (cls <= _VEGETATION[-1])
     vc = cell[veg]
     above = (cloud.Z[veg] * sz + oz) * zf - flat[vc]
     tall = above > vegetation_height  # False where the ground is nodata (NaN)
     hit = np.zeros(n, dtype=bool)
     hit[vc[tall]] = True
-    _combine(obst, hit.reshape(rows, cols), OBSTACLE_CODES["vegetation"])
+    combine_obstacles(obst, hit.reshape(rows, cols), OBSTACLE_CODES["vegetation"])
     del veg, vc, above, tall, hit, cell
     per_class = np.bincount(cls, minlength=256)
     info = {
@@ -920,7 +919,7 @@ def grid_lidar(
         "vegetation_height_m": vegetation_height,
     }
     if not has_ground:
-        warns.append(f"{_show(p)}: the tile has no ground class (2); the DEM uses the lowest return per cell")
+        warns.append(f"{show(p)}: the tile has no ground class (2); the DEM uses the lowest return per cell")
     return Terrain(elev, (rx, ry), obstacles=obst, crs=the_crs, transform=transform, source=str(p),
                    warnings=tuple(warns), info=info)
 
@@ -1128,7 +1127,7 @@ def _fill(elev: np.ndarray, measured: np.ndarray, out: Optional[np.ndarray] = No
         np.maximum.at(rmax, lab, hr)
         np.minimum.at(cmin, lab, hc)
         np.maximum.at(cmax, lab, hc)
-    small = (size <= _SMALL_HOLE) & (rmin > 0) & (cmin > 0) & (rmax < rows - 1) & (cmax < cols - 1)
+    small = (size <= SMALL_HOLE) & (rmin > 0) & (cmin > 0) & (rmax < rows - 1) & (cmax < cols - 1)
     small[0] = False
     if small.any():
         _fill_small(elev, labels, small, rmin, rmax, cmin, cmax, out, filled)
