@@ -159,6 +159,29 @@ class _Plan:
     def ok(self) -> bool:
         return bool(self.legs)
 
+@dataclass
+class _Loop:
+    """What the loop of :func:`drive` carries from one stretch to the next."""
+
+    plan: _Plan
+    final_route: Any
+    p: np.ndarray              # the car's position
+    heading: float             # its direction of travel
+    carry: np.ndarray          # cells to decide on at the next sensing (known before it)
+    max_time: float
+    look_ahead: float          # how far ahead the end of a plan or a horizon calls for planning on [m]
+    route_cells: np.ndarray
+    route_k: int = 0           # progress along the route: index into route_cells
+    state: Optional[np.ndarray] = None  # None: the first stretch starts matched to the first trajectory
+    t_global: float = 0.0
+    t_traj: float = 0.0        # time along the trajectory of the leg being driven
+    t_offset: float = 0.0      # t_global where that trajectory starts
+    li: int = 0                # the leg being driven
+    force: bool = False        # replan whatever was sensed (the car stopped before ground it cannot see)
+    extend: bool = False       # the replan extends a plan that ends short of the goal
+    s_now: float = 0.0         # arc length along the leg's trajectory at the last sensing
+    last_run: Any = None       # the last stretch simulated
+
 
 class _Drive:
     """State of one drive (see :func:`drive`)."""
@@ -166,7 +189,7 @@ class _Drive:
     def __init__(self, terrain, start, goal, true_blocked, sensor_range, fov, slope_limit, config, weights, method,
                  max_fraction, vehicle, gains, control_rate, limits, surface, shortcut, clearance, sense_interval,
                  output_dt, rtol, atol, min_speed, occlusion, allow_reverse, reverse_speed, near_obstacle_speed,
-                 known_space, join_expansions):
+                 known_space, join_expansions, field_of_view=None):
         self.terrain, self.start, self.goal = terrain, start, goal
         self.grid = DriveGrid(terrain)
         self.prior = terrain.obstacles != 0
@@ -175,6 +198,7 @@ class _Drive:
         self.sensed = np.zeros(terrain.shape, dtype=bool)
         self.sensed_at = np.full(terrain.shape, np.inf)
         self.sensor_range, self.fov, self.occlusion = sensor_range, fov, occlusion
+        self.field_of_view = field_of_view  # as given (fov: in radians)
         self.slope_limit, self.config = slope_limit, config
         self.vehicle, self.gains, self.control_rate, self.limits = vehicle, gains, control_rate, limits
         self.surface, self.shortcut, self.clearance = surface, shortcut, clearance
@@ -218,6 +242,8 @@ class _Drive:
         self.sensed_obstacles = np.zeros(terrain.shape, dtype=bool)
         self.any_sensed_obstacle = False
         self.unseen_blocked = np.zeros(terrain.shape, dtype=bool)  # see block_unseen
+        self.lp: Optional[_Loop] = None  # the loop's state (see begin)
+        self.result: Optional[DriveResult] = None  # set by finish
 
     # --- maps ---------------------------------------------------------------------------------
     def known_terrain(self):
@@ -683,6 +709,339 @@ class _Drive:
         cfg = replace(self.config, v_start=v, v_end=0.0, v0=max(self.config.v0, v))
         return plan_local_path(w, cfg, surface=self.surface)
 
+    # --- the loop of drive(): sense, decide, repair and join, drive a stretch ----------------------------
+    def finish(self, reached, reason, stopped, final_route) -> DriveResult:
+        """The drive is over: its result (also ``self.result``)."""
+        if self.pending:  # the planner ends in step with the known map
+            self.apply_pending()
+        p0 = self.grid.centre(self.start)
+        t = np.concatenate(self.ts) if self.ts else np.zeros(1)
+        x = np.concatenate(self.xs) if self.xs else np.array([[p0[0], p0[1], 0.0, 0.0, 0.0]])
+        direction = np.concatenate(self.dirs) if self.dirs else np.ones(1, dtype=np.int8)
+        self.result = DriveResult(
+            reached=reached, reason=reason, stopped=stopped, t=t, states=x, path_xy=x[:, :2].copy(),
+            events=self.events, final_route=final_route, weights=self.replanner.weights,
+            known_obstacles=self.known.copy(), true_blocked=self.true_blocked, prior_obstacles=self.prior,
+            sensed=self.sensed, sensed_at=self.sensed_at, violations=self.violations,
+            collisions=self.collisions, replanner=self.replanner, terrain=self.terrain, start=self.start,
+            goal=self.goal, sensor_range=self.sensor_range, field_of_view=self.field_of_view,
+            clearance=self.clearance, config=self.config, direction=direction, cusps=self.cusps,
+            occlusion=self.occlusion, retimes=self.retimes, unseen_blocked=self.unseen_blocked)
+        return self.result
+
+    def begin(self, max_time: Optional[float]) -> None:
+        """The first plan, from the start cell, and the loop's state; without one the drive is over at once."""
+        config = self.config
+        p0 = self.grid.centre(self.start)
+        first = self.replanner.last_stats
+        plan = self.plan_initial()
+        heading0 = 0.0
+        carry = np.zeros((0, 2), dtype=np.int64)
+        if plan.ok:
+            _, tan, _ = plan.legs[0].traj.evaluate([0.0])
+            heading0 = math.atan2(tan[0, 1], tan[0, 0])
+            carry = self.sense(p0, heading0, 0.0)  # decided on in the loop's first pass
+            if not self.pending:  # what the sensor sees at the start sets the first trajectory's speed
+                leg0 = plan.legs[0]
+                traj0, hz, _ = self.driven(leg0.path, 0.0, config.v_start, config.v_end, leg0.truncated)
+                plan.legs[0] = replace(leg0, traj=traj0, horizon=hz)
+        v_init = config.v0 if config.v_start is None else config.v_start
+        self.event("initial" if plan.ok else "stop", 0.0, p0, heading0, v_init if plan.ok else 0.0, self.start, [],
+                   first, plan)
+        if not plan.ok:
+            self.finish(False, plan.note, True, plan.route)
+            return
+        if max_time is None:
+            max_time = 60.0 + 10.0 * plan.route.length_m / config.v0
+        g = self.grid
+        look_ahead = (config.v0 * config.v0 / (2 * config.decel_max) + config.v0 * self.sense_interval
+                      + max(g.dx, g.dy))
+        self.lp = _Loop(plan=plan, final_route=plan.route, p=p0, heading=heading0, carry=carry, max_time=max_time,
+                        look_ahead=look_ahead, route_cells=np.asarray(plan.route.cells))
+
+    def adopt(self, plan: _Plan) -> None:
+        """Drive ``plan`` from now on, from the start of its first leg."""
+        lp = self.lp
+        lp.plan, lp.li, lp.t_traj, lp.t_offset = plan, 0, 0.0, lp.t_global
+        lp.final_route = plan.route
+        lp.route_cells, lp.route_k = np.asarray(plan.route.cells), 0
+
+    def resume(self, leg: _Leg, s_path: float, tail: Trajectory, hz: float) -> _Leg:
+        """Drive on along the same leg from its arc length s_path with the new trajectory ``tail`` (a retime)."""
+        lp = self.lp
+        lp.plan.legs[lp.li] = leg = replace(leg, traj=tail, offset=s_path, horizon=hz)
+        lp.t_traj, lp.t_offset = 0.0, lp.t_global
+        return leg
+
+    def add_cusp(self, direction_from: int, reason: str) -> None:
+        lp = self.lp
+        self.cusps.append({"t": lp.t_global, "x": float(lp.p[0]), "y": float(lp.p[1]),
+                           "heading": float(lp.state[2]),
+                           "from": "forward" if direction_from > 0 else "reverse",
+                           "event": len(self.events) - 1, "reason": reason})
+
+    def at_rest(self, state) -> bool:
+        return abs(float(state[3])) <= 2.0 * self.min_speed * (1 + 1e-9)
+
+    def sense_and_decide(self) -> bool:
+        """1. sense, 2. decide: whether to plan again now (a newly known obstacle on what is ahead, the end of
+        a plan short of the goal drawing near, or a replan forced at the last stretch)."""
+        lp = self.lp
+        leg = lp.plan.legs[lp.li]
+        new = self.sense(lp.p, lp.heading, lp.t_global)
+        if len(lp.carry):
+            new, lp.carry = np.vstack([lp.carry, new]), lp.carry[:0]
+        lp.s_now = s_now = float(leg.traj.sample([lp.t_traj]).s[0])
+        hit = self.blocks_ahead(new, leg, s_now)
+        if not hit and not lp.force and lp.state is not None and leg.truncated and lp.li == len(lp.plan.legs) - 1 \
+                and leg.path.length - (leg.offset + s_now) <= lp.look_ahead + max(self.grid.dx, self.grid.dy):
+            lp.force, lp.extend = True, True  # the planned path ends ahead, short of the goal: plan the route on
+        if hit or lp.force:
+            lp.force = False
+            return True
+        return False
+
+    def blocks_ahead(self, new: np.ndarray, leg: _Leg, s_now: float) -> bool:
+        """Whether one of the newly known cells lies on the rest of the plan (the corridor of every leg still
+        to drive) or on the route ahead."""
+        if not len(new):
+            return False
+        lp = self.lp
+        flat = new[:, 0] * self.grid.cols + new[:, 1]
+        for j in range(lp.li, len(lp.plan.legs)):
+            cells, last_s = lp.plan.legs[j].corridor
+            if not len(cells):
+                continue
+            pos = np.minimum(np.searchsorted(cells, flat), len(cells) - 1)
+            on = cells[pos] == flat
+            if j == lp.li:
+                on &= last_s[pos] >= leg.offset + s_now - 1e-9
+            if on.any():
+                return True
+        if len(lp.route_cells):
+            ahead = lp.route_cells[lp.route_k:]
+            return bool(np.any((ahead[:, None, 0] == new[None, :, 0]) & (ahead[:, None, 1] == new[None, :, 1])))
+        return False
+
+    def replan(self) -> bool:
+        """3. repair, 4. join: a new plan from where the car is. False when there is none to drive on at once:
+        the drive is over, or the car braked to rest and planned again from there (the loop starts over)."""
+        lp = self.lp
+        leg = lp.plan.legs[lp.li]
+        tic = time.perf_counter()
+        stats, cells = self.apply_pending()
+        if lp.state is None:  # not moved yet: plan again from the start, as at first
+            hd, sp = lp.heading, float(leg.traj.sample([0.0]).speed[0])
+            new_plan = self.plan_initial()
+            new_plan.note = "before moving: " + new_plan.note
+        else:
+            hd, sp = self.heading_speed(lp.state)
+            new_plan = self.plan_from(lp.state, 0 if self.at_rest(lp.state) else leg.direction)
+        seconds = time.perf_counter() - tic
+        if not new_plan.ok:
+            # the goal is sealed off, or there is no way onto the new route: brake to a stop on the path
+            self.event("stop", lp.t_global, lp.p, hd, sp, self.grid.cell(lp.p), cells, stats, new_plan, seconds)
+            self.stop_or_plan_from_rest(leg, new_plan)
+            return False
+        self.event("extend" if lp.extend and not len(cells) else "replan", lp.t_global, lp.p, hd, sp,
+                   new_plan.route.cells[0], cells, stats, new_plan, seconds)
+        lp.extend = False
+        self.adopt(new_plan)
+        if lp.state is not None and self.at_rest(lp.state):
+            lp.state[3] = 2.0 * self.min_speed * new_plan.legs[0].direction  # from rest, the way the plan starts
+        return True
+
+    def stop_or_plan_from_rest(self, leg: _Leg, failed: _Plan) -> None:
+        """No new plan: brake to rest along the current leg; at rest, plan again from there (or back out the way
+        the car came), else the drive stops with the reason."""
+        if self.lp.state is None:
+            self.finish(False, failed.note + "; the vehicle did not move", True, failed.route)
+            return
+        braked = self.brake_to_rest(leg, failed)
+        if braked is None:  # braking is not possible: the drive is over
+            return
+        run, stopped, stop_note = braked
+        if not failed.sealed and stopped and (run is None or run.ok or run.stopped):
+            # at rest on the known path: plan again from rest (any direction, no braking distance)
+            self.plan_from_rest(leg, failed, run, stop_note)
+            return
+        self.finish(False, failed.note + stop_note, stopped, failed.route)
+
+    def brake_to_rest(self, leg: _Leg, failed: _Plan):
+        """(last run or None, stopped, note) of braking along the leg; None when braking is not possible (the
+        drive is then over)."""
+        lp = self.lp
+        state = lp.state
+        try:
+            bt, b0, b1 = self.brake_on(leg, lp.t_traj, state)
+        except ValueError as exc:
+            self.finish(False, f"{failed.note}; braking is not possible ({exc})", False, failed.route)
+            return None
+        if bt is None:  # at rest already
+            run = None
+            v_end = float(abs(state[3]))
+            last_xy = (float(state[0]), float(state[1]))
+        else:
+            b1 = bt.duration if b1 is None else b1
+            run = self.run(bt, np.asarray(state), b0, b1, leg.direction)
+            self.record(lp.t_global - b0, run, first=False, direction=leg.direction)
+            v_end = float(abs(run.state[-1, 3]))
+            lp.t_global += float(run.t[-1]) - b0
+            last_xy = (float(run.state[-1, 0]), float(run.state[-1, 1]))
+        stopped = v_end <= 2 * self.min_speed
+        stop_note = (f"; the vehicle braked to {v_end:.3g} m/s at ({last_xy[0]:.2f}, "
+                     f"{last_xy[1]:.2f}), t = {lp.t_global:.2f} s")
+        return run, stopped, stop_note
+
+    def plan_from_rest(self, leg: _Leg, failed: _Plan, run, stop_note: str) -> None:
+        """At rest after braking: sense, plan from rest (else back out the way the car came, once) and drive
+        that plan; else the drive stops with the reason."""
+        lp = self.lp
+        lp.state = state = np.array(lp.state if run is None else run.state[-1], dtype=float)
+        lp.p = p = state[:2].copy()
+        tic = time.perf_counter()
+        hd, _ = self.heading_speed(state)
+        self.sense(p, hd, lp.t_global)  # what the car sees from where it came to rest
+        rest_cells = np.array(self.pending, dtype=np.int64).reshape(-1, 2)
+        rest_stats = self.apply_pending()[0] if len(rest_cells) else self.replanner.last_stats
+        rest_plan = self.plan_from(state, 0)
+        if not rest_plan.ok and not rest_plan.sealed and not leg.replan_at_end:
+            rest_plan = self.retrace_plan(state, rest_plan)  # once: not back and forth
+        if rest_plan.ok:
+            rest_plan.note = f"from rest, after braking ({failed.note}): {rest_plan.note}"
+            hd, _ = self.heading_speed(state)
+            self.event("replan", lp.t_global, p, hd, 0.0, rest_plan.route.cells[0], rest_cells, rest_stats,
+                       rest_plan, time.perf_counter() - tic)
+            if rest_plan.legs[0].direction != leg.direction:  # at rest, it starts the other way
+                self.add_cusp(leg.direction, rest_plan.note)
+            self.adopt(rest_plan)
+            state[3] = 2.0 * self.min_speed * rest_plan.legs[0].direction
+            lp.heading = hd
+            return
+        stop_note += f"; from rest: {rest_plan.note}"
+        if rest_plan.sealed:  # the goal turned out sealed off: that is the reason
+            self.event("stop", lp.t_global, p, hd, 0.0, self.grid.cell(p), rest_cells, rest_stats, rest_plan,
+                       time.perf_counter() - tic)
+            self.finish(False, rest_plan.note + f"; the vehicle is at rest at ({p[0]:.2f}, "
+                        f"{p[1]:.2f}), t = {lp.t_global:.2f} s", True, rest_plan.route)
+            return
+        self.finish(False, rest_plan.note + stop_note, True, rest_plan.route)
+
+    def retime_if_seen_ahead(self) -> None:
+        """5. the ground seen ahead has grown: plan the speed again on the same path, to a farther horizon."""
+        lp = self.lp
+        leg = lp.plan.legs[lp.li]
+        if not (self.known_space and lp.state is not None and math.isfinite(leg.horizon)
+                and leg.horizon - (leg.offset + lp.s_now) <= lp.look_ahead):
+            return
+        v_ref = float(leg.traj.sample([lp.t_traj]).speed[0])
+        s_path = leg.offset + lp.s_now
+        try:
+            _, hz, _ = self.known_limits(leg.path, s_path, v_ref)
+            if hz > leg.horizon + 0.25 * min(self.grid.dx, self.grid.dy):
+                tail, hz, _ = self.driven(leg.path, s_path, v_ref, leg.v_end, leg.truncated)
+            else:
+                tail = None
+        except ValueError:
+            tail = None
+        if tail is not None:
+            self.retimes += 1
+            self.resume(leg, s_path, tail, hz)
+
+    def drive_stretch(self) -> bool:
+        """6. drive the next ``sense_interval`` seconds of the leg (or to its end); False when the simulation
+        failed (the drive is then over)."""
+        lp = self.lp
+        g = self.grid
+        leg = lp.plan.legs[lp.li]
+        t_end = min(lp.t_traj + self.sense_interval, leg.traj.duration)
+        if leg.traj.duration - t_end < 1e-9 * (1 + leg.traj.duration):
+            t_end = leg.traj.duration
+        run = self.run(leg.traj, None if lp.state is None else np.asarray(lp.state), lp.t_traj, t_end, leg.direction)
+        self.record(lp.t_offset, run, first=lp.state is None, direction=leg.direction)
+        lp.last_run = run
+        if run.stopped:  # the trajectory brought the car to rest (v_end = 0): its end, for what follows
+            t_end = leg.traj.duration
+        if not run.ok:
+            last = np.asarray(run.state[-1])
+            self.finish(False, f"the simulation stopped at t = {lp.t_offset + run.t[-1]:.2f} s: {run.message}",
+                        bool(abs(last[3]) < 2 * self.min_speed), lp.final_route)
+            return False
+        lp.state = np.array(run.state[-1], dtype=float)
+        lp.t_global = lp.t_offset + float(run.t[-1]) if run.stopped else lp.t_offset + t_end
+        lp.t_traj = t_end
+        lp.p = lp.state[:2].copy()
+        lp.heading, _ = self.heading_speed(lp.state)
+        if len(lp.route_cells):  # progress along the route: the nearest of the next route cells
+            look = lp.route_cells[lp.route_k:lp.route_k + 64]
+            cen = g.centres(look)
+            lp.route_k += int(np.argmin(np.hypot(cen[:, 0] - lp.p[0], cen[:, 1] - lp.p[1])))
+        return True
+
+    def handle_end_of_leg(self) -> bool:
+        """At the end of the leg's trajectory: wait for unseen ground, plan on, turn at a cusp or end the drive.
+        False when the leg goes on."""
+        lp = self.lp
+        leg = lp.plan.legs[lp.li]
+        if lp.t_traj < leg.traj.duration:
+            return False
+        last_leg = lp.li == len(lp.plan.legs) - 1
+        if leg.stops_short:
+            self.at_horizon(leg)
+        elif (leg.truncated or leg.replan_at_end) and last_leg:
+            lp.force, lp.extend = True, True  # at rest at the end of a plan short of the goal: plan the route on
+            lp.state[3] = 2.0 * self.min_speed * leg.direction
+        elif not last_leg:  # at rest at the end of a leg: a cusp, the car starts the other way
+            nxt = lp.plan.legs[lp.li + 1]
+            self.add_cusp(leg.direction, leg.reason)
+            lp.state[3] = 2.0 * self.min_speed * nxt.direction
+            lp.li, lp.t_traj, lp.t_offset = lp.li + 1, 0.0, lp.t_global
+        else:
+            self.end_of_plan()
+        return True
+
+    def at_horizon(self, leg: _Leg) -> None:
+        """At rest before ground not yet seen: on when it has been seen since, else it counts as blocked."""
+        lp = self.lp
+        s_path = leg.offset + leg.traj.length
+        lp.state[3] = 2.0 * self.min_speed * leg.direction
+        _, hz, _ = self.known_limits(leg.path, s_path, None)
+        if hz > leg.horizon + 0.25 * min(self.grid.dx, self.grid.dy):
+            tail, hz, _ = self.driven(leg.path, s_path, 2.0 * self.min_speed, leg.v_end, leg.truncated)
+            self.retimes += 1
+            self.resume(leg, s_path, tail, hz)
+            return
+        lp.carry = self.unseen_ahead(leg)
+        self.block_unseen(lp.carry)
+        lp.force = bool(len(lp.carry))
+        if not len(lp.carry):  # nothing unseen after all (numerical edge): drive on
+            tail, hz, _ = self.driven(leg.path, s_path, 2.0 * self.min_speed, leg.v_end, leg.truncated)
+            self.resume(leg, s_path, tail, hz)
+        lp.state[3] = 2.0 * self.min_speed * leg.direction
+
+    def end_of_plan(self) -> None:
+        """The end of the plan's last leg: at the goal, or short of it (the drive is over either way)."""
+        lp = self.lp
+        g = self.grid
+        p, goal = lp.p, self.goal
+        end_cell = g.cell(p)
+        if end_cell == goal or np.hypot(*(p - g.centre(goal))) <= 0.5 * max(g.dx, g.dy):
+            self.finish(True, f"reached the goal {goal} at t = {lp.t_global:.2f} s after "
+                              f"{sum(e.kind == 'replan' for e in self.events)} replans and {len(self.cusps)} "
+                              f"reversal{'s' if len(self.cusps) != 1 else ''}",
+                        bool(abs(lp.state[3]) < 2 * self.min_speed), lp.final_route)
+        elif lp.last_run.stopped:
+            self.finish(False, f"the car came to rest at {end_cell}, short of the goal {goal}", True,
+                        lp.final_route)
+        else:
+            self.finish(False, f"the trajectory ended at {end_cell}, not at the goal {goal}", False, lp.final_route)
+
+    def give_up_if_late(self) -> None:
+        lp = self.lp
+        if lp.t_global > lp.max_time:
+            self.finish(False, f"gave up after {lp.t_global:.1f} s of driving (max_time {lp.max_time:.1f} s)",
+                        False, lp.final_route)
+
 
 def _dedupe(w: np.ndarray) -> np.ndarray:
     """Waypoints without consecutive near-duplicates (closer than 1e-6 m)."""
@@ -855,252 +1214,14 @@ def drive(
     d = _Drive(terrain, start, goal, (terrain.obstacles != 0) | true_extra, sensor_range, fov, limit, config, weights,
                method, max_fraction, vehicle, gains, control_rate, limits, surface, shortcut, clearance,
                sense_interval, output_dt, rtol, atol, min_speed, bool(occlusion), bool(allow_reverse), reverse_speed,
-               near_obstacle_speed, bool(known_space), int(join_expansions))
-    g = d.grid
-    p0 = g.centre(start)
-
-    def finish(reached, reason, stopped, final_route):
-        if d.pending:  # the planner ends in step with the known map
-            d.apply_pending()
-        t = np.concatenate(d.ts) if d.ts else np.zeros(1)
-        x = np.concatenate(d.xs) if d.xs else np.array([[p0[0], p0[1], 0.0, 0.0, 0.0]])
-        direction = np.concatenate(d.dirs) if d.dirs else np.ones(1, dtype=np.int8)
-        return DriveResult(
-            reached=reached, reason=reason, stopped=stopped, t=t, states=x, path_xy=x[:, :2].copy(),
-            events=d.events, final_route=final_route, weights=d.replanner.weights, known_obstacles=d.known.copy(),
-            true_blocked=d.true_blocked, prior_obstacles=d.prior, sensed=d.sensed, sensed_at=d.sensed_at,
-            violations=d.violations,
-            collisions=d.collisions, replanner=d.replanner, terrain=terrain, start=start, goal=goal,
-            sensor_range=sensor_range, field_of_view=field_of_view, clearance=clearance, config=config,
-            direction=direction, cusps=d.cusps, occlusion=bool(occlusion), retimes=d.retimes,
-            unseen_blocked=d.unseen_blocked)
-
-    first = d.replanner.last_stats
-    plan = d.plan_initial()
-    heading0 = 0.0
-    carry = np.zeros((0, 2), dtype=np.int64)
-    if plan.ok:
-        _, tan, _ = plan.legs[0].traj.evaluate([0.0])
-        heading0 = math.atan2(tan[0, 1], tan[0, 0])
-        carry = d.sense(p0, heading0, 0.0)  # decided on in the loop's first pass
-        if not d.pending:  # what the sensor sees at the start sets the first trajectory's speed
-            leg0 = plan.legs[0]
-            traj0, hz, _ = d.driven(leg0.path, 0.0, config.v_start, config.v_end, leg0.truncated)
-            plan.legs[0] = replace(leg0, traj=traj0, horizon=hz)
-    v_init = config.v0 if config.v_start is None else config.v_start
-    d.event("initial" if plan.ok else "stop", 0.0, p0, heading0, v_init if plan.ok else 0.0, start, [], first, plan)
-    if not plan.ok:
-        return finish(False, plan.note, True, plan.route)
-    if max_time is None:
-        max_time = 60.0 + 10.0 * plan.route.length_m / config.v0
-
-    final_route = plan.route
-    state = None  # None: the first stretch starts matched to the first trajectory
-    t_global, t_traj, t_offset = 0.0, 0.0, 0.0
-    li = 0  # the leg being driven
-    force = False  # replan whatever was sensed (the car stopped before ground it cannot see)
-    extend = False  # the replan extends a plan that ends short of the goal
-    p, heading = p0, heading0
-    route_cells = np.asarray(plan.route.cells)
-    route_k = 0
-    look_ahead = config.v0 * config.v0 / (2 * config.decel_max) + config.v0 * sense_interval + max(dx, dy)
-    while True:
-        leg = plan.legs[li]
-        # 1. sense
-        new = d.sense(p, heading, t_global)
-        if len(carry):
-            new, carry = np.vstack([carry, new]), carry[:0]
-        s_now = float(leg.traj.sample([t_traj]).s[0])
-        # 2. decide: does a newly known obstacle lie on what is ahead?
-        hit = False
-        if len(new):
-            flat = new[:, 0] * g.cols + new[:, 1]
-            for j in range(li, len(plan.legs)):
-                cells, last_s = plan.legs[j].corridor
-                if not len(cells):
-                    continue
-                pos = np.minimum(np.searchsorted(cells, flat), len(cells) - 1)
-                on = cells[pos] == flat
-                if j == li:
-                    on &= last_s[pos] >= leg.offset + s_now - 1e-9
-                if on.any():
-                    hit = True
-                    break
-            if not hit and len(route_cells):
-                ahead = route_cells[route_k:]
-                hit = bool(np.any((ahead[:, None, 0] == new[None, :, 0]) & (ahead[:, None, 1] == new[None, :, 1])))
-        if not hit and not force and state is not None and leg.truncated and li == len(plan.legs) - 1 \
-                and leg.path.length - (leg.offset + s_now) <= look_ahead + max(dx, dy):
-            force, extend = True, True  # the planned path ends ahead, short of the goal: plan the route on
-        if hit or force:
-            force = False
-            # 3. repair, 4. join
-            tic = time.perf_counter()
-            stats, cells = d.apply_pending()
-            if state is None:  # not moved yet: plan again from the start, as at first
-                hd, sp = heading, float(leg.traj.sample([0.0]).speed[0])
-                new_plan = d.plan_initial()
-                new_plan.note = "before moving: " + new_plan.note
-            else:
-                hd, sp = d.heading_speed(state)
-                at_rest = abs(float(state[3])) <= 2.0 * min_speed * (1 + 1e-9)
-                new_plan = d.plan_from(state, 0 if at_rest else leg.direction)
-            seconds = time.perf_counter() - tic
-            if not new_plan.ok:
-                # the goal is sealed off, or there is no way onto the new route: brake to a stop on the path
-                d.event("stop", t_global, p, hd, sp, g.cell(p), cells, stats, new_plan, seconds)
-                stopped, stop_note = True, ""
-                if state is None:
-                    stop_note = "; the vehicle did not move"
-                else:
-                    try:
-                        bt, b0, b1 = d.brake_on(leg, t_traj, state)
-                    except ValueError as exc:
-                        return finish(False, f"{new_plan.note}; braking is not possible ({exc})", False,
-                                      new_plan.route)
-                    if bt is None:  # at rest already
-                        run = None
-                        v_end = float(abs(state[3]))
-                        last_xy = (float(state[0]), float(state[1]))
-                    else:
-                        b1 = bt.duration if b1 is None else b1
-                        run = d.run(bt, np.asarray(state), b0, b1, leg.direction)
-                        d.record(t_global - b0, run, first=False, direction=leg.direction)
-                        v_end = float(abs(run.state[-1, 3]))
-                        t_global += float(run.t[-1]) - b0
-                        last_xy = (float(run.state[-1, 0]), float(run.state[-1, 1]))
-                    stopped = v_end <= 2 * min_speed
-                    stop_note = (f"; the vehicle braked to {v_end:.3g} m/s at ({last_xy[0]:.2f}, "
-                                 f"{last_xy[1]:.2f}), t = {t_global:.2f} s")
-                    if not new_plan.sealed and stopped and (run is None or run.ok or run.stopped):
-                        # at rest on the known path: plan again from rest (any direction, no braking distance)
-                        state = np.array(state if run is None else run.state[-1], dtype=float)
-                        p = state[:2].copy()
-                        tic = time.perf_counter()
-                        hd, _ = d.heading_speed(state)
-                        d.sense(p, hd, t_global)  # what the car sees from where it came to rest
-                        rest_cells = np.array(d.pending, dtype=np.int64).reshape(-1, 2)
-                        rest_stats = d.apply_pending()[0] if len(rest_cells) else d.replanner.last_stats
-                        rest_plan = d.plan_from(state, 0)
-                        if not rest_plan.ok and not rest_plan.sealed and not leg.replan_at_end:
-                            rest_plan = d.retrace_plan(state, rest_plan)  # once: not back and forth
-                        if rest_plan.ok:
-                            rest_plan.note = f"from rest, after braking ({new_plan.note}): {rest_plan.note}"
-                            hd, _ = d.heading_speed(state)
-                            d.event("replan", t_global, p, hd, 0.0, rest_plan.route.cells[0], rest_cells, rest_stats,
-                                    rest_plan, time.perf_counter() - tic)
-                            if rest_plan.legs[0].direction != leg.direction:  # at rest, it starts the other way
-                                d.cusps.append({"t": t_global, "x": float(p[0]), "y": float(p[1]),
-                                                "heading": float(state[2]),
-                                                "from": "forward" if leg.direction > 0 else "reverse",
-                                                "event": len(d.events) - 1, "reason": rest_plan.note})
-                            plan, li, t_traj, t_offset = rest_plan, 0, 0.0, t_global
-                            final_route = plan.route
-                            route_cells, route_k = np.asarray(plan.route.cells), 0
-                            state[3] = 2.0 * min_speed * plan.legs[0].direction
-                            heading = hd
-                            continue
-                        stop_note += f"; from rest: {rest_plan.note}"
-                        if rest_plan.sealed:  # the goal turned out sealed off: that is the reason
-                            d.event("stop", t_global, p, hd, 0.0, g.cell(p), rest_cells, rest_stats, rest_plan,
-                                    time.perf_counter() - tic)
-                            return finish(False, rest_plan.note + f"; the vehicle is at rest at ({p[0]:.2f}, "
-                                          f"{p[1]:.2f}), t = {t_global:.2f} s", True, rest_plan.route)
-                        new_plan = rest_plan
-                return finish(False, new_plan.note + stop_note, stopped, new_plan.route)
-            d.event("extend" if extend and not len(cells) else "replan", t_global, p, hd, sp,
-                    new_plan.route.cells[0], cells, stats, new_plan, seconds)
-            extend = False
-            plan, li, t_traj, t_offset = new_plan, 0, 0.0, t_global
-            if state is not None and abs(float(state[3])) <= 2.0 * min_speed * (1 + 1e-9):
-                state[3] = 2.0 * min_speed * plan.legs[0].direction  # from rest, the way the plan starts
-            final_route = plan.route
-            route_cells, route_k = np.asarray(plan.route.cells), 0
-            leg = plan.legs[0]
-            s_now = 0.0
-        elif d.known_space and state is not None and math.isfinite(leg.horizon) \
-                and leg.horizon - (leg.offset + s_now) <= look_ahead:
-            # the ground seen ahead has grown: plan the speed again on the same path, to a farther horizon
-            v_ref = float(leg.traj.sample([t_traj]).speed[0])
-            s_path = leg.offset + s_now
-            try:
-                _, hz, _ = d.known_limits(leg.path, s_path, v_ref)
-                if hz > leg.horizon + 0.25 * min(dx, dy):
-                    tail, hz, _ = d.driven(leg.path, s_path, v_ref, leg.v_end, leg.truncated)
-                else:
-                    tail = None
-            except ValueError:
-                tail = None
-            if tail is not None:
-                d.retimes += 1
-                plan.legs[li] = leg = replace(leg, traj=tail, offset=s_path, horizon=hz)
-                t_traj, t_offset = 0.0, t_global
-        # 5. drive a stretch
-        t_end = min(t_traj + sense_interval, leg.traj.duration)
-        if leg.traj.duration - t_end < 1e-9 * (1 + leg.traj.duration):
-            t_end = leg.traj.duration
-        run = d.run(leg.traj, None if state is None else np.asarray(state), t_traj, t_end, leg.direction)
-        d.record(t_offset, run, first=state is None, direction=leg.direction)
-        if run.stopped:  # the trajectory brought the car to rest (v_end = 0): its end, for what follows
-            t_end = leg.traj.duration
-        if not run.ok:
-            last = np.asarray(run.state[-1])
-            return finish(False, f"the simulation stopped at t = {t_offset + run.t[-1]:.2f} s: {run.message}",
-                          bool(abs(last[3]) < 2 * min_speed), final_route)
-        state = np.array(run.state[-1], dtype=float)
-        t_global = t_offset + float(run.t[-1]) if run.stopped else t_offset + t_end
-        t_traj = t_end
-        p = state[:2].copy()
-        heading, _ = d.heading_speed(state)
-        if len(route_cells):  # progress along the route: the nearest of the next route cells
-            look = route_cells[route_k:route_k + 64]
-            cen = g.centres(look)
-            route_k += int(np.argmin(np.hypot(cen[:, 0] - p[0], cen[:, 1] - p[1])))
-        if t_traj >= leg.traj.duration and leg.stops_short:
-            # at rest before ground not yet seen: on when it has been seen since, else it counts as blocked
-            s_path = leg.offset + leg.traj.length
-            state[3] = 2.0 * min_speed * leg.direction
-            _, hz, _ = d.known_limits(leg.path, s_path, None)
-            if hz > leg.horizon + 0.25 * min(dx, dy):
-                tail, hz, _ = d.driven(leg.path, s_path, 2.0 * min_speed, leg.v_end, leg.truncated)
-                d.retimes += 1
-                plan.legs[li] = replace(leg, traj=tail, offset=s_path, horizon=hz)
-                t_traj, t_offset = 0.0, t_global
+               near_obstacle_speed, bool(known_space), int(join_expansions), field_of_view)
+    d.begin(max_time)  # the first plan (without one the drive is over at once)
+    while d.result is None:
+        if d.sense_and_decide():  # 1. sense, 2. decide
+            if not d.replan():  # 3. repair, 4. join; none to drive on: over, or planned again from rest
                 continue
-            carry = d.unseen_ahead(leg)
-            d.block_unseen(carry)
-            force = bool(len(carry))
-            if not len(carry):  # nothing unseen after all (numerical edge): drive on
-                tail, hz, _ = d.driven(leg.path, s_path, 2.0 * min_speed, leg.v_end, leg.truncated)
-                plan.legs[li] = replace(leg, traj=tail, offset=s_path, horizon=hz)
-                t_traj, t_offset = 0.0, t_global
-            state[3] = 2.0 * min_speed * leg.direction
-            continue
-        if t_traj >= leg.traj.duration and (leg.truncated or leg.replan_at_end) and li == len(plan.legs) - 1:
-            force, extend = True, True  # at rest at the end of a plan short of the goal: plan the route on
-            state[3] = 2.0 * min_speed * leg.direction
-            continue
-        if t_traj >= leg.traj.duration:
-            if li + 1 < len(plan.legs):  # at rest at the end of a leg: a cusp, the car starts the other way
-                nxt = plan.legs[li + 1]
-                d.cusps.append({"t": t_global, "x": float(p[0]), "y": float(p[1]), "heading": float(state[2]),
-                                "from": "forward" if leg.direction > 0 else "reverse",
-                                "event": len(d.events) - 1, "reason": leg.reason})
-                state[3] = 2.0 * min_speed * nxt.direction
-                li, t_traj, t_offset = li + 1, 0.0, t_global
-                continue
-            end_cell = g.cell(p)
-            if end_cell == goal or np.hypot(*(p - g.centre(goal))) <= 0.5 * max(dx, dy):
-                return finish(True, f"reached the goal {goal} at t = {t_global:.2f} s after "
-                                    f"{sum(e.kind == 'replan' for e in d.events)} replans and {len(d.cusps)} "
-                                    f"reversal{'s' if len(d.cusps) != 1 else ''}",
-                              bool(abs(state[3]) < 2 * min_speed), final_route)
-            if run.stopped:
-                return finish(False, f"the car came to rest at {end_cell}, short of the goal {goal}", True,
-                              final_route)
-            return finish(False, f"the trajectory ended at {end_cell}, not at the goal {goal}", False, final_route)
-        if t_global > max_time:
-            return finish(False, f"gave up after {t_global:.1f} s of driving (max_time {max_time:.1f} s)", False,
-                          final_route)
-
-
+        else:
+            d.retime_if_seen_ahead()  # 5. speed that respects what is known
+        if d.drive_stretch() and not d.handle_end_of_leg():  # 6. drive a stretch
+            d.give_up_if_late()
+    return d.result
