@@ -267,6 +267,27 @@ def _plan(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
 
     log = study.StageLog(_progress_factory(args))
+    start, goal, offset, weights, config = _simulate_inputs(args)
+    conditions = _conditions(args)
+    if len(conditions) != 1:
+        raise OffroadError("offroad simulate needs one condition: --condition dry|wet or --weather FILE --date D")
+    (label, cond), = conditions.items()
+    out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover, args.config])
+    with out:
+        out.check_names(study.plan_file_names(["route"], conditions, grids=False, figures=False) + list(study.SIMULATION_FILES)
+                        + ["summary.json", "report.html"])
+        terrain, route = _simulate_plan(args, log, out, start, goal, conditions, weights)
+        if not route.reachable:
+            out.abort()
+            print(f"offroad simulate: goal unreachable: {route.reason}", file=sys.stderr)
+            return EXIT_UNREACHABLE
+        sim = _simulate_drive(args, log, out, terrain, route, config, cond, label, offset)
+        summary = _simulate_report(args, log, out, start, goal, label, route, sim)
+    return _simulate_exit(args, out, route, sim["summary"], summary)
+
+
+def _simulate_inputs(args):
+    """(start, goal, offset, weights, TPSMConfig) of ``offroad simulate``, checked before any file is read."""
     _check_common(args)
     start = _Point("--start", args.start)
     goal = _Point("--goal", args.goal)
@@ -279,49 +300,55 @@ def _simulate(args: argparse.Namespace) -> int:
         for opt in ("--v0", "--rho", "--psi-dot-max"):
             _positive(args, opt)
         config = TPSMConfig(v0=args.v0, rho=args.rho, psi_dot_max=args.psi_dot_max)
-    conditions = _conditions(args)
-    if len(conditions) != 1:
-        raise OffroadError("offroad simulate needs one condition: --condition dry|wet or --weather FILE --date D")
-    (label, cond), = conditions.items()
-    out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover, args.config])
-    with out:
-        out.check_names(study.plan_file_names(["route"], conditions, grids=False, figures=False) + list(study.SIMULATION_FILES)
-                        + ["summary.json", "report.html"])
-        terrain = _load_for_planning(args, log)
-        s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
-        g = _free_cell(terrain, goal.cell(terrain, args.coords), goal, args.coords)
-        if s == g:
-            raise OffroadError(f"--start {start} and --goal {goal} are the same cell {s}: there is no path to drive")
-        res = study.plan_study(terrain, s, {"route": g}, conditions, out, label=Path(args.terrain).stem, grids=False,
-                         figures=False, weights=weights, stages=log)
-        route = res["routes"][0]["route"]
-        if not route.reachable:
-            out.abort()
-            print(f"offroad simulate: goal unreachable: {route.reason}", file=sys.stderr)
-            return EXIT_UNREACHABLE
-        with log("trajectory", "planning the local path and the trajectory"):
-            surface = study.route_surface(terrain, route)
-            traj = trajectory_from_route(route, terrain, config, slope_limit=cond, surface=surface)
-        sim = study.simulate_study(terrain, route, out, config=config, slope_limit=cond, trajectory=traj, surface=surface,
-                             control_rate=args.control_rate or None, initial_offset=offset,
-                             label=f"route, {label}", stages=log)
-        s_ = sim["summary"]
-        with log("report", "writing the report"):
-            rep = Report(f"offroad simulate: {Path(args.terrain).name}", base=out.staging)
-            rep.paragraph(f"Route {start} -> {goal} ({label}): {route.length_m:.1f} m; local path "
-                          f"{s_['length_m']:.1f} m, a trajectory of {s_['trajectory_duration_s']:.1f} s. "
-                          + (f"The car drove it with max |E| {s_['max_error_m']:.3g} m, RMS {s_['rms_error_m']:.3g} m, "
-                             f"min F_N {s_['min_normal_force_n']:.0f} N."
-                             if s_["ok"] else
-                             f"The simulation stopped at t = {s_['end_time_s']:.1f} s "
-                             f"({100 * s_['completed_fraction']:.0f}% of the trajectory): {s_['message']}."))
-            rep.figures(sim["figures"])
-            rep.files(sorted(out.names) + ["summary.json", "report.html"])
-            summary = {"route": route.to_dict(), "config": sim["config"], **s_,
-                       "report": str(out.final("report.html"))}
-            summary.update(_stage_summary(log))
-            out.json("summary.json", summary)
-            out.text("report.html", rep.html())
+    return start, goal, offset, weights, config
+
+
+def _simulate_plan(args, log, out, start, goal, conditions, weights):
+    """(terrain, route): the terrain read and the route from --start to --goal planned on it."""
+    terrain = _load_for_planning(args, log)
+    s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
+    g = _free_cell(terrain, goal.cell(terrain, args.coords), goal, args.coords)
+    if s == g:
+        raise OffroadError(f"--start {start} and --goal {goal} are the same cell {s}: there is no path to drive")
+    res = study.plan_study(terrain, s, {"route": g}, conditions, out, label=Path(args.terrain).stem, grids=False,
+                     figures=False, weights=weights, stages=log)
+    return terrain, res["routes"][0]["route"]
+
+
+def _simulate_drive(args, log, out, terrain, route, config, cond, label, offset) -> dict:
+    """The route's trajectory, driven by the simulated car (:func:`study.simulate_study`)."""
+    with log("trajectory", "planning the local path and the trajectory"):
+        surface = study.route_surface(terrain, route)
+        traj = trajectory_from_route(route, terrain, config, slope_limit=cond, surface=surface)
+    return study.simulate_study(terrain, route, out, config=config, slope_limit=cond, trajectory=traj, surface=surface,
+                         control_rate=args.control_rate or None, initial_offset=offset,
+                         label=f"route, {label}", stages=log)
+
+
+def _simulate_report(args, log, out, start, goal, label, route, sim) -> dict:
+    """Writes report.html and summary.json of ``offroad simulate``; returns the summary."""
+    s_ = sim["summary"]
+    with log("report", "writing the report"):
+        rep = Report(f"offroad simulate: {Path(args.terrain).name}", base=out.staging)
+        rep.paragraph(f"Route {start} -> {goal} ({label}): {route.length_m:.1f} m; local path "
+                      f"{s_['length_m']:.1f} m, a trajectory of {s_['trajectory_duration_s']:.1f} s. "
+                      + (f"The car drove it with max |E| {s_['max_error_m']:.3g} m, RMS {s_['rms_error_m']:.3g} m, "
+                         f"min F_N {s_['min_normal_force_n']:.0f} N."
+                         if s_["ok"] else
+                         f"The simulation stopped at t = {s_['end_time_s']:.1f} s "
+                         f"({100 * s_['completed_fraction']:.0f}% of the trajectory): {s_['message']}."))
+        rep.figures(sim["figures"])
+        rep.files(sorted(out.names) + ["summary.json", "report.html"])
+        summary = {"route": route.to_dict(), "config": sim["config"], **s_,
+                   "report": str(out.final("report.html"))}
+        summary.update(_stage_summary(log))
+        out.json("summary.json", summary)
+        out.text("report.html", rep.html())
+    return summary
+
+
+def _simulate_exit(args, out, route, s_, summary) -> int:
+    """Prints the result of ``offroad simulate``; its exit code (EXIT_SIMULATION_FAILED when the car stopped early)."""
     if args.json:
         print(json.dumps(summary, indent=1, default=str))
     else:
@@ -419,6 +446,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"offroad {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_demo_parser(sub)
+    _add_plan_parser(sub)
+    _add_simulate_parser(sub)
+    _add_info_parser(sub)
+    _add_weather_parser(sub)
+    return parser
+
+
+def _add_demo_parser(sub) -> None:
     demo = sub.add_parser("demo", help="the paper's case study on the embedded real data, with a report",
                           description="Plan routes from one start to three goals under the slope limits of a named "
                                       "wet and dry day (real NOAA data) on a mountainous, a flat and a LiDAR DEM "
@@ -429,39 +465,45 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     demo.set_defaults(func=_demo)
 
-    def planning_args(p, several_goals: bool):
-        p.add_argument("terrain", help="DEM raster (GeoTIFF, ASCII grid, ...) or LiDAR .las/.laz")
-        p.add_argument("--start", required=True, help="A,B: lon,lat (default), map x,y or row,col (see --coords)")
-        if several_goals:
-            p.add_argument("--goal", required=True, action="append", help="A,B like --start; repeat for more goals")
-        else:
-            p.add_argument("--goal", required=True, help="A,B like --start")
-        p.add_argument("--coords", choices=("lonlat", "map", "cell"), default="lonlat",
-                       help="what --start and --goal are (default lonlat)")
-        p.add_argument("--weather", default=None, help="NOAA weather file deciding dry or wet on --date")
-        p.add_argument("--date", default=None, help="YYYY-MM-DD, with --weather")
-        p.add_argument("--condition", choices=("dry", "wet", "both") if several_goals else ("dry", "wet"),
-                       default="dry", help="slope limit when no weather is given (default dry)")
-        p.add_argument("--landcover", default=None, help="NLCD-style land-cover raster adding obstacles")
-        p.add_argument("--crs", default=None, help="CRS of a file that has none (e.g. EPSG:4326, or 'local')")
-        p.add_argument("--resolution", type=float, default=None, help="grid spacing in metres (LiDAR; resampling)")
-        p.add_argument("--weights", default="paper",
-                       help="cost weights: 'paper' (default; the paper's rule), 'balanced' or ALPHA_M,ALPHA_D")
-        p.add_argument("--out", required=True, help="folder for the results (created; inputs are never overwritten)")
-        p.add_argument("--json", action="store_true", help="print the summary as JSON")
-        p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
+def _add_planning_args(p, several_goals: bool) -> None:
+    """The arguments ``plan`` and ``simulate`` share (``several_goals``: --goal repeated, --condition both)."""
+    p.add_argument("terrain", help="DEM raster (GeoTIFF, ASCII grid, ...) or LiDAR .las/.laz")
+    p.add_argument("--start", required=True, help="A,B: lon,lat (default), map x,y or row,col (see --coords)")
+    if several_goals:
+        p.add_argument("--goal", required=True, action="append", help="A,B like --start; repeat for more goals")
+    else:
+        p.add_argument("--goal", required=True, help="A,B like --start")
+    p.add_argument("--coords", choices=("lonlat", "map", "cell"), default="lonlat",
+                   help="what --start and --goal are (default lonlat)")
+    p.add_argument("--weather", default=None, help="NOAA weather file deciding dry or wet on --date")
+    p.add_argument("--date", default=None, help="YYYY-MM-DD, with --weather")
+    p.add_argument("--condition", choices=("dry", "wet", "both") if several_goals else ("dry", "wet"),
+                   default="dry", help="slope limit when no weather is given (default dry)")
+    p.add_argument("--landcover", default=None, help="NLCD-style land-cover raster adding obstacles")
+    p.add_argument("--crs", default=None, help="CRS of a file that has none (e.g. EPSG:4326, or 'local')")
+    p.add_argument("--resolution", type=float, default=None, help="grid spacing in metres (LiDAR; resampling)")
+    p.add_argument("--weights", default="paper",
+                   help="cost weights: 'paper' (default; the paper's rule), 'balanced' or ALPHA_M,ALPHA_D")
+    p.add_argument("--out", required=True, help="folder for the results (created; inputs are never overwritten)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def _add_plan_parser(sub) -> None:
     plan = sub.add_parser("plan", help="routes from a start to one or more goals on your DEM or LiDAR file",
                           description="Plan routes on a DEM or LiDAR file and write them as GeoJSON, the cost to go "
                                       "and policy as GeoTIFF, Table I as CSV and Markdown, figures and an HTML report. "
                                       "Exit code 3 when a goal cannot be reached (the files are still written). "
                                       "Coordinates may start with a minus: --start -105.5,40.1 works.")
-    planning_args(plan, True)
+    _add_planning_args(plan, True)
     plan.add_argument("--no-grids", action="store_true", help="do not write the value and policy GeoTIFFs")
     plan.add_argument("--grid-dtype", choices=("float32", "float64"), default="float32",
                       help="type of the cost-to-go GeoTIFFs (default float32: 7 significant digits)")
     plan.set_defaults(func=_plan)
 
+
+def _add_simulate_parser(sub) -> None:
     simulate = sub.add_parser("simulate", help="plan a route, make it a trajectory and drive it with the simulated car",
                               description="Plan a route, turn it into a local path and trajectory (fillets, TPSM) "
                                           "and simulate the car tracking it on the terrain surface (CVODE). Writes "
@@ -469,7 +511,7 @@ def build_parser() -> argparse.ArgumentParser:
                                           "3 when the goal cannot be reached (nothing written), 4 when the simulated "
                                           "car does not drive the trajectory to its end (files written, the reason "
                                           "in summary.json).")
-    planning_args(simulate, False)
+    _add_planning_args(simulate, False)
     simulate.add_argument("--config", default=None, help="TOML file with a [tpsm] table (offroad.TPSMConfig)")
     simulate.add_argument("--v0", type=float, default=2.0, help="nominal speed, m/s (default 2)")
     simulate.add_argument("--rho", type=float, default=4.0, help="fillet radius, m (default 4)")
@@ -479,6 +521,8 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--offset", default="0.3,0.4", help="start offset from the trajectory, dx,dy m (default 0.3,0.4)")
     simulate.set_defaults(func=_simulate)
 
+
+def _add_info_parser(sub) -> None:
     info = sub.add_parser("info", help="summarise a DEM, LiDAR or NOAA weather file",
                           description="Summarise a DEM raster (GeoTIFF, ASCII grid, ...), a LiDAR tile (.las/.laz) "
                                       "or a NOAA weather file (GHCN-Daily CSV or .dly, LCD hourly CSV).")
@@ -490,6 +534,8 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true", help="print the summary as JSON")
     info.set_defaults(func=_info)
 
+
+def _add_weather_parser(sub) -> None:
     weather = sub.add_parser("weather", help="dry or wet on a date, from a NOAA weather file",
                              description="Decide dry or wet (and so the slope limit) on a date or a window of "
                                          "dates from a NOAA weather file, with the reasons.")
@@ -501,7 +547,6 @@ def build_parser() -> argparse.ArgumentParser:
                               "or assume dry (said in the reasons)")
     weather.add_argument("--json", action="store_true", help="print the decision as JSON")
     weather.set_defaults(func=_weather)
-    return parser
 
 
 #: Options whose value is a pair A,B that may start with a minus sign (western longitudes, southern latitudes,

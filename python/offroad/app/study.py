@@ -179,72 +179,99 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     for cond, c in conditions.items():
         limit, date, reasons = _condition_limit(c)
         for name, goal in goals.items():
-            with log(f"solve {cond} {name}", f"solving {label} {cond} -> {name} ({shape})"):
-                sol, no_move = _solve(terrain, goal, limit, weights)
-            timings[f"{cond}/{name}"] = log.stages[-1]["seconds"]
-            r = sol.route(start)
-            routes.append({"name": name, "condition": cond, "route": r, "date": date, "terrain": label,
-                           "slope_limit": limit})
-            d = r.to_dict()
-            ok = d["reachable"]
-            rows.append({
-                "terrain": label, "path": name, "condition": cond, "date": date,
-                "slope_limit_deg": math.degrees(math.atan(limit)), "start_row": start[0], "start_col": start[1],
-                "goal_row": goal[0], "goal_col": goal[1], "reachable": ok,
-                **{k: (d[k] if ok else None) for k in ("length_m", "mean_slope_deg", "max_slope_deg", "cost",
-                                                       "elevation_gain_m", "elevation_loss_m")},
-                "cell_count": d["cell_count"] if ok else None,
-                "alpha_m": None if no_move else sol.alpha_m, "alpha_d": None if no_move else sol.alpha_d,
-                "reason": (d["reason"] + f"; no move at all is allowed on this terrain under this limit "
-                           f"(so the '{weights}' weights are undefined)") if (no_move and not ok) else d["reason"],
-            })
-            if grids:
-                with log(f"grids {cond} {name}", f"writing the grids of {cond} -> {name}"):
-                    out.geotiff(f"{prefix}values_{cond}_{name}.tif", sol.values, terrain, nodata=float("nan"),
-                                dtype=grid_dtype, convert=_finite_or_nan, resampling="average",
-                                description=f"cost to go towards {name} {tuple(goal)}, {cond}; NaN = cannot reach")
-                    out.geotiff(f"{prefix}policy_{cond}_{name}.tif", sol.policy, terrain, nodata=0, dtype=np.uint8,
-                                resampling="nearest",
-                                description="action 1..8 = E, NE, N, NW, W, SW, S, SE; 9 = goal; 0 = none")
-            if figures and name == first:
-
-                with log(f"figure values {cond}", f"drawing the value function of {cond} -> {name}"):
-                    figs.append((out.figure(f"{prefix}values_{cond}_{first}.png", plots.plot_values(
-                        terrain, sol, start=start, title=f"{label}: cost to go towards {first}, {cond}")),
-                        f"{label}: the value function towards {first} under the {cond} limit; grey cells cannot "
-                        "reach it"))
-            del sol  # free the solve (values, policy and its graph) before the next one
-    with log("routes", "writing the routes and Table I"):
-        fc = route_features(terrain, [dict(item, start=list(start), goal=list(goals[item["name"]]))
-                                      for item in routes])
-        out.json(f"{prefix}routes.geojson", fc)
-        out.csv(f"{prefix}table_I.csv", TABLE_COLUMNS, ([row[k] for k in TABLE_COLUMNS] for row in rows))
-        out.text(f"{prefix}table_I.md", table_markdown(rows, list(conditions)) + "\n")
+            _plan_one(terrain, start, (cond, limit, date), name, goal, out, log, label=label, shape=shape,
+                      prefix=prefix, grids=grids, value_figure=figures and name == first, weights=weights,
+                      grid_dtype=grid_dtype, rows=rows, routes=routes, figs=figs, timings=timings)
+    _write_routes_and_table(terrain, start, goals, conditions, rows, routes, out, log, prefix)
     if figures:
-
-        with log("figures", "drawing the terrain and route figures"):
-            empty = plots.terrain_note(terrain)  # a map that would show nothing: one line in the report instead
-            if empty is None:
-                figs.append((out.figure(f"{prefix}terrain.png", plots.plot_terrain(terrain, title=f"{label}: terrain")),
-                             f"{label}: the terrain as a surface and a contour map (the paper's Fig. 2)"))
-            else:
-                figs.append((None, f"{label}: {empty}"))
-            figs.append((out.figure(f"{prefix}routes.png", plots.plot_routes(
-                terrain, routes, start, goals, title=f"{label}: routes, dry (solid) and wet (dashed)")),
-                f"{label}: routes from the start to each goal, dry and wet; a cross marks a goal that cannot be "
-                "reached (the paper's Fig. 3)"))
-            empty = plots.obstacles_note(terrain)
-            if empty is None:
-                figs.append((out.figure(f"{prefix}obstacles.png", plots.plot_obstacles(
-                    terrain, title=f"{label}: obstacle cells by reason")), f"{label}: obstacle cells by reason"))
-            else:  # a map that would show nothing: one line in the report instead
-                figs.append((None, f"{label}: {empty}"))
+        _terrain_figures(terrain, start, goals, routes, out, log, label, prefix, figs)
     return {
         "terrain": label, "source": terrain.source, "shape": list(terrain.shape), "crs": crs_label(terrain.crs),
         "cell_size_m": list(terrain.cell_size), "start": list(start), "goals": {k: list(v) for k, v in goals.items()},
         "rows": rows, "routes": routes, "figures": figs, "solve_seconds": timings,
         "unreachable": sum(1 for r in rows if not r["reachable"]),
     }
+
+
+def _plan_one(terrain, start, condition, name, goal, out, log, *, label, shape, prefix, grids, value_figure,
+              weights, grid_dtype, rows, routes, figs, timings) -> None:
+    """One solve of :func:`plan_study` (``condition``: label, slope limit, date): its route and Table I row
+    appended, its grids written and, with ``value_figure``, its value function drawn; then it is freed."""
+    cond, limit, date = condition
+    with log(f"solve {cond} {name}", f"solving {label} {cond} -> {name} ({shape})"):
+        sol, no_move = _solve(terrain, goal, limit, weights)
+    timings[f"{cond}/{name}"] = log.stages[-1]["seconds"]
+    r = sol.route(start)
+    routes.append({"name": name, "condition": cond, "route": r, "date": date, "terrain": label,
+                   "slope_limit": limit})
+    rows.append(_table_row(label, name, cond, date, limit, start, goal, r.to_dict(), sol, no_move, weights))
+    if grids:
+        with log(f"grids {cond} {name}", f"writing the grids of {cond} -> {name}"):
+            _write_grids(terrain, sol, cond, name, goal, out, prefix, grid_dtype)
+    if value_figure:
+        with log(f"figure values {cond}", f"drawing the value function of {cond} -> {name}"):
+            figs.append((out.figure(f"{prefix}values_{cond}_{name}.png", plots.plot_values(
+                terrain, sol, start=start, title=f"{label}: cost to go towards {name}, {cond}")),
+                f"{label}: the value function towards {name} under the {cond} limit; grey cells cannot "
+                "reach it"))
+    del sol  # free the solve (values, policy and its graph) before the next one
+
+
+def _table_row(label, name, cond, date, limit, start, goal, d, sol, no_move, weights) -> dict:
+    """The Table I row of one route (``d``: the route's ``to_dict()``)."""
+    ok = d["reachable"]
+    return {
+        "terrain": label, "path": name, "condition": cond, "date": date,
+        "slope_limit_deg": math.degrees(math.atan(limit)), "start_row": start[0], "start_col": start[1],
+        "goal_row": goal[0], "goal_col": goal[1], "reachable": ok,
+        **{k: (d[k] if ok else None) for k in ("length_m", "mean_slope_deg", "max_slope_deg", "cost",
+                                               "elevation_gain_m", "elevation_loss_m")},
+        "cell_count": d["cell_count"] if ok else None,
+        "alpha_m": None if no_move else sol.alpha_m, "alpha_d": None if no_move else sol.alpha_d,
+        "reason": (d["reason"] + f"; no move at all is allowed on this terrain under this limit "
+                   f"(so the '{weights}' weights are undefined)") if (no_move and not ok) else d["reason"],
+    }
+
+
+def _write_grids(terrain, sol, cond, name, goal, out, prefix, grid_dtype) -> None:
+    """The cost-to-go and policy GeoTIFFs of one solve."""
+    out.geotiff(f"{prefix}values_{cond}_{name}.tif", sol.values, terrain, nodata=float("nan"),
+                dtype=grid_dtype, convert=_finite_or_nan, resampling="average",
+                description=f"cost to go towards {name} {tuple(goal)}, {cond}; NaN = cannot reach")
+    out.geotiff(f"{prefix}policy_{cond}_{name}.tif", sol.policy, terrain, nodata=0, dtype=np.uint8,
+                resampling="nearest",
+                description="action 1..8 = E, NE, N, NW, W, SW, S, SE; 9 = goal; 0 = none")
+
+
+def _write_routes_and_table(terrain, start, goals, conditions, rows, routes, out, log, prefix) -> None:
+    """The routes as GeoJSON and Table I as CSV and Markdown."""
+    with log("routes", "writing the routes and Table I"):
+        fc = route_features(terrain, [dict(item, start=list(start), goal=list(goals[item["name"]]))
+                                      for item in routes])
+        out.json(f"{prefix}routes.geojson", fc)
+        out.csv(f"{prefix}table_I.csv", TABLE_COLUMNS, ([row[k] for k in TABLE_COLUMNS] for row in rows))
+        out.text(f"{prefix}table_I.md", table_markdown(rows, list(conditions)) + "\n")
+
+
+def _terrain_figures(terrain, start, goals, routes, out, log, label, prefix, figs) -> None:
+    """The terrain, routes and obstacle figures, appended to ``figs`` (a line instead of a map that shows nothing)."""
+    with log("figures", "drawing the terrain and route figures"):
+        empty = plots.terrain_note(terrain)  # a map that would show nothing: one line in the report instead
+        if empty is None:
+            figs.append((out.figure(f"{prefix}terrain.png", plots.plot_terrain(terrain, title=f"{label}: terrain")),
+                         f"{label}: the terrain as a surface and a contour map (the paper's Fig. 2)"))
+        else:
+            figs.append((None, f"{label}: {empty}"))
+        figs.append((out.figure(f"{prefix}routes.png", plots.plot_routes(
+            terrain, routes, start, goals, title=f"{label}: routes, dry (solid) and wet (dashed)")),
+            f"{label}: routes from the start to each goal, dry and wet; a cross marks a goal that cannot be "
+            "reached (the paper's Fig. 3)"))
+        empty = plots.obstacles_note(terrain)
+        if empty is None:
+            figs.append((out.figure(f"{prefix}obstacles.png", plots.plot_obstacles(
+                terrain, title=f"{label}: obstacle cells by reason")), f"{label}: obstacle cells by reason"))
+        else:  # a map that would show nothing: one line in the report instead
+            figs.append((None, f"{label}: {empty}"))
 
 
 def table_markdown(rows: List[dict], conditions: List[str]) -> str:

@@ -798,70 +798,17 @@ def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] 
     has_data = n_finite > 0
     relief = zmax - zmin if has_data else float("nan")
     kind = _shape_kind(terrain)
-    if kind == "wide":  # a wide strip: the surface over the map
-        fig = plt.figure(figsize=(9.0, max(5.5, 9.0 * _proportion(terrain) + 5.0)), constrained_layout=True)
-        gs = fig.add_gridspec(2, 1, height_ratios=(1.3, 1))
-    else:  # side by side; a tall strip leaves the surface more room
-        fig = plt.figure(figsize=(10.5, 6.4) if kind == "tall" else (12.5, 5.4), constrained_layout=True)
-        gs = fig.add_gridspec(1, 2, width_ratios=(2.2, 1) if kind == "tall" else (1, 1))
-    ax3, ax = fig.add_subplot(gs[0], projection="3d"), fig.add_subplot(gs[1])
-    # constrained layout does not see the 3-D axes' z label: leave room for it between the panels
-    fig.get_layout_engine().set(wspace=0.07, hspace=0.05)
+    fig, ax3, ax = _terrain_figure(plt, terrain, kind)
     # bounded colours: a flat terrain gets a 1 m wide colour range around its height
     vmin, vmax = (zmin, zmax) if relief > 0 else ((zmin - 0.5, zmax + 0.5) if has_data else (0.0, 1.0))
     ext = grid_extent(terrain, scale)
-
     # --- the map's blocks first: the surface and the contours are drawn from them
     d = downsample(z, max_cells, "mean")
-
-    # --- 3-D surface
     surf = downsample(z, None, "mean", step=stride) if stride else _coarser(d, _SURFACE_CELLS)
+    _terrain_surface(ax3, terrain, surf, ext, scale, (vmin, vmax) if has_data else None, relief, zmin, zmax)
+    _terrain_surface_axes(ax3, (cols * dx, rows * dy), ext, unit, kind)
     if has_data:
-        x, y = surf.centres(terrain, scale)
-        zs = surf.data
-        if len(x) < 2:  # one column of blocks: a strip between the grid's edges
-            x = np.array(ext[:2])
-            zs = np.repeat(zs, 2, axis=1)
-        if len(y) < 2:
-            y = np.array([ext[3], ext[2]])
-            zs = np.repeat(zs, 2, axis=0)
-        X, Y = np.meshgrid(x, y)
-        ax3.plot_surface(X, Y, np.ma.masked_invalid(zs), cmap="terrain", vmin=vmin, vmax=vmax, linewidth=0,
-                         antialiased=True, rstride=1, cstride=1)
-        if relief == 0:
-            ax3.set_zlim(zmin - 0.5, zmax + 0.5)
-    else:
-        ax3.text2D(0.5, 0.5, "no elevation data", transform=ax3.transAxes, ha="center", va="center", color="0.3")
-    ax3.set_xlim(ext[0], ext[1])
-    ax3.set_ylim(ext[2], ext[3])
-    _label_3d(ax3, f"x ({unit})", f"y ({unit})", "z (m)")
-    # true horizontal proportions, but neither side under a quarter of the other (a strip stays visible)
-    sx, sy = cols * dx, rows * dy
-    big = max(sx, sy)
-    # a 3-D axes draws in a square: a long strip seen across its length may fill more of a wide panel
-    ax3.set_box_aspect((max(sx, big / 4), max(sy, big / 4), big * 0.35), zoom=1.5 if kind == "wide" else 0.82)
-    if kind != "normal":  # the long side across the view, few ticks on the short one
-        from matplotlib.ticker import MaxNLocator
-
-        ax3.view_init(elev=35, azim=-80 if kind == "wide" else -10)
-        (ax3.yaxis if kind == "wide" else ax3.xaxis).set_major_locator(MaxNLocator(3))
-
-    # --- map with contours
-    if has_data:
-        cmap = plt.get_cmap("terrain").with_extremes(bad=_NODATA_COLOUR)  # nodata apart from the white peaks
-        im = ax.imshow(d.data.astype(np.float32), extent=d.extent(terrain, scale), origin="upper", cmap=cmap,
-                       vmin=vmin, vmax=vmax, interpolation="nearest" if d.data.size < 2500 else "antialiased")
-        if n_bad:
-            from matplotlib.patches import Patch
-
-            label = "nodata" + (" (a block with no elevation)" if d.downsampled else "")
-            ax.legend(handles=[Patch(color=_NODATA_COLOUR, label=label)], loc="upper right", fontsize=8)
-        _map_colorbar(fig, ax, im, kind, "elevation (m)")
-        c = _coarser(d, _CONTOUR_CELLS)
-        levels = np.unique(np.linspace(zmin, zmax, 16)) if relief > 0 else []
-        if len(levels) >= 2 and min(c.data.shape) >= 2 and np.count_nonzero(np.isfinite(c.data)) >= 4:
-            cx, cy = c.centres(terrain, scale)
-            ax.contour(cx, cy, np.ma.masked_invalid(c.data), levels=levels, colors="k", linewidths=0.4, alpha=0.6)
+        _terrain_contour_map(plt, fig, ax, terrain, d, scale, kind, (vmin, vmax), relief, zmin, zmax, n_bad)
     else:
         if kind == "normal":
             _no_data(ax, "no elevation data:\nevery cell is nodata")
@@ -874,6 +821,79 @@ def plot_terrain(terrain, *, title: Optional[str] = None, stride: Optional[int] 
     fig.suptitle(_wrap(title or f"Terrain: {rows} x {cols} cells of {dx:.3g} x {dy:.3g} m, {what}{nodata}",
                        fig.get_figwidth(), 12))
     return fig
+
+
+def _terrain_figure(plt, terrain, kind: str):
+    """(figure, 3-D axes, map axes) of :func:`plot_terrain` (``plt``: matplotlib.pyplot), laid out for its shape."""
+    if kind == "wide":  # a wide strip: the surface over the map
+        fig = plt.figure(figsize=(9.0, max(5.5, 9.0 * _proportion(terrain) + 5.0)), constrained_layout=True)
+        gs = fig.add_gridspec(2, 1, height_ratios=(1.3, 1))
+    else:  # side by side; a tall strip leaves the surface more room
+        fig = plt.figure(figsize=(10.5, 6.4) if kind == "tall" else (12.5, 5.4), constrained_layout=True)
+        gs = fig.add_gridspec(1, 2, width_ratios=(2.2, 1) if kind == "tall" else (1, 1))
+    ax3, ax = fig.add_subplot(gs[0], projection="3d"), fig.add_subplot(gs[1])
+    # constrained layout does not see the 3-D axes' z label: leave room for it between the panels
+    fig.get_layout_engine().set(wspace=0.07, hspace=0.05)
+    return fig, ax3, ax
+
+
+def _terrain_surface(ax3, terrain, surf, ext, scale, vrange, relief, zmin, zmax) -> None:
+    """The 3-D surface of the blocks ``surf`` (``vrange`` None: no elevation data, a note instead)."""
+    # --- 3-D surface
+    if vrange is None:
+        ax3.text2D(0.5, 0.5, "no elevation data", transform=ax3.transAxes, ha="center", va="center", color="0.3")
+        return
+    vmin, vmax = vrange
+    x, y = surf.centres(terrain, scale)
+    zs = surf.data
+    if len(x) < 2:  # one column of blocks: a strip between the grid's edges
+        x = np.array(ext[:2])
+        zs = np.repeat(zs, 2, axis=1)
+    if len(y) < 2:
+        y = np.array([ext[3], ext[2]])
+        zs = np.repeat(zs, 2, axis=0)
+    X, Y = np.meshgrid(x, y)
+    ax3.plot_surface(X, Y, np.ma.masked_invalid(zs), cmap="terrain", vmin=vmin, vmax=vmax, linewidth=0,
+                     antialiased=True, rstride=1, cstride=1)
+    if relief == 0:
+        ax3.set_zlim(zmin - 0.5, zmax + 0.5)
+
+
+def _terrain_surface_axes(ax3, size, ext, unit, kind: str) -> None:
+    """Limits, labels, proportions and view of the 3-D axes of :func:`plot_terrain` (``size``: the grid's sides, m)."""
+    ax3.set_xlim(ext[0], ext[1])
+    ax3.set_ylim(ext[2], ext[3])
+    _label_3d(ax3, f"x ({unit})", f"y ({unit})", "z (m)")
+    # true horizontal proportions, but neither side under a quarter of the other (a strip stays visible)
+    sx, sy = size
+    big = max(sx, sy)
+    # a 3-D axes draws in a square: a long strip seen across its length may fill more of a wide panel
+    ax3.set_box_aspect((max(sx, big / 4), max(sy, big / 4), big * 0.35), zoom=1.5 if kind == "wide" else 0.82)
+    if kind != "normal":  # the long side across the view, few ticks on the short one
+        from matplotlib.ticker import MaxNLocator
+
+        ax3.view_init(elev=35, azim=-80 if kind == "wide" else -10)
+        (ax3.yaxis if kind == "wide" else ax3.xaxis).set_major_locator(MaxNLocator(3))
+
+
+def _terrain_contour_map(plt, fig, ax, terrain, d, scale, kind: str, vrange, relief, zmin, zmax, n_bad: int) -> None:
+    """The elevation map of the blocks ``d`` with its colour bar, nodata legend and contours."""
+    # --- map with contours
+    vmin, vmax = vrange
+    cmap = plt.get_cmap("terrain").with_extremes(bad=_NODATA_COLOUR)  # nodata apart from the white peaks
+    im = ax.imshow(d.data.astype(np.float32), extent=d.extent(terrain, scale), origin="upper", cmap=cmap,
+                   vmin=vmin, vmax=vmax, interpolation="nearest" if d.data.size < 2500 else "antialiased")
+    if n_bad:
+        from matplotlib.patches import Patch
+
+        label = "nodata" + (" (a block with no elevation)" if d.downsampled else "")
+        ax.legend(handles=[Patch(color=_NODATA_COLOUR, label=label)], loc="upper right", fontsize=8)
+    _map_colorbar(fig, ax, im, kind, "elevation (m)")
+    c = _coarser(d, _CONTOUR_CELLS)
+    levels = np.unique(np.linspace(zmin, zmax, 16)) if relief > 0 else []
+    if len(levels) >= 2 and min(c.data.shape) >= 2 and np.count_nonzero(np.isfinite(c.data)) >= 4:
+        cx, cy = c.centres(terrain, scale)
+        ax.contour(cx, cy, np.ma.masked_invalid(c.data), levels=levels, colors="k", linewidths=0.4, alpha=0.6)
 
 
 #: Colour (and opacity) of the obstacles under the routes.

@@ -56,6 +56,7 @@ about a tenth of the 30 m one's.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 from typing import Optional, Tuple
 
 import numpy as np
@@ -268,8 +269,6 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
     cells grown by one), and only their crossings are followed, all segments
     at once, piece by piece from the sensor (a segment found stopped drops out).
     """
-    dx, dy = cell
-    h, w = win.shape
     n = len(targets)
     hidden = np.zeros(n, dtype=bool)
     v0, u0 = (float(q) for q in GridFrame.metric((rows, 1), cell).fractional(px, py))  # the sensor in cells
@@ -279,7 +278,27 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
     Du, Dv = ut - u0, vt - v0
     # pieces crossing about _PIECE_CELLS grid lines, at most _PIECES (a short sensor needs no cutting)
     K = int(min(_PIECES, max(1, math.ceil(float(np.max(np.abs(Du) + np.abs(Dv))) / _PIECE_CELLS)))) if n else 1
-    # --- which pieces have a blocked cell (other than the target) near them
+    near = _pieces_near_blocked(win, r0, c0, u0, v0, Du, Dv, tr, tc, K)
+    if not near.any():
+        return hidden
+    s = _segments(win, cell, r0, c0, u0, v0, ut, vt, Du, Dv, tr, tc)
+    bnd_v, bnd_h = _piece_bounds(s, K)
+    for q in range(K):  # pieces, from the sensor out: all the segments still seen and near a blocked cell
+        act = np.flatnonzero(near[q] & ~hidden)
+        if not len(act):
+            continue
+        hid = np.zeros(len(act), dtype=bool)
+        tf = s.target_flat[act][:, None]
+        _vertical_line_stops(s, act, tf, bnd_v[q, act], bnd_v[q + 1, act], hid)
+        _horizontal_line_stops(s, act, tf, bnd_h[q, act], bnd_h[q + 1, act], hid)
+        hidden[act] = hid
+    return hidden
+
+
+def _pieces_near_blocked(win, r0, c0, u0, v0, Du, Dv, tr, tc, K) -> np.ndarray:
+    """(K, n): whether piece q of each segment has a blocked cell (other than the target) near it (summed-area table)."""
+    h, w = win.shape
+    n = len(tr)
     sat = np.zeros((h + 1, w + 1), dtype=np.int32)
     np.cumsum(np.cumsum(win, axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
     tgt = win[tr, tc]
@@ -295,102 +314,122 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
         count = sat[rb, cb] - sat[ra, cb] - sat[rb, ca] + sat[ra, ca]
         count -= tgt & (ra <= tr) & (tr < rb) & (ca <= tc) & (tc < cb)  # the target does not count
         near[q] = count > 0
-    if not near.any():
-        return hidden
+    return near
+
+
+def _segments(win, cell, r0, c0, u0, v0, ut, vt, Du, Dv, tr, tc) -> SimpleNamespace:
+    """The padded window and, per segment, the grid lines it crosses and where it crosses them (linear in j)."""
+    dx, dy = cell
+    h, w = win.shape
+    s = SimpleNamespace(h=h, w=w, r0=r0, c0=c0, u0=u0, v0=v0, ut=ut, vt=vt, Du=Du, Dv=Dv)
     # a False border: a cell off the window (off the grid: the window holds every segment of a sensor on the
     # grid) is clipped onto it, and does not occlude
     pad = np.zeros((h + 2, w + 2), dtype=bool)
     pad[1:-1, 1:-1] = win
-    flat = pad.ravel()
-    W = w + 2
-    off_grid = not (0 <= math.floor(v0 + 0.5) - r0 < h and 0 <= math.floor(u0 + 0.5) - c0 < w)
+    s.flat = pad.ravel()
+    s.W = W = w + 2
+    s.off_grid = not (0 <= math.floor(v0 + 0.5) - r0 < h and 0 <= math.floor(u0 + 0.5) - c0 < w)
     length = np.hypot(Du * dx, Dv * dy)  # [m]
-    su, sv = np.sign(Du), np.sign(Dv)
+    s.su, s.sv = su, sv = np.sign(Du), np.sign(Dv)
     # vertical grid lines u = k + 0.5 strictly between the sensor and the target, k = first_v + su j, j < n_v;
     # horizontal ones v = m + 0.5, m = first_h + sv j, j < n_h
-    first_v = np.where(su > 0, np.floor(u0 - 0.5) + 1, np.ceil(u0 - 0.5) - 1)
-    first_h = np.where(sv > 0, np.floor(v0 - 0.5) + 1, np.ceil(v0 - 0.5) - 1)
+    s.first_v = first_v = np.where(su > 0, np.floor(u0 - 0.5) + 1, np.ceil(u0 - 0.5) - 1)
+    s.first_h = first_h = np.where(sv > 0, np.floor(v0 - 0.5) + 1, np.ceil(v0 - 0.5) - 1)
     n_v = np.where(su > 0, np.ceil(ut - 0.5) - first_v, np.where(su < 0, first_v - np.floor(ut - 0.5), 0))
     n_h = np.where(sv > 0, np.ceil(vt - 0.5) - first_h, np.where(sv < 0, first_h - np.floor(vt - 0.5), 0))
-    n_v, n_h = np.maximum(n_v, 0).astype(np.int64), np.maximum(n_h, 0).astype(np.int64)
+    s.n_v, s.n_h = np.maximum(n_v, 0).astype(np.int64), np.maximum(n_h, 0).astype(np.int64)
     eps = CORNER_TOLERANCE * min(dx, dy)
-    target_flat = (tr + 1) * W + (tc + 1)
+    s.target_flat = (tr + 1) * W + (tc + 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         # along the vertical lines: v at line k is v0 + (k + 0.5 - u0) Dv / Du, linear in j
         slope_v = np.where(su != 0, Dv / Du, 0.0)
-        av = v0 + (first_v + 0.5 - u0) * slope_v
-        bv = slope_v * su
-        thr_v = eps * np.abs(Dv) / length  # |v - (m + 0.5)| under it: through the corner (CORNER_TOLERANCE)
-        col_v = first_v + (su > 0) - c0 + 1  # the (padded window's) column entered at j = 0
+        s.av = v0 + (first_v + 0.5 - u0) * slope_v
+        s.bv = slope_v * su
+        s.thr_v = eps * np.abs(Dv) / length  # |v - (m + 0.5)| under it: through the corner (CORNER_TOLERANCE)
+        s.col_v = first_v + (su > 0) - c0 + 1  # the (padded window's) column entered at j = 0
         slope_h = np.where(sv != 0, Du / Dv, 0.0)
-        ah = u0 + (first_h + 0.5 - v0) * slope_h
-        bh = slope_h * sv
-        thr_h = eps * np.abs(Du) / length
-        row_h = first_h + (sv > 0) - r0 + 1
+        s.ah = u0 + (first_h + 0.5 - v0) * slope_h
+        s.bh = slope_h * sv
+        s.thr_h = eps * np.abs(Du) / length
+        s.row_h = first_h + (sv > 0) - r0 + 1
+    return s
+
+
+def _piece_bounds(s, K) -> Tuple[np.ndarray, np.ndarray]:
+    """(K + 1, n) bounds of the crossings j of each piece, vertical and horizontal lines: B_q <= j < B_q+1."""
     # the crossings j of each piece: t_j = (e0 + j) / |D| in [q / K, (q + 1) / K), as bounds B_q <= j < B_q+1
     qs = np.arange(K + 1)[:, None] / K
-    e0v, e0h = su * (first_v + 0.5 - u0), sv * (first_h + 0.5 - v0)
+    e0v, e0h = s.su * (s.first_v + 0.5 - s.u0), s.sv * (s.first_h + 0.5 - s.v0)
     # from a sensor off the grid, the crossings before the segment enters the window are off the grid (they
     # cannot stop it) and are skipped, all but the last (it may lie on the window's edge)
-    t_in = _entry(u0, v0, Du, Dv, (c0 - 0.5, c0 + w - 0.5), (r0 - 0.5, r0 + h - 0.5)) if off_grid else 0.0
-    lo_v = np.maximum(np.ceil(t_in * np.abs(Du) - e0v) - 1, 0)
-    lo_h = np.maximum(np.ceil(t_in * np.abs(Dv) - e0h) - 1, 0)
-    bnd_v = np.clip(np.ceil(qs * np.abs(Du) - e0v), lo_v, n_v).astype(np.int64)
-    bnd_h = np.clip(np.ceil(qs * np.abs(Dv) - e0h), lo_h, n_h).astype(np.int64)
-    bnd_v[K], bnd_h[K] = n_v, n_h
-    for q in range(K):  # pieces, from the sensor out: all the segments still seen and near a blocked cell
-        act = np.flatnonzero(near[q] & ~hidden)
-        if not len(act):
-            continue
-        hid = np.zeros(len(act), dtype=bool)
-        tf = target_flat[act][:, None]
-        # --- vertical lines: the row there; a corner when it is (almost) on a horizontal line too
-        cross = _crossings(bnd_v[q, act], bnd_v[q + 1, act], av[act], bv[act], thr_v[act])
-        if cross is not None:
-            j, fl, fr, corner, valid = cross
-            col = col_v[act][:, None] + su[act][:, None] * j
-            row = fl + (fr >= 0.5) - (r0 - 1)
-            if off_grid:
-                col, row = np.clip(col, 0, w + 1), np.clip(row, 0, h + 1)
-            f = (row * W + col).astype(np.int64)
-            hit = flat.take(f, mode="clip") & (f != tf) & valid & ~corner
-            hid |= hit.any(axis=1)
-            corner &= valid
-            if corner.any():  # the cell entered is the diagonal one; the two it passes between together
-                ii, jj = np.nonzero(corner)
-                m = fl[ii, jj]  # the horizontal line m + 0.5
-                s_v = sv[act][ii]
-                row_c = m + (s_v > 0) - (r0 - 1)
-                row_a = m + (s_v < 0) - (r0 - 1)
-                col_c = col[ii, jj]
-                col_a = col_c - su[act][ii]
-                if off_grid:
-                    row_c, row_a = np.clip(row_c, 0, h + 1), np.clip(row_a, 0, h + 1)
-                    col_a = np.clip(col_a, 0, w + 1)
-                fc = (row_c * W + col_c).astype(np.int64)
-                fb = (row_a * W + col_c).astype(np.int64)
-                fd = (row_c * W + col_a).astype(np.int64)
-                stop = (flat[fc] & (fc != tf[ii, 0])) | (flat[fb] & flat[fd])
-                np.logical_or.at(hid, ii, stop)
-        # --- horizontal lines: the column there; corners are the vertical lines' (left out here)
-        cross = _crossings(bnd_h[q, act], bnd_h[q + 1, act], ah[act], bh[act], thr_h[act])
-        if cross is not None:
-            j, fl, fr, corner, valid = cross
-            if corner.any():  # a corner whose vertical line is not crossed (the sensor on it) stays ordinary
-                ii, jj = np.nonzero(corner)
-                line = fl[ii, jj] + 0.5
-                s_u = su[act][ii]
-                crossed = (s_u * (line - u0) > 0) & (s_u * (ut[act][ii] - line) > 0)
-                corner[ii[~crossed], jj[~crossed]] = False
-            row = row_h[act][:, None] + sv[act][:, None] * j
-            col = fl + (fr >= 0.5) - (c0 - 1)
-            if off_grid:
-                col, row = np.clip(col, 0, w + 1), np.clip(row, 0, h + 1)
-            f = (row * W + col).astype(np.int64)
-            hit = flat.take(f, mode="clip") & (f != tf) & valid & ~corner
-            hid |= hit.any(axis=1)
-        hidden[act] = hid
-    return hidden
+    t_in = _entry(s.u0, s.v0, s.Du, s.Dv, (s.c0 - 0.5, s.c0 + s.w - 0.5), (s.r0 - 0.5, s.r0 + s.h - 0.5)) \
+        if s.off_grid else 0.0
+    lo_v = np.maximum(np.ceil(t_in * np.abs(s.Du) - e0v) - 1, 0)
+    lo_h = np.maximum(np.ceil(t_in * np.abs(s.Dv) - e0h) - 1, 0)
+    bnd_v = np.clip(np.ceil(qs * np.abs(s.Du) - e0v), lo_v, s.n_v).astype(np.int64)
+    bnd_h = np.clip(np.ceil(qs * np.abs(s.Dv) - e0h), lo_h, s.n_h).astype(np.int64)
+    bnd_v[K], bnd_h[K] = s.n_v, s.n_h
+    return bnd_v, bnd_h
+
+
+def _vertical_line_stops(s, act, tf, lo, hi, hid) -> None:
+    """Marks in ``hid`` the segments ``act`` stopped at their crossings lo <= j < hi of vertical grid lines."""
+    # --- vertical lines: the row there; a corner when it is (almost) on a horizontal line too
+    cross = _crossings(lo, hi, s.av[act], s.bv[act], s.thr_v[act])
+    if cross is None:
+        return
+    j, fl, fr, corner, valid = cross
+    col = s.col_v[act][:, None] + s.su[act][:, None] * j
+    row = fl + (fr >= 0.5) - (s.r0 - 1)
+    if s.off_grid:
+        col, row = np.clip(col, 0, s.w + 1), np.clip(row, 0, s.h + 1)
+    f = (row * s.W + col).astype(np.int64)
+    hit = s.flat.take(f, mode="clip") & (f != tf) & valid & ~corner
+    hid |= hit.any(axis=1)
+    corner &= valid
+    if corner.any():  # the cell entered is the diagonal one; the two it passes between together
+        _corner_stops(s, act, tf, fl, col, corner, hid)
+
+
+def _corner_stops(s, act, tf, fl, col, corner, hid) -> None:
+    """Marks in ``hid`` the segments stopped at a corner: the diagonal cell entered, or the two passed between."""
+    ii, jj = np.nonzero(corner)
+    m = fl[ii, jj]  # the horizontal line m + 0.5
+    s_v = s.sv[act][ii]
+    row_c = m + (s_v > 0) - (s.r0 - 1)
+    row_a = m + (s_v < 0) - (s.r0 - 1)
+    col_c = col[ii, jj]
+    col_a = col_c - s.su[act][ii]
+    if s.off_grid:
+        row_c, row_a = np.clip(row_c, 0, s.h + 1), np.clip(row_a, 0, s.h + 1)
+        col_a = np.clip(col_a, 0, s.w + 1)
+    fc = (row_c * s.W + col_c).astype(np.int64)
+    fb = (row_a * s.W + col_c).astype(np.int64)
+    fd = (row_c * s.W + col_a).astype(np.int64)
+    stop = (s.flat[fc] & (fc != tf[ii, 0])) | (s.flat[fb] & s.flat[fd])
+    np.logical_or.at(hid, ii, stop)
+
+
+def _horizontal_line_stops(s, act, tf, lo, hi, hid) -> None:
+    """Marks in ``hid`` the segments ``act`` stopped at their crossings lo <= j < hi of horizontal grid lines."""
+    # --- horizontal lines: the column there; corners are the vertical lines' (left out here)
+    cross = _crossings(lo, hi, s.ah[act], s.bh[act], s.thr_h[act])
+    if cross is None:
+        return
+    j, fl, fr, corner, valid = cross
+    if corner.any():  # a corner whose vertical line is not crossed (the sensor on it) stays ordinary
+        ii, jj = np.nonzero(corner)
+        line = fl[ii, jj] + 0.5
+        s_u = s.su[act][ii]
+        crossed = (s_u * (line - s.u0) > 0) & (s_u * (s.ut[act][ii] - line) > 0)
+        corner[ii[~crossed], jj[~crossed]] = False
+    row = s.row_h[act][:, None] + s.sv[act][:, None] * j
+    col = fl + (fr >= 0.5) - (s.c0 - 1)
+    if s.off_grid:
+        col, row = np.clip(col, 0, s.w + 1), np.clip(row, 0, s.h + 1)
+    f = (row * s.W + col).astype(np.int64)
+    hit = s.flat.take(f, mode="clip") & (f != tf) & valid & ~corner
+    hid |= hit.any(axis=1)
 
 
 def _crossings(lo, hi, a, b, thr):
