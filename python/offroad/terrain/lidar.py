@@ -785,6 +785,31 @@ def grid_lidar(
     zf_given = unit_factor(z_unit, "z_unit") if z_unit is not None else None
     given = _given_crs(crs)
     cloud = _read_cloud(p)
+    the_crs, crs_source, hf, zf, z_note = _grid_units(p, cloud, given, zf_given)
+    warns = _grid_warnings(p, cloud, the_crs)
+    if window is not None:
+        _crop_to_window(p, cloud, window)
+    has_ground, src_pts, n_src, box = _ground_points(p, cloud)
+    rx, ry, res_note = _grid_resolution(res, box, hf, n_src, has_ground)
+    sx, sy, x_lo, y_hi, rows, cols = _grid_layout(p, resolution, rx, ry, hf, box)
+    cell = _bin(cloud, x_lo, y_hi, sx, sy, rows, cols)
+    elev, measured, filled = _ground_dem(cloud, cell, src_pts, has_ground, rows, cols, zf, fill_holes)
+    del src_pts
+    from affine import Affine
+
+    transform = Affine(sx, 0.0, x_lo, 0.0, -sy, y_hi)
+    obst = _grid_obstacles(cloud, cell, elev, zf, vegetation_height)
+    del cell
+    info = _grid_info(cloud, has_ground, measured, filled, (rx, ry), res_note, crs_source, zf, z_note,
+                      vegetation_height)
+    if not has_ground:
+        warns.append(f"{show(p)}: the tile has no ground class (2); the DEM uses the lowest return per cell")
+    return Terrain(elev, (rx, ry), obstacles=obst, crs=the_crs, transform=transform, source=str(p),
+                   warnings=tuple(warns), info=info)
+
+
+def _grid_units(p: Path, cloud: _Cloud, given, zf_given):
+    """The grid's CRS and its source, the horizontal factor to metres and the z factor with its note."""
     the_crs, crs_source = _file_crs(p, cloud, given)
     hf = 1.0
     if the_crs is not None:
@@ -797,26 +822,39 @@ def grid_lidar(
     else:
         vf = vertical_factor(the_crs)
         zf, z_note = (vf, "the CRS's vertical unit") if vf else (hf, "the horizontal unit (no vertical CRS)")
+    return the_crs, crs_source, hf, zf, z_note
+
+
+def _grid_warnings(p: Path, cloud: _Cloud, the_crs) -> List[str]:
+    """laspy's notes, a suspicious CRS and header bounds that miss points (all the points, before any window)."""
     warns = list(cloud.notes) + [f"{show(p)}: {w}" for w in [_crs_check(the_crs, *_centre(cloud))] if w]
     bw = _bounds_warning(p, cloud)
     if bw:
         warns.append(bw)
-    if window is not None:
-        w, s, e, n = window
-        keep = np.empty(len(cloud), dtype=bool)
-        for i in range(0, len(cloud), _CHUNK):
-            x, y = cloud.scaled(0, i, i + _CHUNK), cloud.scaled(1, i, i + _CHUNK)
-            keep[i:i + _CHUNK] = (x >= w) & (x <= e) & (y >= s) & (y <= n)
-        if not keep.any():
-            (x0, x1), (y0, y1) = cloud.extent(0), cloud.extent(1)
-            d = _decimals(*window)
-            q = 10 ** d
-            raise _error(p, f"no points in the requested area x {w:.{d}f}..{e:.{d}f}, y {s:.{d}f}..{n:.{d}f} "
-                            f"(the file covers x {math.floor(x0 * q) / q:.{d}f}..{math.ceil(x1 * q) / q:.{d}f}, "
-                            f"y {math.floor(y0 * q) / q:.{d}f}..{math.ceil(y1 * q) / q:.{d}f})")
-        if not keep.all():
-            cloud.take(keep)
-        del keep
+    return warns
+
+
+def _crop_to_window(p: Path, cloud: _Cloud, window: Tuple[float, float, float, float]) -> None:
+    """Keeps the points inside ``window`` (west, south, east, north); none there is an error."""
+    w, s, e, n = window
+    keep = np.empty(len(cloud), dtype=bool)
+    for i in range(0, len(cloud), _CHUNK):
+        x, y = cloud.scaled(0, i, i + _CHUNK), cloud.scaled(1, i, i + _CHUNK)
+        keep[i:i + _CHUNK] = (x >= w) & (x <= e) & (y >= s) & (y <= n)
+    if not keep.any():
+        (x0, x1), (y0, y1) = cloud.extent(0), cloud.extent(1)
+        d = _decimals(*window)
+        q = 10 ** d
+        raise _error(p, f"no points in the requested area x {w:.{d}f}..{e:.{d}f}, y {s:.{d}f}..{n:.{d}f} "
+                        f"(the file covers x {math.floor(x0 * q) / q:.{d}f}..{math.ceil(x1 * q) / q:.{d}f}, "
+                        f"y {math.floor(y0 * q) / q:.{d}f}..{math.ceil(y1 * q) / q:.{d}f})")
+    if not keep.all():
+        cloud.take(keep)
+
+
+def _ground_points(p: Path, cloud: _Cloud):
+    """Whether the tile has a ground class, the mask and count of the points the ground is taken from, and the
+    box (x_min, x_max, y_min, y_max) of the points other than noise."""
     cls = cloud.cls
     noise = (cls == _NOISE[0]) | (cls == _NOISE[1])
     ground = cls == _GROUND
@@ -828,19 +866,30 @@ def grid_lidar(
     usable = ~noise if noise.any() else None  # the grid covers the points other than noise
     del noise
     (x_min, x_max), (y_min, y_max) = cloud.extent(0, usable), cloud.extent(1, usable)
-    del usable
-    if res is None:
-        dx, dy = (x_max - x_min) * hf, (y_max - y_min) * hf  # metres
-        line = 2.0 * (dx + dy) ** 2 / n_src  # points on a line: the area giving 2 a cell along it
-        area = max(dx * dy, line, 1e-9)
-        res_m = _nice(math.sqrt(2.0 / (n_src / area)))
-        rx = ry = res_m
-        kind = "ground " if has_ground else ""
-        res_note = (f"chosen: about 2 {kind}points per cell ({n_src / area:.3g} per m^2)" if dx * dy >= line else
-                    f"chosen: about 2 {kind}points per cell along the points' line ({n_src / (dx + dy):.3g} per m)")
-    else:
+    return has_ground, src_pts, n_src, (x_min, x_max, y_min, y_max)
+
+
+def _grid_resolution(res, box, hf: float, n_src: int, has_ground: bool) -> Tuple[float, float, str]:
+    """The cell size (rx, ry) in metres, the caller's or about 2 source points a cell, and how it was chosen."""
+    if res is not None:
         rx, ry = res
-        res_note = "given by the caller"
+        return rx, ry, "given by the caller"
+    x_min, x_max, y_min, y_max = box
+    dx, dy = (x_max - x_min) * hf, (y_max - y_min) * hf  # metres
+    line = 2.0 * (dx + dy) ** 2 / n_src  # points on a line: the area giving 2 a cell along it
+    area = max(dx * dy, line, 1e-9)
+    res_m = _nice(math.sqrt(2.0 / (n_src / area)))
+    rx = ry = res_m
+    kind = "ground " if has_ground else ""
+    res_note = (f"chosen: about 2 {kind}points per cell ({n_src / area:.3g} per m^2)" if dx * dy >= line else
+                f"chosen: about 2 {kind}points per cell along the points' line ({n_src / (dx + dy):.3g} per m)")
+    return rx, ry, res_note
+
+
+def _grid_layout(p: Path, resolution, rx: float, ry: float, hf: float, box):
+    """The cell in map units (sx, sy), the grid's west and north edges and its rows and columns, checked
+    against ``offroad.limits.max_cells``."""
+    x_min, x_max, y_min, y_max = box
     what = f"{show(p)}: a {rx:g} x {ry:g} m grid over these points"
     sx, sy = rx / hf, ry / hf  # map units
     # the origin in cells and the span in cells, finite (Python's float division overflows to inf, and the
@@ -859,8 +908,13 @@ def grid_lidar(
     cols = int(math.floor((x_max - x_lo) / sx)) + 1
     rows = int(math.floor((y_hi - y_min) / sy)) + 1
     check_cells(rows, cols, what)
+    return sx, sy, x_lo, y_hi, rows, cols
+
+
+def _ground_dem(cloud: _Cloud, cell: np.ndarray, src_pts: np.ndarray, has_ground: bool, rows: int, cols: int,
+                zf: float, fill_holes: bool) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ground elevation grid (NaN where unknown), the mask of its measured cells and of its filled ones."""
     n = rows * cols
-    cell = _bin(cloud, x_lo, y_hi, sx, sy, rows, cols)
     # the ground: mean of the class-2 points per cell, or the lowest usable return
     ci = cell[src_pts]
     count = np.bincount(ci, minlength=n)
@@ -875,7 +929,7 @@ def grid_lidar(
         np.minimum.at(low, ci, cloud.Z[src_pts])
         elev = (low * sz + oz) * zf
         del low
-    del ci, src_pts
+    del ci
     measured = count > 0
     del count
     elev[~measured] = np.nan
@@ -884,9 +938,16 @@ def grid_lidar(
     filled = np.zeros((rows, cols), dtype=bool)
     if fill_holes and not measured.all() and np.count_nonzero(measured) >= 3:
         elev, filled = _fill(elev, measured, out=elev)
-    from affine import Affine
+    return elev, measured, filled
 
-    transform = Affine(sx, 0.0, x_lo, 0.0, -sy, y_hi)
+
+def _grid_obstacles(cloud: _Cloud, cell: np.ndarray, elev: np.ndarray, zf: float,
+                    vegetation_height: float) -> np.ndarray:
+    """The obstacle codes: nodata, water and building points, vegetation above ``vegetation_height``."""
+    rows, cols = elev.shape
+    n = rows * cols
+    cls = cloud.cls
+    sz, oz = cloud.scales[2], cloud.offsets[2]
     obst = np.zeros((rows, cols), dtype=np.uint8)
     combine_obstacles(obst, ~np.isfinite(elev), OBSTACLE_CODES["nodata"])
     flat = elev.ravel()
@@ -901,9 +962,16 @@ def grid_lidar(
     hit = np.zeros(n, dtype=bool)
     hit[vc[tall]] = True
     combine_obstacles(obst, hit.reshape(rows, cols), OBSTACLE_CODES["vegetation"])
-    del veg, vc, above, tall, hit, cell
+    return obst
+
+
+def _grid_info(cloud: _Cloud, has_ground: bool, measured: np.ndarray, filled: np.ndarray, res: Tuple[float, float],
+               res_note: str, crs_source: str, zf: float, z_note: str, vegetation_height: float) -> dict:
+    """``terrain.info`` of a gridded tile."""
+    rx, ry = res
+    cls = cloud.cls
     per_class = np.bincount(cls, minlength=256)
-    info = {
+    return {
         "format": cloud.format,
         "points": int(len(cls)),
         "points_per_class": {int(c): int(per_class[c]) for c in np.flatnonzero(per_class)},
@@ -918,10 +986,6 @@ def grid_lidar(
         "z_unit_note": z_note,
         "vegetation_height_m": vegetation_height,
     }
-    if not has_ground:
-        warns.append(f"{show(p)}: the tile has no ground class (2); the DEM uses the lowest return per cell")
-    return Terrain(elev, (rx, ry), obstacles=obst, crs=the_crs, transform=transform, source=str(p),
-                   warnings=tuple(warns), info=info)
 
 
 def _bin(cloud: _Cloud, x_lo: float, y_hi: float, sx: float, sy: float, rows: int, cols: int) -> np.ndarray:

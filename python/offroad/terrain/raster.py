@@ -6,7 +6,7 @@ import numbers
 import os
 import re
 from pathlib import Path
-from typing import Mapping, Optional
+from typing import List, Mapping, Optional
 
 import numpy as np
 
@@ -83,66 +83,91 @@ def _check_ascii_grid(p: Path) -> None:
 
 
 def read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
-    import rasterio
-    from rasterio.errors import RasterioError
-
-
     with open_raster(p) as ds:
-        if isinstance(band, bool) or not isinstance(band, numbers.Integral) or not (1 <= band <= ds.count):
-            raise OffroadError(f"{show(p)}: band {band!r} requested, the raster has {ds.count} (1..{ds.count})")
-        t = ds.transform
-        if not all(math.isfinite(v) for v in tuple(t)[:6]):
-            raise OffroadError(f"{show(p)}: the georeference is not finite: cell size ({t.a}, {-t.e}), origin ({t.c}, {t.f}); "
-                               "expected finite numbers (a corrupt header?)")
-        if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
-            raise OffroadError(f"{show(p)}: the raster is rotated or not north-up (transform {tuple(t)[:6]}); warp it first")
-        rows, cols = ds.height, ds.width
-        check_cells(rows, cols, f"{show(p)}: the raster")
-        dtype = np.dtype(ds.dtypes[band - 1])
-        if dtype.kind not in "biuf":
-            raise OffroadError(f"{show(p)}: band {band} holds {dtype} values; expected real numbers (elevations)")
-        file_crs = to_crs(ds.crs) if ds.crs is not None else None
-        driver = ds.driver
-        if driver == "AAIGrid":
-            _check_ascii_grid(p)
-        from rasterio.windows import Window
-
-        z = np.empty((rows, cols), dtype=np.float64)
-        try:
-            with rasterio.Env(GDAL_CACHEMAX=_READ_CACHE_MB):  # GDAL's block cache would keep ~5% of RAM
-                for r0 in range(0, rows, _READ_ROWS):
-                    r1 = min(rows, r0 + _READ_ROWS)
-                    strip = ds.read(band, window=Window(0, r0, cols, r1 - r0), masked=True)
-                    z[r0:r1] = strip.filled(np.nan) if np.ma.is_masked(strip) else np.ma.getdata(strip)
-        except (RasterioError, ValueError, OSError) as exc:
-            raise OffroadError(f"{show(p)}: the raster could not be read whole; is it truncated? "
-                               f"({' '.join(str(exc).split())})") from None
+        t, rows, cols, file_crs, driver = _check_raster(p, ds, band)
+        z = _read_band(p, ds, band, rows, cols)
     notes = []
-    if file_crs is None:
-        if crs is None:
-            hint = ""
-            w, n = apply_affine(t, 0, 0)
-            e, s = apply_affine(t, cols, rows)
-            if -180 <= w <= 180 and -180 <= e <= 180 and -90 <= s <= 90 and -90 <= n <= 90 and t.a < 0.1:
-                hint = " Its coordinates look like degrees: pass crs='EPSG:4326' if they are WGS84 lon/lat."
-            raise OffroadError(
-                f"{show(p)}: the raster has no CRS (no .prj or georeference), so its cell size in metres is unknown; "
-                f"pass crs= (--crs on the command line; e.g. 'EPSG:26915', or 'local' for metre coordinates with no known CRS).{hint}"
-            )
-        if isinstance(crs, str) and crs.lower() == LOCAL:
-            the_crs = None
-            notes.append("crs='local': coordinates taken as metres in an unknown projected CRS")
-        else:
-            the_crs = to_crs(crs)
-            notes.append(f"CRS {crs_label(the_crs)} given by the caller")
-    else:
-        the_crs = file_crs
-        if crs is not None and not (isinstance(crs, str) and crs.lower() == LOCAL) and to_crs(crs) != file_crs:
-            raise OffroadError(f"{show(p)}: the file's CRS is {crs_label(file_crs)}; crs={crs!r} disagrees (reproject the file instead)")
+    the_crs = _raster_crs(p, t, rows, cols, file_crs, crs, notes)
     zf = unit_factor(z_unit, "z_unit") if z_unit is not None else (vertical_factor(the_crs) or 1.0)
     if zf != 1.0:
         z *= zf
     warn = []
+    _drop_off_earth(p, z, warn)
+    cell = _metric_cell_size(p, t, rows, cols, the_crs, notes, warn)
+    info = {"format": driver, "z_unit_m": zf, "notes": notes}
+    z.setflags(write=False)  # handed over to the Terrain without a copy
+    return Terrain(z, cell, crs=the_crs, transform=t, source=str(p), warnings=tuple(warn), info=info)
+
+
+def _check_raster(p: Path, ds, band):
+    """The raster's transform, rows, columns, CRS (None when it has none) and driver, after checking the band,
+    the georeference, the size and the type of the values (an ASCII grid: its numbers too)."""
+    if isinstance(band, bool) or not isinstance(band, numbers.Integral) or not (1 <= band <= ds.count):
+        raise OffroadError(f"{show(p)}: band {band!r} requested, the raster has {ds.count} (1..{ds.count})")
+    t = ds.transform
+    if not all(math.isfinite(v) for v in tuple(t)[:6]):
+        raise OffroadError(f"{show(p)}: the georeference is not finite: cell size ({t.a}, {-t.e}), origin ({t.c}, {t.f}); "
+                           "expected finite numbers (a corrupt header?)")
+    if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
+        raise OffroadError(f"{show(p)}: the raster is rotated or not north-up (transform {tuple(t)[:6]}); warp it first")
+    rows, cols = ds.height, ds.width
+    check_cells(rows, cols, f"{show(p)}: the raster")
+    dtype = np.dtype(ds.dtypes[band - 1])
+    if dtype.kind not in "biuf":
+        raise OffroadError(f"{show(p)}: band {band} holds {dtype} values; expected real numbers (elevations)")
+    file_crs = to_crs(ds.crs) if ds.crs is not None else None
+    driver = ds.driver
+    if driver == "AAIGrid":
+        _check_ascii_grid(p)
+    return t, rows, cols, file_crs, driver
+
+
+def _read_band(p: Path, ds, band: int, rows: int, cols: int) -> np.ndarray:
+    """The band as float64, nodata as NaN, read ``_READ_ROWS`` rows at a time."""
+    import rasterio
+    from rasterio.errors import RasterioError
+    from rasterio.windows import Window
+
+    z = np.empty((rows, cols), dtype=np.float64)
+    try:
+        with rasterio.Env(GDAL_CACHEMAX=_READ_CACHE_MB):  # GDAL's block cache would keep ~5% of RAM
+            for r0 in range(0, rows, _READ_ROWS):
+                r1 = min(rows, r0 + _READ_ROWS)
+                strip = ds.read(band, window=Window(0, r0, cols, r1 - r0), masked=True)
+                z[r0:r1] = strip.filled(np.nan) if np.ma.is_masked(strip) else np.ma.getdata(strip)
+    except (RasterioError, ValueError, OSError) as exc:
+        raise OffroadError(f"{show(p)}: the raster could not be read whole; is it truncated? "
+                           f"({' '.join(str(exc).split())})") from None
+    return z
+
+
+def _raster_crs(p: Path, t, rows: int, cols: int, file_crs, crs, notes: List[str]):
+    """The terrain's CRS: the file's, else the caller's (None for 'local'), noted in ``notes``; no CRS at all,
+    or one disagreeing with the file's, is an error."""
+    if file_crs is not None:
+        if crs is not None and not (isinstance(crs, str) and crs.lower() == LOCAL) and to_crs(crs) != file_crs:
+            raise OffroadError(f"{show(p)}: the file's CRS is {crs_label(file_crs)}; crs={crs!r} disagrees (reproject the file instead)")
+        return file_crs
+    if crs is None:
+        hint = ""
+        w, n = apply_affine(t, 0, 0)
+        e, s = apply_affine(t, cols, rows)
+        if -180 <= w <= 180 and -180 <= e <= 180 and -90 <= s <= 90 and -90 <= n <= 90 and t.a < 0.1:
+            hint = " Its coordinates look like degrees: pass crs='EPSG:4326' if they are WGS84 lon/lat."
+        raise OffroadError(
+            f"{show(p)}: the raster has no CRS (no .prj or georeference), so its cell size in metres is unknown; "
+            f"pass crs= (--crs on the command line; e.g. 'EPSG:26915', or 'local' for metre coordinates with no known CRS).{hint}"
+        )
+    if isinstance(crs, str) and crs.lower() == LOCAL:
+        notes.append("crs='local': coordinates taken as metres in an unknown projected CRS")
+        return None
+    the_crs = to_crs(crs)
+    notes.append(f"CRS {crs_label(the_crs)} given by the caller")
+    return the_crs
+
+
+def _drop_off_earth(p: Path, z: np.ndarray, warn: List[str]) -> None:
+    """Cells outside ``EARTH_ELEVATION_RANGE_M`` made NaN (in place), with a warning in ``warn``."""
     lo, hi = EARTH_ELEVATION_RANGE_M
     with np.errstate(invalid="ignore"):
         odd = ~((z >= lo) & (z <= hi)) & ~np.isnan(z)
@@ -153,33 +178,34 @@ def read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
         warn.append(f"{show(p)}: {n_odd} cell(s) hold {shown} m, outside any elevation on Earth ({lo:g}..{hi:g} m): taken as "
                     "nodata (an undeclared nodata value?); declare the raster's nodata value, or check z_unit")
         z[odd] = np.nan
-    del odd
+
+
+def _metric_cell_size(p: Path, t, rows: int, cols: int, the_crs, notes: List[str], warn: List[str]):
+    """The cell size (dx, dy) in metres: as stored without a CRS, through the CRS's unit when projected, at
+    the centre latitude when geographic (with a note, and a warning when it varies over the rows)."""
     sx, sy = t.a, -t.e
     if the_crs is None:
-        cell = (sx, sy)
-    elif the_crs.is_geographic:
-        w, n = apply_affine(t, 0, 0)
-        e, so = apply_affine(t, cols, rows)
-        if not (-360 <= w <= 360 and -360 <= e <= 360 and -90 <= so <= 90 and -90 <= n <= 90):
-            raise OffroadError(f"{show(p)}: the CRS {crs_label(the_crs)} is geographic but the raster spans x {w:.6g}..{e:.6g}, "
-                               f"y {so:.6g}..{n:.6g}, which are not longitudes and latitudes; the CRS tag is wrong")
-        lon_c, lat_c = apply_affine(t, cols / 2, rows / 2)
-        cell = geodesic_cell_size(the_crs, lon_c, lat_c, sx, sy)
-        _, lat_n = apply_affine(t, 0, 0.5)
-        _, lat_s = apply_affine(t, 0, rows - 0.5)
-        dxs = [geodesic_cell_size(the_crs, lon_c, lat, sx, sy)[0] for lat in (lat_n, lat_s)]
-        spread = (max(dxs) - min(dxs)) / cell[0]
-        notes.append(f"geographic grid: dx {min(dxs):.3f}..{max(dxs):.3f} m over the rows, "
-                     f"{cell[0]:.3f} m at the centre latitude {lat_c:.4f} is used")
-        if spread > 0.01:
-            warn.append(f"{show(p)}: the east-west cell size varies by {100 * spread:.1f}% between the north and south rows; "
-                        "slopes use the centre value. Reproject to a projected CRS for exact slopes.")
-    else:
+        return (sx, sy)
+    if not the_crs.is_geographic:
         f = horizontal_factor(the_crs)
-        cell = (sx * f, sy * f)
-    info = {"format": driver, "z_unit_m": zf, "notes": notes}
-    z.setflags(write=False)  # handed over to the Terrain without a copy
-    return Terrain(z, cell, crs=the_crs, transform=t, source=str(p), warnings=tuple(warn), info=info)
+        return (sx * f, sy * f)
+    w, n = apply_affine(t, 0, 0)
+    e, so = apply_affine(t, cols, rows)
+    if not (-360 <= w <= 360 and -360 <= e <= 360 and -90 <= so <= 90 and -90 <= n <= 90):
+        raise OffroadError(f"{show(p)}: the CRS {crs_label(the_crs)} is geographic but the raster spans x {w:.6g}..{e:.6g}, "
+                           f"y {so:.6g}..{n:.6g}, which are not longitudes and latitudes; the CRS tag is wrong")
+    lon_c, lat_c = apply_affine(t, cols / 2, rows / 2)
+    cell = geodesic_cell_size(the_crs, lon_c, lat_c, sx, sy)
+    _, lat_n = apply_affine(t, 0, 0.5)
+    _, lat_s = apply_affine(t, 0, rows - 0.5)
+    dxs = [geodesic_cell_size(the_crs, lon_c, lat, sx, sy)[0] for lat in (lat_n, lat_s)]
+    spread = (max(dxs) - min(dxs)) / cell[0]
+    notes.append(f"geographic grid: dx {min(dxs):.3f}..{max(dxs):.3f} m over the rows, "
+                 f"{cell[0]:.3f} m at the centre latitude {lat_c:.4f} is used")
+    if spread > 0.01:
+        warn.append(f"{show(p)}: the east-west cell size varies by {100 * spread:.1f}% between the north and south rows; "
+                    "slopes use the centre value. Reproject to a projected CRS for exact slopes.")
+    return cell
 
 
 def apply_landcover(t: Terrain, p: Path, classes: Optional[Mapping[int, str]]) -> Terrain:

@@ -518,6 +518,23 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
     station = _one(path, "station", col("STATION"), _at(lines, "STATION")) if "STATION" in header else ""
     name = _one(path, "station name", col("NAME"), _at(lines, "NAME")) if "NAME" in header else ""
     when = _parse_dates(path, col("DATE"), lines, 19)
+    rtype, day, sod, hourly, fm15, days = _lcd_reports(path, col, lines, when)
+    di = np.searchsorted(days, day)
+    field_of, cols, num, u, usrc = _lcd_numbers(path, header, col, lines, units)
+    quality: Dict[str, object] = {"suspect_values": sum(x.suspect for x in num.values())}
+    notes: List[str] = []
+    per_hour = fm15 | (rtype == "FM-16")  # a routine or special report: its precipitation is of one hour at most
+    _lcd_check_values(path, lines, field_of, cols, num, u, per_hour, quality, notes)
+    values, trace, hours, lower = _lcd_daily(path, num, u, when, day, days, di, sod, hourly, fm15, quality)
+    weather = _lcd_weather(path, header, col, lines, days, di, sod, hourly)
+    used = [c for c in header if c in num or c in found]
+    return _build(path, "lcd-hourly-csv", station, name, u, usrc, days, values, trace, weather, used, quality,
+                  notes=notes, prcp_hours=hours, prcp_lower_mm=lower)
+
+
+def _lcd_reports(path, col, lines, when):
+    """The report type of each row, its day, the masks of the SOD, FM-* and FM-15 rows and the days reported
+    (sorted); no day, or two SOD rows of a day or two FM-15 reports at one time, is an error."""
     rtype = np.char.strip(col("REPORT_TYPE"))
     day = when.astype("datetime64[D]")
     sod, hourly, fm15 = rtype == "SOD", np.char.startswith(rtype, "FM-"), rtype == "FM-15"
@@ -531,17 +548,25 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
         if dup is not None:
             i, j = at[dup[0]], at[dup[1]]
             raise OffroadError(f"{path}: two {what} {key[i]} (lines {lines[i]} and {lines[j]}); expected {expected}")
-    di, n = np.searchsorted(days, day), len(days)
+    return rtype, day, sod, hourly, fm15, days
+
+
+def _lcd_numbers(path, header, col, lines, units):
+    """The field of each LCD value column, the columns present (sorted), their numbers and the units with
+    their source."""
     field_of = {c: f for f, spec in LCD_COLUMNS.items() for c in spec[:2] if c}
     cols = sorted(c for c in field_of if c in header)
     num = {c: _numbers(path, c, col(c), lines, missing=("", "M", "*"), lcd=True) for c in cols}
-    quality: Dict[str, object] = {"suspect_values": sum(x.suspect for x in num.values())}
-    notes: List[str] = []
     u, usrc = _units(path, units,
                      [num[c].evidence for c in ("HourlyPrecipitation", "DailyPrecipitation") if c in num],
                      [num[c].evidence for c in ("HourlyDryBulbTemperature", "DailyMaximumDryBulbTemperature",
                                                 "DailyMinimumDryBulbTemperature") if c in num])
-    per_hour = fm15 | (rtype == "FM-16")  # a routine or special report: its precipitation is of one hour at most
+    return field_of, cols, num, u, usrc
+
+
+def _lcd_check_values(path, lines, field_of, cols, num, u, per_hour, quality, notes) -> None:
+    """Every value checked before aggregation: impossible precipitation is an error, impossible temperatures and
+    wind are made missing (in ``num``) and counted in ``quality``."""
     for c in cols:  # every value, before aggregation
         f, x = field_of[c], num[c]
         v, unit, where = _convert(f, x.values, u), UNIT_NAMES[u][f], _at(lines, c)
@@ -556,34 +581,21 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
         if bad.any():
             x.values[bad] = np.nan
             quality.setdefault("out_of_bounds", {})[c] = int(bad.sum())
+
+
+def _lcd_daily(path, num, u, when, day, days, di, sod, hourly, fm15, quality):
+    """The daily values and trace flags of each field from the SOD rows and the hourly reports, the hours behind
+    a precipitation summed from hourly reports and the lower bound of a day without a total."""
+    n = len(days)
     hour = ((when - day) // np.timedelta64(1, "h")).astype(int)  # the clock hour of each row
     values, trace, nothing = {}, {}, np.full(n, np.nan)
     hours, summed_trace = np.zeros(n, np.int8), np.zeros(n, bool)
     for f, (dcol, hcol, how) in LCD_COLUMNS.items():
         out = nothing
         if hcol in num:
-            v = num[hcol].values
-            m = (fm15 if how in ("sum", "mean") else hourly) & np.isfinite(v)
-            cnt = np.bincount(di[m], minlength=n)
-            if how in ("sum", "mean"):
-                tot = np.bincount(di[m], v[m], minlength=n)
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    out = np.where(cnt > 0, tot if how == "sum" else tot / cnt, np.nan)
-            else:
-                acc = np.full(n, -np.inf if how == "max" else np.inf)
-                (np.maximum if how == "max" else np.minimum).at(acc, di[m], v[m])
-                out = np.where(cnt > 0, acc, np.nan)
+            out, m = _lcd_from_reports(num[hcol].values, how, fm15, hourly, di, n)
             if how == "sum":
-                covered = np.zeros((n, 24), bool)
-                covered[di[m], hour[m]] = True
-                hours = covered.sum(1).astype(np.int8)
-                summed_trace = np.bincount(di[m & num[hcol].trace], minlength=n).astype(bool) & (out == 0)
-                mm = _convert(f, out, u)
-                big = np.flatnonzero(mm > MAX_PRCP_MM)
-                if big.size:
-                    raise OffroadError(f"{path}: the FM-15 {hcol} reports of {days[big[0]]} add up to "
-                                       f"{mm[big[0]]:.1f} mm, above {MAX_PRCP_MM:g} mm, beyond the world record "
-                                       f"({BOUNDS[f].record}); expected at most {MAX_PRCP_MM:g} mm in a day")
+                hours, summed_trace = _lcd_summed(path, f, hcol, out, m, num[hcol].trace, di, hour, days, u)
         dv, dt = nothing, np.zeros(n, bool)
         if dcol in num:
             dv, dt = np.full(n, np.nan), np.zeros(n, bool)
@@ -595,6 +607,44 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
         values[f] = _convert(f, np.where(np.isfinite(dv), dv, out), u)
         if f in SNOWY:
             trace[f] = dt
+    return values, trace, hours, lower
+
+
+def _lcd_from_reports(v, how, fm15, hourly, di, n):
+    """A field per day from its hourly reports ``v`` aggregated ``how`` (NaN: no report) and the mask of the
+    reports used."""
+    m = (fm15 if how in ("sum", "mean") else hourly) & np.isfinite(v)
+    cnt = np.bincount(di[m], minlength=n)
+    if how in ("sum", "mean"):
+        tot = np.bincount(di[m], v[m], minlength=n)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = np.where(cnt > 0, tot if how == "sum" else tot / cnt, np.nan)
+    else:
+        acc = np.full(n, -np.inf if how == "max" else np.inf)
+        (np.maximum if how == "max" else np.minimum).at(acc, di[m], v[m])
+        out = np.where(cnt > 0, acc, np.nan)
+    return out, m
+
+
+def _lcd_summed(path, f, hcol, out, m, reported_trace, di, hour, days, u):
+    """The clock hours each day's summed reports ``m`` cover and whether its sum ``out`` is a trace; a sum above
+    ``MAX_PRCP_MM`` is an error."""
+    n = len(days)
+    covered = np.zeros((n, 24), bool)
+    covered[di[m], hour[m]] = True
+    hours = covered.sum(1).astype(np.int8)
+    summed_trace = np.bincount(di[m & reported_trace], minlength=n).astype(bool) & (out == 0)
+    mm = _convert(f, out, u)
+    big = np.flatnonzero(mm > MAX_PRCP_MM)
+    if big.size:
+        raise OffroadError(f"{path}: the FM-15 {hcol} reports of {days[big[0]]} add up to "
+                           f"{mm[big[0]]:.1f} mm, above {MAX_PRCP_MM:g} mm, beyond the world record "
+                           f"({BOUNDS[f].record}); expected at most {MAX_PRCP_MM:g} mm in a day")
+    return hours, summed_trace
+
+
+def _lcd_weather(path, header, col, lines, days, di, sod, hourly) -> List[Weather]:
+    """The weather flags of each day from the hourly present weather and the SOD rows' daily weather."""
     weather: List[Weather] = [{} for _ in days]
     for c, rows, label in (("HourlyPresentWeatherType", hourly, ""), ("DailyWeather", sod, "DailyWeather ")):
         if c not in header:
@@ -620,14 +670,39 @@ def _read_lcd(path, header, col, lines, units) -> WeatherRecord:
             w = weather[di[at[j]]]
             for flag, code in codes[inverse[j]]:
                 _merge(w, flag, label + code)
-    used = [c for c in header if c in num or c in found]
-    return _build(path, "lcd-hourly-csv", station, name, u, usrc, days, values, trace, weather, used, quality,
-                  notes=notes, prcp_hours=hours, prcp_lower_mm=lower)
+    return weather
 
 
 def _read_dly(path, text, units) -> WeatherRecord:
     if units == "us":
         raise OffroadError(f"{path}: a GHCN-Daily .dly file is in metric tenths; units='us' does not apply")
+    lines, body, buf = _dly_lines(path, text)
+    group = [("value", "S5"), ("mflag", "S1"), ("qflag", "S1"), ("sflag", "S1")]
+    a = np.frombuffer(buf.encode("ascii"), dtype=[("id", "S11"), ("year", "S4"), ("month", "S2"), ("element", "S4"),
+                                                  ("days", group, (31,))])
+    station = _one(path, "station", a["id"].astype(str), lambda k: f"line {lines[k]}, ID (characters 1-11)")
+    year, month, months, first, element = _dly_months(path, lines, a)
+    value, value_text = _ints(path, lines, a["days"]["value"], "VALUE")
+    flags = a["days"]
+    in_month = _dly_check_slots(path, lines, element, year, month, months, first, value, flags)
+    dates, qbad, valid, mflag, is_wt = _dly_valid(path, lines, element, first, value, flags, in_month)
+    start, end = first.min(), (months.max() + 1).astype("datetime64[D]") - 1
+    all_days = np.arange(start, end + 1)
+    values, trace, notes, out_of_bounds = _dly_values(path, lines, element, value, value_text, valid, mflag, dates,
+                                                      start, all_days)
+    weather = _dly_weather(element, value, valid, is_wt, dates, start, all_days)
+    quality = {k: dict(zip(*(x.tolist() for x in np.unique(np.repeat(element, 31)[m.ravel()], return_counts=True))))
+               for k, m in (("qflag_rejected", qbad), ("presumed_zero", valid & (mflag == b"P")))}
+    if out_of_bounds:
+        quality["out_of_bounds"] = out_of_bounds
+    present = [e for e in dict.fromkeys(element.tolist()) if e in ELEMENTS or e in GHCN_WEATHER_TYPES]
+    return _build(path, "ghcnd-dly", station, "", "metric", "metric tenths (GHCN-Daily format)", all_days,
+                  values, trace, weather, present, quality, notes=notes)
+
+
+def _dly_lines(path, text):
+    """The line numbers and text of the lines that are not blank and the text of them all joined; a line that
+    is not of the .dly width, or not ASCII, is an error."""
     raw = np.array(text.split("\n"), dtype=str)
     keep = np.flatnonzero(np.char.str_len(np.char.strip(raw)) > 0)
     lines, body = keep + 1, raw[keep]
@@ -643,11 +718,12 @@ def _read_dly(path, text, units) -> WeatherRecord:
         c = next(j for j, ch in enumerate(body[k]) if not ch.isascii())
         raise OffroadError(f"{path}, line {lines[k]}, character {c + 1}: {body[k][c]!r} is not ASCII; "
                            "a GHCN-Daily .dly file is ASCII text")
-    group = [("value", "S5"), ("mflag", "S1"), ("qflag", "S1"), ("sflag", "S1")]
-    a = np.frombuffer(buf.encode("ascii"), dtype=[("id", "S11"), ("year", "S4"), ("month", "S2"), ("element", "S4"),
-                                                  ("days", group, (31,))])
-    station = _one(path, "station", a["id"].astype(str), lambda k: f"line {lines[k]}, ID (characters 1-11)")
+    return lines, body, buf
 
+
+def _dly_months(path, lines, a):
+    """Each line's year, month, month (datetime64[M]), first day and element, after checking the months and
+    dates, that no element and month appears twice and that a needed element is there."""
     year, month = _ints(path, lines, a["year"], "YEAR")[0], _ints(path, lines, a["month"], "MONTH")[0]
     _fail_at(path, lines, (month < 1) | (month > 12), lambda k: f"MONTH: {month[k]} is not 1..12")
     months = ((year - 1970) * 12 + month - 1).astype("datetime64[M]")
@@ -662,16 +738,25 @@ def _read_dly(path, text, units) -> WeatherRecord:
     if not np.isin(element, ["PRCP"] + list(GHCN_WEATHER_TYPES)).any():
         raise OffroadError(f"{path}: none of the needed elements: expected PRCP or WT01..WT22; "
                            f"found {', '.join(sorted(set(element)))}")
-    value, value_text = _ints(path, lines, a["days"]["value"], "VALUE")
+    return year, month, months, first, element
+
+
+def _dly_slot(element, r, c) -> str:
+    """Day slot ``c`` of line ``r``, as the messages name it."""
+    return f"{element[r]} day {c + 1} (characters {22 + 8 * c}-{29 + 8 * c})"
+
+
+def _dly_check_slots(path, lines, element, year, month, months, first, value, flags) -> np.ndarray:
+    """The mask of the day slots inside their month, after checking that the others hold -9999 and that the
+    flags are GHCN-Daily ones."""
     ndays = ((months + 1).astype("datetime64[D]") - first).astype(int)
     in_month = np.arange(31) < ndays[:, None]
 
     def slot(r, c):
-        return f"{element[r]} day {c + 1} (characters {22 + 8 * c}-{29 + 8 * c})"
+        return _dly_slot(element, r, c)
 
     _fail_at(path, lines, ~in_month & (value != -9999), lambda r, c: f"{slot(r, c)}: {year[r]:04d}-{month[r]:02d} "
              f"has no day {c + 1}, yet the slot holds {value[r, c]}; expected -9999")
-    flags = a["days"]
     for name, allowed in (("mflag", DLY_MFLAGS), ("qflag", DLY_QFLAGS)):
         _fail_at(path, lines, ~np.isin(flags[name], [ch.encode() for ch in allowed]),
                  lambda r, c: f"{slot(r, c)}: {name.upper()} {flags[name][r, c].decode()!r} is not a GHCN-Daily "
@@ -680,25 +765,37 @@ def _read_dly(path, text, units) -> WeatherRecord:
     _fail_at(path, lines, ~((sf == 32) | ((sf >= 48) & (sf <= 57)) | ((sf | 32) >= 97) & ((sf | 32) <= 122)),
              lambda r, c: f"{slot(r, c)}: SFLAG {chr(sf[r, c])!r} is not a GHCN-Daily source flag; expected blank, "
                           "a letter or a digit")
+    return in_month
+
+
+def _dly_valid(path, lines, element, first, value, flags, in_month):
+    """The date of each slot, the masks of the values rejected by their QFLAG and of the valid ones, the MFLAGs
+    and the mask of the weather-type lines, after checking each day's date and the weather-type values."""
     held = in_month & (value != -9999)
     dates = first[:, None] + np.arange(31)
     rr, cc = np.nonzero(held)
-    _check_dates(path, dates[rr, cc], lambda k: f"line {lines[rr[k]]}, {slot(rr[k], cc[k])}")  # each day's own date
+    _check_dates(path, dates[rr, cc],  # each day's own date
+                 lambda k: f"line {lines[rr[k]]}, {_dly_slot(element, rr[k], cc[k])}")
     qbad = held & (flags["qflag"] != b" ")
     valid = held & ~qbad
     mflag = flags["mflag"]
     is_wt = np.isin(element, list(GHCN_WEATHER_TYPES))[:, None]
-    _fail_at(path, lines, valid & is_wt & (value != 1), lambda r, c: f"{slot(r, c)}: {value[r, c]}; a weather type "
-             "is 1 when present, -9999 when absent")
-    start, end = first.min(), (months.max() + 1).astype("datetime64[D]") - 1
-    all_days = np.arange(start, end + 1)
+    _fail_at(path, lines, valid & is_wt & (value != 1), lambda r, c: f"{_dly_slot(element, r, c)}: {value[r, c]}; a "
+             "weather type is 1 when present, -9999 when absent")
+    return dates, qbad, valid, mflag, is_wt
+
+
+def _dly_values(path, lines, element, value, value_text, valid, mflag, dates, start, all_days):
+    """Each element's values on every day (NaN missing, impossible ones made missing with a note) and trace
+    flags, the notes and the count of impossible values per element."""
     values, trace, notes, out_of_bounds = {}, {}, [], {}
     for e, f in ELEMENTS.items():
         v, t = np.full(len(all_days), np.nan), np.zeros(len(all_days), bool)
         m = valid & (element == e)[:, None]
         rr, cc = np.nonzero(m)
         got = value[m] / TENTHS[f]
-        bad = _check_values(path, f, got, value_text[m], lambda k: f"line {lines[rr[k]]}, {slot(rr[k], cc[k])}",
+        bad = _check_values(path, f, got, value_text[m],
+                            lambda k: f"line {lines[rr[k]]}, {_dly_slot(element, rr[k], cc[k])}",
                             UNIT_NAMES["tenths"][f], "-9999", column=e, notes=notes)
         if bad.any():
             got[bad] = np.nan
@@ -709,17 +806,16 @@ def _read_dly(path, text, units) -> WeatherRecord:
         values[f] = v
         if f in SNOWY:
             trace[f] = t
+    return values, trace, notes, out_of_bounds
+
+
+def _dly_weather(element, value, valid, is_wt, dates, start, all_days) -> List[Weather]:
+    """The weather flags of every day from the weather-type lines."""
     weather: List[Weather] = [{} for _ in all_days]
     wt = valid & is_wt & (value == 1)
     for r, c in zip(*np.nonzero(wt)):
         _merge(weather[int((dates[r, c] - start).astype(int))], GHCN_WEATHER_TYPES[element[r]], str(element[r]))
-    quality = {k: dict(zip(*(x.tolist() for x in np.unique(np.repeat(element, 31)[m.ravel()], return_counts=True))))
-               for k, m in (("qflag_rejected", qbad), ("presumed_zero", valid & (mflag == b"P")))}
-    if out_of_bounds:
-        quality["out_of_bounds"] = out_of_bounds
-    present = [e for e in dict.fromkeys(element.tolist()) if e in ELEMENTS or e in GHCN_WEATHER_TYPES]
-    return _build(path, "ghcnd-dly", station, "", "metric", "metric tenths (GHCN-Daily format)", all_days,
-                  values, trace, weather, present, quality, notes=notes)
+    return weather
 
 
 def _decode(path, data: bytes) -> str:
