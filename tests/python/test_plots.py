@@ -618,7 +618,7 @@ def test_event_numbers_do_not_crowd(drives):
     ax.set_ylim(*window[2:])
     ax.set_aspect("equal")
     events = [SimpleNamespace(index=k, position=(3 + 0.12 * k, 5 + 0.1 * (k % 4))) for k in range(1, 120)]
-    plots._event_marks(ax, events, window)
+    plots.replanning._event_marks(ax, events, window)
     assert 10 < len(ax.texts) < len(events)
     assert_texts_apart(ax)
     # the check sees numbers that touch: every one of them drawn
@@ -708,9 +708,9 @@ def test_maps_from_blocks_say_so():
 
 def test_the_replanning_map_draws_a_layer_where_half_a_block_is_in_it(drives):
     r = drives["sealed"]
-    window = plots._window(r, r.terrain, 15.0)
+    window = plots.replanning._window(r, r.terrain, 15.0)
     fig, ax = plt.subplots()
-    blocks = plots._map(ax, r, r.terrain, r.known_obstacles, window, max_cells=100)
+    blocks = plots.replanning._map(ax, r, r.terrain, r.known_obstacles, window, max_cells=100)
     f = blocks.step[0]
     assert f > 1
     layers = ax.get_images()[1].get_array()
@@ -725,7 +725,7 @@ def test_the_replanning_map_draws_a_layer_where_half_a_block_is_in_it(drives):
     want[prior] = 3
     np.testing.assert_array_equal(layers, want)
     assert want.any()
-    labels = [h.get_label() for h in plots._legend_handles(blocks)]
+    labels = [h.get_label() for h in plots.replanning._legend_handles(blocks)]
     assert labels[0] == f"obstacle on the map ({f} x {f} cell blocks, drawn where at least half the cells are)"
 
 
@@ -760,12 +760,12 @@ def test_block_step_is_the_least_that_fits():
         return f
 
     for rows, cols, m in [(23, 37, 40), (50, 9, 20), (7, 300, 30), (1, 1, 1), (1000, 1, 7), (97, 89, 10), (5, 5, 4)]:
-        assert plots._block_step((rows, cols), m) == linear(rows, cols, m), (rows, cols, m)
+        assert plots.common._block_step((rows, cols), m) == linear(rows, cols, m), (rows, cols, m)
     import time
 
     t0 = time.perf_counter()
-    assert plots._block_step((1, 10 ** 9), 100) == 10 ** 7  # took 2 s by trying every f
-    assert plots._block_step((3, 10 ** 12), 1) == 10 ** 12
+    assert plots.common._block_step((1, 10 ** 9), 100) == 10 ** 7  # took 2 s by trying every f
+    assert plots.common._block_step((3, 10 ** 12), 1) == 10 ** 12
     assert time.perf_counter() - t0 < 0.05
 
 
@@ -788,10 +788,10 @@ def test_an_unreachable_route_without_its_goal_is_listed():
 def test_a_long_path_draws_at_most_the_budget(long_trajectory):
     ax = plots.plot_local_path(long_trajectory)
     path = [x for x in ax.get_lines() if x.get_label() in ("straight segment", "fillet arc")]
-    assert len(path) == 2 and sum(len(x.get_xdata()) for x in path) <= plots._PATH_SAMPLES
+    assert len(path) == 2 and sum(len(x.get_xdata()) for x in path) <= plots.path._PATH_SAMPLES
 
 
 def test_quantities_in_titles():
-    assert [plots._amount(v, "m") for v in (0, 0.012, 0.35, 2.5, 12.34, 74.1, 2400, 12_345, math.nan)] == \
+    assert [plots.common.format_amount(v, "m") for v in (0, 0.012, 0.35, 2.5, 12.34, 74.1, 2400, 12_345, math.nan)] == \
         ["0 m", "0.012 m", "0.35 m", "2.5 m", "12.3 m", "74.1 m", "2400 m", "12.3 km", "?"]
-    assert [plots._amount(v, "s") for v in (3.5, 250, 4500)] == ["3.5 s", "250 s", "1.25 h"]
+    assert [plots.common.format_amount(v, "s") for v in (3.5, 250, 4500)] == ["3.5 s", "250 s", "1.25 h"]
