@@ -331,6 +331,32 @@ double free_run(const JoinMap& map, const Pose2& pose, int direction, double cur
   return max_length * k / n;
 }
 
+void validate(const JoinOptions& o) {
+  constexpr const char* kOwner = "JoinOptions";
+  using detail::check;
+  check(std::isfinite(o.turning_radius) && o.turning_radius > 0, kOwner, "turning_radius", o.turning_radius,
+        "a finite radius > 0 m");
+  check(o.start_direction >= -1 && o.start_direction <= 1, kOwner, "start_direction", o.start_direction,
+        "+1 (forward), -1 (reverse) or 0 (at rest)");
+  check(std::isfinite(o.first_cusp_min) && o.first_cusp_min >= 0, kOwner, "first_cusp_min", o.first_cusp_min,
+        "a finite length >= 0 m");
+  check(o.heading_bins >= 4 && o.heading_bins <= 7200, kOwner, "heading_bins", o.heading_bins, "an integer in 4..7200");
+  check(std::isfinite(o.step), kOwner, "step", o.step, "a finite length [m] (<= 0: 1.5 max(dx, dy))");
+  check(std::isfinite(o.reverse_factor) && o.reverse_factor > 0, kOwner, "reverse_factor", o.reverse_factor,
+        "a finite factor > 0");
+  check(std::isfinite(o.cusp_penalty_m), kOwner, "cusp_penalty_m", o.cusp_penalty_m,
+        "a finite length [m] (< 0: turning_radius)");
+  check(std::isfinite(o.margin), kOwner, "margin", o.margin, "a finite length [m] (<= 0: 0.1 min(dx, dy))");
+  check(o.max_expansions > 0, kOwner, "max_expansions", o.max_expansions, "a count > 0");
+  check(std::isfinite(o.analytic_reach), kOwner, "analytic_reach", o.analytic_reach,
+        "a finite length [m] (<= 0: max(6 turning_radius, 12 step))");
+  check(o.analytic_targets >= 1, kOwner, "analytic_targets", o.analytic_targets, "a count >= 1");
+  check(o.analytic_every >= 1, kOwner, "analytic_every", o.analytic_every, "a count >= 1");
+  check(o.analytic_candidates >= 1, kOwner, "analytic_candidates", o.analytic_candidates, "a count >= 1");
+  check(o.improve_expansions >= 0, kOwner, "improve_expansions", o.improve_expansions, "a count >= 0");
+  check(o.max_seconds < kInf, kOwner, "max_seconds", o.max_seconds, "a finite time [s] (<= 0: no budget)");
+}
+
 JoinResult join_search(const JoinMap& map, const double* values, double alpha_m, double alpha_d, const Pose2& start,
                        const std::vector<Pose2>& targets, const std::vector<double>& target_costs,
                        const JoinOptions& options) {
@@ -351,31 +377,14 @@ JoinResult join_search(const JoinMap& map, const double* values, double alpha_m,
       throw std::invalid_argument("target cost " + std::to_string(k) + " must be >= 0 (inf: unreachable), got " +
                                   detail::num(target_costs[k]));
   }
+  validate(options);
+  // the defaults that depend on the map and the radius
   JoinOptions o = options;
   const double R = o.turning_radius;
-  detail::require(std::isfinite(R) && R > 0, "turning_radius", R, "a finite radius > 0 m");
-  if (o.start_direction < -1 || o.start_direction > 1)
-    throw std::invalid_argument("start_direction must be +1, -1 or 0, got " + std::to_string(o.start_direction));
-  detail::require(std::isfinite(o.first_cusp_min) && o.first_cusp_min >= 0, "first_cusp_min", o.first_cusp_min,
-                  "a finite length >= 0 m");
-  if (o.heading_bins < 4 || o.heading_bins > 7200)
-    throw std::invalid_argument("heading_bins must be in 4..7200, got " + std::to_string(o.heading_bins));
-  detail::require(std::isfinite(o.step), "step", o.step, "finite");
   if (o.step <= 0) o.step = 1.5 * std::max(map.dx, map.dy);
-  detail::require(std::isfinite(o.reverse_factor) && o.reverse_factor > 0, "reverse_factor", o.reverse_factor,
-                  "finite and > 0");
-  detail::require(std::isfinite(o.cusp_penalty_m), "cusp_penalty", o.cusp_penalty_m, "finite");
   if (o.cusp_penalty_m < 0) o.cusp_penalty_m = R;
-  detail::require(std::isfinite(o.margin), "margin", o.margin, "finite");
   if (o.margin <= 0) o.margin = 0.1 * std::min(map.dx, map.dy);
-  if (o.max_expansions <= 0) throw std::invalid_argument("max_expansions must be > 0, got " + std::to_string(o.max_expansions));
-  detail::require(std::isfinite(o.analytic_reach), "analytic_reach", o.analytic_reach, "finite");
   if (o.analytic_reach <= 0) o.analytic_reach = std::max(6 * R, 12 * o.step);
-  if (o.analytic_candidates < 1) throw std::invalid_argument("analytic_candidates must be >= 1, got " + std::to_string(o.analytic_candidates));
-  if (o.analytic_targets < 1) throw std::invalid_argument("analytic_targets must be >= 1, got " + std::to_string(o.analytic_targets));
-  if (o.analytic_every < 1) throw std::invalid_argument("analytic_every must be >= 1, got " + std::to_string(o.analytic_every));
-  detail::require(o.max_seconds < kInf, "max_seconds", o.max_seconds, "finite (<= 0 for none)");
-  if (o.improve_expansions < 0) throw std::invalid_argument("improve_expansions must be >= 0, got " + std::to_string(o.improve_expansions));
 
   JoinResult out;
   const auto finish = [&](JoinResult& r) -> JoinResult {

@@ -344,9 +344,8 @@ RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::v
 }  // namespace
 
 void validate(const RepairOptions& options) {
-  if (!(options.max_fraction >= 0.0 && options.max_fraction <= 1.0))
-    throw std::invalid_argument("max_fraction must be in [0, 1] (a share of the grid's cells), got " +
-                                detail::num(options.max_fraction));
+  detail::check(options.max_fraction >= 0.0 && options.max_fraction <= 1.0, "RepairOptions", "max_fraction",
+                options.max_fraction, "in [0, 1] (a share of the grid's cells)");
 }
 
 const char* to_string(RepairMode mode) {

@@ -322,26 +322,64 @@ void check(int flag, const char* call) {
 
 }  // namespace
 
+void validate(const SimulationOptions& o) {
+  constexpr const char* kOwner = "SimulationOptions";
+  using detail::check;
+  // a tolerance of 1 or more leaves no accuracy
+  check(o.rtol > 0 && o.rtol < 1, kOwner, "rtol", o.rtol, "a tolerance in (0, 1)");
+  check(o.atol > 0 && o.atol < 1, kOwner, "atol", o.atol, "a tolerance in (0, 1)");
+  check(std::isfinite(o.output_dt) && o.output_dt > 0, kOwner, "output_dt", o.output_dt, "a finite time > 0 s");
+  for (std::size_t k = 0; k < o.output_times.size(); ++k)
+    if (!std::isfinite(o.output_times[k]))
+      throw detail::field_error(kOwner, "output_times[" + std::to_string(k) + "]", detail::num(o.output_times[k]),
+                                "a finite time [s]");
+  check(o.max_samples > 0, kOwner, "max_samples", o.max_samples, "a count > 0 (Python: offroad.limits.max_samples)");
+  check(std::isfinite(o.control_rate) && o.control_rate >= 0, kOwner, "control_rate", o.control_rate,
+        "a finite rate >= 0 Hz (0: continuous control)");
+  const std::string offset = "(" + detail::num(o.initial_offset.x()) + ", " + detail::num(o.initial_offset.y()) + ")";
+  if (!o.initial_offset.allFinite()) throw detail::field_error(kOwner, "initial_offset", offset, "finite (dx, dy) [m]");
+  check(std::isfinite(o.t_start) && o.t_start >= 0, kOwner, "t_start", o.t_start, "a finite time >= 0 s");
+  check(o.t_end < 0 || o.t_end > o.t_start, kOwner, "t_end", o.t_end,
+        "a time > t_start [s], or < 0 for the trajectory's duration");
+  check(o.max_steps >= 1 && o.max_steps <= 2147483647L, kOwner, "max_steps", o.max_steps,
+        "an integer in [1, 2^31 - 1] (CVODE steps per segment)");
+  check(std::isfinite(o.min_speed) && o.min_speed > 0, kOwner, "min_speed", o.min_speed, "a finite speed > 0 m/s");
+  check(o.reverse_point == ReversePoint::Front || o.reverse_point == ReversePoint::Mirror, kOwner, "reverse_point",
+        static_cast<int>(o.reverse_point), "Front or Mirror");
+  if (o.initial_state) {
+    const VehicleState& s = *o.initial_state;
+    if (o.initial_offset.x() != 0.0 || o.initial_offset.y() != 0.0)
+      throw detail::field_error(kOwner, "initial_offset", offset, "(0, 0) when initial_state is given (give one of them)");
+    if (!(std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.psi) && std::isfinite(s.v) &&
+          std::isfinite(s.delta)))
+      throw detail::field_error(kOwner, "initial_state",
+                                "(" + detail::num(s.x) + ", " + detail::num(s.y) + ", " + detail::num(s.psi) + ", " +
+                                    detail::num(s.v) + ", " + detail::num(s.delta) + ")",
+                                "finite (x, y, psi, v, delta)");
+    // the control law is singular at v = 0, and the run ends where |v| falls to min_speed
+    const std::string floor = detail::num(o.min_speed) + " m/s (the control law is singular at 0 and the run ends "
+                              "where |v| falls to min_speed)";
+    if (!o.reverse && !(s.v > o.min_speed))
+      throw detail::field_error(kOwner, "initial_state.v", detail::num(s.v),
+                                "> min_speed = " + floor + (s.v < 0 ? "; to drive backwards give reverse = true" : ""));
+    if (o.reverse && !(s.v < -o.min_speed))
+      throw detail::field_error(kOwner, "initial_state.v", detail::num(s.v),
+                                "< -min_speed = -" + floor + " reversing" +
+                                    (s.v > 0 ? ": a car moving forwards cannot start a reverse run (bring it to rest, "
+                                               "then start with v < -min_speed)"
+                                             : ""));
+  }
+}
+
 SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, const VehicleParams& vehicle,
                           const ControlGains& gains, const ActuatorLimits& limits, const SimulationOptions& opt) {
   validate(vehicle);
   validate(gains);
   validate(limits);
-  if (!(opt.rtol > 0 && opt.atol > 0 && opt.rtol < 1 && opt.atol < 1))
-    throw std::invalid_argument("rtol and atol must be finite and > 0 (and < 1: a larger tolerance leaves no "
-                                "accuracy), got " + detail::num(opt.rtol) + " and " + detail::num(opt.atol));
-  if (!(opt.max_samples > 0))
-    throw std::invalid_argument("max_samples must be > 0, got " + std::to_string(opt.max_samples));
-  if (!(std::isfinite(opt.output_dt) && opt.output_dt > 0))
-    throw std::invalid_argument("output_dt must be a finite time > 0 s, got " + detail::num(opt.output_dt));
-  if (!(std::isfinite(opt.control_rate) && opt.control_rate >= 0))
-    throw std::invalid_argument("control_rate must be >= 0 Hz (0: continuous), got " + detail::num(opt.control_rate));
-  if (!opt.initial_offset.allFinite()) throw std::invalid_argument("initial_offset must be finite");
-  if (!(opt.max_steps > 0)) throw std::invalid_argument("max_steps must be > 0");
-  if (!(std::isfinite(opt.min_speed) && opt.min_speed > 0))
-    throw std::invalid_argument("min_speed must be a finite speed > 0 m/s, got " + detail::num(opt.min_speed));
+  validate(opt);
+  // What depends on the trajectory: the run's span within its duration.
   const double t0 = opt.t_start;
-  if (!(std::isfinite(t0) && t0 >= 0 && t0 < trajectory.duration()))
+  if (!(t0 < trajectory.duration()))
     throw std::invalid_argument("t_start must be in [0, " + detail::num(trajectory.duration()) +
                                 ") s (the trajectory's duration), got " + detail::num(t0));
   const double t_end = opt.t_end < 0 ? trajectory.duration() : opt.t_end;
@@ -349,28 +387,6 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     throw std::invalid_argument("t_end must be in (" + detail::num(t0) + ", " + detail::num(trajectory.duration()) +
                                 "] s (after t_start by more than 1e-12 (1 + t_end) s, up to the trajectory's "
                                 "duration), got " + detail::num(t_end));
-  if (opt.initial_state) {
-    const VehicleState& s = *opt.initial_state;
-    if (opt.initial_offset.x() != 0.0 || opt.initial_offset.y() != 0.0)
-      throw std::invalid_argument("give initial_offset or initial_state, not both");
-    if (!(std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.psi) && std::isfinite(s.v) &&
-          std::isfinite(s.delta)))
-      throw std::invalid_argument("initial_state must be finite, got (x, y, psi, v, delta) = (" + detail::num(s.x) +
-                                  ", " + detail::num(s.y) + ", " + detail::num(s.psi) + ", " + detail::num(s.v) +
-                                  ", " + detail::num(s.delta) + ")");
-    if (!opt.reverse && !(s.v > opt.min_speed))
-      throw std::invalid_argument("initial_state speed v must be > min_speed " + detail::num(opt.min_speed) +
-                                  " m/s (the control law is singular at 0 and the run ends where v falls to "
-                                  "min_speed), got " + detail::num(s.v) +
-                                  (s.v < 0 ? "; to drive backwards give reverse = true" : ""));
-    if (opt.reverse && !(s.v < -opt.min_speed))
-      throw std::invalid_argument("reverse: initial_state speed v must be < -min_speed = " +
-                                  detail::num(-opt.min_speed) +
-                                  " m/s (reversing, v_T < 0; the control law is singular at 0 and the run ends where "
-                                  "|v| falls to min_speed), got " + detail::num(s.v) +
-                                  (s.v > 0 ? ": a car moving forwards cannot start a reverse run (bring it to rest, "
-                                             "then start with v < -min_speed)" : ""));
-  }
   // Amounts of work and memory, before anything is allocated.
   const double span = t_end - t0, cap = static_cast<double>(opt.max_samples);
   const std::string limit = "max_samples " + std::to_string(opt.max_samples) + " (Python: offroad.limits.max_samples)";

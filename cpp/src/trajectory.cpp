@@ -48,33 +48,34 @@ int tpsm_rule(TpsmOutput output, SpeedCap cap) {
 }
 
 void validate(const ProfileLimits& l) {
+  constexpr const char* kOwner = "ProfileLimits";
+  using detail::check;
   // Speeds are squared (v^2 / (2 a) is a braking distance): their squares must be finite too.
-  detail::require(std::isfinite(l.v0) && l.v0 > 0 && std::isfinite(l.v0 * l.v0), "v0", l.v0,
-                  "a finite speed > 0 m/s whose square is finite (below 1e154)");
-  detail::require(l.psi_dot_max > 0, "psi_dot_max", l.psi_dot_max, "> 0 rad/s (inf for no limit)");
-  detail::require(std::isfinite(l.accel_max) && l.accel_max > 0, "accel_max", l.accel_max, "a finite acceleration > 0 m/s^2");
-  detail::require(std::isfinite(l.decel_max) && l.decel_max > 0, "decel_max", l.decel_max, "a finite deceleration > 0 m/s^2");
-  detail::require(l.lateral_accel_max > 0, "lateral_accel_max", l.lateral_accel_max, "> 0 m/s^2 (inf for no limit)");
-  detail::require(std::isnan(l.v_start) || (std::isfinite(l.v_start * l.v_start) && l.v_start >= 0), "v_start",
-                  l.v_start, ">= 0 m/s and below 1e154 (NaN: start as fast as the path allows)");
-  detail::require(std::isnan(l.v_end) || (std::isfinite(l.v_end * l.v_end) && l.v_end >= 0), "v_end", l.v_end,
-                  ">= 0 m/s and below 1e154 (NaN: free)");
-  detail::require(std::isfinite(l.mass) && l.mass > 0, "mass", l.mass, "a finite mass > 0 kg");
-  detail::require(std::isfinite(l.gravity) && l.gravity > 0, "gravity", l.gravity, "> 0 m/s^2");
-  detail::require(l.normal_force_margin >= 0 && l.normal_force_margin < 1, "normal_force_margin", l.normal_force_margin,
-          "in [0, 1) (a fraction of m g)");
-  detail::require(std::isfinite(l.normal_force_step) && l.normal_force_step > 0, "normal_force_step", l.normal_force_step,
-          "a finite length > 0 m");
-  detail::require(std::isfinite(l.mass * l.gravity), "mass * gravity", l.mass * l.gravity, "finite (the weight m g [N])");
-  detail::require(l.max_samples > 0, "max_samples", static_cast<double>(l.max_samples), "> 0");
+  check(std::isfinite(l.v0 * l.v0) && l.v0 > 0, kOwner, "v0", l.v0, "a finite speed > 0 m/s whose square is finite (below 1e154)");
+  check(l.psi_dot_max > 0, kOwner, "psi_dot_max", l.psi_dot_max, "> 0 rad/s (inf: no limit)");
+  check(std::isfinite(l.accel_max) && l.accel_max > 0, kOwner, "accel_max", l.accel_max, "a finite acceleration > 0 m/s^2");
+  check(std::isfinite(l.decel_max) && l.decel_max > 0, kOwner, "decel_max", l.decel_max, "a finite deceleration > 0 m/s^2");
+  check(l.lateral_accel_max > 0, kOwner, "lateral_accel_max", l.lateral_accel_max, "> 0 m/s^2 (inf: no limit)");
+  check(std::isnan(l.v_start) || (std::isfinite(l.v_start * l.v_start) && l.v_start >= 0), kOwner, "v_start", l.v_start,
+        "a speed >= 0 m/s below 1e154 (NaN: as fast as the path allows)");
+  check(std::isnan(l.v_end) || (std::isfinite(l.v_end * l.v_end) && l.v_end >= 0), kOwner, "v_end", l.v_end,
+        "a speed >= 0 m/s below 1e154 (NaN: free)");
+  check(std::isfinite(l.mass) && l.mass > 0, kOwner, "mass", l.mass, "a finite mass > 0 kg");
+  check(std::isfinite(l.gravity) && l.gravity > 0, kOwner, "gravity", l.gravity, "a finite acceleration > 0 m/s^2");
+  check(std::isfinite(l.mass * l.gravity), kOwner, "mass * gravity", l.mass * l.gravity, "finite (the weight m g [N])");
+  check(l.normal_force_margin >= 0 && l.normal_force_margin < 1, kOwner, "normal_force_margin", l.normal_force_margin,
+        "in [0, 1) (a fraction of m g)");
+  check(std::isfinite(l.normal_force_step) && l.normal_force_step > 0, kOwner, "normal_force_step", l.normal_force_step,
+        "a finite length > 0 m");
+  check(l.max_samples > 0, kOwner, "max_samples", l.max_samples, "a count > 0 (Python: offroad.limits.max_samples)");
   for (std::size_t k = 0; k < l.speed_limits.size(); ++k) {
     const SpeedLimit& q = l.speed_limits[k];
-    const std::string at = "speed_limits[" + std::to_string(k) + "] = (" + detail::num(q.s0) + ", " +
-                           detail::num(q.s1) + ", " + detail::num(q.v) + ")";
+    const std::string field = "speed_limits[" + std::to_string(k) + "]";
+    const std::string value = "(" + detail::num(q.s0) + ", " + detail::num(q.s1) + ", " + detail::num(q.v) + ")";
     if (!(std::isfinite(q.s0) && std::isfinite(q.s1) && q.s0 < q.s1))
-      throw std::invalid_argument(at + ": s0 and s1 must be finite arc lengths [m] with s0 < s1");
+      throw detail::field_error(kOwner, field, value, "(s0, s1, v) with finite arc lengths s0 < s1 [m]");
     if (!(std::isfinite(q.v * q.v) && q.v >= 0))
-      throw std::invalid_argument(at + ": v must be a speed >= 0 m/s below 1e154");
+      throw detail::field_error(kOwner, field, value, "(s0, s1, v) with a speed v >= 0 m/s below 1e154");
   }
 }
 

@@ -12,22 +12,25 @@
 namespace offroad {
 
 void validate(const VehicleParams& p) {
-  detail::require(std::isfinite(p.wheelbase) && p.wheelbase > 0, "wheelbase", p.wheelbase, "a finite length > 0 m");
-  detail::require(std::isfinite(p.mass) && p.mass > 0, "mass", p.mass, "a finite mass > 0 kg");
-  detail::require(std::isfinite(p.gravity) && p.gravity > 0, "gravity", p.gravity, "> 0 m/s^2");
-  detail::require(std::isfinite(p.mass * p.gravity), "mass * gravity", p.mass * p.gravity, "finite (the weight m g [N])");
+  constexpr const char* kOwner = "VehicleParams";
+  detail::check(std::isfinite(p.wheelbase) && p.wheelbase > 0, kOwner, "wheelbase", p.wheelbase, "a finite length > 0 m");
+  detail::check(std::isfinite(p.mass) && p.mass > 0, kOwner, "mass", p.mass, "a finite mass > 0 kg");
+  detail::check(std::isfinite(p.gravity) && p.gravity > 0, kOwner, "gravity", p.gravity, "a finite acceleration > 0 m/s^2");
+  detail::check(std::isfinite(p.mass * p.gravity), kOwner, "mass * gravity", p.mass * p.gravity,
+                "finite (the weight m g [N])");
 }
 
 void validate(const ControlGains& g) {
-  detail::require(std::isfinite(g.k1) && g.k1 > 0, "k1", g.k1, "a finite gain > 0");
-  detail::require(std::isfinite(g.k2) && g.k2 > 0, "k2", g.k2, "a finite gain > 0");
+  detail::check(std::isfinite(g.k1) && g.k1 > 0, "ControlGains", "k1", g.k1, "a finite gain > 0 [1/s]");
+  detail::check(std::isfinite(g.k2) && g.k2 > 0, "ControlGains", "k2", g.k2, "a finite gain > 0 [1/s^2]");
 }
 
 void validate(const ActuatorLimits& l) {
-  detail::require(l.delta_max > 0, "delta_max", l.delta_max, "> 0 rad (inf for none)");
-  detail::require(l.gamma_max > 0, "gamma_max", l.gamma_max, "> 0 rad/s (inf for none)");
-  detail::require(l.accel_max > 0, "accel_max", l.accel_max, "> 0 m/s^2 (inf for none)");
-  detail::require(l.accel_min < 0, "accel_min", l.accel_min, "< 0 m/s^2 (-inf for none)");
+  constexpr const char* kOwner = "ActuatorLimits";
+  detail::check(l.delta_max > 0, kOwner, "delta_max", l.delta_max, "> 0 rad (inf: no limit)");
+  detail::check(l.gamma_max > 0, kOwner, "gamma_max", l.gamma_max, "> 0 rad/s (inf: no limit)");
+  detail::check(l.accel_min < 0, kOwner, "accel_min", l.accel_min, "< 0 m/s^2 (-inf: no limit)");
+  detail::check(l.accel_max > 0, kOwner, "accel_max", l.accel_max, "> 0 m/s^2 (inf: no limit)");
 }
 
 VehicleKinematics vehicle_kinematics(const VehicleState& s, const SurfacePoint& sp, const VehicleParams& p) {

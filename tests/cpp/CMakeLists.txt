@@ -6,6 +6,7 @@ add_executable(offroad_tests
   test_build_info.cpp
   test_grid_graph.cpp
   test_local_path.cpp
+  test_parameters.cpp
   test_replanner.cpp
   test_retime.cpp
   test_reverse.cpp

@@ -268,7 +268,7 @@ TEST_CASE("waypoints far apart, close together and profiles that overflow") {
   CHECK(offroad::testing::message_of([&] { Trajectory(FilletPath(paper_waypoints(), 6.0), l); }).find("overflows (duration inf s)") !=
         std::string::npos);
   l.v0 = 1e200;  // its square overflows
-  CHECK(offroad::testing::message_of([&] { validate(l); }).find("v0 must be a finite speed > 0 m/s whose square is finite") == 0);
+  CHECK(offroad::testing::message_of([&] { validate(l); }).find("ProfileLimits.v0 = 1e+200: expected a finite speed > 0 m/s whose square is finite") == 0);
 }
 
 TEST_CASE("slow stretches: where the plan is slower than a speed, and which cap makes it so") {

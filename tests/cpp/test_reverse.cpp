@@ -103,11 +103,11 @@ TEST_CASE("reverse refusals: a forward initial state, a speed not beyond -min_sp
   o.reverse = true;
   o.initial_state = VehicleState{0, 0, kPi, 1.0, 0};
   std::string m = message_of([&] { run(tr, o); });
-  CHECK(m.find("reverse: initial_state speed v must be < -min_speed") != std::string::npos);
+  CHECK(m.find("SimulationOptions.initial_state.v = 1: expected < -min_speed = -0.05 m/s") != std::string::npos);
   CHECK(m.find("moving forwards") != std::string::npos);
   for (double v : {0.0, -0.05, -0.04}) {
     o.initial_state->v = v;
-    CHECK(message_of([&] { run(tr, o); }).find("reverse: initial_state speed") != std::string::npos);
+    CHECK(message_of([&] { run(tr, o); }).find("SimulationOptions.initial_state.v = ") != std::string::npos);
   }
   o.initial_state->v = -0.06;
   CHECK(message_of([&] { run(tr, o); }).empty());

@@ -245,7 +245,7 @@ TEST_CASE("a matched start slower than min_speed is refused; overflowing values 
   SimulationOptions tol;
   tol.rtol = 1.0;
   CHECK(offroad::testing::message_of([&] { simulate(paper_trajectory(), flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, tol); })
-            .find("rtol and atol must be finite and > 0") == 0);
+            .find("SimulationOptions.rtol = 1: expected a tolerance in (0, 1)") == 0);
 }
 
 namespace {
@@ -270,7 +270,7 @@ TEST_CASE("a start exactly at min_speed is refused, and just above it the fall i
   o.t_start = ts;
   o.initial_state = VehicleState{x, 0.0, 0.0, o.min_speed, 0.0};
   CHECK(offroad::testing::message_of([&] { simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o); })
-            .find("initial_state speed v must be > min_speed 0.05 m/s") == 0);
+            .find("SimulationOptions.initial_state.v = 0.05: expected > min_speed = 0.05 m/s") == 0);
   for (double above : {1e-12, 1e-9}) {
     o.initial_state->v = o.min_speed * (1 + above);
     const SimulationResult r = simulate(tr, flat, VehicleParams{}, ControlGains{}, ActuatorLimits{}, o);
@@ -358,11 +358,11 @@ TEST_CASE("a weight m g that overflows is refused by validate(VehicleParams), an
   VehicleParams p;
   p.mass = 1e300;
   p.gravity = 1e10;
-  CHECK(offroad::testing::message_of([&] { validate(p); }).find("mass * gravity must be finite (the weight m g [N]), got inf") == 0);
+  CHECK(offroad::testing::message_of([&] { validate(p); }).find("VehicleParams.mass * gravity = inf: expected finite (the weight m g [N])") == 0);
   SimulationOptions o;
   CHECK(offroad::testing::message_of([&] {
           simulate(paper_trajectory(), Surface::plane(0.0, 0.0, 0.0), p, ControlGains{}, ActuatorLimits{}, o);
-        }).find("mass * gravity must be finite") == 0);
+        }).find("VehicleParams.mass * gravity = inf: expected finite") == 0);
   p.gravity = 1.0;  // 1e300 N is finite: accepted
   CHECK_NOTHROW(validate(p));
 }

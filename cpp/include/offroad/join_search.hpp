@@ -63,6 +63,13 @@ struct JoinOptions {
   /// best join found so far is returned (or "no join within ... s").
   double max_seconds{0.0};
 };
+/// The one check of JoinOptions (join_search calls it; so does Python's _core.JoinOptions.validate):
+/// turning_radius finite and > 0, start_direction in {-1, 0, 1}, first_cusp_min finite and >= 0,
+/// heading_bins in 4..7200, step, cusp_penalty_m, margin and analytic_reach finite (<= 0, < 0 for
+/// cusp_penalty_m: their defaults), reverse_factor finite and > 0, max_expansions > 0,
+/// analytic_targets, analytic_every and analytic_candidates >= 1, improve_expansions >= 0, max_seconds
+/// not NaN or inf. Throws std::invalid_argument "JoinOptions.<field> = <value>: expected <rule>".
+void validate(const JoinOptions& options);
 
 /// One stretch driven in one direction.
 struct JoinSegment {
@@ -103,7 +110,7 @@ struct JoinResult {
 /// row-major, inf where the goal cannot be reached), with the grid's move cost
 /// weights alpha_m, alpha_d. `targets` are poses on the route (in route order)
 /// with `target_costs` their cost-to-go. Throws std::invalid_argument on bad
-/// inputs (sizes, non-finite numbers, radius <= 0).
+/// inputs (sizes, non-finite numbers; options as validate(JoinOptions)).
 JoinResult join_search(const JoinMap& map, const double* values, double alpha_m, double alpha_d, const Pose2& start,
                        const std::vector<Pose2>& targets, const std::vector<double>& target_costs,
                        const JoinOptions& options);

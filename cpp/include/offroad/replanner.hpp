@@ -32,7 +32,9 @@ struct RepairOptions {
   /// the two break even at about 20 % dry, 30 % wet).
   double max_fraction{0.1};
 };
-/// Throws std::invalid_argument unless 0 <= max_fraction <= 1.
+/// The one check of RepairOptions (repair and the Replanner call it; so does Python's
+/// _core.RepairOptions.validate): throws std::invalid_argument
+/// "RepairOptions.max_fraction = <value>: expected in [0, 1] ..." unless 0 <= max_fraction <= 1.
 void validate(const RepairOptions& options);
 
 enum class RepairMode {

@@ -75,6 +75,15 @@ struct SimulationOptions {
   /// steering that moves the front axle along r_d.
   ReversePoint reverse_point{ReversePoint::Mirror};
 };
+/// The one check of the options on their own (simulate calls it; so do Python's offroad.simulate and
+/// _core.SimulationOptions.validate): tolerances in (0, 1), output_dt and min_speed finite and > 0,
+/// output_times finite, max_samples > 0, control_rate finite and >= 0, initial_offset finite, t_start
+/// finite and >= 0, t_end < 0 or > t_start, max_steps in [1, 2^31 - 1], and an initial_state finite,
+/// with initial_offset (0, 0) and v > min_speed (reversing: v < -min_speed). Throws
+/// std::invalid_argument "SimulationOptions.<field> = <value>: expected <rule>". What depends on the
+/// trajectory (t_start and t_end within its duration, the sample counts, a matched start's speed) is
+/// simulate's.
+void validate(const SimulationOptions& options);
 
 /// The run, sampled at the output times, and its summary.
 struct SimulationResult {
@@ -114,7 +123,7 @@ struct SimulationResult {
 /// trajectory's breakpoints and at every control sample. Never returns NaNs: a
 /// CVODE failure, the car leaving the surface or the speed collapsing ends the
 /// run there with ok == false and the reason in message. Throws
-/// std::invalid_argument for bad options (also more than max_samples outputs
+/// std::invalid_argument for bad options (validate above, and more than max_samples outputs
 /// or control samples, and a start, matched or given, not above min_speed).
 SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, const VehicleParams& vehicle,
                           const ControlGains& gains, const ActuatorLimits& limits, const SimulationOptions& options);

@@ -66,6 +66,13 @@ struct ProfileLimits {
   /// limits with v_end = 0).
   std::vector<SpeedLimit> speed_limits;
 };
+/// The one check of ProfileLimits (the Trajectory constructor calls it; so do Python's
+/// offroad.TPSMConfig and _core.ProfileLimits.validate): v0, accel_max, decel_max, mass, gravity and
+/// normal_force_step finite and > 0 (v0 with a finite square), psi_dot_max and lateral_accel_max > 0
+/// (inf: no limit), v_start and v_end NaN or >= 0 with finite squares, the weight finite,
+/// normal_force_margin in [0, 1), max_samples > 0, each speed limit finite with s0 < s1 and v >= 0.
+/// Throws std::invalid_argument "ProfileLimits.<field> = <value>: expected <rule>". A limit of
+/// 0 m/s that overlaps the path is the constructor's to refuse (it depends on the path).
 void validate(const ProfileLimits& limits);
 
 /// Gradient and Hessian of z = f(x, y) at a point: fx, fy, fxx, fxy, fyy.

@@ -27,8 +27,9 @@ struct VehicleParams {
   double mass{1500.0};     ///< m [kg], for the normal force
   double gravity{9.80665}; ///< g [m/s^2]
 };
-/// Throws std::invalid_argument naming the field unless all are finite and > 0
-/// and the weight mass * gravity is finite.
+/// The one check of VehicleParams (Python: offroad.VehicleParams and _core.VehicleParams.validate call it):
+/// every field finite and > 0, and the weight mass * gravity finite. Throws std::invalid_argument
+/// "VehicleParams.<field> = <value>: expected <rule>".
 void validate(const VehicleParams& p);
 
 /// (x, y, psi, v_T, delta).
@@ -70,15 +71,18 @@ struct ControlGains {
   double k1{10.0};  ///< on the velocity error [1/s]
   double k2{20.0};  ///< on the position error [1/s^2]
 };
+/// Both gains finite and > 0; throws std::invalid_argument "ControlGains.<field> = <value>: expected <rule>".
 void validate(const ControlGains& g);
 
-/// Actuator limits; infinite by default (no limit).
+/// Actuator limits; infinite by default: inf (-inf for accel_min) means no limit.
 struct ActuatorLimits {
   double delta_max{std::numeric_limits<double>::infinity()};  ///< |delta| [rad]
   double gamma_max{std::numeric_limits<double>::infinity()};  ///< |gamma| [rad/s]
   double accel_min{-std::numeric_limits<double>::infinity()}; ///< a_T lower bound [m/s^2]
   double accel_max{std::numeric_limits<double>::infinity()};  ///< a_T upper bound [m/s^2]
 };
+/// delta_max, gamma_max, accel_max > 0 and accel_min < 0, infinities allowed (no limit), NaN refused;
+/// throws std::invalid_argument "ActuatorLimits.<field> = <value>: expected <rule>".
 void validate(const ActuatorLimits& l);
 
 /// Which limits bound an input (bit flags).
