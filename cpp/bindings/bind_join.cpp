@@ -26,8 +26,6 @@ namespace {
 using U8Array = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
 using F64Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-std::string repr_of(const py::handle& v) { return py::repr(v).cast<std::string>(); }
-
 std::pair<double, double> cell_size_of(const py::object& v) {
   const auto fail = [&]() {
     return std::invalid_argument("cell_size must be a number or a pair (dx, dy) in metres, got " + repr_of(v));
@@ -137,14 +135,31 @@ py::dict result_dict(const JoinResult& r) {
 }  // namespace
 
 void bind_join(py::module_& m) {
+  using O = JoinOptions;
+  StructBinding<O>(m, "JoinOptions", "Options of the join search (offroad::JoinOptions; see join_search).")
+      .field("turning_radius", &O::turning_radius, "minimum turning radius [m], > 0")
+      .field("start_direction", &O::start_direction, "+1 the car rolls forward, -1 in reverse, 0 at rest")
+      .field("first_cusp_min", &O::first_cusp_min, "the first segment's least length before a cusp [m]")
+      .field("heading_bins", &O::heading_bins, "heading bins of the closed set")
+      .field("step", &O::step, "primitive arc length [m]; <= 0: 1.5 max(dx, dy)")
+      .field("allow_reverse", &O::allow_reverse, "whether the car may reverse")
+      .field("reverse_factor", &O::reverse_factor, "cost multiplier of the length driven in reverse")
+      .field("cusp_penalty_m", &O::cusp_penalty_m, "cost alpha_d * this per direction change; < 0: turning_radius")
+      .field("margin", &O::margin, "clearance box half-width [m]; <= 0: 0.1 min(dx, dy)")
+      .field("max_expansions", &O::max_expansions, "node expansions before giving up")
+      .field("analytic_reach", &O::analytic_reach, "reach of the Reeds-Shepp expansion [m]; <= 0: max(6 R, 12 step)")
+      .field("analytic_targets", &O::analytic_targets, "targets tried per analytic attempt")
+      .field("analytic_every", &O::analytic_every, "expansions between analytic attempts")
+      .field("analytic_candidates", &O::analytic_candidates, "Reeds-Shepp candidates checked per target and attempt")
+      .field("improve_expansions", &O::improve_expansions, "expansions spent looking for a cheaper join")
+      .field("max_seconds", &O::max_seconds, "wall-clock budget [s]; <= 0: none");
+
   m.def(
       "join_search",
       [](const py::object& blocked, const py::object& elevation, const py::object& cell_size, double slope_limit,
          const py::object& values, double alpha_m, double alpha_d, const py::object& start, const py::object& targets,
-         const py::object& target_costs, double turning_radius, int start_direction, double first_cusp_min,
-         int heading_bins, double step, bool allow_reverse, double reverse_factor, double cusp_penalty, double margin,
-         long max_expansions, double analytic_reach, int analytic_targets, int analytic_every, long improve_expansions,
-         double max_seconds) {
+         const py::object& target_costs, const JoinOptions& options, const py::kwargs& fields) {
+        const JoinOptions o = with_fields(options, "JoinOptions", py::args(), fields);
         MapArrays ma = map_of(blocked, elevation, cell_size, slope_limit);
         const F64Array v = F64Array::ensure(values);
         if (!v || v.ndim() != 2 || v.shape(0) != ma.map.rows || v.shape(1) != ma.map.cols)
@@ -171,22 +186,6 @@ void bind_join(py::module_& m) {
             cv[static_cast<std::size_t>(k)] = cu(k);
           }
         }
-        JoinOptions o;
-        o.turning_radius = turning_radius;
-        o.start_direction = start_direction;
-        o.first_cusp_min = first_cusp_min;
-        o.heading_bins = heading_bins;
-        o.step = step;
-        o.allow_reverse = allow_reverse;
-        o.reverse_factor = reverse_factor;
-        o.cusp_penalty_m = cusp_penalty;
-        o.margin = margin;
-        o.max_expansions = max_expansions;
-        o.analytic_reach = analytic_reach;
-        o.analytic_targets = analytic_targets;
-        o.analytic_every = analytic_every;
-        o.improve_expansions = improve_expansions;
-        o.max_seconds = max_seconds;
         JoinResult r;
         {
           py::gil_scoped_release release;
@@ -195,12 +194,8 @@ void bind_join(py::module_& m) {
         return result_dict(r);
       },
       py::arg("blocked"), py::arg("elevation"), py::arg("cell_size"), py::arg("slope_limit"), py::arg("values"),
-      py::arg("alpha_m"), py::arg("alpha_d"), py::arg("start"), py::arg("targets"), py::arg("target_costs"), py::kw_only(),
-      py::arg("turning_radius"), py::arg("start_direction") = 1, py::arg("first_cusp_min") = 0.0,
-      py::arg("heading_bins") = 72, py::arg("step") = 0.0, py::arg("allow_reverse") = true,
-      py::arg("reverse_factor") = 2.0, py::arg("cusp_penalty") = -1.0, py::arg("margin") = -1.0,
-      py::arg("max_expansions") = 20000, py::arg("analytic_reach") = -1.0, py::arg("analytic_targets") = 4,
-      py::arg("analytic_every") = 1, py::arg("improve_expansions") = 500, py::arg("max_seconds") = 0.0,
+      py::arg("alpha_m"), py::arg("alpha_d"), py::arg("start"), py::arg("targets"), py::arg("target_costs"),
+      py::arg("options") = JoinOptions{},
       R"doc(
 Hybrid-A* join search from the car's pose to a pose on the grid route, forward
 and in reverse at the minimum turning radius, ended by a Reeds-Shepp path whose
@@ -208,9 +203,9 @@ last segment is forward. Frame: cell (row, col) centre at x = col dx,
 y = (rows - 1 - row) dy. blocked (rows, cols) nonzero = obstacle; elevation
 (rows, cols), NaN = blocked; values: the route planner's V (inf = unreachable);
 start (x, y, heading); targets (K, 3) poses on the route with target_costs (K,).
-cusp_penalty < 0: turning_radius [m]; margin <= 0: 0.1 min(dx, dy); step <= 0:
-1.5 max(dx, dy); analytic_reach <= 0: max(6 turning_radius, 12 step);
-max_seconds <= 0: no time budget. Returns a dict: ok, reason, target, cost,
+options: a JoinOptions (checked by its validate()); keyword arguments set its
+fields by name (join_search(..., turning_radius=2.0) is
+join_search(..., JoinOptions(turning_radius=2.0))). Returns a dict: ok, reason, target, cost,
 length, reverse_length, expansions, seconds, segments (list of dicts: direction,
 length, waypoints (n, 2) for FilletPath(waypoints, turning_radius)), path (m, 4):
 x, y, travel heading, direction at spacing <= margin (each segment's ends

@@ -18,7 +18,6 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <tuple>
 #include <vector>
 
 namespace py = pybind11;
@@ -206,28 +205,37 @@ Coordinates in metres, x east, y north.)doc")
           },
           py::arg("s"), "(positions (n, 2), unit tangents (n, 2), signed curvature (n,), heading (n,)) at arc lengths s.");
 
+  StructBinding<SpeedLimit>(m, "SpeedLimit", "A speed limit the caller knows of on [s0, s1] (offroad::SpeedLimit).")
+      .field("s0", &SpeedLimit::s0, "start [m] of arc length")
+      .field("s1", &SpeedLimit::s1, "end [m] of arc length")
+      .field("v", &SpeedLimit::v, "the limit [m/s]");
+  using L = ProfileLimits;
+  StructBinding<L>(m, "ProfileLimits",
+                   "Limits and vehicle data of the TPSM's speed profile (offroad::ProfileLimits; Python: "
+                   "offroad.TPSMConfig).")
+      .field("v0", &L::v0, "nominal speed [m/s]")
+      .field("psi_dot_max", &L::psi_dot_max, "yaw-rate limit [rad/s]; inf: none")
+      .field("accel_max", &L::accel_max, "acceleration limit [m/s^2]")
+      .field("decel_max", &L::decel_max, "braking limit [m/s^2]")
+      .field("lateral_accel_max", &L::lateral_accel_max, "v^2 / r limit [m/s^2]; inf: none")
+      .field("v_start", &L::v_start, "speed at the start [m/s]; NaN: as fast as the path allows")
+      .field("v_end", &L::v_end, "highest speed at the end [m/s]; NaN: free")
+      .field("mass", &L::mass, "[kg], for the normal force")
+      .field("gravity", &L::gravity, "[m/s^2]")
+      .field("normal_force_margin", &L::normal_force_margin, "F_N >= margin m g, in [0, 1)")
+      .field("normal_force_step", &L::normal_force_step, "[m] spacing of the normal-force samples")
+      .field("max_samples", &L::max_samples, "most normal-force samples along the path")
+      .field("speed_limits", &L::speed_limits, "the caller's SpeedLimits (a copy: assign a new list)");
+
   py::class_<Trajectory, std::shared_ptr<Trajectory>>(m, "Trajectory", R"doc(
 A fillet path with the TPSM's speed profile: r_d(t) and its derivatives.)doc")
-      .def(py::init([](std::shared_ptr<FilletPath> path, double v0, double psi_dot_max, double accel_max,
-                       double decel_max, double lateral_accel_max, double v_start, double v_end, double mass,
-                       double gravity, double normal_force_margin, double normal_force_step, py::object surface,
-                       long max_samples, const std::vector<std::tuple<double, double, double>>& speed_limits) {
-             ProfileLimits l;
-             l.v0 = v0, l.psi_dot_max = psi_dot_max, l.accel_max = accel_max, l.decel_max = decel_max;
-             l.lateral_accel_max = lateral_accel_max, l.v_start = v_start, l.v_end = v_end, l.mass = mass;
-             l.gravity = gravity, l.normal_force_margin = normal_force_margin, l.normal_force_step = normal_force_step;
-             l.max_samples = max_samples;
-             for (const auto& [a, b, v] : speed_limits) l.speed_limits.push_back(SpeedLimit{a, b, v});
-             return std::make_shared<Trajectory>(*path, l, python_surface(surface));
+      .def(py::init([](std::shared_ptr<FilletPath> path, const ProfileLimits& limits, py::object surface) {
+             return std::make_shared<Trajectory>(*path, limits, python_surface(surface));
            }),
-           py::arg("path"), py::arg("v0"), py::arg("psi_dot_max"), py::arg("accel_max"), py::arg("decel_max"),
-           py::arg("lateral_accel_max"), py::arg("v_start"), py::arg("v_end"), py::arg("mass"), py::arg("gravity"),
-           py::arg("normal_force_margin"), py::arg("normal_force_step"), py::arg("surface") = py::none(),
-           py::arg("max_samples") = 10'000'000L,
-           py::arg("speed_limits") = std::vector<std::tuple<double, double, double>>{},
-           "The fastest profile along path under the limits (see offroad.TPSMConfig); surface: an object with "
-           "derivatives(x, y) -> (fx, fy, fxx, fxy, fyy), or such a callable, for the normal-force cap; "
-           "speed_limits: (s0, s1, v) caps the caller knows of (source 'known space'; v > 0).")
+           py::arg("path"), py::arg("limits") = ProfileLimits{}, py::arg("surface") = py::none(),
+           "The fastest profile along path under the limits (checked by ProfileLimits.validate); surface: an "
+           "object with derivatives(x, y) -> (fx, fy, fxx, fxy, fyy), or such a callable, for the normal-force "
+           "cap.")
       .def_property_readonly("path", [](const Trajectory& t) { return std::make_shared<FilletPath>(t.path()); },
                              "The fillet path (a copy).")
       .def_property_readonly("length", &Trajectory::length, "Path length [m].")

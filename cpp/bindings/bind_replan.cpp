@@ -57,6 +57,12 @@ auto locked(const PyReplanner& s, F&& f) {
 }
 
 void bind_replan(py::module_& m) {
+  StructBinding<RepairOptions>(m, "RepairOptions", "When a repair gives way to a full solve (offroad::RepairOptions).")
+      .field("max_fraction", &RepairOptions::max_fraction,
+             "share of the grid's cells past which an update solves again instead of repairing, in [0, 1]");
+  // Replanner(..., 0.3) as Replanner(..., RepairOptions(0.3)): the form with the number alone
+  py::implicitly_convertible<py::float_, RepairOptions>();
+
   py::class_<PyReplanner, std::shared_ptr<PyReplanner>>(m, "Replanner", R"doc(
 A grid graph, its solution towards one goal and the cost weights of the first
 solve, kept up to date as cells are blocked or freed: each update repairs the
@@ -66,24 +72,22 @@ with the same values and policy as a full solve. Built by
       .def(py::init([](const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,
                        std::pair<Index, Index> goal, double slope_limit, const py::object& obstacles,
                        const std::string& rule, double alpha_m, double alpha_d, const std::string& method,
-                       double max_fraction) {
+                       const RepairOptions& options) {
              auto out = std::make_shared<PyReplanner>();
              const Method how = parse_method(method);
              const WeightSpec spec = parse_weights(rule, alpha_m, alpha_d);
              RowMatrixXu8 mask;
              if (!obstacles.is_none()) mask = obstacles.cast<RowMatrixXu8>();
-             RepairOptions opt;
-             opt.max_fraction = max_fraction;
              py::gil_scoped_release release;
              out->rp = std::make_unique<Replanner>(elevation, dx, dy, mask, slope_limit, Cell{goal.first, goal.second},
-                                                   spec, how, opt);
+                                                   spec, how, options);
              return out;
            }),
            py::arg("elevation"), py::arg("dx"), py::arg("dy"), py::arg("goal"), py::arg("slope_limit"),
            py::arg("obstacles"), py::arg("rule"), py::arg("alpha_m"), py::arg("alpha_d"), py::arg("method"),
-           py::arg("max_fraction"),
-           "Low-level constructor behind offroad.Replanner (which checks the arguments). Solves once; releases "
-           "the GIL.")
+           py::arg("options") = RepairOptions{},
+           "Low-level constructor behind offroad.Replanner. options: a RepairOptions (checked by its validate()) "
+           "or its max_fraction alone. Solves once; releases the GIL.")
       .def(
           "update",
           [](PyReplanner& self, const Eigen::Ref<const CellArray>& cells,
@@ -167,16 +171,19 @@ with the same values and policy as a full solve. Built by
         return py::make_tuple(s.rp->graph().dx(), s.rp->graph().dy());
       }, "(dx, dy) in metres.")
       .def_property(
+          "options", [](const PyReplanner& s) { return locked(s, [&] { return s.rp->options(); }); },
+          [](PyReplanner& s, const RepairOptions& o) { locked(s, [&] { return s.rp->set_options(o), 0; }); },
+          "The RepairOptions (a copy; assigning one checks it).")
+      .def_property(
           "max_fraction", [](const PyReplanner& s) { return locked(s, [&] { return s.rp->options().max_fraction; }); },
           [](PyReplanner& s, double f) {
             locked(s, [&] {
               RepairOptions o = s.rp->options();
               o.max_fraction = f;
-              s.rp->set_options(o);
-              return 0;
+              return s.rp->set_options(o), 0;
             });
           },
-          "Share of the grid's cells past which an update solves again instead of repairing (0..1).")
+          "options.max_fraction: the share of the grid's cells past which an update solves again (0..1).")
       .def_property_readonly(
           "last_stats",
           [](const PyReplanner& s) {

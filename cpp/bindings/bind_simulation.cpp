@@ -9,9 +9,7 @@
 #include <pybind11/stl.h>
 
 #include <array>
-#include <memory>
-#include <optional>
-#include <string>
+#include <utility>
 
 namespace py = pybind11;
 
@@ -21,62 +19,106 @@ namespace {
 
 py::tuple vec(const Vec3& v) { return py::make_tuple(v.x(), v.y(), v.z()); }
 
+py::dict kinematics_dict(double x, double y, double psi, double v, double delta, const Surface& surface,
+                         const VehicleParams& p) {
+  validate(p);
+  const VehicleKinematics k = vehicle_kinematics(VehicleState{x, y, psi, v, delta}, surface.eval(x, y), p);
+  py::dict d;
+  d["z"] = k.surface.z;
+  d["roll"] = k.roll, d["pitch"] = k.pitch;
+  d["roll_rate"] = k.roll_rate, d["pitch_rate"] = k.pitch_rate, d["psi_dot"] = k.psi_dot;
+  d["i_t"] = vec(k.i_t), d["j_t"] = vec(k.j_t), d["k_t"] = vec(k.k_t);
+  d["i_b"] = vec(k.i_b), d["j_b"] = vec(k.j_b), d["k_b"] = vec(k.k_b);
+  d["velocity"] = vec(k.velocity);
+  d["omega_t"] = vec(k.omega_t), d["omega_b"] = vec(k.omega_b);
+  return d;
+}
+
+void bind_structs(py::module_& m) {
+  StructBinding<VehicleParams>(m, "VehicleParams", "The car (offroad::VehicleParams; Python: offroad.VehicleParams).")
+      .field("wheelbase", &VehicleParams::wheelbase, "l, front to rear axle [m]")
+      .field("mass", &VehicleParams::mass, "m [kg], for the normal force")
+      .field("gravity", &VehicleParams::gravity, "g [m/s^2]");
+  StructBinding<ControlGains>(m, "ControlGains", "Gains of the tracking controller (offroad::ControlGains).")
+      .field("k1", &ControlGains::k1, "on the velocity error [1/s]")
+      .field("k2", &ControlGains::k2, "on the position error [1/s^2]");
+  StructBinding<ActuatorLimits>(m, "ActuatorLimits",
+                                "Actuator limits, inf (-inf for accel_min) for none (offroad::ActuatorLimits; "
+                                "Python: offroad.ActuatorLimits).")
+      .field("delta_max", &ActuatorLimits::delta_max, "|delta| [rad]")
+      .field("gamma_max", &ActuatorLimits::gamma_max, "|gamma| [rad/s]")
+      .field("accel_min", &ActuatorLimits::accel_min, "a_T lower bound [m/s^2]")
+      .field("accel_max", &ActuatorLimits::accel_max, "a_T upper bound [m/s^2]");
+  py::enum_<ReversePoint>(m, "ReversePoint", "The point the controller tracks when reversing.")
+      .value("front", ReversePoint::Front, "the front axle: exact, unstable heading")
+      .value("mirror", ReversePoint::Mirror, "the front axle mirrored about the rear one: stable heading");
+  using O = SimulationOptions;
+  StructBinding<O>(m, "SimulationOptions", "Options of a closed-loop run (offroad::SimulationOptions; see offroad.simulate).")
+      .field("rtol", &O::rtol, "CVODE relative tolerance, in (0, 1)")
+      .field("atol", &O::atol, "CVODE absolute tolerance, in (0, 1)")
+      .field("output_dt", &O::output_dt, "output spacing [s]")
+      .field("output_times", &O::output_times, "if not empty: these times instead of output_dt (a copy: assign a new list)")
+      .field("max_samples", &O::max_samples, "most outputs and control samples of one run")
+      .field("control_rate", &O::control_rate, "Hz; 0 = continuous control, else zero-order hold")
+      .property(
+          "initial_offset", "a pair (dx, dy) of numbers",
+          [](const O& o) { return py::make_tuple(o.initial_offset.x(), o.initial_offset.y()); },
+          [](O& o, py::handle v) {
+            const auto p = v.cast<std::pair<double, double>>();
+            o.initial_offset = Eigen::Vector2d(p.first, p.second);
+          },
+          "start position minus r_d(t_start) (dx, dy) [m]")
+      .property(
+          "initial_state", "None or (x, y, psi, v, delta)",
+          [](const O& o) -> py::object {
+            if (!o.initial_state) return py::none();
+            const VehicleState& s = *o.initial_state;
+            return py::make_tuple(s.x, s.y, s.psi, s.v, s.delta);
+          },
+          [](O& o, py::handle v) {
+            if (v.is_none()) {
+              o.initial_state.reset();
+              return;
+            }
+            const auto a = v.cast<std::array<double, 5>>();
+            o.initial_state = VehicleState{a[0], a[1], a[2], a[3], a[4]};
+          },
+          "the car's state (x, y, psi, v, delta) at t_start, or None for one matched to the trajectory")
+      .field("t_start", &O::t_start, "start time on the trajectory [s]")
+      .field("t_end", &O::t_end, "end time [s]; < 0: the trajectory's duration")
+      .field("bdf", &O::bdf, "False: Adams (non-stiff); True: BDF with Newton")
+      .field("max_steps", &O::max_steps, "CVODE steps per segment")
+      .field("min_speed", &O::min_speed, "the run ends where |v_T| falls to this [m/s]")
+      .field("reverse", &O::reverse, "drive the trajectory backwards (v_T < 0)")
+      .field("reverse_point", &O::reverse_point, "reversing only: the point the controller tracks");
+}
+
 }  // namespace
 
 void bind_simulation(py::module_& m) {
+  bind_structs(m);
+  m.def("vehicle_kinematics", &kinematics_dict, py::arg("x"), py::arg("y"), py::arg("psi"), py::arg("v"),
+        py::arg("delta"), py::arg("surface"), py::arg("vehicle") = VehicleParams{},
+        "The model at one state: frames T and B, roll, pitch and their rates, r_dot, omega_T, omega_B and the "
+        "no-slip yaw rate psi_dot (a dict).");
+  // the form with the vehicle's three numbers, for callers not yet passing a VehicleParams
   m.def(
       "vehicle_kinematics",
-      [](double x, double y, double psi, double v, double delta, const Surface& surface, double wheelbase, double mass,
-         double gravity) {
-        VehicleParams p{wheelbase, mass, gravity};
-        validate(p);
-        const VehicleState s{x, y, psi, v, delta};
-        const VehicleKinematics k = vehicle_kinematics(s, surface.eval(x, y), p);
-        py::dict d;
-        d["z"] = k.surface.z;
-        d["roll"] = k.roll, d["pitch"] = k.pitch;
-        d["roll_rate"] = k.roll_rate, d["pitch_rate"] = k.pitch_rate, d["psi_dot"] = k.psi_dot;
-        d["i_t"] = vec(k.i_t), d["j_t"] = vec(k.j_t), d["k_t"] = vec(k.k_t);
-        d["i_b"] = vec(k.i_b), d["j_b"] = vec(k.j_b), d["k_b"] = vec(k.k_b);
-        d["velocity"] = vec(k.velocity);
-        d["omega_t"] = vec(k.omega_t), d["omega_b"] = vec(k.omega_b);
-        return d;
+      [](double x, double y, double psi, double v, double delta, const Surface& surface, double wheelbase,
+         double mass, double gravity) {
+        return kinematics_dict(x, y, psi, v, delta, surface, VehicleParams{wheelbase, mass, gravity});
       },
       py::arg("x"), py::arg("y"), py::arg("psi"), py::arg("v"), py::arg("delta"), py::arg("surface"),
-      py::arg("wheelbase"), py::arg("mass"), py::arg("gravity"),
-      "The model at one state: frames T and B, roll, pitch and their rates, r_dot, omega_T, omega_B and the "
-      "no-slip yaw rate psi_dot (a dict).");
+      py::arg("wheelbase"), py::arg("mass"), py::arg("gravity"));
 
   m.def(
       "simulate",
-      [](const Trajectory& trajectory, const Surface& surface, double wheelbase, double mass, double gravity, double k1,
-         double k2, double delta_max, double gamma_max, double accel_min, double accel_max, double rtol, double atol,
-         double output_dt, double control_rate, std::pair<double, double> offset, double t_end, bool bdf,
-         long max_steps, double min_speed, std::vector<double> output_times,
-         std::optional<std::array<double, 5>> initial_state, double t_start, long max_samples, bool reverse, const std::string& reverse_point) {
-        SimulationOptions o;
-        if (initial_state) {
-          const auto& a = *initial_state;
-          o.initial_state = VehicleState{a[0], a[1], a[2], a[3], a[4]};
-        }
-        o.t_start = t_start;
-        o.rtol = rtol, o.atol = atol, o.output_dt = output_dt, o.control_rate = control_rate;
-        o.initial_offset = Eigen::Vector2d(offset.first, offset.second);
-        o.t_end = t_end, o.bdf = bdf, o.max_steps = max_steps, o.min_speed = min_speed;
-        o.output_times = std::move(output_times);
-        o.max_samples = max_samples;
-        o.reverse = reverse;
-        if (reverse_point != "front" && reverse_point != "mirror")
-          throw std::invalid_argument("reverse_point must be 'front' or 'mirror', got '" + reverse_point + "'");
-        o.reverse_point = reverse_point == "mirror" ? ReversePoint::Mirror : ReversePoint::Front;
-        const VehicleParams p{wheelbase, mass, gravity};
-        const ControlGains g{k1, k2};
-        ActuatorLimits l;
-        l.delta_max = delta_max, l.gamma_max = gamma_max, l.accel_min = accel_min, l.accel_max = accel_max;
+      [](const Trajectory& trajectory, const Surface& surface, VehicleParams vehicle, ControlGains gains,
+         ActuatorLimits limits, SimulationOptions options) {  // copies: the run holds no Python object
         SimulationResult r;
         {
           py::gil_scoped_release release;
-          r = simulate(trajectory, surface, p, g, l, o);
+          r = simulate(trajectory, surface, vehicle, gains, limits, options);
         }
         const auto n = static_cast<Index>(r.t.size());
         Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> state(n, 5);
@@ -110,12 +152,9 @@ void bind_simulation(py::module_& m) {
         d["reverse"] = r.reverse;
         return d;
       },
-      py::arg("trajectory"), py::arg("surface"), py::arg("wheelbase"), py::arg("mass"), py::arg("gravity"),
-      py::arg("k1"), py::arg("k2"), py::arg("delta_max"), py::arg("gamma_max"), py::arg("accel_min"),
-      py::arg("accel_max"), py::arg("rtol"), py::arg("atol"), py::arg("output_dt"), py::arg("control_rate"),
-      py::arg("initial_offset"), py::arg("t_end"), py::arg("bdf"), py::arg("max_steps"), py::arg("min_speed"),
-      py::arg("output_times") = std::vector<double>{}, py::arg("initial_state") = py::none(),
-      py::arg("t_start") = 0.0, py::arg("max_samples") = 10'000'000L, py::arg("reverse") = false, py::arg("reverse_point") = "mirror",
+      py::arg("trajectory"), py::arg("surface"), py::arg("vehicle") = VehicleParams{},
+      py::arg("gains") = ControlGains{}, py::arg("limits") = ActuatorLimits{},
+      py::arg("options") = SimulationOptions{},
       "Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL.");
 }
 

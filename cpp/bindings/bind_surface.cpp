@@ -25,20 +25,6 @@ namespace {
 // Arrays of at least this many points are evaluated with the GIL released.
 constexpr py::ssize_t kReleaseGil = 4096;
 
-// A Python value for a message: its repr, cut short when long (an int of
-// 10**400 has 401 digits; one of 10**5000 has no repr under Python's limit on
-// int-to-str conversion).
-std::string repr_of(py::handle v) {
-  std::string s;
-  try {
-    s = py::repr(v).cast<std::string>();
-  } catch (const py::error_already_set&) {
-    return "a " + py::str(py::type::handle_of(v).attr("__name__")).cast<std::string>() + " without a printable value";
-  }
-  if (s.size() > 120) s = s.substr(0, 60) + "... (" + std::to_string(s.size()) + " characters)";
-  return s;
-}
-
 std::string num(double v) {
   std::ostringstream os;
   os.precision(15);
@@ -336,9 +322,10 @@ ValueError
       .def_static(
           "from_terrain",
           [](const py::object& terrain) {
-            const py::object cls = py::module_::import("offroad.terrain").attr("Terrain");
-            if (!py::isinstance(terrain, cls)) {
-              throw std::invalid_argument("terrain must be an offroad.Terrain (see offroad.load_terrain), got " +
+            // duck-typed (the core imports no offroad module): what it reads of an offroad.Terrain
+            if (!py::hasattr(terrain, "elevation") || !py::hasattr(terrain, "cell_size")) {
+              throw std::invalid_argument("terrain must be an offroad.Terrain (see offroad.load_terrain), or an "
+                                          "object with its elevation and cell_size, got " +
                                           repr_of(py::type::of(terrain)));
             }
             const DoubleArray z = parse_elevation(terrain.attr("elevation"), "terrain.elevation");
@@ -350,7 +337,8 @@ ValueError
               if (!std::isfinite(d[k]) && bad++ == 0) first = k;
             if (bad > 0) {
               std::string src;
-              if (!terrain.attr("source").is_none()) src = " " + py::str(terrain.attr("source")).cast<std::string>();
+              const py::object source = py::getattr(terrain, "source", py::none());
+              if (!source.is_none()) src = " " + py::str(source).cast<std::string>();
               throw Error("the terrain" + src + " has " + std::to_string(bad) + " of its " + std::to_string(rows) +
                           " x " + std::to_string(cols) + " cells without an elevation (nodata), the first at cell " +
                           to_string(Cell{first / cols, first % cols}) +
@@ -383,7 +371,7 @@ OffroadError
     When the terrain has nodata cells (NaN elevation), with their count and the
     first one: crop the terrain (``Terrain.crop``) or fill the holes first.
 ValueError
-    When ``terrain`` is not a Terrain.)doc")
+    When ``terrain`` has no ``elevation`` or ``cell_size`` (is not a Terrain).)doc")
       .def_static(
           "plane",
           [](const py::object& z0, const py::object& sx, const py::object& sy) {

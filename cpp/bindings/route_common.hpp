@@ -2,6 +2,8 @@
 // Helpers shared by the route and replanning bindings: cells from and to
 // Python, read-only array views, the weight and method names.
 
+#include "bindings.hpp"
+
 #include "offroad/route_planner.hpp"
 
 #include <pybind11/eigen.h>
@@ -61,13 +63,6 @@ inline py::array_t<std::int64_t> cells_array(const std::vector<Cell>& cells) {
 
 // A (row, col) pair from Python: two integers (Python or NumPy), or floats with
 // integral values; anything else is a ValueError that shows what was given.
-/// True for Python's bool and NumPy's (numpy.bool_, named "bool" since NumPy 2).
-inline bool is_bool(py::handle v) {
-  if (py::isinstance<py::bool_>(v)) return true;
-  const auto name = py::str(py::type::of(v).attr("__name__")).cast<std::string>();
-  return name == "bool" || name == "bool_";
-}
-
 inline Cell parse_cell(const py::object& value, const char* name) {
   const auto fail = [&]() {
     return std::invalid_argument(std::string(name) + " must be a (row, col) pair of integers, got " +

@@ -357,14 +357,14 @@ void validate(const SimulationOptions& o) {
                                     detail::num(s.v) + ", " + detail::num(s.delta) + ")",
                                 "finite (x, y, psi, v, delta)");
     // the control law is singular at v = 0, and the run ends where |v| falls to min_speed
-    const std::string floor = detail::num(o.min_speed) + " m/s (the control law is singular at 0 and the run ends "
-                              "where |v| falls to min_speed)";
+    const std::string why = " (the control law is singular at 0 and the run ends where |v| falls to min_speed)";
     if (!o.reverse && !(s.v > o.min_speed))
       throw detail::field_error(kOwner, "initial_state.v", detail::num(s.v),
-                                "> min_speed = " + floor + (s.v < 0 ? "; to drive backwards give reverse = true" : ""));
+                                "> min_speed = " + detail::num(o.min_speed) + " m/s" + why +
+                                    (s.v < 0 ? "; to drive backwards give reverse = true" : ""));
     if (o.reverse && !(s.v < -o.min_speed))
       throw detail::field_error(kOwner, "initial_state.v", detail::num(s.v),
-                                "< -min_speed = -" + floor + " reversing" +
+                                "< -min_speed = " + detail::num(-o.min_speed) + " m/s reversing" + why +
                                     (s.v > 0 ? ": a car moving forwards cannot start a reverse run (bring it to rest, "
                                                "then start with v < -min_speed)"
                                              : ""));

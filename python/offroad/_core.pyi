@@ -1,4 +1,5 @@
 """Type stubs of offroad's compiled core (pybind11 module ``offroad._core``)."""
+from enum import Enum
 from typing import Any, Dict, List, Optional, Tuple, Union, overload
 
 import numpy as np
@@ -130,6 +131,15 @@ def cost_weights(
 ) -> Tuple[float, float]:
     """Low-level: (alpha_m, alpha_d) of a weight rule on a grid."""
 
+class RepairOptions:
+    """When a repair gives way to a full solve (offroad::RepairOptions)."""
+
+    max_fraction: float
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        """The fields in order or by name; the others keep their defaults. Nothing is checked: call validate()."""
+    def validate(self) -> None:
+        """The C++ check: ValueError "RepairOptions.max_fraction = value: expected rule"."""
+
 class Replanner:
     """A grid graph, its solution towards one goal and the first solve's weights, repaired as cells change."""
 
@@ -145,8 +155,9 @@ class Replanner:
         alpha_m: float,
         alpha_d: float,
         method: str,
-        max_fraction: float,
-    ) -> None: ...
+        options: Union[RepairOptions, float] = ...,
+    ) -> None:
+        """options: a RepairOptions or its max_fraction alone (a float)."""
     def update(self, cells: npt.NDArray[np.int64], codes: npt.NDArray[np.uint8]) -> Dict[str, Any]:
         """Sets obstacle codes of cells (0 frees) and repairs; returns the repair's statistics. Releases the GIL."""
     def solve_again(self) -> Dict[str, Any]:
@@ -186,8 +197,13 @@ class Replanner:
     def cell_size(self) -> Tuple[float, float]:
         """(dx, dy) in metres."""
     @property
+    def options(self) -> RepairOptions:
+        """The RepairOptions (a copy; assigning one checks it)."""
+    @options.setter
+    def options(self, value: RepairOptions) -> None: ...
+    @property
     def max_fraction(self) -> float:
-        """Share of the grid past which an update solves again instead of repairing."""
+        """options.max_fraction: the share of the grid past which an update solves again instead of repairing."""
     @max_fraction.setter
     def max_fraction(self, value: float) -> None: ...
     @property
@@ -239,15 +255,42 @@ class FilletPath:
     def evaluate(self, s: npt.ArrayLike) -> Tuple[npt.NDArray[np.float64], ...]:
         """(positions, unit tangents, signed curvature, heading) at arc lengths s."""
 
+class SpeedLimit:
+    """A speed limit the caller knows of on the arc-length interval [s0, s1] (offroad::SpeedLimit)."""
+
+    s0: float
+    s1: float
+    v: float
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        """The fields in order or by name; the others keep their defaults (ProfileLimits.validate checks them)."""
+
+class ProfileLimits:
+    """Limits and vehicle data of the TPSM's speed profile (offroad::ProfileLimits; Python: offroad.TPSMConfig)."""
+
+    v0: float
+    psi_dot_max: float
+    accel_max: float
+    decel_max: float
+    lateral_accel_max: float
+    v_start: float
+    v_end: float
+    mass: float
+    gravity: float
+    normal_force_margin: float
+    normal_force_step: float
+    max_samples: int
+    speed_limits: List[SpeedLimit]
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        """The fields in order or by name; the others keep their defaults. Nothing is checked: call validate()."""
+    def validate(self) -> None:
+        """The C++ check: ValueError "ProfileLimits.field = value: expected rule" for the first bad field."""
+
 class Trajectory:
     """A fillet path with the TPSM's speed profile: r_d(t) and its derivatives."""
 
-    def __init__(
-        self, path: FilletPath, v0: float, psi_dot_max: float, accel_max: float, decel_max: float,
-        lateral_accel_max: float, v_start: float, v_end: float, mass: float, gravity: float,
-        normal_force_margin: float, normal_force_step: float, surface: Any = None, max_samples: int = 10_000_000,
-        speed_limits: List[Tuple[float, float, float]] = ...,
-    ) -> None: ...
+    def __init__(self, path: FilletPath, limits: ProfileLimits = ..., surface: Any = None) -> None:
+        """The fastest profile along path under limits (checked by ProfileLimits.validate); surface for the
+        normal-force cap: derivatives(x, y) -> (fx, fy, fxx, fxy, fyy), or such a callable."""
     @property
     def path(self) -> FilletPath:
         """The fillet path (a copy)."""
@@ -289,7 +332,8 @@ class Surface:
         """The not-a-knot bicubic spline through a raster; cell (row, col) at (x0 + col dx, y0 - row dy)."""
     @staticmethod
     def from_terrain(terrain: Terrain) -> Surface:
-        """The surface of an offroad.Terrain in its local metric frame (Terrain.metric_xy_of); no nodata allowed."""
+        """The surface of an offroad.Terrain (any object with its elevation and cell_size) in its local metric
+        frame (Terrain.metric_xy_of); no nodata allowed."""
     @staticmethod
     def plane(z0: float = 0.0, slope_x: float = 0.0, slope_y: float = 0.0) -> Surface:
         """z = z0 + slope_x x + slope_y y."""
@@ -345,35 +389,123 @@ class Surface:
     def params(self) -> Dict[str, float]:
         """The parameters by name (analytic constructor's, or dx, dy, x0, y0, rows, cols of a grid)."""
 
+class VehicleParams:
+    """The car (offroad::VehicleParams; Python: offroad.VehicleParams)."""
+
+    wheelbase: float
+    mass: float
+    gravity: float
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        """The fields in order or by name; the others keep their defaults. Nothing is checked: call validate()."""
+    def validate(self) -> None:
+        """The C++ check: ValueError "VehicleParams.field = value: expected rule" for the first bad field."""
+
+class ControlGains:
+    """Gains of the tracking controller (offroad::ControlGains)."""
+
+    k1: float
+    k2: float
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        """The fields in order or by name; the others keep their defaults. Nothing is checked: call validate()."""
+    def validate(self) -> None:
+        """The C++ check: ValueError "ControlGains.field = value: expected rule" for the first bad field."""
+
+class ActuatorLimits:
+    """Actuator limits, inf (-inf for accel_min) for none (offroad::ActuatorLimits; Python: offroad.ActuatorLimits)."""
+
+    delta_max: float
+    gamma_max: float
+    accel_min: float
+    accel_max: float
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        """The fields in order or by name; the others keep their defaults. Nothing is checked: call validate()."""
+    def validate(self) -> None:
+        """The C++ check: ValueError "ActuatorLimits.field = value: expected rule" for the first bad field."""
+
+class ReversePoint(Enum):
+    """The point the controller tracks when reversing."""
+
+    front = 0
+    mirror = 1
+
+class SimulationOptions:
+    """Options of a closed-loop run (offroad::SimulationOptions; see offroad.simulate)."""
+
+    rtol: float
+    atol: float
+    output_dt: float
+    output_times: List[float]
+    max_samples: int
+    control_rate: float
+    initial_offset: Tuple[float, float]
+    initial_state: Optional[Tuple[float, float, float, float, float]]
+    t_start: float
+    t_end: float
+    bdf: bool
+    max_steps: int
+    min_speed: float
+    reverse: bool
+    reverse_point: ReversePoint
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        """The fields in order or by name; the others keep their defaults. Nothing is checked: call validate()."""
+    def validate(self) -> None:
+        """The C++ check: ValueError "SimulationOptions.field = value: expected rule" for the first bad field."""
+
+@overload
+def vehicle_kinematics(
+    x: float, y: float, psi: float, v: float, delta: float, surface: Surface, vehicle: VehicleParams = ...,
+) -> Dict[str, Any]:
+    """The model at one state: frames T and B, roll, pitch and their rates, r_dot, omega_T, omega_B, psi_dot."""
+@overload
 def vehicle_kinematics(
     x: float, y: float, psi: float, v: float, delta: float, surface: Surface, wheelbase: float, mass: float,
     gravity: float,
 ) -> Dict[str, Any]:
-    """The model at one state: frames T and B, roll, pitch and their rates, r_dot, omega_T, omega_B, psi_dot."""
+    """The same with the vehicle as its three numbers."""
 
 def simulate(
-    trajectory: Trajectory, surface: Surface, wheelbase: float, mass: float, gravity: float, k1: float, k2: float,
-    delta_max: float, gamma_max: float, accel_min: float, accel_max: float, rtol: float, atol: float,
-    output_dt: float, control_rate: float, initial_offset: Tuple[float, float], t_end: float, bdf: bool,
-    max_steps: int, min_speed: float, output_times: List[float] = ...,
-    initial_state: Optional[Tuple[float, float, float, float, float]] = None, t_start: float = 0.0,
-    max_samples: int = 10_000_000, reverse: bool = False, reverse_point: str = "mirror",
+    trajectory: Trajectory, surface: Surface, vehicle: VehicleParams = ..., gains: ControlGains = ...,
+    limits: ActuatorLimits = ..., options: SimulationOptions = ...,
 ) -> Dict[str, Any]:
     """Closed-loop tracking of a trajectory on a surface with CVODE (see offroad.simulate). Releases the GIL.
 
-    max_samples is a 64-bit integer (offroad._limits.core_max_samples clamps the setting to it).
+    Each struct is checked by its validate(); what depends on the trajectory (t_start, t_end, the sample
+    counts against options.max_samples, a matched start's speed) is checked here.
     """
+
+class JoinOptions:
+    """Options of the join search (offroad::JoinOptions; see join_search)."""
+
+    turning_radius: float
+    start_direction: int
+    first_cusp_min: float
+    heading_bins: int
+    step: float
+    allow_reverse: bool
+    reverse_factor: float
+    cusp_penalty_m: float
+    margin: float
+    max_expansions: int
+    analytic_reach: float
+    analytic_targets: int
+    analytic_every: int
+    analytic_candidates: int
+    improve_expansions: int
+    max_seconds: float
+    def __init__(self, *args: Any, **fields: Any) -> None:
+        """The fields in order or by name; the others keep their defaults. Nothing is checked: call validate()."""
+    def validate(self) -> None:
+        """The C++ check: ValueError "JoinOptions.field = value: expected rule" for the first bad field."""
 
 def join_search(
     blocked: npt.ArrayLike, elevation: npt.ArrayLike, cell_size: Union[float, Tuple[float, float]],
     slope_limit: float, values: npt.ArrayLike, alpha_m: float, alpha_d: float,
-    start: Tuple[float, float, float], targets: npt.ArrayLike, target_costs: npt.ArrayLike, *,
-    turning_radius: float, start_direction: int = 1, first_cusp_min: float = 0.0, heading_bins: int = 72,
-    step: float = 0.0, allow_reverse: bool = True, reverse_factor: float = 2.0, cusp_penalty: float = -1.0,
-    margin: float = -1.0, max_expansions: int = 20000, analytic_reach: float = -1.0, analytic_targets: int = 4,
-    analytic_every: int = 1, improve_expansions: int = 500, max_seconds: float = 0.0,
+    start: Tuple[float, float, float], targets: npt.ArrayLike, target_costs: npt.ArrayLike,
+    options: JoinOptions = ..., **fields: Any,
 ) -> Dict[str, Any]:
     """Hybrid-A* join search from the car's pose to a pose on the route, ended by a Reeds-Shepp path driven forward last.
+
+    options: a JoinOptions (checked by its validate()); keyword arguments set its fields by name.
 
     Returns ok, reason, target, cost, length, reverse_length, expansions, seconds, segments (dicts: direction,
     length, waypoints (n, 2)), path (m, 4): x, y, travel heading, direction, cusps (c, 3): x, y, body heading.

@@ -11,29 +11,75 @@ and plant are what make errors of the paper's size.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass
 from typing import Optional, Tuple
 
 import numpy as np
 
 from . import _core
-from ._checks import _is_bool, _number, _real, _real_array
+from ._checks import _is_bool, _real_array
 from ._core import OffroadError
 from ._limits import core_max_samples
 
 __all__ = ["VehicleParams", "ActuatorLimits", "SimulationResult", "simulate", "closed_form_error"]
 
 
-def _pair(v, what: str, unit: str) -> Tuple[float, float]:
-    if isinstance(v, (str, bytes)) or _is_bool(v):
-        raise OffroadError(f"{what} must be a pair of numbers ({unit}), got {v!r}"[:300])
+# --- the parameter sets: Python checks the types, C++ (the structs' validate()) the values ---------
+
+def _text(v) -> str:
+    """repr(v) for a message, cut short (an int of 10**5000 has no repr at all)."""
     try:
-        items = list(v)
-    except TypeError:
-        raise OffroadError(f"{what} must be a pair of numbers ({unit}), got {v!r}"[:300]) from None
-    if len(items) != 2:
-        raise OffroadError(f"{what} must be a pair of numbers ({unit}), got {v!r}"[:300])
-    return _real(items[0], f"{what}[0]"), _real(items[1], f"{what}[1]")
+        r = repr(v)
+    except ValueError:
+        return f"a {type(v).__name__} without a printable value"
+    return r if len(r) <= 120 else r[:60] + f"... ({len(r)} characters)"
+
+
+def _field(owner: str, name: str, v, *, optional: bool = False, nan_is_none: bool = False, pair: bool = False):
+    """The one type check Python adds to the C++ validate()s: what a field of a parameter set must be.
+
+    A real number (int, float, NumPy scalar or 0-d array of one) as a float, never bool or str;
+    ``optional``: None too; ``nan_is_none``: the C++ field spells None as NaN, so a NaN given here
+    is refused (it would pass as None); ``pair``: a pair of real numbers. The values themselves are
+    the C++ side's to check. OffroadError "owner.name = value: expected ...", the C++ messages' style.
+    """
+    if v is None and optional:
+        return None
+    if pair:
+        items = None
+        if not isinstance(v, (str, bytes)) and not _is_bool(v):
+            try:
+                items = list(v)
+            except TypeError:
+                pass
+        if items is None or len(items) != 2:
+            raise OffroadError(f"{owner}.{name} = {_text(v)}: expected a pair of real numbers"[:300])
+        return tuple(_field(owner, f"{name}[{k}]", x) for k, x in enumerate(items))
+    x = v.item() if isinstance(v, np.ndarray) and v.ndim == 0 and v.dtype.kind in "iuf" else v
+    if _is_bool(x) or not isinstance(x, numbers.Real):
+        raise OffroadError(f"{owner}.{name} = {_text(v)}: expected a real number{' or None' if optional else ''} "
+                           f"(not bool or str)"[:300])
+    try:
+        x = float(x)
+    except OverflowError:  # an int beyond float's range
+        raise OffroadError(f"{owner}.{name} = {_text(v)}: expected a number within a float's range") from None
+    if nan_is_none and math.isnan(x):
+        raise OffroadError(f"{owner}.{name} = nan: expected a real number or None (None, not NaN, leaves it free)")
+    return x
+
+
+def _validated(struct, owner: Optional[str] = None):
+    """``struct`` after its C++ validate(), the one check of its values: OffroadError with its message
+    (naming the Python class ``owner`` in place of the C++ struct's name when given)."""
+    try:
+        struct.validate()
+    except ValueError as exc:
+        msg = str(exc)
+        if owner is not None:
+            msg = msg.replace(f"{type(struct).__name__}.", f"{owner}.", 1)
+        raise OffroadError(msg) from None
+    return struct
 
 
 @dataclass(frozen=True)
@@ -56,10 +102,11 @@ class VehicleParams:
 
     def __post_init__(self):
         for name in ("wheelbase", "mass", "gravity"):
-            object.__setattr__(self, name, _number("VehicleParams", name, getattr(self, name)))
-        if not math.isfinite(self.mass * self.gravity):
-            raise OffroadError(f"VehicleParams.mass * gravity (the weight) must be finite, got {self.mass!r} kg x "
-                               f"{self.gravity!r} m/s^2")
+            object.__setattr__(self, name, _field("VehicleParams", name, getattr(self, name)))
+        _validated(self._core_struct())
+
+    def _core_struct(self) -> _core.VehicleParams:
+        return _core.VehicleParams(wheelbase=self.wheelbase, mass=self.mass, gravity=self.gravity)
 
 
 @dataclass(frozen=True)
@@ -70,12 +117,16 @@ class ActuatorLimits:
     ----------
     delta_max : float, optional
         |delta| [rad]: the steering stops there (gamma cannot push it further).
-        > 0; ``math.inf`` is stored as None.
+        > 0; ``math.inf`` (no limit, as in C++) is stored as None.
     gamma_max : float, optional
         |gamma| [rad/s], the steering rate. > 0; ``math.inf`` is stored as None.
     accel : (float, float), optional
-        (a_min < 0, a_max > 0) bounds on a_T [m/s^2]; either may be infinite
-        (-inf, inf) for no bound on that side, and (-inf, inf) is stored as None.
+        (a_min < 0, a_max > 0) bounds on a_T [m/s^2] (C++: accel_min, accel_max);
+        either may be infinite (-inf, inf) for no bound on that side, and
+        (-inf, inf) is stored as None.
+
+    The values are checked by the C++ ``ActuatorLimits`` (``validate()``), its
+    messages naming ``accel_min`` and ``accel_max`` for the two sides of ``accel``.
     """
 
     delta_max: Optional[float] = None
@@ -83,21 +134,22 @@ class ActuatorLimits:
     accel: Optional[Tuple[float, float]] = None
 
     def __post_init__(self):
-        for name in ("delta_max", "gamma_max"):
-            v = getattr(self, name)
-            if v is not None:
-                v = _number("ActuatorLimits", name, v, allow_inf=True)
-                object.__setattr__(self, name, None if math.isinf(v) else v)
-        if self.accel is not None:
-            lo, hi = _pair(self.accel, "ActuatorLimits.accel", "a_min, a_max in m/s^2")
-            if not (lo < 0 < hi):
-                raise OffroadError(f"ActuatorLimits.accel must have a_min < 0 < a_max, got {self.accel!r}")
-            object.__setattr__(self, "accel", None if math.isinf(lo) and math.isinf(hi) else (lo, hi))
+        for name in ("delta_max", "gamma_max", "accel"):
+            object.__setattr__(self, name, _field("ActuatorLimits", name, getattr(self, name), optional=True,
+                                                  pair=name == "accel"))
+        _validated(self._core_struct())
+        for name in ("delta_max", "gamma_max"):  # inf: no limit, stored as None
+            if getattr(self, name) == math.inf:
+                object.__setattr__(self, name, None)
+        if self.accel == (-math.inf, math.inf):
+            object.__setattr__(self, "accel", None)
 
-    def _core_args(self):
+    def _core_struct(self) -> _core.ActuatorLimits:
         inf = math.inf
         lo, hi = self.accel if self.accel is not None else (-inf, inf)
-        return dict(delta_max=self.delta_max or inf, gamma_max=self.gamma_max or inf, accel_min=lo, accel_max=hi)
+        return _core.ActuatorLimits(delta_max=inf if self.delta_max is None else self.delta_max,
+                                    gamma_max=inf if self.gamma_max is None else self.gamma_max,
+                                    accel_min=lo, accel_max=hi)
 
 
 class SimulationResult:
@@ -250,8 +302,8 @@ def simulate(
         Time on the trajectory at which the run starts [s] (default 0); the
         outputs and control samples count from there.
     control_rate : float, optional
-        Hz; None for continuous control, else the inputs are computed at this
-        rate and held (zero-order hold).
+        Hz; None (or 0) for continuous control, else the inputs are computed at
+        this rate and held (zero-order hold).
     limits : ActuatorLimits, optional
     rtol, atol : float
         CVODE tolerances, in (0, 1).
@@ -322,22 +374,11 @@ def simulate(
                            f"{type(trajectory).__name__}")
     if not isinstance(surface, _core.Surface):
         raise OffroadError(f"surface must be an offroad.Surface, got {type(surface).__name__}")
-    try:
-        k1, k2 = _pair(gains, "gains", "k1, k2")
-    except OffroadError as exc:
-        raise OffroadError(f"gains must be (k1, k2): {exc}") from None
-    ox, oy = _pair(initial_offset, "initial_offset", "dx, dy in metres")
+    k1, k2 = _field("simulate", "gains", gains, pair=True)
+    gains_struct = _validated(_core.ControlGains(k1=k1, k2=k2))
+    ox, oy = _field("SimulationOptions", "initial_offset", initial_offset, pair=True)
     if not isinstance(method, str) or method not in ("adams", "bdf"):
         raise OffroadError(f"method must be 'adams' or 'bdf', got {method!r}"[:300])
-    rate = 0.0 if control_rate is None else _number("simulate", "control_rate", control_rate)
-    rtol = _real(rtol, "rtol")
-    atol = _real(atol, "atol")
-    output_dt = _number("", "output_dt", output_dt, expect="a finite time > 0 s")
-    min_speed = _number("", "min_speed", min_speed, expect="a finite speed > 0 m/s")
-    t_start = _real(t_start, "t_start")
-    t_end_v = -1.0 if t_end is None else _real(t_end, "t_end")
-    if t_end is not None and not t_end_v >= 0:  # a negative t_end would mean "the duration" to the core
-        raise OffroadError(f"t_end must be a time in (t_start, duration] s or None, got {t_end!r}")
     if not isinstance(reverse, (bool, np.bool_)):
         raise OffroadError(f"reverse must be True or False, got {reverse!r}"[:300])
     reverse = bool(reverse)
@@ -345,9 +386,16 @@ def simulate(
         raise OffroadError(f"reverse_point must be 'mirror' or 'front', got {reverse_point!r}"[:300])
     if isinstance(max_steps, (np.integer,)) and not _is_bool(max_steps):
         max_steps = int(max_steps)
-    if _is_bool(max_steps) or not isinstance(max_steps, int) or not 1 <= max_steps <= 2 ** 31 - 1:
-        raise OffroadError(f"max_steps must be an integer in [1, 2**31 - 1] (CVODE steps per segment), "
-                           f"got {max_steps!r}"[:300])
+    if _is_bool(max_steps) or not isinstance(max_steps, int) or abs(max_steps) >= 2 ** 63:
+        raise OffroadError(f"SimulationOptions.max_steps = {_text(max_steps)}: expected an integer "
+                           f"(CVODE steps per segment)"[:300])
+    real = {name: _field("SimulationOptions", name, v) for name, v in
+            (("rtol", rtol), ("atol", atol), ("output_dt", output_dt), ("min_speed", min_speed), ("t_start", t_start))}
+    rate = 0.0 if control_rate is None else _field("SimulationOptions", "control_rate", control_rate)
+    t_end_v = -1.0 if t_end is None else _field("SimulationOptions", "t_end", t_end)
+    if t_end is not None and t_end_v < 0:  # to the core a t_end < 0 means "the duration": Python's is None
+        raise OffroadError(f"SimulationOptions.t_end = {_text(t_end)}: expected a time in (t_start, duration] s, "
+                           f"or None for the duration")
     state0 = None
     if initial_state is not None:
         try:  # the core names a value that is not finite
@@ -355,21 +403,21 @@ def simulate(
         except OffroadError:
             st = None
         if st is None or st.size != 5:
-            raise OffroadError(f"initial_state must be (x, y, psi, v, delta), got {initial_state!r}"[:300])
+            raise OffroadError(f"SimulationOptions.initial_state = {_text(initial_state)}: expected "
+                               f"(x, y, psi, v, delta)"[:300])
         state0 = [float(v) for v in st]
-    times = [] if output_times is None else _real_array(output_times, "output_times", "times in seconds")
+    times = [] if output_times is None else _real_array(output_times, "output_times", "times in seconds", finite=False)
     if output_times is not None and len(times) == 0:
         raise OffroadError("output_times must hold at least one time (None for every output_dt)")
-    # The core checks t_start and t_end, and counts the outputs and control samples
+    options_struct = _validated(_core.SimulationOptions(
+        **real, output_times=[float(v) for v in times], max_samples=core_max_samples(), control_rate=rate,
+        initial_offset=(ox, oy), initial_state=state0, t_end=t_end_v, bdf=method == "bdf", max_steps=max_steps,
+        reverse=reverse, reverse_point=getattr(_core.ReversePoint, reverse_point),
+    ))
+    # The core checks t_start and t_end against the duration, and counts the outputs and control samples
     # against max_samples before it allocates them, naming offroad.limits.max_samples.
-    d = _core.simulate(
-        core_traj, surface, vehicle.wheelbase, vehicle.mass, vehicle.gravity, k1, k2, rtol=rtol,
-        atol=atol, output_dt=output_dt, control_rate=rate, initial_offset=(ox, oy),
-        t_end=t_end_v, bdf=method == "bdf", max_steps=max_steps,
-        min_speed=min_speed, output_times=[float(v) for v in times], initial_state=state0,
-        t_start=t_start, max_samples=core_max_samples(), reverse=reverse, reverse_point=reverse_point,
-        **limits._core_args(),
-    )
+    d = _core.simulate(core_traj, surface, vehicle._core_struct(), gains_struct, limits._core_struct(), options_struct)
+    rtol, atol, output_dt, min_speed, t_start = (real[k] for k in ("rtol", "atol", "output_dt", "min_speed", "t_start"))
     options = {"rtol": rtol, "atol": atol, "output_dt": output_dt, "control_rate": control_rate,
                "initial_offset": [ox, oy], "method": method, "t_start": t_start,
                "initial_state": state0, "min_speed": min_speed, "reverse": reverse,

@@ -43,9 +43,10 @@ from typing import List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from . import _core
-from ._checks import _holds_bool, _number, _real, _real_array
+from ._checks import _holds_bool, _number, _real_array
 from ._core import OffroadError
 from ._limits import check_samples, core_max_samples
+from .control import _field, _text, _validated
 
 __all__ = [
     "TPSMConfig",
@@ -58,6 +59,7 @@ __all__ = [
 ]
 
 _INF = math.inf
+_TPSM_OPTIONAL = ("lateral_accel_max", "v_start", "v_end")
 
 
 @dataclass(frozen=True)
@@ -103,7 +105,9 @@ class TPSMConfig:
     Every value must be a real number (int, float, NumPy scalar or 0-d array;
     not bool or str). Speeds must have finite squares (below 1e154 m/s);
     ``psi_dot_max`` and ``lateral_accel_max`` may be ``math.inf`` (no limit; the
-    latter is then stored as None).
+    latter is then stored as None). The values are checked by the C++
+    ``ProfileLimits`` (``validate()``; its messages name ``TPSMConfig``), all but
+    ``rho``, the fillet radius, which is the path's.
     """
 
     v0: float = 2.0
@@ -121,36 +125,16 @@ class TPSMConfig:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            v = getattr(self, f.name)
-            optional = f.name in ("lateral_accel_max", "v_start", "v_end")
-            if v is None and optional:
-                continue
-            v = _real(v, f"TPSMConfig.{f.name}")
+            v = _field("TPSMConfig", f.name, getattr(self, f.name), optional=f.name in _TPSM_OPTIONAL,
+                       nan_is_none=f.name in ("v_start", "v_end"))
             object.__setattr__(self, f.name, v)
-            if math.isnan(v):
-                raise OffroadError(f"TPSMConfig.{f.name} must not be NaN")
-        positive = ("v0", "rho", "psi_dot_max", "accel_max", "decel_max", "mass", "normal_force_step", "gravity")
-        for name in positive:
-            v = getattr(self, name)
-            if not (v > 0 and (math.isfinite(v) or name == "psi_dot_max")):
-                raise OffroadError(f"TPSMConfig.{name} must be > 0, got {v!r}")
-        if self.lateral_accel_max is not None and not self.lateral_accel_max > 0:
-            raise OffroadError(f"TPSMConfig.lateral_accel_max must be > 0 or None, got {self.lateral_accel_max!r}")
-        if self.lateral_accel_max is not None and math.isinf(self.lateral_accel_max):
+        # The path's radius: FilletPath checks it when the path is built; asked for here, as the profile's
+        # limits are, so that a TPSMConfig that exists can plan.
+        if not (math.isfinite(self.rho) and self.rho > 0):
+            raise OffroadError(f"TPSMConfig.rho = {self.rho:.10g}: expected a finite radius > 0 m")  # C++'s number format
+        _validated(self._core_limits(), "TPSMConfig")
+        if self.lateral_accel_max == _INF:  # no limit, stored as None
             object.__setattr__(self, "lateral_accel_max", None)
-        for name in ("v_start", "v_end"):
-            v = getattr(self, name)
-            if v is not None and not (math.isfinite(v) and v >= 0):
-                raise OffroadError(f"TPSMConfig.{name} must be >= 0 m/s or None, got {v!r}")
-        for name in ("v0", "v_start", "v_end"):
-            v = getattr(self, name)
-            if v is not None and not math.isfinite(v * v):
-                raise OffroadError(f"TPSMConfig.{name} must be below 1e154 m/s (its square must be finite), got {v!r}")
-        if not math.isfinite(self.mass * self.gravity):
-            raise OffroadError(f"TPSMConfig.mass * gravity (the weight) must be finite, got {self.mass!r} kg x "
-                               f"{self.gravity!r} m/s^2")
-        if not 0 <= self.normal_force_margin < 1:
-            raise OffroadError(f"TPSMConfig.normal_force_margin must be in [0, 1), got {self.normal_force_margin!r}")
 
     @classmethod
     def from_toml(cls, path, table: Optional[str] = "tpsm") -> "TPSMConfig":
@@ -186,14 +170,18 @@ class TPSMConfig:
         """The settings as a dict (the keys of :meth:`from_toml`)."""
         return asdict(self)
 
-    def _core_args(self):
+    def _core_limits(self, speed_limits=(), max_samples: Optional[int] = None) -> _core.ProfileLimits:
+        """The C++ ProfileLimits of this configuration (None as inf or NaN), with the caller's speed limits
+        ((s0, s1, v) triples) and ``max_samples`` (None: the struct's default)."""
         nan = math.nan
-        return dict(
+        extra = {} if max_samples is None else {"max_samples": max_samples}
+        return _core.ProfileLimits(
             v0=self.v0, psi_dot_max=self.psi_dot_max, accel_max=self.accel_max, decel_max=self.decel_max,
             lateral_accel_max=_INF if self.lateral_accel_max is None else self.lateral_accel_max,
             v_start=nan if self.v_start is None else self.v_start, v_end=nan if self.v_end is None else self.v_end,
             mass=self.mass, gravity=self.gravity, normal_force_margin=self.normal_force_margin,
-            normal_force_step=self.normal_force_step,
+            normal_force_step=self.normal_force_step, **extra,
+            speed_limits=[_core.SpeedLimit(s0, s1, v) for s0, s1, v in speed_limits],
         )
 
 
@@ -210,7 +198,12 @@ class TrajectorySample(NamedTuple):
 
 
 def _speed_limits(limits, what: str = "speed_limits") -> List[Tuple[float, float, float]]:
-    """The caller's speed limits as sorted (s0, s1, v) float triples: finite, s0 < s1, v > 0."""
+    """The caller's speed limits as sorted (s0, s1, v) float triples: finite, s0 < s1, v > 0.
+
+    The types are checked here, the values by ProfileLimits.validate (in the caller's order, so that
+    its message names the caller's index), but for v = 0: refused anywhere here, by the C++ side
+    only where it overlaps the path.
+    """
     if limits is None:
         return []
     if isinstance(limits, (str, bytes)):
@@ -228,17 +221,12 @@ def _speed_limits(limits, what: str = "speed_limits") -> List[Tuple[float, float
             triple = None
         if triple is None or len(triple) != 3 or isinstance(item, (str, bytes)):
             raise OffroadError(f"{what}[{k}] must be (s0, s1, v) [m, m, m/s], got {item!r}"[:300])
-        s0 = _real(triple[0], f"{what}[{k}].s0")
-        s1 = _real(triple[1], f"{what}[{k}].s1")
-        v = _real(triple[2], f"{what}[{k}].v")
-        if not (math.isfinite(s0) and math.isfinite(s1) and s0 < s1):
-            raise OffroadError(f"{what}[{k}] = {item!r}: s0 and s1 must be finite arc lengths [m] with s0 < s1"[:300])
-        if not (math.isfinite(v) and v >= 0 and math.isfinite(v * v)):
-            raise OffroadError(f"{what}[{k}] = {item!r}: v must be a finite speed >= 0 m/s"[:300])
-        if v == 0:
-            raise OffroadError(f"{what}[{k}] = {item!r}: a limit of 0 m/s is a stop before s0, which a profile "
+        out.append(tuple(_field(f"{what}[{k}]", name, x) for name, x in zip(("s0", "s1", "v"), triple)))
+    _validated(_core.ProfileLimits(speed_limits=[_core.SpeedLimit(*t) for t in out]))  # the values, in the caller's order
+    for k, (s0, s1, v) in enumerate(out):
+        if v == 0:  # C++ refuses a stop only where it overlaps the path; Python's rule is v > 0 anywhere
+            raise OffroadError(f"{what}[{k}] = {items[k]!r}: a limit of 0 m/s is a stop before s0, which a profile "
                                f"cannot drive through; plan to the stop instead: trajectory.retimed(0, s0, v_end=0)"[:300])
-        out.append((s0, s1, v))
     return sorted(out)
 
 
@@ -335,8 +323,7 @@ class Trajectory:
         limits = self.speed_limits if speed_limits is None else _speed_limits(speed_limits)
         moved = [(max(lo, a) - a, min(hi, b) - a, v) for lo, hi, v in limits if min(hi, b) > max(lo, a)]
         path = self._core.path.slice(a, min(b, self.length))
-        core = _core.Trajectory(path, surface=_core_surface(self.surface), max_samples=core_max_samples(),
-                                speed_limits=moved, **config._core_args())
+        core = _core.Trajectory(path, config._core_limits(moved, core_max_samples()), surface=_core_surface(self.surface))
         return Trajectory(core, config, np.asarray(path.waypoints), terrain=self.terrain, surface=self.surface,
                           speed_limits=moved)
 
@@ -506,8 +493,7 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
     limits = _speed_limits(speed_limits)
     cap = core_max_samples()
     path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step, cap)
-    core = _core.Trajectory(path, surface=_core_surface(surface), max_samples=cap, speed_limits=limits,
-                            **config._core_args())
+    core = _core.Trajectory(path, config._core_limits(limits, cap), surface=_core_surface(surface))
     return Trajectory(core, config, w, terrain=terrain, surface=surface, speed_limits=limits)
 
 

@@ -219,7 +219,7 @@ SCALAR_ARGS = {
     "rtol": {"huge": "refused"},
     "atol": {},
     "output_dt": {"huge": "accepted"},
-    "control_rate": {"none": "accepted", "huge": "refused"},
+    "control_rate": {"none": "accepted", "zero": "accepted", "huge": "refused"},  # 0: continuous, as None
     "min_speed": {"huge": "refused"},
     "t_start": {"zero": "accepted", "false": "refused"},
     "t_end": {"none": "accepted"},

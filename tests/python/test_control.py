@@ -206,13 +206,13 @@ def test_bdf_and_adams_agree():
 
 
 @pytest.mark.parametrize("kw, pattern", [
-    (dict(gains=(0.0, 20.0)), "k1 must be a finite gain > 0"),
-    (dict(gains=(10.0,)), r"gains must be \(k1, k2\)"),
-    (dict(rtol=-1.0), "rtol and atol must be finite and > 0"),
-    (dict(output_dt=0.0), "output_dt must be a finite time > 0"),
-    (dict(control_rate=-5.0), "control_rate must be > 0"),
+    (dict(gains=(0.0, 20.0)), "ControlGains.k1 = 0: expected a finite gain > 0"),
+    (dict(gains=(10.0,)), r"simulate.gains = \(10.0,\): expected a pair of real numbers"),
+    (dict(rtol=-1.0), r"SimulationOptions.rtol = -1: expected a tolerance in \(0, 1\)"),
+    (dict(output_dt=0.0), "SimulationOptions.output_dt = 0: expected a finite time > 0"),
+    (dict(control_rate=-5.0), "SimulationOptions.control_rate = -5: expected a finite rate >= 0 Hz"),
     (dict(t_end=100.0), r"t_end must be in \(0, 9.31"),
-    (dict(initial_offset=(float("nan"), 0.0)), "initial_offset must be finite"),
+    (dict(initial_offset=(float("nan"), 0.0)), r"SimulationOptions.initial_offset = \(nan, 0\): expected finite"),
     (dict(method="rk4"), "method must be 'adams' or 'bdf'"),
     (dict(vehicle=offroad.VehicleParams), "vehicle must be an offroad.VehicleParams"),
 ])
@@ -222,9 +222,9 @@ def test_bad_simulation_input(kw, pattern):
 
 
 def test_bad_vehicle_and_limits():
-    with pytest.raises(ValueError, match=r"VehicleParams.wheelbase must be > 0, got -1.0"):
+    with pytest.raises(ValueError, match=r"VehicleParams.wheelbase = -1: expected a finite length > 0 m"):
         offroad.VehicleParams(wheelbase=-1.0)
-    with pytest.raises(ValueError, match="a_min < 0 < a_max"):
+    with pytest.raises(ValueError, match=r"ActuatorLimits.accel_min = 1: expected < 0 m/s\^2"):
         offroad.ActuatorLimits(accel=(1.0, 2.0))
 
 
@@ -295,13 +295,15 @@ def test_a_run_continues_from_a_state_at_t_start():
     np.testing.assert_array_equal(rest.state[0], first.state[-1])
     np.testing.assert_allclose(rest.state[-1], whole.state[-1], rtol=0, atol=1e-7)
     assert rest.summary()["t_start"] == 3.0 and rest.summary()["initial_state"] == list(first.state[-1])
-    with pytest.raises(ValueError, match=r"initial_state must be \(x, y, psi, v, delta\)"):
+    with pytest.raises(ValueError, match=r"SimulationOptions.initial_state = \(1.0, 2.0, 3.0\): expected \(x, y, psi, v, "
+                                         r"delta\)"):
         offroad.simulate(traj, HILL, initial_state=(1.0, 2.0, 3.0))
-    with pytest.raises(ValueError, match="give initial_offset or initial_state, not both"):
+    with pytest.raises(ValueError, match=r"SimulationOptions.initial_offset = \(0.1, 0\): expected \(0, 0\) when "
+                                         r"initial_state is given"):
         offroad.simulate(traj, HILL, initial_state=first.state[-1], initial_offset=(0.1, 0.0), t_start=3.0)
     with pytest.raises(ValueError, match=r"t_start must be in \[0, 9.31"):
         offroad.simulate(traj, HILL, t_start=100.0)
-    with pytest.raises(ValueError, match="initial_state speed v must be > min_speed"):
+    with pytest.raises(ValueError, match="SimulationOptions.initial_state.v = 0: expected > min_speed"):
         offroad.simulate(traj, HILL, initial_state=(885.0, 418.5, -0.78, 0.0, 0.0))
 
 
@@ -358,7 +360,7 @@ def test_a_start_at_min_speed_is_refused_and_just_above_it_the_fall_is_found_at_
     x = float(traj.sample([ts]).position[0, 0])
     # CVODE would not see a fall from exactly min_speed (a root already 0 at the start is inactive):
     # the run went through the 0.005 m/s corner and said ok
-    with pytest.raises(ValueError, match=r"initial_state speed v must be > min_speed 0.05 m/s .*got 0.05"):
+    with pytest.raises(ValueError, match=r"SimulationOptions.initial_state.v = 0.05: expected > min_speed = 0.05 m/s"):
         offroad.simulate(traj, FLAT, initial_state=(x, 0.0, 0.0, 0.05, 0.0), t_start=ts, output_dt=5.0)
     r = offroad.simulate(traj, FLAT, initial_state=(x, 0.0, 0.0, 0.05 * (1 + 1e-12), 0.0), t_start=ts, output_dt=5.0)
     assert not r.ok and not r.stopped
@@ -409,6 +411,6 @@ def test_sample_limits_are_the_cores_naming_the_setting(monkeypatch):
         offroad.simulate(paper_trajectory(), HILL)
     with pytest.raises(ValueError, match=r"control_rate 20 Hz gives 187 control samples .*above max_samples 100"):
         offroad.simulate(paper_trajectory(), HILL, output_dt=1.0, control_rate=20.0)
-    with pytest.raises(ValueError, match=r"t_end must be in \(1, 9.31"):  # the core names a bad time first
+    with pytest.raises(ValueError, match=r"SimulationOptions.t_end = 0.5: expected a time > t_start"):  # a bad time first
         offroad.simulate(paper_trajectory(), HILL, t_start=1.0, t_end=0.5, output_dt=1e-9)
     assert offroad.simulate(paper_trajectory(), HILL, output_dt=0.1).ok

@@ -84,7 +84,7 @@ def test_open_field_target_ahead_joins_forward_without_cusp():
     blocked, z, values = _scene(80, (35.0, 20.0))
     targets, costs = _targets(values, np.arange(8.0, 31.0, 2.0), 20.0, 0.0)
     r = _core.join_search(blocked, z, D, np.inf, values, 0.0, 1.0, (5.0, 20.0, 0.0), targets, costs,
-                          turning_radius=R)
+                          turning_radius=R, start_direction=1)
     assert r["ok"], r["reason"]
     assert r["reason"] == ""
     assert len(r["cusps"]) == 0 and r["reverse_length"] == 0.0
@@ -159,7 +159,7 @@ def test_reeds_shepp_and_free_run():
 def test_bad_inputs_raise_clear_errors():
     blocked, z, values = _scene(20, (5.0, 5.0))
     t, c = np.array([[5.0, 5.0, 0.0]]), np.array([0.0])
-    good = dict(turning_radius=R)
+    good = dict(turning_radius=R, start_direction=1)
     with pytest.raises(ValueError, match="blocked has shape"):
         _core.join_search(blocked[:5], z, D, np.inf, values, 0.0, 1.0, (2.0, 2.0, 0.0), t, c, **good)
     with pytest.raises(ValueError, match="values must be a float array of the grid's shape"):
@@ -170,7 +170,7 @@ def test_bad_inputs_raise_clear_errors():
         _core.join_search(blocked, z, D, np.inf, values, 0.0, 1.0, (2.0, 2.0, 0.0), t, np.zeros(2), **good)
     with pytest.raises(ValueError, match="start must be a pose"):
         _core.join_search(blocked, z, D, np.inf, values, 0.0, 1.0, (2.0, math.nan, 0.0), t, c, **good)
-    with pytest.raises(ValueError, match="turning_radius must be a finite radius > 0"):
+    with pytest.raises(ValueError, match="JoinOptions.turning_radius = 0: expected a finite radius > 0 m"):
         _core.join_search(blocked, z, D, np.inf, values, 0.0, 1.0, (2.0, 2.0, 0.0), t, c, turning_radius=0.0)
     with pytest.raises(ValueError, match="cell_size"):
         _core.join_search(blocked, z, -1.0, np.inf, values, 0.0, 1.0, (2.0, 2.0, 0.0), t, c, **good)
@@ -209,7 +209,7 @@ def test_a_ridge_steeper_than_the_slope_limit_is_driven_around():
     values = _core.solve_grid(z, D, D, goal, limit, None, "explicit", 0.0, 1.0, "dijkstra").values.copy()
     targets, costs = _targets(values, np.arange(20.0, 31.0, 2.0), 30.0, 0.0)
     r = _core.join_search(blocked, z, D, limit, values, 0.0, 1.0, (5.0, 20.0, 0.0), targets, costs,
-                          turning_radius=R)
+                          turning_radius=R, start_direction=1)
     assert r["ok"], r["reason"]
     p = r["path"]
     # independent slope check over chords of about one cell (every 10th sample, <= 0.5 m apart)
@@ -220,7 +220,7 @@ def test_a_ridge_steeper_than_the_slope_limit_is_driven_around():
     _check_geometry(r)
     # the same search without a slope limit drives straight over it
     flat = _core.join_search(blocked, z, D, np.inf, values, 0.0, 1.0, (5.0, 20.0, 0.0), targets, costs,
-                             turning_radius=R)
+                             turning_radius=R, start_direction=1)
     assert flat["ok"]
     assert _bilinear(z, flat["path"][:, 0], flat["path"][:, 1]).max() > 1.0
     assert flat["cost"] < r["cost"]  # alpha_m = 0: the climb costs nothing, the detour does
@@ -248,7 +248,7 @@ def test_cost_is_distance_plus_slope_term_plus_the_target_cost():
     values = _core.solve_grid(z, D, D, goal, np.inf, None, "explicit", alpha_m, 1.0, "dijkstra").values.copy()
     targets, costs = _targets(values, np.arange(10.0, 31.0, 2.0), 20.0, 0.0)
     r = _core.join_search(blocked, z, D, np.inf, values, alpha_m, 1.0, (5.0, 20.0, 0.0), targets, costs,
-                          turning_radius=R, reverse_factor=3.0)
+                          turning_radius=R, start_direction=1, reverse_factor=3.0)
     assert r["ok"], r["reason"]
     assert len(r["segments"]) == 1 and r["reverse_length"] == 0.0
     # straight up the ramp: alpha_d L + alpha_m (k L) / ((dx + dy) / 2) + V(target)

@@ -237,14 +237,14 @@ def test_bad_waypoints(waypoints, pattern):
 
 
 @pytest.mark.parametrize("kw, pattern", [
-    (dict(rho=0.0), r"rho must be > 0, got 0.0"),
-    (dict(rho=-2.0), r"rho must be > 0, got -2.0"),
-    (dict(v0=0.0), r"v0 must be > 0, got 0.0"),
-    (dict(v0=float("nan")), "v0 must not be NaN"),
-    (dict(accel_max=-1.0), "accel_max must be > 0"),
-    (dict(v_end=-1.0), "v_end must be >= 0"),
-    (dict(normal_force_margin=1.0), r"normal_force_margin must be in \[0, 1\)"),
-    (dict(mass="heavy"), "mass must be a number"),
+    (dict(rho=0.0), r"TPSMConfig.rho = 0: expected a finite radius > 0 m"),
+    (dict(rho=-2.0), r"TPSMConfig.rho = -2: expected a finite radius > 0 m"),
+    (dict(v0=0.0), r"TPSMConfig.v0 = 0: expected a finite speed > 0 m/s"),
+    (dict(v0=float("nan")), "TPSMConfig.v0 = nan: expected a finite speed > 0 m/s"),
+    (dict(accel_max=-1.0), "TPSMConfig.accel_max = -1: expected a finite acceleration > 0"),
+    (dict(v_end=-1.0), "TPSMConfig.v_end = -1: expected a speed >= 0 m/s"),
+    (dict(normal_force_margin=1.0), r"TPSMConfig.normal_force_margin = 1: expected in \[0, 1\)"),
+    (dict(mass="heavy"), "TPSMConfig.mass = 'heavy': expected a real number"),
 ])
 def test_bad_config(kw, pattern):
     with pytest.raises(ValueError, match=pattern):
@@ -261,7 +261,7 @@ def test_config_from_toml(tmp_path):
     with pytest.raises(ValueError, match=r"bad\.toml: unknown TPSM setting\(s\) speed"):
         TPSMConfig.from_toml(tmp_path / "bad.toml")
     (tmp_path / "neg.toml").write_text("[tpsm]\nrho = -1\n")
-    with pytest.raises(ValueError, match=r"neg\.toml: TPSMConfig\.rho must be > 0"):
+    with pytest.raises(ValueError, match=r"neg\.toml: TPSMConfig\.rho = -1: expected a finite radius > 0 m"):
         TPSMConfig.from_toml(tmp_path / "neg.toml")
     (tmp_path / "none.toml").write_text("[car]\nv0 = 1\n")
     with pytest.raises(ValueError, match=r"no \[tpsm\] table"):

@@ -92,7 +92,7 @@ def test_speed_limits_validated_sorted_and_carried_by_retimed():
     assert tr.retimed(12.0, 32.0, speed_limits=[]).speed_limits == []
     again = tr.retimed(5.0, speed_limits=[(20.0, 22.0, 0.3)])  # in this trajectory's arc length
     assert again.speed_limits == [(15.0, 17.0, 0.3)]
-    for bad, msg in [([(5.0, 5.0, 1.0)], "s0 < s1"), ([(0.0, 5.0, -1.0)], "v must be"),
+    for bad, msg in [([(5.0, 5.0, 1.0)], "s0 < s1"), ([(0.0, 5.0, -1.0)], r"speed_limits\[0\] = \(0, 5, -1\): expected \(s0, s1, v\) with a speed v >= 0"),
                      ([(0.0, math.inf, 1.0)], "finite"), ([(0.0, 5.0)], r"\(s0, s1, v\)"), ("fast", "list"),
                      ([(20.0, 25.0, 0.0)], "a limit of 0 m/s is a stop"), ([(0.0, 5.0, True)], "v")]:
         with pytest.raises(OffroadError, match=msg):

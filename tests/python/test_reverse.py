@@ -59,9 +59,9 @@ def test_planned_stop_at_the_end_of_a_reverse_trajectory():
 
 def test_reverse_refusals():
     tr = offroad.plan_local_path([(0.0, 0.0), (10.0, 0.0)])
-    with pytest.raises(ValueError, match="reverse: initial_state speed v must be < -min_speed"):
+    with pytest.raises(ValueError, match="SimulationOptions.initial_state.v = 1: expected < -min_speed = -0.05 m/s reversing"):
         offroad.simulate(tr, FLAT, reverse=True, initial_state=(0, 0, math.pi, 1.0, 0))
-    with pytest.raises(ValueError, match="reverse: initial_state speed"):
+    with pytest.raises(ValueError, match="SimulationOptions.initial_state.v = -0.05: expected < -min_speed"):
         offroad.simulate(tr, FLAT, reverse=True, initial_state=(0, 0, math.pi, -0.05, 0))
     with pytest.raises(ValueError, match="give reverse = true"):
         offroad.simulate(tr, FLAT, initial_state=(0, 0, math.pi, -1.0, 0))

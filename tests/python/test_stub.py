@@ -5,6 +5,11 @@ from importlib import resources
 import offroad._core as core
 
 
+# the parameter structs, bound field by field
+STRUCTS = ("VehicleParams", "ControlGains", "ActuatorLimits", "SimulationOptions", "ProfileLimits", "SpeedLimit",
+           "JoinOptions", "RepairOptions")
+
+
 def _stub_names():
     tree = ast.parse((resources.files("offroad") / "_core.pyi").read_text())
     top, members = set(), {}
@@ -15,6 +20,7 @@ def _stub_names():
             top.add(node.target.id)
         if isinstance(node, ast.ClassDef):
             members[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef)}
+            members[node.name] |= {n.target.id for n in node.body if isinstance(n, ast.AnnAssign)}  # struct fields
     return top, members
 
 
@@ -22,7 +28,7 @@ def test_stub_matches_module():
     top, members = _stub_names()
     public = {n for n in dir(core) if not n.startswith("_")} | {"__version__"}
     assert top == public
-    for cls in ("Route", "GridSolution", "Replanner", "FilletPath", "Trajectory", "Surface"):
+    for cls in ("Route", "GridSolution", "Replanner", "FilletPath", "Trajectory", "Surface", *STRUCTS):
         have = {n for n in dir(getattr(core, cls)) if not n.startswith("_")}
         assert {n for n in members[cls] if not n.startswith("_")} == have, cls
         for n in members[cls] - have:  # the special methods the stub declares (e.g. __call__) exist too
@@ -36,7 +42,8 @@ def test_public_items_have_docstrings():
         obj = getattr(core, name)
         if callable(obj):
             assert obj.__doc__, name
-    for cls in (core.Route, core.GridSolution, core.Replanner, core.FilletPath, core.Trajectory, core.Surface):
+    for cls in (core.Route, core.GridSolution, core.Replanner, core.FilletPath, core.Trajectory, core.Surface,
+                *(getattr(core, name) for name in STRUCTS)):
         for name, attr in vars(cls).items():
             if not name.startswith("_"):
                 assert attr.__doc__, f"{cls.__name__}.{name}"
