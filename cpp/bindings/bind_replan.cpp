@@ -72,7 +72,7 @@ with the same values and policy as a full solve. Built by
       .def(py::init([](const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,
                        std::pair<Index, Index> goal, double slope_limit, const py::object& obstacles,
                        const std::string& rule, double alpha_m, double alpha_d, const std::string& method,
-                       const RepairOptions& options) {
+                       RepairOptions options) {  // a copy: read without the GIL
              auto out = std::make_shared<PyReplanner>();
              const Method how = parse_method(method);
              const WeightSpec spec = parse_weights(rule, alpha_m, alpha_d);
@@ -172,7 +172,7 @@ with the same values and policy as a full solve. Built by
       }, "(dx, dy) in metres.")
       .def_property(
           "options", [](const PyReplanner& s) { return locked(s, [&] { return s.rp->options(); }); },
-          [](PyReplanner& s, const RepairOptions& o) { locked(s, [&] { return s.rp->set_options(o), 0; }); },
+          [](PyReplanner& s, RepairOptions o) { locked(s, [&] { return s.rp->set_options(o), 0; }); },
           "The RepairOptions (a copy; assigning one checks it).")
       .def_property(
           "max_fraction", [](const PyReplanner& s) { return locked(s, [&] { return s.rp->options().max_fraction; }); },

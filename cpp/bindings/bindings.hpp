@@ -112,7 +112,8 @@ T with_fields(T base, const char* owner, const py::args& args, const py::kwargs&
 
 /// A C++ parameter struct as a Python class, the way ruckig binds its InputParameter: the fields
 /// read-write (def_readwrite), a constructor taking any of them in order or by name (the others
-/// keep the C++ defaults; nothing is checked), validate() (the C++ validate(const T&), the one check:
+/// keep the C++ defaults; only the types are checked, with pybind11's conversions but True or False
+/// alone for a flag), validate() (the C++ validate(const T&), the one check:
 /// ValueError "T.field = value: expected rule") and a repr showing every field.
 template <class T>
 class StructBinding {
@@ -142,7 +143,12 @@ class StructBinding {
   StructBinding& field(const char* name, V T::*member, const char* doc) {
     cls_.def_readwrite(name, member, doc);
     StructField<T>::all().push_back({name, expected_type<V>(),
-                                     [member](T& t, py::handle v) { t.*member = v.cast<V>(); },
+                                     [member](T& t, py::handle v) {
+                                       // a number for a flag is a mistake: True or False only
+                                       if constexpr (std::is_same_v<V, bool>)
+                                         if (!is_bool(v)) throw py::cast_error();
+                                       t.*member = v.cast<V>();
+                                     },
                                      [member](const T& t) { return py::cast(t.*member); }});
     return *this;
   }

@@ -19,6 +19,7 @@ import vehicle_numpy as ref  # noqa: E402
 PAPER = [(885.0, 418.5), (892.5, 411.0), (885.0, 403.5)]
 MINNESOTA = Path(offroad.__file__).parent / "data" / "minnesota_lidar_1m.tif"
 L = 2.5
+CAR = _core.VehicleParams(wheelbase=L, mass=1500.0, gravity=9.80665)
 
 
 def paper_trajectory():
@@ -50,7 +51,7 @@ def derivs(surface, x, y):
 @pytest.mark.parametrize("delta", [-0.5, -0.1, 0.0, 0.2, 0.6])
 def test_flat_ground_is_the_kinematic_bicycle(delta):
     flat = offroad.Surface.plane(12.0, 0.0, 0.0)
-    k = _core.vehicle_kinematics(3.0, -4.0, 0.4, 2.5, delta, flat, L, 1500.0, 9.80665)
+    k = _core.vehicle_kinematics(3.0, -4.0, 0.4, 2.5, delta, flat, CAR)
     assert k["psi_dot"] == pytest.approx(2.5 * math.sin(delta) / L, rel=1e-14, abs=1e-15)
     assert k["roll_rate"] == 0.0 and k["pitch_rate"] == 0.0
     np.testing.assert_allclose(k["velocity"], [2.5 * math.cos(0.4 + delta), 2.5 * math.sin(0.4 + delta), 0.0])
@@ -62,7 +63,7 @@ def test_model_matches_an_independent_numpy_implementation(seed):
     surface = HILL if seed % 2 else offroad.Surface.quadric(3.0, -0.02, 0.015, 0.01, 0.2, -0.1)
     x, y = rng.uniform(-30, 30, 2)
     state = (x, y, rng.uniform(-3, 3), rng.uniform(0.5, 5), rng.uniform(-0.6, 0.6))
-    k = _core.vehicle_kinematics(*state, surface, L, 1500.0, 9.80665)
+    k = _core.vehicle_kinematics(*state, surface, CAR)
     r = ref.kinematics(state, derivs(surface, x, y), L)
     for a, b in [("roll", "phi"), ("pitch", "theta"), ("roll_rate", "phi_dot"), ("pitch_rate", "theta_dot"),
                  ("psi_dot", "psi_dot")]:
@@ -75,11 +76,11 @@ def test_model_matches_an_independent_numpy_implementation(seed):
 def test_roll_and_pitch_rates_are_the_time_derivatives_along_the_motion():
     for surface in (HILL, dem_patch()):
         x, y = 888.37, 412.61  # off the spline's knots (cell centres), where f''' jumps
-        k = _core.vehicle_kinematics(x, y, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
+        k = _core.vehicle_kinematics(x, y, 0.7, 3.0, 0.1, surface, CAR)
         vx, vy, _ = k["velocity"]
         h = 1e-5
-        kp = _core.vehicle_kinematics(x + vx * h, y + vy * h, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
-        km = _core.vehicle_kinematics(x - vx * h, y - vy * h, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
+        kp = _core.vehicle_kinematics(x + vx * h, y + vy * h, 0.7, 3.0, 0.1, surface, CAR)
+        km = _core.vehicle_kinematics(x - vx * h, y - vy * h, 0.7, 3.0, 0.1, surface, CAR)
         assert (kp["roll"] - km["roll"]) / (2 * h) == pytest.approx(k["roll_rate"], rel=1e-6, abs=1e-10)
         assert (kp["pitch"] - km["pitch"]) / (2 * h) == pytest.approx(k["pitch_rate"], rel=1e-6, abs=1e-10)
 
@@ -170,7 +171,7 @@ def test_frames_orthonormal_and_z_on_the_surface_along_the_run():
     spline = RectBivariateSpline(xs, ys, t.elevation[::-1].T, kx=3, ky=3, s=0)
     np.testing.assert_allclose(r.z, spline(r.state[:, 0], r.state[:, 1], grid=False), atol=1e-8)
     for x, y, psi, v, delta in r.state:
-        k = _core.vehicle_kinematics(x, y, psi, v, delta, surface, L, 1500.0, 9.80665)
+        k = _core.vehicle_kinematics(x, y, psi, v, delta, surface, CAR)
         m = np.array([k["i_b"], k["j_b"], k["k_b"]])
         np.testing.assert_allclose(m @ m.T, np.eye(3), atol=1e-13)
         assert np.dot(k["velocity"], k["k_t"]) == pytest.approx(0.0, abs=1e-12)

@@ -237,10 +237,8 @@ def test_bad_waypoints(waypoints, pattern):
 
 
 @pytest.mark.parametrize("kw, pattern", [
-    (dict(rho=0.0), r"TPSMConfig.rho = 0: expected a finite radius > 0 m"),
+    # 0, inf, -inf and NaN of every field: test_parameters.py
     (dict(rho=-2.0), r"TPSMConfig.rho = -2: expected a finite radius > 0 m"),
-    (dict(v0=0.0), r"TPSMConfig.v0 = 0: expected a finite speed > 0 m/s"),
-    (dict(v0=float("nan")), "TPSMConfig.v0 = nan: expected a finite speed > 0 m/s"),
     (dict(accel_max=-1.0), "TPSMConfig.accel_max = -1: expected a finite acceleration > 0"),
     (dict(v_end=-1.0), "TPSMConfig.v_end = -1: expected a speed >= 0 m/s"),
     (dict(normal_force_margin=1.0), r"TPSMConfig.normal_force_margin = 1: expected in \[0, 1\)"),
