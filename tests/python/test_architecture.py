@@ -242,6 +242,15 @@ def test_the_cpp_core_includes_no_python():
     assert not offenders, offenders
 
 
+def test_the_bindings_import_no_offroad_python_module():
+    offenders = []
+    for p in sorted((CPP / "bindings").glob("*.[ch]pp")):
+        for k, line in enumerate(p.read_text().splitlines(), 1):
+            if re.search(r"module_::import\(\s*\"offroad", line):
+                offenders.append(f"{p.relative_to(REPO)}:{k}: {line.strip()}")
+    assert not offenders, offenders
+
+
 # Cell <-> point arithmetic written by hand: "rows - 1 - r", "(rows - 1) - y / dy", "y0 - row * dy", ...
 FRAME_PATTERNS = (
     re.compile(r"rows\s*-\s*1\s*-\s*[\w(]"),
@@ -330,3 +339,61 @@ def test_frame_patterns_catch_hand_written_conversions():
              "ok = min(rows - 1, r + 1)", "n = rows - 1"]
     hits = [line for line in lines if any(rx.search(line) for rx in FRAME_PATTERNS)]
     assert hits == lines[:4]
+
+
+# --- no comment points outside the repository; every docs/ link resolves ----------------------------------
+SOURCES = ("python", "cpp", "tests", "bench")
+DOC_LINK = re.compile(r"docs/([\w-]+\.md)(#[\w-]+)?")
+
+
+def repository_texts():
+    for top in SOURCES:
+        for p in sorted((REPO / top).rglob("*")):
+            if p.suffix in (".py", ".hpp", ".cpp", ".md", ".txt", ".toml") and "data" not in p.relative_to(REPO).parts[:3]:
+                yield p
+    yield REPO / "README.md"
+    yield from sorted((REPO / "docs").glob("*.md"))
+
+
+def anchors(doc: Path) -> Set[str]:
+    """GitHub's anchors of a Markdown file's headings: lower case, spaces to '-', punctuation dropped."""
+    out = set()
+    for line in doc.read_text().splitlines():
+        m = re.match(r"#{1,6}\s+(.*)", line)
+        if m:
+            out.add(re.sub(r"[^\w\- ]", "", m.group(1).strip().lower()).replace(" ", "-"))
+    return out
+
+
+def test_no_comment_cites_the_reading_notes_outside_the_repository():
+    offenders = []
+    for p in repository_texts():
+        if p.parent.name == "docs" or p == Path(__file__).resolve():
+            continue
+        for k, line in enumerate(p.read_text().splitlines(), 1):
+            if re.search(r"\bNOTES\b(?!\.md in)|shared/paper", line):
+                offenders.append(f"{p.relative_to(REPO)}:{k}: {line.strip()}")
+    assert not offenders, offenders
+
+
+def test_every_docs_link_resolves():
+    docs = REPO / "docs"
+    links = 0
+    bad = []
+    for p in repository_texts():
+        for k, line in enumerate(p.read_text().splitlines(), 1):
+            for m in DOC_LINK.finditer(line):
+                links += 1
+                target = docs / m.group(1)
+                if not target.is_file():
+                    bad.append(f"{p.relative_to(REPO)}:{k}: {m.group(0)} (no such file)")
+                elif m.group(2) and m.group(2)[1:] not in anchors(target):
+                    bad.append(f"{p.relative_to(REPO)}:{k}: {m.group(0)} (no such heading)")
+    assert links > 5
+    assert not bad, bad
+
+
+def test_anchors_follow_github_rules():
+    assert anchors.__doc__
+    p = REPO / "docs" / "controller.md"
+    assert {"control-law", "errata", "changing-the-controller"} <= anchors(p)

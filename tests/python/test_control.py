@@ -17,6 +17,7 @@ import vehicle_numpy as ref  # noqa: E402
 PAPER = [(885.0, 418.5), (892.5, 411.0), (885.0, 403.5)]
 MINNESOTA = Path(offroad.__file__).parent / "data" / "minnesota_lidar_1m.tif"
 L = 2.5
+CAR = _core.VehicleParams(wheelbase=L, mass=1500.0, gravity=9.80665)
 
 
 def paper_trajectory():
@@ -48,7 +49,7 @@ def derivs(surface, x, y):
 @pytest.mark.parametrize("delta", [-0.5, -0.1, 0.0, 0.2, 0.6])
 def test_flat_ground_is_the_kinematic_bicycle(delta):
     flat = offroad.Surface.plane(12.0, 0.0, 0.0)
-    k = _core.vehicle_kinematics(3.0, -4.0, 0.4, 2.5, delta, flat, L, 1500.0, 9.80665)
+    k = _core.vehicle_kinematics(3.0, -4.0, 0.4, 2.5, delta, flat, CAR)
     assert k["psi_dot"] == pytest.approx(2.5 * math.sin(delta) / L, rel=1e-14, abs=1e-15)
     assert k["roll_rate"] == 0.0 and k["pitch_rate"] == 0.0
     np.testing.assert_allclose(k["velocity"], [2.5 * math.cos(0.4 + delta), 2.5 * math.sin(0.4 + delta), 0.0])
@@ -60,7 +61,7 @@ def test_model_matches_an_independent_numpy_implementation(seed):
     surface = HILL if seed % 2 else offroad.Surface.quadric(3.0, -0.02, 0.015, 0.01, 0.2, -0.1)
     x, y = rng.uniform(-30, 30, 2)
     state = (x, y, rng.uniform(-3, 3), rng.uniform(0.5, 5), rng.uniform(-0.6, 0.6))
-    k = _core.vehicle_kinematics(*state, surface, L, 1500.0, 9.80665)
+    k = _core.vehicle_kinematics(*state, surface, CAR)
     r = ref.kinematics(state, derivs(surface, x, y), L)
     for a, b in [("roll", "phi"), ("pitch", "theta"), ("roll_rate", "phi_dot"), ("pitch_rate", "theta_dot"),
                  ("psi_dot", "psi_dot")]:
@@ -73,11 +74,11 @@ def test_model_matches_an_independent_numpy_implementation(seed):
 def test_roll_and_pitch_rates_are_the_time_derivatives_along_the_motion():
     for surface in (HILL, dem_patch()):
         x, y = 888.37, 412.61  # off the spline's knots (cell centres), where f''' jumps
-        k = _core.vehicle_kinematics(x, y, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
+        k = _core.vehicle_kinematics(x, y, 0.7, 3.0, 0.1, surface, CAR)
         vx, vy, _ = k["velocity"]
         h = 1e-5
-        kp = _core.vehicle_kinematics(x + vx * h, y + vy * h, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
-        km = _core.vehicle_kinematics(x - vx * h, y - vy * h, 0.7, 3.0, 0.1, surface, L, 1500.0, 9.80665)
+        kp = _core.vehicle_kinematics(x + vx * h, y + vy * h, 0.7, 3.0, 0.1, surface, CAR)
+        km = _core.vehicle_kinematics(x - vx * h, y - vy * h, 0.7, 3.0, 0.1, surface, CAR)
         assert (kp["roll"] - km["roll"]) / (2 * h) == pytest.approx(k["roll_rate"], rel=1e-6, abs=1e-10)
         assert (kp["pitch"] - km["pitch"]) / (2 * h) == pytest.approx(k["pitch_rate"], rel=1e-6, abs=1e-10)
 
@@ -168,7 +169,7 @@ def test_frames_orthonormal_and_z_on_the_surface_along_the_run():
     spline = RectBivariateSpline(xs, ys, t.elevation[::-1].T, kx=3, ky=3, s=0)
     np.testing.assert_allclose(r.z, spline(r.state[:, 0], r.state[:, 1], grid=False), atol=1e-8)
     for x, y, psi, v, delta in r.state:
-        k = _core.vehicle_kinematics(x, y, psi, v, delta, surface, L, 1500.0, 9.80665)
+        k = _core.vehicle_kinematics(x, y, psi, v, delta, surface, CAR)
         m = np.array([k["i_b"], k["j_b"], k["k_b"]])
         np.testing.assert_allclose(m @ m.T, np.eye(3), atol=1e-13)
         assert np.dot(k["velocity"], k["k_t"]) == pytest.approx(0.0, abs=1e-12)
@@ -204,13 +205,13 @@ def test_bdf_and_adams_agree():
 
 
 @pytest.mark.parametrize("kw, pattern", [
-    (dict(gains=(0.0, 20.0)), "k1 must be a finite gain > 0"),
-    (dict(gains=(10.0,)), r"gains must be \(k1, k2\)"),
-    (dict(rtol=-1.0), "rtol and atol must be finite and > 0"),
-    (dict(output_dt=0.0), "output_dt must be a finite time > 0"),
-    (dict(control_rate=-5.0), "control_rate must be > 0"),
+    (dict(gains=(0.0, 20.0)), "ControlGains.k1 = 0: expected a finite gain > 0"),
+    (dict(gains=(10.0,)), r"simulate.gains = \(10.0,\): expected a pair of real numbers"),
+    (dict(rtol=-1.0), r"SimulationOptions.rtol = -1: expected a tolerance in \(0, 1\)"),
+    (dict(output_dt=0.0), "SimulationOptions.output_dt = 0: expected a finite time > 0"),
+    (dict(control_rate=-5.0), "SimulationOptions.control_rate = -5: expected a finite rate >= 0 Hz"),
     (dict(t_end=100.0), r"t_end must be in \(0, 9.31"),
-    (dict(initial_offset=(float("nan"), 0.0)), "initial_offset must be finite"),
+    (dict(initial_offset=(float("nan"), 0.0)), r"SimulationOptions.initial_offset = \(nan, 0\): expected finite"),
     (dict(method="rk4"), "method must be 'adams' or 'bdf'"),
     (dict(vehicle=offroad.VehicleParams), "vehicle must be an offroad.VehicleParams"),
 ])
@@ -220,9 +221,9 @@ def test_bad_simulation_input(kw, pattern):
 
 
 def test_bad_vehicle_and_limits():
-    with pytest.raises(ValueError, match=r"VehicleParams.wheelbase must be > 0, got -1.0"):
+    with pytest.raises(ValueError, match=r"VehicleParams.wheelbase = -1: expected a finite length > 0 m"):
         offroad.VehicleParams(wheelbase=-1.0)
-    with pytest.raises(ValueError, match="a_min < 0 < a_max"):
+    with pytest.raises(ValueError, match=r"ActuatorLimits.accel_min = 1: expected < 0 m/s\^2"):
         offroad.ActuatorLimits(accel=(1.0, 2.0))
 
 
@@ -293,13 +294,15 @@ def test_a_run_continues_from_a_state_at_t_start():
     np.testing.assert_array_equal(rest.state[0], first.state[-1])
     np.testing.assert_allclose(rest.state[-1], whole.state[-1], rtol=0, atol=1e-7)
     assert rest.summary()["t_start"] == 3.0 and rest.summary()["initial_state"] == list(first.state[-1])
-    with pytest.raises(ValueError, match=r"initial_state must be \(x, y, psi, v, delta\)"):
+    with pytest.raises(ValueError, match=r"SimulationOptions.initial_state = \(1.0, 2.0, 3.0\): expected \(x, y, psi, v, "
+                                         r"delta\)"):
         offroad.simulate(traj, HILL, initial_state=(1.0, 2.0, 3.0))
-    with pytest.raises(ValueError, match="give initial_offset or initial_state, not both"):
+    with pytest.raises(ValueError, match=r"SimulationOptions.initial_offset = \(0.1, 0\): expected \(0, 0\) when "
+                                         r"initial_state is given"):
         offroad.simulate(traj, HILL, initial_state=first.state[-1], initial_offset=(0.1, 0.0), t_start=3.0)
     with pytest.raises(ValueError, match=r"t_start must be in \[0, 9.31"):
         offroad.simulate(traj, HILL, t_start=100.0)
-    with pytest.raises(ValueError, match="initial_state speed v must be > min_speed"):
+    with pytest.raises(ValueError, match="SimulationOptions.initial_state.v = 0: expected > min_speed"):
         offroad.simulate(traj, HILL, initial_state=(885.0, 418.5, -0.78, 0.0, 0.0))
 
 
@@ -356,7 +359,7 @@ def test_a_start_at_min_speed_is_refused_and_just_above_it_the_fall_is_found_at_
     x = float(traj.sample([ts]).position[0, 0])
     # CVODE would not see a fall from exactly min_speed (a root already 0 at the start is inactive):
     # the run went through the 0.005 m/s corner and said ok
-    with pytest.raises(ValueError, match=r"initial_state speed v must be > min_speed 0.05 m/s .*got 0.05"):
+    with pytest.raises(ValueError, match=r"SimulationOptions.initial_state.v = 0.05: expected > min_speed = 0.05 m/s"):
         offroad.simulate(traj, FLAT, initial_state=(x, 0.0, 0.0, 0.05, 0.0), t_start=ts, output_dt=5.0)
     r = offroad.simulate(traj, FLAT, initial_state=(x, 0.0, 0.0, 0.05 * (1 + 1e-12), 0.0), t_start=ts, output_dt=5.0)
     assert not r.ok and not r.stopped
@@ -407,6 +410,6 @@ def test_sample_limits_are_the_cores_naming_the_setting(monkeypatch):
         offroad.simulate(paper_trajectory(), HILL)
     with pytest.raises(ValueError, match=r"control_rate 20 Hz gives 187 control samples .*above max_samples 100"):
         offroad.simulate(paper_trajectory(), HILL, output_dt=1.0, control_rate=20.0)
-    with pytest.raises(ValueError, match=r"t_end must be in \(1, 9.31"):  # the core names a bad time first
+    with pytest.raises(ValueError, match=r"SimulationOptions.t_end = 0.5: expected a time > t_start"):  # a bad time first
         offroad.simulate(paper_trajectory(), HILL, t_start=1.0, t_end=0.5, output_dt=1e-9)
     assert offroad.simulate(paper_trajectory(), HILL, output_dt=0.1).ok

@@ -1,4 +1,4 @@
-"""The vehicle model and controller of NOTES sections 3-4 written again in NumPy.
+"""The vehicle model and controller of docs/vehicle_model.md and docs/controller.md written again in NumPy.
 
 An independent second implementation: the tests compare the compiled model
 with it, and bench/bench_control.py integrates it with scipy's solve_ivp as the

@@ -1,6 +1,6 @@
 #pragma once
 /// \file local_path.hpp
-/// The local path planner's geometry (paper section III-B, NOTES section 1):
+/// The local path planner's geometry (the paper's Sec. III-B; docs/tpsm.md#waypoints, docs/tpsm.md#fillets):
 /// waypoints from a grid route, line-of-sight shortcuts that stay feasible, and
 /// paths of straight segments joined by circular fillets, evaluated by arc length.
 ///

@@ -12,7 +12,7 @@
 namespace offroad {
 
 /// Weights of the move cost C(s, s') = alpha_m * mbar(s, s') + alpha_d * d(s, s')
-/// (paper eq. DPequation; mbar = |dz| / d, d in metres).
+/// (the paper's DP cost, docs/route_planning.md#cost; mbar = |dz| / d, d in metres).
 struct CostWeights {
   double alpha_m{0.0};  ///< weight of the slope term [cost per unit slope]
   double alpha_d{1.0};  ///< weight of the distance term [cost per metre]

@@ -1,6 +1,6 @@
 #pragma once
 /// \file trajectory.hpp
-/// The trajectory planning state machine (TPSM, NOTES section 5) and the
+/// The trajectory planning state machine (TPSM, docs/tpsm.md#tpsm-table) and the
 /// time-parameterised trajectory along a fillet path.
 ///
 /// Speeds are horizontal: s is the arc length of the path in the (x, y) plane
@@ -9,7 +9,7 @@
 /// (v^2 / radius <= a_lat_max) and, on a surface z = f(x, y), the normal force:
 /// F_N = m (g + v^2 t'Ht) / sqrt(1 + |grad f|^2) >= margin * m g, with t the
 /// unit tangent and H the Hessian of f (exact for a point mass on the surface,
-/// see the docs). The profile is the fastest one under these caps and the
+/// see docs/tpsm.md#speed-caps). The profile is the fastest one under these caps and the
 /// acceleration and braking limits; every phase has constant acceleration
 /// (ACC +a_max, CV 0, DEC -b_max), so s(t) is piecewise quadratic.
 
@@ -66,6 +66,13 @@ struct ProfileLimits {
   /// limits with v_end = 0).
   std::vector<SpeedLimit> speed_limits;
 };
+/// The one check of ProfileLimits (the Trajectory constructor calls it; so do Python's
+/// offroad.TPSMConfig and _core.ProfileLimits.validate): v0, accel_max, decel_max, mass, gravity and
+/// normal_force_step finite and > 0 (v0 with a finite square), psi_dot_max and lateral_accel_max > 0
+/// (inf: no limit), v_start and v_end NaN or >= 0 with finite squares, the weight finite,
+/// normal_force_margin in [0, 1), max_samples > 0, each speed limit finite with s0 < s1 and v >= 0.
+/// Throws std::invalid_argument "ProfileLimits.<field> = <value>: expected <rule>". A limit of
+/// 0 m/s that overlaps the path is the constructor's to refuse (it depends on the path).
 void validate(const ProfileLimits& limits);
 
 /// Gradient and Hessian of z = f(x, y) at a point: fx, fy, fxx, fxy, fyy.
@@ -151,7 +158,7 @@ class Trajectory {
   std::vector<double> breakpoints_t_;
 };
 
-/// The TPSM transition table as implemented (documented in docs and README):
+/// The TPSM transition table as implemented (docs/tpsm.md#tpsm-table):
 /// rule 1: not p0 (the normal force would fail ahead at this speed) -> DEC;
 /// rule 2: p0, a turn ahead or under way that is not feasible at this speed (not p4) -> DEC;
 /// rule 3: p0, the end of the path ahead with a lower end speed, or a known

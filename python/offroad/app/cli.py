@@ -9,10 +9,12 @@ import sys
 import time
 from pathlib import Path
 from typing import List, Optional, Tuple
+from .. import _core
 from .._core import __version__
 from . import demo, study
 from ..base.constants import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
 from ..base.errors import OffroadError
+from ..base.params import validated
 from ..base.limits import limits
 from ..local_path import TPSMConfig, trajectory_from_route
 from ..output.io import OutputDir
@@ -292,14 +294,20 @@ def _simulate_inputs(args):
     start = _Point("--start", args.start)
     goal = _Point("--goal", args.goal)
     offset = _pair(args.offset, "--offset")
-    _positive(args, "--control-rate", zero_ok=True)
+    try:  # the simulation options' one check (their C++ validate()), before any file is read
+        validated(_core.SimulationOptions(control_rate=args.control_rate))
+    except OffroadError as exc:
+        raise OffroadError(f"--control-rate: {exc}") from None
     weights = _weights(args.weights)
     if args.config:
         config = TPSMConfig.from_toml(args.config)
-    else:
-        for opt in ("--v0", "--rho", "--psi-dot-max"):
-            _positive(args, opt)
-        config = TPSMConfig(v0=args.v0, rho=args.rho, psi_dot_max=args.psi_dot_max)
+    else:  # TPSMConfig checks the values (its C++ validate()); the message gains the option's name
+        try:
+            config = TPSMConfig(v0=args.v0, rho=args.rho, psi_dot_max=args.psi_dot_max)
+        except OffroadError as exc:
+            flag = next((f for f, n in (("--v0", ".v0 "), ("--rho", ".rho "), ("--psi-dot-max", ".psi_dot_max "))
+                         if n in str(exc)), "--v0, --rho or --psi-dot-max")
+            raise OffroadError(f"{flag}: {exc}") from None
     return start, goal, offset, weights, config
 
 

@@ -423,8 +423,7 @@ class _Drive:
     def heading_speed(self, state):
         """Direction of the reference point's horizontal velocity and its (unsigned) horizontal speed."""
         k = _core.vehicle_kinematics(float(state[0]), float(state[1]), float(state[2]), float(state[3]),
-                                     float(state[4]), self.surface, self.vehicle.wheelbase, self.vehicle.mass,
-                                     self.vehicle.gravity)
+                                     float(state[4]), self.surface, self.vehicle.to_core())
         vx, vy = k["velocity"][0], k["velocity"][1]
         return math.atan2(vy, vx), math.hypot(vx, vy)
 
@@ -1055,7 +1054,7 @@ def _positive(name, v, allow_none=False) -> Optional[float]:
     if v is None and allow_none:
         return None
     if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
-        raise OffroadError(f"{name} must be a finite number > 0, got {v!r}")
+        raise OffroadError(f"drive.{name} = {v!r}: expected a finite number > 0")
     return float(v)
 
 
@@ -1177,34 +1176,36 @@ def drive(
     if field_of_view is not None:
         f = _positive("field_of_view", field_of_view)
         if f > 360:
-            raise OffroadError(f"field_of_view must be at most 360 degrees, got {field_of_view!r}")
+            raise OffroadError(f"drive.field_of_view = {field_of_view!r}: expected at most 360 degrees")
         fov = math.radians(f)
     for name, flag in (("occlusion", occlusion), ("allow_reverse", allow_reverse), ("known_space", known_space)):
         if not isinstance(flag, (bool, np.bool_)):
-            raise OffroadError(f"{name} must be True or False, got {flag!r}")
+            raise OffroadError(f"drive.{name} = {flag!r}: expected True or False")
     sense_interval = _positive("sense_interval", sense_interval)
     output_dt = _positive("output_dt", output_dt)
     min_speed = _positive("min_speed", min_speed)
     reverse_speed = _positive("reverse_speed", reverse_speed)
     if isinstance(join_expansions, bool) or not isinstance(join_expansions, numbers.Integral) or join_expansions < 1:
-        raise OffroadError(f"join_expansions must be an integer >= 1, got {join_expansions!r}")
+        raise OffroadError(f"drive.join_expansions = {join_expansions!r}: expected an integer >= 1")
     limit = checks.slope_limit(slope_limit)
     config = TPSMConfig() if config is None else config
     if not isinstance(config, TPSMConfig):
-        raise OffroadError(f"config must be an offroad.TPSMConfig, got {type(config).__name__}")
+        raise OffroadError(f"drive.config = a {type(config).__name__}: expected an offroad.TPSMConfig")
     if config.v_start is not None and config.v_start < min_speed:
-        raise OffroadError(f"config.v_start must be None or at least min_speed = {min_speed} m/s (the car model "
-                           f"cannot start from rest: its control law is singular at v = 0), got {config.v_start}")
+        raise OffroadError(f"drive.config.v_start = {config.v_start}: expected None or at least min_speed = {min_speed} "
+                           "m/s (the car model cannot start from rest: its control law is singular at v = 0)")
     near_obstacle_speed = (0.5 * config.v0 if near_obstacle_speed is None
                            else _positive("near_obstacle_speed", near_obstacle_speed))
     if reverse_speed <= 2 * min_speed or near_obstacle_speed <= 2 * min_speed:
-        raise OffroadError(f"reverse_speed and near_obstacle_speed must exceed 2 min_speed = {2 * min_speed} m/s, "
-                           f"got {reverse_speed} and {near_obstacle_speed}")
+        name, v = (("reverse_speed", reverse_speed) if reverse_speed <= 2 * min_speed
+                   else ("near_obstacle_speed", near_obstacle_speed))
+        raise OffroadError(f"drive.{name} = {v}: expected more than 2 min_speed = {2 * min_speed} m/s "
+                           "(reverse_speed and near_obstacle_speed both)")
     vehicle = VehicleParams() if vehicle is None else vehicle
     dx, dy = terrain.cell_size
     clearance = 0.01 * min(dx, dy) if clearance is None else _positive("clearance", clearance)
     if clearance >= 0.5 * min(dx, dy):
-        raise OffroadError(f"clearance must be under half a cell ({0.5 * min(dx, dy)} m), got {clearance}")
+        raise OffroadError(f"drive.clearance = {clearance}: expected under half a cell ({0.5 * min(dx, dy)} m)")
     if terrain.obstacles[start] != 0 or true_extra[start]:
         raise OffroadError(f"start {start} is an obstacle cell (in the map or in the true world)")
     if terrain.obstacles[goal] != 0:

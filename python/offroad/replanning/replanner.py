@@ -10,6 +10,7 @@ import numpy as np
 from .. import _core
 from ..base import checks
 from ..base.errors import OffroadError
+from ..base.params import typed_field, validated
 from ..planning import solver_arguments
 from ..terrain.model import OBSTACLE_CODES
 
@@ -129,13 +130,12 @@ class Replanner:
     def __init__(self, elevation, cell_size=None, goal=None, *, slope_limit, obstacles=None, weights="paper",
                  method: str = "value_iteration", max_fraction: float = 0.1):
         args = solver_arguments(elevation, cell_size, goal, slope_limit, obstacles, weights, method, "Replanner")
-        self._core = _core.Replanner(*args, self._fraction(max_fraction))
+        self._core = _core.Replanner(*args, self._options(max_fraction))
 
     @staticmethod
-    def _fraction(f) -> float:
-        if isinstance(f, bool) or not isinstance(f, numbers.Real) or not 0.0 <= float(f) <= 1.0:
-            raise OffroadError(f"max_fraction must be a number in [0, 1] (a share of the grid's cells), got {f!r}")
-        return float(f)
+    def _options(f) -> _core.RepairOptions:
+        """The repair options, checked by their C++ validate()."""
+        return validated(_core.RepairOptions(max_fraction=typed_field("Replanner", "max_fraction", f)), "Replanner")
 
     def update(self, cells, codes) -> RepairStats:
         """Sets obstacle codes (0 frees a cell) and repairs.
@@ -213,7 +213,7 @@ class Replanner:
 
     @max_fraction.setter
     def max_fraction(self, f) -> None:
-        self._core.max_fraction = self._fraction(f)
+        self._core.options = self._options(f)
 
     @property
     def last_stats(self) -> RepairStats:

@@ -82,11 +82,12 @@ class WeatherRules:
         for name in ("rain_mm", "snow_depth_mm", "snowfall_mm", "dry_slope_limit", "wet_slope_limit"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, numbers.Real) or not v >= 0 or not np.isfinite(v):
-                raise OffroadError(f"WeatherRules.{name} must be a finite number >= 0; got {v!r}")
+                unit = "mm" if name.endswith("_mm") else "(a tangent |dz| / d)"
+                raise OffroadError(f"WeatherRules.{name} = {v!r}: expected a finite number >= 0 {unit} (not bool)")
         if (isinstance(self.lookback_days, bool) or not isinstance(self.lookback_days, numbers.Integral)
                 or not 1 <= self.lookback_days <= MAX_LOOKBACK_DAYS):
-            raise OffroadError(f"WeatherRules.lookback_days must be an integer from 1 to {MAX_LOOKBACK_DAYS}; "
-                               f"got {self.lookback_days!r}")
+            raise OffroadError(f"WeatherRules.lookback_days = {self.lookback_days!r}: expected an integer from 1 to "
+                               f"{MAX_LOOKBACK_DAYS} (days)")
         object.__setattr__(self, "lookback_days", int(self.lookback_days))
         wf = self.wet_flags
         try:
@@ -94,14 +95,15 @@ class WeatherRules:
         except TypeError:
             flags = None
         if flags is None or not all(isinstance(f, str) for f in flags):
-            raise OffroadError(f"WeatherRules.wet_flags must be a set of flag names (str); got {wf!r}")
+            raise OffroadError(f"WeatherRules.wet_flags = {wf!r}: expected a set of flag names (str)")
         unknown = sorted(flags - FLAG_NAMES)
         if unknown:
-            raise OffroadError(f"WeatherRules.wet_flags: unknown flag(s) {unknown}; known: {sorted(FLAG_NAMES)}")
+            raise OffroadError(f"WeatherRules.wet_flags = {sorted(flags)}: unknown flag(s) {unknown}; expected flag names "
+                               f"of {sorted(FLAG_NAMES)}")
         object.__setattr__(self, "wet_flags", flags)
         if self.wet_slope_limit > self.dry_slope_limit:
-            raise OffroadError(f"WeatherRules.wet_slope_limit ({self.wet_slope_limit!r}) exceeds dry_slope_limit "
-                               f"({self.dry_slope_limit!r}): a wet day would allow steeper slopes than a dry one")
+            raise OffroadError(f"WeatherRules.wet_slope_limit = {self.wet_slope_limit!r}: expected at most "
+                               f"dry_slope_limit = {self.dry_slope_limit!r} (a wet day would allow steeper slopes than a dry one)")
 
     def to_dict(self) -> dict:
         """The rules as a JSON-serialisable dict (``wet_flags`` as a sorted list).
