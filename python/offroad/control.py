@@ -17,7 +17,8 @@ from typing import Optional, Tuple
 import numpy as np
 
 from . import _core
-from .base.checks import is_bool as _is_bool, real_array as _real_array
+from .base.checks import is_bool as _is_bool
+from .base.checks import real_array as _real_array
 from .base.errors import OffroadError
 from .base.files import atomic_write_text, csv_text
 from .base.limits import core_max_samples

@@ -43,7 +43,9 @@ from typing import List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from . import _core
-from .base.checks import holds_bool as _holds_bool, number as _number, real_array as _real_array
+from .base.checks import holds_bool as _holds_bool
+from .base.checks import number as _number
+from .base.checks import real_array as _real_array
 from .base.checks import slope_limit as _slope_limit
 from .base.errors import OffroadError
 from .base.limits import check_samples, core_max_samples

@@ -9,20 +9,20 @@ import sys
 import time
 from pathlib import Path
 from typing import List, Optional, Tuple
+
 from .. import _core
 from .._core import __version__
-from . import demo, study
 from ..base.constants import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
 from ..base.errors import OffroadError
-from ..base.params import validated
 from ..base.limits import limits
+from ..base.params import validated
 from ..local_path import TPSMConfig, trajectory_from_route
 from ..output.io import OutputDir
 from ..output.report import Report
 from ..terrain.lidar import lidar_info
 from ..terrain.load import load_terrain
 from ..weather.readers import load_weather
-
+from . import demo, study
 
 __all__ = ["main"]
 

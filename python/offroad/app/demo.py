@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
-from .study import TABLE_COLUMNS, plan_study, simulate_study, table_markdown
+
 from ..base.errors import OffroadError
 from ..data import LIDAR_GOALS, LIDAR_START, embedded, embedded_dem_path
 from ..local_path import TPSMConfig, plan_local_path
@@ -31,6 +31,7 @@ from ..output.report import Report
 from ..replanning.scenario import demo_scenario
 from ..terrain.load import load_terrain
 from ..weather.readers import load_weather
+from .study import TABLE_COLUMNS, plan_study, simulate_study, table_markdown
 
 __all__ = ["CASES", "DEMO_GOALS", "DEMO_START", "WEATHER_DAYS", "DemoDem", "embedded", "embedded_dem_path",
            "read_projected_dem", "run_demo", "format_route_table"]

@@ -17,6 +17,7 @@ from contextlib import contextmanager
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
+
 from ..base.errors import OffroadError
 from ..control import simulate
 from ..local_path import TPSMConfig, terrain_surface, trajectory_from_route
@@ -24,7 +25,6 @@ from ..output import plots
 from ..output.io import OutputDir, route_features
 from ..planning import solve_grid
 from ..terrain.crs import crs_label
-
 
 __all__ = ["GRID_DTYPES", "SIMULATION_FILES", "StageLog", "TABLE_COLUMNS", "plan_file_names", "plan_study", "route_surface",
            "simulate_study", "table_markdown"]

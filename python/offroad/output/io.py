@@ -18,11 +18,11 @@ from pathlib import Path
 from typing import Callable, Iterable, List, Optional, Sequence
 
 import numpy as np
+
 from ..base.errors import OffroadError
 from ..base.files import UMASK, atomic_write_bytes, atomic_write_text, csv_text, publish
-from .plots import save_figure
 from ..terrain.crs import crs_label
-
+from .plots import save_figure
 
 __all__ = ["OutputDir", "atomic_write_bytes", "atomic_write_text", "route_features", "write_geotiff"]
 

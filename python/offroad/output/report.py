@@ -21,8 +21,8 @@ from typing import Iterable, List, Mapping, Optional, Sequence, Tuple
 from urllib.parse import quote
 
 import numpy as np
-from ..base.text import show
 
+from ..base.text import show
 
 __all__ = ["Report", "human_text", "reversal_lines"]
 

@@ -92,13 +92,14 @@ import numpy as np
 from .. import _core
 from ..base import checks
 from ..base.errors import OffroadError
-from ..terrain.model import Terrain
 from ..control import ActuatorLimits, VehicleParams, simulate
 from ..local_path import TPSMConfig, Trajectory, plan_local_path, terrain_surface
+from ..terrain.model import Terrain
 from .geometry import DriveGrid
-from .replanner import RepairStats, Replanner, SENSED_CODE
+from .replanner import SENSED_CODE, RepairStats, Replanner
 from .result import DriveResult, ReplanEvent
 from .sensing import visible_window
+
 __all__ = ["drive"]
 
 

@@ -14,7 +14,6 @@ from ..base.params import typed_field, validated
 from ..planning import solver_arguments
 from ..terrain.model import OBSTACLE_CODES
 
-
 #: Obstacle code given to sensed cells (the terrain's "user" reason).
 SENSED_CODE = OBSTACLE_CODES["user"]
 

@@ -11,9 +11,9 @@ from ..base.errors import OffroadError
 from ..data import LIDAR_GOALS, LIDAR_START, embedded_dem_path
 from ..local_path import TPSMConfig
 from ..terrain.load import load_terrain
+from .drive import drive
 from .geometry import disc_mask, line_mask
 from .result import DriveResult
-from .drive import drive
 
 
 @dataclass

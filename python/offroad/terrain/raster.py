@@ -13,7 +13,8 @@ import numpy as np
 from ..base.errors import OffroadError
 from ..base.limits import check_cells
 from ..base.text import show
-from .crs import LOCAL, apply_affine, crs_label, geodesic_cell_size, horizontal_factor, to_crs, unit_factor, vertical_factor
+from .crs import (LOCAL, apply_affine, crs_label, geodesic_cell_size, horizontal_factor, to_crs, unit_factor,
+                  vertical_factor)
 from .model import NLCD_OBSTACLES, OBSTACLE_CODES, Terrain
 
 __all__ = ["EARTH_ELEVATION_RANGE_M", "apply_landcover", "open_raster", "read_raster"]

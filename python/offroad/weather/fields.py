@@ -9,7 +9,6 @@ import numpy as np
 
 from ..base.errors import OffroadError
 
-
 # ----------------------------------------------------------------------------- physical bounds
 
 class Bound(NamedTuple):

@@ -19,7 +19,6 @@ from .fields import (BOUNDS, DESCRIPTORS, DLY_MFLAGS, DLY_QFLAGS, DLY_WIDTH, EAR
                      WMO_4680, Bound, Weather)
 from .record import WeatherRecord
 
-
 # ----------------------------------------------------------------------------- helpers
 
 

@@ -20,10 +20,12 @@ speed, tracking), :mod:`.replanning` (drives) and share :mod:`.common` (downsamp
 """
 from __future__ import annotations
 
-from .common import (Downsampled, MAX_PLOT_CELLS, ROUTE_COLOURS, TPSM_COLOURS, downsample, empty_note, grid_extent, obstacles_note, save_figure, terrain_note)
-from .maps import (OBSTACLE_COLOURS, plot_obstacles, plot_routes, plot_terrain, plot_values)
-from .path import (plot_local_path, plot_path_3d, plot_speed_profile, plot_tracking)
-from .replanning import (CUSP_LABEL, CUSP_MARKER, REPLAN_COLOURS, REVERSE_LABEL, REVERSE_STYLE, plot_replanning, plot_replanning_frames, save_replanning_figures)
+from .common import (MAX_PLOT_CELLS, ROUTE_COLOURS, TPSM_COLOURS, Downsampled, downsample, empty_note, grid_extent,
+                     obstacles_note, save_figure, terrain_note)
+from .maps import OBSTACLE_COLOURS, plot_obstacles, plot_routes, plot_terrain, plot_values
+from .path import plot_local_path, plot_path_3d, plot_speed_profile, plot_tracking
+from .replanning import (CUSP_LABEL, CUSP_MARKER, REPLAN_COLOURS, REVERSE_LABEL, REVERSE_STYLE, plot_replanning,
+                         plot_replanning_frames, save_replanning_figures)
 
 __all__ = [
     "CUSP_LABEL",

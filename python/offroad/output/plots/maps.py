@@ -6,7 +6,11 @@ from typing import Optional
 import numpy as np
 
 from ...terrain.model import OBSTACLE_REASONS
-from .common import (CONTOUR_CELLS, MAX_PLOT_CELLS, NODATA_COLOUR, ROUTE_COLOURS, SURFACE_CELLS, blocks_label, cell_pair, cells_xy, coarser, downsample, every_cell_note, finite_stats, format_amount, format_count, format_percent, grid_extent, label_3d, map_axes, map_colorbar, map_layout, map_legend, map_title, map_units, mark_empty, obstacle_blocks_label, proportion, shaded_relief, shape_kind, wrap_text)
+from .common import (CONTOUR_CELLS, MAX_PLOT_CELLS, NODATA_COLOUR, ROUTE_COLOURS, SURFACE_CELLS, blocks_label,
+                     cell_pair, cells_xy, coarser, downsample, every_cell_note, finite_stats, format_amount,
+                     format_count, format_percent, grid_extent, label_3d, map_axes, map_colorbar, map_layout,
+                     map_legend, map_title, map_units, mark_empty, obstacle_blocks_label, proportion, shaded_relief,
+                     shape_kind, wrap_text)
 
 # --------------------------------------------------------------------------------------
 # Maps of the grid

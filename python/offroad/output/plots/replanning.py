@@ -6,7 +6,8 @@ from typing import Optional
 import numpy as np
 
 from ...base.frame import GridFrame
-from .common import (Downsampled, MAX_PLOT_CELLS, cell_pair, downsample, grid_extent, hillshade, row_strips, save_figure, style_axes)
+from .common import (MAX_PLOT_CELLS, Downsampled, cell_pair, downsample, grid_extent, hillshade, row_strips,
+                     save_figure, style_axes)
 
 # --------------------------------------------------------------------------------------
 # Replanning (offroad.drive)
@@ -317,8 +318,9 @@ def save_replanning_figures(result, directory, terrain=None, *, prefix: str = "r
     ``{prefix}_frames.png``, in ``directory`` (created if missing). Returns
     the paths written. Each file is written whole or not at all.
     """
-    import matplotlib.pyplot as plt
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
