@@ -371,13 +371,15 @@ void validate(const SimulationOptions& o) {
   }
 }
 
-SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, const VehicleParams& vehicle,
-                          const ControlGains& gains, const ActuatorLimits& limits, const SimulationOptions& opt) {
-  validate(vehicle);
-  validate(gains);
-  validate(limits);
-  validate(opt);
-  // What depends on the trajectory: the run's span within its duration.
+namespace {
+
+// The run's span [t0, t_end] on the trajectory.
+struct Span {
+  double t0, t_end;
+};
+
+// The run's span within the trajectory's duration: t_start, and t_end (< 0: the duration).
+Span check_times(const Trajectory& trajectory, const SimulationOptions& opt) {
   const double t0 = opt.t_start;
   if (!(t0 < trajectory.duration()))
     throw std::invalid_argument("t_start must be in [0, " + detail::num(trajectory.duration()) +
@@ -387,8 +389,13 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     throw std::invalid_argument("t_end must be in (" + detail::num(t0) + ", " + detail::num(trajectory.duration()) +
                                 "] s (after t_start by more than 1e-12 (1 + t_end) s, up to the trajectory's "
                                 "duration), got " + detail::num(t_end));
-  // Amounts of work and memory, before anything is allocated.
-  const double span = t_end - t0, cap = static_cast<double>(opt.max_samples);
+  return {t0, t_end};
+}
+
+// Amounts of work and memory, before anything is allocated: outputs and control samples
+// within max_samples.
+void check_work(const Span& run, const SimulationOptions& opt) {
+  const double span = run.t_end - run.t0, cap = static_cast<double>(opt.max_samples);
   const std::string limit = "max_samples " + std::to_string(opt.max_samples) + " (Python: offroad.limits.max_samples)";
   if (opt.output_times.empty()) {
     const double n_out = std::floor(span / opt.output_dt) + 2;
@@ -406,97 +413,49 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
                                   " control samples over the run's " + detail::num(span) + " s, above " + limit +
                                   ": give a lower control_rate");
   }
+}
 
+// What the steps of one run share: the problem, the right-hand side's data, the result
+// being filled in and why the last record or control sample failed. Not copied or moved
+// (data.mirror points at reverse_heading, CVODE at data).
+struct Run {
+  const Trajectory& trajectory;
+  const Surface& surface;
+  const VehicleParams& vehicle;
+  const SimulationOptions& opt;
+  Span span;
   RhsData data;
-  data.trajectory = &trajectory, data.surface = &surface, data.vehicle = &vehicle, data.gains = &gains;
-  data.limits = &limits;
-  data.sampled = opt.control_rate > 0;
-  data.min_speed = opt.min_speed;
-  data.sign = opt.reverse ? -1.0 : 1.0;
   ReverseHeading reverse_heading;
-  if (opt.reverse && opt.reverse_point == ReversePoint::Mirror) {
-    reverse_heading.build(trajectory.path(), vehicle.wheelbase);
-    data.mirror = &reverse_heading;
-  }
-
-  // Start: the given state, or r_d(t_start) plus the offset with the velocity matched to the desired one.
-  const TrajectorySample d0 = trajectory.at(t0);
-  const double kappa0 = trajectory.path().at(d0.s).curvature;
-  const Eigen::Vector2d p0 =
-      opt.initial_state ? Eigen::Vector2d(opt.initial_state->x, opt.initial_state->y) : d0.position + opt.initial_offset;
-  if (!surface.contains(p0.x(), p0.y()))
-    throw std::invalid_argument("the start (" + detail::num(p0.x()) + ", " + detail::num(p0.y()) +
-                                ") is outside the surface");
-  if (!opt.initial_state && !(d0.speed > opt.min_speed)) {
-    std::string why;
-    for (const SlowStretch& st : trajectory.slow_stretches(opt.min_speed))
-      if (st.t0 <= t0 && t0 <= st.t1) why = ": " + st.cause;
-    throw std::invalid_argument("the trajectory's speed at t_start = " + detail::num(t0) + " s is " +
-                                detail::num(d0.speed) + " m/s, " + (d0.speed < opt.min_speed ? "below" : "at") +
-                                " min_speed " + detail::num(opt.min_speed) +
-                                " m/s (the control law is singular at 0 and the run ends where the speed falls to "
-                                "min_speed), so a car matched to it cannot start" + why +
-                                (opt.reverse ? "; or give initial_state with v < -min_speed"
-                                             : "; or give initial_state with v > min_speed"));
-  }
-  VehicleState s0 = opt.initial_state ? *opt.initial_state
-                    : opt.reverse     ? matched_reverse_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle)
-                                      : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, surface, vehicle);
-  if (!opt.initial_state && data.mirror) {
-    // matched to psi*: the body heading the path needs here (the steady turn on a long line or
-    // arc, swung ahead of a turn), the steering so the front axle moves along r_d
-    const double travel = s0.psi + s0.delta - kPi;
-    s0.psi = std::remainder(data.mirror->at(d0.s), 2 * kPi);
-    s0.delta = std::remainder(travel + kPi - s0.psi, 2 * kPi);
-  }
-
-  // Restart times: breakpoints and control samples; outputs every output_dt and at t_end.
-  std::vector<double> bounds{t0, t_end};
-  for (double b : trajectory.breakpoints_t())
-    if (b > t0 && b < t_end) bounds.push_back(b);
-  std::vector<double> samples;
-  if (data.sampled) {
-    const double h = 1.0 / opt.control_rate;
-    for (long k = 0;; ++k) {
-      const double ts = t0 + static_cast<double>(k) * h;
-      if (ts >= t_end) break;
-      samples.push_back(ts);
-      if (ts > t0) bounds.push_back(ts);
-    }
-  }
-  std::sort(bounds.begin(), bounds.end());
-  std::vector<double> b2;
-  for (double b : bounds)
-    if (b2.empty() || b - b2.back() > 1e-12 * (1 + b)) b2.push_back(b);
-  if (b2.back() != t_end) b2.back() = t_end;
-  bounds.swap(b2);
-  std::vector<double> outputs;
-  if (opt.output_times.empty()) {
-    for (long k = 0;; ++k) {
-      const double to = t0 + static_cast<double>(k) * opt.output_dt;
-      if (to >= t_end - 1e-12 * (1 + t_end)) break;
-      outputs.push_back(to);
-    }
-    outputs.push_back(t_end);
-  } else {
-    outputs = opt.output_times;
-    for (std::size_t k = 0; k < outputs.size(); ++k) {
-      if (!(outputs[k] >= t0 && outputs[k] <= t_end) || (k > 0 && !(outputs[k] > outputs[k - 1])))
-        throw std::invalid_argument("output_times must increase strictly within [" + detail::num(t0) + ", " +
-                                    detail::num(t_end) +
-                                    "] s; output_times[" + std::to_string(k) + "] = " + detail::num(outputs[k]));
-    }
-  }
-
   SimulationResult res;
-  res.trajectory_duration = trajectory.duration();
-  res.trajectory_length = trajectory.length();
-  res.t_start = t0, res.t_end = t_end, res.end_time = t0;
-  res.reverse = opt.reverse;
+  std::string record_failure;
+  bool ended{false};  // the speed fell to min_speed: the planned stop, or a failure
+
+  Run(const Trajectory& tr, const Surface& sf, const VehicleParams& vp, const ControlGains& gains,
+      const ActuatorLimits& limits, const SimulationOptions& o, const Span& sp)
+      : trajectory(tr), surface(sf), vehicle(vp), opt(o), span(sp) {
+    data.trajectory = &trajectory, data.surface = &surface, data.vehicle = &vehicle, data.gains = &gains;
+    data.limits = &limits;
+    data.sampled = opt.control_rate > 0;
+    data.min_speed = opt.min_speed;
+    data.sign = opt.reverse ? -1.0 : 1.0;
+    if (opt.reverse && opt.reverse_point == ReversePoint::Mirror) {
+      reverse_heading.build(trajectory.path(), vehicle.wheelbase);
+      data.mirror = &reverse_heading;
+    }
+  }
+  Run(const Run&) = delete;
+  Run& operator=(const Run&) = delete;
+
+  void start_result() {
+    res.trajectory_duration = trajectory.duration();
+    res.trajectory_length = trajectory.length();
+    res.t_start = span.t0, res.t_end = span.t_end, res.end_time = span.t0;
+    res.reverse = opt.reverse;
+  }
+
   // The outputs at t with the state s; false (nothing recorded, the reason in
   // record_failure) off the surface or where a value is not finite.
-  std::string record_failure;
-  const auto record = [&](double t, const VehicleState& s) {
+  bool record(double t, const VehicleState& s) {
     SurfacePoint sp;
     if (!surface.try_eval(s.x, s.y, sp)) {
       record_failure = surface_failure(surface, s.x, s.y, t);
@@ -528,8 +487,11 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     res.gamma.push_back(u.gamma);
     res.saturated.push_back(u.saturated);
     return true;
-  };
-  const auto held_inputs = [&](double t, const VehicleState& s) {
+  }
+
+  // Sampled control: the inputs held from t on, the control law's at state s; false (the
+  // reason in record_failure) off the surface or where they are not finite.
+  bool held_inputs(double t, const VehicleState& s) {
     SurfacePoint sp;
     if (!surface.try_eval(s.x, s.y, sp)) {
       record_failure = surface_failure(surface, s.x, s.y, t);
@@ -543,13 +505,15 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       return false;
     }
     return true;
-  };
-  const auto fail = [&]() {  // after record or held_inputs returned false
+  }
+
+  void fail() {  // after record or held_inputs returned false
     res.ok = false;
     res.message = record_failure;
-  };
-  bool ended = false;  // the speed fell to min_speed: the planned stop, or a failure
-  const auto speed_end = [&](double t, const VehicleState& s) {
+  }
+
+  // The speed fell to min_speed at t: the planned stop, or a failure with its cause.
+  void speed_end(double t, const VehicleState& s) {
     ended = true;
     if (planned_stop(trajectory, t, opt.min_speed)) {
       res.stopped = true;
@@ -557,9 +521,106 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
       res.ok = false;
       res.message = slow_cause(trajectory, t, s.v, opt.min_speed, opt.reverse);
     }
-  };
+  }
+};
 
-  Cvode cv;
+// Refuses a matched start at t_start where the trajectory is not faster than min_speed,
+// with the slow stretch's cause.
+void check_start_speed(const Run& run, const TrajectorySample& d0) {
+  const SimulationOptions& opt = run.opt;
+  const double t0 = run.span.t0;
+  if (opt.initial_state || d0.speed > opt.min_speed) return;
+  std::string why;
+  for (const SlowStretch& st : run.trajectory.slow_stretches(opt.min_speed))
+    if (st.t0 <= t0 && t0 <= st.t1) why = ": " + st.cause;
+  throw std::invalid_argument("the trajectory's speed at t_start = " + detail::num(t0) + " s is " +
+                              detail::num(d0.speed) + " m/s, " + (d0.speed < opt.min_speed ? "below" : "at") +
+                              " min_speed " + detail::num(opt.min_speed) +
+                              " m/s (the control law is singular at 0 and the run ends where the speed falls to "
+                              "min_speed), so a car matched to it cannot start" + why +
+                              (opt.reverse ? "; or give initial_state with v < -min_speed"
+                                           : "; or give initial_state with v > min_speed"));
+}
+
+// Start: the given state, or r_d(t_start) plus the offset with the velocity matched to the desired one.
+VehicleState matched_start(const Run& run) {
+  const SimulationOptions& opt = run.opt;
+  const TrajectorySample d0 = run.trajectory.at(run.span.t0);
+  const double kappa0 = run.trajectory.path().at(d0.s).curvature;
+  const Eigen::Vector2d p0 =
+      opt.initial_state ? Eigen::Vector2d(opt.initial_state->x, opt.initial_state->y) : d0.position + opt.initial_offset;
+  if (!run.surface.contains(p0.x(), p0.y()))
+    throw std::invalid_argument("the start (" + detail::num(p0.x()) + ", " + detail::num(p0.y()) +
+                                ") is outside the surface");
+  check_start_speed(run, d0);
+  VehicleState s0 = opt.initial_state ? *opt.initial_state
+                    : opt.reverse ? matched_reverse_state(p0.x(), p0.y(), d0.velocity, kappa0, run.surface, run.vehicle)
+                                  : matched_state(p0.x(), p0.y(), d0.velocity, kappa0, run.surface, run.vehicle);
+  if (!opt.initial_state && run.data.mirror) {
+    // matched to psi*: the body heading the path needs here (the steady turn on a long line or
+    // arc, swung ahead of a turn), the steering so the front axle moves along r_d
+    const double travel = s0.psi + s0.delta - kPi;
+    s0.psi = std::remainder(run.data.mirror->at(d0.s), 2 * kPi);
+    s0.delta = std::remainder(travel + kPi - s0.psi, 2 * kPi);
+  }
+  return s0;
+}
+
+// Sampled control: the times the inputs are computed, every 1 / control_rate from t0, before t_end.
+std::vector<double> control_samples(const Span& span, double control_rate) {
+  std::vector<double> samples;
+  const double h = 1.0 / control_rate;
+  for (long k = 0;; ++k) {
+    const double ts = span.t0 + static_cast<double>(k) * h;
+    if (ts >= span.t_end) break;
+    samples.push_back(ts);
+  }
+  return samples;
+}
+
+// Restart times: the span's ends, the trajectory's breakpoints and the control samples in
+// between, sorted, those within 1e-12 (1 + t) of the one before dropped, the last t_end.
+std::vector<double> restart_times(const Trajectory& trajectory, const Span& span, const std::vector<double>& samples) {
+  const double t0 = span.t0, t_end = span.t_end;
+  std::vector<double> bounds{t0, t_end};
+  for (double b : trajectory.breakpoints_t())
+    if (b > t0 && b < t_end) bounds.push_back(b);
+  for (double ts : samples)
+    if (ts > t0) bounds.push_back(ts);
+  std::sort(bounds.begin(), bounds.end());
+  std::vector<double> b2;
+  for (double b : bounds)
+    if (b2.empty() || b - b2.back() > 1e-12 * (1 + b)) b2.push_back(b);
+  if (b2.back() != t_end) b2.back() = t_end;
+  return b2;
+}
+
+// Output times: every output_dt from t0 and at t_end, or the caller's output_times (checked).
+std::vector<double> output_times(const Span& span, const SimulationOptions& opt) {
+  const double t0 = span.t0, t_end = span.t_end;
+  std::vector<double> outputs;
+  if (opt.output_times.empty()) {
+    for (long k = 0;; ++k) {
+      const double to = t0 + static_cast<double>(k) * opt.output_dt;
+      if (to >= t_end - 1e-12 * (1 + t_end)) break;
+      outputs.push_back(to);
+    }
+    outputs.push_back(t_end);
+  } else {
+    outputs = opt.output_times;
+    for (std::size_t k = 0; k < outputs.size(); ++k) {
+      if (!(outputs[k] >= t0 && outputs[k] <= t_end) || (k > 0 && !(outputs[k] > outputs[k - 1])))
+        throw std::invalid_argument("output_times must increase strictly within [" + detail::num(t0) + ", " +
+                                    detail::num(t_end) +
+                                    "] s; output_times[" + std::to_string(k) + "] = " + detail::num(outputs[k]));
+    }
+  }
+  return outputs;
+}
+
+// CVODE set up at (t0, s0): Adams with fixed-point iteration or BDF with a dense linear
+// solver, the tolerances, the step limit and the falling-speed root.
+void make_integrator(Cvode& cv, const VehicleState& s0, double t0, const SimulationOptions& opt, RhsData& data) {
   sunrealtype* y = N_VGetArrayPointer(cv.y);
   y[0] = s0.x, y[1] = s0.y, y[2] = s0.psi, y[3] = s0.v, y[4] = s0.delta;
   cv.mem = CVodeCreate(opt.bdf ? CV_BDF : CV_ADAMS, cv.ctx);
@@ -583,90 +644,112 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
     cv.nls = SUNNonlinSol_FixedPoint(cv.y, 0, cv.ctx);
     check(CVodeSetNonlinearSolver(cv.mem, cv.nls), "CVodeSetNonlinearSolver");
   }
+}
 
-  // CVODE's counters restart with every CVodeReInit: add them up per segment.
-  const auto collect = [&]() {
-    long nst = 0, nfe = 0;
-    CVodeGetNumSteps(cv.mem, &nst);
-    CVodeGetNumRhsEvals(cv.mem, &nfe);
-    res.steps += nst;
-    res.rhs_evals += nfe;
-  };
+// CVODE's counters restart with every CVodeReInit: add them up per segment.
+void collect_counters(const Cvode& cv, SimulationResult& res) {
+  long nst = 0, nfe = 0;
+  CVodeGetNumSteps(cv.mem, &nst);
+  CVodeGetNumRhsEvals(cv.mem, &nfe);
+  res.steps += nst;
+  res.rhs_evals += nfe;
+}
+
+// The restart at b0, the start of a segment after the first; false if the run ends there.
+bool restart(Run& run, Cvode& cv, double b0, const std::vector<double>& samples, std::size_t& next_sample) {
+  SimulationResult& res = run.res;
+  // The segment before ended without a root, so above min_speed, but CVODE
+  // checked the root at its last step and returns y at the stop time b0 from
+  // its interpolant: within rounding, that can be at or just below
+  // min_speed, where the restarted root function would start inactive.
+  // That is the fall itself, at b0.
+  const VehicleState sb = unpack(N_VGetArrayPointer(cv.y));
+  if (!(run.data.sign * sb.v > run.opt.min_speed)) {
+    if ((res.t.empty() || res.t.back() != b0) && !run.record(b0, sb)) run.fail();
+    else run.speed_end(b0, sb);
+    return false;
+  }
+  if (run.data.sampled && next_sample < samples.size() && std::fabs(samples[next_sample] - b0) <= 1e-12 * (1 + b0)) {
+    if (!run.held_inputs(b0, sb)) {
+      run.fail();
+      return false;
+    }
+    ++next_sample;
+  }
+  collect_counters(cv, res);
+  check(CVodeReInit(cv.mem, b0, cv.y), "CVodeReInit");
+  ++res.restarts;
+  return true;
+}
+
+// Integrates the segment [b0, b1], recording the outputs in it, until b1, a CVODE
+// failure, the speed's fall to min_speed or a failed record.
+void integrate_segment(Run& run, Cvode& cv, double b0, double b1, const std::vector<double>& outputs,
+                       std::size_t& next_out) {
+  SimulationResult& res = run.res;
+  const sunrealtype* y = N_VGetArrayPointer(cv.y);
+  double t = b0;
+  while (res.ok && !run.ended) {
+    const bool out_here = next_out < outputs.size() && outputs[next_out] <= b1 * (1 + 1e-15);
+    const double target = out_here ? outputs[next_out] : b1;
+    if (target > t) {
+      run.data.failure.clear();
+      const int flag = CVode(cv.mem, target, cv.y, &t, CV_NORMAL);
+      if (flag < 0) {
+        res.ok = false;
+        res.message = "CVODE failed with " + flag_name(flag) + " at t = " + detail::num(t) +
+                      " s" + (run.data.failure.empty() ? "" : ": " + run.data.failure) +
+                      (cv.last_message.empty() ? "" : " (" + cv.last_message + ")");
+        res.end_time = std::max(res.end_time, t);
+        return;
+      }
+      if (flag == CV_ROOT_RETURN) {  // the speed fell to min_speed at t: an output there, and the end
+        res.end_time = t;
+        const VehicleState s = unpack(y);
+        if (!run.record(t, s)) run.fail();
+        else run.speed_end(t, s);
+        return;
+      }
+      t = target;
+      res.end_time = t;
+    }
+    if (!out_here) return;
+    if (!run.record(target, unpack(y))) {
+      run.fail();
+      return;
+    }
+    ++next_out;
+  }
+}
+
+// The run from s0 at t0: the first control sample and output, then segment by segment
+// between the restart times, restarting CVODE at each.
+void integrate_to_outputs(Run& run, Cvode& cv, const VehicleState& s0, const std::vector<double>& bounds,
+                          const std::vector<double>& samples, const std::vector<double>& outputs) {
+  SimulationResult& res = run.res;
+  const double t0 = run.span.t0;
   std::size_t next_out = 0, next_sample = 0;
   res.ok = true;
-  if (data.sampled) {
-    if (!held_inputs(t0, s0)) fail();
+  if (run.data.sampled) {
+    if (!run.held_inputs(t0, s0)) run.fail();
     next_sample = 1;
   }
   if (res.ok && outputs.front() == t0) {
-    if (!record(t0, s0)) fail();
+    if (!run.record(t0, s0)) run.fail();
     next_out = 1;
   }
-  for (std::size_t i = 0; i + 1 < bounds.size() && res.ok && !ended; ++i) {
+  for (std::size_t i = 0; i + 1 < bounds.size() && res.ok && !run.ended; ++i) {
     const double b0 = bounds[i], b1 = bounds[i + 1];
-    if (i > 0) {
-      // The segment before ended without a root, so above min_speed, but CVODE
-      // checked the root at its last step and returns y at the stop time b0 from
-      // its interpolant: within rounding, that can be at or just below
-      // min_speed, where the restarted root function would start inactive.
-      // That is the fall itself, at b0.
-      const VehicleState sb = unpack(y);
-      if (!(data.sign * sb.v > opt.min_speed)) {
-        if ((res.t.empty() || res.t.back() != b0) && !record(b0, sb)) fail();
-        else speed_end(b0, sb);
-        break;
-      }
-      if (data.sampled && next_sample < samples.size() && std::fabs(samples[next_sample] - b0) <= 1e-12 * (1 + b0)) {
-        if (!held_inputs(b0, sb)) {
-          fail();
-          break;
-        }
-        ++next_sample;
-      }
-      collect();
-      check(CVodeReInit(cv.mem, b0, cv.y), "CVodeReInit");
-      ++res.restarts;
-    }
+    if (i > 0 && !restart(run, cv, b0, samples, next_sample)) break;
     check(CVodeSetStopTime(cv.mem, b1), "CVodeSetStopTime");
-    double t = b0;
-    while (res.ok && !ended) {
-      const bool out_here = next_out < outputs.size() && outputs[next_out] <= b1 * (1 + 1e-15);
-      const double target = out_here ? outputs[next_out] : b1;
-      if (target > t) {
-        data.failure.clear();
-        const int flag = CVode(cv.mem, target, cv.y, &t, CV_NORMAL);
-        if (flag < 0) {
-          res.ok = false;
-          res.message = "CVODE failed with " + flag_name(flag) + " at t = " + detail::num(t) +
-                        " s" + (data.failure.empty() ? "" : ": " + data.failure) +
-                        (cv.last_message.empty() ? "" : " (" + cv.last_message + ")");
-          res.end_time = std::max(res.end_time, t);
-          break;
-        }
-        if (flag == CV_ROOT_RETURN) {  // the speed fell to min_speed at t: an output there, and the end
-          res.end_time = t;
-          const VehicleState s = unpack(y);
-          if (!record(t, s)) fail();
-          else speed_end(t, s);
-          break;
-        }
-        t = target;
-        res.end_time = t;
-      }
-      if (out_here) {
-        const VehicleState s = unpack(y);
-        if (!record(target, s)) {
-          fail();
-          break;
-        }
-        ++next_out;
-      }
-      if (!out_here) break;
-    }
+    integrate_segment(run, cv, b0, b1, outputs, next_out);
   }
-  collect();
+  collect_counters(cv, res);
+}
 
-  // Summary over the outputs.
+// Summary over the outputs: the tracking error's max and RMS, the lowest normal force and
+// the first loss of contact, the time saturated, how far the run got.
+void summarise_outputs(SimulationResult& res, const Trajectory& trajectory) {
   res.min_normal_force = std::numeric_limits<double>::infinity();
   for (const Eigen::Vector2d& e : res.error) res.max_error = std::max(res.max_error, std::hypot(e.x(), e.y()));
   double sum2 = 0.0;  // of (|E| / max |E|)^2: no overflow for huge offsets
@@ -681,18 +764,44 @@ SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, 
   if (res.t.empty()) res.min_normal_force = 0.0;
   res.s_end = trajectory.at(res.end_time).s;
   res.completed_fraction = res.trajectory_length > 0 ? res.s_end / res.trajectory_length : 1.0;
-  if (res.ok) {
-    res.message = res.stopped ? "the trajectory brought the car to rest at t = " + detail::num(res.end_time) +
-                                    " s, " + detail::num(res.trajectory_duration - res.end_time) +
-                                    " s before its end (" + (opt.reverse ? "reversing, |v_T|" : "v_T") +
-                                    " fell to min_speed " + detail::num(opt.min_speed) +
-                                    " m/s, where the control law is singular, while braking to v_end): the run ends there"
-                              : "reached t_end = " + detail::num(res.end_time) + " s" + (opt.reverse ? " reversing" : "");
-    if (res.first_contact_loss >= 0)
-      res.message += "; the normal force fell below 0 at t = " + detail::num(res.first_contact_loss) +
-                     " s (min " + detail::num(res.min_normal_force) + " N): the car would leave the ground";
-  }
-  return res;
+}
+
+// The message of a run that went well: the end reached or the planned stop, and a loss of contact.
+void summarise_message(SimulationResult& res, const SimulationOptions& opt) {
+  if (!res.ok) return;
+  res.message = res.stopped ? "the trajectory brought the car to rest at t = " + detail::num(res.end_time) +
+                                  " s, " + detail::num(res.trajectory_duration - res.end_time) +
+                                  " s before its end (" + (opt.reverse ? "reversing, |v_T|" : "v_T") +
+                                  " fell to min_speed " + detail::num(opt.min_speed) +
+                                  " m/s, where the control law is singular, while braking to v_end): the run ends there"
+                            : "reached t_end = " + detail::num(res.end_time) + " s" + (opt.reverse ? " reversing" : "");
+  if (res.first_contact_loss >= 0)
+    res.message += "; the normal force fell below 0 at t = " + detail::num(res.first_contact_loss) +
+                   " s (min " + detail::num(res.min_normal_force) + " N): the car would leave the ground";
+}
+
+}  // namespace
+
+SimulationResult simulate(const Trajectory& trajectory, const Surface& surface, const VehicleParams& vehicle,
+                          const ControlGains& gains, const ActuatorLimits& limits, const SimulationOptions& opt) {
+  validate(vehicle);
+  validate(gains);
+  validate(limits);
+  validate(opt);
+  const Span span = check_times(trajectory, opt);  // what depends on the trajectory: the run's span
+  check_work(span, opt);
+  Run run(trajectory, surface, vehicle, gains, limits, opt, span);
+  const VehicleState s0 = matched_start(run);
+  const std::vector<double> samples = run.data.sampled ? control_samples(span, opt.control_rate) : std::vector<double>{};
+  const std::vector<double> bounds = restart_times(trajectory, span, samples);
+  const std::vector<double> outputs = output_times(span, opt);
+  run.start_result();
+  Cvode cv;
+  make_integrator(cv, s0, span.t0, opt, run.data);
+  integrate_to_outputs(run, cv, s0, bounds, samples, outputs);
+  summarise_outputs(run.res, trajectory);
+  summarise_message(run.res, opt);
+  return std::move(run.res);
 }
 
 }  // namespace offroad
