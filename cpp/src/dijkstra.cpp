@@ -24,16 +24,16 @@ void dijkstra(const MoveCosts& mc, Index goal, double* v, std::int64_t& settled,
     const double zi = mc.zp[p];
     for (int k = 0; k < 8; ++k) {
       const auto kk = static_cast<std::size_t>(k);
-      const double rise = std::abs(mc.zp[p + mc.padded_offset[kk]] - zi);
-      if (!(rise <= mc.rise_limit[kk])) continue;
+      const MoveEval e = mc.move(k, zi, mc.zp[p + mc.padded_offset[kk]]);
+      if (!e.ok) continue;
       const Index j = i + mc.offset[kk];
       ++relaxed;
-      // C(j, i) == C(i, j): moves and costs are symmetric. Written as in the
-      // Bellman update (cost + V(next)) so both solvers round alike.
-      const double candidate = mc.cost(rise, k) + d;
-      if (candidate < v[j]) {
-        v[j] = candidate;
-        heap.emplace(candidate, j);
+      // C(j, i) == C(i, j): moves and costs are symmetric, so this is the
+      // candidate of j's own Bellman update, as value iteration forms it.
+      const double value = candidate(e.cost, d);
+      if (value < v[j]) {
+        v[j] = value;
+        heap.emplace(value, j);
       }
     }
   }

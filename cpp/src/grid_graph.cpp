@@ -1,6 +1,7 @@
 #include "offroad/grid_graph.hpp"
 
 #include "detail/format.hpp"
+#include "detail/move.hpp"
 #include "detail/select.hpp"
 
 #include <functional>
@@ -43,8 +44,8 @@ OFFROAD_VECTOR_CLONES
 void column_sums(const double* __restrict row, Index off, double limit, Index cols, double* __restrict sum,
                  std::int64_t* __restrict count) {
   for (Index c = 0; c < cols; ++c) {
-    const double dz = std::abs(row[c + off] - row[c]);
-    const bool ok = dz <= limit;  // false for NaN: blocked or off the grid
+    const double dz = detail::move_rise(row[c], row[c + off]);
+    const bool ok = detail::rise_allowed(dz, limit);  // false for NaN: blocked or off the grid
     sum[c] += ok ? dz : 0.0;
     count[c] += ok;
   }
@@ -156,6 +157,13 @@ void GridGraph::set_cell(Index i, std::uint8_t code, double elevation) {
   if (!obstacle_.empty()) obstacle_[static_cast<std::size_t>(i)] = code;
   z_[static_cast<std::size_t>(padded(i))] = code != 0 ? kNaN : elevation;
   stats_current_ = false;
+}
+
+bool GridGraph::allowed(Index i, int action) const {
+  const Index p = padded(i);
+  const auto k = static_cast<std::size_t>(action - 1);
+  return detail::rise_allowed(detail::move_rise(z_[static_cast<std::size_t>(p)], z_[static_cast<std::size_t>(p + padded_offset_[k])]),
+                              rise_limit_[k]);
 }
 
 std::uint8_t GridGraph::moves(Index i) const {

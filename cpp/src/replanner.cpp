@@ -1,8 +1,8 @@
 // Incremental repair of the value function after cells change state, and the
 // Replanner that keeps a graph and its solution up to date.
 //
-// Why the repair equals a full solve bit for bit: every solver computes a move
-// cost with MoveCosts::cost and a candidate as cost + V(next), and floating
+// Why the repair equals a full solve bit for bit: every solver evaluates a
+// move with detail/move.hpp (a candidate is cost + V(next)), and floating
 // point addition is monotonic, so the Bellman equation
 // V(s) = min_a fl(C(s, a) + V(s_a)), V(goal) = 0, has one solution (each cost
 // is > 0, so any solution's policy chains descend to the goal, which pins
@@ -205,25 +205,21 @@ RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::v
   // the same gather of its moves as the relaxation (which, branch-free, finds
   // the neighbours this value lowers).
   auto settle = [&](double d, Index i, auto&& push) {
-    double cost[8], next[8], candidate[8];
-    const unsigned allowed = detail::gather_moves(mc, v, i / cols, i % cols, cost, next);
-    for (int k = 0; k < 8; ++k) candidate[k] = cost[k] + next[k];
-    const double best = detail::min8(candidate);
-    unsigned ties = 0, lowered = 0;
-    for (int k = 0; k < 8; ++k) {
-      ties |= static_cast<unsigned>(candidate[k] == best) << k;
-      lowered |= static_cast<unsigned>(cost[k] + d < next[k]) << k;
-    }
-    policy[i] = best == kInf ? std::uint8_t{0} : static_cast<std::uint8_t>(__builtin_ctz(ties) + 1);
+    detail::CellMoves m;
+    detail::evaluate_moves(mc, v, i / cols, i % cols, m);
+    const double best = detail::min8(m.candidate);
+    unsigned lowered = 0;
+    for (int k = 0; k < 8; ++k) lowered |= static_cast<unsigned>(detail::candidate(m.cost[k], d) < m.next[k]) << k;
+    policy[i] = static_cast<std::uint8_t>(detail::lowest_action<int>(m.candidate, best));
     if (!(ws.mark[static_cast<std::size_t>(i)] & WS::kPolicy)) {
       ws.mark[static_cast<std::size_t>(i)] |= WS::kPolicy;
       ws.policy_cells.push_back(i);
     }
-    st.relaxed += __builtin_popcount(allowed);
-    for (unsigned m = lowered & allowed; m != 0; m &= m - 1) {
-      const int k = __builtin_ctz(m);
+    st.relaxed += __builtin_popcount(m.allowed);
+    for (unsigned bits = lowered & m.allowed; bits != 0; bits &= bits - 1) {
+      const int k = __builtin_ctz(bits);
       const Index j = i + mc.offset[static_cast<std::size_t>(k)];
-      const double value = cost[k] + d;
+      const double value = detail::candidate(m.cost[k], d);
       write(j);
       v[j] = value;
       push(value, j);

@@ -183,9 +183,9 @@ Route follow_policy(const GridGraph& graph, const Solution& solution, const Cell
     if (!(v[j] < v[i]) || route.cells.size() > static_cast<std::size_t>(graph.size())) {
       throw std::logic_error("internal error: the policy does not descend at " + to_string(graph.cell(i)));
     }
-    const double dz = graph.elevation(j) - graph.elevation(i), d = graph.length(a);
+    const double zi = graph.elevation(i), zj = graph.elevation(j), dz = zj - zi, d = graph.length(a);
     const double deg = std::atan(std::abs(dz) / d) * kRadToDeg;
-    route.cost += mc.cost(std::abs(dz), a - 1);
+    route.cost += mc.move(a - 1, zi, zj).cost;  // the solvers' C, so the sum is V(start)
     route.length_m += d;
     slope_length += deg * d;
     route.max_slope_deg = std::max(route.max_slope_deg, deg);

@@ -38,16 +38,15 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // neighbours whose own update this change lowers (bit k for action k + 1; 0
 // when V(r, c) did not change): only those need updating again.
 inline unsigned update_cell(const MoveCosts& mc, double* v, Index r, Index c) {
-  double cost[8], next[8], candidate[8];
-  const unsigned allowed = gather_moves(mc, v, r, c, cost, next);
-  for (int k = 0; k < 8; ++k) candidate[k] = cost[k] + next[k];
-  const double best = min8(candidate);
+  CellMoves m;
+  evaluate_moves(mc, v, r, c, m);
+  const double best = min8(m.candidate);
   const Index i = r * mc.cols + c;
   if (!(best < v[i])) return 0;
   v[i] = best;
   unsigned lowered = 0;  // C(j, i) + V(i) < V(j): the same sum j's own update forms
-  for (int k = 0; k < 8; ++k) lowered |= static_cast<unsigned>(cost[k] + best < next[k]) << k;
-  return lowered & allowed;
+  for (int k = 0; k < 8; ++k) lowered |= static_cast<unsigned>(candidate(m.cost[k], best) < m.next[k]) << k;
+  return lowered & m.allowed;
 }
 }  // namespace
 
@@ -72,11 +71,11 @@ class TileSweeps {
 
   /// Cell i changed outside the sweeps (the goal, a full pass): mark its neighbours.
   void touch_from_outside(Index i) {
-    double cost[8], next[8];
     const Index r = i / cols_, c = i % cols_;
-    const unsigned moves = gather_moves(mc_, v_, r, c, cost, next);
+    CellMoves m;
+    evaluate_moves(mc_, v_, r, c, m);
     std::vector<Wake> wakes;
-    touch(r, c, moves, v_[i], -1, wakes);
+    touch(r, c, m.allowed, v_[i], -1, wakes);
     std::lock_guard<std::mutex> guard(lock_);
     for (const Wake& w : wakes) wake(w);
   }
@@ -289,31 +288,34 @@ void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* p
 namespace {
 
 // Bellman values and greedy actions of cells [c0, c1) of interior row r
-// (0 < r < rows - 1, 0 < c0, c1 < cols), one move at a time over the whole
-// stretch so that the loops vectorise. Moves are taken in action order with a
-// strict <, so ties go to the lowest action, as in best_move.
+// (0 < r < rows - 1, 0 < c0, c1 < cols): best_move's operations, one cell per
+// vector lane (every neighbour exists, so every V is read).
 OFFROAD_VECTOR_CLONES
 void interior_row(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* __restrict best,
                   double* __restrict action) {
   const Index n = c1 - c0;
   const double* zc = mc.zp + mc.padded(r, c0);
-  for (Index c = 0; c < n; ++c) {
-    best[c] = kInf;
-    action[c] = 0.0;
-  }
+  const double* vc = v + r * mc.cols + c0;
+  const double* zn[8];
+  const double* vn[8];
+  double limit[8], slope_cost[8], distance_cost[8];
   for (int k = 0; k < 8; ++k) {
     const auto kk = static_cast<std::size_t>(k);
-    const double* __restrict zn = zc + mc.padded_offset[kk];
-    const double* __restrict vn = v + r * mc.cols + c0 + mc.offset[kk];
-    const double limit = mc.rise_limit[kk], slope_cost = mc.slope_cost[kk], distance_cost = mc.distance_cost[kk];
-    const double a = k + 1;
-    for (Index c = 0; c < n; ++c) {
-      const double rise = std::abs(zn[c] - zc[c]);
-      const double candidate = rise * slope_cost + distance_cost + vn[c];  // = MoveCosts::cost(rise, k) + V
-      const bool take = (rise <= limit) & (candidate < best[c]);           // NaN rise (blocked) fails
-      best[c] = take ? candidate : best[c];
-      action[c] = take ? a : action[c];
+    zn[k] = zc + mc.padded_offset[kk];
+    vn[k] = vc + mc.offset[kk];
+    limit[k] = mc.rise_limit[kk];
+    slope_cost[k] = mc.slope_cost[kk];
+    distance_cost[k] = mc.distance_cost[kk];
+  }
+  for (Index c = 0; c < n; ++c) {
+    double cand[8];
+    for (int k = 0; k < 8; ++k) {
+      const MoveEval e = evaluate_move(zc[c], zn[k][c], limit[k], slope_cost[k], distance_cost[k]);
+      cand[k] = candidate(e.cost, next_value(e, vn[k][c]));
     }
+    const double b = min8(cand);
+    best[c] = b;
+    action[c] = lowest_action<double>(cand, b);
   }
 }
 

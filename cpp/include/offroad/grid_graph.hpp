@@ -60,11 +60,7 @@ class GridGraph {
   double elevation(Index i) const { return z_[static_cast<std::size_t>(padded(i))]; }
 
   /// Whether move `action` (1..8) is allowed from cell i.
-  bool allowed(Index i, int action) const {
-    const Index p = padded(i);
-    const auto k = static_cast<std::size_t>(action - 1);
-    return std::abs(z_[static_cast<std::size_t>(p + padded_offset_[k])] - z_[static_cast<std::size_t>(p)]) <= rise_limit_[k];
-  }
+  bool allowed(Index i, int action) const;
   /// Bit (action - 1) set for each allowed move of cell i.
   std::uint8_t moves(Index i) const;
   /// Linear index offset (unpadded) of move `action` (1..8).

@@ -1,17 +1,16 @@
 #pragma once
-// Pieces shared by the two Bellman solvers and the route metrics. All of them
-// evaluate a move's cost with the one expression in MoveCosts::cost, so the
-// solvers agree to the last bit wherever they pick the same optimal route.
+// Pieces shared by the two Bellman solvers, the replanner and the route
+// metrics. Every move is evaluated with detail/move.hpp's evaluate_move (the
+// interior rows of the closing pass call it per lane, everything else through
+// evaluate_moves below), so the solvers agree to the last bit wherever they
+// pick the same optimal route.
 
 #include "offroad/route_planner.hpp"
 
-#include "detail/select.hpp"
+#include "detail/move.hpp"
 
-#include <algorithm>
 #include <array>
 #include <cstdint>
-#include <cstring>
-#include <limits>
 #include <vector>
 
 namespace offroad::detail {
@@ -39,67 +38,81 @@ struct MoveCosts {
     }
   }
   Index padded(Index r, Index c) const { return (r + 1) * padded_cols + c + 1; }
-  /// C = alpha_m * |dz| / d + alpha_d * d of move k (= action - 1) with rise |dz|.
+  /// C of move k (= action - 1) with rise |dz| (move_cost).
   double cost(double rise, int k) const {
-    return rise * slope_cost[static_cast<std::size_t>(k)] + distance_cost[static_cast<std::size_t>(k)];
+    const auto kk = static_cast<std::size_t>(k);
+    return move_cost(rise, slope_cost[kk], distance_cost[kk]);
+  }
+  /// Move k from a cell at elevation z to a neighbour at zn (evaluate_move).
+  MoveEval move(int k, double z, double zn) const {
+    const auto kk = static_cast<std::size_t>(k);
+    return evaluate_move(z, zn, rise_limit[kk], slope_cost[kk], distance_cost[kk]);
   }
 };
 
-/// The eight moves of cell (r, c): cost[k] = C(s, a) and next[k] = V(s_a)
-/// for action a = k + 1, with next = +inf and cost = 0 for a move that is not
-/// allowed. Returns the allowed moves (bit k for action k + 1); 0 for a
-/// blocked cell.
-inline unsigned gather_moves(const MoveCosts& mc, const double* v, Index r, Index c, double* cost, double* next) {
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  const Index i = r * mc.cols + c, p = mc.padded(r, c);
+/// The eight moves of one cell, evaluated: for action a = k + 1, cost[k] =
+/// C(s, a), next[k] = V(s_a) and candidate[k] = C + V(s_a), with cost 0 and
+/// next and candidate +inf for a move that is not allowed; bit k of `allowed`
+/// set for each allowed move (none for a blocked cell). Moves and costs are
+/// symmetric, so candidate(cost[k], V(s)) is the candidate the neighbour's own
+/// update forms for its move back to s.
+struct CellMoves {
+  double cost[8], next[8], candidate[8];
+  unsigned allowed;
+};
+
+/// The moves of cell i (padded index p) from the values v, every neighbour
+/// on the grid (all eight V are read, with no branch).
+inline void evaluate_inner_moves(const MoveCosts& mc, const double* v, Index i, Index p, CellMoves& m) {
   const double zi = mc.zp[p];
   unsigned allowed = 0;
-  if (zi != zi) {  // NaN: a blocked cell
-    for (int k = 0; k < 8; ++k) cost[k] = 0.0, next[k] = inf;
-    return 0;
+  for (int k = 0; k < 8; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    const MoveEval e = mc.move(k, zi, mc.zp[p + mc.padded_offset[kk]]);
+    m.cost[k] = e.cost;
+    m.next[k] = next_value(e, v[i + mc.offset[kk]]);
+    m.candidate[k] = candidate(e.cost, m.next[k]);
+    allowed |= static_cast<unsigned>(e.ok) << k;
   }
-  if (r > 0 && c > 0 && r + 1 < mc.rows && c + 1 < mc.cols) {
-    // Every neighbour exists: all eight without branches (a data-dependent
-    // branch here is mispredicted on every other move near the slope limit).
-    for (int k = 0; k < 8; ++k) {
-      const auto kk = static_cast<std::size_t>(k);
-      const double rise = std::abs(mc.zp[p + mc.padded_offset[kk]] - zi);
-      const bool ok = rise <= mc.rise_limit[kk];  // NaN rise (blocked neighbour) fails
-      cost[k] = select(ok, mc.cost(rise, k), 0.0);
-      next[k] = select(ok, v[i + mc.offset[kk]], inf);
-      allowed |= static_cast<unsigned>(ok) << k;
-    }
-  } else {
-    for (int k = 0; k < 8; ++k) {
-      const auto kk = static_cast<std::size_t>(k);
-      const double rise = std::abs(mc.zp[p + mc.padded_offset[kk]] - zi);
-      const bool ok = rise <= mc.rise_limit[kk];  // off the grid: NaN, and V is not read
-      cost[k] = ok ? mc.cost(rise, k) : 0.0;
-      next[k] = ok ? v[i + mc.offset[kk]] : inf;
-      allowed |= static_cast<unsigned>(ok) << k;
-    }
-  }
-  return allowed;
+  m.allowed = allowed;
 }
 
-/// The smallest of eight values, as a tree (no serial dependency chain).
-inline double min8(const double* x) {
-  const double a = std::min(x[0], x[1]), b = std::min(x[2], x[3]), c = std::min(x[4], x[5]), d = std::min(x[6], x[7]);
-  return std::min(std::min(a, b), std::min(c, d));
+/// The same on the grid's edge: off the grid the elevation is NaN, so those
+/// moves fail, but their V does not exist and is not read. The same
+/// operations with branches in place of the selects (edge cells are few; the
+/// compiler would merge two identical forms, and the inner cells would then
+/// wait for the rise test before reading V).
+inline void evaluate_edge_moves(const MoveCosts& mc, const double* v, Index i, Index p, CellMoves& m) {
+  const double zi = mc.zp[p];
+  unsigned allowed = 0;
+  for (int k = 0; k < 8; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    const double rise = move_rise(zi, mc.zp[p + mc.padded_offset[kk]]);
+    const bool ok = rise_allowed(rise, mc.rise_limit[kk]);
+    m.cost[k] = ok ? mc.cost(rise, k) : 0.0;
+    m.next[k] = ok ? v[i + mc.offset[kk]] : kInfinity;
+    m.candidate[k] = candidate(m.cost[k], m.next[k]);
+    allowed |= static_cast<unsigned>(ok) << k;
+  }
+  m.allowed = allowed;
+}
+
+/// The moves of cell (r, c) from the values v.
+inline void evaluate_moves(const MoveCosts& mc, const double* v, Index r, Index c, CellMoves& m) {
+  const Index i = r * mc.cols + c, p = mc.padded(r, c);
+  if (r > 0 && c > 0 && r + 1 < mc.rows && c + 1 < mc.cols)
+    evaluate_inner_moves(mc, v, i, p, m);
+  else
+    evaluate_edge_moves(mc, v, i, p, m);
 }
 
 /// The Bellman update of cell (r, c), min_a C(s, a) + V(s_a), and its action:
 /// 1..8, the lowest on ties; +inf and 0 when no move leads to a finite value.
 inline double best_move(const MoveCosts& mc, const double* v, Index r, Index c, std::uint8_t& action) {
-  double cost[8], next[8], candidate[8];
-  gather_moves(mc, v, r, c, cost, next);
-  for (int k = 0; k < 8; ++k) candidate[k] = cost[k] + next[k];
-  const double best = min8(candidate);
-  action = 0;
-  if (best == std::numeric_limits<double>::infinity()) return best;
-  unsigned ties = 0;
-  for (int k = 0; k < 8; ++k) ties |= static_cast<unsigned>(candidate[k] == best) << k;
-  action = static_cast<std::uint8_t>(__builtin_ctz(ties) + 1);  // best is one of the candidates
+  CellMoves m;
+  evaluate_moves(mc, v, r, c, m);
+  const double best = min8(m.candidate);
+  action = static_cast<std::uint8_t>(lowest_action<int>(m.candidate, best));
   return best;
 }
 

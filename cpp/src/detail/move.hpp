@@ -1,0 +1,91 @@
+#pragma once
+// The one evaluation of a grid move, shared by everything that tests or
+// prices a move: the graph's allowed() and edge statistics, both Bellman
+// solvers (the scalar per-cell updates and the vectorised interior rows of
+// the closing pass), the replanner's repair and the route metrics. Each
+// function is one expression, inlined into the loops that use it, so every
+// caller performs the same floating-point operations in the same order and
+// the solvers agree to the last bit wherever they pick the same optimal
+// route.
+//
+// Move k (= action - 1) from a cell at elevation z to its neighbour at zn:
+//   rise       |dz| = |zn - z|                  (NaN when either cell is blocked or off the grid)
+//   allowed    |dz| <= rise_limit               (a NaN rise fails)
+//   cost       C = |dz| * (alpha_m / d) + alpha_d * d
+//   candidate  C + V(next), +inf for a move that is not allowed
+// and the Bellman update of a cell is the smallest candidate of its eight
+// moves, its action the lowest one reaching it.
+
+#include "detail/select.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
+namespace offroad::detail {
+
+inline constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+/// |dz| of a move from elevation z to zn.
+inline double move_rise(double z, double zn) { return std::abs(zn - z); }
+
+/// The rise test: |dz| <= rise_limit exactly when the rounded |dz| / d <=
+/// slope_limit (GridGraph's rise_limit); false for a NaN rise.
+inline bool rise_allowed(double rise, double rise_limit) { return rise <= rise_limit; }
+
+/// C = alpha_m * |dz| / d + alpha_d * d, as rise * slope_cost + distance_cost
+/// with slope_cost = alpha_m / d and distance_cost = alpha_d * d.
+inline double move_cost(double rise, double slope_cost, double distance_cost) {
+  return rise * slope_cost + distance_cost;
+}
+
+/// One move, evaluated.
+struct MoveEval {
+  bool ok;      ///< allowed (the rise test)
+  double cost;  ///< C when allowed, else 0
+};
+
+/// The move from a cell at elevation z to a neighbour at zn. Branch-free, so
+/// it vectorises and a move near the slope limit costs no mispredicted branch.
+inline MoveEval evaluate_move(double z, double zn, double rise_limit, double slope_cost, double distance_cost) {
+  const double rise = move_rise(z, zn);
+  const bool ok = rise_allowed(rise, rise_limit);
+  return {ok, select(ok, move_cost(rise, slope_cost, distance_cost), 0.0)};
+}
+
+/// V(next) as the Bellman update takes it: vn when the move is allowed, else
+/// +inf (vn is then ignored: an off-grid neighbour has none).
+inline double next_value(MoveEval m, double vn) { return select(m.ok, vn, kInfinity); }
+
+/// The candidate C + V(next) of a move (cost and next as evaluate_move and
+/// next_value give them): +inf for one that is not allowed (0 + inf).
+inline double candidate(double cost, double next) { return cost + next; }
+
+/// The Bellman update over eight candidates: their minimum, as a tree (exact,
+/// and no serial dependency chain).
+inline double min8(const double* x) {
+  const double a = std::min(x[0], x[1]), b = std::min(x[2], x[3]), c = std::min(x[4], x[5]), d = std::min(x[6], x[7]);
+  return std::min(std::min(a, b), std::min(c, d));
+}
+
+/// The action of the update (1..8): the lowest one whose candidate equals
+/// `best`, or 0 when best is +inf (no move leads to a finite value). No
+/// branches, in the form each use compiles best to (comparisons only, so the
+/// two agree exactly): for one cell (an integral Action), a mask of the ties
+/// and its lowest bit; for the vector lanes of a row (a double, to fill a lane
+/// beside the values), a chain of blends from the highest action down.
+template <class Action>
+inline Action lowest_action(const double* candidate, double best) {
+  if constexpr (std::is_integral_v<Action>) {
+    unsigned ties = 0;
+    for (int k = 0; k < 8; ++k) ties |= static_cast<unsigned>(candidate[k] == best) << k;
+    return best == kInfinity ? Action(0) : static_cast<Action>(__builtin_ctz(ties) + 1);  // best is a candidate
+  } else {
+    Action action = 0;
+    for (int k = 7; k >= 0; --k) action = candidate[k] == best ? static_cast<Action>(k + 1) : action;
+    return best == kInfinity ? Action(0) : action;
+  }
+}
+
+}  // namespace offroad::detail
