@@ -104,10 +104,11 @@ void GridGraph::recompute_edge_stats() {
     out.rise.assign(static_cast<std::size_t>(4 * cols_), 0.0);
     out.count.assign(static_cast<std::size_t>(4 * cols_), 0);
     for (Index r = r0; r < r1; ++r)
-      for (int f = 0; f < 4; ++f)
-        column_sums(z_.data() + (r + 1) * pc + 1, padded_offset(forward[static_cast<std::size_t>(f)]),
-                    rise_limit(forward[static_cast<std::size_t>(f)]), cols_, out.rise.data() + f * cols_,
-                    out.count.data() + f * cols_);
+      for (int f = 0; f < 4; ++f) {
+        const auto k = static_cast<std::size_t>(forward[static_cast<std::size_t>(f)] - 1);
+        column_sums(z_.data() + (r + 1) * pc + 1, padded_offset_[k], rise_limit_[k], cols_,
+                    out.rise.data() + f * cols_, out.count.data() + f * cols_);
+      }
   };
   Sums halves[2];
   const Index mid = rows_ / 2;

@@ -13,6 +13,10 @@
 
 namespace offroad {
 
+namespace detail {
+struct GraphAccess;
+}
+
 /// tan(6.90 deg): the paper's slope limit in dry weather (a 12.10 % grade).
 extern const double kDrySlopeLimit;
 /// tan(2.77 deg): the paper's slope limit in wet weather (a 4.84 % grade).
@@ -89,20 +93,18 @@ class GridGraph {
   /// elevation is not finite.
   void set_cell(Index i, std::uint8_t code, double elevation);
 
-  // For the solvers' hot loops.
-  Index padded(Index i) const { return (i / cols_ + 1) * (cols_ + 2) + i % cols_ + 1; }
-  const double* padded_elevation() const { return z_.data(); }
-  Index padded_offset(int action) const { return padded_offset_[static_cast<std::size_t>(action - 1)]; }
-  /// The largest |dz| of an allowed move `action`: |dz| <= rise_limit exactly
-  /// when the rounded |dz| / d <= slope_limit.
-  double rise_limit(int action) const { return rise_limit_[static_cast<std::size_t>(action - 1)]; }
-
  private:
+  friend struct detail::GraphAccess;  // the solvers' hot loops (cpp/src/detail/graph_access.hpp)
+
+  Index padded(Index i) const { return (i / cols_ + 1) * (cols_ + 2) + i % cols_ + 1; }
+
   Index rows_{0}, cols_{0};
   double dx_{1.0}, dy_{1.0}, slope_limit_{0.0};
   std::vector<double> z_;  // (rows + 2) x (cols + 2), NaN on the border and on blocked cells
   std::vector<std::uint8_t> obstacle_;
-  std::array<Index, 8> offset_{}, padded_offset_{};
+  std::array<Index, 8> offset_{}, padded_offset_{};  // per action - 1, in the grid and in z_
+  // per action - 1: the move's length, and the largest |dz| it allows (|dz| <= rise_limit
+  // exactly when the rounded |dz| / d <= slope_limit)
   std::array<double, 8> length_{}, rise_limit_{};
   EdgeStats stats_;
   bool stats_current_{true};

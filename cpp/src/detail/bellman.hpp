@@ -7,6 +7,7 @@
 
 #include "offroad/route_planner.hpp"
 
+#include "detail/graph_access.hpp"
 #include "detail/move.hpp"
 
 #include <array>
@@ -27,12 +28,12 @@ struct MoveCosts {
   std::array<double, 8> distance_cost{};  // alpha_d * d
 
   MoveCosts(const GridGraph& g, const CostWeights& w)
-      : zp(g.padded_elevation()), rows(g.rows()), cols(g.cols()), padded_cols(g.cols() + 2) {
+      : zp(GraphAccess::padded_elevation(g)), rows(g.rows()), cols(g.cols()), padded_cols(GraphAccess::padded_cols(g)) {
     for (int a = 1; a <= 8; ++a) {
       const auto k = static_cast<std::size_t>(a - 1);
       offset[k] = g.offset(a);
-      padded_offset[k] = g.padded_offset(a);
-      rise_limit[k] = g.rise_limit(a);
+      padded_offset[k] = GraphAccess::padded_offset(g, a);
+      rise_limit[k] = GraphAccess::rise_limit(g, a);
       slope_cost[k] = w.alpha_m / g.length(a);
       distance_cost[k] = w.alpha_d * g.length(a);
     }
