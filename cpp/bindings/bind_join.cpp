@@ -204,9 +204,10 @@ void bind_join(py::module_& m) {
       R"doc(
 Hybrid-A* join search from the car's pose to a pose on the grid route, forward
 and in reverse at the minimum turning radius, ended by a Reeds-Shepp path whose
-last segment is forward. Frame: cell (row, col) centre at x = col dx,
-y = (rows - 1 - row) dy. blocked (rows, cols) nonzero = obstacle; elevation
-(rows, cols), NaN = blocked; values: the route planner's V (inf = unreachable);
+last segment is forward. Frame: the metric frame of Terrain.metric_xy_of
+((0, 0) the centre of the south-west cell, x east, y north). blocked
+(rows, cols) nonzero = obstacle; elevation (rows, cols), NaN = blocked;
+values: the route planner's V (inf = unreachable);
 start (x, y, heading); targets (K, 3) poses on the route with target_costs (K,).
 cusp_penalty < 0: turning_radius [m]; margin <= 0: 0.1 min(dx, dy); step <= 0:
 1.5 max(dx, dy); analytic_reach <= 0: max(6 turning_radius, 12 step);

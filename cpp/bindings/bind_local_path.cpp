@@ -46,14 +46,13 @@ TerrainGrid make_grid(const Eigen::Ref<const RowMatrixXd>& z, double dx, double 
   return g;
 }
 
-// Grid-based blocked test for the arcs: the cell holding a point (cell centres
-// at x = col dx, y = (rows - 1 - row) dy) is an obstacle or off the grid.
+// Grid-based blocked test for the arcs: the cell holding a point (in the
+// metric frame, GridFrame::metric) is an obstacle or off the grid.
 FilletPath::BlockedFn grid_blocked(std::shared_ptr<const RowMatrixXu8> mask, double dx, double dy) {
-  return [mask, dx, dy](const Vec2& p) {
-    const Index rows = mask->rows(), cols = mask->cols();
-    const double col = std::floor(p.x() / dx + 0.5), row = static_cast<double>(rows - 1) - std::floor(p.y() / dy + 0.5);
-    if (!(col >= 0 && row >= 0 && col < static_cast<double>(cols) && row < static_cast<double>(rows))) return true;
-    return (*mask)(static_cast<Index>(row), static_cast<Index>(col)) != 0;
+  return [mask, frame = GridFrame::metric(mask->rows(), mask->cols(), dx, dy)](const Vec2& p) {
+    Cell cell;
+    if (!frame.nearest_cell(p.x(), p.y(), cell)) return true;
+    return (*mask)(cell.row, cell.col) != 0;
   };
 }
 
@@ -168,8 +167,8 @@ Coordinates in metres, x east, y north.)doc")
            }),
            py::arg("waypoints"), py::arg("rho"), py::arg("obstacles") = py::none(), py::arg("dx") = 1.0,
            py::arg("dy") = 1.0, py::arg("sample_step") = 0.1, py::arg("max_samples") = 10'000'000L,
-           "Path through waypoints (N, 2) with fillet radius rho; with an obstacle mask (cells of dx x dy m, cell "
-           "(row, col) centred at (col dx, (rows - 1 - row) dy)) arcs that enter a blocked cell get smaller radii.")
+           "Path through waypoints (N, 2) with fillet radius rho; with an obstacle mask (cells of dx x dy m in the "
+           "metric frame, (0, 0) the centre of the south-west cell) arcs that enter a blocked cell get smaller radii.")
       .def_property_readonly("length", &FilletPath::length, "Path length [m].")
       .def_property_readonly("nominal_radius", &FilletPath::nominal_radius, "The rho asked for [m].")
       .def_property_readonly("breakpoints", &FilletPath::breakpoints, "Arc length at the end of each piece [m].")

@@ -316,15 +316,16 @@ cell_size : float or (dx, dy)
     north-south) in metres, each within [1e-6, 1e9] m (the derivatives scale
     with 1 / dx^2). Real numbers only: bools and strings are refused.
 origin : (x0, y0), optional
-    Map position of the centre of the north-west cell, default (0, 0). Cell
-    (row, col) is at x = x0 + col * dx, y = y0 - row * dy. The grid's
-    coordinates must stay within 1e12 cells of 0 (else a cell is lost in the
-    rounding of its coordinates: give a local origin).
+    Map position of the centre of the north-west cell, default (0, 0); the
+    columns run east by dx, the rows south by dy. The grid's coordinates must
+    stay within 1e12 cells of 0 (else a cell is lost in the rounding of its
+    coordinates: give a local origin).
 
 Returns
 -------
 Surface
-    Defined on x0 <= x <= x0 + (cols - 1) dx, y0 - (rows - 1) dy <= y <= y0.
+    Defined on the rectangle of the cell centres (:attr:`bounds`): from x0
+    east over cols - 1 cells, from y0 south over rows - 1 cells.
 
 Raises
 ------
@@ -357,16 +358,15 @@ ValueError
                           "; a Surface needs an elevation at every cell: crop the terrain to a window without "
                           "nodata (Terrain.crop) or fill the holes first");
             }
-            return grid_surface(z, dx, dy, 0.0, static_cast<double>(rows - 1) * dy);
+            const GridFrame metric = GridFrame::metric(rows, cols, dx, dy);
+            return grid_surface(z, dx, dy, metric.x0(), metric.y0());
           },
           py::arg("terrain"), R"doc(
 The surface of an :class:`offroad.Terrain` in the planner's local metric frame.
 
-(x, y) are metres exactly as :meth:`Terrain.metric_xy_of` gives them: cell
-(row, col) is at x = col * dx, y = (rows - 1 - row) * dy, so the north-west
-cell centre is at (0, (rows - 1) * dy), (0, 0) is the south-west one, and y
-grows northwards. Obstacles are not part of the surface (the planner keeps
-routes off them).
+(x, y) are metres exactly as :meth:`Terrain.metric_xy_of` gives them: (0, 0)
+is the centre of the south-west cell, x grows eastwards and y northwards.
+Obstacles are not part of the surface (the planner keeps routes off them).
 
 Parameters
 ----------

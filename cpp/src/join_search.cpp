@@ -37,7 +37,7 @@ int steer_of(char kind) { return kind == 'L' ? 1 : (kind == 'R' ? -1 : 0); }
 class Terrain {
  public:
   Terrain(const JoinMap& m, double margin)
-      : m_(m), margin_(margin), cell_min_(std::min(m.dx, m.dy)),
+      : m_(m), frame_(m.frame()), margin_(margin), cell_min_(std::min(m.dx, m.dy)),
         need_z_(std::isfinite(m.slope_limit)) {}
 
   void want_elevation(bool on) { need_z_ = need_z_ || on; }
@@ -49,10 +49,10 @@ class Terrain {
 
   // The cell holding a point, or false when it is off the grid.
   bool cell_of(double x, double y, Index& row, Index& col) const {
-    const double c = std::floor(x / m_.dx + 0.5), j = std::floor(y / m_.dy + 0.5);
-    if (!(c >= 0 && j >= 0 && c < static_cast<double>(m_.cols) && j < static_cast<double>(m_.rows))) return false;
-    col = static_cast<Index>(c);
-    row = m_.rows - 1 - static_cast<Index>(j);
+    Cell cell;
+    if (!frame_.nearest_cell(x, y, cell)) return false;
+    row = cell.row;
+    col = cell.col;
     return true;
   }
 
@@ -61,18 +61,17 @@ class Terrain {
   bool box_free(double x, double y) const {
     // the point itself within the hull of the cell centres: the terrain's surface (bilinear between
     // centres) ends there, half a cell inside the grid's edge
-    if (!(x >= 0 && y >= 0 && x <= static_cast<double>(m_.cols - 1) * m_.dx &&
-          y <= static_cast<double>(m_.rows - 1) * m_.dy))
-      return false;
-    const double u0 = (x - margin_) / m_.dx + 0.5, u1 = (x + margin_) / m_.dx + 0.5;
-    const double w0 = (y - margin_) / m_.dy + 0.5, w1 = (y + margin_) / m_.dy + 0.5;
+    if (!frame_.inside(x, y)) return false;
+    // the box in grid coordinates shifted by half a cell: cell k spans [k, k + 1)
+    const double u0 = frame_.u(x - margin_) + 0.5, u1 = frame_.u(x + margin_) + 0.5;
+    const double w0 = frame_.w(y - margin_) + 0.5, w1 = frame_.w(y + margin_) + 0.5;
     if (!(u0 >= 0 && w0 >= 0 && u1 <= static_cast<double>(m_.cols) && w1 <= static_cast<double>(m_.rows))) return false;
     const Index c0 = std::max<Index>(0, static_cast<Index>(std::floor(u0 - 1e-9)));
     const Index c1 = std::min<Index>(m_.cols - 1, static_cast<Index>(std::floor(u1 + 1e-9)));
     const Index j0 = std::max<Index>(0, static_cast<Index>(std::floor(w0 - 1e-9)));
     const Index j1 = std::min<Index>(m_.rows - 1, static_cast<Index>(std::floor(w1 + 1e-9)));
     for (Index j = j0; j <= j1; ++j) {
-      const Index row = m_.rows - 1 - j;
+      const Index row = frame_.row_from_south(j);
       for (Index c = c0; c <= c1; ++c)
         if (cell_blocked(row, c)) return false;
     }
@@ -83,13 +82,13 @@ class Terrain {
   // elevation are left out (the weights of the others renormalised); NaN when
   // no corner with a positive weight has one.
   double elevation(double x, double y) const {
-    const double fc = x / m_.dx, fj = y / m_.dy;
+    const double fc = frame_.u(x), fj = frame_.w(y);
     const Index c0 = std::clamp<Index>(static_cast<Index>(std::floor(fc)), 0, m_.cols - 1);
     const Index j0 = std::clamp<Index>(static_cast<Index>(std::floor(fj)), 0, m_.rows - 1);
     const Index c1 = std::min<Index>(c0 + 1, m_.cols - 1), j1 = std::min<Index>(j0 + 1, m_.rows - 1);
     const double a = std::clamp(fc - static_cast<double>(c0), 0.0, 1.0);
     const double b = std::clamp(fj - static_cast<double>(j0), 0.0, 1.0);
-    const Index r0 = m_.rows - 1 - j0, r1 = m_.rows - 1 - j1;
+    const Index r0 = frame_.row_from_south(j0), r1 = frame_.row_from_south(j1);
     const double w[4] = {(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b};
     const double z[4] = {m_.elevation[r0 * m_.cols + c0], m_.elevation[r0 * m_.cols + c1],
                          m_.elevation[r1 * m_.cols + c0], m_.elevation[r1 * m_.cols + c1]};
@@ -142,6 +141,7 @@ class Terrain {
 
  private:
   const JoinMap& m_;
+  GridFrame frame_;
   double margin_;
   double cell_min_;
   bool need_z_;

@@ -43,9 +43,7 @@ double bilinear(const TerrainGrid& g, double row, double col) {
 
 }  // namespace
 
-Vec2 cell_centre(const TerrainGrid& grid, const Cell& cell) {
-  return Vec2(static_cast<double>(cell.col) * grid.dx, static_cast<double>(grid.rows() - 1 - cell.row) * grid.dy);
-}
+Vec2 cell_centre(const TerrainGrid& grid, const Cell& cell) { return grid.metric_frame().centre(cell); }
 
 std::vector<Cell> merge_straight_moves(const std::vector<Cell>& cells) {
   if (cells.empty()) throw std::invalid_argument("the route has no cells");

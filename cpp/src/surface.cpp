@@ -34,9 +34,10 @@ namespace offroad {
 // along y (each column of the result, including the two extra columns).
 
 struct Surface::Grid {
+  explicit Grid(const GridFrame& f) : frame(f) {}
+  GridFrame frame;                    // the raster's cells in map coordinates
   Index rows{0}, cols{0}, stride{0};  // stride = cols + 2
-  double x0{0.0}, y0{0.0}, inv_dx{1.0}, inv_dy{1.0};
-  double inv_dx2{1.0}, inv_dy2{1.0}, inv_dxdy{1.0};
+  double inv_dx{1.0}, inv_dy{1.0}, inv_dx2{1.0}, inv_dy2{1.0}, inv_dxdy{1.0};
   // (rows + 2) x (cols + 2), row-major: entry (j + 1, i + 1) is the coefficient
   // of the knot at row j, column i (j = -1..rows, i = -1..cols).
   std::vector<double> coef;
@@ -298,8 +299,8 @@ Surface Surface::from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, doubl
                                 " m in all): no terrain is that high, and the spline would overflow; check the units "
                                 "and the nodata value");
   }
-  const double x_max = origin_x + static_cast<double>(cols - 1) * dx;
-  const double y_min = origin_y - static_cast<double>(rows - 1) * dy;
+  const GridFrame frame = GridFrame::map(rows, cols, dx, dy, origin_x, origin_y);
+  const double x_max = frame.x_max(), y_min = frame.y_min();
   if (!std::isfinite(x_max) || !std::isfinite(y_min)) {
     throw std::invalid_argument("the grid's extent overflows: origin (" + num(origin_x) + ", " + num(origin_y) +
                                 "), cell_size (" + num(dx) + ", " + num(dy) + ")");
@@ -316,14 +317,12 @@ Surface Surface::from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, doubl
   check_reach(std::max(std::fabs(origin_x), std::fabs(x_max)), dx, "x");
   check_reach(std::max(std::fabs(origin_y), std::fabs(y_min)), dy, "y");
 
-  auto g = std::make_shared<Grid>();
+  auto g = std::make_shared<Grid>(frame);
   g->rows = rows;
   g->cols = cols;
   g->stride = cols + 2;
-  g->x0 = origin_x;
-  g->y0 = origin_y;
-  g->inv_dx = 1.0 / dx;
-  g->inv_dy = 1.0 / dy;
+  g->inv_dx = frame.inv_dx();
+  g->inv_dy = frame.inv_dy();
   g->inv_dx2 = g->inv_dx * g->inv_dx;
   g->inv_dy2 = g->inv_dy * g->inv_dy;
   g->inv_dxdy = g->inv_dx * g->inv_dy;
@@ -352,7 +351,7 @@ Surface Surface::from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, doubl
   Surface s;
   s.kind_ = SurfaceKind::Grid;
   s.p_ = {dx, dy, origin_x, origin_y, 0.0, 0.0};
-  s.bounds_ = {origin_x, y_min, x_max, origin_y};
+  s.bounds_ = {frame.x_min(), frame.y_min(), frame.x_max(), frame.y_max()};
   s.grid_ = std::move(g);
   return s;
 }
@@ -411,8 +410,8 @@ SurfacePoint Surface::eval_analytic(double x, double y) const noexcept {
 
 SurfacePoint Surface::eval_grid(double x, double y) const noexcept {
   const Grid& g = *grid_;
-  // Index-space coordinates: u along columns (east), v along rows (south).
-  const double u = (x - g.x0) * g.inv_dx, v = (g.y0 - y) * g.inv_dy;
+  // Grid coordinates: u along columns (east), v along rows (south).
+  const double u = g.frame.u_by_reciprocal(x), v = g.frame.v_by_reciprocal(y);
   // The caller checked the bounds, so u, v >= 0 up to rounding; the last knot
   // belongs to the last interval.
   const Index i = std::min(static_cast<Index>(std::max(u, 0.0)), g.cols - 2);

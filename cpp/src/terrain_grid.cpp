@@ -19,6 +19,18 @@ double move_length(int action, double dx, double dy) {
 
 double TerrainGrid::move_length(int action) const { return offroad::move_length(action, dx, dy); }
 
+GridFrame::GridFrame(Index rows, Index cols, double dx, double dy, double x0, double y0, double y_min)
+    : rows_(rows), cols_(cols), dx_(dx), dy_(dy), x0_(x0), y0_(y0),
+      x_max_(x0 + static_cast<double>(cols - 1) * dx), y_min_(y_min), inv_dx_(1.0 / dx), inv_dy_(1.0 / dy) {}
+
+GridFrame GridFrame::map(Index rows, Index cols, double dx, double dy, double x0, double y0) {
+  return GridFrame(rows, cols, dx, dy, x0, y0, y0 - static_cast<double>(rows - 1) * dy);
+}
+
+GridFrame GridFrame::metric(Index rows, Index cols, double dx, double dy) {
+  return GridFrame(rows, cols, dx, dy, 0.0, static_cast<double>(rows - 1) * dy, 0.0);
+}
+
 void validate(const TerrainGrid& grid) { validate(grid.elevation, grid.dx, grid.dy, grid.obstacles); }
 
 void validate(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,

@@ -6,8 +6,7 @@
 /// ended by an analytic Reeds-Shepp expansion whose last segment is driven
 /// forward. The route planner's cost-to-go V is the heuristic.
 ///
-/// Frame: the terrain metric frame of local_path.hpp, cell (row, col) centre
-/// at x = col * dx, y = (rows - 1 - row) * dy (row 0 north).
+/// Frame: the planner's metric frame of terrain_grid.hpp (GridFrame::metric).
 
 #include "offroad/local_path.hpp"
 #include "offroad/reeds_shepp.hpp"
@@ -28,6 +27,9 @@ struct JoinMap {
   double dx{1.0};  ///< cell size along x (columns) [m]
   double dy{1.0};  ///< cell size along y (rows) [m]
   double slope_limit{std::numeric_limits<double>::infinity()};  ///< largest |dz| / ds; inf = none
+
+  /// The cells in the metric frame.
+  GridFrame frame() const { return GridFrame::metric(rows, cols, dx, dy); }
 };
 
 struct JoinOptions {

@@ -4,9 +4,8 @@
 /// waypoints from a grid route, line-of-sight shortcuts that stay feasible, and
 /// paths of straight segments joined by circular fillets, evaluated by arc length.
 ///
-/// Coordinates are metres in a local frame, x east, y north. A grid cell
-/// (row, col) has its centre at x = col * dx, y = (rows - 1 - row) * dy, so
-/// (0, 0) is the centre of the south-west cell.
+/// Coordinates are metres in the planner's metric frame of terrain_grid.hpp
+/// (GridFrame::metric: x east, y north, (0, 0) the centre of the south-west cell).
 
 #include "offroad/terrain_grid.hpp"
 
@@ -19,7 +18,7 @@ namespace offroad {
 
 using Vec2 = Eigen::Vector2d;
 
-/// Centre of a cell in the local metric frame.
+/// Centre of a cell in the metric frame (grid.metric_frame().centre(cell)).
 Vec2 cell_centre(const TerrainGrid& grid, const Cell& cell);
 
 /// The cells of a route reduced to the ones where the move direction changes

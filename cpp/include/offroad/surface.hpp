@@ -79,8 +79,9 @@ struct SurfaceSamples {
 /// allocation, and the vehicle model can hold a Surface by value with no null
 /// state.
 ///
-/// Grid surfaces: the elevation of cell (row, col) is the value at its centre,
-/// x = origin_x + col * dx, y = origin_y - row * dy (row 0 = north). The
+/// Grid surfaces: the elevation of cell (row, col) is the value at its centre
+/// in the map frame of terrain_grid.hpp (GridFrame::map) with (x0, y0) =
+/// (origin_x, origin_y), the centre of the north-west cell. The
 /// interpolant is the tensor-product cubic spline with knots at the cell
 /// centres and not-a-knot end conditions along each axis: it passes through
 /// every cell value, is C2 everywhere, reproduces any polynomial of degree <= 3
