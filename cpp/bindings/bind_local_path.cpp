@@ -35,13 +35,15 @@ std::vector<Vec2> to_points(const Eigen::Ref<const Waypoints>& w) {
   return out;
 }
 
-TerrainGrid make_grid(const Eigen::Ref<const RowMatrixXd>& z, double dx, double dy,
+// A checked view of the arrays, read in place (no copy of the grid per call):
+// z and obstacles must outlive it (they are the call's arguments).
+TerrainView make_grid(const Eigen::Ref<const RowMatrixXd>& z, double dx, double dy,
                       const std::optional<Eigen::Ref<const RowMatrixXu8>>& obstacles) {
-  TerrainGrid g;
-  g.elevation = z;
-  g.dx = dx;
-  g.dy = dy;
-  if (obstacles) g.obstacles = *obstacles;
+  const TerrainView g(TerrainView::Elevation(z.data(), z.rows(), z.cols(), Eigen::OuterStride<>(z.outerStride())), dx,
+                      dy,
+                      obstacles ? TerrainView::Obstacles(obstacles->data(), obstacles->rows(), obstacles->cols(),
+                                                         Eigen::OuterStride<>(obstacles->outerStride()))
+                                : TerrainView::no_obstacles());
   validate(g);
   return g;
 }
@@ -128,7 +130,7 @@ void bind_local_path(py::module_& m) {
       "segment_feasible",
       [](const Eigen::Ref<const RowMatrixXd>& z, double dx, double dy, std::optional<Eigen::Ref<const RowMatrixXu8>> obstacles,
          std::pair<Index, Index> a, std::pair<Index, Index> b, double slope_limit) {
-        const TerrainGrid g = make_grid(z, dx, dy, obstacles);
+        const TerrainView g = make_grid(z, dx, dy, obstacles);
         return segment_feasible(g, Cell{a.first, a.second}, Cell{b.first, b.second}, slope_limit);
       },
       py::arg("elevation"), py::arg("dx"), py::arg("dy"), py::arg("obstacles"), py::arg("a"), py::arg("b"),
@@ -139,7 +141,7 @@ void bind_local_path(py::module_& m) {
       "shortcut_route",
       [](const Eigen::Ref<const RowMatrixXd>& z, double dx, double dy, std::optional<Eigen::Ref<const RowMatrixXu8>> obstacles,
          const Eigen::Ref<const CellArray>& cells, double slope_limit) {
-        const TerrainGrid g = make_grid(z, dx, dy, obstacles);
+        const TerrainView g = make_grid(z, dx, dy, obstacles);
         const auto c = to_cells(cells);
         std::vector<Cell> out;
         {

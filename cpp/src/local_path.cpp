@@ -18,14 +18,14 @@ constexpr double kPi = 3.14159265358979323846;
 
 std::string point_text(const Vec2& p) { return "(" + detail::num(p.x()) + ", " + detail::num(p.y()) + ")"; }
 
-bool cell_free(const TerrainGrid& g, Index row, Index col) {
+bool cell_free(const TerrainView& g, Index row, Index col) {
   if (row < 0 || col < 0 || row >= g.rows() || col >= g.cols()) return false;
-  return g.is_free(row * g.cols() + col);
+  return g.is_free(row, col);
 }
 
 // Bilinear elevation between cell centres at fractional (row, col); NaN if a
 // cell it draws on is missing.
-double bilinear(const TerrainGrid& g, double row, double col) {
+double bilinear(const TerrainView& g, double row, double col) {
   const Index r0 = std::clamp<Index>(static_cast<Index>(std::floor(row)), 0, g.rows() - 1);
   const Index c0 = std::clamp<Index>(static_cast<Index>(std::floor(col)), 0, g.cols() - 1);
   const Index r1 = std::min<Index>(r0 + 1, g.rows() - 1), c1 = std::min<Index>(c0 + 1, g.cols() - 1);
@@ -63,7 +63,7 @@ std::vector<Cell> merge_straight_moves(const std::vector<Cell>& cells) {
   return out;
 }
 
-bool segment_feasible(const TerrainGrid& grid, const Cell& a, const Cell& b, double slope_limit) {
+bool segment_feasible(const TerrainView& grid, const Cell& a, const Cell& b, double slope_limit) {
   if (!grid.contains(a) || !grid.contains(b)) return false;
   // Cells touched: a grid walk in (row, col) space where cell centres are at
   // integers and cell edges at half-integers. Crossing times are compared as
@@ -99,7 +99,7 @@ bool segment_feasible(const TerrainGrid& grid, const Cell& a, const Cell& b, dou
   // Slope along the segment: samples at most one cell apart (in cell units).
   const double cells_long = std::hypot(static_cast<double>(du), static_cast<double>(dw));
   const int n = std::max(1, static_cast<int>(std::ceil(cells_long - 1e-12)));
-  const double step_m = std::hypot(static_cast<double>(du) * grid.dx, static_cast<double>(dw) * grid.dy) / n;
+  const double step_m = std::hypot(static_cast<double>(du) * grid.dx(), static_cast<double>(dw) * grid.dy()) / n;
   double z_prev = grid.elevation(a.row, a.col);
   for (int k = 1; k <= n; ++k) {
     const double f = static_cast<double>(k) / n;
@@ -112,7 +112,7 @@ bool segment_feasible(const TerrainGrid& grid, const Cell& a, const Cell& b, dou
   return true;
 }
 
-std::vector<Cell> shortcut_route(const TerrainGrid& grid, const std::vector<Cell>& cells, double slope_limit) {
+std::vector<Cell> shortcut_route(const TerrainView& grid, const std::vector<Cell>& cells, double slope_limit) {
   if (cells.empty()) throw std::invalid_argument("the route has no cells");
   if (!(slope_limit >= 0)) throw std::invalid_argument("slope_limit must be >= 0, got " + detail::num(slope_limit));
   std::vector<Cell> out{cells.front()};

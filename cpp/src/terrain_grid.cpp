@@ -31,7 +31,20 @@ GridFrame GridFrame::metric(Index rows, Index cols, double dx, double dy) {
   return GridFrame(rows, cols, dx, dy, 0.0, static_cast<double>(rows - 1) * dy, 0.0);
 }
 
+TerrainView::TerrainView(const TerrainGrid& grid)
+    : TerrainView(Elevation(grid.elevation.data(), grid.elevation.rows(), grid.elevation.cols(),
+                            Eigen::OuterStride<>(grid.elevation.cols())),
+                  grid.dx, grid.dy,
+                  grid.obstacles.size() == 0
+                      ? no_obstacles()
+                      : Obstacles(grid.obstacles.data(), grid.obstacles.rows(), grid.obstacles.cols(),
+                                  Eigen::OuterStride<>(grid.obstacles.cols()))) {}
+
 void validate(const TerrainGrid& grid) { validate(grid.elevation, grid.dx, grid.dy, grid.obstacles); }
+
+void validate(const TerrainView& grid) {
+  validate(grid.elevation_map(), grid.dx(), grid.dy(), grid.obstacle_map());
+}
 
 void validate(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,
               const Eigen::Ref<const RowMatrixXu8>& obstacles) {

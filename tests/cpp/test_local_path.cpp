@@ -335,3 +335,29 @@ TEST_CASE("normal_force refuses a speed whose square overflows, naming v") {
   // m (g + v^2 t'Ht) / sqrt(1 + |grad|^2) with t'Ht = -0.01 on the first leg
   CHECK(Trajectory(path, l, crest).normal_force(1.0, 10.0) == doctest::Approx(l.mass * (l.gravity - 1.0)).epsilon(1e-14));
 }
+
+TEST_CASE("segments and shortcuts on a view of a window of a larger array equal those on a copy of it") {
+  const auto big = testing::random_grid(30, 40, 1.5, 2.0, 0.4, 0.1, 11);
+  const Index r0 = 4, c0 = 7, rows = 20, cols = 25;
+  TerrainGrid copy;
+  copy.elevation = big.elevation.block(r0, c0, rows, cols);
+  copy.obstacles = big.obstacles.block(r0, c0, rows, cols);
+  copy.dx = big.dx;
+  copy.dy = big.dy;
+  const TerrainView window(
+      TerrainView::Elevation(&big.elevation(r0, c0), rows, cols, Eigen::OuterStride<>(big.elevation.cols())), big.dx,
+      big.dy, TerrainView::Obstacles(&big.obstacles(r0, c0), rows, cols, Eigen::OuterStride<>(big.obstacles.cols())));
+  int feasible = 0, infeasible = 0;
+  for (Index a = 0; a < rows * cols; a += 7)
+    for (Index b = 3; b < rows * cols; b += 11) {
+      const Cell ca{a / cols, a % cols}, cb{b / cols, b % cols};
+      const bool f = segment_feasible(window, ca, cb, 0.3);
+      CHECK(f == segment_feasible(copy, ca, cb, 0.3));
+      (f ? feasible : infeasible) += 1;
+    }
+  CHECK(feasible > 0);  // both answers occur: the comparison can fail
+  CHECK(infeasible > 0);
+  std::vector<Cell> route;
+  for (Index c = 0; c < cols; ++c) route.push_back(Cell{rows / 2, c});
+  CHECK(shortcut_route(window, route, 10.0) == shortcut_route(copy, route, 10.0));
+}

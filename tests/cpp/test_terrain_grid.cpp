@@ -167,3 +167,34 @@ TEST_CASE("nearest cell and extent: half a cell around each centre, west and sou
   CHECK_FALSE(f.inside(11.0, std::nextafter(20.0, 30.0)));
   CHECK_FALSE(f.inside(11.0, std::numeric_limits<double>::quiet_NaN()));
 }
+
+TEST_CASE("a TerrainView reads the arrays in place, strided rows included, and validates like a grid") {
+  TerrainGrid g;
+  g.elevation = RowMatrixXd::Zero(3, 4);
+  g.elevation(1, 2) = 5.0;
+  g.obstacles = RowMatrixXu8::Zero(3, 4);
+  g.obstacles(2, 3) = 1;
+  const TerrainView v = g;
+  CHECK(v.elevation_map().data() == g.elevation.data());  // no copy
+  CHECK(v.obstacle_map().data() == g.obstacles.data());
+  CHECK(v.rows() == 3);
+  CHECK(v.cols() == 4);
+  CHECK(v.elevation(1, 2) == 5.0);
+  CHECK(v.is_free(1, 2));
+  CHECK_FALSE(v.is_free(2, 3));
+  CHECK(v.contains({2, 3}));
+  CHECK_FALSE(v.contains({3, 0}));
+  const TerrainView bare(TerrainView::Elevation(g.elevation.data(), 3, 4, Eigen::OuterStride<>(4)), 1.0, 1.0);
+  CHECK(bare.obstacle_map().size() == 0);
+  CHECK(bare.is_free(2, 3));
+
+  // a 2 x 3 window of a 4 x 5 array: rows 5 apart in memory
+  RowMatrixXd big = RowMatrixXd::Zero(4, 5);
+  big(2, 3) = std::numeric_limits<double>::quiet_NaN();
+  const TerrainView window(TerrainView::Elevation(&big(1, 1), 2, 3, Eigen::OuterStride<>(5)), 2.0, 2.0);
+  CHECK(window.elevation(1, 2) != window.elevation(1, 2));  // big(2, 3), NaN
+  CHECK_FALSE(window.is_free(1, 2));
+  CHECK_THROWS_WITH_AS(validate(window), doctest::Contains("at cell (1, 2)"), std::invalid_argument);
+  const TerrainView bad_dx(TerrainView::Elevation(big.data(), 4, 5, Eigen::OuterStride<>(5)), -1.0, 2.0);
+  CHECK_THROWS_WITH_AS(validate(bad_dx), doctest::Contains("got -1"), std::invalid_argument);
+}

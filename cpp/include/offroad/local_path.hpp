@@ -31,13 +31,13 @@ std::vector<Cell> merge_straight_moves(const std::vector<Cell>& cells);
 /// obstacle corner is cut), and the slope between consecutive samples of the
 /// elevation along it (bilinear between cell centres, samples at most one cell
 /// apart) is at most `slope_limit`.
-bool segment_feasible(const TerrainGrid& grid, const Cell& a, const Cell& b, double slope_limit);
+bool segment_feasible(const TerrainView& grid, const Cell& a, const Cell& b, double slope_limit);
 
 /// Greedy line-of-sight shortcutting of a route: from each kept cell, the
 /// farthest later route cell reachable by a feasible segment (scanning forward
 /// until the first infeasible one). The result starts and ends with the
 /// route's ends and every segment of it is feasible.
-std::vector<Cell> shortcut_route(const TerrainGrid& grid, const std::vector<Cell>& cells, double slope_limit);
+std::vector<Cell> shortcut_route(const TerrainView& grid, const std::vector<Cell>& cells, double slope_limit);
 
 /// One piece of a fillet path: a straight segment or a circular arc.
 struct PathPiece {

@@ -171,10 +171,50 @@ struct TerrainGrid {
   GridFrame frame(double x0, double y0) const { return GridFrame::map(rows(), cols(), dx, dy, x0, y0); }
 };
 
+/// A terrain grid that does not own its cells: someone else's elevation (and
+/// obstacle) arrays, read in place (a NumPy array's, or a TerrainGrid's),
+/// rows of either possibly strided. It must not outlive them. Functions that
+/// only read a grid take one; a TerrainGrid converts to it implicitly.
+class TerrainView {
+ public:
+  using Elevation = Eigen::Map<const RowMatrixXd, 0, Eigen::OuterStride<>>;
+  using Obstacles = Eigen::Map<const RowMatrixXu8, 0, Eigen::OuterStride<>>;
+
+  /// A view of `grid`'s arrays.
+  TerrainView(const TerrainGrid& grid);  // NOLINT(google-explicit-constructor): a grid is a view of itself
+  /// A view of the parts of a grid; `obstacles` empty (no_obstacles()): none.
+  TerrainView(const Elevation& elevation, double dx, double dy, const Obstacles& obstacles = no_obstacles())
+      : elevation_(elevation), obstacles_(obstacles), dx_(dx), dy_(dy) {}
+  /// An empty (0 x 0) obstacle mask.
+  static Obstacles no_obstacles() { return Obstacles(nullptr, 0, 0, Eigen::OuterStride<>(0)); }
+
+  const Elevation& elevation_map() const { return elevation_; }
+  const Obstacles& obstacle_map() const { return obstacles_; }
+  double dx() const { return dx_; }
+  double dy() const { return dy_; }
+  Index rows() const { return elevation_.rows(); }
+  Index cols() const { return elevation_.cols(); }
+  bool contains(const Cell& c) const { return c.row >= 0 && c.row < rows() && c.col >= 0 && c.col < cols(); }
+  /// [m], row 0 = north.
+  double elevation(Index row, Index col) const { return elevation_(row, col); }
+  bool is_obstacle(Index row, Index col) const { return obstacles_.size() != 0 && obstacles_(row, col) != 0; }
+  /// A cell the vehicle may occupy: not an obstacle and with a finite elevation.
+  bool is_free(Index row, Index col) const { return !is_obstacle(row, col) && std::isfinite(elevation_(row, col)); }
+  /// The grid in the planner's local metric frame (GridFrame::metric).
+  GridFrame metric_frame() const { return GridFrame::metric(rows(), cols(), dx_, dy_); }
+
+ private:
+  Elevation elevation_;
+  Obstacles obstacles_;
+  double dx_, dy_;
+};
+
 /// Checks the grid: non-empty, cell sizes finite and > 0, obstacle mask of the
 /// same shape (or empty), and every non-finite elevation masked as an obstacle.
 /// Throws std::invalid_argument naming the field, the cell and the value.
 void validate(const TerrainGrid& grid);
+/// The same checks on a view.
+void validate(const TerrainView& grid);
 /// The same checks on the parts of a grid; `obstacles` may be empty (0 x 0).
 void validate(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,
               const Eigen::Ref<const RowMatrixXu8>& obstacles);
