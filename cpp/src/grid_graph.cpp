@@ -167,6 +167,10 @@ bool GridGraph::allowed(Index i, int action) const {
                               rise_limit_[k]);
 }
 
+double GridGraph::slope(Index i, int action) const {
+  return detail::move_rise(elevation(i), elevation(i + offset(action))) / length(action);
+}
+
 std::uint8_t GridGraph::moves(Index i) const {
   unsigned bits = 0;
   for (int a = 1; a <= 8; ++a)

@@ -184,8 +184,9 @@ Route follow_policy(const GridGraph& graph, const Solution& solution, const Cell
       throw std::logic_error("internal error: the policy does not descend at " + to_string(graph.cell(i)));
     }
     const double zi = graph.elevation(i), zj = graph.elevation(j), dz = zj - zi, d = graph.length(a);
-    const double deg = std::atan(std::abs(dz) / d) * kRadToDeg;
-    route.cost += mc.move(a - 1, zi, zj).cost;  // the solvers' C, so the sum is V(start)
+    const double rise = detail::move_rise(zi, zj);
+    const double deg = std::atan(rise / d) * kRadToDeg;
+    route.cost += mc.cost(rise, a - 1);  // the solvers' C, so the sum is V(start)
     route.length_m += d;
     slope_length += deg * d;
     route.max_slope_deg = std::max(route.max_slope_deg, deg);

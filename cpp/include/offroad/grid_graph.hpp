@@ -72,9 +72,7 @@ class GridGraph {
   /// Length of move `action` (1..8) [m].
   double length(int action) const { return length_[static_cast<std::size_t>(action - 1)]; }
   /// Slope |dz| / d of an allowed move `action` from cell i.
-  double slope(Index i, int action) const {
-    return std::abs(elevation(i + offset(action)) - elevation(i)) / length(action);
-  }
+  double slope(Index i, int action) const;
 
   /// The paper's averages over all allowed moves, as of construction or the
   /// last recompute_edge_stats() (set_cell does not update them; see edge_stats_current()).
