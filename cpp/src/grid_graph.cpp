@@ -1,6 +1,7 @@
 #include "offroad/grid_graph.hpp"
 
 #include "detail/format.hpp"
+#include "detail/move.hpp"
 #include "detail/select.hpp"
 
 #include <functional>
@@ -43,8 +44,8 @@ OFFROAD_VECTOR_CLONES
 void column_sums(const double* __restrict row, Index off, double limit, Index cols, double* __restrict sum,
                  std::int64_t* __restrict count) {
   for (Index c = 0; c < cols; ++c) {
-    const double dz = std::abs(row[c + off] - row[c]);
-    const bool ok = dz <= limit;  // false for NaN: blocked or off the grid
+    const double dz = detail::move_rise(row[c], row[c + off]);
+    const bool ok = detail::rise_allowed(dz, limit);  // false for NaN: blocked or off the grid
     sum[c] += ok ? dz : 0.0;
     count[c] += ok;
   }
@@ -103,10 +104,11 @@ void GridGraph::recompute_edge_stats() {
     out.rise.assign(static_cast<std::size_t>(4 * cols_), 0.0);
     out.count.assign(static_cast<std::size_t>(4 * cols_), 0);
     for (Index r = r0; r < r1; ++r)
-      for (int f = 0; f < 4; ++f)
-        column_sums(z_.data() + (r + 1) * pc + 1, padded_offset(forward[static_cast<std::size_t>(f)]),
-                    rise_limit(forward[static_cast<std::size_t>(f)]), cols_, out.rise.data() + f * cols_,
-                    out.count.data() + f * cols_);
+      for (int f = 0; f < 4; ++f) {
+        const auto k = static_cast<std::size_t>(forward[static_cast<std::size_t>(f)] - 1);
+        column_sums(z_.data() + (r + 1) * pc + 1, padded_offset_[k], rise_limit_[k], cols_,
+                    out.rise.data() + f * cols_, out.count.data() + f * cols_);
+      }
   };
   Sums halves[2];
   const Index mid = rows_ / 2;
@@ -156,6 +158,17 @@ void GridGraph::set_cell(Index i, std::uint8_t code, double elevation) {
   if (!obstacle_.empty()) obstacle_[static_cast<std::size_t>(i)] = code;
   z_[static_cast<std::size_t>(padded(i))] = code != 0 ? kNaN : elevation;
   stats_current_ = false;
+}
+
+bool GridGraph::allowed(Index i, int action) const {
+  const Index p = padded(i);
+  const auto k = static_cast<std::size_t>(action - 1);
+  return detail::rise_allowed(detail::move_rise(z_[static_cast<std::size_t>(p)], z_[static_cast<std::size_t>(p + padded_offset_[k])]),
+                              rise_limit_[k]);
+}
+
+double GridGraph::slope(Index i, int action) const {
+  return detail::move_rise(elevation(i), elevation(i + offset(action))) / length(action);
 }
 
 std::uint8_t GridGraph::moves(Index i) const {

@@ -13,6 +13,10 @@
 
 namespace offroad {
 
+namespace detail {
+struct GraphAccess;
+}
+
 /// tan(6.90 deg): the paper's slope limit in dry weather (a 12.10 % grade).
 extern const double kDrySlopeLimit;
 /// tan(2.77 deg): the paper's slope limit in wet weather (a 4.84 % grade).
@@ -60,11 +64,7 @@ class GridGraph {
   double elevation(Index i) const { return z_[static_cast<std::size_t>(padded(i))]; }
 
   /// Whether move `action` (1..8) is allowed from cell i.
-  bool allowed(Index i, int action) const {
-    const Index p = padded(i);
-    const auto k = static_cast<std::size_t>(action - 1);
-    return std::abs(z_[static_cast<std::size_t>(p + padded_offset_[k])] - z_[static_cast<std::size_t>(p)]) <= rise_limit_[k];
-  }
+  bool allowed(Index i, int action) const;
   /// Bit (action - 1) set for each allowed move of cell i.
   std::uint8_t moves(Index i) const;
   /// Linear index offset (unpadded) of move `action` (1..8).
@@ -72,9 +72,7 @@ class GridGraph {
   /// Length of move `action` (1..8) [m].
   double length(int action) const { return length_[static_cast<std::size_t>(action - 1)]; }
   /// Slope |dz| / d of an allowed move `action` from cell i.
-  double slope(Index i, int action) const {
-    return std::abs(elevation(i + offset(action)) - elevation(i)) / length(action);
-  }
+  double slope(Index i, int action) const;
 
   /// The paper's averages over all allowed moves, as of construction or the
   /// last recompute_edge_stats() (set_cell does not update them; see edge_stats_current()).
@@ -93,20 +91,18 @@ class GridGraph {
   /// elevation is not finite.
   void set_cell(Index i, std::uint8_t code, double elevation);
 
-  // For the solvers' hot loops.
-  Index padded(Index i) const { return (i / cols_ + 1) * (cols_ + 2) + i % cols_ + 1; }
-  const double* padded_elevation() const { return z_.data(); }
-  Index padded_offset(int action) const { return padded_offset_[static_cast<std::size_t>(action - 1)]; }
-  /// The largest |dz| of an allowed move `action`: |dz| <= rise_limit exactly
-  /// when the rounded |dz| / d <= slope_limit.
-  double rise_limit(int action) const { return rise_limit_[static_cast<std::size_t>(action - 1)]; }
-
  private:
+  friend struct detail::GraphAccess;  // the solvers' hot loops (cpp/src/detail/graph_access.hpp)
+
+  Index padded(Index i) const { return (i / cols_ + 1) * (cols_ + 2) + i % cols_ + 1; }
+
   Index rows_{0}, cols_{0};
   double dx_{1.0}, dy_{1.0}, slope_limit_{0.0};
   std::vector<double> z_;  // (rows + 2) x (cols + 2), NaN on the border and on blocked cells
   std::vector<std::uint8_t> obstacle_;
-  std::array<Index, 8> offset_{}, padded_offset_{};
+  std::array<Index, 8> offset_{}, padded_offset_{};  // per action - 1, in the grid and in z_
+  // per action - 1: the move's length, and the largest |dz| it allows (|dz| <= rise_limit
+  // exactly when the rounded |dz| / d <= slope_limit)
   std::array<double, 8> length_{}, rise_limit_{};
   EdgeStats stats_;
   bool stats_current_{true};
