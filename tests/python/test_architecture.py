@@ -275,6 +275,11 @@ def test_python_frame_arithmetic_lives_in_base_frame_only():
     assert frame_arithmetic(sorted(PACKAGE.rglob("*.py")), owners={"frame.py"}) == []
 
 
+def test_cpp_frame_arithmetic_lives_in_terrain_grid_only():
+    paths = sorted(list(CPP.rglob("*.cpp")) + list(CPP.rglob("*.hpp")))
+    assert frame_arithmetic(paths, owners={"terrain_grid.hpp", "terrain_grid.cpp"}) == []
+
+
 # --- the checker can fail ----------------------------------------------------------------------------------
 def write_package(root: Path, files: Dict[str, str]) -> Path:
     pkg = root / "offroad"
