@@ -89,10 +89,9 @@ void full_solve(const GridGraph& graph, Solution& solution, RepairStats& st, std
   solution = solve(graph, goal, w, method);
 }
 
-RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::vector<Index>& changed,
-                        const RepairOptions& options, detail::RepairWorkspace& ws) {
-  using WS = detail::RepairWorkspace;
-  const auto t0 = Clock::now();
+// The checks of a repair's inputs; the stats start with the counts of freed and blocked cells.
+RepairStats check_repair_inputs(const GridGraph& graph, const Solution& solution, const std::vector<Index>& changed,
+                                const RepairOptions& options) {
   validate(options);
   const Index n = graph.size();
   if (solution.values.rows() != graph.rows() || solution.values.cols() != graph.cols() ||
@@ -108,58 +107,98 @@ RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::v
                                   std::to_string(graph.rows()) + " x " + std::to_string(graph.cols()) + " cells");
     (graph.is_free(i) ? st.freed : st.blocked) += 1;
   }
-  if (changed.empty()) {
-    st.seconds = seconds_since(t0);
-    return st;
-  }
-  const Index g = graph.index(solution.goal);
-  double* v = solution.values.data();
-  std::uint8_t* policy = solution.policy.data();
-  const double budget = options.max_fraction * static_cast<double>(n);
-  auto fall_back = [&](std::string reason) {
-    ws.clear_all();
-    ws.prepare(n);
-    full_solve(graph, solution, st, std::move(reason));
-    st.seconds = seconds_since(t0);
-    return st;
-  };
-  if (!graph.is_free(g))
-    return fall_back("the goal " + to_string(solution.goal) + " is blocked: no cell can reach it");
-  if (v[g] != 0.0) return fall_back("the goal " + to_string(solution.goal) + " was blocked before");
-  if (options.max_fraction == 0.0) return fall_back("max_fraction is 0: every change is solved again");
+  return st;
+}
 
-  ws.prepare(n);
-  const Index rows = graph.rows(), cols = graph.cols();
-  auto write = [&](Index i) {  // first write of V(i) in this repair: keep the old value
-    if (!(ws.mark[static_cast<std::size_t>(i)] & WS::kWritten)) {
-      ws.mark[static_cast<std::size_t>(i)] |= WS::kWritten;
-      ws.touched.emplace_back(i, v[i]);
+// One repair of the value function after `changed` cells changed state: the
+// state its steps share (run() lists the steps).
+class Repair {
+ public:
+  using WS = detail::RepairWorkspace;
+
+  Repair(const GridGraph& graph, Solution& solution, const std::vector<Index>& changed, const RepairOptions& options,
+         WS& ws, Clock::time_point t0, RepairStats st)
+      : graph_(graph), solution_(solution), changed_(changed), ws_(ws), t0_(t0), st_(std::move(st)), n_(graph.size()),
+        rows_(graph.rows()), cols_(graph.cols()), g_(graph.index(solution.goal)), v_(solution.values.data()),
+        policy_(solution.policy.data()), max_fraction_(options.max_fraction),
+        budget_(options.max_fraction * static_cast<double>(n_)), mc_(graph, solution.weights) {}
+
+  RepairStats run() {
+    if (!graph_.is_free(g_))
+      return fall_back("the goal " + to_string(solution_.goal) + " is blocked: no cell can reach it");
+    if (v_[g_] != 0.0) return fall_back("the goal " + to_string(solution_.goal) + " was blocked before");
+    if (max_fraction_ == 0.0) return fall_back("max_fraction is 0: every change is solved again");
+    ws_.prepare(n_);
+    if (!reset_subtrees()) {
+      return fall_back("the newly blocked cells lie on the optimal routes of more than " +
+                       std::to_string(static_cast<std::int64_t>(budget_)) + " cells (max_fraction " +
+                       detail::num(max_fraction_) + " = " + percent(budget_, static_cast<double>(n_)) +
+                       " of the grid)");
     }
-  };
+    seed();
+    if (!propagate()) {
+      return fall_back("the repair settled more than " + percent(budget_, static_cast<double>(n_)) +
+                       " of the grid (max_fraction " + detail::num(max_fraction_) + ")");
+    }
+    update_other_policies();
+    return finish();
+  }
+
+ private:
+  // A full solve instead of the repair, the workspace cleared.
+  RepairStats fall_back(std::string reason) {
+    ws_.clear_all();
+    ws_.prepare(n_);
+    full_solve(graph_, solution_, st_, std::move(reason));
+    st_.seconds = seconds_since(t0_);
+    return st_;
+  }
+
+  // First write of V(i) in this repair: keep the old value.
+  void write(Index i) {
+    if (!(ws_.mark[static_cast<std::size_t>(i)] & WS::kWritten)) {
+      ws_.mark[static_cast<std::size_t>(i)] |= WS::kWritten;
+      ws_.touched.emplace_back(i, v_[i]);
+    }
+  }
+
+  // Queues cell j for the recomputation of its action (once).
+  void queue_action(Index j) {
+    if (!(ws_.mark[static_cast<std::size_t>(j)] & WS::kPolicy)) {
+      ws_.mark[static_cast<std::size_t>(j)] |= WS::kPolicy;
+      ws_.policy_cells.push_back(j);
+    }
+  }
 
   // 1. The cells whose policy chain runs through a newly blocked cell: the
   // subtrees of the policy tree below those cells, found by walking the policy
-  // backwards (a neighbour belongs if its action points at a member).
-  for (Index i : changed)
-    if (!graph.is_free(i) && std::isfinite(v[i])) write(i);
-  for (std::size_t q = 0; q < ws.touched.size(); ++q) {
-    const Index j = ws.touched[q].first, r = j / cols, c = j % cols;
+  // backwards (a neighbour belongs if its action points at a member). They are
+  // reset to +inf; false (st_.reset as far as the walk got) past the budget.
+  bool reset_subtrees() {
+    for (Index i : changed_)
+      if (!graph_.is_free(i) && std::isfinite(v_[i])) write(i);
+    for (std::size_t q = 0; q < ws_.touched.size(); ++q) {
+      write_policy_children(ws_.touched[q].first);
+      if (static_cast<double>(ws_.touched.size()) > budget_) {
+        st_.reset = static_cast<std::int64_t>(ws_.touched.size());
+        return false;
+      }
+    }
+    st_.reset = static_cast<std::int64_t>(ws_.touched.size());
+    for (const auto& t : ws_.touched) v_[t.first] = kInf;
+    return true;
+  }
+
+  // Writes the neighbours of j whose action leads to j.
+  void write_policy_children(Index j) {
+    const Index r = j / cols_, c = j % cols_;
     for (int k = 0; k < 8; ++k) {
       const Index ri = r + kMoveRow[static_cast<std::size_t>(k)], ci = c + kMoveCol[static_cast<std::size_t>(k)];
-      if (ri < 0 || ri >= rows || ci < 0 || ci >= cols) continue;
-      const Index i = ri * cols + ci;
-      if (policy[i] == opposite_action(k)) write(i);  // i's move leads back to j
-    }
-    if (static_cast<double>(ws.touched.size()) > budget) {
-      st.reset = static_cast<std::int64_t>(ws.touched.size());  // as far as the walk got
-      return fall_back("the newly blocked cells lie on the optimal routes of more than " +
-                       std::to_string(static_cast<std::int64_t>(budget)) + " cells (max_fraction " +
-                       detail::num(options.max_fraction) + " = " + percent(budget, static_cast<double>(n)) +
-                       " of the grid)");
+      if (ri < 0 || ri >= rows_ || ci < 0 || ci >= cols_) continue;
+      const Index i = ri * cols_ + ci;
+      if (policy_[i] == opposite_action(k)) write(i);  // i's move leads back to j
     }
   }
-  st.reset = static_cast<std::int64_t>(ws.touched.size());
-  for (const auto& t : ws.touched) v[t.first] = kInf;
 
   // 2. Seeds: each reset cell and each freed cell gets its best move from the
   // values as they stand (upper bounds: every one is reached by some chain).
@@ -167,82 +206,64 @@ RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::v
   // the values as they stand: reset cells in the interior of the subtree stay
   // at +inf (their turn comes when the propagation reaches them) and the
   // propagation starts from the subtree's boundary only.
-  const detail::MoveCosts mc(graph, solution.weights);
-  std::vector<std::pair<double, Index>>& seeds = ws.seeds;
-  seeds.clear();
-  auto seed = [&](Index i) {
-    std::uint8_t action;
-    const double best = detail::best_move(mc, v, i / cols, i % cols, action);
-    if (best < v[i]) seeds.emplace_back(best, i);
-  };
-  // Only reset cells with a neighbour outside the subtree can have a finite best move now.
-  auto on_boundary = [&](Index j) {
-    const Index r = j / cols, c = j % cols;
-    for (int k = 0; k < 8; ++k) {
-      const Index ri = r + kMoveRow[static_cast<std::size_t>(k)], ci = c + kMoveCol[static_cast<std::size_t>(k)];
-      if (ri >= 0 && ri < rows && ci >= 0 && ci < cols && !(ws.mark[static_cast<std::size_t>(ri * cols + ci)] & WS::kWritten))
-        return true;
-    }
-    return false;
-  };
-  for (std::size_t q = 0, m = ws.touched.size(); q < m; ++q)
-    if (on_boundary(ws.touched[q].first)) seed(ws.touched[q].first);
-  for (Index i : changed)
-    if (graph.is_free(i)) seed(i);
-  for (const auto& [best, i] : seeds) {
-    if (best < v[i]) {  // (a freed cell listed twice is seeded once)
-      write(i);
-      v[i] = best;
+  void seed() {
+    ws_.seeds.clear();
+    // Only reset cells with a neighbour outside the subtree can have a finite best move now.
+    for (std::size_t q = 0, m = ws_.touched.size(); q < m; ++q)
+      if (on_boundary(ws_.touched[q].first)) consider_seed(ws_.touched[q].first);
+    for (Index i : changed_)
+      if (graph_.is_free(i)) consider_seed(i);
+    for (const auto& [best, i] : ws_.seeds) {
+      if (best < v_[i]) {  // (a freed cell listed twice is seeded once)
+        write(i);
+        v_[i] = best;
+      }
     }
   }
 
+  void consider_seed(Index i) {
+    std::uint8_t action;
+    const double best = detail::best_move(mc_, v_, i / cols_, i % cols_, action);
+    if (best < v_[i]) ws_.seeds.emplace_back(best, i);
+  }
+
+  // Whether reset cell j has a neighbour outside the reset subtree.
+  bool on_boundary(Index j) const {
+    const Index r = j / cols_, c = j % cols_;
+    for (int k = 0; k < 8; ++k) {
+      const Index ri = r + kMoveRow[static_cast<std::size_t>(k)], ci = c + kMoveCol[static_cast<std::size_t>(k)];
+      if (ri >= 0 && ri < rows_ && ci >= 0 && ci < cols_ &&
+          !(ws_.mark[static_cast<std::size_t>(ri * cols_ + ci)] & WS::kWritten))
+        return true;
+    }
+    return false;
+  }
+
   // 3. Dijkstra from the seeds, lowering values until no move improves any
-  // cell. Candidates are formed as in the solvers: cost + V(next), with
-  // C(j, i) == C(i, j) (moves and costs are symmetric). settle(d, i) takes a
-  // cell whose value d is final: every later candidate is at least d plus a
-  // move. So are the values of its neighbours below d, the only ones that can
-  // give its best move or tie with it, so its action is read off here, from
-  // the same gather of its moves as the relaxation (which, branch-free, finds
-  // the neighbours this value lowers).
-  auto settle = [&](double d, Index i, auto&& push) {
-    detail::CellMoves m;
-    detail::evaluate_moves(mc, v, i / cols, i % cols, m);
-    const double best = detail::min8(m.candidate);
-    unsigned lowered = 0;
-    for (int k = 0; k < 8; ++k) lowered |= static_cast<unsigned>(detail::candidate(m.cost[k], d) < m.next[k]) << k;
-    policy[i] = static_cast<std::uint8_t>(detail::lowest_action<int>(m.candidate, best));
-    if (!(ws.mark[static_cast<std::size_t>(i)] & WS::kPolicy)) {
-      ws.mark[static_cast<std::size_t>(i)] |= WS::kPolicy;
-      ws.policy_cells.push_back(i);
-    }
-    st.relaxed += __builtin_popcount(m.allowed);
-    for (unsigned bits = lowered & m.allowed; bits != 0; bits &= bits - 1) {
-      const int k = __builtin_ctz(bits);
-      const Index j = i + mc.offset[static_cast<std::size_t>(k)];
-      const double value = detail::candidate(m.cost[k], d);
-      write(j);
-      v[j] = value;
-      push(value, j);
-    }
-  };
-  const auto over_budget = [&] { return static_cast<double>(++st.settled) > budget; };
-  bool exceeded = false;
-  // Every move costs at least alpha_d * min(dx, dy). In buckets of half that
-  // width (Dial's algorithm), a settled cell's candidates land at least one
-  // bucket further on, so the cells of a bucket are final when it is reached,
-  // in any order: no heap. The buckets form a ring as wide as the dearest
-  // move; the seeds, spread over any range, are sorted and fed in as the
-  // ring reaches them. Without a slope limit a move can cost without bound:
-  // then a binary heap.
-  double dearest = 0.0;
-  for (int k = 0; k < 8; ++k) dearest = std::max(dearest, mc.cost(mc.rise_limit[static_cast<std::size_t>(k)], k));
-  const double width = 0.5 * solution.weights.alpha_d * std::min(graph.dx(), graph.dy());
-  const double span = dearest / width + 2.0;
-  if (!seeds.empty() && span < 65536.0) {
+  // cell; false past the budget. Every move costs at least alpha_d * min(dx,
+  // dy). In buckets of half that width (Dial's algorithm), a settled cell's
+  // candidates land at least one bucket further on, so the cells of a bucket
+  // are final when it is reached, in any order: no heap. The buckets form a
+  // ring as wide as the dearest move; the seeds, spread over any range, are
+  // sorted and fed in as the ring reaches them. Without a slope limit a move
+  // can cost without bound: then a binary heap.
+  bool propagate() {
+    double dearest = 0.0;
+    for (int k = 0; k < 8; ++k) dearest = std::max(dearest, mc_.cost(mc_.rise_limit[static_cast<std::size_t>(k)], k));
+    const double width = 0.5 * solution_.weights.alpha_d * std::min(graph_.dx(), graph_.dy());
+    const double span = dearest / width + 2.0;
+    if (!ws_.seeds.empty() && span < 65536.0) return propagate_in_buckets(width, span);
+    return propagate_in_heap();
+  }
+
+  bool over_budget() { return static_cast<double>(++st_.settled) > budget_; }
+
+  bool propagate_in_buckets(double width, double span) {
+    auto& seeds = ws_.seeds;
     std::sort(seeds.begin(), seeds.end());
     std::size_t ring = 4;
     while (static_cast<double>(ring) < span + 1.0) ring *= 2;
-    auto& buckets = ws.buckets;
+    auto& buckets = ws_.buckets;
     if (buckets.size() < ring) buckets.resize(ring);
     const std::size_t mask = ring - 1;
     const double base = seeds.front().first, inv = 1.0 / width;
@@ -252,6 +273,7 @@ RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::v
       buckets[bucket_of(value) & mask].emplace_back(value, j);
       ++live;
     };
+    bool exceeded = false;
     for (;;) {
       while (next_seed < seeds.size() && bucket_of(seeds[next_seed].first) <= cur) {
         push(seeds[next_seed].first, seeds[next_seed].second);
@@ -269,7 +291,7 @@ RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::v
       }
       for (std::size_t q = 0; q < bucket.size() && !exceeded; ++q) {
         const auto [d, i] = bucket[q];
-        if (d > v[i]) continue;  // stale entry
+        if (d > v_[i]) continue;  // stale entry
         if (over_budget()) exceeded = true;
         else settle(d, i, push);
       }
@@ -280,61 +302,114 @@ RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::v
     }
     if (exceeded)
       for (auto& b : buckets) b.clear();
-  } else {
-    std::vector<std::pair<double, Index>>& heap = ws.heap;  // a binary min-heap on (value, cell)
+    return !exceeded;
+  }
+
+  bool propagate_in_heap() {
+    std::vector<std::pair<double, Index>>& heap = ws_.heap;  // a binary min-heap on (value, cell)
     const std::greater<> later;
     const auto push = [&](double value, Index j) {
       heap.emplace_back(value, j);
       std::push_heap(heap.begin(), heap.end(), later);
     };
-    for (const auto& [best, i] : seeds) push(best, i);
+    for (const auto& [best, i] : ws_.seeds) push(best, i);
+    bool exceeded = false;
     while (!heap.empty() && !exceeded) {
       std::pop_heap(heap.begin(), heap.end(), later);
       const auto [d, i] = heap.back();
       heap.pop_back();
-      if (d > v[i]) continue;  // stale entry
+      if (d > v_[i]) continue;  // stale entry
       if (over_budget()) exceeded = true;
       else settle(d, i, push);
     }
     heap.clear();
+    return !exceeded;
   }
-  if (exceeded) {
-    return fall_back("the repair settled more than " + percent(budget, static_cast<double>(n)) +
-                     " of the grid (max_fraction " + detail::num(options.max_fraction) + ")");
+
+  // Candidates are formed as in the solvers: cost + V(next), with C(j, i) ==
+  // C(i, j) (moves and costs are symmetric). settle(d, i) takes a cell whose
+  // value d is final: every later candidate is at least d plus a move. So are
+  // the values of its neighbours below d, the only ones that can give its best
+  // move or tie with it, so its action is read off here, from the same gather
+  // of its moves as the relaxation (which, branch-free, finds the neighbours
+  // this value lowers).
+  template <class Push>
+  void settle(double d, Index i, Push&& push) {
+    detail::CellMoves m;
+    detail::evaluate_moves(mc_, v_, i / cols_, i % cols_, m);
+    const double best = detail::min8(m.candidate);
+    unsigned lowered = 0;
+    for (int k = 0; k < 8; ++k) lowered |= static_cast<unsigned>(detail::candidate(m.cost[k], d) < m.next[k]) << k;
+    policy_[i] = static_cast<std::uint8_t>(detail::lowest_action<int>(m.candidate, best));
+    queue_action(i);
+    st_.relaxed += __builtin_popcount(m.allowed);
+    for (unsigned bits = lowered & m.allowed; bits != 0; bits &= bits - 1) {
+      const int k = __builtin_ctz(bits);
+      const Index j = i + mc_.offset[static_cast<std::size_t>(k)];
+      const double value = detail::candidate(m.cost[k], d);
+      write(j);
+      v_[j] = value;
+      push(value, j);
+    }
   }
 
   // 4. The actions of the other cells whose value or moves may have changed:
   // the cells written but not settled (back at +inf), the changed cells, and
   // the neighbours of both (ties to the lowest action, as in the solvers'
   // closing pass).
-  const std::size_t settled_cells = ws.policy_cells.size();
-  auto queue_policy = [&](Index i) {
-    const Index r = i / cols, c = i % cols;
-    for (Index rr = std::max<Index>(0, r - 1); rr <= std::min(rows - 1, r + 1); ++rr)
-      for (Index cc = std::max<Index>(0, c - 1); cc <= std::min(cols - 1, c + 1); ++cc) {
-        const Index j = rr * cols + cc;
-        if (!(ws.mark[static_cast<std::size_t>(j)] & WS::kPolicy)) {
-          ws.mark[static_cast<std::size_t>(j)] |= WS::kPolicy;
-          ws.policy_cells.push_back(j);
-        }
-      }
-  };
-  for (const auto& t : ws.touched) queue_policy(t.first);
-  for (Index i : changed) queue_policy(i);
-  for (std::size_t q = settled_cells; q < ws.policy_cells.size(); ++q) {
-    const Index i = ws.policy_cells[q];
-    std::uint8_t action;
-    detail::best_move(mc, v, i / cols, i % cols, action);
-    policy[i] = action;
+  void update_other_policies() {
+    const std::size_t settled_cells = ws_.policy_cells.size();
+    for (const auto& t : ws_.touched) queue_block_actions(t.first);
+    for (Index i : changed_) queue_block_actions(i);
+    for (std::size_t q = settled_cells; q < ws_.policy_cells.size(); ++q) {
+      const Index i = ws_.policy_cells[q];
+      std::uint8_t action;
+      detail::best_move(mc_, v_, i / cols_, i % cols_, action);
+      policy_[i] = action;
+    }
+    policy_[g_] = kStay;
   }
-  policy[g] = kStay;
-  st.policy_updates = static_cast<std::int64_t>(ws.policy_cells.size());
-  for (const auto& t : ws.touched)
-    if (!(v[t.first] == t.second)) ++st.values_changed;
-  ws.clear_marks();
-  st.mode = RepairMode::Incremental;
-  st.seconds = seconds_since(t0);
-  return st;
+
+  // Queues the actions of i and its neighbours.
+  void queue_block_actions(Index i) {
+    const Index r = i / cols_, c = i % cols_;
+    for (Index rr = std::max<Index>(0, r - 1); rr <= std::min(rows_ - 1, r + 1); ++rr)
+      for (Index cc = std::max<Index>(0, c - 1); cc <= std::min(cols_ - 1, c + 1); ++cc) queue_action(rr * cols_ + cc);
+  }
+
+  // The statistics of the repair; the marks cleared for the next one.
+  RepairStats finish() {
+    st_.policy_updates = static_cast<std::int64_t>(ws_.policy_cells.size());
+    for (const auto& t : ws_.touched)
+      if (!(v_[t.first] == t.second)) ++st_.values_changed;
+    ws_.clear_marks();
+    st_.mode = RepairMode::Incremental;
+    st_.seconds = seconds_since(t0_);
+    return st_;
+  }
+
+  const GridGraph& graph_;
+  Solution& solution_;
+  const std::vector<Index>& changed_;
+  WS& ws_;
+  const Clock::time_point t0_;
+  RepairStats st_;
+  const Index n_, rows_, cols_, g_;
+  double* const v_;
+  std::uint8_t* const policy_;
+  const double max_fraction_, budget_;
+  const detail::MoveCosts mc_;
+};
+
+RepairStats repair_with(const GridGraph& graph, Solution& solution, const std::vector<Index>& changed,
+                        const RepairOptions& options, detail::RepairWorkspace& ws) {
+  const auto t0 = Clock::now();
+  RepairStats st = check_repair_inputs(graph, solution, changed, options);
+  if (changed.empty()) {
+    st.seconds = seconds_since(t0);
+    return st;
+  }
+  return Repair(graph, solution, changed, options, ws, t0, std::move(st)).run();
 }
 
 }  // namespace
