@@ -159,6 +159,111 @@ void require_finite_product(double v, const char* what, const std::string& detai
     throw std::invalid_argument(std::string(what) + " overflows (" + detail_text + "): use parameters of a real terrain");
 }
 
+// The checks of a grid surface's shape, cell size and origin.
+void check_grid_geometry(Index rows, Index cols, double dx, double dy, double origin_x, double origin_y) {
+  using detail::num;
+  if (rows < 2 || cols < 2) {
+    throw std::invalid_argument("elevation must have at least 2 rows and 2 columns for a surface (got shape (" +
+                                std::to_string(rows) + ", " + std::to_string(cols) +
+                                ")): a spline needs two cell centres along each axis; a 2 x 2 grid is the "
+                                "bilinear patch through its four cells");
+  }
+  if (!(std::isfinite(dx) && dx > 0.0)) {
+    throw std::invalid_argument("cell_size dx (east-west) must be a finite number > 0 m (got " + num(dx) + ")");
+  }
+  if (!(std::isfinite(dy) && dy > 0.0)) {
+    throw std::invalid_argument("cell_size dy (north-south) must be a finite number > 0 m (got " + num(dy) + ")");
+  }
+  if (!(dx >= kMinCell && dx <= kMaxCell)) {
+    throw std::invalid_argument("cell_size dx (east-west) must be within [" + num(kMinCell) + ", " + num(kMaxCell) +
+                                "] m (got " + num(dx) + "): the spline's derivatives scale with 1 / dx^2");
+  }
+  if (!(dy >= kMinCell && dy <= kMaxCell)) {
+    throw std::invalid_argument("cell_size dy (north-south) must be within [" + num(kMinCell) + ", " + num(kMaxCell) +
+                                "] m (got " + num(dy) + "): the spline's derivatives scale with 1 / dy^2");
+  }
+  if (!std::isfinite(origin_x) || !std::isfinite(origin_y)) {
+    throw std::invalid_argument("origin must be a finite map point (x0, y0), got (" + num(origin_x) + ", " +
+                                num(origin_y) + ")");
+  }
+}
+
+// Every elevation is finite and within +-kMaxElevation (the first offender named, the others counted).
+void check_grid_elevations(const Eigen::Ref<const RowMatrixXd>& elevation) {
+  using detail::num;
+  const Index rows = elevation.rows(), cols = elevation.cols();
+  Index bad_count = 0, big_count = 0;
+  Cell bad{-1, -1}, big{-1, -1};
+  for (Index r = 0; r < rows; ++r)
+    for (Index c = 0; c < cols; ++c) {
+      const double v = elevation(r, c);
+      if (!std::isfinite(v)) {
+        if (bad_count++ == 0) bad = Cell{r, c};
+      } else if (!(std::fabs(v) <= kMaxElevation) && big_count++ == 0) {
+        big = Cell{r, c};
+      }
+    }
+  if (bad_count > 0) {
+    throw std::invalid_argument("elevation is " + num(elevation(bad.row, bad.col)) + " at cell " + to_string(bad) +
+                                " (" + std::to_string(bad_count) +
+                                " non-finite cells in all); a surface needs a finite elevation at every cell: "
+                                "fill the holes or crop the grid first");
+  }
+  if (big_count > 0) {
+    throw std::invalid_argument("elevation is " + num(elevation(big.row, big.col)) + " m at cell " + to_string(big) +
+                                " (" + std::to_string(big_count) + " cells beyond +-" + num(kMaxElevation) +
+                                " m in all): no terrain is that high, and the spline would overflow; check the units "
+                                "and the nodata value");
+  }
+}
+
+// The grid's map frame, checked: its extent finite and every coordinate
+// within kMaxCoordinateInCells cells of 0 (each axis against its own cell
+// size: x resolves columns, y rows).
+GridFrame checked_grid_frame(Index rows, Index cols, double dx, double dy, double origin_x, double origin_y) {
+  using detail::num;
+  const GridFrame frame = GridFrame::map(rows, cols, dx, dy, origin_x, origin_y);
+  const double x_max = frame.x_max(), y_min = frame.y_min();
+  if (!std::isfinite(x_max) || !std::isfinite(y_min)) {
+    throw std::invalid_argument("the grid's extent overflows: origin (" + num(origin_x) + ", " + num(origin_y) +
+                                "), cell_size (" + num(dx) + ", " + num(dy) + ")");
+  }
+  const auto check_reach = [&](double reach, double cell, const char* axis) {
+    if (!(reach <= kMaxCoordinateInCells * cell)) {
+      throw std::invalid_argument("the grid's " + std::string(axis) + " coordinates reach " + num(reach) +
+                                  " m, more than " + num(kMaxCoordinateInCells) + " cells of " + num(cell) + " m (d" +
+                                  axis + ") from 0: a cell would be lost in the rounding of its coordinates; give the "
+                                  "origin in a local frame (origin (" + num(origin_x) + ", " + num(origin_y) + "))");
+    }
+  };
+  check_reach(std::max(std::fabs(origin_x), std::fabs(x_max)), dx, "x");
+  check_reach(std::max(std::fabs(origin_y), std::fabs(y_min)), dy, "y");
+  return frame;
+}
+
+// The tensor-product spline coefficients C ((rows + 2) x W, W = cols + 2,
+// zero on entry) of the elevation: the filter along x (each row) and then
+// along y (each column of the result). Lines are filtered in blocks of lanes,
+// so the scratch stays small and the strided row pass stays in cache.
+void spline_coefficients(const Eigen::Ref<const RowMatrixXd>& elevation, double* C, Index W) {
+  const Index rows = elevation.rows(), cols = elevation.cols();
+  constexpr Index kBlock = 64, kColumnBlock = 256;
+  const std::vector<double> cp_x = thomas_factors(cols - 4), cp_y = thomas_factors(rows - 4);
+  std::vector<double> scratch(static_cast<std::size_t>(std::max(cols * kBlock, rows * kColumnBlock)));
+  // Along x: row r of the elevation -> row r + 1 of C (all W columns).
+  const double* z = elevation.data();
+  const Index zs = elevation.outerStride();
+  for (Index r0 = 0; r0 < rows; r0 += kBlock) {
+    const Index lanes = std::min(kBlock, rows - r0);
+    prefilter(z + r0 * zs, 1, zs, C + (r0 + 1) * W, 1, W, cols, lanes, cp_x, scratch.data());
+  }
+  // Along y, in place: rows 1..rows of C -> rows 0..rows + 1, a block of columns at a time.
+  for (Index c0 = 0; c0 < W; c0 += kColumnBlock) {
+    const Index lanes = std::min(kColumnBlock, W - c0);
+    prefilter(C + W + c0, W, 1, C + c0, W, 1, rows, lanes, cp_y, scratch.data());
+  }
+}
+
 }  // namespace
 
 const char* to_string(SurfaceKind kind) {
@@ -250,72 +355,10 @@ Surface Surface::gaussian(double z0, double height, double x0, double y0, double
 
 Surface Surface::from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy, double origin_x,
                            double origin_y) {
-  using detail::num;
   const Index rows = elevation.rows(), cols = elevation.cols();
-  if (rows < 2 || cols < 2) {
-    throw std::invalid_argument("elevation must have at least 2 rows and 2 columns for a surface (got shape (" +
-                                std::to_string(rows) + ", " + std::to_string(cols) +
-                                ")): a spline needs two cell centres along each axis; a 2 x 2 grid is the "
-                                "bilinear patch through its four cells");
-  }
-  if (!(std::isfinite(dx) && dx > 0.0)) {
-    throw std::invalid_argument("cell_size dx (east-west) must be a finite number > 0 m (got " + num(dx) + ")");
-  }
-  if (!(std::isfinite(dy) && dy > 0.0)) {
-    throw std::invalid_argument("cell_size dy (north-south) must be a finite number > 0 m (got " + num(dy) + ")");
-  }
-  if (!(dx >= kMinCell && dx <= kMaxCell)) {
-    throw std::invalid_argument("cell_size dx (east-west) must be within [" + num(kMinCell) + ", " + num(kMaxCell) +
-                                "] m (got " + num(dx) + "): the spline's derivatives scale with 1 / dx^2");
-  }
-  if (!(dy >= kMinCell && dy <= kMaxCell)) {
-    throw std::invalid_argument("cell_size dy (north-south) must be within [" + num(kMinCell) + ", " + num(kMaxCell) +
-                                "] m (got " + num(dy) + "): the spline's derivatives scale with 1 / dy^2");
-  }
-  if (!std::isfinite(origin_x) || !std::isfinite(origin_y)) {
-    throw std::invalid_argument("origin must be a finite map point (x0, y0), got (" + num(origin_x) + ", " +
-                                num(origin_y) + ")");
-  }
-  Index bad_count = 0, big_count = 0;
-  Cell bad{-1, -1}, big{-1, -1};
-  for (Index r = 0; r < rows; ++r)
-    for (Index c = 0; c < cols; ++c) {
-      const double v = elevation(r, c);
-      if (!std::isfinite(v)) {
-        if (bad_count++ == 0) bad = Cell{r, c};
-      } else if (!(std::fabs(v) <= kMaxElevation) && big_count++ == 0) {
-        big = Cell{r, c};
-      }
-    }
-  if (bad_count > 0) {
-    throw std::invalid_argument("elevation is " + num(elevation(bad.row, bad.col)) + " at cell " + to_string(bad) +
-                                " (" + std::to_string(bad_count) +
-                                " non-finite cells in all); a surface needs a finite elevation at every cell: "
-                                "fill the holes or crop the grid first");
-  }
-  if (big_count > 0) {
-    throw std::invalid_argument("elevation is " + num(elevation(big.row, big.col)) + " m at cell " + to_string(big) +
-                                " (" + std::to_string(big_count) + " cells beyond +-" + num(kMaxElevation) +
-                                " m in all): no terrain is that high, and the spline would overflow; check the units "
-                                "and the nodata value");
-  }
-  const GridFrame frame = GridFrame::map(rows, cols, dx, dy, origin_x, origin_y);
-  const double x_max = frame.x_max(), y_min = frame.y_min();
-  if (!std::isfinite(x_max) || !std::isfinite(y_min)) {
-    throw std::invalid_argument("the grid's extent overflows: origin (" + num(origin_x) + ", " + num(origin_y) +
-                                "), cell_size (" + num(dx) + ", " + num(dy) + ")");
-  }
-  // Each axis against its own cell size: x resolves columns, y rows.
-  const auto check_reach = [&](double reach, double cell, const char* axis) {
-    if (!(reach <= kMaxCoordinateInCells * cell)) {
-      throw std::invalid_argument("the grid's " + std::string(axis) + " coordinates reach " + num(reach) +
-                                  " m, more than " + num(kMaxCoordinateInCells) + " cells of " + num(cell) + " m (d" +
-                                  axis + ") from 0: a cell would be lost in the rounding of its coordinates; give the "
-                                  "origin in a local frame (origin (" + num(origin_x) + ", " + num(origin_y) + "))");
-    }
-  };
-  check_reach(std::max(std::fabs(origin_x), std::fabs(x_max)), dx, "x");
-  check_reach(std::max(std::fabs(origin_y), std::fabs(y_min)), dy, "y");
+  check_grid_geometry(rows, cols, dx, dy, origin_x, origin_y);
+  check_grid_elevations(elevation);
+  const GridFrame frame = checked_grid_frame(rows, cols, dx, dy, origin_x, origin_y);
 
   auto g = std::make_shared<Grid>(frame);
   g->rows = rows;
@@ -327,26 +370,7 @@ Surface Surface::from_grid(const Eigen::Ref<const RowMatrixXd>& elevation, doubl
   g->inv_dy2 = g->inv_dy * g->inv_dy;
   g->inv_dxdy = g->inv_dx * g->inv_dy;
   g->coef.assign(static_cast<std::size_t>((rows + 2) * g->stride), 0.0);
-
-  // Lines are filtered in blocks of lanes, so the scratch stays small and the
-  // strided row pass stays in cache.
-  constexpr Index kBlock = 64, kColumnBlock = 256;
-  const std::vector<double> cp_x = thomas_factors(cols - 4), cp_y = thomas_factors(rows - 4);
-  std::vector<double> scratch(static_cast<std::size_t>(std::max(cols * kBlock, rows * kColumnBlock)));
-  const Index W = g->stride;
-  double* C = g->coef.data();
-  // Along x: row r of the elevation -> row r + 1 of C (all W columns).
-  const double* z = elevation.data();
-  const Index zs = elevation.outerStride();
-  for (Index r0 = 0; r0 < rows; r0 += kBlock) {
-    const Index lanes = std::min(kBlock, rows - r0);
-    prefilter(z + r0 * zs, 1, zs, C + (r0 + 1) * W, 1, W, cols, lanes, cp_x, scratch.data());
-  }
-  // Along y, in place: rows 1..rows of C -> rows 0..rows + 1, a block of columns at a time.
-  for (Index c0 = 0; c0 < W; c0 += kColumnBlock) {
-    const Index lanes = std::min(kColumnBlock, W - c0);
-    prefilter(C + W + c0, W, 1, C + c0, W, 1, rows, lanes, cp_y, scratch.data());
-  }
+  spline_coefficients(elevation, g->coef.data(), g->stride);
 
   Surface s;
   s.kind_ = SurfaceKind::Grid;
