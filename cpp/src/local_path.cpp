@@ -41,6 +41,118 @@ double bilinear(const TerrainView& g, double row, double col) {
   return sum;
 }
 
+void check_fillet_arguments(std::size_t n, double rho, double sample_step, long max_samples) {
+  if (n < 2) throw std::invalid_argument("a path needs at least two waypoints, got " + std::to_string(n));
+  if (!(std::isfinite(rho) && rho > 0)) throw std::invalid_argument("rho must be a finite radius > 0 m, got " + detail::num(rho));
+  if (!(std::isfinite(sample_step) && sample_step > 0))
+    throw std::invalid_argument("sample_step must be a finite length > 0 m, got " + detail::num(sample_step));
+  if (!(max_samples > 0)) throw std::invalid_argument("max_samples must be > 0, got " + std::to_string(max_samples));
+}
+
+// legs[k]: waypoint k to k + 1 [m]; every waypoint checked (finite, in
+// range, apart from the one before) and the path's length finite.
+std::vector<double> leg_lengths(const std::vector<Vec2>& waypoints) {
+  const std::size_t n = waypoints.size();
+  // Coordinates within 1e150 m keep every leg's length (a hypot) and the path's length finite.
+  constexpr double kMaxCoordinate = 1e150;
+  double total = 0.0;
+  std::vector<double> legs(n - 1);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!waypoints[k].allFinite())
+      throw std::invalid_argument("waypoint " + std::to_string(k) + " " + point_text(waypoints[k]) + " is not finite");
+    if (!(waypoints[k].cwiseAbs().maxCoeff() <= kMaxCoordinate))
+      throw std::invalid_argument("waypoint " + std::to_string(k) + " " + point_text(waypoints[k]) +
+                                  " is out of range: coordinates must be within +-1e150 m");
+    if (k == 0) continue;
+    const Vec2 d = waypoints[k] - waypoints[k - 1];
+    const double leg = legs[k - 1] = std::hypot(d.x(), d.y());
+    total += leg;
+    if (leg <= 1e-9 * (1.0 + std::hypot(waypoints[k].x(), waypoints[k].y())))
+      throw std::invalid_argument("waypoints " + std::to_string(k - 1) + " and " + std::to_string(k) +
+                                  " are the same point " + point_text(waypoints[k]) + " (" + point_text(waypoints[k - 1]) +
+                                  " is closer than 1e-9 of their distance from the origin)");
+  }
+  if (!std::isfinite(total)) throw std::invalid_argument("the path's length overflows: " + detail::num(total) + " m");
+  return legs;
+}
+
+// Turn angles theta[k] at the inner waypoints and the tangent lengths rho * tan(|theta| / 2).
+void turn_angles(const std::vector<Vec2>& waypoints, const std::vector<double>& legs, double rho,
+                 std::vector<double>& theta, std::vector<double>& tangent) {
+  const std::size_t n = waypoints.size();
+  for (std::size_t k = 1; k + 1 < n; ++k) {
+    const Vec2 u0 = (waypoints[k] - waypoints[k - 1]) / legs[k - 1];
+    const Vec2 u1 = (waypoints[k + 1] - waypoints[k]) / legs[k];
+    theta[k] = std::atan2(u0.x() * u1.y() - u0.y() * u1.x(), u0.dot(u1));
+    if (std::fabs(theta[k]) > kPi - 1e-9)
+      throw std::invalid_argument("the path reverses at waypoint " + std::to_string(k) + " " + point_text(waypoints[k]) +
+                                  " (a 180 deg turn has no fillet)");
+    if (std::fabs(theta[k]) < 1e-12) theta[k] = 0.0;
+    tangent[k] = rho * std::tan(std::fabs(theta[k]) / 2);
+  }
+}
+
+// Corners too close for rho: scale both tangent lengths of a leg to fit it.
+void fit_tangents(const std::vector<double>& legs, std::vector<double>& tangent) {
+  const std::size_t n = tangent.size();
+  std::vector<double> scale(n, 1.0);
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const double need = tangent[k] + tangent[k + 1];
+    if (need > legs[k]) {
+      const double s = legs[k] / need;
+      scale[k] = std::min(scale[k], s);
+      scale[k + 1] = std::min(scale[k + 1], s);
+    }
+  }
+  for (std::size_t k = 0; k < n; ++k) tangent[k] *= scale[k];
+}
+
+// The samples the first attempt tests on the arcs (halving the radius halves the rest): at most max_samples.
+void check_arc_samples(const std::vector<double>& theta, const std::vector<double>& radii, double sample_step,
+                       long max_samples) {
+  const std::size_t n = theta.size();
+  double count = 0.0;
+  for (std::size_t k = 1; k + 1 < n; ++k)
+    if (theta[k] != 0.0) count += std::max(2.0, std::ceil(radii[k - 1] * std::fabs(theta[k]) / sample_step)) + 1;
+  if (!(count <= static_cast<double>(max_samples)))
+    throw std::invalid_argument("sample_step " + detail::num(sample_step) + " m gives " + detail::num(count) +
+                                " samples on the arcs, above max_samples " + std::to_string(max_samples) +
+                                " (Python: offroad.limits.max_samples): give a larger arc_sample_step");
+}
+
+// Whether a sample of the arc of radius r and tangent length t at corner k
+// (entered along u0, turning by theta) is blocked.
+bool arc_blocked(const Vec2& corner, const Vec2& u0, double theta, double r, double t, double sample_step,
+                 const FilletPath::BlockedFn& blocked) {
+  const Vec2 p0 = corner - u0 * t;
+  const double h0 = std::atan2(u0.y(), u0.x()), kappa = (theta > 0 ? 1.0 : -1.0) / r;
+  const double len = r * std::fabs(theta);
+  const long m = std::max(2L, static_cast<long>(std::ceil(len / sample_step)));
+  bool hit = false;
+  for (long i = 0; i <= m && !hit; ++i) {
+    const double h = h0 + kappa * len * static_cast<double>(i) / static_cast<double>(m);
+    const Vec2 p = p0 + Vec2(std::sin(h) - std::sin(h0), std::cos(h0) - std::cos(h)) / kappa;
+    hit = blocked(p);
+  }
+  return hit;
+}
+
+// Arcs that pass blocked points: halve the radius of that corner until clear (at most 30 times).
+void clear_blocked_arcs(const std::vector<Vec2>& waypoints, const std::vector<double>& legs,
+                        const std::vector<double>& theta, double sample_step, const FilletPath::BlockedFn& blocked,
+                        std::vector<double>& radii, std::vector<double>& tangent) {
+  const std::size_t n = waypoints.size();
+  for (std::size_t k = 1; k + 1 < n; ++k) {
+    if (theta[k] == 0.0) continue;
+    const Vec2 u0 = (waypoints[k] - waypoints[k - 1]) / legs[k - 1];
+    for (int attempt = 0; attempt < 30; ++attempt) {
+      if (!arc_blocked(waypoints[k], u0, theta[k], radii[k - 1], tangent[k], sample_step, blocked)) break;
+      radii[k - 1] *= 0.5;
+      tangent[k] *= 0.5;
+    }
+  }
+}
+
 }  // namespace
 
 Vec2 cell_centre(const TerrainGrid& grid, const Cell& cell) { return grid.metric_frame().centre(cell); }
@@ -130,87 +242,17 @@ FilletPath::FilletPath(std::vector<Vec2> waypoints, double rho, const BlockedFn&
                        long max_samples)
     : waypoints_(std::move(waypoints)), rho_(rho) {
   const std::size_t n = waypoints_.size();
-  if (n < 2) throw std::invalid_argument("a path needs at least two waypoints, got " + std::to_string(n));
-  if (!(std::isfinite(rho) && rho > 0)) throw std::invalid_argument("rho must be a finite radius > 0 m, got " + detail::num(rho));
-  if (!(std::isfinite(sample_step) && sample_step > 0))
-    throw std::invalid_argument("sample_step must be a finite length > 0 m, got " + detail::num(sample_step));
-  if (!(max_samples > 0)) throw std::invalid_argument("max_samples must be > 0, got " + std::to_string(max_samples));
-  // Coordinates within 1e150 m keep every leg's length (a hypot) and the path's length finite.
-  constexpr double kMaxCoordinate = 1e150;
-  double total = 0.0;
-  std::vector<double> legs(n - 1);  // legs[k]: waypoint k to k + 1 [m]
-  for (std::size_t k = 0; k < n; ++k) {
-    if (!waypoints_[k].allFinite())
-      throw std::invalid_argument("waypoint " + std::to_string(k) + " " + point_text(waypoints_[k]) + " is not finite");
-    if (!(waypoints_[k].cwiseAbs().maxCoeff() <= kMaxCoordinate))
-      throw std::invalid_argument("waypoint " + std::to_string(k) + " " + point_text(waypoints_[k]) +
-                                  " is out of range: coordinates must be within +-1e150 m");
-    if (k == 0) continue;
-    const Vec2 d = waypoints_[k] - waypoints_[k - 1];
-    const double leg = legs[k - 1] = std::hypot(d.x(), d.y());
-    total += leg;
-    if (leg <= 1e-9 * (1.0 + std::hypot(waypoints_[k].x(), waypoints_[k].y())))
-      throw std::invalid_argument("waypoints " + std::to_string(k - 1) + " and " + std::to_string(k) +
-                                  " are the same point " + point_text(waypoints_[k]) + " (" + point_text(waypoints_[k - 1]) +
-                                  " is closer than 1e-9 of their distance from the origin)");
-  }
-  if (!std::isfinite(total)) throw std::invalid_argument("the path's length overflows: " + detail::num(total) + " m");
-  // Turn angles and the tangent lengths rho * tan(|theta| / 2).
+  check_fillet_arguments(n, rho, sample_step, max_samples);
+  const std::vector<double> legs = leg_lengths(waypoints_);
   std::vector<double> theta(n, 0.0), tangent(n, 0.0);
-  for (std::size_t k = 1; k + 1 < n; ++k) {
-    const Vec2 u0 = (waypoints_[k] - waypoints_[k - 1]) / legs[k - 1];
-    const Vec2 u1 = (waypoints_[k + 1] - waypoints_[k]) / legs[k];
-    theta[k] = std::atan2(u0.x() * u1.y() - u0.y() * u1.x(), u0.dot(u1));
-    if (std::fabs(theta[k]) > kPi - 1e-9)
-      throw std::invalid_argument("the path reverses at waypoint " + std::to_string(k) + " " + point_text(waypoints_[k]) +
-                                  " (a 180 deg turn has no fillet)");
-    if (std::fabs(theta[k]) < 1e-12) theta[k] = 0.0;
-    tangent[k] = rho * std::tan(std::fabs(theta[k]) / 2);
-  }
-  // Corners too close for rho: scale both tangent lengths of a leg to fit it.
-  std::vector<double> scale(n, 1.0);
-  for (std::size_t k = 0; k + 1 < n; ++k) {
-    const double need = tangent[k] + tangent[k + 1];
-    if (need > legs[k]) {
-      const double s = legs[k] / need;
-      scale[k] = std::min(scale[k], s);
-      scale[k + 1] = std::min(scale[k + 1], s);
-    }
-  }
-  for (std::size_t k = 0; k < n; ++k) tangent[k] *= scale[k];
+  turn_angles(waypoints_, legs, rho, theta, tangent);
+  fit_tangents(legs, tangent);
   radii_.assign(n >= 2 ? n - 2 : 0, 0.0);
   for (std::size_t k = 1; k + 1 < n; ++k)
     radii_[k - 1] = theta[k] == 0.0 ? 0.0 : tangent[k] / std::tan(std::fabs(theta[k]) / 2);
-  // Arcs that pass blocked points: halve the radius of that corner until clear.
   if (blocked) {
-    // Counted before any is tested: the first attempt's samples (halving the radius halves the rest).
-    double count = 0.0;
-    for (std::size_t k = 1; k + 1 < n; ++k)
-      if (theta[k] != 0.0) count += std::max(2.0, std::ceil(radii_[k - 1] * std::fabs(theta[k]) / sample_step)) + 1;
-    if (!(count <= static_cast<double>(max_samples)))
-      throw std::invalid_argument("sample_step " + detail::num(sample_step) + " m gives " + detail::num(count) +
-                                  " samples on the arcs, above max_samples " + std::to_string(max_samples) +
-                                  " (Python: offroad.limits.max_samples): give a larger arc_sample_step");
-    for (std::size_t k = 1; k + 1 < n; ++k) {
-      if (theta[k] == 0.0) continue;
-      const Vec2 u0 = (waypoints_[k] - waypoints_[k - 1]) / legs[k - 1];
-      for (int attempt = 0; attempt < 30; ++attempt) {
-        const double r = radii_[k - 1], t = tangent[k];
-        const Vec2 p0 = waypoints_[k] - u0 * t;
-        const double h0 = std::atan2(u0.y(), u0.x()), kappa = (theta[k] > 0 ? 1.0 : -1.0) / r;
-        const double len = r * std::fabs(theta[k]);
-        const long m = std::max(2L, static_cast<long>(std::ceil(len / sample_step)));
-        bool hit = false;
-        for (long i = 0; i <= m && !hit; ++i) {
-          const double h = h0 + kappa * len * static_cast<double>(i) / static_cast<double>(m);
-          const Vec2 p = p0 + Vec2(std::sin(h) - std::sin(h0), std::cos(h0) - std::cos(h)) / kappa;
-          hit = blocked(p);
-        }
-        if (!hit) break;
-        radii_[k - 1] *= 0.5;
-        tangent[k] *= 0.5;
-      }
-    }
+    check_arc_samples(theta, radii_, sample_step, max_samples);
+    clear_blocked_arcs(waypoints_, legs, theta, sample_step, blocked, radii_, tangent);
   }
   build(tangent, legs, theta);
 }
