@@ -21,6 +21,91 @@ constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 std::string limit_text(double slope_limit) {
   return "slope limit " + num(slope_limit) + " (" + num(std::atan(slope_limit) * kRadToDeg) + " deg)";
 }
+// Why a cell has no allowed move.
+std::string no_move_text(const GridGraph& graph, const char* what, const Cell& cell) {
+  return std::string(what) + " " + to_string(cell) + " has no allowed move: every neighbour is an obstacle, off " +
+         "the grid or steeper than the " + limit_text(graph.slope_limit());
+}
+
+// The status and reason of a route from a start with V = inf: the start or
+// the goal blocked or without moves, or no connection between them.
+void explain_unreachable(const GridGraph& graph, const Solution& solution, const Cell& start, Route& route) {
+  const Index s = graph.index(start), g = graph.index(solution.goal);
+  if (graph.obstacle(s) != 0) {
+    route.status = RouteStatus::StartBlocked;
+    route.reason = "start " + to_string(start) + " is on an obstacle cell (code " +
+                   std::to_string(int(graph.obstacle(s))) + ")";
+  } else if (!graph.is_free(s)) {
+    route.status = RouteStatus::StartBlocked;
+    route.reason = "start " + to_string(start) + " has no finite elevation";
+  } else if (graph.moves(s) == 0) {
+    route.status = RouteStatus::StartBlocked;
+    route.reason = no_move_text(graph, "start", start);
+  } else if (!graph.is_free(g)) {
+    route.status = RouteStatus::GoalBlocked;
+    route.reason = "goal " + to_string(solution.goal) +
+                   (graph.obstacle(g) != 0 ? " is on an obstacle cell (code " + std::to_string(int(graph.obstacle(g))) + ")"
+                                           : std::string(" has no finite elevation")) +
+                   ": nothing can reach it";
+  } else if (graph.moves(g) == 0) {
+    route.status = RouteStatus::GoalBlocked;
+    route.reason = no_move_text(graph, "goal", solution.goal);
+  } else {
+    route.status = RouteStatus::NoConnection;
+    route.reason = "no connection from start " + to_string(start) + " to goal " + to_string(solution.goal) +
+                   " under the " + limit_text(graph.slope_limit()) +
+                   ": they lie in different regions of the allowed moves";
+  }
+}
+
+// The policy's action at i, checked: an allowed move to a cell of lower value
+// (and a route no longer than the grid has cells).
+std::uint8_t checked_action(const GridGraph& graph, const Solution& solution, Index i, const Route& route) {
+  const double* v = solution.values.data();
+  const std::uint8_t a = solution.policy.data()[i];
+  if (a < 1 || a > 8 || !graph.allowed(i, a)) {
+    throw std::logic_error("internal error: policy " + std::to_string(int(a)) + " at " + to_string(graph.cell(i)) +
+                           " on a route with finite value");
+  }
+  const Index j = i + graph.offset(a);
+  if (!(v[j] < v[i]) || route.cells.size() > static_cast<std::size_t>(graph.size())) {
+    throw std::logic_error("internal error: the policy does not descend at " + to_string(graph.cell(i)));
+  }
+  return a;
+}
+
+// Move a from i to j appended to the route and its metrics (slope_length: the sum of slope [deg] x length).
+void add_move(const GridGraph& graph, const detail::MoveCosts& mc, Index i, Index j, std::uint8_t a, Route& route,
+              double& slope_length) {
+  const double zi = graph.elevation(i), zj = graph.elevation(j), dz = zj - zi, d = graph.length(a);
+  const double rise = detail::move_rise(zi, zj);
+  const double deg = std::atan(rise / d) * kRadToDeg;
+  route.cost += mc.cost(rise, a - 1);  // the solvers' C, so the sum is V(start)
+  route.length_m += d;
+  slope_length += deg * d;
+  route.max_slope_deg = std::max(route.max_slope_deg, deg);
+  if (dz > 0) route.elevation_gain_m += dz; else route.elevation_loss_m -= dz;
+  route.actions.push_back(a);
+  route.cells.push_back(graph.cell(j));
+}
+
+// The route along the policy from start (V(start) finite) to the goal, with its metrics.
+void walk_policy(const GridGraph& graph, const Solution& solution, const Cell& start, Route& route) {
+  const Index g = graph.index(solution.goal);
+  route.status = RouteStatus::Reachable;
+  const detail::MoveCosts mc(graph, solution.weights);
+  double slope_length = 0.0;
+  Index i = graph.index(start);
+  route.cells.push_back(start);
+  while (i != g) {
+    const std::uint8_t a = checked_action(graph, solution, i, route);
+    const Index j = i + graph.offset(a);
+    add_move(graph, mc, i, j, a, route, slope_length);
+    i = j;
+  }
+  route.mean_slope_deg = route.length_m > 0.0 ? slope_length / route.length_m : 0.0;
+}
+
 }  // namespace
 
 void validate(const CostWeights& w) {
@@ -132,70 +217,10 @@ Route follow_policy(const GridGraph& graph, const Solution& solution, const Cell
                                 std::to_string(graph.rows()) + " x " + std::to_string(graph.cols()));
   }
   Route route;
-  const Index s = graph.index(start), g = graph.index(solution.goal);
-  const double* v = solution.values.data();
-  const std::uint8_t* policy = solution.policy.data();
-  auto no_move = [&](const char* what, const Cell& cell) {
-    return std::string(what) + " " + to_string(cell) + " has no allowed move: every neighbour is an obstacle, off " +
-           "the grid or steeper than the " + limit_text(graph.slope_limit());
-  };
-  if (!std::isfinite(v[s])) {
-    if (graph.obstacle(s) != 0) {
-      route.status = RouteStatus::StartBlocked;
-      route.reason = "start " + to_string(start) + " is on an obstacle cell (code " +
-                     std::to_string(int(graph.obstacle(s))) + ")";
-    } else if (!graph.is_free(s)) {
-      route.status = RouteStatus::StartBlocked;
-      route.reason = "start " + to_string(start) + " has no finite elevation";
-    } else if (graph.moves(s) == 0) {
-      route.status = RouteStatus::StartBlocked;
-      route.reason = no_move("start", start);
-    } else if (!graph.is_free(g)) {
-      route.status = RouteStatus::GoalBlocked;
-      route.reason = "goal " + to_string(solution.goal) +
-                     (graph.obstacle(g) != 0 ? " is on an obstacle cell (code " + std::to_string(int(graph.obstacle(g))) + ")"
-                                             : std::string(" has no finite elevation")) +
-                     ": nothing can reach it";
-    } else if (graph.moves(g) == 0) {
-      route.status = RouteStatus::GoalBlocked;
-      route.reason = no_move("goal", solution.goal);
-    } else {
-      route.status = RouteStatus::NoConnection;
-      route.reason = "no connection from start " + to_string(start) + " to goal " + to_string(solution.goal) +
-                     " under the " + limit_text(graph.slope_limit()) +
-                     ": they lie in different regions of the allowed moves";
-    }
-    return route;
-  }
-
-  route.status = RouteStatus::Reachable;
-  const detail::MoveCosts mc(graph, solution.weights);
-  double slope_length = 0.0;
-  Index i = s;
-  route.cells.push_back(start);
-  while (i != g) {
-    const std::uint8_t a = policy[i];
-    if (a < 1 || a > 8 || !graph.allowed(i, a)) {
-      throw std::logic_error("internal error: policy " + std::to_string(int(a)) + " at " + to_string(graph.cell(i)) +
-                             " on a route with finite value");
-    }
-    const Index j = i + graph.offset(a);
-    if (!(v[j] < v[i]) || route.cells.size() > static_cast<std::size_t>(graph.size())) {
-      throw std::logic_error("internal error: the policy does not descend at " + to_string(graph.cell(i)));
-    }
-    const double zi = graph.elevation(i), zj = graph.elevation(j), dz = zj - zi, d = graph.length(a);
-    const double rise = detail::move_rise(zi, zj);
-    const double deg = std::atan(rise / d) * kRadToDeg;
-    route.cost += mc.cost(rise, a - 1);  // the solvers' C, so the sum is V(start)
-    route.length_m += d;
-    slope_length += deg * d;
-    route.max_slope_deg = std::max(route.max_slope_deg, deg);
-    if (dz > 0) route.elevation_gain_m += dz; else route.elevation_loss_m -= dz;
-    route.actions.push_back(a);
-    route.cells.push_back(graph.cell(j));
-    i = j;
-  }
-  route.mean_slope_deg = route.length_m > 0.0 ? slope_length / route.length_m : 0.0;
+  if (!std::isfinite(solution.values.data()[graph.index(start)]))
+    explain_unreachable(graph, solution, start, route);
+  else
+    walk_policy(graph, solution, start, route);
   return route;
 }
 
