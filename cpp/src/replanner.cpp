@@ -110,12 +110,70 @@ RepairStats check_repair_inputs(const GridGraph& graph, const Solution& solution
   return st;
 }
 
+using WS = detail::RepairWorkspace;
+
+// First write of V(i) in this repair: keep the old value.
+inline void write_once(WS& ws, const double* v, Index i) {
+  if (!(ws.mark[static_cast<std::size_t>(i)] & WS::kWritten)) {
+    ws.mark[static_cast<std::size_t>(i)] |= WS::kWritten;
+    ws.touched.emplace_back(i, v[i]);
+  }
+}
+
+// Queues cell i for the recomputation of its action (once).
+inline void queue_once(WS& ws, Index i) {
+  if (!(ws.mark[static_cast<std::size_t>(i)] & WS::kPolicy)) {
+    ws.mark[static_cast<std::size_t>(i)] |= WS::kPolicy;
+    ws.policy_cells.push_back(i);
+  }
+}
+
+// What settling a cell reads and writes, copied into a local of the
+// propagation loop: the marks are bytes, whose stores may alias anything the
+// loop reaches through a pointer, and locals keep the rest in registers.
+struct Settler {
+  const detail::MoveCosts mc;
+  double* const v;
+  std::uint8_t* const policy;
+  const Index cols;
+  WS& ws;
+  const double budget;
+  std::int64_t settled, relaxed;
+
+  bool over_budget() { return static_cast<double>(++settled) > budget; }
+
+  // Candidates are formed as in the solvers: cost + V(next), with C(j, i) ==
+  // C(i, j) (moves and costs are symmetric). settle(d, i) takes a cell whose
+  // value d is final: every later candidate is at least d plus a move. So are
+  // the values of its neighbours below d, the only ones that can give its best
+  // move or tie with it, so its action is read off here, from the same gather
+  // of its moves as the relaxation (which, branch-free, finds the neighbours
+  // this value lowers).
+  template <class Push>
+  void settle(double d, Index i, Push&& push) {
+    detail::CellMoves m;
+    detail::evaluate_moves(mc, v, i / cols, i % cols, m);
+    const double best = detail::min8(m.candidate);
+    unsigned lowered = 0;
+    for (int k = 0; k < 8; ++k) lowered |= static_cast<unsigned>(detail::candidate(m.cost[k], d) < m.next[k]) << k;
+    policy[i] = static_cast<std::uint8_t>(detail::lowest_action<int>(m.candidate, best));
+    queue_once(ws, i);
+    relaxed += __builtin_popcount(m.allowed);
+    for (unsigned bits = lowered & m.allowed; bits != 0; bits &= bits - 1) {
+      const int k = __builtin_ctz(bits);
+      const Index j = i + mc.offset[static_cast<std::size_t>(k)];
+      const double value = detail::candidate(m.cost[k], d);
+      write_once(ws, v, j);
+      v[j] = value;
+      push(value, j);
+    }
+  }
+};
+
 // One repair of the value function after `changed` cells changed state: the
 // state its steps share (run() lists the steps).
 class Repair {
  public:
-  using WS = detail::RepairWorkspace;
-
   Repair(const GridGraph& graph, Solution& solution, const std::vector<Index>& changed, const RepairOptions& options,
          WS& ws, Clock::time_point t0, RepairStats st)
       : graph_(graph), solution_(solution), changed_(changed), ws_(ws), t0_(t0), st_(std::move(st)), n_(graph.size()),
@@ -154,21 +212,7 @@ class Repair {
     return st_;
   }
 
-  // First write of V(i) in this repair: keep the old value.
-  void write(Index i) {
-    if (!(ws_.mark[static_cast<std::size_t>(i)] & WS::kWritten)) {
-      ws_.mark[static_cast<std::size_t>(i)] |= WS::kWritten;
-      ws_.touched.emplace_back(i, v_[i]);
-    }
-  }
-
-  // Queues cell j for the recomputation of its action (once).
-  void queue_action(Index j) {
-    if (!(ws_.mark[static_cast<std::size_t>(j)] & WS::kPolicy)) {
-      ws_.mark[static_cast<std::size_t>(j)] |= WS::kPolicy;
-      ws_.policy_cells.push_back(j);
-    }
-  }
+  void write(Index i) { write_once(ws_, v_, i); }
 
   // 1. The cells whose policy chain runs through a newly blocked cell: the
   // subtrees of the policy tree below those cells, found by walking the policy
@@ -256,9 +300,15 @@ class Repair {
     return propagate_in_heap();
   }
 
-  bool over_budget() { return static_cast<double>(++st_.settled) > budget_; }
+  // The settling loop's state, and its counts taken back.
+  Settler settler() const { return Settler{mc_, v_, policy_, cols_, ws_, budget_, st_.settled, st_.relaxed}; }
+  void take_counts(const Settler& s) {
+    st_.settled = s.settled;
+    st_.relaxed = s.relaxed;
+  }
 
   bool propagate_in_buckets(double width, double span) {
+    Settler s = settler();
     auto& seeds = ws_.seeds;
     std::sort(seeds.begin(), seeds.end());
     std::size_t ring = 4;
@@ -291,9 +341,9 @@ class Repair {
       }
       for (std::size_t q = 0; q < bucket.size() && !exceeded; ++q) {
         const auto [d, i] = bucket[q];
-        if (d > v_[i]) continue;  // stale entry
-        if (over_budget()) exceeded = true;
-        else settle(d, i, push);
+        if (d > s.v[i]) continue;  // stale entry
+        if (s.over_budget()) exceeded = true;
+        else s.settle(d, i, push);
       }
       live -= bucket.size();
       bucket.clear();
@@ -302,10 +352,12 @@ class Repair {
     }
     if (exceeded)
       for (auto& b : buckets) b.clear();
+    take_counts(s);
     return !exceeded;
   }
 
   bool propagate_in_heap() {
+    Settler s = settler();
     std::vector<std::pair<double, Index>>& heap = ws_.heap;  // a binary min-heap on (value, cell)
     const std::greater<> later;
     const auto push = [&](double value, Index j) {
@@ -318,39 +370,13 @@ class Repair {
       std::pop_heap(heap.begin(), heap.end(), later);
       const auto [d, i] = heap.back();
       heap.pop_back();
-      if (d > v_[i]) continue;  // stale entry
-      if (over_budget()) exceeded = true;
-      else settle(d, i, push);
+      if (d > s.v[i]) continue;  // stale entry
+      if (s.over_budget()) exceeded = true;
+      else s.settle(d, i, push);
     }
     heap.clear();
+    take_counts(s);
     return !exceeded;
-  }
-
-  // Candidates are formed as in the solvers: cost + V(next), with C(j, i) ==
-  // C(i, j) (moves and costs are symmetric). settle(d, i) takes a cell whose
-  // value d is final: every later candidate is at least d plus a move. So are
-  // the values of its neighbours below d, the only ones that can give its best
-  // move or tie with it, so its action is read off here, from the same gather
-  // of its moves as the relaxation (which, branch-free, finds the neighbours
-  // this value lowers).
-  template <class Push>
-  void settle(double d, Index i, Push&& push) {
-    detail::CellMoves m;
-    detail::evaluate_moves(mc_, v_, i / cols_, i % cols_, m);
-    const double best = detail::min8(m.candidate);
-    unsigned lowered = 0;
-    for (int k = 0; k < 8; ++k) lowered |= static_cast<unsigned>(detail::candidate(m.cost[k], d) < m.next[k]) << k;
-    policy_[i] = static_cast<std::uint8_t>(detail::lowest_action<int>(m.candidate, best));
-    queue_action(i);
-    st_.relaxed += __builtin_popcount(m.allowed);
-    for (unsigned bits = lowered & m.allowed; bits != 0; bits &= bits - 1) {
-      const int k = __builtin_ctz(bits);
-      const Index j = i + mc_.offset[static_cast<std::size_t>(k)];
-      const double value = detail::candidate(m.cost[k], d);
-      write(j);
-      v_[j] = value;
-      push(value, j);
-    }
   }
 
   // 4. The actions of the other cells whose value or moves may have changed:
@@ -374,7 +400,7 @@ class Repair {
   void queue_block_actions(Index i) {
     const Index r = i / cols_, c = i % cols_;
     for (Index rr = std::max<Index>(0, r - 1); rr <= std::min(rows_ - 1, r + 1); ++rr)
-      for (Index cc = std::max<Index>(0, c - 1); cc <= std::min(cols_ - 1, c + 1); ++cc) queue_action(rr * cols_ + cc);
+      for (Index cc = std::max<Index>(0, c - 1); cc <= std::min(cols_ - 1, c + 1); ++cc) queue_once(ws_, rr * cols_ + cc);
   }
 
   // The statistics of the repair; the marks cleared for the next one.
