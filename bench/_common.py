@@ -1,7 +1,9 @@
-"""What the benchmarks share: the peers' module and writing a JSON report."""
+"""What the benchmarks share: the peers' module, a median timer and writing a JSON report."""
 from __future__ import annotations
 
 import importlib.util
+import statistics
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
@@ -17,9 +19,19 @@ def load_peers(path: Path):
     return mod
 
 
+def median_time(f, repeat: int) -> float:
+    """The median of ``repeat`` wall-clock timings of ``f()`` [s]."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
 def write_report(path, text: str) -> None:
     """Writes ``text`` to ``path`` whole or not at all (offroad's atomic writer), creating the folder."""
-    from offroad.output.io import atomic_write_text
+    from offroad.base.files import atomic_write_text
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

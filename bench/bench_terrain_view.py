@@ -11,20 +11,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import numpy as np
 
 from offroad import _core
 
+from _common import median_time  # noqa: E402  (bench/ is the script's folder)
 
-def per_call(f, repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
+
 
 
 def main() -> int:
@@ -39,11 +33,11 @@ def main() -> int:
     cells = np.array([[m, c] for c in range(m, m + 10)], dtype=np.int64)
     out = {
         "n": n,
-        "segment_feasible_ms": 1e3 * per_call(
+        "segment_feasible_ms": 1e3 * median_time(
             lambda: _core.segment_feasible(z, 1.0, 1.0, obstacles, (m, m), (m + 3, m + 8), 0.5), a.repeat),
-        "segment_feasible_no_mask_ms": 1e3 * per_call(
+        "segment_feasible_no_mask_ms": 1e3 * median_time(
             lambda: _core.segment_feasible(z, 1.0, 1.0, None, (m, m), (m + 3, m + 8), 0.5), a.repeat),
-        "shortcut_route_ms": 1e3 * per_call(lambda: _core.shortcut_route(z, 1.0, 1.0, obstacles, cells, 0.5), a.repeat),
+        "shortcut_route_ms": 1e3 * median_time(lambda: _core.shortcut_route(z, 1.0, 1.0, obstacles, cells, 0.5), a.repeat),
     }
     print(json.dumps(out))
     return 0

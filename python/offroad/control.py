@@ -17,8 +17,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from . import _core
-from .base.checks import is_bool as _is_bool
-from .base.checks import real_array as _real_array
+from .base import checks
 from .base.errors import OffroadError
 from .base.files import atomic_write_text, csv_text
 from .base.limits import core_max_samples
@@ -337,9 +336,9 @@ def simulate(
     reverse = bool(reverse)
     if not isinstance(reverse_point, str) or reverse_point not in ("mirror", "front"):
         raise OffroadError(f"reverse_point must be 'mirror' or 'front', got {reverse_point!r}"[:300])
-    if isinstance(max_steps, (np.integer,)) and not _is_bool(max_steps):
+    if isinstance(max_steps, (np.integer,)) and not checks.is_bool(max_steps):
         max_steps = int(max_steps)
-    if _is_bool(max_steps) or not isinstance(max_steps, int) or abs(max_steps) >= 2 ** 63:
+    if checks.is_bool(max_steps) or not isinstance(max_steps, int) or abs(max_steps) >= 2 ** 63:
         raise OffroadError(f"SimulationOptions.max_steps = {short_repr(max_steps)}: expected an integer "
                            f"(CVODE steps per segment)"[:300])
     real = {name: typed_field("SimulationOptions", name, v) for name, v in
@@ -352,14 +351,14 @@ def simulate(
     state0 = None
     if initial_state is not None:
         try:  # the core names a value that is not finite
-            st = _real_array(initial_state, "initial_state", "(x, y, psi, v, delta)", flatten=True, finite=False)
+            st = checks.real_array(initial_state, "initial_state", "(x, y, psi, v, delta)", flatten=True, finite=False)
         except OffroadError:
             st = None
         if st is None or st.size != 5:
             raise OffroadError(f"SimulationOptions.initial_state = {short_repr(initial_state)}: expected "
                                f"(x, y, psi, v, delta)"[:300])
         state0 = [float(v) for v in st]
-    times = [] if output_times is None else _real_array(output_times, "output_times", "times in seconds", finite=False)
+    times = [] if output_times is None else checks.real_array(output_times, "output_times", "times in seconds", finite=False)
     if output_times is not None and len(times) == 0:
         raise OffroadError("output_times must hold at least one time (None for every output_dt)")
     options_struct = validated(_core.SimulationOptions(

@@ -43,10 +43,7 @@ from typing import List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from . import _core
-from .base.checks import holds_bool as _holds_bool
-from .base.checks import number as _number
-from .base.checks import real_array as _real_array
-from .base.checks import slope_limit as _slope_limit
+from .base import checks
 from .base.errors import OffroadError
 from .base.limits import check_samples, core_max_samples
 from .base.params import typed_field, validated
@@ -313,8 +310,8 @@ class Trajectory:
         and ``s1``), moved to the slice's; None keeps this trajectory's own
         ``speed_limits``, [] drops them. ``s1`` defaults to the length.
         """
-        a = _number("", "s0", s0, positive=False, expect="a finite arc length [m]")
-        b = self.length if s1 is None else _number("", "s1", s1, positive=False, expect="a finite arc length [m]")
+        a = checks.number("", "s0", s0, positive=False, expect="a finite arc length [m]")
+        b = self.length if s1 is None else checks.number("", "s1", s1, positive=False, expect="a finite arc length [m]")
         if not (0 <= a < b <= self.length * (1 + 1e-12)):
             raise OffroadError(f"retimed(s0, s1) needs 0 <= s0 < s1 <= the length {self.length!r} m, got s0 = {s0!r}, "
                                f"s1 = {s1!r}")
@@ -335,19 +332,19 @@ class Trajectory:
 
         ``t``: a finite number or 1-D array of real numbers, at most ``offroad.limits.max_samples`` of them.
         """
-        tt = _real_array(t, "t", "times in seconds", what="Trajectory.sample(t)")
+        tt = checks.real_array(t, "t", "times in seconds", what="Trajectory.sample(t)")
         r, v, a, s, speed, acc = self._core.sample(tt)
         return TrajectorySample(tt, r, v, a, s, speed, acc)
 
     def evaluate(self, s) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (n, 2), unit tangents (n, 2) and signed curvatures at arc lengths ``s`` (clamped to [0, length])."""
-        ss = _real_array(s, "s", "arc lengths in metres", what="Trajectory.evaluate(s)")
+        ss = checks.real_array(s, "s", "arc lengths in metres", what="Trajectory.evaluate(s)")
         pos, tan, kappa, _ = self._core.path.evaluate(ss)
         return pos, tan, kappa
 
     def time_at(self, s) -> np.ndarray:
         """Time at which arc length ``s`` is reached (clamped to [0, length]); an array of the shape of ``s``."""
-        flat = _real_array(s, "s", "arc lengths in metres", what="Trajectory.time_at(s)", flatten=True)
+        flat = checks.real_array(s, "s", "arc lengths in metres", what="Trajectory.time_at(s)", flatten=True)
         return np.asarray(self._core.time_at(flat.reshape(np.shape(s))))
 
     def normal_force(self, s, v) -> float:
@@ -355,8 +352,8 @@ class Trajectory:
 
         ``s`` and ``v`` must be finite real numbers, and ``v``'s square finite too (below 1e154 m/s).
         """
-        s_ = _number("", "s", s, positive=False, expect="a finite arc length [m]")
-        v_ = _number("", "v", v, positive=False, expect="a finite speed [m/s]")
+        s_ = checks.number("", "s", s, positive=False, expect="a finite arc length [m]")
+        v_ = checks.number("", "v", v, positive=False, expect="a finite speed [m/s]")
         return self._core.normal_force(s_, v_)  # the core refuses a v whose square overflows, naming v
 
     def slow_stretches(self, min_speed: float = 0.05) -> List[dict]:
@@ -367,7 +364,7 @@ class Trajectory:
         cap_speed, corner and radius (for a turn) and cause (in words, with what to change). A stretch
         that is not at the end cannot be driven by :func:`offroad.simulate` with this ``min_speed``.
         """
-        v = _number("", "min_speed", min_speed, expect="a finite speed > 0 m/s")
+        v = checks.number("", "min_speed", min_speed, expect="a finite speed > 0 m/s")
         return self._core.slow_stretches(v)
 
     def __repr__(self) -> str:
@@ -382,7 +379,7 @@ def _waypoints(waypoints) -> np.ndarray:
             w = np.asarray(waypoints)
         except (TypeError, ValueError):
             w = None
-    if w is None or w.dtype.kind not in "iuf" or w.ndim != 2 or w.shape[1] != 2 or _holds_bool(waypoints):
+    if w is None or w.dtype.kind not in "iuf" or w.ndim != 2 or w.shape[1] != 2 or checks.holds_bool(waypoints):
         raise OffroadError(f"waypoints must be an (N, 2) array of x, y in metres, got {waypoints!r}"[:300])
     check_samples(w.shape[0], "waypoints")
     w = w.astype(float, copy=False)
@@ -492,7 +489,7 @@ def plan_local_path(waypoints, config: Optional[TPSMConfig] = None, terrain=None
             surface = terrain_surface(terrain)
     step = 0.25 * min(dx, dy) if terrain is not None else 0.1
     if arc_sample_step is not None:
-        step = _number("", "arc_sample_step", arc_sample_step, expect="a length > 0 m and finite")
+        step = checks.number("", "arc_sample_step", arc_sample_step, expect="a length > 0 m and finite")
     limits = _speed_limits(speed_limits)
     cap = core_max_samples()
     path = _core.FilletPath(w, config.rho, obstacles, dx, dy, step, cap)
@@ -519,7 +516,7 @@ def route_waypoints(route, terrain, *, shortcut: bool = True, slope_limit=None) 
 
         keep = _core.shortcut_route(terrain.elevation, terrain.cell_size[0], terrain.cell_size[1],
                                     np.ascontiguousarray(terrain.obstacles != 0, dtype=np.uint8), cells,
-                                    _slope_limit(slope_limit))
+                                    checks.slope_limit(slope_limit))
     else:
         keep = _core.merge_straight_moves(cells)
     x, y = terrain.metric_xy_of(keep[:, 0], keep[:, 1])

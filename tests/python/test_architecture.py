@@ -25,8 +25,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Set, Tuple
 
-import pytest
-
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / "python" / "offroad"
 
@@ -111,10 +109,21 @@ def private_attributes(root: Path, mods: Dict[str, Path], aliases: Dict[str, Set
         if not names:
             continue
         for node in ast.walk(ast.parse(path.read_text())):
-            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in names
-                    and node.attr.startswith("_") and not node.attr.startswith("__")):
-                out.append(f"{name}:{node.lineno}: uses the private {node.value.id}.{node.attr} of another module")
+            if not (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")):
+                continue
+            owner = _dotted(node.value)  # "checks", or "offroad.base.checks" after a plain import
+            if owner and (owner in names or (owner.split(".")[0] in names and owner in mods)):
+                out.append(f"{name}:{node.lineno}: uses the private {owner}.{node.attr} of another module")
     return out
+
+
+def _dotted(node) -> str:
+    """``a.b.c`` for a chain of names and attributes, else ""."""
+    parts = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    return ".".join([node.id] + parts[::-1]) if isinstance(node, ast.Name) else ""
 
 
 def layer_of(module: str, layers) -> int:
@@ -224,10 +233,15 @@ def test_every_import_resolves_to_a_layer():
     assert check(PACKAGE).unknown == []
 
 
-def test_the_checker_sees_imports_inside_functions():
-    """The real package has imports inside functions (lazy third-party ones); the checker reads offroad's there."""
+def test_the_checker_reads_the_whole_package():
+    """Known edges of the real package are found: relative, absolute, a module taken from its package, a name."""
     _, found, _ = imports_of(PACKAGE)
+    edges = {(i.importer, i.target) for i in found}
     assert len(found) > 100
+    assert ("offroad.planning", "offroad.terrain.model") in edges
+    assert ("offroad.app.cli", "offroad.app.demo") in edges  # from . import demo, study
+    assert ("offroad.replanning.drive", "offroad._core") in edges  # from .. import _core
+    assert ("offroad.output.io", "offroad.output.plots") in edges  # a package's __init__
 
 
 CPP = REPO / "cpp"
@@ -319,6 +333,15 @@ def test_checker_finds_private_names_imported_or_used(tmp_path):
     assert "offroad.base.checks._real" in f.private[0] and "checks._real" in f.private[1]
 
 
+def test_checker_finds_private_names_through_a_plain_import(tmp_path):
+    pkg = write_package(tmp_path, {
+        "base/checks.py": "def _real(v):\n    return v\n",
+        "planning.py": "import offroad.base.checks\n\nX = offroad.base.checks._real(1)\n",
+    })
+    f = check(pkg)
+    assert len(f.private) == 1 and "offroad.base.checks._real" in f.private[0]
+
+
 def test_checker_finds_siblings_and_the_top(tmp_path):
     pkg = write_package(tmp_path, {
         "weather/record.py": "from ..terrain.model import Terrain\n",
@@ -399,6 +422,5 @@ def test_every_docs_link_resolves():
 
 
 def test_anchors_follow_github_rules():
-    assert anchors.__doc__
     p = REPO / "docs" / "controller.md"
     assert {"control-law", "errata", "changing-the-controller"} <= anchors(p)

@@ -326,12 +326,15 @@ def test_weather_rules_at_boundary(name, key):
         assert ": expected " in str(info.value)
 
 
-# drive()'s own options (checked before anything is solved): outcomes at 0, inf, -inf, NaN.
+# drive()'s own options: outcomes at 0, inf, -inf, NaN. Refused before anything is solved; the accepted ones drive.
 DRIVE_OPTIONS = {
     "sensor_range": "RRRR", "sense_interval": "RRRR", "output_dt": "RRRR", "min_speed": "RRRR",
     "reverse_speed": "RRRR", "near_obstacle_speed": "RRRR", "clearance": "RRRR", "field_of_view": "RRRR",
-    "join_expansions": "RRRR",
+    "join_expansions": "RRRR", "max_time": "RARR",  # max_time inf: no limit
 }
+# drive()'s options that belong to a parameter set of the core, checked by its validate(): (set, outcomes)
+DRIVE_DELEGATED = {"max_fraction": ("Replanner", "ARRR"), "control_rate": ("SimulationOptions", "ARRR"),
+                   "rtol": ("SimulationOptions", "RRRR"), "atol": ("SimulationOptions", "RRRR")}
 
 
 @pytest.fixture(scope="module")
@@ -341,20 +344,24 @@ def small_drive():
                 sensor_range=5.0, slope_limit=offroad.DRY_SLOPE_LIMIT)
 
 
-@pytest.mark.parametrize("name", sorted(DRIVE_OPTIONS))
+@pytest.mark.parametrize("name", sorted(DRIVE_OPTIONS) + sorted(DRIVE_DELEGATED))
 @pytest.mark.parametrize("key", KEYS)
 def test_drive_options_at_boundary(small_drive, name, key):
     value = BOUNDARY[key]
-    assert DRIVE_OPTIONS[name][KEYS.index(key)] == R  # every option of drive() refuses these four
+    owner, rules = ("drive", DRIVE_OPTIONS[name]) if name in DRIVE_OPTIONS else DRIVE_DELEGATED[name]
+    if rules[KEYS.index(key)] == A:
+        assert offroad.drive(**{**small_drive, name: value}).reached
+        return
     with pytest.raises(OffroadError) as info:
         offroad.drive(**{**small_drive, name: value})
-    assert str(info.value).startswith(f"drive.{name} = "), str(info.value)
+    assert str(info.value).startswith(f"{owner}.{name} = "), str(info.value)
     assert ": expected " in str(info.value)
 
 
-def test_drive_options_table_covers_every_numeric_option():
+def test_the_drive_tables_cover_every_numeric_option():
     import inspect
 
     numeric = {n for n, p in inspect.signature(offroad.drive).parameters.items()
-               if p.kind is p.KEYWORD_ONLY and n in DRIVE_OPTIONS}
-    assert numeric == set(DRIVE_OPTIONS)
+               if p.kind is p.KEYWORD_ONLY and any(k in str(p.annotation) for k in ("float", "int"))}
+    assert "sensor_range" in numeric and "join_expansions" in numeric
+    assert numeric == set(DRIVE_OPTIONS) | set(DRIVE_DELEGATED)

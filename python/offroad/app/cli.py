@@ -304,9 +304,9 @@ def _simulate_inputs(args):
     else:  # TPSMConfig checks the values (its C++ validate()); the message gains the option's name
         try:
             config = TPSMConfig(v0=args.v0, rho=args.rho, psi_dot_max=args.psi_dot_max)
-        except OffroadError as exc:
-            flag = next((f for f, n in (("--v0", ".v0 "), ("--rho", ".rho "), ("--psi-dot-max", ".psi_dot_max "))
-                         if n in str(exc)), "--v0, --rho or --psi-dot-max")
+        except OffroadError as exc:  # "TPSMConfig.<field> = ...": the option of that field
+            field = re.match(r"TPSMConfig\.(\w+) = ", str(exc))
+            flag = "--" + field.group(1).replace("_", "-") if field else "--v0, --rho or --psi-dot-max"
             raise OffroadError(f"{flag}: {exc}") from None
     return start, goal, offset, weights, config
 

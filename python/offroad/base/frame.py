@@ -52,9 +52,6 @@ class GridFrame:
     def is_metric(self) -> bool:
         return self.x0 is None
 
-    @property
-    def shape(self) -> Tuple[int, int]:
-        return self.rows, self.cols
 
     # --- cell -> point ----------------------------------------------------------------
     def xy(self, row, col) -> Tuple[np.ndarray, np.ndarray]:
@@ -103,22 +100,8 @@ class GridFrame:
             return (self.rows - 1) - math.floor(y / self.dy + 0.5), math.floor(x / self.dx + 0.5)
         return math.floor((self.y0 - y) / self.dy + 0.5), math.floor((x - self.x0) / self.dx + 0.5)
 
-    def row_of_y(self, y) -> np.ndarray:
-        """The row (int64) whose centre line is nearest to y."""
-        return self.nearest(0.0 if self.is_metric else self.x0, y)[0]
-
-    def col_of_x(self, x) -> np.ndarray:
-        """The column (int64) whose centre line is nearest to x."""
-        return self.nearest(x, 0.0 if self.is_metric else self.y0)[1]
-
     def inside(self, row, col) -> np.ndarray:
         """Whether cells (row, col) are on the grid."""
         r = np.asarray(row)
         c = np.asarray(col)
         return (r >= 0) & (r < self.rows) & (c >= 0) & (c < self.cols)
-
-    # --- extents ------------------------------------------------------------------------
-    def centre_extent(self) -> Tuple[float, float, float, float]:
-        """(x_min, y_min, x_max, y_max) of the cell centres: where the surface through them is defined."""
-        (xa, xb), (ya, yb) = self.xy([self.rows - 1, 0], [0, self.cols - 1])
-        return float(xa), float(ya), float(xb), float(yb)

@@ -1183,6 +1183,9 @@ def drive(
         if not isinstance(flag, (bool, np.bool_)):
             raise OffroadError(f"drive.{name} = {flag!r}: expected True or False")
     sense_interval = _positive("sense_interval", sense_interval)
+    if max_time is not None and (isinstance(max_time, bool) or not isinstance(max_time, numbers.Real)
+                                 or not max_time > 0):  # NaN fails too
+        raise OffroadError(f"drive.max_time = {max_time!r}: expected None or a number > 0 [s] (inf: no limit)")
     output_dt = _positive("output_dt", output_dt)
     min_speed = _positive("min_speed", min_speed)
     reverse_speed = _positive("reverse_speed", reverse_speed)

@@ -114,7 +114,7 @@ def window_bounds(shape, cell_size, position, sensor_range) -> Tuple[int, int, i
         raise OffroadError(f"shape must be (rows, cols), got {shape!r}"[:300]) from None
     dx, dy = _cell_size(cell_size)
     px, py = _position(position)
-    return _bounds(rows, cols, dx, dy, px, py, _range(sensor_range))
+    return _bounds(GridFrame.metric((rows, cols), (dx, dy)), px, py, _range(sensor_range))
 
 
 def _position(position) -> Tuple[float, float]:
@@ -130,12 +130,13 @@ def _range(sensor_range) -> float:
     return checks.number("", "sensor_range", sensor_range, expect="a finite number > 0 [m]")
 
 
-def _bounds(rows, cols, dx, dy, px, py, R) -> Tuple[int, int, int, int]:
+def _bounds(frame: GridFrame, px, py, R) -> Tuple[int, int, int, int]:
+    rows, cols, dx, dy = frame.rows, frame.cols, frame.dx, frame.dy
     u, v, nu, nv = px / dx, py / dy, R / dx, R / dy
     if not all(math.isfinite(q) for q in (u, v, nu, nv)):  # cells of 1e-300 m and the like
         raise OffroadError(f"position ({px!r}, {py!r}) m and sensor_range {R!r} m are beyond the float range in cells "
                            f"of ({dx!r}, {dy!r}) m")
-    r, c = GridFrame.metric((rows, cols), (dx, dy)).nearest_cell(px, py)
+    r, c = frame.nearest_cell(px, py)
     nr, nc = int(math.ceil(nv)) + 1, int(math.ceil(nu)) + 1
     return max(0, r - nr), min(rows, r + nr + 1), max(0, c - nc), min(cols, c + nc + 1)
 
@@ -194,12 +195,13 @@ def visible_window(blocked, cell_size, position, sensor_range, *, heading: float
             raise OffroadError(f"field_of_view must be an angle in (0, 2 pi] radians or None, got {field_of_view!r}")
     occlusion, faces = _flag("occlusion", occlusion), _flag("faces", faces)
     rows, cols = b.shape
-    r0, r1, c0, c1 = _bounds(rows, cols, dx, dy, px, py, R)
+    frame = GridFrame.metric((rows, cols), (dx, dy))
+    r0, r1, c0, c1 = _bounds(frame, px, py, R)
     h, w = max(0, r1 - r0), max(0, c1 - c0)
     if h == 0 or w == 0:
         return r0, c0, np.zeros((h, w), dtype=bool)
     # range and field of view (the rule without occlusion)
-    cx, cy = GridFrame.metric((rows, cols), (dx, dy)).xy(np.arange(r0, r1)[:, None], np.arange(c0, c1)[None, :])
+    cx, cy = frame.xy(np.arange(r0, r1)[:, None], np.arange(c0, c1)[None, :])
     ddx, ddy = cx - px, cy - py
     d2 = ddx * ddx + ddy * ddy
     seen = d2 <= R * R
@@ -218,18 +220,18 @@ def visible_window(blocked, cell_size, position, sensor_range, *, heading: float
     if not todo.any() or not win.any():
         return r0, c0, seen
     ti = np.argwhere(todo)
-    hidden = _occluded(win, (dx, dy), rows, r0, c0, px, py, ti)
+    v0, u0 = (float(q) for q in frame.fractional(px, py))  # the sensor in (col, row) units
+    hidden = _occluded(win, (dx, dy), r0, c0, u0, v0, ti)
     if faces:
-        _faces_seen(win, (dx, dy), rows, r0, c0, px, py, ti, hidden)
+        _faces_seen(win, (dx, dy), r0, c0, u0, v0, ti, hidden)
     out = seen.copy()
     out[ti[hidden, 0], ti[hidden, 1]] = False
     return r0, c0, out
 
 
-def _faces_seen(win, cell, rows, r0, c0, px, py, ti, hidden) -> None:
-    """Clears ``hidden`` for the blocked targets one of whose faces towards the sensor is in sight."""
-    dx, dy = cell
-    v0, u0 = (float(q) for q in GridFrame.metric((rows, 1), cell).fractional(px, py))
+def _faces_seen(win, cell, r0, c0, u0, v0, ti, hidden) -> None:
+    """Clears ``hidden`` for the blocked targets one of whose faces towards the sensor (at column u0, row v0, in
+    cells) is in sight."""
     k = np.flatnonzero(hidden & win[ti[:, 0], ti[:, 1]])
     if not len(k):
         return
@@ -239,7 +241,7 @@ def _faces_seen(win, cell, rows, r0, c0, px, py, ti, hidden) -> None:
         turned = (ou * (u0 - fu) > 0) | (ov * (v0 - fv) > 0)  # the sensor on the outer side of the face
         sel = np.flatnonzero(turned & hidden[k])
         if len(sel):
-            clear = ~_occluded(win, cell, rows, r0, c0, px, py, ti[k[sel]],
+            clear = ~_occluded(win, cell, r0, c0, u0, v0, ti[k[sel]],
                                ends=np.column_stack([fu[sel], fv[sel]]))
             hidden[k[sel[clear]]] = False
 
@@ -254,8 +256,9 @@ _PIECES = 8
 _PIECE_CELLS = 16.0
 
 
-def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray:
-    """For each target (window row, col): whether a blocked cell of ``win`` stops the segment to its centre.
+def _occluded(win, cell, r0, c0, u0, v0, targets, ends=None) -> np.ndarray:
+    """For each target (window row, col): whether a blocked cell of ``win`` stops the segment from the sensor (at
+    column u0, row v0 of the grid, in cells) to the target's centre.
 
     ``ends`` (n, 2): the segments' ends in grid (col, row) units instead of the
     centres (a point of the target's box: the midpoint of one of its faces).
@@ -271,7 +274,6 @@ def _occluded(win, cell, rows, r0, c0, px, py, targets, ends=None) -> np.ndarray
     """
     n = len(targets)
     hidden = np.zeros(n, dtype=bool)
-    v0, u0 = (float(q) for q in GridFrame.metric((rows, 1), cell).fractional(px, py))  # the sensor in cells
     tr, tc = targets[:, 0], targets[:, 1]
     gr, gc = tr + r0, tc + c0  # the targets' grid rows and cols
     ut, vt = (gc.astype(np.float64), gr.astype(np.float64)) if ends is None else (ends[:, 0], ends[:, 1])
@@ -381,11 +383,7 @@ def _vertical_line_stops(s, act, tf, lo, hi, hid) -> None:
     j, fl, fr, corner, valid = cross
     col = s.col_v[act][:, None] + s.su[act][:, None] * j
     row = fl + (fr >= 0.5) - (s.r0 - 1)
-    if s.off_grid:
-        col, row = np.clip(col, 0, s.w + 1), np.clip(row, 0, s.h + 1)
-    f = (row * s.W + col).astype(np.int64)
-    hit = s.flat.take(f, mode="clip") & (f != tf) & valid & ~corner
-    hid |= hit.any(axis=1)
+    col = _stops_at(s, row, col, tf, valid & ~corner, hid)
     corner &= valid
     if corner.any():  # the cell entered is the diagonal one; the two it passes between together
         _corner_stops(s, act, tf, fl, col, corner, hid)
@@ -425,11 +423,18 @@ def _horizontal_line_stops(s, act, tf, lo, hi, hid) -> None:
         corner[ii[~crossed], jj[~crossed]] = False
     row = s.row_h[act][:, None] + s.sv[act][:, None] * j
     col = fl + (fr >= 0.5) - (s.c0 - 1)
+    _stops_at(s, row, col, tf, valid & ~corner, hid)
+
+
+def _stops_at(s, row, col, tf, ordinary, hid) -> np.ndarray:
+    """Marks in ``hid`` the segments whose cell entered at an ``ordinary`` crossing (padded window row, col; off
+    the grid clipped onto its False border) is blocked and not the target; returns the (clipped) columns."""
     if s.off_grid:
         col, row = np.clip(col, 0, s.w + 1), np.clip(row, 0, s.h + 1)
     f = (row * s.W + col).astype(np.int64)
-    hit = s.flat.take(f, mode="clip") & (f != tf) & valid & ~corner
+    hit = s.flat.take(f, mode="clip") & (f != tf) & ordinary
     hid |= hit.any(axis=1)
+    return col
 
 
 def _crossings(lo, hi, a, b, thr):
