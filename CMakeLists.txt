@@ -78,6 +78,7 @@ add_library(offroad
   cpp/src/simulation.cpp
   cpp/src/surface.cpp
   cpp/src/terrain_grid.cpp
+  cpp/src/threads.cpp
   cpp/src/trajectory.cpp
   cpp/src/value_iteration.cpp
   cpp/src/vehicle.cpp

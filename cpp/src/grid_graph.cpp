@@ -1,4 +1,5 @@
 #include "offroad/grid_graph.hpp"
+#include "offroad/threads.hpp"
 
 #include "detail/format.hpp"
 #include "detail/move.hpp"
@@ -112,7 +113,7 @@ void GridGraph::recompute_edge_stats() {
   };
   Sums halves[2];
   const Index mid = rows_ / 2;
-  if (size() >= (Index{1} << 18) && std::thread::hardware_concurrency() > 1) {
+  if (size() >= (Index{1} << 18) && max_threads() > 1) {
     std::thread other(sum_rows, Index{0}, mid, std::ref(halves[0]));
     sum_rows(mid, rows_, halves[1]);
     other.join();

@@ -16,6 +16,7 @@
 // policy; should it change something, the changed cells are swept again.
 
 #include "detail/bellman.hpp"
+#include "offroad/threads.hpp"
 
 #include <algorithm>
 #include <functional>
@@ -264,7 +265,7 @@ class TileSweeps {
 void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::int64_t& iterations,
                      std::int64_t& cell_updates, std::int64_t& full_passes) {
   const Index n = mc.rows * mc.cols;
-  const int threads = n >= (Index{1} << 18) && std::thread::hardware_concurrency() > 1 ? 2 : 1;
+  const int threads = n >= (Index{1} << 18) && max_threads() > 1 ? 2 : 1;
   TileSweeps sweeps(mc, v);
   sweeps.touch_from_outside(goal);
   std::int64_t passes = 0;
@@ -345,7 +346,7 @@ void policy_pass(const MoveCosts& mc, Index goal, double* v, std::uint8_t* polic
   // A Jacobi pass: V is only read, and improvements are applied after it, so
   // large grids are split between two threads.
   std::vector<std::pair<Index, double>> parts[2];
-  const bool split = mc.rows * mc.cols >= (Index{1} << 18) && std::thread::hardware_concurrency() > 1;
+  const bool split = mc.rows * mc.cols >= (Index{1} << 18) && max_threads() > 1;
   if (split) {
     const Index mid = mc.rows / 2;
     std::thread other([&] { policy_rows(mc, v, policy, 0, mid, parts[0]); });

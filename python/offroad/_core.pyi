@@ -20,6 +20,12 @@ def sundials_version() -> str:
 def eigen_version() -> str:
     """Version of Eigen offroad was compiled with."""
 
+def max_threads() -> int:
+    """The most threads a solve may use (OFFROAD_THREADS, else OMP_NUM_THREADS, else the hardware's)."""
+
+def set_max_threads(n: int) -> None:
+    """Sets the most threads a solve may use (n >= 1), or back to the environment's default with n = 0."""
+
 class Route:
     """A route from a start cell to the goal along the optimal policy, with the paper's Table I metrics."""
 

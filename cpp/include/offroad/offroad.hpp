@@ -13,5 +13,6 @@
 #include "offroad/simulation.hpp"
 #include "offroad/surface.hpp"
 #include "offroad/terrain_grid.hpp"
+#include "offroad/threads.hpp"
 #include "offroad/trajectory.hpp"
 #include "offroad/vehicle.hpp"

@@ -20,12 +20,21 @@ one solve within about 12.5 GB.
 
 ``max_samples`` (``OFFROAD_MAX_SAMPLES``, default 10 million): the largest
 number of simulation outputs or control samples of one run (16 numbers each).
+
+``threads`` (``OFFROAD_THREADS``, else ``OMP_NUM_THREADS``, else the
+machine's): the most threads one solve may use. Value iteration and the cost
+weights' sums run on two threads on grids of 2^18 cells or more when this is 2
+or more. Several solves side by side (the worker processes of a sweep) should
+each have one: Dask's nanny sets ``OMP_NUM_THREADS=1`` in the workers it
+starts, and offroad follows it. The environment is read once, when offroad is
+imported. Set ``limits.threads = 0`` to go back to that default.
 """
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
 
+from .. import _core
 from .._core import OffroadError
 
 __all__ = ["Limits", "limits", "check_cells", "check_samples", "core_max_samples"]
@@ -55,6 +64,19 @@ class Limits:
     max_cells: int = _DEFAULT_MAX_CELLS
     max_samples: int = _DEFAULT_MAX_SAMPLES
 
+    @property
+    def threads(self) -> int:
+        """The most threads a solve may use (kept by the compiled core, for every solve of this process)."""
+        return _core.max_threads()
+
+    @threads.setter
+    def threads(self, n) -> None:
+        import numbers
+
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 0:
+            raise OffroadError(f"limits.threads = {n!r}: expected an integer >= 1, or 0 for the environment's default")
+        _core.set_max_threads(int(n))
+
     @classmethod
     def from_env(cls) -> "Limits":
         return cls(max_cells=_env_int("OFFROAD_MAX_CELLS", _DEFAULT_MAX_CELLS),
@@ -63,6 +85,10 @@ class Limits:
 
 #: The limits in force (a :class:`Limits`); its attributes may be changed.
 limits = Limits.from_env()
+# The core reads its default thread count from the environment once, when first asked: ask now, so that the
+# default is the environment's as offroad was imported (a LocalCluster started later writes OMP_NUM_THREADS=1
+# into this process's environment for the workers it spawns).
+_core.max_threads()
 
 
 def _gib(nbytes: float) -> str:
