@@ -12,7 +12,8 @@ The package is layered, and data flows one way (``tests/python/test_architecture
 checks it): :mod:`.base` (errors, constants, checks, limits, grid frames) ->
 :mod:`.terrain` and :mod:`.weather` (ingestion) -> :mod:`.planning` ->
 :mod:`.local_path` -> :mod:`.control` -> :mod:`.replanning` -> :mod:`.output`
-(files, figures, report) -> :mod:`.app` (command line, studies, demo). A module
+(files, figures, report) -> :mod:`.sweeps` (trafficability sweeps, on Dask) -> :mod:`.app`
+(command line, studies, demo). A module
 imports only from its own layer or the layers before it.
 """
 from ._core import Surface, __version__, eigen_version, sundials_version
@@ -30,6 +31,8 @@ from .control import ActuatorLimits, SimulationResult, VehicleParams, simulate
 from . import replanning
 from .replanning import DriveResult, RepairStats, ReplanEvent, Replanner, drive
 from .output import plots
+from . import sweeps
+from .sweeps import SweepResult, load_spec, sweep
 
 __all__ = [
     "ActuatorLimits",
@@ -38,6 +41,10 @@ __all__ = [
     "ReplanEvent",
     "Replanner",
     "drive",
+    "SweepResult",
+    "load_spec",
+    "sweep",
+    "sweeps",
     "replanning",
     "SimulationResult",
     "VehicleParams",

@@ -53,6 +53,7 @@ __all__ = [
     "Trajectory",
     "TrajectorySample",
     "plan_local_path",
+    "route_surface",
     "route_waypoints",
     "terrain_surface",
     "trajectory_from_route",
@@ -530,3 +531,21 @@ def trajectory_from_route(route, terrain, config: Optional[TPSMConfig] = None, *
     if len(w) < 2:
         raise OffroadError("the route is a single cell (start == goal): there is no path to drive")
     return plan_local_path(w, config, terrain, surface=surface)
+
+
+#: Cells of terrain kept around a route's bounding box when its surface is splined.
+SURFACE_MARGIN_CELLS = 32
+
+
+def route_surface(terrain, route, margin_cells: int = SURFACE_MARGIN_CELLS):
+    """The C2 surface of the terrain around a route, in the terrain's own metric frame.
+
+    Only the route's bounding box plus ``margin_cells`` is splined
+    (:func:`terrain_surface` with a window).
+    """
+
+    cells = np.asarray(route.cells)
+    rows, cols = terrain.shape
+    r0, c0 = (max(0, int(v) - margin_cells) for v in cells.min(axis=0))
+    r1, c1 = (min(n, int(v) + margin_cells + 1) for v, n in zip(cells.max(axis=0), (rows, cols)))
+    return terrain_surface(terrain, (r0, r1, c0, c1))

@@ -11,7 +11,8 @@ bottom (a module may import from its own layer or any layer below, never above):
     4  offroad.control
     5  offroad.replanning
     6  offroad.output                           (files, figures, report)
-    7  offroad.app                              (command line, studies, demo)
+    7  offroad.sweeps                           (trafficability sweeps, serial or on Dask)
+    8  offroad.app                              (command line, studies, demo)
        offroad (the package's __init__) and offroad.__main__ sit on top: nothing imports them.
 
 The checker runs on the real package and, to show that each rule can fail, on small packages written here.
@@ -32,7 +33,7 @@ LAYERS: Tuple[Tuple[str, int], ...] = (
     ("offroad._core", 0), ("offroad.base", 0), ("offroad.data", 0),
     ("offroad.terrain", 1), ("offroad.weather", 1),
     ("offroad.planning", 2), ("offroad.local_path", 3), ("offroad.control", 4),
-    ("offroad.replanning", 5), ("offroad.output", 6), ("offroad.app", 7),
+    ("offroad.replanning", 5), ("offroad.output", 6), ("offroad.sweeps", 7), ("offroad.app", 8),
 )
 TOP = ("offroad", "offroad.__main__")  # the facade: imports everything, imported by nothing
 

@@ -433,7 +433,8 @@ def test_readme_replanning_examples_run(monkeypatch):
     matplotlib.use("Agg")
     root = Path(__file__).resolve().parents[2]
     text = root.joinpath("README.md").read_text()
-    section = text[text.index("## Online replanning"):text.index("## How value iteration is solved")]
+    start = text.index("## Online replanning")
+    section = text[start:text.index("\n## ", start + 1)]
     blocks = [b.split("```", 1)[0] for b in section.split("```python")[1:]]
     assert len(blocks) == 2
     monkeypatch.chdir(root)

@@ -250,6 +250,31 @@ def test_the_demo_report_reads_well(demo_report):
     assert {p.name for p in path.parent.iterdir() if p.is_file()} <= listed
 
 
+def test_the_demo_sweeps_a_year_on_dask_and_its_report_shows_the_calendar(demo_report):
+    import pyarrow.parquet as pq
+
+    import offroad
+    from offroad.app.demo import CASES, sweep_spec
+
+    path, summary = demo_report
+    sw = summary["sweep"]
+    assert sw["fallback"] is None and sw["stats"]["mode"] == "dask" and sw["stats"]["workers"] >= 1
+    assert sw["stats"]["rows"] == 365 * 2 * 3  # days x vehicles x (start, goal) pairs
+    text = path.read_text()
+    assert "sweep/calendar.png" in text and "A season of weather" in text
+    sweep_page = path.parent / "sweep" / "report.html"
+    check_page(sweep_page.read_text(), sweep_page.parent)
+    # the rows the demo wrote equal a serial sweep of the same spec, here
+    case = next(c for c in CASES if c.key == "mountainous")
+    terrain = offroad.load_terrain(offroad.data.embedded(case.file), crs=case.crs)
+    serial = offroad.sweep(sweep_spec(case, terrain), workers=0).routes()
+    assert pq.read_table(path.parent / "sweep" / "routes.parquet").equals(serial)
+    # the wet days cut the paper car off from a goal that the tracked vehicle still reaches
+    frac = {(a["vehicle"], a["site"]): a["fraction_reachable"] for a in sw["access"]}
+    assert min(frac[("paper car", g)] for g in case.goals) < 1.0
+    assert all(frac[("tracked", g)] == 1.0 for g in case.goals)
+
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 
 PROBE = """<script>

@@ -19,6 +19,7 @@ from ..base.params import validated
 from ..local_path import TPSMConfig, trajectory_from_route
 from ..output.io import OutputDir
 from ..output.report import Report
+from ..sweeps import SWEEP_FILES, load_spec, sweep
 from ..terrain.lidar import lidar_info
 from ..terrain.load import load_terrain
 from ..weather.readers import load_weather
@@ -86,6 +87,10 @@ def _demo(args: argparse.Namespace) -> int:
     print(f"\nTracking (LiDAR red route, dry): {s['length_m']:.2f} m in {s['duration_s']:.2f} s"
           f"{'' if s['ok'] else ' (FAILED at ' + format(s['end_time_s'], '.2f') + ' s)'}, max |E| "
           f"{s['max_error_m']:.4f} m, RMS {s['rms_error_m']:.4f} m, min F_N {s['min_normal_force_n']:.0f} N")
+    sw = summary["sweep"]
+    print(f"\nSweep (2015, mountainous DEM): {sw['stats']['solves']} solves, {sw['stats']['rows']} rows, "
+          f"{sw['stats']['mode']} ({sw['stats']['workers']} workers): "
+          + ", ".join(f"{a['vehicle']} -> {a['site']} {100 * a['fraction_reachable']:.0f}%" for a in sw["access"]))
     print(f"\nReport: {summary['report']}  ({summary['seconds']:.1f} s)")
     return EXIT_OK
 
@@ -372,6 +377,64 @@ def _simulate_exit(args, out, route, s_, summary) -> int:
     return EXIT_OK
 
 
+class _Bar:
+    """A progress bar of solves on stderr: redrawn in place on a terminal, a line every 10 % otherwise."""
+
+    def __init__(self, enabled: bool):
+        self.enabled, self.tty, self.t0, self.shown = enabled, sys.stderr.isatty(), time.perf_counter(), -1
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled or total <= 0:
+            return
+        tenth = 10 * done // total
+        if not self.tty and tenth == self.shown:
+            return
+        self.shown = tenth
+        filled = 30 * done // total
+        line = (f"[{'#' * filled}{'.' * (30 - filled)}] {done}/{total} solves, "
+                f"{time.perf_counter() - self.t0:.1f} s")
+        sys.stderr.write(("\r" + line + ("\n" if done == total else "")) if self.tty else line + "\n")
+        sys.stderr.flush()
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    if args.workers is not None and args.scheduler:
+        raise OffroadError("give --scheduler ADDRESS or --workers N, not both")
+    if args.workers is not None and args.workers < 0:
+        raise OffroadError(f"--workers must be >= 0 (0: serially, in this process), got {args.workers}")
+    spec = load_spec(args.spec)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise OffroadError(f"--out {out} exists and is not a folder")
+    for name in SWEEP_FILES:  # refused before any solve, as OutputDir refuses at the end
+        if (out / name).resolve() in {Path(p).resolve() for p in spec.inputs() + [args.spec]}:
+            raise OffroadError(f"refusing to overwrite the input {out / name}: choose another --out folder")
+    if not args.quiet:
+        where = (f"the Dask scheduler {args.scheduler}" if args.scheduler else "this process" if args.workers == 0
+                 else f"a local Dask cluster of {args.workers or 'one per core'} worker process(es)")
+        print(f"offroad sweep: {len(spec.vehicles)} vehicle(s), {len(spec.pairs())} route(s) a day, on {where}",
+              file=sys.stderr)
+    def started(info):
+        if info.get("dashboard") and not args.quiet:
+            print(f"offroad sweep: Dask dashboard at {info['dashboard']}", file=sys.stderr)
+
+    result = sweep(spec, args.scheduler or None, workers=args.workers, progress=_Bar(not args.quiet), started=started)
+    path = result.write(out)
+    summary = {"out": str(path), "report": str(path / "report.html"), **result.stats()}
+    if args.json:
+        print(json.dumps(summary, indent=1, default=str))
+        return EXIT_OK
+    for a in result.access():
+        frac = "N/A" if a["fraction_reachable"] is None else f"{100 * a['fraction_reachable']:.0f}%"
+        spell = f", longest cut-off {a['longest_cutoff_days']} day(s) from {a['longest_cutoff_first']}" \
+            if a["longest_cutoff_days"] else ""
+        print(f"  {a['vehicle']} -> {a['site']}: reachable {frac} of {a['days']}{spell}"
+              + (f" ({a['note']})" if a["note"] else ""))
+    print(f"\n{summary['rows']} rows from {summary['solves']} solves in {summary['seconds']:.1f} s; "
+          f"report: {summary['report']}")
+    return EXIT_OK
+
+
 _LIDAR = (".las", ".laz")
 _WEATHER = (".csv", ".dly")
 
@@ -459,6 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_simulate_parser(sub)
     _add_info_parser(sub)
     _add_weather_parser(sub)
+    _add_sweep_parser(sub)
     return parser
 
 
@@ -555,6 +619,24 @@ def _add_weather_parser(sub) -> None:
                               "or assume dry (said in the reasons)")
     weather.add_argument("--json", action="store_true", help="print the decision as JSON")
     weather.set_defaults(func=_weather)
+
+
+def _add_sweep_parser(sub) -> None:
+    p = sub.add_parser("sweep", help="routes for many sites, vehicles and days (a season of weather), on Dask",
+                       description="Run a trafficability sweep described by a TOML spec (terrain, sites, routes, "
+                                   "weather and dates, vehicles; see the README): one route solve per vehicle, "
+                                   "condition and goal, as Dask tasks on a local cluster (one worker process per "
+                                   "core), on a running scheduler (--scheduler), or serially (--workers 0). Writes "
+                                   "routes.parquet (GeoParquet), access.csv, access.geojson, a calendar and a map "
+                                   "figure, summary.json and report.html to --out.")
+    p.add_argument("spec", help="the sweep spec (TOML)")
+    p.add_argument("--out", required=True, help="folder for the results (created; inputs are never overwritten)")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: one per core); 0 runs serially in this process")
+    p.add_argument("--json", action="store_true", help="print the run's figures as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=_sweep)
 
 
 #: Options whose value is a pair A,B that may start with a minus sign (western longitudes, southern latitudes,

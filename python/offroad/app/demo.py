@@ -29,6 +29,7 @@ from ..output import plots
 from ..output.io import OutputDir
 from ..output.report import Report
 from ..replanning.scenario import demo_scenario
+from ..sweeps import sweep, write_sweep_files
 from ..terrain.load import load_terrain
 from ..weather.readers import load_weather
 from .study import TABLE_COLUMNS, plan_study, simulate_study, table_markdown
@@ -121,8 +122,10 @@ def run_demo(out_dir, *, progress=None) -> dict:
         lpp = _lpp_section(rep, out)
         s = _tracking_section(rep, out, cases["lidar"], conditions, progress)
         d = _replanning_section(rep, out, cases["lidar"][1], progress)
+        sw = _sweep_section(rep, out, cases["mountainous"], progress)
         elapsed = time.perf_counter() - t_start
         summary = _summary(out, weather_path, record, conditions, cases, all_rows, lpp, s, d, elapsed)
+        summary["sweep"] = sw
         out.json("summary.json", summary)
         report_path = _files_section(rep, out, elapsed)
         summary["report"] = str(report_path)
@@ -293,6 +296,65 @@ def _replanning_section(rep, out, terrain, progress) -> dict:
                "the new one")
     out.json("replanning.json", d)
     return d
+
+
+#: The demo sweep's two vehicles: the paper's limits, and a tracked vehicle that climbs steeper and counts a
+#: day wet only after more rain.
+SWEEP_VEHICLES = (
+    {"name": "paper car"},
+    {"name": "tracked", "dry_slope_deg": 12.0, "wet_slope_deg": 6.0, "weights": "balanced",
+     "rules": {"rain_mm": 10.0, "lookback_days": 2}},
+)
+
+
+def sweep_spec(case, terrain) -> dict:
+    """The demo sweep: the mountainous DEM, its start and goals as lon/lat sites, a year of the real weather."""
+    cells = {"start": case.start, **case.goals}
+    points = []
+    for name, (r, c) in cells.items():
+        lon, lat = terrain.lonlat_of(r, c)
+        points.append({"name": name, "lon": float(lon), "lat": float(lat)})
+    return {"terrain": {"path": str(embedded(case.file)), "crs": case.crs}, "sites": {"points": points},
+            "routes": {"starts": ["start"]},
+            "weather": {"path": str(embedded(WEATHER_FILE)), "start": "2015-01-01", "end": "2015-12-31"},
+            "vehicles": [dict(v) for v in SWEEP_VEHICLES]}
+
+
+def _run_sweep(spec: dict, progress):
+    """The sweep on a local Dask cluster (two worker processes at most); serially when no cluster can start."""
+    import os
+
+    step = progress("sweeping a year of weather on Dask") if progress else None
+    try:
+        try:
+            return sweep(spec, workers=min(2, os.cpu_count() or 1)), None
+        except (OSError, RuntimeError, TimeoutError) as exc:  # no local cluster here: the same rows serially
+            return sweep(spec, workers=0), f"the local Dask cluster did not start ({exc}); run serially"
+    finally:
+        if step:
+            step.done()
+
+
+def _sweep_section(rep, out, mountainous, progress) -> dict:
+    """A year of the real weather, the mountainous DEM's sites, two vehicles: which goal each reaches, day by day."""
+    case, terrain, _ = mountainous
+    res, fallback = _run_sweep(sweep_spec(case, terrain), progress)
+    files = write_sweep_files(res, out, prefix="sweep/")
+    st = res.stats()
+    rep.heading("A season of weather: which goals each vehicle reaches, day by day")
+    rep.paragraph(f"offroad sweep on the mountainous DEM: its start and three goals, every day of 2015 decided dry or "
+                  f"wet from the weather record (each vehicle with its own rules), two vehicles. {st['solves']} "
+                  f"solves (one per vehicle, condition and goal) gave {files['rows']} route rows, "
+                  + (f"on a local Dask cluster of {st['workers']} worker processes" if st["mode"] == "dask"
+                     else "serially") + f", in {st['seconds']:.1f} s" + (f" ({fallback})" if fallback else "") +
+                  ". The paper car (tan 6.90 / 2.77 deg, wet after 2.5 mm in 3 days) loses the far goal on wet days; "
+                  "the tracked vehicle (tan 12 / 6 deg, wet after 10 mm in 2 days) does not. The sweep's own "
+                  "report, GeoParquet routes and access table are in sweep/.")
+    rep.table(["vehicle", "goal", "reachable (share of days)", "longest cut-off (days)", "from"],
+              [[a["vehicle"], a["site"], a["fraction_reachable"], a["longest_cutoff_days"], a["longest_cutoff_first"]]
+               for a in files["access"]])
+    rep.figures(files["figures"])
+    return {"stats": st, "access": files["access"], "fallback": fallback}
 
 
 def _summary(out, weather_path, record, conditions, cases, all_rows, lpp, s, d, elapsed) -> dict:

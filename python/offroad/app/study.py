@@ -20,7 +20,7 @@ import numpy as np
 
 from ..base.errors import OffroadError
 from ..control import simulate
-from ..local_path import TPSMConfig, terrain_surface, trajectory_from_route
+from ..local_path import TPSMConfig, route_surface, trajectory_from_route
 from ..output import plots
 from ..output.io import OutputDir, route_features
 from ..planning import solve_grid
@@ -298,23 +298,6 @@ def table_markdown(rows: List[dict], conditions: List[str]) -> str:
 
 #: Cells of terrain kept around a route's bounding box for the surface the car drives on (the spline's
 #: dependence on far cells decays by 2 - sqrt(3) = 0.27 a cell, so 32 cells leave no trace at the route).
-SURFACE_MARGIN_CELLS = 32
-
-
-def route_surface(terrain, route, margin_cells: int = SURFACE_MARGIN_CELLS):
-    """The C2 surface of the terrain around a route, in the terrain's own metric frame.
-
-    Only the route's bounding box plus ``margin_cells`` is splined
-    (:func:`offroad.local_path.terrain_surface` with a window).
-    """
-
-    cells = np.asarray(route.cells)
-    rows, cols = terrain.shape
-    r0, c0 = (max(0, int(v) - margin_cells) for v in cells.min(axis=0))
-    r1, c1 = (min(n, int(v) + margin_cells + 1) for v, n in zip(cells.max(axis=0), (rows, cols)))
-    return terrain_surface(terrain, (r0, r1, c0, c1))
-
-
 def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=None, prefix: str = "",
                    control_rate: Optional[float] = 20.0, initial_offset=(0.3, 0.4), label: str = "route",
                    progress=None, stages: Optional[StageLog] = None, trajectory=None, surface=None) -> dict:

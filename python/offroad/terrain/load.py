@@ -1,6 +1,7 @@
 """``load_terrain``: any DEM a user has (raster or LiDAR) into a Terrain, with its options applied."""
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 from typing import Mapping, Optional, Tuple
@@ -11,7 +12,15 @@ from .lidar import grid_lidar
 from .model import Terrain
 from .raster import apply_landcover, read_raster
 
-__all__ = ["load_terrain"]
+__all__ = ["is_url", "load_terrain"]
+
+#: A URL (``https://``, ``s3://``...) or a GDAL virtual path (``/vsicurl/...``): handed to GDAL as written.
+_URL = re.compile(r"^(?:[a-z][a-z0-9+.-]*://|/vsi[a-z0-9_]+/)", re.IGNORECASE)
+
+
+def is_url(path) -> bool:
+    """Whether ``path`` is a URL or a GDAL virtual path (read by GDAL as given, not as a local file)."""
+    return isinstance(path, str) and bool(_URL.match(path))
 
 # --- loading ------------------------------------------------------------------------------
 _LIDAR_SUFFIXES = (".las", ".laz")
@@ -81,14 +90,14 @@ def load_terrain(
         A missing or unreadable file, no CRS, a rotated raster, an empty area,
         naming the file and the problem.
     """
-    p = Path(path)
-    if not p.exists():
-        raise OffroadError(f"{show(p)}: no such file")
-    if p.is_dir():
-        raise OffroadError(f"{show(p)}: is a directory, expected a DEM or LiDAR file")
-    if p.stat().st_size == 0:
-        raise OffroadError(f"{show(p)}: the file is empty")
-    if p.suffix.lower() in _LIDAR_SUFFIXES:
+    if is_url(path):
+        if Path(path.split("?")[0]).suffix.lower() in _LIDAR_SUFFIXES:
+            raise OffroadError(f"{show(path)}: a LiDAR tile is read from a local file; download it first")
+        p = path  # GDAL reads it (rasterio.open takes the text as is)
+    else:
+        p = Path(path)
+        _check_local_file(p)
+    if not isinstance(p, str) and p.suffix.lower() in _LIDAR_SUFFIXES:
 
         t = grid_lidar(p, resolution=resolution, crs=crs, z_unit=z_unit, vegetation_height=vegetation_height,
                        fill_holes=fill_holes, bounds=bounds)
@@ -107,3 +116,12 @@ def load_terrain(
     for w in t.warnings:
         warnings.warn(w, OffroadWarning, stacklevel=2)
     return t
+
+
+def _check_local_file(p: Path) -> None:
+    if not p.exists():
+        raise OffroadError(f"{show(p)}: no such file")
+    if p.is_dir():
+        raise OffroadError(f"{show(p)}: is a directory, expected a DEM or LiDAR file")
+    if p.stat().st_size == 0:
+        raise OffroadError(f"{show(p)}: the file is empty")

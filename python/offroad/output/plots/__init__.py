@@ -17,6 +17,8 @@ cheap checks on the data), for a report to print in place of the figure.
 
 The figures live in :mod:`.maps` (terrain, routes, values, obstacles), :mod:`.path` (local path,
 speed, tracking), :mod:`.replanning` (drives) and share :mod:`.common` (downsampling, map axes, saving).
+:mod:`.sweep` draws a trafficability sweep over many sites, vehicles and days: a site x day calendar per vehicle
+and a map of how often each site was reachable.
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from .maps import OBSTACLE_COLOURS, plot_obstacles, plot_routes, plot_terrain, p
 from .path import plot_local_path, plot_path_3d, plot_speed_profile, plot_tracking
 from .replanning import (CUSP_LABEL, CUSP_MARKER, REPLAN_COLOURS, REVERSE_LABEL, REVERSE_STYLE, plot_replanning,
                          plot_replanning_frames, save_replanning_figures)
+from .sweep import plot_sweep_access, plot_sweep_calendar
 
 __all__ = [
     "CUSP_LABEL",
@@ -49,6 +52,8 @@ __all__ = [
     "plot_replanning_frames",
     "plot_routes",
     "plot_speed_profile",
+    "plot_sweep_access",
+    "plot_sweep_calendar",
     "plot_terrain",
     "plot_tracking",
     "plot_values",

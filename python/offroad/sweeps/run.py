@@ -1,0 +1,212 @@
+"""``offroad.sweep``: the days mapped to conditions, one task per (vehicle, condition, goal), run serially or on
+Dask (a LocalCluster of processes, a scheduler address or a Client), and the rows gathered."""
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import os
+import time
+import uuid
+import warnings
+from typing import Callable, List, Optional, Tuple
+
+import numpy as np
+
+from ..base.errors import OffroadError, OffroadWarning
+from ..weather.readers import load_weather
+from ..weather.record import WeatherDataMissing
+from .result import SweepResult
+from .spec import SweepSpec, load_spec
+from .tasks import SolveJob, preview, solve_job
+
+__all__ = ["decide_days", "plan_jobs", "sweep"]
+
+CONDITIONS = ("dry", "wet")
+#: How long to try to reach a scheduler given by address.
+CONNECT_TIMEOUT = "30s"
+Progress = Callable[[int, int], None]
+
+
+def decide_days(spec: SweepSpec) -> Tuple[list, np.ndarray, list]:
+    """(columns, labels, warnings): the dates (or the conditions of a sweep without weather), and each vehicle's
+    condition on each of them, a (vehicles, columns) array of 'dry', 'wet' or '' (a skipped day, no data)."""
+    w = spec.weather
+    if w.path is None:
+        cols = list(w.conditions)
+        return cols, np.array([cols] * len(spec.vehicles), dtype=object).reshape(len(spec.vehicles), -1), []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", OffroadWarning)  # kept in record.warnings, reported with the sweep
+        record = load_weather(w.path)
+    if w.start < record.start or w.end > record.end:
+        raise OffroadError(f"{spec.source}: [weather] start {w.start} .. end {w.end} is outside the record of "
+                           f"{w.path} ({record.start} .. {record.end}, station {record.station})")
+    days = [w.start + _dt.timedelta(days=k) for k in range((w.end - w.start).days + 1)]
+    labels = np.full((len(spec.vehicles), len(days)), "", dtype=object)
+    missing = "error" if w.missing == "skip" else w.missing
+    for i, v in enumerate(spec.vehicles):
+        for k, d in enumerate(days):
+            try:
+                labels[i, k] = record.classify(d, rules=v.rules, missing=missing).label
+            except WeatherDataMissing as exc:
+                if w.missing != "skip":
+                    raise OffroadError(f"{spec.source}: vehicle {v.name!r}: {exc} (or set [weather] missing = "
+                                       "\"nearest\", \"dry\" or \"skip\")") from None
+    return days, labels, list(record.warnings)
+
+
+def plan_jobs(spec: SweepSpec, labels: np.ndarray) -> List[SolveJob]:
+    """One job per vehicle, condition it meets on some day, and goal; the starts of each goal read from it."""
+    jobs = []
+    for i, v in enumerate(spec.vehicles):
+        present = set(labels[i].tolist())
+        for cond in (c for c in CONDITIONS if c in present):
+            for g in spec.goals:
+                starts = tuple(s for s in spec.starts if s != g)
+                if starts:
+                    jobs.append(SolveJob(spec.terrain, spec.sites, v.name, cond, v.slope_limit(cond), v.weights, g,
+                                         starts, v.tpsm))
+    return jobs
+
+
+def _run_serial(jobs, progress: Optional[Progress]):
+    out = []
+    for k, job in enumerate(jobs):
+        out.append(solve_job(job))
+        if progress:
+            progress(k + 1, len(jobs))
+    return out
+
+
+def _local_client(workers: Optional[int]):
+    from distributed import Client, LocalCluster
+
+    n = workers or os.cpu_count() or 1
+    # the dashboard (bokeh) on a free port of 127.0.0.1 only, like the scheduler and the workers
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address="127.0.0.1:0")
+    return Client(cluster), cluster
+
+
+@contextlib.contextmanager
+def _environment_kept():
+    """Undoes what a LocalCluster's nannies write into this process's environment (``OMP_NUM_THREADS=1`` and
+    the rest of Dask's ``distributed.nanny.pre-spawn-environ``, set here before each worker is spawned), so
+    that the caller's own later child processes do not inherit it."""
+    import dask
+
+    keys = set(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+    keys |= set(dask.config.get("distributed.nanny.environ", {}) or {})
+    before = {k: os.environ.get(k) for k in keys}
+    try:
+        yield
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _connect(client, workers):
+    """(client, owned cluster or None, whether this call made the client)."""
+    if client is None:
+        c, cluster = _local_client(workers)
+        return c, cluster, True
+    if isinstance(client, str):
+        from distributed import Client
+
+        try:
+            return Client(client, timeout=CONNECT_TIMEOUT), None, True
+        except (OSError, TimeoutError) as exc:
+            raise OffroadError(f"cannot reach the Dask scheduler at {client}: {exc}") from None
+    if not hasattr(client, "submit"):
+        raise OffroadError(f"client must be a distributed.Client, a scheduler address or None, got {client!r}"[:300])
+    return client, None, False
+
+
+def _priority(job: SolveJob) -> int:
+    """Wet solves first: they take about twice as long as dry ones (more sweeps), and long tasks first leave
+    short ones to even out the workers at the end."""
+    return 1 if job.condition == "wet" else 0
+
+
+def _run_dask(client, jobs, spec: SweepSpec, progress: Optional[Progress]):
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:12]
+    # the preview first: it loads the terrain on a worker, which its solves need anyway
+    look = client.submit(preview, spec.terrain, spec.sites, key=f"offroad-preview-{token}", pure=False, priority=2)
+    futures = [client.submit(solve_job, job, key=f"offroad-solve-{token}-{k}", pure=False, priority=_priority(job))
+               for k, job in enumerate(jobs)]
+    index = {f.key: k for k, f in enumerate(futures)}
+    results: List[Optional[dict]] = [None] * len(jobs)
+    try:
+        done = 0
+        for fut in as_completed(futures):  # bounded: one pass over the futures
+            results[index[fut.key]] = fut.result()
+            done += 1
+            if progress:
+                progress(done, len(jobs))
+        return results, look.result()
+    finally:
+        client.cancel(futures + [look])
+
+
+def sweep(spec, client=None, *, workers: Optional[int] = None, progress: Optional[Progress] = None,
+          started: Optional[Callable[[dict], None]] = None) -> SweepResult:
+    """Runs a trafficability sweep: for every day (or condition), vehicle, start and goal of ``spec``, a route.
+
+    Parameters
+    ----------
+    spec : path of a TOML file, a dict of its tables, or a SweepSpec (see :mod:`offroad.sweeps.spec`)
+    client : distributed.Client, scheduler address ("tcp://host:8786") or None
+        Where the solves run. None: a ``LocalCluster`` on this machine (processes, ``workers`` of them, one
+        per core by default, listening on 127.0.0.1), closed at the end.
+    workers : int, optional
+        With ``client=None``: the number of local worker processes; 0 runs every solve here, in this
+        process, without Dask (the serial reference: the same rows).
+    progress : callable(done, total), optional
+        Called as each solve finishes.
+    started : callable(info), optional
+        Called once the solves are about to run, with how they run: ``mode`` ("serial" or "dask"), and on Dask
+        ``scheduler``, ``workers`` and the ``dashboard`` link (of a cluster this call started).
+
+    Returns
+    -------
+    SweepResult
+        ``.routes()`` (a pyarrow Table, one row per date, vehicle, start and goal), ``.access()``,
+        ``.write(out)``.
+    """
+    t0 = time.perf_counter()
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
+        raise OffroadError(f"workers must be an integer >= 0 (0: serial, in this process), got {workers!r}")
+    spec = load_spec(spec)
+    columns, labels, notes = decide_days(spec)
+    jobs = plan_jobs(spec, labels)
+    info = {"mode": "serial", "workers": 0}
+    if workers == 0 and client is None:
+        if started:
+            started(dict(info))
+        results, look = _run_serial(jobs, progress), preview(spec.terrain, spec.sites)
+    else:
+        with _environment_kept():
+            results, look, info = _on_dask(spec, jobs, client, workers, progress, started)
+    info["seconds"] = time.perf_counter() - t0
+    return SweepResult(spec, columns, labels, jobs, results, look, notes, info)
+
+
+def _on_dask(spec, jobs, client, workers, progress, started):
+    """(results, preview, info) of the jobs run on Dask: a cluster started here, an address or a Client."""
+    c, cluster, owned = _connect(client, workers)
+    try:
+        info = {"mode": "dask", "scheduler": c.scheduler.address, "workers": len(c.scheduler_info()["workers"]),
+                "dashboard": getattr(c, "dashboard_link", None) if cluster is not None else None}
+        if started:
+            started(dict(info))
+        results, look = _run_dask(c, jobs, spec, progress)
+        return results, look, info
+    finally:
+        if owned:
+            c.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,227 @@
+"""What runs on a worker: one solve per (vehicle, condition, goal), the routes of every start read from it.
+
+A worker keeps the terrains it has loaded (:func:`terrain_for`, keyed by the file, its size and
+modification time, and the load options), so a sweep reads its terrain once per worker; the task's
+arguments and results are small (site coordinates in, route rows out): the grids never leave the worker.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import struct
+import threading
+import time
+import warnings
+from collections import OrderedDict
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from ..base.errors import OffroadError, OffroadWarning
+from ..control import simulate
+from ..local_path import TPSMConfig, route_surface, trajectory_from_route
+from ..output.plots.common import downsample, grid_extent, map_units
+from ..planning import solve_grid
+from ..terrain.load import load_terrain
+from .sites import Site
+from .spec import TerrainSource
+
+__all__ = ["ROUTE_FIELDS", "DRIVE_FIELDS", "SolveJob", "cache_info", "clear_cache", "linestring_wkb", "preview",
+           "site_cells", "solve_job", "terrain_for"]
+
+#: The route columns a task returns, per start (``geometry``: WKB LineString, lon/lat or map x, y).
+ROUTE_FIELDS = ("start", "goal", "status", "reason", "reachable", "length_m", "cost", "mean_slope_deg",
+                "max_slope_deg", "elevation_gain_m", "elevation_loss_m", "cell_count", "geometry")
+#: The columns of a drive along the route (a vehicle with a TPSM config; None otherwise).
+DRIVE_FIELDS = ("trajectory_length_m", "trajectory_duration_s", "drive_ok", "max_tracking_error_m",
+                "min_normal_force_n")
+_METRICS = ("length_m", "cost", "mean_slope_deg", "max_slope_deg", "elevation_gain_m", "elevation_loss_m")
+#: Terrains a worker keeps (the least recently used goes first).
+CACHE_SIZE = 2
+
+_lock = threading.Lock()
+_terrains: "OrderedDict[tuple, object]" = OrderedDict()
+_cells: Dict[tuple, list] = {}
+_stats = {"loads": 0, "hits": 0, "load_s": 0.0}
+
+
+def _load(source: TerrainSource):
+    with warnings.catch_warnings():  # the terrain keeps its warnings (Terrain.warnings); no noise in worker logs
+        warnings.simplefilter("ignore", OffroadWarning)
+        return load_terrain(source.path, **source.kwargs())
+
+
+def terrain_for(source: TerrainSource):
+    """The terrain of ``source``, loaded once per process (and again only when the file changed)."""
+    key = source.key()
+    with _lock:
+        t = _terrains.get(key)
+        if t is not None:
+            _terrains.move_to_end(key)
+            _stats["hits"] += 1
+            return t
+        t0 = time.perf_counter()
+        t = _load(source)
+        _stats["loads"] += 1
+        _stats["load_s"] += time.perf_counter() - t0
+        _terrains[key] = t
+        while len(_terrains) > CACHE_SIZE:
+            old, _ = _terrains.popitem(last=False)
+            for k in [k for k in _cells if k[0] == old]:
+                del _cells[k]
+        return t
+
+
+def cache_info() -> dict:
+    """This process's terrain cache: loads, hits, seconds spent loading, the terrains held, the pid."""
+    with _lock:
+        return {**_stats, "terrains": [k[0] for k in _terrains], "pid": os.getpid()}
+
+
+def clear_cache() -> None:
+    with _lock:
+        _terrains.clear()
+        _cells.clear()
+        _stats.update(loads=0, hits=0, load_s=0.0)
+
+
+def _site_cell(terrain, site: Site):
+    """(cell, status, reason) of a site on the terrain: status 'ok', 'off_map' or 'on_obstacle'."""
+    try:
+        cell = terrain.to_cell((site.a, site.b), site.coords)
+    except OffroadError as exc:
+        return None, "off_map", f"site {site.name!r}: {' '.join(str(exc).split())}"
+    code = int(terrain.obstacles[cell])
+    if code:
+        name = terrain.obstacle_reasons.get(code, f"code {code}")
+        what = "a nodata cell (no elevation)" if name == "nodata" else f"an obstacle cell ({name})"
+        return cell, "on_obstacle", f"site {site.name!r} is cell {tuple(cell)}, {what}"
+    return cell, "ok", None
+
+
+def site_cells(source: TerrainSource, sites) -> list:
+    """[(cell, status, reason)] of the sites on the terrain of ``source`` (cached with it)."""
+    terrain = terrain_for(source)
+    key = (source.key(), tuple(sites))
+    with _lock:
+        got = _cells.get(key)
+    if got is None:
+        got = [_site_cell(terrain, s) for s in sites]
+        with _lock:
+            _cells[key] = got
+    return got
+
+
+def linestring_wkb(xy: np.ndarray) -> bytes:
+    """ISO WKB of a 2-D LineString (little-endian); one point is written twice (a LineString needs two)."""
+    xy = np.asarray(xy, dtype="<f8").reshape(-1, 2)
+    if len(xy) == 1:
+        xy = np.vstack([xy, xy])
+    return struct.pack("<BII", 1, 2, len(xy)) + xy.tobytes()
+
+
+def _geometry(terrain, cells) -> bytes:
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    if terrain.crs is None:
+        x, y = terrain.xy_of(cells[:, 0], cells[:, 1])
+    else:
+        x, y = terrain.lonlat_of(cells[:, 0], cells[:, 1])
+    return linestring_wkb(np.column_stack([np.atleast_1d(x), np.atleast_1d(y)]))
+
+
+@dataclasses.dataclass(frozen=True)
+class SolveJob:
+    """One solve: the terrain, the sites (all of them: a task finds its own cells), a vehicle's limit for a
+    condition, its weights and TPSM config, the goal and the starts whose routes are read."""
+
+    source: TerrainSource
+    sites: Tuple[Site, ...]
+    vehicle: str
+    condition: str
+    slope_limit: float
+    weights: object
+    goal: str
+    starts: Tuple[str, ...]
+    tpsm: Optional[TPSMConfig] = None
+    method: str = "value_iteration"
+
+
+def _row(start: str, goal: str, status: str, reason: Optional[str]) -> dict:
+    row = {k: None for k in ROUTE_FIELDS}
+    row.update(start=start, goal=goal, status=status, reason=reason, reachable=False, cell_count=0)
+    return row
+
+
+def _route_row(terrain, start: str, goal: str, route, job: SolveJob) -> dict:
+    d = route.to_dict()
+    row = _row(start, goal, d["status"], d["reason"])
+    if d["reachable"]:
+        row.update({k: float(d[k]) for k in _METRICS}, reachable=True, cell_count=int(d["cell_count"]),
+                   geometry=_geometry(terrain, route.cells))
+        if job.tpsm is not None:
+            row.update(_drive(terrain, route, job))
+    return row
+
+
+def _drive(terrain, route, job: SolveJob) -> dict:
+    """The route's trajectory (fillets, TPSM) driven by the simulated car: its length, duration and tracking."""
+    if route.cell_count < 2:
+        return {}
+    surface = route_surface(terrain, route)
+    try:
+        traj = trajectory_from_route(route, terrain, job.tpsm, slope_limit=job.slope_limit, surface=surface)
+    except OffroadError:
+        return {"drive_ok": False}
+    sim = simulate(traj, surface, control_rate=20.0)
+    return {"trajectory_length_m": float(traj.length), "trajectory_duration_s": float(traj.duration),
+            "drive_ok": bool(sim.ok), "max_tracking_error_m": float(sim.max_error),
+            "min_normal_force_n": float(sim.min_normal_force)}
+
+
+def solve_job(job: SolveJob) -> dict:
+    """Runs one solve; returns ``{"rows": [...], "stats": {...}}``: a row per start (:data:`ROUTE_FIELDS`, plus
+    :data:`DRIVE_FIELDS` with a TPSM config), never an exception for a site that is off the map or blocked."""
+    t0 = time.perf_counter()
+    terrain = terrain_for(job.source)
+    cells = dict(zip((s.name for s in job.sites), site_cells(job.source, job.sites)))
+    goal_cell, goal_status, goal_reason = cells[job.goal]
+    stats = {"pid": os.getpid(), "solve_s": 0.0, "iterations": 0}
+    if goal_status != "ok":
+        kind = "goal_off_map" if goal_status == "off_map" else "goal_on_obstacle"
+        rows = [_row(s, job.goal, kind, goal_reason) for s in job.starts]
+        return {"rows": rows, "stats": {**stats, "total_s": time.perf_counter() - t0}}
+    t1 = time.perf_counter()
+    sol = solve_grid(terrain, goal_cell, slope_limit=job.slope_limit, weights=job.weights, method=job.method)
+    stats.update(solve_s=time.perf_counter() - t1, iterations=int(sol.iterations))
+    rows: List[dict] = []
+    for s in job.starts:
+        cell, status, reason = cells[s]
+        if status != "ok":
+            rows.append(_row(s, job.goal, "start_off_map" if status == "off_map" else "start_on_obstacle", reason))
+            continue
+        rows.append(_route_row(terrain, s, job.goal, sol.route(cell), job))
+    stats["total_s"] = time.perf_counter() - t0
+    return {"rows": rows, "stats": stats}
+
+
+def preview(source: TerrainSource, sites, max_side: int = 480) -> dict:
+    """What the client needs of the terrain, not the grid: a small picture of it for the report's map (block
+    means, at most ``max_side`` a side, in the metric frame of the other maps: m or km from the south-west
+    corner), the sites' cells, points on that picture and lon/lat, and the terrain's summary."""
+    terrain = terrain_for(source)
+    scale, unit = map_units(terrain)
+    small = downsample(terrain.elevation, max_side * max_side, "mean")
+    found = site_cells(source, sites)
+    xy, lonlat = np.full((len(sites), 2), np.nan), np.full((len(sites), 2), np.nan)
+    ok = [k for k, (cell, _, _) in enumerate(found) if cell is not None]
+    if ok:
+        rc = np.array([found[k][0] for k in ok], dtype=np.int64).reshape(-1, 2)
+        x, y = terrain.metric_xy_of(rc[:, 0], rc[:, 1])
+        xy[ok, 0], xy[ok, 1] = np.atleast_1d(x) * scale, np.atleast_1d(y) * scale
+        lo, la = terrain.lonlat_of(rc[:, 0], rc[:, 1]) if terrain.crs is not None else terrain.xy_of(rc[:, 0], rc[:, 1])
+        lonlat[ok, 0], lonlat[ok, 1] = np.atleast_1d(lo), np.atleast_1d(la)
+    fr, fc = small.step
+    return {"elevation": np.array(small.data, dtype=float), "extent": tuple(grid_extent(terrain, scale)),
+            "unit": unit, "cell_size": (terrain.cell_size[0] * fc, terrain.cell_size[1] * fr), "site_xy": xy,
+            "site_lonlat": lonlat, "sites": found, "summary": terrain.summary(), "has_crs": terrain.crs is not None,
+            "warnings": list(terrain.warnings)}

@@ -1,0 +1,187 @@
+"""The sweep on Dask equals the serial sweep row for row: on a LocalCluster of two worker processes, on a
+scheduler and two workers started here as separate processes, and with one of those workers killed mid-sweep.
+
+Every server listens on 127.0.0.1 and is stopped by the test that started it; every wait is bounded.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import offroad
+import sweep_data
+
+distributed = pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+
+WAIT_S = 60.0
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    """A sweep slow enough to kill a worker in the middle of it (1.25 m cells: 720 x 960), and its serial rows."""
+    folder = tmp_path_factory.mktemp("cluster")
+    spec = sweep_data.make(folder)
+    spec.write_text(spec.read_text().replace('path = "dem.tif"', 'path = "dem.tif"\nresolution = 1.25', 1))
+    offroad.sweeps.clear_cache()
+    return spec, offroad.sweep(spec, workers=0).routes()
+
+
+def _local_cluster(n):
+    return distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                    dashboard_address="127.0.0.1:0")
+
+
+def test_local_cluster_of_two_equals_serial_and_loads_the_terrain_once_per_worker(case):
+    spec, serial = case
+    with _local_cluster(2) as cluster, distributed.Client(cluster) as client:
+        res = offroad.sweep(spec, client)
+        assert res.routes().equals(serial)
+        info = client.run(offroad.sweeps.cache_info)
+        threads = client.run(lambda: offroad.limits.threads)
+        stats = res.stats()
+    assert stats["mode"] == "dask" and stats["workers"] == 2 and len(stats["worker_pids"]) == 2
+    assert os.getpid() not in stats["worker_pids"]  # the solves ran in the workers, not here
+    assert sorted(i["loads"] for i in info.values()) == [1, 1]
+    assert set(threads.values()) == {1}  # Dask's nanny sets OMP_NUM_THREADS=1: one solver thread per worker
+    assert res.preview["elevation"].size <= 480 * 480  # what came back is a picture, not the grid
+
+
+def test_workers_option_starts_and_closes_its_own_cluster(case):
+    spec, serial = case
+    env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "MALLOC_TRIM_THRESHOLD_")}
+    threads = offroad.limits.threads
+    res = offroad.sweep(spec, workers=2)
+    assert res.routes().equals(serial)
+    assert res.info["workers"] == 2 and res.info["scheduler"].startswith("tcp://127.0.0.1:")
+    # the nannies' OMP_NUM_THREADS=1 (written into this process's environment to spawn the workers) is undone,
+    # and this process's own solves keep their threads
+    assert {k: os.environ.get(k) for k in env} == env and offroad.limits.threads == threads
+
+
+def _dask_command() -> list:
+    exe = Path(sys.executable).parent / "dask"
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "dask"]
+
+
+class Cluster:
+    """``dask scheduler`` and ``dask worker`` processes on 127.0.0.1, stopped on exit."""
+
+    def __init__(self, folder: Path, workers: int):
+        self.file = folder / "scheduler.json"
+        self.procs = []
+        self.log = open(folder / "dask.log", "w")
+        dask = _dask_command()
+        self.scheduler = self._start(dask + ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                             "--scheduler-file", str(self.file)])
+        self._wait(lambda: self.file.exists() and self.file.stat().st_size > 0, "the scheduler file")
+        self.workers = [self._start(dask + ["worker", "--scheduler-file", str(self.file), "--host", "127.0.0.1",
+                                            "--nthreads", "1", "--no-nanny", "--no-dashboard"])
+                        for _ in range(workers)]
+
+    def _start(self, cmd):
+        p = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.procs.append(p)
+        return p
+
+    def _wait(self, ok, what):
+        t0 = time.monotonic()
+        while not ok():
+            if time.monotonic() - t0 > WAIT_S:
+                raise TimeoutError(f"{what} did not appear within {WAIT_S} s")
+            if self.scheduler.poll() is not None:
+                raise RuntimeError(f"the scheduler exited ({self.scheduler.returncode})")
+            time.sleep(0.1)
+
+    def client(self):
+        c = distributed.Client(scheduler_file=str(self.file), timeout=WAIT_S)
+        c.wait_for_workers(len(self.workers), timeout=WAIT_S)
+        return c
+
+    def close(self):
+        for p in reversed(self.procs):
+            if p.poll() is None:
+                p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=20)
+        self.log.close()
+
+
+@pytest.fixture
+def processes(tmp_path):
+    if not shutil.which(_dask_command()[0]) and not Path(_dask_command()[0]).exists():
+        pytest.skip("the dask command is not installed")
+    c = Cluster(tmp_path, 2)
+    yield c
+    c.close()
+
+
+def test_scheduler_and_workers_as_separate_processes_equal_serial(case, processes):
+    spec, serial = case
+    with processes.client() as client:
+        address = client.scheduler.address
+        pids = set(client.run(os.getpid).values())
+    assert address.startswith("tcp://127.0.0.1:")
+    res = offroad.sweep(spec, address)  # an address: the sweep connects and disconnects itself
+    assert res.routes().equals(serial)
+    assert set(res.stats()["worker_pids"]) <= pids and res.info["workers"] == 2
+
+
+def test_cli_sweep_on_a_scheduler(case, processes, tmp_path):
+    spec, serial = case
+    with processes.client() as client:
+        address = client.scheduler.address
+    p = subprocess.run([sys.executable, "-m", "offroad", "sweep", str(spec), "--out", str(tmp_path / "out"),
+                        "--scheduler", address], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert f"the Dask scheduler {address}" in p.stderr
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(tmp_path / "out" / "routes.parquet").equals(serial)
+
+
+def test_killing_a_worker_mid_sweep_gives_the_same_rows(case, processes):
+    spec, serial = case
+    killed = {}
+    with processes.client() as client:
+        by_address = client.run(os.getpid)
+
+        def kill_one_busy_worker(done, total):
+            if killed or done < 2:
+                return
+            busy = [a for a, keys in client.processing().items() if keys and a in by_address]
+            if not busy:
+                return
+            pid = by_address[busy[0]]
+            os.kill(pid, signal.SIGKILL)
+            killed.update(pid=pid, done=done, total=total, address=busy[0])
+
+        res = offroad.sweep(spec, client, progress=kill_one_busy_worker)
+        left = client.scheduler_info()["workers"]
+    assert killed, "no worker was busy while the sweep ran: the test did not kill anything"
+    assert killed["done"] < killed["total"]
+    assert killed["address"] not in left and len(left) == 1
+    assert res.routes().equals(serial)
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(case, monkeypatch):
+    spec, _ = case
+    import socket
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    monkeypatch.setattr(offroad.sweeps.run, "CONNECT_TIMEOUT", "2s")
+    with pytest.raises(offroad.OffroadError, match=f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}"):
+        offroad.sweep(spec, f"tcp://127.0.0.1:{port}")
