@@ -268,6 +268,7 @@ BASE = ('[terrain]\npath = "dem.tif"\n[sites]\npath = "sites.csv"\n[routes]\nsta
     (('name = "car"', 'name = "car"\nspeed = 3'), ["unknown key", "speed"]),
     (('name = "car"\n', 'name = "car"\n[[vehicles]]\nname = "car"\n'), ["'car'", "more than once"]),
     (('[terrain]\npath = "dem.tif"\n', ''), ["no [terrain] table"]),
+    (('[[vehicles]]', '[vehicles]'), ["[vehicles]: a single table", "double brackets"]),
     (('starts = ["west_base"]', 'starts = ['), ["not valid TOML"]),
 ])
 def test_a_bad_spec_is_refused_naming_the_place_and_the_value(tmp_path, change, words):
@@ -487,3 +488,28 @@ def dataclasses_replace(obj, **kw):
     import dataclasses
 
     return dataclasses.replace(obj, **kw)
+
+
+def test_lonlat_sites_on_a_terrain_without_a_crs_fail_the_sweep_not_each_row(tmp_path):
+    spec = sweep_data.make(tmp_path, weather='conditions = ["dry"]\n')
+    spec.write_text(spec.read_text().replace('path = "dem.tif"', 'path = "dem.tif"\ncrs = "local"', 1))
+    import rasterio
+
+    with rasterio.open(tmp_path / "dem.tif") as src:  # the same grid written again without a CRS
+        z, profile = src.read(1), {**src.profile, "crs": None}
+    (tmp_path / "dem.tif").unlink()
+    with rasterio.open(tmp_path / "dem.tif", "w", **profile) as dst:
+        dst.write(z, 1)
+    with pytest.raises(offroad.OffroadError, match=r"given as lon, lat but the terrain .* has no CRS"):
+        offroad.sweep(spec, workers=0)
+    # sites in map x, y work, and the geometry is in map coordinates with an unknown CRS (GeoParquet crs: null)
+    pts = [{"name": n, "x": sweep_data.X0 + (c + 0.5) * sweep_data.CELL, "y": sweep_data.Y0 - (r + 0.5) * sweep_data.CELL}
+           for n, (r, c) in sweep_data.CELLS.items() if n in ("west_base", "w1")]
+    d = {"terrain": {"path": str(tmp_path / "dem.tif"), "crs": "local"}, "sites": {"points": pts},
+         "routes": {"starts": ["west_base"]}, "weather": {"conditions": ["dry"]}, "vehicles": [{"name": "v"}]}
+    res = offroad.sweep(d, workers=0)
+    out = res.write(tmp_path / "out")
+    t = pq.read_table(out / "routes.parquet")
+    assert json.loads(t.schema.metadata[b"geo"])["columns"]["geometry"]["crs"] is None
+    xy = decode_wkb(t.column("geometry")[0].as_py())
+    assert tuple(xy[0]) == (pts[0]["x"], pts[0]["y"]) and tuple(xy[-1]) == (pts[1]["x"], pts[1]["y"])

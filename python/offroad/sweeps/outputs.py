@@ -16,6 +16,9 @@ from ..terrain.load import is_url
 
 __all__ = ["ACCESS_FIELDS", "SWEEP_FILES", "geo_metadata", "terrain_name", "write_sweep", "write_sweep_files"]
 
+#: Parquet dictionary pages up to this size: the days repeat each route's row, so a row group's geometries
+#: are mostly a few distinct ones, stored once in the dictionary instead of once per day.
+DICTIONARY_PAGE_BYTES = 64 * 2 ** 20
 #: The files a sweep writes.
 SWEEP_FILES = ("routes.parquet", "access.csv", "access.geojson", "calendar.png", "access_map.png", "summary.json",
                "report.html")
@@ -47,7 +50,8 @@ def _write_parquet(result, path: Path) -> int:
                 meta = dict(t.schema.metadata or {})
                 meta[b"geo"] = json.dumps(geo_metadata(result.preview["has_crs"])).encode()
                 schema = t.schema.with_metadata(meta)
-                writer = pq.ParquetWriter(str(path), schema, compression="zstd")
+                writer = pq.ParquetWriter(str(path), schema, compression="zstd",
+                                          dictionary_pagesize_limit=DICTIONARY_PAGE_BYTES)
             writer.write_table(t.cast(writer.schema))
             n += t.num_rows
     finally:

@@ -359,6 +359,8 @@ def _weather(t: dict, folder: Path, where: _Where) -> WeatherSpan:
 
 
 def _vehicles(v, where: _Where) -> Tuple[Vehicle, ...]:
+    if isinstance(v, Mapping):
+        raise where.error("[vehicles]", ": a single table; write [[vehicles]] (double brackets), once per vehicle")
     if not isinstance(v, list) or not v:
         raise where.fail("[[vehicles]]", v, "one or more [[vehicles]] tables")
     out = [_vehicle(t, f"[vehicles][{i}]", where) for i, t in enumerate(v)]

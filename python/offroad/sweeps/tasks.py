@@ -86,7 +86,14 @@ def clear_cache() -> None:
 
 
 def _site_cell(terrain, site: Site):
-    """(cell, status, reason) of a site on the terrain: status 'ok', 'off_map' or 'on_obstacle'."""
+    """(cell, status, reason) of a site on the terrain: status 'ok', 'off_map' or 'on_obstacle'.
+
+    A site in lon/lat on a terrain without a CRS is no bad site but a sweep that cannot be placed at all: an error.
+    """
+    if site.coords == "lonlat" and terrain.crs is None:
+        raise OffroadError(f"site {site.name!r} is given as lon, lat but the terrain {terrain.source} has no CRS "
+                           "(crs = \"local\"), so no lon, lat can be placed on it; give the sites as name,x,y in its "
+                           "map coordinates, or its real CRS in [terrain] crs")
     try:
         cell = terrain.to_cell((site.a, site.b), site.coords)
     except OffroadError as exc:
