@@ -328,13 +328,12 @@ def warm_worker():
 
 
 def start_clusters(b: Bench, sizes=(1, 2)):
-    """A LocalCluster and Client of each size into ``b.clients`` ({k: (cluster, client)}), workers warmed."""
-    from distributed import Client, LocalCluster
+    """A LocalCluster and Client of each size into ``b.clients`` ({k: (cluster, client)}), as offroad.sweep
+    starts them (offroad.sweeps.local_cluster), workers warmed."""
+    from offroad.sweeps import local_cluster
 
     for k in sizes:
-        cluster = LocalCluster(n_workers=k, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0")
-        client = Client(cluster)
+        client, cluster = local_cluster(k)
         b.clients[k] = (cluster, client)
         client.wait_for_workers(k)
         client.run(warm_worker)

@@ -66,6 +66,21 @@ def test_workers_option_starts_and_closes_its_own_cluster(case):
     assert {k: os.environ.get(k) for k in env} == env and offroad.limits.threads == threads
 
 
+def test_the_cluster_a_sweep_starts_keeps_one_thread_and_drops_the_malloc_trim(case):
+    spec, serial = case
+    client, cluster = offroad.sweeps.local_cluster(2)
+    try:
+        env = client.run(lambda: (os.environ.get("OMP_NUM_THREADS"), os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                  offroad.limits.threads))
+        assert set(env.values()) == {("1", None, 1)} and len(env) == 2
+        assert all(a.startswith("tcp://127.0.0.1:") for a in env)
+        assert client.dashboard_link.startswith("http://127.0.0.1:")
+        assert offroad.sweep(spec, client).routes().equals(serial)
+    finally:
+        client.close()
+        cluster.close()
+
+
 def _dask_command() -> list:
     exe = Path(sys.executable).parent / "dask"
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "dask"]

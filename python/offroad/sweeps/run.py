@@ -19,7 +19,7 @@ from .result import SweepResult
 from .spec import SweepSpec, load_spec
 from .tasks import SolveJob, preview, solve_job
 
-__all__ = ["decide_days", "plan_jobs", "sweep"]
+__all__ = ["DROPPED_WORKER_ENV", "decide_days", "local_cluster", "plan_jobs", "sweep"]
 
 CONDITIONS = ("dry", "wet")
 #: How long to try to reach a scheduler given by address.
@@ -77,13 +77,26 @@ def _run_serial(jobs, progress: Optional[Progress]):
     return out
 
 
-def _local_client(workers: Optional[int]):
+#: What Dask's nannies set in the workers' environment that the cluster a sweep starts does without:
+#: MALLOC_TRIM_THRESHOLD_ turns off glibc's adaptive mmap threshold, so each solve's arrays (tens of MB) are
+#: mapped and faulted in afresh; solves of the reference problem took 6 % longer with it.
+DROPPED_WORKER_ENV = ("MALLOC_TRIM_THRESHOLD_",)
+
+
+def local_cluster(workers: Optional[int] = None):
+    """(Client, LocalCluster) as :func:`sweep` starts them: ``workers`` processes (default one per core) of one
+    thread each, on 127.0.0.1 (the dashboard too, on a free port), with Dask's worker environment but
+    :data:`DROPPED_WORKER_ENV`. Close both when done."""
+    import dask
     from distributed import Client, LocalCluster
 
     n = workers or os.cpu_count() or 1
-    # the dashboard (bokeh) on a free port of 127.0.0.1 only, like the scheduler and the workers
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0")
+    env = {k: v for k, v in (dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {}).items()
+           if k not in DROPPED_WORKER_ENV}  # OMP_NUM_THREADS=1 stays: one solver thread per worker
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+        # the dashboard (bokeh) on a free port of 127.0.0.1 only, like the scheduler and the workers
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0")
     return Client(cluster), cluster
 
 
@@ -110,7 +123,7 @@ def _environment_kept():
 def _connect(client, workers):
     """(client, owned cluster or None, whether this call made the client)."""
     if client is None:
-        c, cluster = _local_client(workers)
+        c, cluster = local_cluster(workers)
         return c, cluster, True
     if isinstance(client, str):
         from distributed import Client
