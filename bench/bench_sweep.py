@@ -520,10 +520,10 @@ def solves_detail(b: Bench, rec: Record) -> dict:
     out = {}
     for label, _ in THREADS:
         job_med = np.median(np.array(rec.per_job[label]), axis=0)
-        by = {c: [float(job_med[i]) for i, j in enumerate(b.jobs) if j.condition == c] for c in CONDITIONS}
+        by = {c: [float(job_med[i]) for i, j in enumerate(b.jobs) if any(cond == c for _, cond in j.uses)] for c in CONDITIONS}
         out[label] = {c: {"mean_s": float(np.mean(v)), "min_s": float(np.min(v)), "max_s": float(np.max(v)),
                           "reachable_fraction": float(np.mean([rec.reach[label][i] for i, j in enumerate(b.jobs)
-                                                               if j.condition == c]))}
+                                                               if any(cond == c for _, cond in j.uses)]))}
                       for c, v in by.items() if v}
     return out
 

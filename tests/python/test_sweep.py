@@ -513,3 +513,24 @@ def test_lonlat_sites_on_a_terrain_without_a_crs_fail_the_sweep_not_each_row(tmp
     assert json.loads(t.schema.metadata[b"geo"])["columns"]["geometry"]["crs"] is None
     xy = decode_wkb(t.column("geometry")[0].as_py())
     assert tuple(xy[0]) == (pts[0]["x"], pts[0]["y"]) and tuple(xy[-1]) == (pts[1]["x"], pts[1]["y"])
+
+
+def test_vehicles_that_agree_on_limits_weights_and_tpsm_share_their_solves(tmp_path):
+    three = ('[[vehicles]]\nname = "car"\n\n[[vehicles]]\nname = "cautious car"\nrules = { rain_mm = 1.0 }\n\n'
+             '[[vehicles]]\nname = "truck"\ndry_slope_deg = 10\nwet_slope_deg = 5\n')
+    spec = sweep_data.make(tmp_path, vehicles=three)
+    res = offroad.sweep(spec, workers=0)
+    goals = len(load_spec(spec).goals)
+    # car and cautious car: one solve per condition and goal between them; truck its own
+    assert res.stats()["tasks"] == 2 * goals + 2 * goals
+    shared = [j for j in res.jobs if len(j.uses) == 2]
+    assert shared and all({v for v, _ in j.uses} == {"car", "cautious car"} for j in shared)
+    # each vehicle's rows equal a sweep of that vehicle alone
+    rows = res.routes().to_pylist()
+    for name in ("car", "cautious car", "truck"):
+        block = three.split("[[vehicles]]\n")[1:][["car", "cautious car", "truck"].index(name)]
+        alone = sweep_data.make(tmp_path / name.replace(" ", "_"), vehicles="[[vehicles]]\n" + block)
+        mine = [r for r in rows if r["vehicle"] == name]
+        assert mine == offroad.sweep(alone, workers=0).routes().to_pylist()
+    labels = dict(zip([v.name for v in res.spec.vehicles], res.labels))
+    assert (labels["cautious car"] == "wet").sum() > (labels["car"] == "wet").sum()  # its own rules, its own days

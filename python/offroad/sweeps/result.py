@@ -57,11 +57,12 @@ class SweepResult:
         cols: Dict[str, list] = {k: [] for k in names}
         index = {}
         for job, res in zip(self.jobs, self.results):
-            for row in res["rows"]:
-                index[(job.vehicle, job.condition, row["start"], row["goal"])] = len(cols["vehicle"])
-                extra = {"vehicle": job.vehicle, "condition": job.condition, "slope_limit": job.slope_limit}
-                for k in names:
-                    cols[k].append(extra[k] if k in extra else row.get(k))
+            for vehicle, condition in job.uses:
+                extra = {"vehicle": vehicle, "condition": condition, "slope_limit": job.slope_limit}
+                for row in res["rows"]:
+                    index[(vehicle, condition, row["start"], row["goal"])] = len(cols["vehicle"])
+                    for k in names:
+                        cols[k].append(extra[k] if k in extra else row.get(k))
         return cols, index
 
     def _unique_table(self):

@@ -55,16 +55,27 @@ def decide_days(spec: SweepSpec) -> Tuple[list, np.ndarray, list]:
 
 
 def plan_jobs(spec: SweepSpec, labels: np.ndarray) -> List[SolveJob]:
-    """One job per vehicle, condition it meets on some day, and goal; the starts of each goal read from it."""
-    jobs = []
+    """One job per condition a vehicle meets on some day and goal (the starts of each goal read from it); vehicles
+    with the same limit for that condition, weights and TPSM config share the job (``SolveJob.uses``)."""
+    order: List[tuple] = []
+    uses = {}
     for i, v in enumerate(spec.vehicles):
         present = set(labels[i].tolist())
         for cond in (c for c in CONDITIONS if c in present):
             for g in spec.goals:
-                starts = tuple(s for s in spec.starts if s != g)
-                if starts:
-                    jobs.append(SolveJob(spec.terrain, spec.sites, v.name, cond, v.slope_limit(cond), v.weights, g,
-                                         starts, v.tpsm))
+                tpsm = None if v.tpsm is None else tuple(sorted(v.tpsm.to_dict().items()))
+                key = (v.slope_limit(cond), v.weights, tpsm, g)
+                if key not in uses:
+                    order.append(key)
+                    uses[key] = (v, [])
+                uses[key][1].append((v.name, cond))
+    jobs = []
+    for key in order:
+        v, served = uses[key]
+        g = key[3]
+        starts = tuple(s for s in spec.starts if s != g)
+        if starts:  # the spec refuses a goal whose only start is itself; no job could serve it
+            jobs.append(SolveJob(spec.terrain, spec.sites, tuple(served), key[0], v.weights, g, starts, v.tpsm))
     return jobs
 
 
@@ -91,12 +102,19 @@ def local_cluster(workers: Optional[int] = None):
     from distributed import Client, LocalCluster
 
     n = workers or os.cpu_count() or 1
-    env = {k: v for k, v in (dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {}).items()
-           if k not in DROPPED_WORKER_ENV}  # OMP_NUM_THREADS=1 stays: one solver thread per worker
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
-        # the dashboard (bokeh) on a free port of 127.0.0.1 only, like the scheduler and the workers
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0")
+    dask_env = dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {}
+    env = {k: v for k, v in dask_env.items() if k not in DROPPED_WORKER_ENV}  # OMP_NUM_THREADS=1 stays
+    # an earlier cluster's nannies may have left Dask's value in this process's environment, which the workers
+    # would inherit: hidden while they spawn
+    left = {k: os.environ.pop(k) for k in DROPPED_WORKER_ENV
+            if k in dask_env and os.environ.get(k) == str(dask_env[k])}
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+            # the dashboard (bokeh) on a free port of 127.0.0.1 only, like the scheduler and the workers
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address="127.0.0.1:0")
+    finally:
+        os.environ.update(left)
     return Client(cluster), cluster
 
 
@@ -140,7 +158,7 @@ def _connect(client, workers):
 def _priority(job: SolveJob) -> int:
     """Wet solves first: they take about twice as long as dry ones (more sweeps), and long tasks first leave
     short ones to even out the workers at the end."""
-    return 1 if job.condition == "wet" else 0
+    return 1 if any(cond == "wet" for _, cond in job.uses) else 0
 
 
 def _run_dask(client, jobs, spec: SweepSpec, progress: Optional[Progress]):

@@ -138,13 +138,13 @@ def _geometry(terrain, cells) -> bytes:
 
 @dataclasses.dataclass(frozen=True)
 class SolveJob:
-    """One solve: the terrain, the sites (all of them: a task finds its own cells), a vehicle's limit for a
-    condition, its weights and TPSM config, the goal and the starts whose routes are read."""
+    """One solve: the terrain, the sites (all of them: a task finds its own cells), a slope limit, the weights and
+    TPSM config, the goal and the starts whose routes are read; ``uses``, the (vehicle, condition) pairs it serves
+    (vehicles whose limit, weights and TPSM config agree share it)."""
 
     source: TerrainSource
     sites: Tuple[Site, ...]
-    vehicle: str
-    condition: str
+    uses: Tuple[Tuple[str, str], ...]
     slope_limit: float
     weights: object
     goal: str
