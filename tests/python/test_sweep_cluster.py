@@ -200,3 +200,71 @@ def test_an_unreachable_scheduler_is_a_clear_error(case, monkeypatch):
     monkeypatch.setattr(offroad.sweeps.run, "CONNECT_TIMEOUT", "2s")
     with pytest.raises(offroad.OffroadError, match=f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}"):
         offroad.sweep(spec, f"tcp://127.0.0.1:{port}")
+
+
+def test_a_local_worker_killed_mid_sweep_is_restarted_by_its_nanny_and_the_rows_are_the_same(case):
+    spec, serial = case
+    client, cluster = offroad.sweeps.local_cluster(2)
+    killed = {}
+    try:
+        pids = client.run(os.getpid)
+
+        def kill_one(done, total):
+            if killed or done < 2:
+                return
+            busy = [a for a, keys in client.processing().items() if keys and a in pids]
+            if busy:
+                os.kill(pids[busy[0]], signal.SIGKILL)
+                killed.update(address=busy[0], done=done, total=total)
+
+        res = offroad.sweep(spec, client, progress=kill_one)
+    finally:
+        client.close()
+        cluster.close()
+    assert killed and killed["done"] < killed["total"]
+    assert res.routes().equals(serial)
+
+
+def test_ctrl_c_during_a_cli_sweep_publishes_nothing_and_leaves_no_worker(case, tmp_path):
+    spec, _ = case
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "offroad", "sweep", str(spec), "--out", str(out), "--workers", "2"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        seen = ""
+        while "solves" not in seen and time.monotonic() - t0 < WAIT_S:  # the first progress line
+            line = p.stderr.readline()
+            if not line:
+                break
+            seen += line
+        assert "solves" in seen, seen
+        assert "a local Dask cluster of 2 worker process(es)" in seen
+        assert "Dask dashboard at http://127.0.0.1:" in seen  # printed as the sweep starts, on 127.0.0.1
+        import psutil
+
+        children = psutil.Process(p.pid).children(recursive=True)  # the cluster's worker processes among them
+        assert len(children) >= 2
+        p.send_signal(signal.SIGINT)
+        rest = p.communicate(timeout=WAIT_S)[1]
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(timeout=20)
+        p.stderr.close()
+    assert p.returncode == 130, seen + rest
+    assert "interrupted; nothing was published" in rest
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+    t0 = time.monotonic()  # the cluster's processes were children of the CLI: none may outlive it
+    while any(_alive(c) for c in children):
+        assert time.monotonic() - t0 < WAIT_S, f"processes outlived the interrupted sweep: {children}"
+        time.sleep(0.2)
+
+
+def _alive(proc) -> bool:
+    import psutil
+
+    try:
+        return proc.is_running() and proc.status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
