@@ -262,6 +262,9 @@ def test_the_demo_sweeps_a_year_on_dask_and_its_report_shows_the_calendar(demo_r
     assert sw["stats"]["rows"] == 365 * 2 * 3  # days x vehicles x (start, goal) pairs
     text = path.read_text()
     assert "sweep/calendar.png" in text and "A season of weather" in text
+    plain = re.sub(r"<[^>]+>", "", text).replace("\u00a0", " ")  # the page keeps dates and number-unit pairs whole
+    assert "The tracked vehicle reaches every goal on every day." in plain
+    assert "The paper car reaches blue on 55% of the days (the longest cut-off 29 days from 2015-12-01)." in plain
     sweep_page = path.parent / "sweep" / "report.html"
     check_page(sweep_page.read_text(), sweep_page.parent)
     # the rows the demo wrote equal a serial sweep of the same spec, here
@@ -272,7 +275,7 @@ def test_the_demo_sweeps_a_year_on_dask_and_its_report_shows_the_calendar(demo_r
     # the wet days cut the paper car off from a goal that the tracked vehicle still reaches
     frac = {(a["vehicle"], a["site"]): a["fraction_reachable"] for a in sw["access"]}
     assert min(frac[("paper car", g)] for g in case.goals) < 1.0
-    assert all(frac[("tracked", g)] == 1.0 for g in case.goals)
+    assert all(frac[("tracked vehicle", g)] == 1.0 for g in case.goals)
 
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")

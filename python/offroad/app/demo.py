@@ -302,7 +302,7 @@ def _replanning_section(rep, out, terrain, progress) -> dict:
 #: day wet only after more rain.
 SWEEP_VEHICLES = (
     {"name": "paper car"},
-    {"name": "tracked", "dry_slope_deg": 12.0, "wet_slope_deg": 6.0, "weights": "balanced",
+    {"name": "tracked vehicle", "dry_slope_deg": 12.0, "wet_slope_deg": 6.0, "weights": "balanced",
      "rules": {"rain_mm": 10.0, "lookback_days": 2}},
 )
 
@@ -347,14 +347,28 @@ def _sweep_section(rep, out, mountainous, progress) -> dict:
                   f"solves (one per vehicle, condition and goal) gave {files['rows']} route rows, "
                   + (f"on a local Dask cluster of {st['workers']} worker processes" if st["mode"] == "dask"
                      else "serially") + f", in {st['seconds']:.1f} s" + (f" ({fallback})" if fallback else "") +
-                  ". The paper car (tan 6.90 / 2.77 deg, wet after 2.5 mm in 3 days) loses the far goal on wet days; "
-                  "the tracked vehicle (tan 12 / 6 deg, wet after 10 mm in 2 days) does not. The sweep's own "
-                  "report, GeoParquet routes and access table are in sweep/.")
+                  ". The paper car has tan 6.90 / 2.77 deg and counts a day wet after 2.5 mm in 3 days, the tracked "
+                  "vehicle tan 12 / 6 deg and wet after 10 mm in 2 days. " + _access_sentence(files["access"]) +
+                  " The sweep's own report, GeoParquet routes and access table are in sweep/.")
     rep.table(["vehicle", "goal", "reachable (share of days)", "longest cut-off (days)", "from"],
               [[a["vehicle"], a["site"], a["fraction_reachable"], a["longest_cutoff_days"], a["longest_cutoff_first"]]
                for a in files["access"]])
     rep.figures(files["figures"])
     return {"stats": st, "access": files["access"], "fallback": fallback}
+
+
+def _access_sentence(access) -> str:
+    """What the access table says, vehicle by vehicle: the goals it loses on some days, or that it loses none."""
+    parts = []
+    for vehicle in dict.fromkeys(a["vehicle"] for a in access):
+        lost = [a for a in access if a["vehicle"] == vehicle and (a["fraction_reachable"] or 0.0) < 1.0]
+        if not lost:
+            parts.append(f"The {vehicle} reaches every goal on every day.")
+            continue
+        parts.append(f"The {vehicle} reaches " + "; ".join(
+            f"{a['site']} on {100 * (a['fraction_reachable'] or 0.0):.0f}% of the days (the longest cut-off "
+            f"{a['longest_cutoff_days']} days from {a['longest_cutoff_first']})" for a in lost) + ".")
+    return " ".join(parts)
 
 
 def _summary(out, weather_path, record, conditions, cases, all_rows, lpp, s, d, elapsed) -> dict:
