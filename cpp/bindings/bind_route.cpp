@@ -27,6 +27,21 @@ struct GridSolution {
   Solution solution;
 };
 
+// One (row, col) pair, or a sequence of them (a (K, 2) array), as the goals of a solve.
+std::vector<Cell> parse_goals(const py::object& goal) {
+  if (!py::isinstance<py::sequence>(goal) && !py::isinstance<py::array>(goal)) return {parse_cell(goal, "goal")};
+  const py::sequence seq = py::reinterpret_borrow<py::sequence>(goal);
+  const bool pair = seq.size() == 2 && py::array::ensure(seq[0]) && py::array::ensure(seq[0]).ndim() == 0;
+  if (pair) return {parse_cell(goal, "goal")};
+  std::vector<Cell> goals;
+  goals.reserve(seq.size());
+  for (py::size_t k = 0; k < seq.size(); ++k) {
+    const std::string name = "goal[" + std::to_string(k) + "]";
+    goals.push_back(parse_cell(seq[k], name.c_str()));
+  }
+  return goals;
+}
+
 }  // namespace
 
 void bind_route(py::module_& m) {
@@ -117,6 +132,18 @@ Returned by :func:`offroad.solve_grid`; keeps the grid it was solved on, so
                              "Slope weight of the move cost.")
       .def_property_readonly("alpha_d", [](const GridSolution& s) { return s.solution.weights.alpha_d; },
                              "Distance weight of the move cost [per metre].")
+      .def_property_readonly("goals", [](const GridSolution& s) { return cells_array(s.solution.goals); },
+                             "(K, 2) int64 array of the goals (row, col), as given; one row for a single goal.")
+      .def_property_readonly(
+          "nearest_goal",
+          [](const GridSolution& s) {
+            auto labels = nearest_goal(s.solution, *s.graph);
+            py::array_t<std::int32_t> a({s.graph->rows(), s.graph->cols()});
+            std::copy(labels.data(), labels.data() + labels.size(), a.mutable_data());
+            return a;
+          },
+          "(rows, cols) int32: for each cell the index (into ``goals``) of the goal its policy leads to, the "
+          "nearest in cost; -1 where no goal can be reached. Computed on each access.")
       .def_property_readonly("goal", [](const GridSolution& s) { return cell_tuple(s.solution.goal); },
                              "The goal (row, col).")
       .def_property_readonly("slope_limit", [](const GridSolution& s) { return s.solution.slope_limit; },
@@ -154,9 +181,10 @@ Returned by :func:`offroad.solve_grid`; keeps the grid it was solved on, so
 
   m.def(
       "solve_grid",
-      [](const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy, std::pair<Index, Index> goal,
+      [](const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy, const py::object& goal,
          double slope_limit, const py::object& obstacles, const std::string& rule, double alpha_m, double alpha_d,
          const std::string& method) {
+        const std::vector<Cell> goals = parse_goals(goal);
         auto out = std::make_shared<GridSolution>();
         const Method how = parse_method(method);
         const WeightSpec spec = parse_weights(rule, alpha_m, alpha_d);
@@ -166,13 +194,14 @@ Returned by :func:`offroad.solve_grid`; keeps the grid it was solved on, so
           py::gil_scoped_release release;
           out->graph = std::make_unique<GridGraph>(elevation, dx, dy, mask, slope_limit);
           const CostWeights w = resolve_weights(*out->graph, spec);
-          out->solution = solve(*out->graph, Cell{goal.first, goal.second}, w, how);
+          out->solution = solve(*out->graph, goals, w, how);
         }
         return out;
       },
       py::arg("elevation"), py::arg("dx"), py::arg("dy"), py::arg("goal"), py::arg("slope_limit"),
       py::arg("obstacles"), py::arg("rule"), py::arg("alpha_m"), py::arg("alpha_d"), py::arg("method"),
-      "Low-level solver behind offroad.solve_grid (which normalises and checks the arguments). Releases the GIL.");
+      "Low-level solver behind offroad.solve_grid (which normalises and checks the arguments; ``goal`` is a list of "
+      "(row, col) pairs, one or more). Releases the GIL.");
 
   m.def(
       "cost_weights",

@@ -9,10 +9,11 @@
 
 namespace offroad::detail {
 
-void dijkstra(const MoveCosts& mc, Index goal, double* v, std::int64_t& settled, std::int64_t& relaxed) {
+void dijkstra(const MoveCosts& mc, const std::vector<Index>& goals, double* v, std::int64_t& settled,
+              std::int64_t& relaxed) {
   using Entry = std::pair<double, Index>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
-  heap.emplace(0.0, goal);
+  for (Index g : goals) heap.emplace(0.0, g);
   settled = 0;
   relaxed = 0;
   while (!heap.empty()) {

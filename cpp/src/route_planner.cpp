@@ -31,6 +31,7 @@ std::string no_move_text(const GridGraph& graph, const char* what, const Cell& c
 // the goal blocked or without moves, or no connection between them.
 void explain_unreachable(const GridGraph& graph, const Solution& solution, const Cell& start, Route& route) {
   const Index s = graph.index(start), g = graph.index(solution.goal);
+  const std::size_t goals = std::max<std::size_t>(1, solution.goals.size());
   if (graph.obstacle(s) != 0) {
     route.status = RouteStatus::StartBlocked;
     route.reason = "start " + to_string(start) + " is on an obstacle cell (code " +
@@ -41,6 +42,15 @@ void explain_unreachable(const GridGraph& graph, const Solution& solution, const
   } else if (graph.moves(s) == 0) {
     route.status = RouteStatus::StartBlocked;
     route.reason = no_move_text(graph, "start", start);
+  } else if (goals > 1) {
+    bool any_move = false;
+    for (const Cell& c : solution.goals) any_move = any_move || graph.moves(graph.index(c)) > 0;
+    route.status = any_move ? RouteStatus::NoConnection : RouteStatus::GoalBlocked;
+    route.reason = any_move ? "no connection from start " + to_string(start) + " to any of the " +
+                                  std::to_string(goals) + " goals under the " + limit_text(graph.slope_limit()) +
+                                  ": the start lies in a region of the allowed moves that holds none of them"
+                            : "none of the " + std::to_string(goals) + " goals has an allowed move under the " +
+                                  limit_text(graph.slope_limit()) + ": nothing can reach them";
   } else if (!graph.is_free(g)) {
     route.status = RouteStatus::GoalBlocked;
     route.reason = "goal " + to_string(solution.goal) +
@@ -91,13 +101,13 @@ void add_move(const GridGraph& graph, const detail::MoveCosts& mc, Index i, Inde
 
 // The route along the policy from start (V(start) finite) to the goal, with its metrics.
 void walk_policy(const GridGraph& graph, const Solution& solution, const Cell& start, Route& route) {
-  const Index g = graph.index(solution.goal);
   route.status = RouteStatus::Reachable;
   const detail::MoveCosts mc(graph, solution.weights);
   double slope_length = 0.0;
   Index i = graph.index(start);
   route.cells.push_back(start);
-  while (i != g) {
+  const std::uint8_t* policy = solution.policy.data();
+  while (policy[i] != kStay) {  // a goal: the policy stays there (V = 0), and only there
     const std::uint8_t a = checked_action(graph, solution, i, route);
     const Index j = i + graph.offset(a);
     add_move(graph, mc, i, j, a, route, slope_length);
@@ -164,19 +174,41 @@ CostWeights resolve_weights(const GridGraph& graph, const WeightSpec& spec) {
 
 
 Solution solve(const GridGraph& graph, const Cell& goal, const CostWeights& weights, Method method) {
-  validate_cell(graph.rows(), graph.cols(), goal, "goal");
-  const Index g = graph.index(goal);
-  if (graph.obstacle(g) != 0) {
-    throw std::invalid_argument("goal " + to_string(goal) + " is on an obstacle cell (code " +
-                                std::to_string(int(graph.obstacle(g))) + "); choose a free cell");
+  return solve(graph, std::vector<Cell>{goal}, weights, method);
+}
+
+namespace {
+
+// The goals' cell indices, each once, after checking every goal (naming it, and its index when there are several).
+std::vector<Index> goal_indices(const GridGraph& graph, const std::vector<Cell>& goals) {
+  if (goals.empty()) throw std::invalid_argument("no goal given: expected at least one (row, col)");
+  std::vector<Index> out;
+  out.reserve(goals.size());
+  for (std::size_t k = 0; k < goals.size(); ++k) {
+    const Cell& goal = goals[k];
+    const std::string name = goals.size() == 1 ? "goal" : "goal " + std::to_string(k);
+    validate_cell(graph.rows(), graph.cols(), goal, name.c_str());
+    const Index g = graph.index(goal);
+    if (graph.obstacle(g) != 0) {
+      throw std::invalid_argument(name + " " + to_string(goal) + " is on an obstacle cell (code " +
+                                  std::to_string(int(graph.obstacle(g))) + "); choose a free cell");
+    }
+    if (!graph.is_free(g)) throw std::invalid_argument(name + " " + to_string(goal) + " has no finite elevation");
+    if (std::find(out.begin(), out.end(), g) == out.end()) out.push_back(g);
   }
-  if (!graph.is_free(g)) throw std::invalid_argument("goal " + to_string(goal) + " has no finite elevation");
+  return out;
+}
+
+}  // namespace
+
+Solution solve(const GridGraph& graph, const std::vector<Cell>& goals, const CostWeights& weights, Method method) {
+  const std::vector<Index> g = goal_indices(graph, goals);
   validate(weights);
 
   const detail::MoveCosts mc(graph, weights);
   Solution s;
   s.values.setConstant(graph.rows(), graph.cols(), kInf);
-  s.values.data()[g] = 0.0;
+  for (Index i : g) s.values.data()[i] = 0.0;
   s.policy.setZero(graph.rows(), graph.cols());
   double* values = s.values.data();
   std::uint8_t* policy = s.policy.data();
@@ -193,10 +225,41 @@ Solution solve(const GridGraph& graph, const Cell& goal, const CostWeights& weig
     }
   }
   s.weights = weights;
-  s.goal = goal;
+  s.goal = goals.front();
+  s.goals = goals;
   s.slope_limit = graph.slope_limit();
   s.method = method;
   return s;
+}
+
+Eigen::Matrix<std::int32_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> nearest_goal(const Solution& solution,
+                                                                                         const GridGraph& graph) {
+  using Labels = Eigen::Matrix<std::int32_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  constexpr std::int32_t kUnknown = -2, kNone = -1;
+  Labels out = Labels::Constant(graph.rows(), graph.cols(), kUnknown);
+  std::int32_t* label = out.data();
+  for (std::size_t k = solution.goals.size(); k-- > 0;) {  // backwards: a goal given twice keeps its first index
+    label[graph.index(solution.goals[k])] = static_cast<std::int32_t>(k);
+  }
+  const std::uint8_t* policy = solution.policy.data();
+  std::vector<Index> path;
+  for (Index start = 0; start < graph.size(); ++start) {
+    if (label[start] != kUnknown) continue;
+    // down the policy to a cell already labelled (a goal at the latest), then the label back up the path
+    Index i = start;
+    path.clear();
+    while (label[i] == kUnknown) {
+      const std::uint8_t a = policy[i];
+      if (a < 1 || a > 8) {
+        label[i] = kNone;  // unreachable (0) or a goal not listed (cannot happen: goals are labelled)
+        break;
+      }
+      path.push_back(i);
+      i += graph.offset(a);
+    }
+    for (Index j : path) label[j] = label[i];
+  }
+  return out;
 }
 
 const char* to_string(RouteStatus status) {

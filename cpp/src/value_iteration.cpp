@@ -262,19 +262,19 @@ class TileSweeps {
 
 }  // namespace
 
-void value_iteration(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::int64_t& iterations,
-                     std::int64_t& cell_updates, std::int64_t& full_passes) {
+void value_iteration(const MoveCosts& mc, const std::vector<Index>& goals, double* v, std::uint8_t* policy,
+                     std::int64_t& iterations, std::int64_t& cell_updates, std::int64_t& full_passes) {
   const Index n = mc.rows * mc.cols;
   const int threads = n >= (Index{1} << 18) && max_threads() > 1 ? 2 : 1;
   TileSweeps sweeps(mc, v);
-  sweeps.touch_from_outside(goal);
+  for (Index g : goals) sweeps.touch_from_outside(g);
   std::int64_t passes = 0;
   std::vector<Index> improved;
   for (;;) {
     sweeps.run(threads);
     // A full pass: the Bellman check on every cell, and the policy.
     ++passes;
-    policy_pass(mc, goal, v, policy, improved);
+    policy_pass(mc, goals, v, policy, improved);
     if (improved.empty()) break;
     // The marks leave nothing to improve here; should a cell improve all the
     // same, its neighbours are updated again rather than returning a wrong V.
@@ -342,7 +342,8 @@ void policy_rows(const MoveCosts& mc, const double* v, std::uint8_t* policy, Ind
 
 }  // namespace
 
-void policy_pass(const MoveCosts& mc, Index goal, double* v, std::uint8_t* policy, std::vector<Index>& improved) {
+void policy_pass(const MoveCosts& mc, const std::vector<Index>& goals, double* v, std::uint8_t* policy,
+                 std::vector<Index>& improved) {
   // A Jacobi pass: V is only read, and improvements are applied after it, so
   // large grids are split between two threads.
   std::vector<std::pair<Index, double>> parts[2];
@@ -361,7 +362,7 @@ void policy_pass(const MoveCosts& mc, Index goal, double* v, std::uint8_t* polic
       v[i] = value;
       improved.push_back(i);
     }
-  policy[goal] = kStay;
+  for (Index g : goals) policy[g] = kStay;
 }
 
 }  // namespace offroad::detail

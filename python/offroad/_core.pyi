@@ -94,7 +94,13 @@ class GridSolution:
         """Distance weight of the move cost [per metre]."""
     @property
     def goal(self) -> Tuple[int, int]:
-        """The goal (row, col)."""
+        """The goal (row, col); the first goal of a solve towards several."""
+    @property
+    def goals(self) -> npt.NDArray[np.int64]:
+        """(K, 2) array of the goals (row, col), as given."""
+    @property
+    def nearest_goal(self) -> npt.NDArray[np.int32]:
+        """(rows, cols): index into ``goals`` of the goal each cell's policy leads to; -1 where none is reached."""
     @property
     def slope_limit(self) -> float:
         """Largest allowed |dz| / d of a move."""
@@ -111,13 +117,13 @@ class GridSolution:
     def edge_stats(self) -> dict:
         """count, mean_slope (mbar) and mean_length_m (dbar) over all allowed moves."""
     def route(self, start: Tuple[int, int]) -> Route:
-        """Route from start (row, col) to the goal; ValueError if start is off the grid."""
+        """Route from start (row, col) to the (nearest) goal; ValueError if start is off the grid."""
 
 def solve_grid(
     elevation: npt.NDArray[np.float64],
     dx: float,
     dy: float,
-    goal: Tuple[int, int],
+    goal: List[Tuple[int, int]],
     slope_limit: float,
     obstacles: Optional[npt.NDArray[np.uint8]],
     rule: str,

@@ -77,12 +77,14 @@ def _from_terrain(elevation, cell_size, goal, obstacles, what: str):
     return t.elevation, t.cell_size, goal, obst
 
 
-def solver_arguments(elevation, cell_size, goal, slope_limit, obstacles, weights, method, what: str) -> tuple:
-    """The checked arguments of the core's solvers: (z, dx, dy, goal, limit, mask, rule, alpha_m, alpha_d, method)."""
+def solver_arguments(elevation, cell_size, goal, slope_limit, obstacles, weights, method, what: str, *,
+                     several: bool = False) -> tuple:
+    """The checked arguments of the core's solvers: (z, dx, dy, goal, limit, mask, rule, alpha_m, alpha_d, method);
+    with ``several``, goal is a list of (row, col) (one pair, several or a mask given)."""
     elevation, cell_size, goal, obstacles = _from_terrain(elevation, cell_size, goal, obstacles, what)
     z = checks.elevation_grid(elevation)
     dx, dy = checks.cell_size(cell_size)
-    g = checks.grid_cell(goal, "goal", z.shape)
+    g = checks.grid_cells(goal, "goal", z.shape) if several else checks.grid_cell(goal, "goal", z.shape)
     mask = checks.obstacle_mask(obstacles, z.shape)
     rule, alpha_m, alpha_d = _weights(weights)
     limit = checks.slope_limit(slope_limit)
@@ -115,8 +117,11 @@ def solve_grid(
     cell_size : float or (dx, dy)
         Spacing of column centres (dx, east-west) and row centres (dy,
         north-south) in metres.
-    goal : (row, col)
-        The destination cell; it must be on the grid and free.
+    goal : (row, col), a list of (row, col), or a boolean mask
+        The destination cell, or several: then V is the cost to the nearest
+        goal (the cheapest to reach) and the policy leads there;
+        ``.nearest_goal`` says which goal each cell's route ends at. Every goal
+        must be on the grid and free.
     slope_limit : float or Condition
         Largest allowed |dz| / d of a move (a tangent): ``DRY_SLOPE_LIMIT``,
         ``WET_SLOPE_LIMIT`` or your own; ``math.inf`` for none. A weather
@@ -142,7 +147,8 @@ def solve_grid(
     GridSolution
         ``.values`` (inf where the goal cannot be reached), ``.policy``
         (actions 1..9, 0 where unreachable), ``.iterations``, ``.alpha_m``,
-        ``.alpha_d`` and ``.route(start)``.
+        ``.alpha_d``, ``.goals``, ``.nearest_goal`` and ``.route(start)``
+        (to the nearest goal).
 
     Raises
     ------
@@ -150,14 +156,18 @@ def solve_grid(
         For a bad argument, naming it and its value. The solver releases the GIL.
     """
     reasons = getattr(elevation, "obstacle_reasons", None)
-    args = solver_arguments(elevation, cell_size, goal, slope_limit, obstacles, weights, method, "solve_grid")
+    args = solver_arguments(elevation, cell_size, goal, slope_limit, obstacles, weights, method, "solve_grid",
+                            several=True)
     try:
         return _core.solve_grid(*args)
     except _core.OffroadError as exc:
-        blocked = _blocked_reason(args[0], args[5], args[3], reasons)
-        if blocked is None:
-            raise
-        raise _core.OffroadError(f"the goal {args[3]} is {blocked}, so nothing can reach it ({exc})") from None
+        goals = args[3]
+        for k, cell in enumerate(goals):
+            blocked = _blocked_reason(args[0], args[5], cell, reasons)
+            if blocked is not None:
+                which = "the goal" if len(goals) == 1 else f"goal {k}"
+                raise _core.OffroadError(f"{which} {cell} is {blocked}, so nothing can reach it ({exc})") from None
+        raise
 
 
 def _blocked_reason(z, mask, cell, reasons=None) -> Optional[str]:

@@ -215,3 +215,43 @@ TEST_CASE("a grid large enough for the two-thread closing pass") {
   }
   CHECK(checked > g.size() / 10);
 }
+
+TEST_CASE("several goals: the cost to the nearest, by both solvers, and the goal each cell's policy reaches") {
+  auto g = testing::random_grid(70, 90, 2.0, 1.5, 0.1, 0.05, 91);
+  const std::vector<Cell> goals{{5, 5}, {60, 80}, {35, 45}, {35, 45}};
+  for (const Cell& c : goals) g.obstacles(c.row, c.col) = 0;
+  const GridGraph graph(g, kWetSlopeLimit);
+  const CostWeights w{0.5, 0.5};
+  const Solution vi = solve(graph, goals, w, Method::ValueIteration);
+  const Solution dj = solve(graph, goals, w, Method::Dijkstra);
+  CHECK((vi.values.array() == dj.values.array()).all());
+  CHECK((vi.policy.array() == dj.policy.array()).all());
+  CHECK(vi.goals.size() == 4);
+  CHECK(vi.goal == goals.front());
+  // the minimum over single-goal solves, bit for bit
+  RowMatrixXd best = RowMatrixXd::Constant(g.rows(), g.cols(), kInf);
+  std::vector<RowMatrixXd> single;
+  for (std::size_t k = 0; k < 3; ++k) {
+    single.push_back(solve(graph, goals[k], w).values);
+    best = best.cwiseMin(single.back());
+  }
+  CHECK((best.array() == vi.values.array()).all());
+  const auto near = nearest_goal(vi, graph);
+  Index reached = 0;
+  for (Index i = 0; i < graph.size(); ++i) {
+    const std::int32_t k = near.data()[i];
+    if (!(vi.values.data()[i] < kInf)) {
+      CHECK(k == -1);
+      continue;
+    }
+    REQUIRE(k >= 0);
+    REQUIRE(k <= 2);  // the repeated goal keeps its first index, 2
+    CHECK(single[static_cast<std::size_t>(k)].data()[i] == vi.values.data()[i]);
+    ++reached;
+  }
+  CHECK(reached > graph.size() / 2);
+  const Route r = follow_policy(graph, vi, Cell{30, 60});
+  REQUIRE(r.reachable());
+  CHECK(r.cells.back() == goals[static_cast<std::size_t>(near(30, 60))]);
+  CHECK_THROWS_AS(solve(graph, std::vector<Cell>{}, w), std::invalid_argument);
+}

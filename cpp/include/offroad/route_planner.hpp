@@ -53,7 +53,7 @@ enum class Method {
   Dijkstra,
 };
 
-/// Cost-to-go towards one goal for every cell.
+/// Cost-to-go towards the goal (or the nearest of several goals) for every cell.
 struct Solution {
   RowMatrixXd values;            ///< V, +inf where the goal cannot be reached
   RowMatrixXu8 policy;           ///< optimal action 1..9, 0 where unreachable or blocked
@@ -61,7 +61,8 @@ struct Solution {
   std::int64_t cell_updates{0};  ///< Bellman updates evaluated (value iteration) or edges relaxed (Dijkstra)
   std::int64_t full_passes{0};   ///< full Bellman passes over the grid; 1 when the tile sweeps already reached the fixed point
   CostWeights weights{};
-  Cell goal{};
+  Cell goal{};                   ///< the first goal (the only one of a single-goal solve)
+  std::vector<Cell> goals;       ///< every goal, as given (V = 0 and the policy stays there)
   double slope_limit{0.0};
   Method method{Method::ValueIteration};
 };
@@ -71,6 +72,18 @@ struct Solution {
 /// weights are invalid. Ties in the policy go to the lowest action number.
 Solution solve(const GridGraph& graph, const Cell& goal, const CostWeights& weights,
                Method method = Method::ValueIteration);
+
+/// Solves towards the nearest of several goals: V(s) is the cost to the
+/// cheapest goal to reach and the policy leads there (V = 0 at every goal).
+/// Throws std::invalid_argument for an empty list, or a goal off the grid or
+/// not free (naming it and its index); a goal given twice counts once.
+Solution solve(const GridGraph& graph, const std::vector<Cell>& goals, const CostWeights& weights,
+               Method method = Method::ValueIteration);
+
+/// For every cell, the index (into solution.goals) of the goal its policy
+/// leads to, -1 where no goal can be reached. A goal given twice is its first index.
+Eigen::Matrix<std::int32_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> nearest_goal(const Solution& solution,
+                                                                                         const GridGraph& graph);
 
 /// Why a route exists or not.
 enum class RouteStatus {

@@ -120,11 +120,13 @@ inline double best_move(const MoveCosts& mc, const double* v, Index r, Index c, 
 /// One full pass over the grid: the greedy policy of V, and whether V already
 /// satisfies the Bellman equation everywhere. Cells where a move improves V are
 /// lowered and listed in `improved` (empty at the fixed point).
-void policy_pass(const MoveCosts& mc, Index goal, double* values, std::uint8_t* policy, std::vector<Index>& improved);
+void policy_pass(const MoveCosts& mc, const std::vector<Index>& goals, double* values, std::uint8_t* policy,
+                 std::vector<Index>& improved);
 
-/// The solvers; `values` comes in as +inf everywhere but 0 at the goal.
-void value_iteration(const MoveCosts& mc, Index goal, double* values, std::uint8_t* policy, std::int64_t& iterations,
+/// The solvers; `values` comes in as +inf everywhere but 0 at the goals.
+void value_iteration(const MoveCosts& mc, const std::vector<Index>& goals, double* values, std::uint8_t* policy, std::int64_t& iterations,
                      std::int64_t& cell_updates, std::int64_t& full_passes);
-void dijkstra(const MoveCosts& mc, Index goal, double* values, std::int64_t& settled, std::int64_t& relaxed);
+void dijkstra(const MoveCosts& mc, const std::vector<Index>& goals, double* values, std::int64_t& settled,
+              std::int64_t& relaxed);
 
 }  // namespace offroad::detail

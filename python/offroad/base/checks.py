@@ -17,7 +17,7 @@ from .._core import OffroadError
 from .limits import check_samples
 
 __all__ = ["is_bool", "holds_bool", "real", "number", "real_array", "elevation_grid", "cell_size",
-           "grid_cell", "obstacle_mask", "slope_limit"]
+           "grid_cell", "grid_cells", "obstacle_mask", "slope_limit"]
 
 
 def is_bool(v) -> bool:
@@ -148,6 +148,39 @@ def grid_cell(value, name: str, shape: Tuple[int, int]) -> Tuple[int, int]:
     if not (0 <= out[0] < rows and 0 <= out[1] < cols):
         raise ValueError(f"{name} {tuple(out)} is off the grid: rows 0..{rows - 1}, cols 0..{cols - 1}")
     return out[0], out[1]
+
+
+def _is_scalar_pair(value) -> bool:
+    try:
+        r, c = value
+    except (TypeError, ValueError):
+        return False
+    return np.ndim(r) == 0 and np.ndim(c) == 0
+
+
+def grid_cells(value, name: str, shape: Tuple[int, int]) -> list:
+    """One or more cells: a (row, col) pair, a sequence of pairs (a (K, 2) array), or a boolean mask of the
+    grid's shape (its True cells, row by row). A list of (row, col) tuples, in the order given; ValueError naming
+    ``name`` (``name[k]`` for the k-th pair) and the value."""
+    if isinstance(value, np.ndarray) and value.dtype == bool:
+        if value.shape != tuple(shape):
+            raise ValueError(f"{name}: a mask must have the grid's shape {tuple(shape)}, got {value.shape}")
+        cells = [(int(r), int(c)) for r, c in np.argwhere(value)]
+        if not cells:
+            raise ValueError(f"{name}: the mask holds no True cell; expected at least one goal")
+        return cells
+    if _is_scalar_pair(value):
+        return [grid_cell(value, name, shape)]
+    try:
+        items = list(value)
+    except TypeError:
+        raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r} (or several: a list of "
+                         "pairs, or a boolean mask of the grid)"[:300]) from None
+    if not items:
+        raise ValueError(f"{name}: an empty list; expected at least one (row, col)")
+    if all(np.ndim(v) == 0 for v in items):  # numbers, not pairs: a pair of the wrong length
+        raise ValueError(f"{name} must be a (row, col) pair of integers, got {value!r}"[:300])
+    return [grid_cell(v, f"{name}[{k}]", shape) for k, v in enumerate(items)]
 
 
 def obstacle_mask(obstacles, shape) -> Optional[np.ndarray]:
