@@ -533,7 +533,8 @@ def trajectory_from_route(route, terrain, config: Optional[TPSMConfig] = None, *
     return plan_local_path(w, config, terrain, surface=surface)
 
 
-#: Cells of terrain kept around a route's bounding box when its surface is splined.
+#: Cells of terrain kept around a route's bounding box for the surface the car drives on (the spline's
+#: dependence on far cells decays by 2 - sqrt(3) = 0.27 a cell, so 32 cells leave no trace at the route).
 SURFACE_MARGIN_CELLS = 32
 
 

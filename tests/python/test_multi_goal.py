@@ -137,3 +137,71 @@ def test_random_goal_sets_match_scipy(seed, k, wet):
     for r, c in np.argwhere(np.isfinite(ref))[::17]:
         route = sol.route((int(r), int(c)))
         assert tuple(route.cells[-1]) == goals[near[r, c]]
+
+
+def _cli(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "offroad", *map(str, args)], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_cli_plan_nearest_routes_to_the_cheapest_goal_and_writes_which_goal_each_cell_reaches(tmp_path):
+    import json
+
+    import rasterio
+
+    dem = offroad.data.embedded("boulder_co_srtm3.asc")
+    common = [dem, "--crs", "EPSG:4326", "--coords", "cell", "--start", "106,50", "--goal", "100,130",
+              "--goal", "104,75", "--goal", "18,213", "--condition", "both"]
+    p = _cli("plan", *common, "--nearest", "--out", tmp_path / "near", "--quiet")
+    assert p.returncode == 0, p.stderr
+    each = _cli("plan", *common, "--out", tmp_path / "each", "--quiet")
+    assert each.returncode == 3  # the far goal is cut off when wet
+    near = json.loads((tmp_path / "near" / "routes.geojson").read_text())["features"]
+    per_goal = json.loads((tmp_path / "each" / "routes.geojson").read_text())["features"]
+    assert [f["properties"]["condition"] for f in near] == ["dry", "wet"]
+    for f in near:
+        props = f["properties"]
+        costs = {tuple(g["properties"]["goal"]): g["properties"]["cost"] for g in per_goal
+                 if g["properties"]["condition"] == props["condition"] and g["properties"]["reachable"]}
+        best = min(costs, key=costs.get)
+        assert tuple(props["goal"]) == best and props["name"] == "nearest"
+        assert props["cost"] == pytest.approx(costs[best], rel=1e-12)
+        assert [[100, 130], [104, 75], [18, 213]][props["nearest_goal"]] == list(best)
+    terrain = offroad.load_terrain(dem, crs="EPSG:4326")
+    sol = offroad.solve_grid(terrain, [(100, 130), (104, 75), (18, 213)], slope_limit=offroad.WET_SLOPE_LIMIT)
+    with rasterio.open(tmp_path / "near" / "nearest_goal_wet.tif") as ds:
+        np.testing.assert_array_equal(ds.read(1), sol.nearest_goal)
+        assert ds.nodata == -1
+    report = (tmp_path / "near" / "report.html").read_text()
+    assert "the nearest goal is" in report
+
+
+def test_cli_plan_nearest_needs_two_goals(tmp_path):
+    dem = offroad.data.embedded("boulder_co_srtm3.asc")
+    p = _cli("plan", dem, "--crs", "EPSG:4326", "--coords", "cell", "--start", "106,50", "--goal", "100,130",
+             "--nearest", "--out", tmp_path / "o")
+    assert p.returncode == 2 and "--nearest" in p.stderr and "at least twice" in p.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_readme_python_example_runs_with_its_several_goals(monkeypatch, tmp_path):
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    start = text.index("## Python\n")
+    block = text[text.index("```python", start) + 9: text.index("```", text.index("```python", start) + 9)]
+    assert "goal=[(500, 500), (100, 900), (900, 100)]" in block
+    rng = np.random.default_rng(9)
+    np.save(tmp_path / "my_dem.npy", np.cumsum(np.cumsum(rng.normal(size=(1000, 1000)), 0), 1) * 0.002)
+    monkeypatch.chdir(tmp_path)
+    ns = {}
+    exec(compile(block, "README", "exec"), ns)
+    near, z = ns["near"], ns["z"]
+    singles = [offroad.solve_grid(z, (2.0, 2.0), g, slope_limit=offroad.WET_SLOPE_LIMIT, obstacles=ns["blocked"])
+               for g in [(500, 500), (100, 900), (900, 100)]]
+    np.testing.assert_array_equal(np.minimum.reduce([s.values for s in singles]), near.values)
+    end = tuple(near.route((10, 20)).cells[-1])
+    assert end == [(500, 500), (100, 900), (900, 100)][near.nearest_goal[10, 20]]

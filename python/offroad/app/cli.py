@@ -228,21 +228,28 @@ def _plan(args: argparse.Namespace) -> int:
     weights = _weights(args.weights)
     names = [("red", "green", "blue")[k] if k < 3 else f"goal{k + 1}" for k in range(len(goal_points))]
     conditions = _conditions(args)
+    if args.nearest and len(goal_points) < 2:
+        raise OffroadError("--nearest plans to the nearest of several goals: give --goal at least twice")
     out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover])
     with out:
-        out.check_names(study.plan_file_names(names, conditions, grids=not args.no_grids) + ["summary.json", "report.html"])
+        out.check_names(study.plan_file_names(names, conditions, grids=not args.no_grids, nearest=args.nearest)
+                        + ["summary.json", "report.html"])
         terrain = _load_for_planning(args, log)
         s = _free_cell(terrain, start.cell(terrain, args.coords), start, args.coords)
         goals = {}
         for name, g in zip(names, goal_points):
             goals[name] = _free_cell(terrain, g.cell(terrain, args.coords), g, args.coords)
         res = study.plan_study(terrain, s, goals, conditions, out, label=Path(args.terrain).stem, grids=not args.no_grids,
-                         weights=weights, grid_dtype=args.grid_dtype, stages=log)
+                         weights=weights, grid_dtype=args.grid_dtype, stages=log, nearest=args.nearest)
         with log("report", "writing the report"):
             rep = Report(f"offroad plan: {Path(args.terrain).name}", base=out.staging)
             rep.paragraph(f"{terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size[0]:.4g} x "
                           f"{terrain.cell_size[1]:.4g} m; start {start} (cell {s}), goals "
                           + ", ".join(f"{k} {p} (cell {v})" for (k, v), p in zip(goals.items(), goal_points)))
+            for item in (i for i in res["routes"] if i["name"] == study.NEAREST):
+                k = item["nearest_goal"]
+                rep.paragraph(f"{item['condition']}: the nearest goal is "
+                              + (f"{names[k]} (cell {goals[names[k]]})" if k is not None else "none (none reachable)"))
             for label, c in conditions.items():
                 limit = c.slope_limit if hasattr(c, "slope_limit") else float(c)
                 why = ("; ".join(c.reasons)) if hasattr(c, "reasons") else "chosen with --condition"
@@ -569,6 +576,9 @@ def _add_plan_parser(sub) -> None:
                                       "Exit code 3 when a goal cannot be reached (the files are still written). "
                                       "Coordinates may start with a minus: --start -105.5,40.1 works.")
     _add_planning_args(plan, True)
+    plan.add_argument("--nearest", action="store_true",
+                      help="one solve per condition towards all the goals: the route to the nearest of them "
+                           "(and nearest_goal_<condition>.tif: which goal each cell reaches)")
     plan.add_argument("--no-grids", action="store_true", help="do not write the value and policy GeoTIFFs")
     plan.add_argument("--grid-dtype", choices=("float32", "float64"), default="float32",
                       help="type of the cost-to-go GeoTIFFs (default float32: 7 significant digits)")

@@ -116,9 +116,13 @@ def _solve(terrain, goal, limit, weights):
         return solve_grid(terrain, goal, slope_limit=limit, weights=(0.0, 1.0)), True
 
 
-def plan_file_names(goal_names, conditions, *, prefix: str = "", grids: bool = True, figures: bool = True) -> List[str]:
+def plan_file_names(goal_names, conditions, *, prefix: str = "", grids: bool = True, figures: bool = True,
+                    nearest: bool = False) -> List[str]:
     """The files :func:`plan_study` writes for these goals and conditions (to refuse an input among them up front)."""
     names = [f"{prefix}{n}" for n in ("routes.geojson", "table_I.csv", "table_I.md")]
+    if nearest:  # one solve per condition towards all goals: its grids, and which goal each cell reaches
+        goal_names = [NEAREST]
+        names += [f"{prefix}nearest_goal_{cond}.tif" for cond in conditions] if grids else []
     for cond in conditions:
         for goal in goal_names:
             if grids:
@@ -135,10 +139,14 @@ SIMULATION_FILES = ("trajectory.csv", "tpsm_trace.csv", "simulation.csv", "local
                     "tracking.png", "path_3d.png")
 
 
+#: The name of the route to the nearest goal (``plan_study(..., nearest=True)``, ``offroad plan --nearest``).
+NEAREST = "nearest"
+
+
 def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]], conditions: Dict[str, object],
                out: OutputDir, *, label: str = "terrain", prefix: str = "", grids: bool = True,
                figures: bool = True, progress=None, weights="paper", grid_dtype: str = "float32",
-               stages: Optional[StageLog] = None) -> dict:
+               stages: Optional[StageLog] = None, nearest: bool = False) -> dict:
     """Routes from ``start`` to each goal under each condition, with files written to ``out``.
 
     One solve at a time: its route is read off, its grids written (strip by
@@ -158,6 +166,9 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     weights : the cost weights of :func:`offroad.solve_grid`
     grid_dtype : 'float32' (default) or 'float64': the type of the value GeoTIFFs
     stages : a :class:`StageLog` to record the stages in (one is made when None)
+    nearest : one solve per condition towards all the goals, and the route to the nearest of them (its row's
+        path is ``"nearest"``, its goal the one reached; ``nearest_goal_<cond>.tif`` says which goal each cell
+        reaches, by its index in ``goals``)
 
     Returns
     -------
@@ -171,14 +182,15 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     if grid_dtype not in GRID_DTYPES:
         raise OffroadError(f"grid_dtype must be one of {GRID_DTYPES}, got {grid_dtype!r}")
     log = stages if stages is not None else StageLog(progress)
-    out.check_names(plan_file_names(goals, conditions, prefix=prefix, grids=grids, figures=figures))
+    out.check_names(plan_file_names(goals, conditions, prefix=prefix, grids=grids, figures=figures, nearest=nearest))
     rows, routes, figs = [], [], []
     timings = {}
-    first = next(iter(goals))
+    first = NEAREST if nearest else next(iter(goals))
     shape = f"{terrain.shape[0]} x {terrain.shape[1]}"
     for cond, c in conditions.items():
         limit, date, reasons = _condition_limit(c)
-        for name, goal in goals.items():
+        targets = {NEAREST: list(goals.values())} if nearest else goals
+        for name, goal in targets.items():
             _plan_one(terrain, start, (cond, limit, date), name, goal, out, log, label=label, shape=shape,
                       prefix=prefix, grids=grids, value_figure=figures and name == first, weights=weights,
                       grid_dtype=grid_dtype, rows=rows, routes=routes, figs=figs, timings=timings)
@@ -202,19 +214,29 @@ def _plan_one(terrain, start, condition, name, goal, out, log, *, label, shape, 
         sol, no_move = _solve(terrain, goal, limit, weights)
     timings[f"{cond}/{name}"] = log.stages[-1]["seconds"]
     r = sol.route(start)
-    routes.append({"name": name, "condition": cond, "route": r, "date": date, "terrain": label,
-                   "slope_limit": limit})
-    rows.append(_table_row(label, name, cond, date, limit, start, goal, r.to_dict(), sol, no_move, weights))
+    item = {"name": name, "condition": cond, "route": r, "date": date, "terrain": label, "slope_limit": limit}
+    labels = sol.nearest_goal if name == NEAREST else None  # which goal each cell reaches (computed once)
+    if labels is not None:  # the goal reached: the last cell of the route (none when unreachable)
+        goal = tuple(int(v) for v in r.cells[-1]) if r.reachable else None
+        item["nearest_goal"] = None if goal is None else int(labels[start])
+    routes.append(item)
+    rows.append(_table_row(label, name, cond, date, limit, start, goal or (None, None), r.to_dict(), sol, no_move,
+                           weights))
     if grids:
         with log(f"grids {cond} {name}", f"writing the grids of {cond} -> {name}"):
             _write_grids(terrain, sol, cond, name, goal, out, prefix, grid_dtype)
+            if labels is not None:
+                out.geotiff(f"{prefix}nearest_goal_{cond}.tif", labels, terrain, nodata=-1,
+                            dtype=np.int16 if len(sol.goals) < 32767 else np.int32, resampling="nearest",
+                            description="index of the goal (in the order given) each cell's route ends at; "
+                                        "-1 = none reached")
     if value_figure:
         with log(f"figure values {cond}", f"drawing the value function of {cond} -> {name}"):
             figs.append((out.figure(f"{prefix}values_{cond}_{name}.png", plots.plot_values(
                 terrain, sol, start=start, title=f"{label}: cost to go towards {name}, {cond}")),
                 f"{label}: the value function towards {name} under the {cond} limit; grey cells cannot "
                 "reach it"))
-    del sol  # free the solve (values, policy and its graph) before the next one
+    del sol, labels  # free the solve (values, policy and its graph) before the next one
 
 
 def _table_row(label, name, cond, date, limit, start, goal, d, sol, no_move, weights) -> dict:
@@ -237,17 +259,25 @@ def _write_grids(terrain, sol, cond, name, goal, out, prefix, grid_dtype) -> Non
     """The cost-to-go and policy GeoTIFFs of one solve."""
     out.geotiff(f"{prefix}values_{cond}_{name}.tif", sol.values, terrain, nodata=float("nan"),
                 dtype=grid_dtype, convert=_finite_or_nan, resampling="average",
-                description=f"cost to go towards {name} {tuple(goal)}, {cond}; NaN = cannot reach")
+                description=f"cost to go towards {name}{'' if goal is None else ' ' + str(tuple(goal))}, {cond}; "
+                            "NaN = cannot reach")
     out.geotiff(f"{prefix}policy_{cond}_{name}.tif", sol.policy, terrain, nodata=0, dtype=np.uint8,
                 resampling="nearest",
                 description="action 1..8 = E, NE, N, NW, W, SW, S, SE; 9 = goal; 0 = none")
 
 
+def _goal_of(item: dict, goals) -> Optional[list]:
+    """The goal cell of a route item: its goal's, or for the route to the nearest goal the goal reached (None)."""
+    if item["name"] == NEAREST:
+        k = item.get("nearest_goal")
+        return None if k is None else list(list(goals.values())[k])
+    return list(goals[item["name"]])
+
+
 def _write_routes_and_table(terrain, start, goals, conditions, rows, routes, out, log, prefix) -> None:
     """The routes as GeoJSON and Table I as CSV and Markdown."""
     with log("routes", "writing the routes and Table I"):
-        fc = route_features(terrain, [dict(item, start=list(start), goal=list(goals[item["name"]]))
-                                      for item in routes])
+        fc = route_features(terrain, [dict(item, start=list(start), goal=_goal_of(item, goals)) for item in routes])
         out.json(f"{prefix}routes.geojson", fc)
         out.csv(f"{prefix}table_I.csv", TABLE_COLUMNS, ([row[k] for k in TABLE_COLUMNS] for row in rows))
         out.text(f"{prefix}table_I.md", table_markdown(rows, list(conditions)) + "\n")
@@ -296,8 +326,6 @@ def table_markdown(rows: List[dict], conditions: List[str]) -> str:
     return "\n".join(lines + ([""] + notes if notes else []))
 
 
-#: Cells of terrain kept around a route's bounding box for the surface the car drives on (the spline's
-#: dependence on far cells decays by 2 - sqrt(3) = 0.27 a cell, so 32 cells leave no trace at the route).
 def simulate_study(terrain, route, out: OutputDir, *, config=None, slope_limit=None, prefix: str = "",
                    control_rate: Optional[float] = 20.0, initial_offset=(0.3, 0.4), label: str = "route",
                    progress=None, stages: Optional[StageLog] = None, trajectory=None, surface=None) -> dict:
