@@ -29,6 +29,15 @@ struct GridSolution {
 
 // One (row, col) pair, or a sequence of them (a (K, 2) array), as the goals of a solve.
 std::vector<Cell> parse_goals(const py::object& goal) {
+  if (py::isinstance<py::array_t<std::int64_t>>(goal)) {  // a (K, 2) int64 array (a mask's cells): read in place
+    const auto a = goal.cast<py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>>();
+    if (a.ndim() == 2 && a.shape(1) == 2) {
+      const auto v = a.unchecked<2>();
+      std::vector<Cell> goals(static_cast<std::size_t>(a.shape(0)));
+      for (py::ssize_t k = 0; k < a.shape(0); ++k) goals[static_cast<std::size_t>(k)] = Cell{v(k, 0), v(k, 1)};
+      return goals;
+    }
+  }
   if (!py::isinstance<py::sequence>(goal) && !py::isinstance<py::array>(goal)) return {parse_cell(goal, "goal")};
   const py::sequence seq = py::reinterpret_borrow<py::sequence>(goal);
   const bool pair = seq.size() == 2 && py::array::ensure(seq[0]) && py::array::ensure(seq[0]).ndim() == 0;

@@ -31,7 +31,12 @@ std::string no_move_text(const GridGraph& graph, const char* what, const Cell& c
 // the goal blocked or without moves, or no connection between them.
 void explain_unreachable(const GridGraph& graph, const Solution& solution, const Cell& start, Route& route) {
   const Index s = graph.index(start), g = graph.index(solution.goal);
-  const std::size_t goals = std::max<std::size_t>(1, solution.goals.size());
+  std::vector<Index> distinct;  // a goal given twice is one goal
+  distinct.reserve(solution.goals.size());
+  for (const Cell& c : solution.goals) distinct.push_back(graph.index(c));
+  std::sort(distinct.begin(), distinct.end());
+  distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+  const std::size_t goals = std::max<std::size_t>(1, distinct.size());
   if (graph.obstacle(s) != 0) {
     route.status = RouteStatus::StartBlocked;
     route.reason = "start " + to_string(start) + " is on an obstacle cell (code " +
@@ -44,7 +49,7 @@ void explain_unreachable(const GridGraph& graph, const Solution& solution, const
     route.reason = no_move_text(graph, "start", start);
   } else if (goals > 1) {
     bool any_move = false;
-    for (const Cell& c : solution.goals) any_move = any_move || graph.moves(graph.index(c)) > 0;
+    for (Index c : distinct) any_move = any_move || graph.moves(c) > 0;
     route.status = any_move ? RouteStatus::NoConnection : RouteStatus::GoalBlocked;
     route.reason = any_move ? "no connection from start " + to_string(start) + " to any of the " +
                                   std::to_string(goals) + " goals under the " + limit_text(graph.slope_limit()) +
@@ -194,8 +199,10 @@ std::vector<Index> goal_indices(const GridGraph& graph, const std::vector<Cell>&
                                   std::to_string(int(graph.obstacle(g))) + "); choose a free cell");
     }
     if (!graph.is_free(g)) throw std::invalid_argument(name + " " + to_string(goal) + " has no finite elevation");
-    if (std::find(out.begin(), out.end(), g) == out.end()) out.push_back(g);
+    out.push_back(g);
   }
+  std::sort(out.begin(), out.end());  // each once (a mask of many goals: no quadratic search)
+  out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
 }
 

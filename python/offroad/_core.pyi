@@ -123,7 +123,7 @@ def solve_grid(
     elevation: npt.NDArray[np.float64],
     dx: float,
     dy: float,
-    goal: List[Tuple[int, int]],
+    goal: Union[Tuple[int, int], List[Tuple[int, int]], npt.NDArray[np.int64]],
     slope_limit: float,
     obstacles: Optional[npt.NDArray[np.uint8]],
     rule: str,

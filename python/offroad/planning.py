@@ -21,6 +21,7 @@ __all__ = [
     "WET_SLOPE_LIMIT",
     "GridSolution",
     "Route",
+    "blocked_reason",
     "cost_weights",
     "plan_route",
     "solve_grid",
@@ -163,14 +164,14 @@ def solve_grid(
     except _core.OffroadError as exc:
         goals = args[3]
         for k, cell in enumerate(goals):
-            blocked = _blocked_reason(args[0], args[5], cell, reasons)
+            blocked = blocked_reason(args[0], args[5], cell, reasons)
             if blocked is not None:
                 which = "the goal" if len(goals) == 1 else f"goal {k}"
                 raise _core.OffroadError(f"{which} {cell} is {blocked}, so nothing can reach it ({exc})") from None
         raise
 
 
-def _blocked_reason(z, mask, cell, reasons=None) -> Optional[str]:
+def blocked_reason(z, mask, cell, reasons=None) -> Optional[str]:
     """Why ``cell`` is blocked ('a nodata cell', 'an obstacle (water)', ...), or None when it is free."""
     r, c = cell
     if not math.isfinite(float(z[r, c])):

@@ -120,6 +120,9 @@ def test_no_connection_to_any_goal_is_said():
                              weights=(0.0, 1.0))
     r = sol.route((5, 15))
     assert not r.reachable and r.status == "no_connection" and "any of the 2 goals" in r.reason
+    twice = offroad.solve_grid(z, 1.0, [(0, 0), (19, 5), (0, 0)], slope_limit=offroad.DRY_SLOPE_LIMIT,
+                               obstacles=blocked, weights=(0.0, 1.0))
+    assert "any of the 2 goals" in twice.route((5, 15)).reason  # a goal given twice counts once
     assert (sol.nearest_goal[:, 11:] == -1).all()
 
 
@@ -205,3 +208,19 @@ def test_the_readme_python_example_runs_with_its_several_goals(monkeypatch, tmp_
     np.testing.assert_array_equal(np.minimum.reduce([s.values for s in singles]), near.values)
     end = tuple(near.route((10, 20)).cells[-1])
     assert end == [(500, 500), (100, 900), (900, 100)][near.nearest_goal[10, 20]]
+
+
+def test_a_mask_of_forty_thousand_goals_on_a_flat_grid():
+    z = np.zeros((400, 400))
+    mask = np.zeros(z.shape, bool)
+    mask[::2, ::2] = True  # every cell is a goal or next to one
+    sol = offroad.solve_grid(z, 1.0, mask, slope_limit=offroad.DRY_SLOPE_LIMIT, weights=(0.0, 1.0))
+    assert sol.goals.shape == (40000, 2)
+    v = sol.values
+    assert (v[mask] == 0).all()
+    assert set(np.unique(v[~mask])) == {1.0, float(np.hypot(1.0, 1.0))}
+    assert (v[1::2, 1::2] == np.hypot(1.0, 1.0)).all()  # cells with diagonal goal neighbours only
+    near = sol.nearest_goal
+    rows, cols = np.nonzero(~mask)
+    goal_cells = sol.goals[near[rows, cols]]
+    assert (np.abs(goal_cells - np.column_stack([rows, cols])).max(axis=1) == 1).all()  # a neighbouring goal

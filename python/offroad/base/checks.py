@@ -160,13 +160,13 @@ def _is_scalar_pair(value) -> bool:
 
 def grid_cells(value, name: str, shape: Tuple[int, int]) -> list:
     """One or more cells: a (row, col) pair, a sequence of pairs (a (K, 2) array), or a boolean mask of the
-    grid's shape (its True cells, row by row). A list of (row, col) tuples, in the order given; ValueError naming
-    ``name`` (``name[k]`` for the k-th pair) and the value."""
+    grid's shape (its True cells, row by row). A list of (row, col) tuples in the order given (a mask: a (K, 2)
+    int64 array); ValueError naming ``name`` (``name[k]`` for the k-th pair) and the value."""
     if isinstance(value, np.ndarray) and value.dtype == bool:
         if value.shape != tuple(shape):
             raise ValueError(f"{name}: a mask must have the grid's shape {tuple(shape)}, got {value.shape}")
-        cells = [(int(r), int(c)) for r, c in np.argwhere(value)]
-        if not cells:
+        cells = np.argwhere(value).astype(np.int64)  # (K, 2), row by row: no Python loop over the cells
+        if not len(cells):
             raise ValueError(f"{name}: the mask holds no True cell; expected at least one goal")
         return cells
     if _is_scalar_pair(value):

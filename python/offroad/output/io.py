@@ -15,7 +15,7 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Callable, Iterable, List, Optional, Sequence
+from typing import Callable, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from ..base.files import UMASK, atomic_write_bytes, atomic_write_text, csv_text,
 from ..terrain.crs import crs_label
 from .plots import save_figure
 
-__all__ = ["OutputDir", "atomic_write_bytes", "atomic_write_text", "route_features", "write_geotiff"]
+__all__ = ["OutputDir", "atomic_write_bytes", "atomic_write_text", "cells_lonlat", "route_features", "write_geotiff"]
 
 
 
@@ -119,12 +119,13 @@ def _point_lonlat(terrain, cell):
     return lonlat, [float(x), float(y)]
 
 
-def _lonlat(terrain, cells: np.ndarray):
-    """(lon, lat) of cell centres, or map (x, y) when the terrain has no CRS."""
+def cells_lonlat(terrain, cells) -> Tuple[np.ndarray, bool]:
+    """((N, 2) lon, lat of the centres of (N, 2) cells, True), or (map x, y, False) when the terrain has no CRS."""
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
     rows, cols = cells[:, 0], cells[:, 1]
     if terrain.crs is None:
         x, y = terrain.xy_of(rows, cols)
-        return np.column_stack([x, y]), False
+        return np.column_stack([np.atleast_1d(x), np.atleast_1d(y)]), False
     lon, lat = terrain.lonlat_of(rows, cols)
     return np.column_stack([np.atleast_1d(lon), np.atleast_1d(lat)]), True
 
@@ -163,7 +164,7 @@ def route_features(terrain, routes: Sequence[dict]) -> dict:
                 props[f"{end}_xy"] = xy
         geometry = None
         if r.reachable and r.cell_count >= 1:
-            pts, wgs84 = _lonlat(terrain, np.asarray(r.cells))
+            pts, wgs84 = cells_lonlat(terrain, r.cells)
             coords = pts.tolist()
             geometry = {"type": "LineString", "coordinates": coords if len(coords) > 1 else coords * 2}
             props["cells"] = np.asarray(r.cells).tolist()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import datetime as _dt
-import json
 from typing import Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
@@ -11,10 +10,7 @@ import numpy as np
 from .outputs import write_sweep
 from .tasks import DRIVE_FIELDS, ROUTE_FIELDS
 
-__all__ = ["STATE_NAMES", "SweepResult"]
-
-#: The states of a goal site on a day: no decision (skipped), cut off, reached from some starts, from all.
-STATE_NAMES = ("no data", "cut off", "some starts", "every start")
+__all__ = ["SweepResult"]
 _FLOATS = ("length_m", "cost", "mean_slope_deg", "max_slope_deg", "elevation_gain_m", "elevation_loss_m",
            "trajectory_length_m", "trajectory_duration_s", "max_tracking_error_m", "min_normal_force_n")
 
@@ -83,14 +79,19 @@ class SweepResult:
             fields.append(pa.array(v, type=t))
         return pa.table(fields, names=list(self._unique))
 
-    def _indices(self, d: int) -> np.ndarray:
+    def _pair_rows(self) -> Dict[Tuple[str, str], np.ndarray]:
+        """{(vehicle, condition): rows of the unique table for every (start, goal) pair, in the spec's order}."""
+        pairs = self.spec.pairs()
+        out = {}
+        for (vehicle, condition) in {(k[0], k[1]) for k in self._index}:
+            out[(vehicle, condition)] = np.array([self._index[(vehicle, condition, s, g)] for s, g in pairs],
+                                                 dtype=np.int64)
+        return out
+
+    def _indices(self, d: int, pair_rows) -> np.ndarray:
         """Rows of the unique table for column ``d``: every vehicle (with a decision that day) and pair."""
-        out = []
-        for i, v in enumerate(self.spec.vehicles):
-            label = self.labels[i, d]
-            if label:
-                out += [self._index[(v.name, label, s, g)] for s, g in self.spec.pairs()]
-        return np.asarray(out, dtype=np.int64)
+        parts = [pair_rows[(v.name, label)] for v, label in zip(self.spec.vehicles, self.labels[:, d]) if label]
+        return np.concatenate(parts) if parts else np.zeros(0, np.int64)
 
     def batches(self, rows_per_batch: int = 65536) -> Iterator:
         """The route rows as pyarrow Tables of about ``rows_per_batch`` rows, date after date."""
@@ -98,21 +99,20 @@ class SweepResult:
 
         unique = self._unique_table()
         order = ["date"] + [c for c in unique.column_names if c != "geometry"] + ["geometry"]
-        pending: List[Tuple[int, np.ndarray]] = []
-        size = 0
+        days = np.array(self.columns, dtype="datetime64[D]") if self.dated else None
+        pair_rows = self._pair_rows()
+        last = len(self.columns) - 1
+        pending: List[np.ndarray] = []
+        first = 0
         for d in range(len(self.columns)):
-            idx = self._indices(d)
-            pending.append((d, idx))
-            size += len(idx)
-            if size >= rows_per_batch or d == len(self.columns) - 1:
-                take = np.concatenate([i for _, i in pending]) if pending else np.zeros(0, np.int64)
-                dates = np.concatenate([np.full(len(i), k) for k, i in pending]) if pending else np.zeros(0, int)
-                t = unique.take(pa.array(take))
-                day = (pa.array([self.columns[k] for k in dates], type=pa.date32()) if self.dated
-                       else pa.nulls(len(take), type=pa.date32()))
-                t = t.append_column("date", day).select(order)
-                pending, size = [], 0
-                yield t
+            pending.append(self._indices(d, pair_rows))
+            if sum(len(i) for i in pending) >= rows_per_batch or d == last:
+                take = np.concatenate(pending)
+                which = np.repeat(np.arange(first, d + 1), [len(i) for i in pending])
+                day = (pa.array(days[which].astype(np.int32)).cast(pa.date32()) if self.dated
+                       else pa.nulls(len(take), pa.date32()))
+                yield unique.take(pa.array(take)).append_column("date", day).select(order)
+                pending, first = [], d + 1
 
     def routes(self):
         """Every route row as one pyarrow Table (see :meth:`batches` to stream a large sweep)."""
@@ -171,7 +171,7 @@ class SweepResult:
         """Solves, rows, seconds inside the solver and in the tasks, the worker processes that ran them."""
         s = [r["stats"] for r in self.results]
         return {"solves": sum(1 for x in s if x["iterations"]), "tasks": len(s),
-                "rows": sum(len(self._indices(d)) for d in range(len(self.columns))),
+                "rows": int((self.labels != "").sum()) * len(self.spec.pairs()),
                 "unique_routes": len(self._unique["vehicle"]),
                 "solve_s": float(sum(x["solve_s"] for x in s)), "task_s": float(sum(x["total_s"] for x in s)),
                 "worker_pids": sorted({x["pid"] for x in s}), **self.info}
@@ -186,6 +186,3 @@ class SweepResult:
                 "stats": self.stats(), "weather_warnings": list(self.notes),
                 "site_status": {k: {"status": a, "reason": b} for k, (a, b) in self.site_status().items()},
                 "terrain": self.preview["summary"]}
-
-    def to_json(self) -> str:
-        return json.dumps(self.summary(), default=str)

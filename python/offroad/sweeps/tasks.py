@@ -20,8 +20,9 @@ import numpy as np
 from ..base.errors import OffroadError, OffroadWarning
 from ..control import simulate
 from ..local_path import TPSMConfig, route_surface, trajectory_from_route
+from ..output.io import cells_lonlat
 from ..output.plots.common import downsample, grid_extent, map_units
-from ..planning import solve_grid
+from ..planning import blocked_reason, solve_grid
 from ..terrain.load import load_terrain
 from .sites import Site
 from .spec import TerrainSource
@@ -98,10 +99,8 @@ def _site_cell(terrain, site: Site):
         cell = terrain.to_cell((site.a, site.b), site.coords)
     except OffroadError as exc:
         return None, "off_map", f"site {site.name!r}: {' '.join(str(exc).split())}"
-    code = int(terrain.obstacles[cell])
-    if code:
-        name = terrain.obstacle_reasons.get(code, f"code {code}")
-        what = "a nodata cell (no elevation)" if name == "nodata" else f"an obstacle cell ({name})"
+    what = blocked_reason(terrain.elevation, terrain.obstacles, cell, terrain.obstacle_reasons)
+    if what is not None:
         return cell, "on_obstacle", f"site {site.name!r} is cell {tuple(cell)}, {what}"
     return cell, "ok", None
 
@@ -125,15 +124,6 @@ def linestring_wkb(xy: np.ndarray) -> bytes:
     if len(xy) == 1:
         xy = np.vstack([xy, xy])
     return struct.pack("<BII", 1, 2, len(xy)) + xy.tobytes()
-
-
-def _geometry(terrain, cells) -> bytes:
-    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-    if terrain.crs is None:
-        x, y = terrain.xy_of(cells[:, 0], cells[:, 1])
-    else:
-        x, y = terrain.lonlat_of(cells[:, 0], cells[:, 1])
-    return linestring_wkb(np.column_stack([np.atleast_1d(x), np.atleast_1d(y)]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,7 +154,7 @@ def _route_row(terrain, start: str, goal: str, route, job: SolveJob) -> dict:
     row = _row(start, goal, d["status"], d["reason"])
     if d["reachable"]:
         row.update({k: float(d[k]) for k in _METRICS}, reachable=True, cell_count=int(d["cell_count"]),
-                   geometry=_geometry(terrain, route.cells))
+                   geometry=linestring_wkb(cells_lonlat(terrain, route.cells)[0]))
         if job.tpsm is not None:
             row.update(_drive(terrain, route, job))
     return row
@@ -225,8 +215,7 @@ def preview(source: TerrainSource, sites, max_side: int = 480) -> dict:
         rc = np.array([found[k][0] for k in ok], dtype=np.int64).reshape(-1, 2)
         x, y = terrain.metric_xy_of(rc[:, 0], rc[:, 1])
         xy[ok, 0], xy[ok, 1] = np.atleast_1d(x) * scale, np.atleast_1d(y) * scale
-        lo, la = terrain.lonlat_of(rc[:, 0], rc[:, 1]) if terrain.crs is not None else terrain.xy_of(rc[:, 0], rc[:, 1])
-        lonlat[ok, 0], lonlat[ok, 1] = np.atleast_1d(lo), np.atleast_1d(la)
+        lonlat[ok] = cells_lonlat(terrain, rc)[0]
     fr, fc = small.step
     return {"elevation": np.array(small.data, dtype=float), "extent": tuple(grid_extent(terrain, scale)),
             "unit": unit, "cell_size": (terrain.cell_size[0] * fc, terrain.cell_size[1] * fr), "site_xy": xy,

@@ -1,16 +1,27 @@
 """Coordinate reference systems of terrains: what a user passes, labels, units and cell sizes."""
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from typing import Optional, Tuple
 
 from ..base.errors import OffroadError
 
-__all__ = ["LOCAL", "apply_affine", "crs_label", "geodesic_cell_size", "horizontal_factor", "to_crs", "unit_factor",
-           "vertical_factor"]
+__all__ = ["LOCAL", "apply_affine", "crs_label", "geodesic_cell_size", "horizontal_factor", "to_crs", "transformer",
+           "unit_factor", "vertical_factor"]
 
 LOCAL = "local"  # crs="local": metres in an unknown projected CRS
+
+
+@functools.lru_cache(maxsize=64)
+def transformer(src, dst):
+    """The pyproj Transformer from ``src`` to ``dst`` (pyproj CRS objects; x = east / longitude first), made once
+    per pair: making one takes about 1.6 ms, far more than transforming a route's points. pyproj's Transformer is
+    thread-safe (3.1 and later), so the cached one can serve every thread."""
+    import pyproj
+
+    return pyproj.Transformer.from_crs(src, dst, always_xy=True)
 
 
 def to_crs(crs):

@@ -127,7 +127,7 @@ from ..base import checks
 from ..base.errors import OffroadError
 from ..base.limits import check_cells
 from ..base.text import show
-from .crs import LOCAL, crs_label, horizontal_factor, to_crs, unit_factor, vertical_factor
+from .crs import LOCAL, crs_label, horizontal_factor, to_crs, transformer, unit_factor, vertical_factor
 from .model import OBSTACLE_CODES, Terrain, combine_obstacles
 
 __all__ = ["grid_lidar", "lidar_info", "ASPRS_CLASSES"]
@@ -647,7 +647,7 @@ def _crs_check(crs, x: float, y: float) -> Optional[str]:
 
     xc, yc = float(x), float(y)
     try:
-        lon, lat = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(xc, yc)
+        lon, lat = transformer(crs, to_crs("EPSG:4326")).transform(xc, yc)
     except pyproj.exceptions.ProjError:
         return f"the centre of the points ({xc:.1f}, {yc:.1f}) cannot be converted to lon/lat in {crs_label(crs)}"
     if not (math.isfinite(lon) and math.isfinite(lat)):

@@ -28,7 +28,7 @@ from ..base import checks
 from ..base.errors import OffroadError
 from ..base.frame import GridFrame
 from ..base.limits import check_cells
-from .crs import apply_affine, crs_label, to_crs
+from .crs import apply_affine, crs_label, to_crs, transformer
 
 __all__ = [
     "NLCD_OBSTACLES",
@@ -251,8 +251,6 @@ class Terrain:
         return self.metric_frame.xy(row, col)
 
     def _transformer(self, crs, to_terrain: bool):
-        import pyproj
-
         src = to_crs(crs)
         if self.crs is None:
             raise OffroadError(
@@ -260,7 +258,7 @@ class Terrain:
                 "cannot be placed on it; give map coordinates or (row, col)"
             )
         a, b = (src, self.crs) if to_terrain else (self.crs, src)
-        return pyproj.Transformer.from_crs(a, b, always_xy=True)
+        return transformer(a, b)
 
     def lonlat_of(self, row, col) -> Tuple[np.ndarray, np.ndarray]:
         """Longitude and latitude (WGS84) of cell centres."""
