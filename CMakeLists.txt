@@ -79,6 +79,7 @@ add_library(offroad
   cpp/src/surface.cpp
   cpp/src/terrain_grid.cpp
   cpp/src/threads.cpp
+  cpp/src/tiled.cpp
   cpp/src/trajectory.cpp
   cpp/src/value_iteration.cpp
   cpp/src/vehicle.cpp
@@ -121,7 +122,8 @@ if(OFFROAD_BUILD_PYTHON)
     cpp/bindings/bind_replan.cpp
     cpp/bindings/bind_route.cpp
     cpp/bindings/bind_simulation.cpp
-    cpp/bindings/bind_surface.cpp)
+    cpp/bindings/bind_surface.cpp
+    cpp/bindings/bind_tiled.cpp)
   target_link_libraries(_core PRIVATE offroad::offroad)
   target_compile_options(_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
   if(SKBUILD)

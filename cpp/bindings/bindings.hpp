@@ -22,6 +22,7 @@ void bind_local_path(py::module_& m);
 void bind_surface(py::module_& m);
 void bind_simulation(py::module_& m);
 void bind_join(py::module_& m);
+void bind_tiled(py::module_& m);
 
 // A Python value for a message: its repr, cut short when long (an int of
 // 10**400 has 401 digits; one of 10**5000 has no repr under Python's limit on

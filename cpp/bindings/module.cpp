@@ -9,4 +9,5 @@ PYBIND11_MODULE(_core, m) {
   offroad::python::bind_local_path(m);
   offroad::python::bind_simulation(m);
   offroad::python::bind_join(m);
+  offroad::python::bind_tiled(m);
 }

@@ -60,7 +60,7 @@ GridGraph::GridGraph(const TerrainGrid& grid, double slope_limit)
     : GridGraph(grid.elevation, grid.dx, grid.dy, grid.obstacles, slope_limit) {}
 
 GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,
-                     const Eigen::Ref<const RowMatrixXu8>& obstacles, double slope_limit)
+                     const Eigen::Ref<const RowMatrixXu8>& obstacles, double slope_limit, bool edge_stats)
     : rows_(elevation.rows()), cols_(elevation.cols()), dx_(dx), dy_(dy), slope_limit_(slope_limit) {
   validate(elevation, dx, dy, obstacles);
   if (std::isnan(slope_limit) || slope_limit < 0.0) {
@@ -86,7 +86,11 @@ GridGraph::GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, 
     }
   }
 
-  recompute_edge_stats();
+  if (edge_stats) {
+    recompute_edge_stats();
+  } else {
+    stats_current_ = false;
+  }
 }
 
 void GridGraph::recompute_edge_stats() {

@@ -145,10 +145,18 @@ CostWeights resolve_weights(const GridGraph& graph, const WeightSpec& spec) {
                 "changed after its edge statistics were computed; call GridGraph::recompute_edge_stats() first, or " +
                 "give explicit weights (replanning keeps the weights of its first solve)");
   }
-  const EdgeStats& st = graph.edge_stats();
+  return resolve_weights(graph.edge_stats(), graph.slope_limit(), spec);
+}
+
+CostWeights resolve_weights(const EdgeStats& st, double slope_limit, const WeightSpec& spec) {
+  if (spec.rule == WeightRule::Explicit) {
+    validate(spec.weights);
+    return spec.weights;
+  }
+  const char* rule = spec.rule == WeightRule::Paper ? "paper" : "balanced";
   if (st.count == 0) {
     throw Error(std::string("weights='") + rule + "' averages over the allowed moves, and no move is allowed anywhere on " +
-                "the grid under " + limit_text(graph.slope_limit()) + "; give explicit weights");
+                "the grid under " + limit_text(slope_limit) + "; give explicit weights");
   }
   CostWeights w;
   if (spec.rule == WeightRule::Balanced) {

@@ -264,10 +264,25 @@ class TileSweeps {
 
 void value_iteration(const MoveCosts& mc, const std::vector<Index>& goals, double* v, std::uint8_t* policy,
                      std::int64_t& iterations, std::int64_t& cell_updates, std::int64_t& full_passes) {
+  value_iteration(mc, goals, goals, v, policy, iterations, cell_updates, full_passes);
+}
+
+std::int64_t tile_sweeps(const MoveCosts& mc, const std::vector<Index>& seeds, double* v) {
   const Index n = mc.rows * mc.cols;
   const int threads = n >= (Index{1} << 18) && max_threads() > 1 ? 2 : 1;
   TileSweeps sweeps(mc, v);
-  for (Index g : goals) sweeps.touch_from_outside(g);
+  for (Index s : seeds) sweeps.touch_from_outside(s);
+  sweeps.run(threads);
+  return sweeps.updates();
+}
+
+void value_iteration(const MoveCosts& mc, const std::vector<Index>& goals, const std::vector<Index>& seeds, double* v,
+                     std::uint8_t* policy, std::int64_t& iterations, std::int64_t& cell_updates,
+                     std::int64_t& full_passes) {
+  const Index n = mc.rows * mc.cols;
+  const int threads = n >= (Index{1} << 18) && max_threads() > 1 ? 2 : 1;
+  TileSweeps sweeps(mc, v);
+  for (Index s : seeds) sweeps.touch_from_outside(s);
   std::int64_t passes = 0;
   std::vector<Index> improved;
   for (;;) {

@@ -143,6 +143,47 @@ def cost_weights(
 ) -> Tuple[float, float]:
     """Low-level: (alpha_m, alpha_d) of a weight rule on a grid."""
 
+def solve_tile(
+    elevation: npt.NDArray[np.float64],
+    dx: float,
+    dy: float,
+    slope_limit: float,
+    alpha_m: float,
+    alpha_d: float,
+    values: npt.NDArray[np.float64],
+    goals: npt.NDArray[np.int64],
+    last_policy: Optional[npt.NDArray[np.uint8]] = ...,
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8], int, int]:
+    """Low-level: one tile of a tiled solve (the tile with a one-cell halo); (values, policy, cell_updates, full_passes)."""
+
+def tile_edge_sums(
+    elevation: npt.NDArray[np.float64], dx: float, dy: float, slope_limit: float
+) -> Tuple[Tuple[float, float, float, float], Tuple[int, int, int, int]]:
+    """Low-level: the rises and counts of a tile's allowed moves towards E, SW, S, SE."""
+
+def weights_from_sums(
+    rise: npt.NDArray[np.float64],
+    count: npt.NDArray[np.int64],
+    dx: float,
+    dy: float,
+    slope_limit: float,
+    rule: str,
+    alpha_m: float = ...,
+    alpha_d: float = ...,
+) -> Tuple[float, float, Dict[str, Any]]:
+    """Low-level: (alpha_m, alpha_d, edge_stats) of a weight rule from per-tile sums."""
+
+def walk_tile(policy: npt.NDArray[np.uint8], start: Tuple[int, int]) -> Tuple[npt.NDArray[np.int64], int]:
+    """Low-level: a tile's policy followed from ``start``: (cells, last action)."""
+
+def unreachable_route(status: str, reason: str) -> Route:
+    """Low-level: a Route that cannot be driven, with its status and reason."""
+
+def route_from_cells(
+    cells: npt.NDArray[np.int64], elevation: List[float], dx: float, dy: float, alpha_m: float, alpha_d: float
+) -> Route:
+    """Low-level: a Route with the Table I metrics of a path of cells and their elevations."""
+
 class RepairOptions:
     """When a repair gives way to a full solve (offroad::RepairOptions)."""
 

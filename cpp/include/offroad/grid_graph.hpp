@@ -42,9 +42,11 @@ class GridGraph {
   /// slope limit that is negative or NaN (+inf means no limit).
   GridGraph(const TerrainGrid& grid, double slope_limit);
   /// The same from the parts of a grid, without copying them into a
-  /// TerrainGrid first; `obstacles` may be an empty (0 x 0) matrix.
+  /// TerrainGrid first; `obstacles` may be an empty (0 x 0) matrix. With
+  /// `edge_stats` false the averages are not computed (a pass over every
+  /// move): edge_stats_current() is then false until recompute_edge_stats().
   GridGraph(const Eigen::Ref<const RowMatrixXd>& elevation, double dx, double dy,
-            const Eigen::Ref<const RowMatrixXu8>& obstacles, double slope_limit);
+            const Eigen::Ref<const RowMatrixXu8>& obstacles, double slope_limit, bool edge_stats = true);
 
   Index rows() const { return rows_; }
   Index cols() const { return cols_; }

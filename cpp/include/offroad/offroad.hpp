@@ -14,5 +14,6 @@
 #include "offroad/surface.hpp"
 #include "offroad/terrain_grid.hpp"
 #include "offroad/threads.hpp"
+#include "offroad/tiled.hpp"
 #include "offroad/trajectory.hpp"
 #include "offroad/vehicle.hpp"

@@ -43,6 +43,9 @@ void validate(const CostWeights& weights);
 /// give valid weights (no allowed move at all, or the paper's rule gives a
 /// negative weight), with the figures and what to use instead.
 CostWeights resolve_weights(const GridGraph& graph, const WeightSpec& spec);
+/// The same from a graph's averages (GridGraph::edge_stats, or a tiled
+/// solve's sums over its tiles) and its slope limit; the same errors.
+CostWeights resolve_weights(const EdgeStats& stats, double slope_limit, const WeightSpec& spec);
 
 /// Bellman solver.
 enum class Method {

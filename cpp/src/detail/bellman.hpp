@@ -126,6 +126,17 @@ void policy_pass(const MoveCosts& mc, const std::vector<Index>& goals, double* v
 /// The solvers; `values` comes in as +inf everywhere but 0 at the goals.
 void value_iteration(const MoveCosts& mc, const std::vector<Index>& goals, double* values, std::uint8_t* policy, std::int64_t& iterations,
                      std::int64_t& cell_updates, std::int64_t& full_passes);
+/// The same from any upper bounds `values` (each the cost of a real path, or
+/// +inf), with the updates started around the `seeds`: the cells whose value
+/// the caller set or changed (the goals, a tile's halo). The closing full pass
+/// catches any cell the seeds miss.
+void value_iteration(const MoveCosts& mc, const std::vector<Index>& goals, const std::vector<Index>& seeds,
+                     double* values, std::uint8_t* policy, std::int64_t& iterations, std::int64_t& cell_updates,
+                     std::int64_t& full_passes);
+/// Only the marked sweeps of value_iteration, from the seeds, without the
+/// closing pass and the policy; returns the updates evaluated. For a tile
+/// solved again, whose other cells are at the fixed point already.
+std::int64_t tile_sweeps(const MoveCosts& mc, const std::vector<Index>& seeds, double* values);
 void dijkstra(const MoveCosts& mc, const std::vector<Index>& goals, double* values, std::int64_t& settled,
               std::int64_t& relaxed);
 
