@@ -17,10 +17,10 @@ VBIN := $(abspath $(VENV))/bin
 CMAKE := $(VBIN)/cmake
 # libompl-dev: OMPL's Reeds-Shepp state space, the oracle of tests/cpp/test_reeds_shepp.cpp (tests only)
 DEB_PACKAGES := g++ make libeigen3-dev libsundials-dev doctest-dev libompl-dev
-# dask[distributed], pyarrow, bokeh: offroad sweep (bokeh serves the Dask dashboard); geopandas: the tests read
-# the sweep's GeoParquet with it
+# dask[distributed], pyarrow, bokeh: offroad sweep (bokeh serves the Dask dashboard); zarr: the tiled solve's
+# store; geopandas: the tests read the sweep's GeoParquet with it
 PY_PACKAGES := scikit-build-core pybind11 cmake ninja numpy scipy rasterio "laspy[lazrs]" pyproj matplotlib \
-  "dask[distributed]" pyarrow bokeh pytest hypothesis geopandas
+  "dask[distributed]" pyarrow bokeh zarr pytest hypothesis geopandas
 
 .PHONY: all deps venv install cpp-test cpp-sanitize cpp-tsan cpp-consumer py-test test demo bench clean
 

@@ -12,7 +12,8 @@ The package is layered, and data flows one way (``tests/python/test_architecture
 checks it): :mod:`.base` (errors, constants, checks, limits, grid frames) ->
 :mod:`.terrain` and :mod:`.weather` (ingestion) -> :mod:`.planning` ->
 :mod:`.local_path` -> :mod:`.control` -> :mod:`.replanning` -> :mod:`.output`
-(files, figures, report) -> :mod:`.sweeps` (trafficability sweeps, on Dask) -> :mod:`.app`
+(files, figures, report) -> :mod:`.tiled` (tiled solves of grids too large for memory) -> :mod:`.sweeps`
+(trafficability sweeps, on Dask) -> :mod:`.app`
 (command line, studies, demo). A module
 imports only from its own layer or the layers before it.
 """
@@ -31,6 +32,8 @@ from .control import ActuatorLimits, SimulationResult, VehicleParams, simulate
 from . import replanning
 from .replanning import DriveResult, RepairStats, ReplanEvent, Replanner, drive
 from .output import plots
+from . import tiled
+from .tiled import TiledSolution, solve_tiled
 from . import sweeps
 from .sweeps import SweepResult, load_spec, sweep
 
@@ -45,6 +48,9 @@ __all__ = [
     "load_spec",
     "sweep",
     "sweeps",
+    "TiledSolution",
+    "solve_tiled",
+    "tiled",
     "replanning",
     "SimulationResult",
     "VehicleParams",

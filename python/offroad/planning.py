@@ -25,6 +25,7 @@ __all__ = [
     "cost_weights",
     "plan_route",
     "solve_grid",
+    "weight_rule",
 ]
 
 
@@ -44,7 +45,8 @@ _METHODS = ("value_iteration", "dijkstra")
 
 
 
-def _weights(weights) -> Tuple[str, float, float]:
+def weight_rule(weights) -> Tuple[str, float, float]:
+    """(rule, alpha_m, alpha_d) of a ``weights`` argument: 'paper', 'balanced' or an explicit pair ('explicit')."""
     if isinstance(weights, str):
         if weights not in ("paper", "balanced"):
             raise ValueError(f"weights must be 'paper', 'balanced' or a pair (alpha_m, alpha_d), got {weights!r}")
@@ -87,7 +89,7 @@ def solver_arguments(elevation, cell_size, goal, slope_limit, obstacles, weights
     dx, dy = checks.cell_size(cell_size)
     g = checks.grid_cells(goal, "goal", z.shape) if several else checks.grid_cell(goal, "goal", z.shape)
     mask = checks.obstacle_mask(obstacles, z.shape)
-    rule, alpha_m, alpha_d = _weights(weights)
+    rule, alpha_m, alpha_d = weight_rule(weights)
     limit = checks.slope_limit(slope_limit)
     if method not in _METHODS:
         raise ValueError(f"method must be 'value_iteration' or 'dijkstra', got {method!r}")
@@ -225,7 +227,7 @@ def cost_weights(
         raise ValueError("cost_weights needs cell_size with an elevation array")
     z = checks.elevation_grid(elevation)
     dx, dy = checks.cell_size(cell_size)
-    r, _, _ = _weights(rule)
+    r, _, _ = weight_rule(rule)
     if r == "explicit":
         raise ValueError(f"rule must be 'paper' or 'balanced', got {rule!r}")
     return _core.cost_weights(z, dx, dy, checks.slope_limit(slope_limit), checks.obstacle_mask(obstacles, z.shape), r)

@@ -33,7 +33,8 @@ LAYERS: Tuple[Tuple[str, int], ...] = (
     ("offroad._core", 0), ("offroad.base", 0), ("offroad.data", 0),
     ("offroad.terrain", 1), ("offroad.weather", 1),
     ("offroad.planning", 2), ("offroad.local_path", 3), ("offroad.control", 4),
-    ("offroad.replanning", 5), ("offroad.output", 6), ("offroad.sweeps", 7), ("offroad.app", 8),
+    ("offroad.replanning", 5), ("offroad.output", 6), ("offroad.tiled", 7), ("offroad.sweeps", 8),
+    ("offroad.app", 9),
 )
 TOP = ("offroad", "offroad.__main__")  # the facade: imports everything, imported by nothing
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
 import sys
 import time
@@ -22,6 +23,7 @@ from ..output.report import Report
 from ..sweeps import SWEEP_FILES, load_spec, sweep
 from ..terrain.lidar import lidar_info
 from ..terrain.load import load_terrain
+from ..terrain.model import OBSTACLE_CODES
 from ..weather.readers import load_weather
 from . import demo, study
 
@@ -230,6 +232,9 @@ def _plan(args: argparse.Namespace) -> int:
     conditions = _conditions(args)
     if args.nearest and len(goal_points) < 2:
         raise OffroadError("--nearest plans to the nearest of several goals: give --goal at least twice")
+    why = _tiled_reason(args)
+    if why is not None:
+        return _plan_tiled(args, log, start, goal_points, names, conditions, weights, why)
     out = OutputDir(args.out, inputs=[args.terrain, args.weather, args.landcover])
     with out:
         out.check_names(study.plan_file_names(names, conditions, grids=not args.no_grids, nearest=args.nearest)
@@ -276,6 +281,94 @@ def _plan(args: argparse.Namespace) -> int:
         print(f"offroad plan: goal unreachable: {', '.join(bad)} (files written to {out.path})", file=sys.stderr)
         return EXIT_UNREACHABLE
     return EXIT_OK
+
+
+def _tiled_reason(args) -> Optional[str]:
+    """Why ``offroad plan`` solves tile by tile (--tiled, or a grid too large for a whole-grid plan), or None."""
+    from . import tiled_plan
+
+    if args.tiled:
+        return "--tiled"
+    why = tiled_plan.needs_tiles(args.terrain)
+    if why is None and (args.scheduler is not None or args.workers is not None or args.tile is not None):
+        raise OffroadError("--scheduler, --workers and --tile apply to a tiled plan, and this grid fits a whole-grid "
+                           "plan: add --tiled to solve it tile by tile anyway")
+    return why
+
+
+def _plan_tiled(args, log, start, goal_points, names, conditions, weights, why: str) -> int:
+    """offroad plan, tile by tile (offroad.solve_tiled): the same routes, Table I and GeoTIFFs."""
+    from ..tiled import RasterSource
+    from . import tiled_plan
+
+    for opt, given in (("--landcover", args.landcover), ("--resolution", args.resolution), ("--nearest", args.nearest)):
+        if given:
+            raise OffroadError(f"{opt} is not available for a tiled plan ({why}); a land-cover raster can be given "
+                               "as obstacles on the DEM's grid in Python (offroad.tiled.RasterSource(obstacles=...))"
+                               if opt == "--landcover" else f"{opt} is not available for a tiled plan ({why})")
+    if args.workers is not None and args.workers < 0:
+        raise OffroadError(f"--workers must be >= 0 (0: every tile in this process), got {args.workers}")
+    where = (f"on the Dask scheduler {args.scheduler}" if args.scheduler else
+             "in this process" if args.workers == 0 else
+             f"on a local Dask cluster of {args.workers or os.cpu_count() or 1} workers")
+    tile = args.tile if args.tile is not None else limits.tile
+    if not args.quiet:
+        print(f"offroad plan: solving tile by tile ({why}): tiles of {tile} x {tile} cells, {where}", file=sys.stderr)
+    out = OutputDir(args.out, inputs=[args.terrain, args.weather])
+    with out:
+        out.check_names(tiled_plan.plan_tiled_file_names(names, conditions, grids=not args.no_grids)
+                        + ["summary.json", "report.html"])
+        with log("read terrain", f"reading the header of {args.terrain}"):
+            source = RasterSource(args.terrain, crs=args.crs)
+        for w in source.warnings:
+            print(f"offroad plan: warning: {' '.join(w.split())}", file=sys.stderr)
+        s = _free_source_cell(source, start.cell(source, args.coords), start, args.coords)
+        goals = {name: _free_source_cell(source, g.cell(source, args.coords), g, args.coords)
+                 for name, g in zip(names, goal_points)}
+        res = tiled_plan.plan_tiled_study(source, s, goals, conditions, out, label=Path(args.terrain).stem,
+                                          grids=not args.no_grids, weights=weights, grid_dtype=args.grid_dtype,
+                                          stages=log, client=args.scheduler, workers=args.workers, tile=tile)
+        with log("report", "writing the report"):
+            rep = Report(f"offroad plan: {Path(args.terrain).name}", base=out.staging)
+            rep.paragraph(f"{source.shape[0]:,} x {source.shape[1]:,} cells of {source.cell_size[0]:.4g} x "
+                          f"{source.cell_size[1]:.4g} m, solved tile by tile ({why}): tiles of {tile} x {tile} "
+                          f"cells, {where}. Start {start} (cell {s}), goals "
+                          + ", ".join(f"{k} {p} (cell {v})" for (k, v), p in zip(goals.items(), goal_points)))
+            rep.table(["condition", "goal", "tiles", "tile solves", "rounds", "updates per cell", "seconds"],
+                      [[t["condition"], t["goal"], t["tiles"], t["tile_solves"], t["rounds"],
+                        f"{t['updates_per_cell']:.2f}", f"{t['seconds']:.1f}"] for t in res["tiled"]])
+            rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
+                      [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
+                        r["reason"] or ""] for r in res["rows"]])
+            rep.figures(res["figures"])
+            rep.note("The figures are drawn from an overview (every k-th cell); the GeoTIFFs hold every cell.")
+            rep.files(sorted(out.names) + ["summary.json", "report.html"])
+            summary = {k: v for k, v in res.items() if k not in ("routes", "figures")}
+            summary["report"] = str(out.final("report.html"))
+            summary["weights"] = weights
+            summary.update(_stage_summary(log))
+            out.json("summary.json", summary)
+            out.text("report.html", rep.html())
+    if args.json:
+        print(json.dumps(summary, indent=1, default=str))
+    else:
+        print(study.table_markdown(res["rows"], list(conditions)))
+        print(f"\nReport: {summary['report']}")
+    if res["unreachable"]:
+        bad = [f"{r['path']} {r['condition']}" for r in res["rows"] if not r["reachable"]]
+        print(f"offroad plan: goal unreachable: {', '.join(bad)} (files written to {out.path})", file=sys.stderr)
+        return EXIT_UNREACHABLE
+    return EXIT_OK
+
+
+def _free_source_cell(source, cell, point, coords: str) -> Tuple[int, int]:
+    """The cell of a tiled plan's start or goal, or OffroadError when it is blocked (as _free_cell)."""
+    code = source.obstacle_code(*cell)
+    if code:
+        what = "a nodata cell with no elevation" if code == OBSTACLE_CODES["nodata"] else f"an obstacle cell (code {code})"
+        raise OffroadError(f"{point.option} {point.text} ({_COORD_WORDS[coords]}) is cell {tuple(cell)}, {what}: a "
+                           "route cannot start or end there; choose a free cell")
+    return cell
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -582,6 +675,14 @@ def _add_plan_parser(sub) -> None:
     plan.add_argument("--no-grids", action="store_true", help="do not write the value and policy GeoTIFFs")
     plan.add_argument("--grid-dtype", choices=("float32", "float64"), default="float32",
                       help="type of the cost-to-go GeoTIFFs (default float32: 7 significant digits)")
+    plan.add_argument("--tiled", action="store_true",
+                      help="solve tile by tile (offroad.solve_tiled; chosen by itself when the grid would not fit "
+                           "offroad.limits.memory, OFFROAD_MEMORY)")
+    plan.add_argument("--tile", type=int, default=None,
+                      help="cells per tile side of a tiled plan (default offroad.limits.tile, OFFROAD_TILE: 1024)")
+    plan.add_argument("--scheduler", default=None, help="Dask scheduler address for a tiled plan (tcp://host:8786)")
+    plan.add_argument("--workers", type=int, default=None,
+                      help="local Dask workers for a tiled plan (default one per core; 0: in this process)")
     plan.set_defaults(func=_plan)
 
 

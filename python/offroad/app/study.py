@@ -35,7 +35,7 @@ TABLE_COLUMNS = ["terrain", "path", "condition", "date", "slope_limit_deg", "sta
                  "elevation_loss_m", "cell_count", "alpha_m", "alpha_d", "reason"]
 
 
-def _condition_limit(c) -> Tuple[float, Optional[str], List[str]]:
+def condition_limit(c) -> Tuple[float, Optional[str], List[str]]:
     """(slope limit, date, reasons) of a weather Condition or a bare limit."""
     if hasattr(c, "slope_limit"):
         date = c.date.isoformat() if getattr(c, "date", None) is not None else None
@@ -188,7 +188,7 @@ def plan_study(terrain, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]
     first = NEAREST if nearest else next(iter(goals))
     shape = f"{terrain.shape[0]} x {terrain.shape[1]}"
     for cond, c in conditions.items():
-        limit, date, reasons = _condition_limit(c)
+        limit, date, reasons = condition_limit(c)
         targets = {NEAREST: list(goals.values())} if nearest else goals
         for name, goal in targets.items():
             _plan_one(terrain, start, (cond, limit, date), name, goal, out, log, label=label, shape=shape,
@@ -220,7 +220,7 @@ def _plan_one(terrain, start, condition, name, goal, out, log, *, label, shape, 
         goal = tuple(int(v) for v in r.cells[-1]) if r.reachable else None
         item["nearest_goal"] = None if goal is None else int(labels[start])
     routes.append(item)
-    rows.append(_table_row(label, name, cond, date, limit, start, goal or (None, None), r.to_dict(), sol, no_move,
+    rows.append(table_row(label, name, cond, date, limit, start, goal or (None, None), r.to_dict(), sol, no_move,
                            weights))
     if grids:
         with log(f"grids {cond} {name}", f"writing the grids of {cond} -> {name}"):
@@ -239,7 +239,7 @@ def _plan_one(terrain, start, condition, name, goal, out, log, *, label, shape, 
     del sol, labels  # free the solve (values, policy and its graph) before the next one
 
 
-def _table_row(label, name, cond, date, limit, start, goal, d, sol, no_move, weights) -> dict:
+def table_row(label, name, cond, date, limit, start, goal, d, sol, no_move, weights) -> dict:
     """The Table I row of one route (``d``: the route's ``to_dict()``)."""
     ok = d["reachable"]
     return {

@@ -28,6 +28,21 @@ or more. Several solves side by side (the worker processes of a sweep) should
 each have one: Dask's nanny sets ``OMP_NUM_THREADS=1`` in the workers it
 starts, and offroad follows it. The environment is read once, when offroad is
 imported. Set ``limits.threads = 0`` to go back to that default.
+
+``memory`` (``OFFROAD_MEMORY``, bytes; default half of this machine's memory):
+the budget of one whole-grid solve. ``offroad plan`` estimates a whole-grid plan
+at :data:`PLAN_BYTES_PER_CELL` bytes a cell and solves tile by tile
+(:func:`offroad.solve_tiled`) when the grid would not fit, or has more than
+``max_cells`` cells.
+
+``tile`` (``OFFROAD_TILE``, default 1024): the side of a tile of a tiled solve,
+in cells. A worker solves one tile at a time, in at most about 100 bytes a cell of
+the tile and its one-cell halo (105 MB at 1024; :func:`offroad.tiled.tile_memory_bytes`),
+so this bounds each worker's memory.
+
+``max_tiled_cells`` (``OFFROAD_MAX_TILED_CELLS``, default 4 billion cells, a 63,245 x 63,245 grid): the
+largest grid solved tile by tile. Its store takes about 9 bytes a cell on disk (36 GB at the limit), and a
+plan that size takes hours on two cores; a raster header that claims more is refused up front.
 """
 from __future__ import annotations
 
@@ -37,10 +52,22 @@ from dataclasses import dataclass
 from .. import _core
 from .._core import OffroadError
 
-__all__ = ["Limits", "limits", "check_cells", "check_samples", "core_max_samples"]
+__all__ = ["PLAN_BYTES_PER_CELL", "Limits", "limits", "check_cells", "check_tiled_cells", "check_samples", "core_max_samples"]
 
 _DEFAULT_MAX_CELLS = 500_000_000
 _DEFAULT_MAX_SAMPLES = 10_000_000
+_DEFAULT_TILE = 1024
+_DEFAULT_MAX_TILED_CELLS = 4_000_000_000
+#: Bytes a cell of a whole-grid plan takes at its peak: the elevation and obstacles of the terrain, the solver's
+#: padded copy, the values and policy, and a float32 strip of the GeoTIFFs (measured: about 25 for the solve).
+PLAN_BYTES_PER_CELL = 40
+
+
+def _machine_memory() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 8 * 2 ** 30
 _CORE_MAX = 2 ** 63 - 1  # the compiled core takes max_samples as a 64-bit integer
 
 
@@ -63,6 +90,18 @@ class Limits:
 
     max_cells: int = _DEFAULT_MAX_CELLS
     max_samples: int = _DEFAULT_MAX_SAMPLES
+    memory: int = 0
+    tile: int = _DEFAULT_TILE
+    max_tiled_cells: int = _DEFAULT_MAX_TILED_CELLS
+
+    def __post_init__(self) -> None:
+        if not self.memory:
+            self.memory = _machine_memory() // 2
+
+    def whole_grid_fits(self, rows: int, cols: int) -> bool:
+        """Whether a whole-grid plan of rows x cols cells fits :attr:`memory` and :attr:`max_cells`."""
+        n = int(rows) * int(cols)
+        return n <= self.max_cells and n * PLAN_BYTES_PER_CELL <= self.memory
 
     @property
     def threads(self) -> int:
@@ -80,7 +119,10 @@ class Limits:
     @classmethod
     def from_env(cls) -> "Limits":
         return cls(max_cells=_env_int("OFFROAD_MAX_CELLS", _DEFAULT_MAX_CELLS),
-                   max_samples=_env_int("OFFROAD_MAX_SAMPLES", _DEFAULT_MAX_SAMPLES))
+                   max_samples=_env_int("OFFROAD_MAX_SAMPLES", _DEFAULT_MAX_SAMPLES),
+                   memory=_env_int("OFFROAD_MEMORY", _machine_memory() // 2),
+                   tile=_env_int("OFFROAD_TILE", _DEFAULT_TILE),
+                   max_tiled_cells=_env_int("OFFROAD_MAX_TILED_CELLS", _DEFAULT_MAX_TILED_CELLS))
 
 
 #: The limits in force (a :class:`Limits`); its attributes may be changed.
@@ -93,6 +135,17 @@ _core.max_threads()
 
 def _gib(nbytes: float) -> str:
     return f"{nbytes / 2 ** 30:.3g} GiB"
+
+
+def check_tiled_cells(rows, cols, what: str) -> None:
+    """Refuses a grid above :attr:`Limits.max_tiled_cells` for a tiled solve, naming both limits."""
+    n = int(rows) * int(cols)
+    if n > limits.max_tiled_cells:
+        raise OffroadError(
+            f"{what} is {int(rows)} x {int(cols)} = {n:,} cells: above offroad.limits.max_cells "
+            f"({limits.max_cells:,}, environment OFFROAD_MAX_CELLS) for a whole-grid solve and above "
+            f"limits.max_tiled_cells ({limits.max_tiled_cells:,}, environment OFFROAD_MAX_TILED_CELLS) for a tiled "
+            f"one (its store alone would take {_gib(9 * n)} of disk); raise a limit if you mean it")
 
 
 def check_cells(rows, cols, what: str) -> None:

@@ -2,9 +2,7 @@
 Dask (a LocalCluster of processes, a scheduler address or a Client), and the rows gathered."""
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
-import os
 import time
 import uuid
 import warnings
@@ -12,6 +10,7 @@ from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
+from ..base.cluster import DROPPED_WORKER_ENV, connect, environment_kept, local_cluster
 from ..base.errors import OffroadError, OffroadWarning
 from ..weather.readers import load_weather
 from ..weather.record import WeatherDataMissing
@@ -24,6 +23,7 @@ __all__ = ["DROPPED_WORKER_ENV", "decide_days", "local_cluster", "plan_jobs", "s
 CONDITIONS = ("dry", "wet")
 #: How long to try to reach a scheduler given by address.
 CONNECT_TIMEOUT = "30s"
+_environment_kept = environment_kept
 Progress = Callable[[int, int], None]
 
 
@@ -88,71 +88,9 @@ def _run_serial(jobs, progress: Optional[Progress]):
     return out
 
 
-#: What Dask's nannies set in the workers' environment that the cluster a sweep starts does without:
-#: MALLOC_TRIM_THRESHOLD_ turns off glibc's adaptive mmap threshold, so each solve's arrays (tens of MB) are
-#: mapped and faulted in afresh; solves of the reference problem took 6 % longer with it.
-DROPPED_WORKER_ENV = ("MALLOC_TRIM_THRESHOLD_",)
-
-
-def local_cluster(workers: Optional[int] = None):
-    """(Client, LocalCluster) as :func:`sweep` starts them: ``workers`` processes (default one per core) of one
-    thread each, on 127.0.0.1 (the dashboard too, on a free port), with Dask's worker environment but
-    :data:`DROPPED_WORKER_ENV`. Close both when done."""
-    import dask
-    from distributed import Client, LocalCluster
-
-    n = workers or os.cpu_count() or 1
-    dask_env = dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {}
-    env = {k: v for k, v in dask_env.items() if k not in DROPPED_WORKER_ENV}  # OMP_NUM_THREADS=1 stays
-    # an earlier cluster's nannies may have left Dask's value in this process's environment, which the workers
-    # would inherit: hidden while they spawn
-    left = {k: os.environ.pop(k) for k in DROPPED_WORKER_ENV
-            if k in dask_env and os.environ.get(k) == str(dask_env[k])}
-    try:
-        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
-            # the dashboard (bokeh) on a free port of 127.0.0.1 only, like the scheduler and the workers
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address="127.0.0.1:0")
-    finally:
-        os.environ.update(left)
-    return Client(cluster), cluster
-
-
-@contextlib.contextmanager
-def _environment_kept():
-    """Undoes what a LocalCluster's nannies write into this process's environment (``OMP_NUM_THREADS=1`` and
-    the rest of Dask's ``distributed.nanny.pre-spawn-environ``, set here before each worker is spawned), so
-    that the caller's own later child processes do not inherit it."""
-    import dask
-
-    keys = set(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
-    keys |= set(dask.config.get("distributed.nanny.environ", {}) or {})
-    before = {k: os.environ.get(k) for k in keys}
-    try:
-        yield
-    finally:
-        for k, v in before.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
 def _connect(client, workers):
     """(client, owned cluster or None, whether this call made the client)."""
-    if client is None:
-        c, cluster = local_cluster(workers)
-        return c, cluster, True
-    if isinstance(client, str):
-        from distributed import Client
-
-        try:
-            return Client(client, timeout=CONNECT_TIMEOUT), None, True
-        except (OSError, TimeoutError) as exc:
-            raise OffroadError(f"cannot reach the Dask scheduler at {client}: {exc}") from None
-    if not hasattr(client, "submit"):
-        raise OffroadError(f"client must be a distributed.Client, a scheduler address or None, got {client!r}"[:300])
-    return client, None, False
+    return connect(client, workers, timeout=CONNECT_TIMEOUT)
 
 
 def _priority(job: SolveJob) -> int:
@@ -214,6 +152,12 @@ def sweep(spec, client=None, *, workers: Optional[int] = None, progress: Optiona
     spec = load_spec(spec)
     columns, labels, notes = decide_days(spec)
     jobs = plan_jobs(spec, labels)
+    why = _tiled_reason(spec)
+    if why is not None:
+        with _environment_kept():
+            results, look, info = _run_tiled(spec, jobs, client, workers, progress, started, why)
+        info["seconds"] = time.perf_counter() - t0
+        return SweepResult(spec, columns, labels, jobs, results, look, notes, info)
     info = {"mode": "serial", "workers": 0}
     if workers == 0 and client is None:
         if started:
@@ -236,6 +180,63 @@ def _on_dask(spec, jobs, client, workers, progress, started):
             started(dict(info))
         results, look = _run_dask(c, jobs, spec, progress)
         return results, look, info
+    finally:
+        if owned:
+            c.close()
+        if cluster is not None:
+            cluster.close()
+
+
+#: [terrain] options a tiled sweep can apply while reading the raster window by window.
+_TILED_OPTIONS = ("crs", "z_unit", "band")
+
+
+def _tiled_reason(spec: SweepSpec) -> Optional[str]:
+    """Why the sweep solves tile by tile ([terrain] tiled = true, or "auto" and a grid that would not fit a
+    worker), or None; a tiled sweep refuses what it cannot do (TPSM drives, load options that need the grid)."""
+    from ..tiled.source import whole_grid_reason
+
+    t = spec.terrain
+    if t.tiled is False:
+        return None
+    why = "[terrain] tiled = true" if t.tiled is True else whole_grid_reason(t.path)
+    if why is None:
+        return None
+    extra = [k for k, _ in t.options if k not in _TILED_OPTIONS]
+    if extra:
+        raise OffroadError(f"{spec.source}: the sweep is solved tile by tile ({why}), which reads the raster window "
+                           f"by window and cannot apply [terrain] {', '.join(extra)}; prepare the raster with them "
+                           "first (or set tiled = false)")
+    drives = [v.name for v in spec.vehicles if v.tpsm is not None]
+    if drives:
+        raise OffroadError(f"{spec.source}: the sweep is solved tile by tile ({why}); the TPSM drive of vehicles "
+                           f"{', '.join(map(repr, drives))} needs the whole terrain and is not available there: "
+                           "remove their [tpsm] tables")
+    return why
+
+
+def _run_tiled(spec: SweepSpec, jobs, client, workers, progress, started, why: str):
+    """(results, preview, info) with every solve tiled: the jobs one after the other from here, each one's
+    tiles on the cluster (or, with workers=0 and no client, in this process)."""
+    from .tasks import preview_tiled, solve_job_tiled, tiled_site_cells, tiled_source
+
+    src = tiled_source(spec.terrain)
+    cells = tiled_site_cells(src, spec.sites)
+    serial = workers == 0 and client is None
+    c, cluster, owned = (None, None, False) if serial else _connect(client, workers)
+    try:
+        info = {"mode": "serial" if serial else "dask", "workers": 0, "tiled": why}
+        if c is not None:
+            info.update(scheduler=c.scheduler.address, workers=len(c.scheduler_info()["workers"]),
+                        dashboard=getattr(c, "dashboard_link", None) if cluster is not None else None)
+        if started:
+            started(dict(info))
+        results = []
+        for k, job in enumerate(jobs):
+            results.append(solve_job_tiled(job, src, cells, client=c, workers=0 if serial else None))
+            if progress:
+                progress(k + 1, len(jobs))
+        return results, preview_tiled(src, spec.sites, cells), info
     finally:
         if owned:
             c.close()

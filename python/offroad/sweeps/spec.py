@@ -56,6 +56,8 @@ MISSING_CHOICES = ("error", "nearest", "dry", "skip")
 #: The options of ``[terrain]`` handed to :func:`offroad.load_terrain` (``path`` aside).
 TERRAIN_OPTIONS = ("crs", "resolution", "z_unit", "band", "landcover", "steep_slope", "vegetation_height",
                    "fill_holes", "bounds")
+#: [terrain] keys of a tiled solve (not load_terrain options).
+TILED_KEYS = ("tiled", "tile", "store")
 _TABLES = ("terrain", "sites", "routes", "weather", "vehicles")
 _VEHICLE_KEYS = ("name", "dry_slope_deg", "wet_slope_deg", "dry_slope", "wet_slope", "weights", "rules", "tpsm")
 
@@ -67,6 +69,11 @@ class TerrainSource:
 
     path: str
     options: Tuple[Tuple[str, Any], ...] = ()
+    #: Solve tile by tile (offroad.solve_tiled): True, False or "auto" (when the grid would not fit a worker:
+    #: offroad.limits.memory); the tile side (None: offroad.limits.tile); a folder for the tiles' stores.
+    tiled: Any = "auto"
+    tile: Optional[int] = None
+    store: Optional[str] = None
 
     def kwargs(self) -> Dict[str, Any]:
         return dict(self.options)
@@ -135,7 +142,8 @@ class SweepSpec:
 
     def to_dict(self) -> dict:
         w = self.weather
-        return {"source": self.source, "terrain": {"path": self.terrain.path, **self.terrain.kwargs()},
+        tiling = {"tiled": self.terrain.tiled, "tile": self.terrain.tile, "store": self.terrain.store}
+        return {"source": self.source, "terrain": {"path": self.terrain.path, **self.terrain.kwargs(), **tiling},
                 "sites": [s.to_dict() for s in self.sites], "starts": list(self.starts), "goals": list(self.goals),
                 "weather": {"path": w.path, "start": w.start and w.start.isoformat(),
                             "end": w.end and w.end.isoformat(), "missing": w.missing,
@@ -235,7 +243,7 @@ def _path(v, folder: Path, place: str, where: _Where) -> str:
 
 
 def _terrain(t: dict, folder: Path, where: _Where) -> TerrainSource:
-    _keys(t, ("path",) + TERRAIN_OPTIONS, "[terrain]", where)
+    _keys(t, ("path",) + TERRAIN_OPTIONS + TILED_KEYS, "[terrain]", where)
     if "path" not in t:
         raise where.error("[terrain]", ": no path; expected path = \"dem.tif\" (a DEM raster or LiDAR .las/.laz)")
     path = _path(t["path"], folder, "[terrain].path", where)
@@ -257,7 +265,18 @@ def _terrain(t: dict, folder: Path, where: _Where) -> TerrainSource:
         elif k in ("crs", "z_unit") and not isinstance(v, (str, numbers.Real)):
             raise where.fail(f"[terrain].{k}", v, "text (e.g. \"EPSG:4326\", \"ft\")")
         options.append((k, v))
-    return TerrainSource(path, tuple(options))
+    tiled = t.get("tiled", "auto")
+    if not (isinstance(tiled, bool) or tiled == "auto"):
+        raise where.fail("[terrain].tiled", tiled, "true, false or \"auto\" (tiled when the grid would not fit)")
+    tile = t.get("tile")
+    if tile is not None and (isinstance(tile, bool) or not isinstance(tile, int) or tile < 1):
+        raise where.fail("[terrain].tile", tile, "an integer >= 1 (cells per tile side)")
+    store = t.get("store")
+    if store is not None:
+        if not isinstance(store, str) or is_url(store):
+            raise where.fail("[terrain].store", store, "a folder path (relative to the spec) all workers can write")
+        store = str((folder / store).resolve()) if not Path(store).is_absolute() else store
+    return TerrainSource(path, tuple(options), tiled, tile, store)
 
 
 def _real(v, place: str, where: _Where) -> float:

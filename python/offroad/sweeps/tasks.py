@@ -13,6 +13,7 @@ import threading
 import time
 import warnings
 from collections import OrderedDict
+from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -86,8 +87,9 @@ def clear_cache() -> None:
         _stats.update(loads=0, hits=0, load_s=0.0)
 
 
-def _site_cell(terrain, site: Site):
-    """(cell, status, reason) of a site on the terrain: status 'ok', 'off_map' or 'on_obstacle'.
+def _site_cell(terrain, site: Site, blocked=None):
+    """(cell, status, reason) of a site on the terrain (or a tiled source, with its ``blocked(cell)``): status
+    'ok', 'off_map' or 'on_obstacle'.
 
     A site in lon/lat on a terrain without a CRS is no bad site but a sweep that cannot be placed at all: an error.
     """
@@ -99,7 +101,8 @@ def _site_cell(terrain, site: Site):
         cell = terrain.to_cell((site.a, site.b), site.coords)
     except OffroadError as exc:
         return None, "off_map", f"site {site.name!r}: {' '.join(str(exc).split())}"
-    what = blocked_reason(terrain.elevation, terrain.obstacles, cell, terrain.obstacle_reasons)
+    what = (blocked(cell) if blocked is not None else
+            blocked_reason(terrain.elevation, terrain.obstacles, cell, terrain.obstacle_reasons))
     if what is not None:
         return cell, "on_obstacle", f"site {site.name!r} is cell {tuple(cell)}, {what}"
     return cell, "ok", None
@@ -221,3 +224,79 @@ def preview(source: TerrainSource, sites, max_side: int = 480) -> dict:
             "unit": unit, "cell_size": (terrain.cell_size[0] * fc, terrain.cell_size[1] * fr), "site_xy": xy,
             "site_lonlat": lonlat, "sites": found, "summary": terrain.summary(), "has_crs": terrain.crs is not None,
             "warnings": list(terrain.warnings)}
+
+
+# --- terrains too large for one worker: solved tile by tile from the client (offroad.solve_tiled) ---------------
+
+def tiled_source(source: TerrainSource):
+    """The raster of ``source`` read window by window (its crs, z_unit and band)."""
+    from ..tiled import RasterSource
+
+    o = source.kwargs()
+    return RasterSource(source.path, crs=o.get("crs"), z_unit=o.get("z_unit"), band=o.get("band", 1))
+
+
+def tiled_site_cells(src, sites) -> list:
+    """[(cell, status, reason)] of the sites on a tiled source."""
+    return [_site_cell(src, s, blocked=lambda cell: src.blocked_reason(*cell)) for s in sites]
+
+
+def solve_job_tiled(job: SolveJob, src, cells: list, *, client=None, workers=None) -> dict:
+    """:func:`solve_job` for a terrain solved tile by tile (from the client; the tiles run on ``client`` or, with
+    ``workers=0``, here): the same rows."""
+    import shutil
+    import tempfile
+
+    from ..tiled import solve_tiled
+
+    t0 = time.perf_counter()
+    by_name = dict(zip((s.name for s in job.sites), cells))
+    goal_cell, goal_status, goal_reason = by_name[job.goal]
+    stats = {"pid": os.getpid(), "solve_s": 0.0, "iterations": 0}
+    if goal_status != "ok":
+        kind = "goal_off_map" if goal_status == "off_map" else "goal_on_obstacle"
+        return {"rows": [_row(s, job.goal, kind, goal_reason) for s in job.starts],
+                "stats": {**stats, "total_s": time.perf_counter() - t0}}
+    store = None
+    if job.source.store is not None:
+        Path(job.source.store).mkdir(parents=True, exist_ok=True)
+        store = tempfile.mkdtemp(prefix="offroad-sweep-", dir=job.source.store)
+    try:
+        t1 = time.perf_counter()
+        sol = solve_tiled(src, goal_cell, job.slope_limit, weights=job.weights, tile=job.source.tile, store=store,
+                          client=client, workers=workers)
+        stats.update(solve_s=time.perf_counter() - t1, iterations=int(sol.stats["tile_solves"]),
+                     tiles=int(sol.stats["tiles"]), rounds=int(sol.stats["rounds"]))
+        with sol:
+            rows: List[dict] = []
+            for s in job.starts:
+                cell, status, reason = by_name[s]
+                if status != "ok":
+                    rows.append(_row(s, job.goal, "start_off_map" if status == "off_map" else "start_on_obstacle",
+                                     reason))
+                    continue
+                rows.append(_route_row(src, s, job.goal, sol.route(cell), job))
+    finally:
+        if store is not None:
+            shutil.rmtree(store, ignore_errors=True)
+    stats["total_s"] = time.perf_counter() - t0
+    return {"rows": rows, "stats": stats}
+
+
+def preview_tiled(src, sites, cells: list, max_side: int = 480) -> dict:
+    """:func:`preview` of a tiled source: the picture from every k-th cell (never the whole grid)."""
+    from ..tiled.source import overview
+
+    scale, unit = map_units(src)
+    small, step = overview(src, max_side)
+    xy, lonlat = np.full((len(sites), 2), np.nan), np.full((len(sites), 2), np.nan)
+    ok = [k for k, (cell, _, _) in enumerate(cells) if cell is not None]
+    if ok:
+        rc = np.array([cells[k][0] for k in ok], dtype=np.int64).reshape(-1, 2)
+        x, y = src.metric_xy_of(rc[:, 0], rc[:, 1])
+        xy[ok, 0], xy[ok, 1] = np.atleast_1d(x) * scale, np.atleast_1d(y) * scale
+        lonlat[ok] = cells_lonlat(src, rc)[0]
+    return {"elevation": small, "extent": tuple(grid_extent(src, scale)), "unit": unit,
+            "cell_size": (src.cell_size[0] * step, src.cell_size[1] * step), "site_xy": xy, "site_lonlat": lonlat,
+            "sites": cells, "summary": src.summary(), "has_crs": src.crs is not None,
+            "warnings": list(src.warnings)}

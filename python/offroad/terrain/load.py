@@ -23,7 +23,7 @@ def is_url(path) -> bool:
     return isinstance(path, str) and bool(_URL.match(path))
 
 # --- loading ------------------------------------------------------------------------------
-_LIDAR_SUFFIXES = (".las", ".laz")
+LIDAR_SUFFIXES = (".las", ".laz")
 
 
 def load_terrain(
@@ -91,13 +91,13 @@ def load_terrain(
         naming the file and the problem.
     """
     if is_url(path):
-        if Path(path.split("?")[0]).suffix.lower() in _LIDAR_SUFFIXES:
+        if Path(path.split("?")[0]).suffix.lower() in LIDAR_SUFFIXES:
             raise OffroadError(f"{show(path)}: a LiDAR tile is read from a local file; download it first")
         p = path  # GDAL reads it (rasterio.open takes the text as is)
     else:
         p = Path(path)
-        _check_local_file(p)
-    if not isinstance(p, str) and p.suffix.lower() in _LIDAR_SUFFIXES:
+        check_local_file(p)
+    if not isinstance(p, str) and p.suffix.lower() in LIDAR_SUFFIXES:
 
         t = grid_lidar(p, resolution=resolution, crs=crs, z_unit=z_unit, vegetation_height=vegetation_height,
                        fill_holes=fill_holes, bounds=bounds)
@@ -118,7 +118,7 @@ def load_terrain(
     return t
 
 
-def _check_local_file(p: Path) -> None:
+def check_local_file(p: Path) -> None:
     if not p.exists():
         raise OffroadError(f"{show(p)}: no such file")
     if p.is_dir():

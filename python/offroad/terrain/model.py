@@ -126,85 +126,10 @@ def block_codes(codes: np.ndarray, fh: int, fw: int) -> np.ndarray:
     return out.view(np.bool_) if codes.dtype == np.bool_ else out
 
 
-@dataclass
-class Terrain:
-    """An elevation grid in metres, its metric cell size, georeference and obstacles.
-
-    Parameters
-    ----------
-    elevation : (rows, cols) array_like
-        Elevation in metres, row 0 = north. Non-finite cells become ``nodata``
-        obstacles. Kept as a read-only float64 array: a writeable array you pass
-        is copied, a read-only one is shared (derived terrains share theirs).
-    cell_size : float or (dx, dy)
-        Spacing of column centres (dx) and row centres (dy) in metres.
-    obstacles : (rows, cols) array_like, optional
-        uint8 reason codes (see :data:`OBSTACLE_REASONS`) or a boolean mask
-        (True = blocked, reason ``"user"``).
-    crs : optional
-        Anything pyproj accepts (``"EPSG:26915"``, a WKT string, a CRS object).
-    transform : affine.Affine, optional
-        GDAL-style transform from (col, row) of cell corners to map x, y. Without
-        it the centre of the north-west cell is at (0, 0) and map units are metres.
-    """
-
-    elevation: np.ndarray
-    cell_size: Tuple[float, float]
-    obstacles: Optional[np.ndarray] = None
-    crs: object = None
-    transform: object = None
-    source: Optional[str] = None
-    warnings: Tuple[str, ...] = ()
-    info: Dict[str, object] = field(default_factory=dict)
-    obstacle_reasons: Dict[int, str] = field(default_factory=lambda: dict(OBSTACLE_REASONS))
-
-    def __post_init__(self) -> None:
-
-        given = self.elevation
-        z = checks.elevation_grid(given)
-        if z is given and z.flags.writeable:  # the caller's own array: never share it
-            z = z.copy()
-        z.setflags(write=False)  # read-only, so derived terrains can share it without a copy
-        self.elevation = z
-        self.cell_size = checks.cell_size(self.cell_size)
-        self.crs = to_crs(self.crs)
-        rows, cols = z.shape
-        if self.obstacles is None:
-            obst = np.zeros(z.shape, dtype=np.uint8)
-        else:
-            a = np.asarray(self.obstacles)
-            if a.shape != z.shape:
-                raise OffroadError(f"obstacles must have the shape of elevation {z.shape}, got {a.shape}")
-            if a.dtype == np.bool_:
-                obst = np.where(a, np.uint8(OBSTACLE_CODES["user"]), np.uint8(0))
-            elif a.dtype.kind in "iu":
-                if a.size and (a.min() < 0 or a.max() > 255):
-                    raise OffroadError(f"obstacle codes must be 0..255, got {a.min()}..{a.max()}")
-                obst = a.astype(np.uint8, copy=True)
-            else:
-                raise OffroadError(f"obstacles must be uint8 reason codes or booleans, got dtype {a.dtype}")
-        combine_obstacles(obst, ~np.isfinite(z), OBSTACLE_CODES["nodata"])
-        self.obstacles = obst
-        for code in np.unique(obst):
-            if code and int(code) not in self.obstacle_reasons:
-                self.obstacle_reasons[int(code)] = f"code {int(code)}"
-        if self.transform is None:
-            dx, dy = self.cell_size
-            self.transform = Affine(dx, 0.0, -dx / 2, 0.0, -dy, dy / 2)
-        elif not isinstance(self.transform, Affine):
-            self.transform = Affine(*tuple(self.transform)[:6])
-        t = self.transform
-        if not all(math.isfinite(v) for v in tuple(t)[:6]):
-            raise OffroadError(f"transform must hold finite numbers, got {tuple(t)[:6]}")
-        if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
-            raise OffroadError(f"transform must be north-up without rotation (a > 0, e < 0, b = d = 0), got {tuple(t)[:6]}")
-        self.warnings = tuple(self.warnings)
-
-    # --- geometry -----------------------------------------------------------------
-    @property
-    def shape(self) -> Tuple[int, int]:
-        """(rows, cols)."""
-        return self.elevation.shape  # type: ignore[return-value]
+class Georeferenced:
+    """Map geometry of a north-up grid: what :class:`Terrain` and the georeference of a raster too large to load
+    (:class:`offroad.tiled.RasterSource`) share. Needs ``shape``, ``transform`` (an Affine), ``crs`` (a pyproj
+    CRS or None), ``cell_size`` (dx, dy in metres) and ``source``."""
 
     @property
     def map_cell_size(self) -> Tuple[float, float]:
@@ -224,11 +149,6 @@ class Terrain:
         w, n = apply_affine(self.transform, 0, 0)
         e, s = apply_affine(self.transform, cols, rows)
         return float(w), float(s), float(e), float(n)
-
-    @property
-    def free(self) -> np.ndarray:
-        """Boolean mask of the free cells."""
-        return self.obstacles == 0
 
     @property
     def frame(self) -> GridFrame:
@@ -343,6 +263,92 @@ class Terrain:
         if coords == "lonlat":
             return self.cell_of(a, b, crs="EPSG:4326")
         raise OffroadError(f"coords must be 'cell', 'map' or 'lonlat', got {coords!r}")
+
+
+@dataclass
+class Terrain(Georeferenced):
+    """An elevation grid in metres, its metric cell size, georeference and obstacles.
+
+    Parameters
+    ----------
+    elevation : (rows, cols) array_like
+        Elevation in metres, row 0 = north. Non-finite cells become ``nodata``
+        obstacles. Kept as a read-only float64 array: a writeable array you pass
+        is copied, a read-only one is shared (derived terrains share theirs).
+    cell_size : float or (dx, dy)
+        Spacing of column centres (dx) and row centres (dy) in metres.
+    obstacles : (rows, cols) array_like, optional
+        uint8 reason codes (see :data:`OBSTACLE_REASONS`) or a boolean mask
+        (True = blocked, reason ``"user"``).
+    crs : optional
+        Anything pyproj accepts (``"EPSG:26915"``, a WKT string, a CRS object).
+    transform : affine.Affine, optional
+        GDAL-style transform from (col, row) of cell corners to map x, y. Without
+        it the centre of the north-west cell is at (0, 0) and map units are metres.
+    """
+
+    elevation: np.ndarray
+    cell_size: Tuple[float, float]
+    obstacles: Optional[np.ndarray] = None
+    crs: object = None
+    transform: object = None
+    source: Optional[str] = None
+    warnings: Tuple[str, ...] = ()
+    info: Dict[str, object] = field(default_factory=dict)
+    obstacle_reasons: Dict[int, str] = field(default_factory=lambda: dict(OBSTACLE_REASONS))
+
+    def __post_init__(self) -> None:
+
+        given = self.elevation
+        z = checks.elevation_grid(given)
+        if z is given and z.flags.writeable:  # the caller's own array: never share it
+            z = z.copy()
+        z.setflags(write=False)  # read-only, so derived terrains can share it without a copy
+        self.elevation = z
+        self.cell_size = checks.cell_size(self.cell_size)
+        self.crs = to_crs(self.crs)
+        rows, cols = z.shape
+        if self.obstacles is None:
+            obst = np.zeros(z.shape, dtype=np.uint8)
+        else:
+            a = np.asarray(self.obstacles)
+            if a.shape != z.shape:
+                raise OffroadError(f"obstacles must have the shape of elevation {z.shape}, got {a.shape}")
+            if a.dtype == np.bool_:
+                obst = np.where(a, np.uint8(OBSTACLE_CODES["user"]), np.uint8(0))
+            elif a.dtype.kind in "iu":
+                if a.size and (a.min() < 0 or a.max() > 255):
+                    raise OffroadError(f"obstacle codes must be 0..255, got {a.min()}..{a.max()}")
+                obst = a.astype(np.uint8, copy=True)
+            else:
+                raise OffroadError(f"obstacles must be uint8 reason codes or booleans, got dtype {a.dtype}")
+        combine_obstacles(obst, ~np.isfinite(z), OBSTACLE_CODES["nodata"])
+        self.obstacles = obst
+        for code in np.unique(obst):
+            if code and int(code) not in self.obstacle_reasons:
+                self.obstacle_reasons[int(code)] = f"code {int(code)}"
+        if self.transform is None:
+            dx, dy = self.cell_size
+            self.transform = Affine(dx, 0.0, -dx / 2, 0.0, -dy, dy / 2)
+        elif not isinstance(self.transform, Affine):
+            self.transform = Affine(*tuple(self.transform)[:6])
+        t = self.transform
+        if not all(math.isfinite(v) for v in tuple(t)[:6]):
+            raise OffroadError(f"transform must hold finite numbers, got {tuple(t)[:6]}")
+        if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
+            raise OffroadError(f"transform must be north-up without rotation (a > 0, e < 0, b = d = 0), got {tuple(t)[:6]}")
+        self.warnings = tuple(self.warnings)
+
+    # --- geometry -----------------------------------------------------------------
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """(rows, cols)."""
+        return self.elevation.shape  # type: ignore[return-value]
+
+    @property
+    def free(self) -> np.ndarray:
+        """Boolean mask of the free cells."""
+        return self.obstacles == 0
 
     # --- derived terrains -------------------------------------------------------------
     def _derive(self, elevation, obstacles, transform, cell_size, note: str) -> "Terrain":

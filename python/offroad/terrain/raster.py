@@ -45,7 +45,7 @@ _READ_ROWS = 1024
 
 
 #: GDAL's block cache while a raster is read, in MB.
-_READ_CACHE_MB = 64
+READ_CACHE_MB = 64
 
 
 _ASC_BAD = re.compile(rb"[^0-9eE+\-.\s]")  # a character no number has (one C scan; "1-2" or "--" pass)
@@ -83,6 +83,22 @@ def _check_ascii_grid(p: Path) -> None:
                                    "holds numbers only after its header (GDAL would read the word as 0)")
 
 
+def raster_header(p, *, crs=None, z_unit=None, band: int = 1) -> dict:
+    """What :func:`read_raster` checks and derives from a raster's header, without reading its values (for a
+    raster read window by window): ``transform``, ``shape``, ``crs``, ``z_factor`` (to metres), ``cell_size``
+    (metres), ``nodata``, ``block_shape``, ``driver``, ``notes`` and ``warnings``. No limit on the size."""
+    with open_raster(p) as ds:
+        t, rows, cols, file_crs, driver = _check_raster(p, ds, band, whole=False)
+        nodata, block = ds.nodatavals[band - 1], ds.block_shapes[band - 1]
+    notes, warn = [], []
+    the_crs = _raster_crs(p, t, rows, cols, file_crs, crs, notes)
+    zf = unit_factor(z_unit, "z_unit") if z_unit is not None else (vertical_factor(the_crs) or 1.0)
+    cell = _metric_cell_size(p, t, rows, cols, the_crs, notes, warn)
+    return {"transform": t, "shape": (int(rows), int(cols)), "crs": the_crs, "z_factor": zf,
+            "cell_size": tuple(float(v) for v in cell), "nodata": nodata, "block_shape": block, "driver": driver,
+            "notes": tuple(notes), "warnings": tuple(warn)}
+
+
 def read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
     with open_raster(p) as ds:
         t, rows, cols, file_crs, driver = _check_raster(p, ds, band)
@@ -100,7 +116,7 @@ def read_raster(p: Path, *, crs, z_unit, band: int) -> Terrain:
     return Terrain(z, cell, crs=the_crs, transform=t, source=str(p), warnings=tuple(warn), info=info)
 
 
-def _check_raster(p: Path, ds, band):
+def _check_raster(p: Path, ds, band, *, whole: bool = True):
     """The raster's transform, rows, columns, CRS (None when it has none) and driver, after checking the band,
     the georeference, the size and the type of the values (an ASCII grid: its numbers too)."""
     if isinstance(band, bool) or not isinstance(band, numbers.Integral) or not (1 <= band <= ds.count):
@@ -112,7 +128,8 @@ def _check_raster(p: Path, ds, band):
     if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
         raise OffroadError(f"{show(p)}: the raster is rotated or not north-up (transform {tuple(t)[:6]}); warp it first")
     rows, cols = ds.height, ds.width
-    check_cells(rows, cols, f"{show(p)}: the raster")
+    if whole:  # read whole into memory: within limits.max_cells (a tiled solve reads it by windows)
+        check_cells(rows, cols, f"{show(p)}: the raster")
     dtype = np.dtype(ds.dtypes[band - 1])
     if dtype.kind not in "biuf":
         raise OffroadError(f"{show(p)}: band {band} holds {dtype} values; expected real numbers (elevations)")
@@ -131,7 +148,7 @@ def _read_band(p: Path, ds, band: int, rows: int, cols: int) -> np.ndarray:
 
     z = np.empty((rows, cols), dtype=np.float64)
     try:
-        with rasterio.Env(GDAL_CACHEMAX=_READ_CACHE_MB):  # GDAL's block cache would keep ~5% of RAM
+        with rasterio.Env(GDAL_CACHEMAX=READ_CACHE_MB):  # GDAL's block cache would keep ~5% of RAM
             for r0 in range(0, rows, _READ_ROWS):
                 r1 = min(rows, r0 + _READ_ROWS)
                 strip = ds.read(band, window=Window(0, r0, cols, r1 - r0), masked=True)
