@@ -32,9 +32,11 @@ cross tiles through many times.
   (limits.PLAN_BYTES_PER_CELL x cells) against this machine's memory.
 
 ``--memory T ...`` (e.g. 512 1024 2048): for each tile side T, in a fresh process with OMP_NUM_THREADS=1, the
-  peak RSS (getrusage) before and after one tile solve read from a generated GeoTIFF (3T x 3T, the middle tile,
-  a goal at its centre, its halo at +inf), cold (from +inf) and warm (from its stored values, as a tile solved
-  again starts): bytes per cell of the block, (T + 2)^2, over the idle size. offroad.tiled.BYTES_PER_TILE_CELL
+  peak RSS (VmHWM, reset through /proc/self/clear_refs once the child has opened its files: a forked child
+  inherits its parent's peak) before and after one tile solve read from the generated DEM as a GeoTIFF (3T x 3T,
+  written by this process first; the middle tile, a goal at its centre, its halo at +inf), cold (from +inf),
+  then warm (from its stored values and policy, with one halo side changed, as a tile solved again starts):
+  bytes per cell of the block, (T + 2)^2, over the idle size. offroad.tiled.BYTES_PER_TILE_CELL
   is an upper bound of these.
 
 Usage: python bench/bench_tiled.py [--sizes 4000 8000] [--tile 1024] [--huge 40000 --dir /data/tiled]
@@ -186,7 +188,7 @@ def run_huge(n: int, d: Path, tile: int, out: dict) -> None:
     def progress(p):
         if time.perf_counter() - last[0] > 30:
             last[0] = time.perf_counter()
-            print(json.dumps({"progress": p, "rss_mib": _rss_mib()}), flush=True)
+            print(json.dumps({"progress": p, "s": round(time.perf_counter() - t0, 1), "rss_mib": _rss_mib()}), flush=True)
 
     try:
         t0 = time.perf_counter()
@@ -198,7 +200,7 @@ def run_huge(n: int, d: Path, tile: int, out: dict) -> None:
         cluster.close()
     st = s.stats
     rec.update({k: st[k] for k in ("tiles", "tiles_solved", "tile_solves", "rounds", "max_solves_per_tile",
-                                   "updates_per_cell", "tile_seconds", "peak_worker_rss_mib")})
+                                   "updates_per_cell", "tile_seconds", "peak_worker_rss_mib", "weights_s")})
     rec["alpha"] = [s.alpha_m, s.alpha_d]
     rec["store_bytes"] = s.store.disk_bytes()
     t0 = time.perf_counter()
@@ -213,55 +215,52 @@ def run_huge(n: int, d: Path, tile: int, out: dict) -> None:
 
 
 _MEMORY_CHILD = r"""
-import json, resource, sys, tempfile, shutil
+import json, sys
 from pathlib import Path
 import numpy as np
-sys.path.insert(0, sys.argv[2])
 import offroad
-from bench_tiled import H, dem_window
 from offroad.tiled import RasterSource, TileLayout, TileStore
 from offroad.tiled.solve import TileJob, run_tile_job
-import rasterio
-from affine import Affine
-T = int(sys.argv[1])
-d = Path(tempfile.mkdtemp())
-try:
-    n = 3 * T
-    with rasterio.open(d / "dem.tif", "w", driver="GTiff", height=n, width=n, count=1, dtype="float32", nodata=-9999.0,
-                       crs="EPSG:32615", transform=Affine(H, 0, 500000.0, 0, -H, 4500000.0), tiled=True,
-                       blockxsize=256, blockysize=256) as ds:
-        z = dem_window(0, n, 0, n)
-        ds.write(np.where(np.isfinite(z), z, -9999.0).astype(np.float32), 1)
-    del z
-    src = RasterSource(d / "dem.tif")
-    lay = TileLayout(n, n, T)
-    st = TileStore.create(d / "s", lay, {})
-    src.window(0, 2, 0, 2); st.tile_values((0, 0))
-    rss = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    base = rss()
-    inf = np.inf
-    ring = (np.full(T + 2, inf), np.full(T + 2, inf), np.full(T, inf), np.full(T, inf))
-    g = np.array([[T // 2 + 1, T // 2 + 1]])
-    run_tile_job(TileJob(st, (1, 1), ring, g, offroad.DRY_SLOPE_LIMIT, 0.5, 0.5, False), src)
-    cold = rss()
-    run_tile_job(TileJob(st, (1, 1), ring, g, offroad.DRY_SLOPE_LIMIT, 0.5, 0.5, True), src)
-    warm = rss()
-    cells = (T + 2) ** 2
-    print(json.dumps({"tile": T, "idle_mib": base / 2 ** 20, "cold_bytes_per_cell": (cold - base) / cells,
-                      "warm_bytes_per_cell": (warm - base) / cells}))
-finally:
-    shutil.rmtree(d)
+T, dem, store = int(sys.argv[1]), sys.argv[2], sys.argv[3]
+src = RasterSource(dem)
+lay = TileLayout(*src.shape, T)
+st = TileStore.create(store, lay, {})
+src.window(0, 2, 0, 2); st.tile_values((0, 0))
+def rss():  # the peak RSS (VmHWM) in bytes
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+open("/proc/self/clear_refs", "w").write("5")  # the peak starts here (a forked child inherits its parent's)
+base = rss()
+inf = np.inf
+ring = (np.full(T + 2, inf), np.full(T + 2, inf), np.full(T, inf), np.full(T, inf))
+g = np.array([[T // 2 + 1, T // 2 + 1]])
+run_tile_job(TileJob(st, (1, 1), ring, g, offroad.DRY_SLOPE_LIMIT, 0.5, 0.5, False), src)
+cold = rss()
+ring = (np.full(T + 2, 1e6), np.full(T + 2, inf), np.full(T, inf), np.full(T, inf))  # a changed halo
+run_tile_job(TileJob(st, (1, 1), ring, g, offroad.DRY_SLOPE_LIMIT, 0.5, 0.5, True), src)
+warm = rss()
+cells = (T + 2) ** 2
+print(json.dumps({"tile": T, "idle_mib": base / 2 ** 20, "peak_mib": warm / 2 ** 20,
+                  "cold_bytes_per_cell": (cold - base) / cells, "warm_bytes_per_cell": (warm - base) / cells}))
 """
 
 
 def run_memory(tiles, out: dict) -> None:
+    """Each tile side's memory in a fresh process (the DEM written here first, so that its making is not in the
+    child's peak)."""
     import subprocess
 
     for T in tiles:
-        env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join(
-            [str(REPO / "python")] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])))
-        p = subprocess.run([sys.executable, "-c", _MEMORY_CHILD, str(T), str(REPO / "bench")], capture_output=True,
-                           text=True, env=env, timeout=900, check=True)
+        folder = Path(tempfile.mkdtemp(prefix="bench-tiled-memory-"))
+        try:
+            dem = write_geotiff(dem_window(0, 3 * T, 0, 3 * T), folder / "dem.tif")
+            env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join(
+                [str(REPO / "python")] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])))
+            p = subprocess.run([sys.executable, "-c", _MEMORY_CHILD, str(T), str(dem), str(folder / "store")],
+                               capture_output=True, text=True, env=env, timeout=900, check=True)
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
         rec = json.loads(p.stdout.strip().splitlines()[-1])
         print(json.dumps(rec), flush=True)
         out.setdefault("memory", []).append(rec)

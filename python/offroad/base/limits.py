@@ -58,8 +58,10 @@ _DEFAULT_MAX_CELLS = 500_000_000
 _DEFAULT_MAX_SAMPLES = 10_000_000
 _DEFAULT_TILE = 1024
 _DEFAULT_MAX_TILED_CELLS = 4_000_000_000
-#: Bytes a cell of a whole-grid plan takes at its peak: the elevation and obstacles of the terrain, the solver's
-#: padded copy, the values and policy, and a float32 strip of the GeoTIFFs (measured: about 25 for the solve).
+#: Bytes a cell of a whole-grid plan takes at its peak, an upper bound of what was measured: the peak RSS of
+#: ``offroad plan --condition both`` (grids and figures) on a generated 6000 x 6000 GeoTIFF was 1218 MiB, 35.5
+#: bytes a cell with the interpreter's own 150 MiB (the terrain, the solver's padded copy, values, policy, and
+#: the GeoTIFFs' strips).
 PLAN_BYTES_PER_CELL = 40
 
 

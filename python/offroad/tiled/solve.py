@@ -41,11 +41,12 @@ from .store import TileStore
 
 __all__ = ["BYTES_PER_TILE_CELL", "TiledSolution", "solve_tiled", "tile_memory_bytes"]
 
-#: Bytes of memory a tile solve uses per cell of its block, an upper bound of what was measured: a worker's peak
-#: RSS rose by 95 bytes a cell over its idle size (110 MiB) in a solve of a 1024 x 1024 tile that starts from
-#: its stored values, 65 at 2048 (bench/bench_tiled.py --memory, OMP_NUM_THREADS=1). It holds the elevation
-#: block as read and as float64, the values block, the solver's padded copy of the elevations and its values,
-#: marks and policy, the store's chunk buffers and the returned arrays.
+#: Bytes of memory a tile solve uses per cell of its block, an upper bound of what was measured
+#: (bench/bench_tiled.py --memory, one thread): a process's peak RSS rose over its idle 104 MiB by 84 bytes a cell
+#: of a 1024 x 1024 tile's block when the tile was solved again from its stored values and policy (55 for its
+#: first solve), 91 at 512 and 58 at 2048. It holds the elevation block as read and as float64, the values
+#: block, the solver's padded copy of the elevations, its values, marks and policy, the store's chunk buffers
+#: and the returned arrays.
 BYTES_PER_TILE_CELL = 100
 
 
@@ -271,18 +272,20 @@ def solve_tiled(terrain, goal, slope_limit=DRY_SLOPE_LIMIT, *, weights="paper", 
         if runner is None:
             runner = _Dask(source, client, workers)
         edge_stats = None
+        t_weights = time.perf_counter()
         if rule != "explicit":
             sums = runner.edge_sums(layout, limit)
             rise = np.array([s[0] for s in sums], dtype=np.float64).reshape(-1, 4)
             count = np.array([s[1] for s in sums], dtype=np.int64).reshape(-1, 4)
             alpha_m, alpha_d, edge_stats = _core.weights_from_sums(rise, count, *source.cell_size, limit, rule)
+        weights_s = time.perf_counter() - t_weights
         attrs = {"shape": [rows, cols], "tile": tile, "slope_limit": limit, "alpha_m": alpha_m,
                  "alpha_d": alpha_d, "goals": goals.tolist(), "source": str(source.source),
                  "transform": list(tuple(source.transform)[:6]),
                  "crs": source.crs.to_wkt() if source.crs is not None else None}
         tstore = TileStore.create(path, layout, attrs)
         stats = _solve_tiles(runner, tstore, layout, goals, limit, alpha_m, alpha_d, source.cell_size, progress)
-        stats.update(runner.info)
+        stats.update(runner.info, weights_s=weights_s)
     except BaseException:
         if temporary:
             shutil.rmtree(path, ignore_errors=True)
