@@ -371,3 +371,38 @@ def test_a_grid_above_the_tiled_limit_is_refused_up_front(monkeypatch, tmp_path)
 
     with pytest.raises(offroad.OffroadError, match="d.tif: the raster is 20 x 20"):
         whole_grid_reason(dem)
+
+
+def test_a_dem_served_over_http_is_read_window_by_window(tmp_path):
+    """The DEM from a URL (a server on 127.0.0.1 started and stopped here): the same solve; a missing file named."""
+    import re
+    import subprocess
+    import sys
+    import time
+
+    z = rolling(60, 70, seed=15) + 200.0
+    dem = _write_dem(tmp_path / "dem.tif", z)
+    ref = offroad.solve_grid(offroad.load_terrain(dem), (30, 35), slope_limit=WET, weights=(0.5, 0.5))
+    server = subprocess.Popen([sys.executable, "-u", "-m", "http.server", "--bind", "127.0.0.1", "0"],
+                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        line, t0 = "", time.monotonic()
+        while "port" not in line and time.monotonic() - t0 < 30:  # "Serving HTTP on 127.0.0.1 port N ..."
+            line = server.stdout.readline()
+        port = int(re.search(r"port (\d+)", line).group(1))
+        url = f"http://127.0.0.1:{port}/dem.tif"
+        with solve_tiled(url, (30, 35), WET, weights=(0.5, 0.5), tile=16, workers=0) as s:
+            assert_same(s, ref)
+            assert s.source.source == url
+        with pytest.raises(offroad.OffroadError, match="nothing.tif"):
+            solve_tiled(url.replace("dem.tif", "nothing.tif"), (30, 35), WET, tile=16, workers=0)
+    finally:
+        server.terminate()
+        server.wait(timeout=20)
+        server.stdout.close()
+
+
+def test_a_lidar_tile_is_refused_with_what_to_do():
+    laz = Path(offroad.data.embedded("nebraska_classes_2-7.laz"))
+    with pytest.raises(offroad.OffroadError, match=r"nebraska_classes_2-7\.laz: a tiled solve reads a DEM raster.*grid it first"):
+        solve_tiled(laz, (0, 0), DRY, workers=0)

@@ -135,7 +135,13 @@ class RasterSource(_Source):
         from ..terrain.load import check_local_file, is_url
         from ..terrain.raster import open_raster, raster_header
 
+        from ..terrain.load import LIDAR_SUFFIXES
+
         self.path = str(path)
+        if Path(self.path.split("?")[0]).suffix.lower() in LIDAR_SUFFIXES:
+            raise OffroadError(f"{show(self.path)}: a tiled solve reads a DEM raster window by window, and a LiDAR "
+                               "tile is gridded whole; grid it first (offroad.grid_lidar, written as a GeoTIFF with "
+                               "offroad.output.io.write_geotiff)")
         if not is_url(self.path):
             check_local_file(Path(self.path))
         p = self.path if is_url(self.path) else Path(self.path)
