@@ -406,3 +406,62 @@ def test_a_lidar_tile_is_refused_with_what_to_do():
     laz = Path(offroad.data.embedded("nebraska_classes_2-7.laz"))
     with pytest.raises(offroad.OffroadError, match=r"nebraska_classes_2-7\.laz: a tiled solve reads a DEM raster.*grid it first"):
         solve_tiled(laz, (0, 0), DRY, workers=0)
+
+
+def test_an_obstacle_raster_on_the_dem_grid_blocks_its_cells(tmp_path):
+    import rasterio
+
+    z = rolling(40, 50, seed=16) + 80.0
+    dem = _write_dem(tmp_path / "dem.tif", z)
+    codes = np.zeros(z.shape, dtype=np.uint8)
+    codes[10:30, 20] = 2  # water
+    codes[5, 5] = 3
+    with rasterio.open(dem) as ds:
+        prof = dict(ds.profile, dtype="uint8", nodata=None)
+    with rasterio.open(tmp_path / "obst.tif", "w", **prof) as ds:
+        ds.write(codes, 1)
+    src = RasterSource(dem, obstacles=tmp_path / "obst.tif")
+    assert src.obstacle_code(15, 20) == 2 and src.obstacle_code(0, 0) == 0
+    ref = offroad.solve_grid(offroad.load_terrain(dem), (20, 40), slope_limit=DRY, obstacles=codes, weights=(0.5, 0.5))
+    with solve_tiled(src, (20, 40), DRY, weights=(0.5, 0.5), tile=16, workers=0) as s:
+        assert_same(s, ref)
+        assert "code 3" in s.route((5, 5)).reason
+    with pytest.raises(offroad.OffroadError, match="must be on the DEM's grid"):
+        RasterSource(dem, obstacles=_write_dem(tmp_path / "other.tif", z[:30]))
+
+
+def test_a_terrain_with_a_user_mask_on_top(tmp_path):
+    t = offroad.Terrain(rolling(30, 30, seed=17), 10.0)
+    mask = np.zeros(t.shape, bool)
+    mask[:, 12] = True
+    mask[25:, 12] = False
+    ref = offroad.solve_grid(t, (5, 25), slope_limit=DRY, obstacles=mask, weights=(0.5, 0.5))
+    with solve_tiled(t, (5, 25), DRY, obstacles=mask, weights=(0.5, 0.5), tile=8, workers=0) as s:
+        assert_same(s, ref)
+
+
+def test_a_failed_solve_leaves_no_store_and_no_partial_geotiff(tmp_path, monkeypatch):
+    z = rolling(30, 30, seed=18)
+    with pytest.raises(offroad.OffroadError, match="directory, and this is a file"):
+        (tmp_path / "file").write_text("mine")
+        solve_tiled(z, (5, 5), DRY, cell_size=10.0, weights=(0.5, 0.5), tile=8, workers=0, store=tmp_path / "file")
+    assert (tmp_path / "file").read_text() == "mine"
+    from offroad.tiled import solve as solve_module
+
+    def boom(*a, **k):
+        raise RuntimeError("a tile failed")
+
+    monkeypatch.setattr(solve_module, "run_tile_job", boom)
+    (tmp_path / "empty").mkdir()
+    for store in (tmp_path / "new", tmp_path / "empty"):
+        with pytest.raises(RuntimeError, match="a tile failed"):
+            solve_tiled(z, (5, 5), DRY, cell_size=10.0, weights=(0.5, 0.5), tile=8, workers=0, store=store)
+    assert not (tmp_path / "new").exists() and list((tmp_path / "empty").iterdir()) == []
+    monkeypatch.undo()
+    with solve_tiled(z, (5, 5), DRY, cell_size=10.0, weights=(0.5, 0.5), tile=8, workers=0) as s:
+        (tmp_path / "v.tif").write_text("an old file")
+        monkeypatch.setattr(s.store, "tile_values", boom)
+        with pytest.raises(RuntimeError):
+            s.write_geotiff(tmp_path / "v.tif")
+    assert (tmp_path / "v.tif").read_text() == "an old file"
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

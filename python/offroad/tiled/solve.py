@@ -24,6 +24,7 @@ import time
 import uuid
 import weakref
 from collections import deque
+from pathlib import Path
 from dataclasses import dataclass
 from typing import Callable, Dict, List, Optional, Tuple
 
@@ -33,6 +34,7 @@ from .. import _core
 from ..base import checks
 from ..base.constants import DRY_SLOPE_LIMIT
 from ..base.errors import OffroadError
+from ..base.files import publish
 from ..base.limits import check_tiled_cells, limits
 from ..planning import weight_rule
 from .layout import Borders, Tile, TileLayout, borders_of, infinite_borders
@@ -267,6 +269,10 @@ def solve_tiled(terrain, goal, slope_limit=DRY_SLOPE_LIMIT, *, weights="paper", 
                                 alpha_m, alpha_d)  # checks the pair
     temporary = store is None
     path = tempfile.mkdtemp(prefix="offroad-tiled-") if temporary else os.fspath(store)
+    # what the solve makes is removed again if it fails (written whole or not at all): the folder, or the
+    # contents of an empty folder the caller gave (TileStore.create refuses one that is not empty)
+    existed_empty = not temporary and Path(path).is_dir() and not any(Path(path).iterdir())
+    made = temporary or not Path(path).exists() or existed_empty
     runner = _Serial(source) if (workers == 0 and client is None) else None
     try:
         if runner is None:
@@ -287,7 +293,10 @@ def solve_tiled(terrain, goal, slope_limit=DRY_SLOPE_LIMIT, *, weights="paper", 
         stats = _solve_tiles(runner, tstore, layout, goals, limit, alpha_m, alpha_d, source.cell_size, progress)
         stats.update(runner.info, weights_s=weights_s)
     except BaseException:
-        if temporary:
+        if existed_empty:
+            for q in Path(path).iterdir():
+                shutil.rmtree(q, ignore_errors=True) if q.is_dir() else q.unlink(missing_ok=True)
+        elif made:
             shutil.rmtree(path, ignore_errors=True)
         raise
     finally:
@@ -494,7 +503,8 @@ class TiledSolution:
     # --- files ---
     def write_geotiff(self, path, what: str = "values", *, dtype=None, crs_from=None) -> None:
         """Writes ``values`` (NaN where unreachable; float32 by default) or ``policy`` (uint8, 0 = none) as a
-        tiled, compressed GeoTIFF on the source's georeference, one tile at a time (never the whole grid)."""
+        tiled, compressed GeoTIFF on the source's georeference, one tile at a time (never the whole grid), whole or
+        not at all (a temporary file in the same folder, then a rename)."""
         import rasterio
         from rasterio.windows import Window
 
@@ -509,15 +519,23 @@ class TiledSolution:
                    "nodata": float("nan") if what == "values" else 0}
         if src.crs is not None:
             profile["crs"] = rasterio.crs.CRS.from_wkt(src.crs.to_wkt())
-        with rasterio.open(path, "w", **profile) as ds:
-            for t in self.layout.tiles():
-                r0, r1, c0, c1 = self.layout.bounds(t)
-                a = self.store.tile_values(t) if what == "values" else self.store.tile_policy(t)
-                if what == "values":
-                    a = np.where(np.isfinite(a), a, np.nan)
-                ds.write(a.astype(dtype), 1, window=Window(c0, r0, c1 - c0, r1 - r0))
-            ds.update_tags(1, DESCRIPTION="cost to go; NaN = cannot reach" if what == "values"
-                           else "action 1..8 = E, NE, N, NW, W, SW, S, SE; 9 = goal; 0 = none")
+        p = Path(path)
+        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix="." + p.name + ".", suffix=".tmp")  # whole or not at all
+        os.close(fd)
+        try:
+            with rasterio.open(tmp, "w", **profile) as ds:
+                for t in self.layout.tiles():
+                    r0, r1, c0, c1 = self.layout.bounds(t)
+                    a = self.store.tile_values(t) if what == "values" else self.store.tile_policy(t)
+                    if what == "values":
+                        a = np.where(np.isfinite(a), a, np.nan)
+                    ds.write(a.astype(dtype), 1, window=Window(c0, r0, c1 - c0, r1 - r0))
+                ds.update_tags(1, DESCRIPTION="cost to go; NaN = cannot reach" if what == "values"
+                               else "action 1..8 = E, NE, N, NW, W, SW, S, SE; 9 = goal; 0 = none")
+            publish(tmp, p)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
     def close(self) -> None:
         """Removes a temporary store (one this solve made); a store given by path is kept."""

@@ -243,6 +243,8 @@ def as_source(terrain, cell_size=None, *, obstacles=None, crs=None, z_unit=None)
     if isinstance(terrain, _Source):
         return terrain
     if isinstance(terrain, Terrain):
+        if obstacles is not None:  # a user mask on top of the terrain's own obstacles (reason "user")
+            terrain = terrain.with_obstacles(checks.obstacle_mask(obstacles, terrain.shape) != 0, "user")
         return ArraySource.from_terrain(terrain)
     if isinstance(terrain, (str, Path)):
         return RasterSource(terrain, crs=crs, z_unit=z_unit, obstacles=obstacles)

@@ -31,6 +31,8 @@ class TileStore:
         import zarr
 
         p = Path(path)
+        if p.exists() and not p.is_dir():
+            raise OffroadError(f"{show(p)}: the store must be a directory, and this is a file (give a new path)")
         if p.exists() and any(p.iterdir()):
             raise OffroadError(f"{show(p)}: the store directory exists and is not empty; a tiled solve writes a "
                                "new store (give a new path, or remove it)")
