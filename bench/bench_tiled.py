@@ -39,8 +39,13 @@ cross tiles through many times.
   bytes per cell of the block, (T + 2)^2, over the idle size. offroad.tiled.BYTES_PER_TILE_CELL
   is an upper bound of these.
 
+``--halo N``: the halo's elevations from the client (each tile reads only its own window, aligned with the
+  file's blocks) against each tile reading its window with the halo from the file, on the N x N DEM as a
+  float64 GeoTIFF, every tile in this process, dry and wet, alternating, 2 runs each: seconds and the ratio of
+  the medians.
+
 Usage: python bench/bench_tiled.py [--sizes 4000 8000] [--tile 1024] [--huge 40000 --dir /data/tiled]
-       [--memory 512 1024 2048] [--json out.json]
+       [--memory 512 1024 2048] [--halo 4000] [--json out.json]
 """
 from __future__ import annotations
 
@@ -266,6 +271,38 @@ def run_memory(tiles, out: dict) -> None:
         out.setdefault("memory", []).append(rec)
 
 
+def run_halo(n: int, tile: int, out: dict) -> None:
+    import offroad
+    from offroad.tiled.solve import TileJob
+
+    folder = Path(tempfile.mkdtemp(prefix="bench-tiled-halo-"))
+    original = TileJob.__init__
+
+    def from_file(self, *a, **k):  # the tile reads its halo from the file
+        original(self, *a, **k)
+        object.__setattr__(self, "zring", None)
+
+    try:
+        z = dem_window(0, n, 0, n)
+        dem = write_geotiff(z, folder / "dem.tif")
+        for cond, limit in (("dry", offroad.DRY_SLOPE_LIMIT), ("wet", offroad.WET_SLOPE_LIMIT)):
+            w = offroad.cost_weights(z, H, slope_limit=limit, obstacles=~np.isfinite(z))
+            times = {"client": [], "file": []}
+            for _ in range(2):
+                for how in ("client", "file"):
+                    TileJob.__init__ = from_file if how == "file" else original
+                    t0 = time.perf_counter()
+                    with offroad.solve_tiled(str(dem), (n // 2, n // 2), limit, weights=w, tile=tile, workers=0):
+                        times[how].append(time.perf_counter() - t0)
+            rec = {"n": n, "condition": cond, "tile": tile, "seconds": times,
+                   "file_vs_client": float(np.median(times["file"]) / np.median(times["client"]))}
+            print(json.dumps(rec), flush=True)
+            out.setdefault("halo", []).append(rec)
+    finally:
+        TileJob.__init__ = original
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=[4000, 8000])
@@ -273,11 +310,14 @@ def main(argv=None) -> int:
     ap.add_argument("--huge", type=int, default=None)
     ap.add_argument("--dir", type=Path, default=None)
     ap.add_argument("--memory", type=int, nargs="*", default=[])
+    ap.add_argument("--halo", type=int, default=None)
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args(argv)
     out = {"tile": a.tile}
     if a.memory:
         run_memory(a.memory, out)
+    if a.halo:
+        run_halo(a.halo, a.tile, out)
     if a.sizes:
         run_sizes(a.sizes, a.tile, out)
     if a.huge:

@@ -13,6 +13,7 @@ import pytest
 
 import offroad
 from offroad.tiled import ArraySource, RasterSource, TileLayout, TileStore, solve_tiled
+from offroad.tiled.solve import TileJob
 
 pytest.importorskip("zarr")
 
@@ -465,3 +466,36 @@ def test_a_failed_solve_leaves_no_store_and_no_partial_geotiff(tmp_path, monkeyp
             s.write_geotiff(tmp_path / "v.tif")
     assert (tmp_path / "v.tif").read_text() == "an old file"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_halo_elevations_from_the_client_give_the_same_solve(tmp_path, monkeypatch):
+    """Each tile reads only its own window and gets its halo's elevations from the client (NaN for a neighbour
+    not read yet, whose values are all +inf): the same values and policy as tiles that read their halo."""
+    from offroad.tiled import solve as solve_module
+
+    z = rolling(64, 80, seed=19) + 300.0
+    z[30:33, 10:50] = np.nan
+    dem = _write_dem(tmp_path / "dem.tif", z)
+    ref = offroad.solve_grid(offroad.load_terrain(dem), (32, 60), slope_limit=WET, weights=(0.5, 0.5))
+    got = []
+    real = solve_module.run_tile_job
+
+    def spy(job, source):
+        got.append(job.zring is not None)
+        return real(job, source)
+
+    monkeypatch.setattr(solve_module, "run_tile_job", spy)
+    with solve_tiled(dem, (32, 60), WET, weights=(0.5, 0.5), tile=16, workers=0) as s:
+        assert_same(s, ref)
+    assert got and all(got)
+    original = TileJob.__init__
+
+    def without_ring(self, *a, **k):  # every tile reads its halo from the file instead
+        original(self, *a, **k)
+        object.__setattr__(self, "zring", None)
+
+    monkeypatch.setattr(TileJob, "__init__", without_ring)
+    got.clear()
+    with solve_tiled(dem, (32, 60), WET, weights=(0.5, 0.5), tile=16, workers=0) as s:
+        assert_same(s, ref)
+    assert got and not any(got)

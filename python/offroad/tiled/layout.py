@@ -50,13 +50,21 @@ class TileLayout:
         tr, tc = self.shape
         return 0 <= t[0] < tr and 0 <= t[1] < tc
 
-    def halo(self, t: Tile, borders: Dict[Tile, Borders]) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The values of the ring around tile ``t`` from the borders of its eight neighbours (+inf where a
-        neighbour is off the grid or has no values yet): (top (C + 2), bottom (C + 2), left (R), right (R))."""
+    def neighbours(self, t: Tile):
+        """The tiles around ``t`` that are on the grid (up to eight)."""
+        i, j = t
+        return [(i + di, j + dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)
+                if (di or dj) and self.contains((i + di, j + dj))]
+
+    def halo(self, t: Tile, borders: Dict[Tile, Borders], fill: float = np.inf
+             ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The ring around tile ``t`` from the borders of its eight neighbours (``fill`` where a neighbour is off
+        the grid or has no borders yet; +inf for values, NaN for elevations): (top (C + 2), bottom (C + 2),
+        left (R), right (R))."""
         i, j = t
         r0, r1, c0, c1 = self.bounds(t)
         R, C = r1 - r0, c1 - c0
-        inf = np.inf
+        inf = fill
         top, bottom = np.full(C + 2, inf), np.full(C + 2, inf)
         left, right = np.full(R, inf), np.full(R, inf)
         b = borders.get

@@ -74,6 +74,12 @@ class TileJob:
     alpha_m: float
     alpha_d: float
     warm: bool  # the tile was solved before: start from its stored values
+    #: the elevations of the halo ring, from the neighbours' border elevations as the client knows them, so that
+    #: the tile reads only its own window, aligned with the file's blocks (a read with the halo decoded up to 16
+    #: blocks of 512 x 512 for a 1024 tile: 88 ms against 24 ms, measured on a float64 DEFLATE GeoTIFF). A
+    #: neighbour not read yet has NaN there: it has never been solved, so its halo values are all +inf and no
+    #: move into it can be a candidate, whatever its elevation. None: the tile reads its window with the halo.
+    zring: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = None
 
 
 def _peak_rss_mib() -> float:
@@ -85,7 +91,12 @@ def run_tile_job(job: TileJob, source) -> dict:
     store; returns its borders and counts."""
     t0 = time.perf_counter()
     r0, r1, c0, c1 = job.store.layout.bounds(job.tile)
-    z = source.block(r0, r1, c0, c1)
+    if job.zring is None:
+        z = source.block(r0, r1, c0, c1)
+    else:
+        z = np.empty((r1 - r0 + 2, c1 - c0 + 2))
+        z[1:-1, 1:-1] = source.window(r0, r1, c0, c1)
+        z[0, :], z[-1, :], z[1:-1, 0], z[1:-1, -1] = job.zring
     v = np.full(z.shape, np.inf)
     last = None
     if job.warm:  # solved before: from its stored values and policy, updating only what the new halo changes
@@ -97,15 +108,18 @@ def run_tile_job(job: TileJob, source) -> dict:
     values, policy, updates, passes = _core.solve_tile(z, dx, dy, job.slope_limit, job.alpha_m, job.alpha_d, v,
                                                        job.goals, last)
     job.store.write(job.tile, values, policy)
-    return {"tile": job.tile, "borders": borders_of(values), "updates": int(updates), "passes": int(passes),
+    return {"tile": job.tile, "borders": borders_of(values), "zborders": borders_of(z[1:-1, 1:-1]),
+            "updates": int(updates), "passes": int(passes),
             "seconds": time.perf_counter() - t0, "rss_mib": _peak_rss_mib(), "pid": os.getpid()}
 
 
 def tile_edge_sums(source, layout: TileLayout, t: Tile, slope_limit: float):
-    """The weight rules' sums over one tile's moves (on a worker)."""
+    """The weight rules' sums over one tile's moves (on a worker), and the tile's border elevations."""
     r0, r1, c0, c1 = layout.bounds(t)
     dx, dy = source.cell_size
-    return _core.tile_edge_sums(source.block(r0, r1, c0, c1), dx, dy, slope_limit)
+    z = source.block(r0, r1, c0, c1)
+    rise, count = _core.tile_edge_sums(z, dx, dy, slope_limit)
+    return rise, count, borders_of(z[1:-1, 1:-1])
 
 
 # --- where the tiles run --------------------------------------------------------------------------------------
@@ -278,9 +292,11 @@ def solve_tiled(terrain, goal, slope_limit=DRY_SLOPE_LIMIT, *, weights="paper", 
         if runner is None:
             runner = _Dask(source, client, workers)
         edge_stats = None
+        zborders: Dict[Tile, Borders] = {}  # each tile's border elevations, as the tiles are read
         t_weights = time.perf_counter()
         if rule != "explicit":
             sums = runner.edge_sums(layout, limit)
+            zborders = dict(zip(layout.tiles(), (s[2] for s in sums)))
             rise = np.array([s[0] for s in sums], dtype=np.float64).reshape(-1, 4)
             count = np.array([s[1] for s in sums], dtype=np.int64).reshape(-1, 4)
             alpha_m, alpha_d, edge_stats = _core.weights_from_sums(rise, count, *source.cell_size, limit, rule)
@@ -290,7 +306,8 @@ def solve_tiled(terrain, goal, slope_limit=DRY_SLOPE_LIMIT, *, weights="paper", 
                  "transform": list(tuple(source.transform)[:6]),
                  "crs": source.crs.to_wkt() if source.crs is not None else None}
         tstore = TileStore.create(path, layout, attrs)
-        stats = _solve_tiles(runner, tstore, layout, goals, limit, alpha_m, alpha_d, source.cell_size, progress)
+        stats = _solve_tiles(runner, tstore, layout, goals, limit, alpha_m, alpha_d, source.cell_size, progress,
+                             zborders)
         stats.update(runner.info, weights_s=weights_s)
     except BaseException:
         if existed_empty:
@@ -307,7 +324,7 @@ def solve_tiled(terrain, goal, slope_limit=DRY_SLOPE_LIMIT, *, weights="paper", 
 
 
 def _solve_tiles(runner, store: TileStore, layout: TileLayout, goals: np.ndarray, limit: float, alpha_m: float,
-                 alpha_d: float, cell_size, progress: Optional[Progress]) -> dict:
+                 alpha_d: float, cell_size, progress: Optional[Progress], zborders: Dict[Tile, Borders]) -> dict:
     """The rounds: tiles woken by a changed border are solved again, lowest changed value first, until no
     border changes. Returns the counts."""
     goals_in: Dict[Tile, List[Tuple[int, int]]] = {}
@@ -346,7 +363,9 @@ def _solve_tiles(runner, store: TileStore, layout: TileLayout, goals: np.ndarray
                 continue  # superseded, or running (pushed again when it ends)
             _, rnd = pending.pop(t)
             g = np.asarray(goals_in.get(t, empty), dtype=np.int64).reshape(-1, 2)
-            runner.submit(TileJob(store, t, layout.halo(t, borders), g, limit, alpha_m, alpha_d, t in borders))
+            # every tile solved has its border elevations here (a tile not solved yet has +inf values)
+            zring = layout.halo(t, zborders, fill=np.nan)
+            runner.submit(TileJob(store, t, layout.halo(t, borders), g, limit, alpha_m, alpha_d, t in borders, zring))
             running[t] = rnd
         if not running:
             continue
@@ -359,6 +378,7 @@ def _solve_tiles(runner, store: TileStore, layout: TileLayout, goals: np.ndarray
         busy += res["seconds"]
         peak_rss = max(peak_rss, res["rss_mib"])
         per_tile[t] = per_tile.get(t, 0) + 1
+        zborders.setdefault(t, res["zborders"])
         old = borders.get(t) or infinite_borders(layout, t)
         new = tuple(np.minimum(o, n) for o, n in zip(old, res["borders"]))  # values only fall
         borders[t] = new
