@@ -314,16 +314,18 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args(argv)
     out = {"tile": a.tile}
+    if a.huge and a.dir is None:
+        ap.error("--huge needs --dir (a folder with room for the COG and the store)")
+    # the clusters first: their workers are started from this process and would report its peak RSS as theirs
+    # once it had held the --halo grids (the peak is inherited)
+    if a.sizes:
+        run_sizes(a.sizes, a.tile, out)
+    if a.huge:
+        run_huge(a.huge, a.dir, a.tile, out)
     if a.memory:
         run_memory(a.memory, out)
     if a.halo:
         run_halo(a.halo, a.tile, out)
-    if a.sizes:
-        run_sizes(a.sizes, a.tile, out)
-    if a.huge:
-        if a.dir is None:
-            ap.error("--huge needs --dir (a folder with room for the COG and the store)")
-        run_huge(a.huge, a.dir, a.tile, out)
     if a.json:
         from _common import write_report
 
