@@ -499,3 +499,11 @@ def test_halo_elevations_from_the_client_give_the_same_solve(tmp_path, monkeypat
     with solve_tiled(dem, (32, 60), WET, weights=(0.5, 0.5), tile=16, workers=0) as s:
         assert_same(s, ref)
     assert got and not any(got)
+
+
+def test_a_goal_on_a_masked_cell_is_named_an_obstacle_not_nodata():
+    z = rolling(20, 20, seed=20)
+    mask = np.zeros(z.shape, bool)
+    mask[5, 5] = True
+    with pytest.raises(offroad.OffroadError, match=r"the goal \(5, 5\) is an obstacle \(code 8\)"):
+        solve_tiled(z, (5, 5), DRY, cell_size=10.0, obstacles=mask, workers=0)

@@ -99,7 +99,9 @@ class ArraySource(_Source):
             if o.shape != z.shape:
                 raise OffroadError(f"obstacles must have the shape of elevation {z.shape}, got {o.shape}")
             blocked |= o != 0
-            self._codes = o.astype(np.uint8)
+            # a boolean mask blocks for the reason "user", as a Terrain's does; codes are kept as given
+            self._codes = (np.where(o, np.uint8(OBSTACLE_CODES["user"]), np.uint8(0)) if o.dtype == np.bool_
+                           else o.astype(np.uint8))
         else:
             self._codes = None
         self._z = np.where(blocked, np.nan, z)
