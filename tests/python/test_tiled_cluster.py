@@ -109,3 +109,32 @@ def test_scheduler_and_workers_as_separate_processes(problem, processes, tmp_pat
                              tile=32, client=address, store=tmp_path / "store") as s:  # an address: it connects itself
         assert_same(s, ref)
         assert s.stats["workers"] == 2 and s.stats["scheduler"] == address
+
+
+def test_killing_a_worker_mid_solve_gives_the_same_solve(problem, processes, tmp_path):
+    """One of two worker processes killed (SIGKILL) while it solves a tile: Dask runs its task again on the other,
+    and the values and policy still equal the whole grid's bit for bit."""
+    import signal
+
+    dem, refs = problem
+    ref = refs[offroad.WET_SLOPE_LIMIT]
+    killed = {}
+    with processes.client() as client:
+        by_address = client.run(os.getpid)
+
+        def kill_one_busy_worker(p):
+            if killed or p["tile_solves"] < 3:
+                return
+            busy = [a for a, keys in client.processing().items() if keys and a in by_address]
+            if not busy:
+                return
+            os.kill(by_address[busy[0]], signal.SIGKILL)
+            killed.update(address=busy[0], at=p["tile_solves"])
+
+        with offroad.solve_tiled(str(dem), (64, 75), offroad.WET_SLOPE_LIMIT, weights=(ref.alpha_m, ref.alpha_d),
+                                 tile=12, client=client, store=tmp_path / "store", progress=kill_one_busy_worker) as s:
+            left = client.scheduler_info()["workers"]
+            assert killed, "no worker was busy while the solve ran: the test killed nothing"
+            assert killed["address"] not in left and len(left) == 1
+            assert s.stats["tile_solves"] > killed["at"]
+            assert_same(s, ref)

@@ -172,7 +172,8 @@ class _Dask:
                      "threads": threads,
                      "dashboard": getattr(self.client, "dashboard_link", None) if self.cluster is not None else None}
         self.token = uuid.uuid4().hex[:12]
-        self.source = self.client.scatter(source, broadcast=False)
+        # on every worker: a worker lost mid-solve takes no scattered data with it (its tasks run again elsewhere)
+        self.source = self.client.scatter(source, broadcast=True)
         self._ac = as_completed()
         self._futures: set = set()
         self._n = 0

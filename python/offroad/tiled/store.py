@@ -60,10 +60,14 @@ class TileStore:
         return got
 
     def write(self, t: Tile, values: np.ndarray, policy: np.ndarray) -> None:
+        """The tile's values and policy, the policy first: a worker lost between the two writes leaves the new
+        policy with the old values, and the task run again from those lowers the same cells again, so that the
+        policy around each is read off again (the other order would leave a stale policy beside new values).
+        Each chunk is written whole (zarr's local store writes a temporary file and renames it)."""
         r0, r1, c0, c1 = self.layout.bounds(t)
         v, p = self._arrays()
-        v[r0:r1, c0:c1] = values
         p[r0:r1, c0:c1] = policy
+        v[r0:r1, c0:c1] = values
 
     def values(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
         return np.asarray(self._arrays()[0][r0:r1, c0:c1])
