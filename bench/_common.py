@@ -19,6 +19,17 @@ def load_peers(path: Path):
     return mod
 
 
+def peers_or_none(path: Path, prog: str, what: str = "the reference problem"):
+    """The peers.py module at ``path``, or None after saying on stderr that it is missing (exit code 2)."""
+    import sys
+
+    path = Path(path).resolve()
+    if not path.is_file():
+        print(f"{prog}: peers.py not found at {path}\n  (it defines {what}; pass --peers PATH)", file=sys.stderr)
+        return None
+    return load_peers(path)
+
+
 def median_time(f, repeat: int) -> float:
     """The median of ``repeat`` wall-clock timings of ``f()`` [s]."""
     times = []

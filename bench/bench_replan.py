@@ -57,7 +57,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import DEFAULT_PEERS, load_peers, write_report  # noqa: E402
+from _common import DEFAULT_PEERS, peers_or_none, write_report  # noqa: E402
 TARGET_SPEEDUP = 10.0
 
 
@@ -232,11 +232,10 @@ def main(argv=None):
     ap.add_argument("--peers", type=Path, default=DEFAULT_PEERS, help=f"path of peers.py (default {DEFAULT_PEERS})")
     ap.add_argument("--out", type=Path, help="also write the JSON here (atomically)")
     a = ap.parse_args(argv)
-    peers_path = a.peers.resolve()
-    if not peers_path.is_file():
-        print(f"bench_replan: peers.py not found at {peers_path} (pass --peers PATH)", file=sys.stderr)
+    peers = peers_or_none(a.peers, "bench_replan")
+    if peers is None:
         return 2
-    peers = load_peers(peers_path)
+    peers_path = a.peers.resolve()
     import offroad
 
     z = peers.terrain(a.n)

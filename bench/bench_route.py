@@ -65,7 +65,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import DEFAULT_PEERS, REPO, load_peers, write_report  # noqa: E402
+from _common import DEFAULT_PEERS, REPO, peers_or_none, write_report  # noqa: E402
 REL_TOL = 1e-12
 TARGET_VS_SOLVE = 0.25
 TARGET_VS_PIPELINE = 0.05
@@ -339,12 +339,10 @@ def main(argv=None):
     ap.add_argument("--out", type=Path, help="also write the JSON here (atomically)")
     a = ap.parse_args(argv)
 
-    peers_path = a.peers.resolve()
-    if not peers_path.is_file():
-        print(f"bench_route: peers.py not found at {peers_path}\n"
-              f"  (it defines the reference problem and the peer baselines; pass --peers PATH)", file=sys.stderr)
+    peers = peers_or_none(a.peers, "bench_route", "the reference problem and the peer baselines")
+    if peers is None:
         return 2
-    peers = load_peers(peers_path)
+    peers_path = a.peers.resolve()
     try:
         import offroad
     except ImportError as e:

@@ -93,7 +93,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import DEFAULT_PEERS, REPO, load_peers, write_report  # noqa: E402
+from _common import DEFAULT_PEERS, REPO, peers_or_none, write_report  # noqa: E402
 
 TARGET_OVERHEAD_FRACTION = 0.10
 TARGET_SPEEDUP = 1.7
@@ -644,12 +644,10 @@ def parse_args(argv):
 
 def main(argv=None):
     a = parse_args(argv)
-    peers_path = a.peers.resolve()
-    if not peers_path.is_file():
-        print(f"bench_sweep: peers.py not found at {peers_path}\n"
-              f"  (it defines the reference problem; pass --peers PATH)", file=sys.stderr)
+    peers = peers_or_none(a.peers, "bench_sweep")
+    if peers is None:
         return 2
-    peers = load_peers(peers_path)
+    peers_path = a.peers.resolve()
     try:
         import offroad
         import distributed

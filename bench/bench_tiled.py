@@ -4,9 +4,9 @@ than this machine's memory.
 
 Terrain: a generated DEM, the same function of (row, col) whatever the window it is read in, with h = 2 m:
 rolling hills (200 m over 3-6 km), ridges (15 m over 300-500 m) and ripples (1.5 m over 40 m), and lakes
-(nodata) where a slow field passes a threshold, about 4 % of the cells. Under the dry limit (tan 6.90 deg) most
-cells connect, under the wet one (tan 2.77 deg) the ridges cut the grid into corridors that the values must
-cross tiles through many times.
+(nodata) where a slow field passes a threshold (6.2 % of an 8000 x 8000 grid). About 94-99 % of the cells
+reach the centre under either limit; under the wet one (tan 2.77 deg) the routes wind round the ridges, so the
+values reach a tile through several borders at different times and tiles are solved again more often.
 
 ``--sizes N ...`` (default 4000 8000), for each N and each limit, in this one process, one after the other:
 

@@ -86,11 +86,12 @@ void bind_tiled(py::module_& m) {
       "walk_tile",
       [](const Eigen::Ref<const RowMatrixXu8>& policy, const py::object& start) {
         const TileWalk w = walk_tile(policy, parse_cell(start, "start"));
-        return py::make_tuple(cells_array(w.cells), static_cast<int>(w.last_action));
+        return py::make_tuple(cells_array(w.cells), static_cast<int>(w.last_action), cell_tuple(w.next));
       },
       py::arg("policy"), py::arg("start"),
       "Low-level: follows a tile's policy from ``start``; returns ((N, 2) tile cells, last action: 9 at a goal, "
-      "0 without a policy, 1..8 when the next move leaves the tile).");
+      "0 without a policy, 1..8 when the next move leaves the tile), and that move's cell (outside the tile, in tile "
+      "coordinates; meaningful with 1..8).");
 
   m.def(
       "unreachable_route",

@@ -1,6 +1,7 @@
 #include "offroad/grid_graph.hpp"
 #include "offroad/threads.hpp"
 
+#include "detail/compensated_sum.hpp"
 #include "detail/format.hpp"
 #include "detail/move.hpp"
 #include "detail/select.hpp"
@@ -16,17 +17,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Neumaier's compensated sum: the paper's weights come from averages over
-// millions of moves, and a plain running sum would lose digits there.
-struct CompensatedSum {
-  double sum{0.0}, carry{0.0};
-  void add(double v) {
-    const double t = sum + v;
-    carry += std::abs(sum) >= std::abs(v) ? (sum - t) + v : (v - t) + sum;
-    sum = t;
-  }
-  double value() const { return sum + carry; }
-};
+using detail::CompensatedSum;
 
 // The largest x >= 0 with fl(x / d) <= limit. Division is monotonic in x, so
 // |dz| <= rise_limit(d) decides |dz| / d <= limit exactly, without a division.

@@ -3,6 +3,7 @@
 #include "offroad/tiled.hpp"
 
 #include "detail/bellman.hpp"
+#include "detail/compensated_sum.hpp"
 #include "detail/format.hpp"
 
 #include <cmath>
@@ -16,16 +17,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
-// Neumaier's compensated sum (as grid_graph.cpp's).
-struct CompensatedSum {
-  double sum{0.0}, carry{0.0};
-  void add(double v) {
-    const double t = sum + v;
-    carry += std::abs(sum) >= std::abs(v) ? (sum - t) + v : (v - t) + sum;
-    sum = t;
-  }
-  double value() const { return sum + carry; }
-};
+using detail::CompensatedSum;
 
 std::string shape_text(Index r, Index c) { return "(" + std::to_string(r) + ", " + std::to_string(c) + ")"; }
 
@@ -224,6 +216,7 @@ TileWalk walk_tile(const Eigen::Ref<const RowMatrixXu8>& policy, const Cell& sta
     walk.last_action = a;
     if (a < 1 || a > 8) break;
     const Cell next{c.row + kMoveRow[static_cast<std::size_t>(a - 1)], c.col + kMoveCol[static_cast<std::size_t>(a - 1)]};
+    walk.next = next;
     if (!(next.row >= 0 && next.row < rows && next.col >= 0 && next.col < cols)) break;
     if (static_cast<Index>(walk.cells.size()) > rows * cols) {
       throw std::logic_error("internal error: the tile policy cycles through " + to_string(c));

@@ -173,8 +173,10 @@ def weights_from_sums(
 ) -> Tuple[float, float, Dict[str, Any]]:
     """Low-level: (alpha_m, alpha_d, edge_stats) of a weight rule from per-tile sums."""
 
-def walk_tile(policy: npt.NDArray[np.uint8], start: Tuple[int, int]) -> Tuple[npt.NDArray[np.int64], int]:
-    """Low-level: a tile's policy followed from ``start``: (cells, last action)."""
+def walk_tile(
+    policy: npt.NDArray[np.uint8], start: Tuple[int, int]
+) -> Tuple[npt.NDArray[np.int64], int, Tuple[int, int]]:
+    """Low-level: a tile's policy followed from ``start``: (cells, last action, the cell it leads to)."""
 
 def unreachable_route(status: str, reason: str) -> Route:
     """Low-level: a Route that cannot be driven, with its status and reason."""

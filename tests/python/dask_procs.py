@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import distributed
+import pytest
 
 WAIT_S = 60.0
 
@@ -64,3 +65,15 @@ class Cluster:
         self.log.close()
 
 
+
+
+@pytest.fixture
+def processes(tmp_path):
+    """A scheduler and two one-thread workers (``--no-nanny``) as separate processes, stopped after the test."""
+    import shutil
+
+    if not shutil.which(_dask_command()[0]) and not Path(_dask_command()[0]).exists():
+        pytest.skip("the dask command is not installed")
+    c = Cluster(tmp_path, 2)
+    yield c
+    c.close()

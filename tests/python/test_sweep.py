@@ -426,7 +426,7 @@ def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
     spec = repo / "examples" / "sweep" / "sweep.toml"
     assert '"examples/sweep/sweep.toml"' in block
     monkeypatch.chdir(tmp_path)
-    namespace = {}
+    namespace = {"__name__": "__main__"}  # run as a script is
     exec(compile(block.replace('"examples/sweep/sweep.toml"', repr(str(spec))), "README", "exec"), namespace)
     res = namespace["result"]
     assert res.info["mode"] == "dask" and res.routes().num_rows == 365 * 2 * 3
@@ -437,29 +437,18 @@ def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
 
 def test_a_terrain_read_from_a_url_gives_the_same_rows(tmp_path):
     """The terrain served over HTTP on 127.0.0.1 by a server process started and stopped here, read by GDAL."""
-    import re
-    import time
+    from local_http import serve
 
     spec = sweep_data.make(tmp_path, weather='conditions = ["dry", "wet"]\n')
     local = offroad.sweep(spec, workers=0).routes()
-    server = subprocess.Popen([sys.executable, "-u", "-m", "http.server", "--bind", "127.0.0.1", "0"],
-                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    try:
-        line, t0 = "", time.monotonic()
-        while "port" not in line and time.monotonic() - t0 < 30:  # "Serving HTTP on 127.0.0.1 port N ..."
-            line = server.stdout.readline()
-        port = int(re.search(r"port (\d+)", line).group(1))
-        url = f"http://127.0.0.1:{port}/dem.tif"
+    with serve(tmp_path) as base:
+        url = f"{base}/dem.tif"
         spec.write_text(spec.read_text().replace('path = "dem.tif"', f'path = "{url}"', 1))
         res = offroad.sweep(spec, workers=0)
         assert res.spec.terrain.path == url and res.routes().equals(local)
         spec.write_text(spec.read_text().replace(url, url.replace("dem.tif", "nothing.tif")))
         with pytest.raises(offroad.OffroadError, match="nothing.tif"):
             offroad.sweep(spec, workers=0)
-    finally:
-        server.terminate()
-        server.wait(timeout=20)
-        server.stdout.close()
 
 
 def test_every_site_to_every_other_and_two_sites_in_one_cell(tmp_path):

@@ -6,18 +6,16 @@ Every server listens on 127.0.0.1 and is stopped by the test that started it; ev
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 import offroad
 import sweep_data
-from dask_procs import Cluster, _dask_command
+from dask_procs import processes  # noqa: F401 - the fixture
 
 distributed = pytest.importorskip("distributed")
 pytest.importorskip("pyarrow")
@@ -80,15 +78,6 @@ def test_the_cluster_a_sweep_starts_keeps_one_thread_and_drops_the_malloc_trim(c
     finally:
         client.close()
         cluster.close()
-
-
-@pytest.fixture
-def processes(tmp_path):
-    if not shutil.which(_dask_command()[0]) and not Path(_dask_command()[0]).exists():
-        pytest.skip("the dask command is not installed")
-    c = Cluster(tmp_path, 2)
-    yield c
-    c.close()
 
 
 def test_scheduler_and_workers_as_separate_processes_equal_serial(case, processes):

@@ -96,6 +96,7 @@ def test_maze_wet_terrain_crosses_tile_borders_many_times(tile):
         st = s.stats
         assert st["rounds"] >= 72 // tile  # the values went down every row of tiles, in order
         assert st["tile_solves"] >= st["tiles_solved"]
+        assert st["max_solves_per_tile"] >= 2  # some tile is reached through more than one border, at different times
         # the route from the far end follows the corridor through every tile row, as the whole grid's
         end = tuple(np.argwhere(ref.values == far)[0])
         a, b = ref.route(end), s.route(end)
@@ -349,7 +350,7 @@ def test_the_readme_example_runs(monkeypatch, tmp_path):
     assert "offroad.solve_tiled(" in block
     block = block.replace('"tests/data/', '"' + str(repo / "tests" / "data") + '/')
     monkeypatch.chdir(tmp_path)
-    ns = {}
+    ns = {"__name__": "__main__"}  # run as a script is
     exec(compile(block, "README", "exec"), ns)
     t = offroad.load_terrain(repo / "tests" / "data" / "terrain" / "fort_worth_tx_srtm3_crop.tif")
     ref = offroad.solve_grid(t, (110, 100), slope_limit=WET)
@@ -376,31 +377,18 @@ def test_a_grid_above_the_tiled_limit_is_refused_up_front(monkeypatch, tmp_path)
 
 def test_a_dem_served_over_http_is_read_window_by_window(tmp_path):
     """The DEM from a URL (a server on 127.0.0.1 started and stopped here): the same solve; a missing file named."""
-    import re
-    import subprocess
-    import sys
-    import time
+    from local_http import serve
 
     z = rolling(60, 70, seed=15) + 200.0
     dem = _write_dem(tmp_path / "dem.tif", z)
     ref = offroad.solve_grid(offroad.load_terrain(dem), (30, 35), slope_limit=WET, weights=(0.5, 0.5))
-    server = subprocess.Popen([sys.executable, "-u", "-m", "http.server", "--bind", "127.0.0.1", "0"],
-                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    try:
-        line, t0 = "", time.monotonic()
-        while "port" not in line and time.monotonic() - t0 < 30:  # "Serving HTTP on 127.0.0.1 port N ..."
-            line = server.stdout.readline()
-        port = int(re.search(r"port (\d+)", line).group(1))
-        url = f"http://127.0.0.1:{port}/dem.tif"
+    with serve(tmp_path) as base:
+        url = f"{base}/dem.tif"
         with solve_tiled(url, (30, 35), WET, weights=(0.5, 0.5), tile=16, workers=0) as s:
             assert_same(s, ref)
             assert s.source.source == url
         with pytest.raises(offroad.OffroadError, match="nothing.tif"):
             solve_tiled(url.replace("dem.tif", "nothing.tif"), (30, 35), WET, tile=16, workers=0)
-    finally:
-        server.terminate()
-        server.wait(timeout=20)
-        server.stdout.close()
 
 
 def test_a_lidar_tile_is_refused_with_what_to_do():

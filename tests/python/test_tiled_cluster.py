@@ -16,7 +16,7 @@ from test_tiled import _write_dem, assert_same, maze, rolling
 distributed = pytest.importorskip("distributed")
 pytest.importorskip("zarr")
 
-from dask_procs import Cluster, _dask_command  # noqa: E402
+from dask_procs import processes  # noqa: E402,F401 - the fixture
 
 
 @pytest.fixture(scope="module")
@@ -88,15 +88,6 @@ def test_a_failing_tile_raises_and_leaves_no_temporary_store(problem, local, tmp
     with pytest.raises(Exception, match="gone.tif"):
         offroad.solve_tiled(src, (64, 75), offroad.DRY_SLOPE_LIMIT, weights=(0.5, 0.5), tile=32, client=local)
     assert made and not Path(made[0]).exists()
-
-
-@pytest.fixture
-def processes(tmp_path):
-    if not shutil.which(_dask_command()[0]) and not Path(_dask_command()[0]).exists():
-        pytest.skip("the dask command is not installed")
-    c = Cluster(tmp_path, 2)
-    yield c
-    c.close()
 
 
 def test_scheduler_and_workers_as_separate_processes(problem, processes, tmp_path):

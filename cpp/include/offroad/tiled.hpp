@@ -78,6 +78,7 @@ EdgeStats edge_stats_from_sums(const std::vector<EdgeSums>& tiles, double dx, do
 struct TileWalk {
   std::vector<Cell> cells;
   std::uint8_t last_action{0};  ///< the policy at the last cell (9 at a goal, 0 without a policy, 1..8 leaving)
+  Cell next{};                  ///< with 1..8: the cell that move leads to (outside the tile), in tile coordinates
 };
 TileWalk walk_tile(const Eigen::Ref<const RowMatrixXu8>& policy, const Cell& start);
 

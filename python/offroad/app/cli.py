@@ -255,22 +255,40 @@ def _plan(args: argparse.Namespace) -> int:
                 k = item["nearest_goal"]
                 rep.paragraph(f"{item['condition']}: the nearest goal is "
                               + (f"{names[k]} (cell {goals[names[k]]})" if k is not None else "none (none reachable)"))
-            for label, c in conditions.items():
-                limit = c.slope_limit if hasattr(c, "slope_limit") else float(c)
-                why = ("; ".join(c.reasons)) if hasattr(c, "reasons") else "chosen with --condition"
-                rep.paragraph(f"{label}{f' ({args.date})' if args.date else ''}: slope limit tan "
-                              f"{math.degrees(math.atan(limit)):.2f} deg; {why}")
-            rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
-                      [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
-                        r["reason"] or ""] for r in res["rows"]])
-            rep.figures(res["figures"])
-            rep.files(sorted(out.names) + ["summary.json", "report.html"])
-            summary = {k: v for k, v in res.items() if k not in ("routes", "figures")}
-            summary["report"] = str(out.final("report.html"))
-            summary["weights"] = weights
-            summary.update(_stage_summary(log))
-            out.json("summary.json", summary)
-            out.text("report.html", rep.html())
+            _condition_paragraphs(rep, args, conditions)
+            summary = _finish_plan_report(rep, out, res, weights, log)
+    return _plan_exit(args, out, res, conditions, summary)
+
+
+def _condition_paragraphs(rep, args, conditions) -> None:
+    """The report's line per condition: its slope limit and why (the weather's reasons, or --condition)."""
+    for label, c in conditions.items():
+        limit = c.slope_limit if hasattr(c, "slope_limit") else float(c)
+        why = ("; ".join(c.reasons)) if hasattr(c, "reasons") else "chosen with --condition"
+        rep.paragraph(f"{label}{f' ({args.date})' if args.date else ''}: slope limit tan "
+                      f"{math.degrees(math.atan(limit)):.2f} deg; {why}")
+
+
+def _finish_plan_report(rep, out, res, weights, log, note: Optional[str] = None) -> dict:
+    """The plan report's route table, figures and files, summary.json and report.html; returns the summary."""
+    rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
+              [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
+                r["reason"] or ""] for r in res["rows"]])
+    rep.figures(res["figures"])
+    if note:
+        rep.note(note)
+    rep.files(sorted(out.names) + ["summary.json", "report.html"])
+    summary = {k: v for k, v in res.items() if k not in ("routes", "figures")}
+    summary["report"] = str(out.final("report.html"))
+    summary["weights"] = weights
+    summary.update(_stage_summary(log))
+    out.json("summary.json", summary)
+    out.text("report.html", rep.html())
+    return summary
+
+
+def _plan_exit(args, out, res, conditions, summary) -> int:
+    """What offroad plan prints once its files are published, and its exit code (3 when a goal is unreachable)."""
     if args.json:
         print(json.dumps(summary, indent=1, default=str))
     else:
@@ -285,11 +303,11 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _tiled_reason(args) -> Optional[str]:
     """Why ``offroad plan`` solves tile by tile (--tiled, or a grid too large for a whole-grid plan), or None."""
-    from . import tiled_plan
+    from ..tiled.source import whole_grid_reason
 
     if args.tiled:
         return "--tiled"
-    why = tiled_plan.needs_tiles(args.terrain)
+    why = whole_grid_reason(args.terrain)
     if why is None and (args.scheduler is not None or args.workers is not None or args.tile is not None):
         raise OffroadError("--scheduler, --workers and --tile apply to a tiled plan, and this grid fits a whole-grid "
                            "plan: add --tiled to solve it tile by tile anyway")
@@ -337,28 +355,10 @@ def _plan_tiled(args, log, start, goal_points, names, conditions, weights, why: 
             rep.table(["condition", "goal", "tiles", "tile solves", "rounds", "updates per cell", "seconds"],
                       [[t["condition"], t["goal"], t["tiles"], t["tile_solves"], t["rounds"],
                         f"{t['updates_per_cell']:.2f}", f"{t['seconds']:.1f}"] for t in res["tiled"]])
-            rep.table(["path", "condition", "D (m)", "mean slope (deg)", "max slope (deg)", "note"],
-                      [[r["path"], r["condition"], r["length_m"], r["mean_slope_deg"], r["max_slope_deg"],
-                        r["reason"] or ""] for r in res["rows"]])
-            rep.figures(res["figures"])
-            rep.note("The figures are drawn from an overview (every k-th cell); the GeoTIFFs hold every cell.")
-            rep.files(sorted(out.names) + ["summary.json", "report.html"])
-            summary = {k: v for k, v in res.items() if k not in ("routes", "figures")}
-            summary["report"] = str(out.final("report.html"))
-            summary["weights"] = weights
-            summary.update(_stage_summary(log))
-            out.json("summary.json", summary)
-            out.text("report.html", rep.html())
-    if args.json:
-        print(json.dumps(summary, indent=1, default=str))
-    else:
-        print(study.table_markdown(res["rows"], list(conditions)))
-        print(f"\nReport: {summary['report']}")
-    if res["unreachable"]:
-        bad = [f"{r['path']} {r['condition']}" for r in res["rows"] if not r["reachable"]]
-        print(f"offroad plan: goal unreachable: {', '.join(bad)} (files written to {out.path})", file=sys.stderr)
-        return EXIT_UNREACHABLE
-    return EXIT_OK
+            _condition_paragraphs(rep, args, conditions)
+            summary = _finish_plan_report(rep, out, res, weights, log, note="The figures are drawn from an overview "
+                                          "(every k-th cell); the GeoTIFFs hold every cell.")
+    return _plan_exit(args, out, res, conditions, summary)
 
 
 def _free_source_cell(source, cell, point, coords: str) -> Tuple[int, int]:

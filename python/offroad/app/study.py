@@ -101,19 +101,25 @@ def _finite_or_nan(a: np.ndarray) -> np.ndarray:
 GRID_DTYPES = ("float32", "float64")
 
 
-def _solve(terrain, goal, limit, weights):
-    """solve_grid, and (solution, True) when the weight rule is undefined because no move is allowed anywhere.
+def solve_or_distance(solve, weights):
+    """(solve(weights), False), or (solve((0, 1)), True) when the weight rule is undefined because no move is
+    allowed anywhere. ``solve`` takes the weights (``solve_grid`` or ``solve_tiled`` with the rest bound).
 
     The 'paper' and 'balanced' rules average over the allowed moves; on a terrain where the limit allows
     none (a tiny or steep tile under the wet limit) nothing but the goal reaches the goal whatever the
     weights, so the grids are solved with the distance alone and the rows say why the routes are cut off.
     """
     try:
-        return solve_grid(terrain, goal, slope_limit=limit, weights=weights), False
+        return solve(weights), False
     except OffroadError as exc:
         if not (isinstance(weights, str) and "no move is allowed anywhere" in str(exc)):
             raise
-        return solve_grid(terrain, goal, slope_limit=limit, weights=(0.0, 1.0)), True
+        return solve((0.0, 1.0)), True
+
+
+def _solve(terrain, goal, limit, weights):
+    """solve_grid on the terrain, with :func:`solve_or_distance`'s fallback."""
+    return solve_or_distance(lambda w: solve_grid(terrain, goal, slope_limit=limit, weights=w), weights)
 
 
 def plan_file_names(goal_names, conditions, *, prefix: str = "", grids: bool = True, figures: bool = True,

@@ -7,23 +7,16 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..base.errors import OffroadError
 from ..output.io import OutputDir, route_features
 from ..terrain.crs import crs_label
 from ..tiled import solve_tiled
-from ..tiled.source import overview, whole_grid_reason
+from ..tiled.source import overview as tiled_overview
 from . import study
 
-__all__ = ["OVERVIEW_CELLS", "needs_tiles", "plan_tiled_file_names", "plan_tiled_study"]
+__all__ = ["OVERVIEW_CELLS", "plan_tiled_file_names", "plan_tiled_study"]
 
 #: The longest side, in cells, of the decimated overview the figures of a tiled plan are drawn from.
 OVERVIEW_CELLS = 1200
-
-
-def needs_tiles(path) -> Optional[str]:
-    """Why a raster must be planned tile by tile, or None when a whole-grid plan fits
-    (:func:`offroad.tiled.whole_grid_reason`)."""
-    return whole_grid_reason(path)
 
 
 def plan_tiled_file_names(goal_names, conditions, *, grids: bool = True, figures: bool = True) -> List[str]:
@@ -40,17 +33,6 @@ def plan_tiled_file_names(goal_names, conditions, *, grids: bool = True, figures
     return names
 
 
-def _solve(source, goal, limit, weights, **kw):
-    """solve_tiled, and (solution, True) when the weight rule is undefined because no move is allowed anywhere
-    (as study._solve: the distance alone then, and the rows say why)."""
-    try:
-        return solve_tiled(source, goal, limit, weights=weights, **kw), False
-    except OffroadError as exc:
-        if not (isinstance(weights, str) and "no move is allowed anywhere" in str(exc)):
-            raise
-        return solve_tiled(source, goal, limit, weights=(0.0, 1.0), **kw), True
-
-
 def plan_tiled_study(source, start: Tuple[int, int], goals: Dict[str, Tuple[int, int]], conditions: Dict[str, object],
                      out: OutputDir, *, label: str = "terrain", grids: bool = True, figures: bool = True,
                      weights="paper", grid_dtype: str = "float32", stages=None, client=None,
@@ -63,12 +45,14 @@ def plan_tiled_study(source, start: Tuple[int, int], goals: Dict[str, Tuple[int,
     rows, routes, figs, timings, tiling = [], [], [], {}, []
     shape = f"{source.shape[0]} x {source.shape[1]}"
     first = next(iter(goals))
-    overview = _overview(source) if figures else None
+    overview = tiled_overview(source, OVERVIEW_CELLS) if figures else None
     for cond, c in conditions.items():
         limit, date, _ = study.condition_limit(c)
         for name, goal in goals.items():
             with log(f"solve {cond} {name}", f"solving {label} {cond} -> {name} ({shape}) tile by tile"):
-                sol, no_move = _solve(source, goal, limit, weights, client=client, workers=workers, tile=tile)
+                sol, no_move = study.solve_or_distance(
+                    lambda w: solve_tiled(source, goal, limit, weights=w, client=client, workers=workers, tile=tile),
+                    weights)
             timings[f"{cond}/{name}"] = log.stages[-1]["seconds"]
             with sol:
                 r = sol.route(start)
@@ -98,10 +82,6 @@ def plan_tiled_study(source, start: Tuple[int, int], goals: Dict[str, Tuple[int,
         "rows": rows, "routes": routes, "figures": figs, "solve_seconds": timings, "tiled": tiling,
         "unreachable": sum(1 for r in rows if not r["reachable"]),
     }
-
-
-def _overview(source):
-    return overview(source, OVERVIEW_CELLS)
 
 
 def _value_figure(out, sol, overview, start, name, title):

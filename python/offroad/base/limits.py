@@ -41,8 +41,8 @@ the tile and its one-cell halo (105 MB at 1024; :func:`offroad.tiled.tile_memory
 so this bounds each worker's memory.
 
 ``max_tiled_cells`` (``OFFROAD_MAX_TILED_CELLS``, default 4 billion cells, a 63,245 x 63,245 grid): the
-largest grid solved tile by tile. Its store takes about 9 bytes a cell on disk (36 GB at the limit), and a
-plan that size takes hours on two cores; a raster header that claims more is refused up front.
+largest grid solved tile by tile. Its store takes about 8.4 bytes a cell on disk (13.5 GB for the 1.6 G-cell
+benchmark grid; 34 GB at the limit); a raster header that claims more is refused up front.
 """
 from __future__ import annotations
 

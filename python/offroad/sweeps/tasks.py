@@ -204,6 +204,19 @@ def solve_job(job: SolveJob) -> dict:
     return {"rows": rows, "stats": stats}
 
 
+def _site_points(geo, found: list, scale: float):
+    """(xy, lonlat): each site's point on the report's map (metric frame times ``scale``) and in lon/lat, NaN
+    for a site off the map; ``geo`` a Terrain or a tiled source, ``found`` the sites' (cell, status, reason)."""
+    xy, lonlat = np.full((len(found), 2), np.nan), np.full((len(found), 2), np.nan)
+    ok = [k for k, (cell, _, _) in enumerate(found) if cell is not None]
+    if ok:
+        rc = np.array([found[k][0] for k in ok], dtype=np.int64).reshape(-1, 2)
+        x, y = geo.metric_xy_of(rc[:, 0], rc[:, 1])
+        xy[ok, 0], xy[ok, 1] = np.atleast_1d(x) * scale, np.atleast_1d(y) * scale
+        lonlat[ok] = cells_lonlat(geo, rc)[0]
+    return xy, lonlat
+
+
 def preview(source: TerrainSource, sites, max_side: int = 480) -> dict:
     """What the client needs of the terrain, not the grid: a small picture of it for the report's map (block
     means, at most ``max_side`` a side, in the metric frame of the other maps: m or km from the south-west
@@ -212,13 +225,7 @@ def preview(source: TerrainSource, sites, max_side: int = 480) -> dict:
     scale, unit = map_units(terrain)
     small = downsample(terrain.elevation, max_side * max_side, "mean")
     found = site_cells(source, sites)
-    xy, lonlat = np.full((len(sites), 2), np.nan), np.full((len(sites), 2), np.nan)
-    ok = [k for k, (cell, _, _) in enumerate(found) if cell is not None]
-    if ok:
-        rc = np.array([found[k][0] for k in ok], dtype=np.int64).reshape(-1, 2)
-        x, y = terrain.metric_xy_of(rc[:, 0], rc[:, 1])
-        xy[ok, 0], xy[ok, 1] = np.atleast_1d(x) * scale, np.atleast_1d(y) * scale
-        lonlat[ok] = cells_lonlat(terrain, rc)[0]
+    xy, lonlat = _site_points(terrain, found, scale)
     fr, fc = small.step
     return {"elevation": np.array(small.data, dtype=float), "extent": tuple(grid_extent(terrain, scale)),
             "unit": unit, "cell_size": (terrain.cell_size[0] * fc, terrain.cell_size[1] * fr), "site_xy": xy,
@@ -289,13 +296,7 @@ def preview_tiled(src, sites, cells: list, max_side: int = 480) -> dict:
 
     scale, unit = map_units(src)
     small, step = overview(src, max_side)
-    xy, lonlat = np.full((len(sites), 2), np.nan), np.full((len(sites), 2), np.nan)
-    ok = [k for k, (cell, _, _) in enumerate(cells) if cell is not None]
-    if ok:
-        rc = np.array([cells[k][0] for k in ok], dtype=np.int64).reshape(-1, 2)
-        x, y = src.metric_xy_of(rc[:, 0], rc[:, 1])
-        xy[ok, 0], xy[ok, 1] = np.atleast_1d(x) * scale, np.atleast_1d(y) * scale
-        lonlat[ok] = cells_lonlat(src, rc)[0]
+    xy, lonlat = _site_points(src, cells, scale)
     return {"elevation": small, "extent": tuple(grid_extent(src, scale)), "unit": unit,
             "cell_size": (src.cell_size[0] * step, src.cell_size[1] * step), "site_xy": xy, "site_lonlat": lonlat,
             "sites": cells, "summary": src.summary(), "has_crs": src.crs is not None,

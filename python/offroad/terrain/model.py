@@ -131,6 +131,28 @@ class Georeferenced:
     (:class:`offroad.tiled.RasterSource`) share. Needs ``shape``, ``transform`` (an Affine), ``crs`` (a pyproj
     CRS or None), ``cell_size`` (dx, dy in metres) and ``source``."""
 
+    def geo_summary(self) -> dict:
+        """The georeference part of a JSON-ready summary: source, shape, CRS, cell sizes, origin, bounds, extent
+        and (with a CRS) the centre's lon/lat."""
+        rows, cols = self.shape
+        out = {
+            "source": self.source,
+            "shape": [rows, cols],
+            "crs": crs_label(self.crs),
+            "cell_size_m": [round(v, 6) for v in self.cell_size],
+            "map_cell_size": [float(v) for v in self.map_cell_size],
+            "origin": list(self.origin),
+            "bounds": list(self.bounds),
+            "extent_m": [cols * self.cell_size[0], rows * self.cell_size[1]],
+        }
+        if self.crs is not None:
+            try:
+                lon, lat = self.lonlat_of((rows - 1) / 2, (cols - 1) / 2)
+                out["centre_lonlat"] = [float(lon), float(lat)]
+            except Exception:  # noqa: BLE001 - an odd CRS must not stop a summary
+                pass
+        return out
+
     @property
     def map_cell_size(self) -> Tuple[float, float]:
         """(sx, sy): the cell size in CRS units (degrees, feet or metres)."""
@@ -487,27 +509,13 @@ class Terrain(Georeferenced):
     def summary(self) -> dict:
         """A JSON-ready description: grid, CRS, cell size, elevation range, obstacles, warnings."""
         z = self.elevation[np.isfinite(self.elevation)]
-        rows, cols = self.shape
-        out = {
-            "source": self.source,
-            "shape": [rows, cols],
-            "crs": crs_label(self.crs),
-            "cell_size_m": [round(v, 6) for v in self.cell_size],
-            "map_cell_size": [float(v) for v in self.map_cell_size],
-            "origin": list(self.origin),
-            "bounds": list(self.bounds),
-            "extent_m": [cols * self.cell_size[0], rows * self.cell_size[1]],
+        out = self.geo_summary()
+        out.update({
             "elevation_m": {"min": float(z.min()), "max": float(z.max()), "mean": float(z.mean())} if z.size else None,
             "obstacles": self.obstacle_counts(),
             "free_fraction": float(np.count_nonzero(self.obstacles == 0) / self.obstacles.size),
             "warnings": list(self.warnings),
-        }
-        if self.crs is not None:
-            try:
-                lon, lat = self.lonlat_of((rows - 1) / 2, (cols - 1) / 2)
-                out["centre_lonlat"] = [float(lon), float(lat)]
-            except Exception:  # noqa: BLE001 - an odd CRS must not stop a summary
-                pass
+        })
         out.update({k: v for k, v in self.info.items() if k not in out})
         return out
 

@@ -37,6 +37,7 @@ from ..base.errors import OffroadError
 from ..base.files import publish
 from ..base.limits import check_tiled_cells, limits
 from ..planning import weight_rule
+from ..terrain.model import OBSTACLE_CODES
 from .layout import Borders, Tile, TileLayout, borders_of, infinite_borders
 from .source import as_source
 from .store import TileStore
@@ -222,15 +223,9 @@ def _goal_cells(goal, shape, source) -> np.ndarray:
         code = source.obstacle_code(r, c)
         if code:
             which = "the goal" if len(cells) == 1 else f"goal {(r, c)}"
-            what = "a nodata cell" if code == _core_nodata() else f"an obstacle (code {code})"
+            what = "a nodata cell" if code == OBSTACLE_CODES["nodata"] else f"an obstacle (code {code})"
             raise OffroadError(f"{which} {(r, c)} is {what}, so nothing can reach it; choose a free cell")
     return cells
-
-
-def _core_nodata() -> int:
-    from ..terrain.model import OBSTACLE_CODES
-
-    return OBSTACLE_CODES["nodata"]
 
 
 def _check_tile(tile) -> int:
@@ -344,12 +339,10 @@ def _solve_tiles(runner, store: TileStore, layout: TileLayout, goals: np.ndarray
     busy = 0.0
 
     def wake(t: Tile, key: float, rnd: int) -> None:
-        old = pending.get(t)
-        if old is None or key < old[0]:
-            pending[t] = (key if old is None else min(key, old[0]), max(rnd, old[1]) if old else rnd)
-            heapq.heappush(heap, (pending[t][0], t))
-        else:
-            pending[t] = (old[0], max(rnd, old[1]))
+        old_key, old_rnd = pending.get(t, (np.inf, 0))
+        pending[t] = (min(key, old_key), max(rnd, old_rnd))
+        if key < old_key:  # a lower priority: a new heap entry (the old one is skipped as superseded)
+            heapq.heappush(heap, (key, t))
 
     for t in goals_in:
         wake(t, 0.0, 1)
@@ -476,7 +469,7 @@ class TiledSolution:
         while True:
             t = self.layout.tile_of(*cur)
             r0, _, c0, _ = self.layout.bounds(t)
-            cells, last = _core.walk_tile(self._policy_tile(t), (cur[0] - r0, cur[1] - c0))
+            cells, last, (nr, nc) = _core.walk_tile(self._policy_tile(t), (cur[0] - r0, cur[1] - c0))
             cells = cells + np.array([r0, c0], dtype=np.int64)
             parts.append(cells)
             total += len(cells)
@@ -484,8 +477,7 @@ class TiledSolution:
                 break
             if last == 0 or total > limit:
                 raise RuntimeError(f"internal error: the tiled policy ends at {tuple(cells[-1])} before a goal")
-            k = last - 1
-            cur = (int(cells[-1, 0]) + (0, -1, -1, -1, 0, 1, 1, 1)[k], int(cells[-1, 1]) + (1, 1, 0, -1, -1, -1, 0, 1)[k])
+            cur = (nr + r0, nc + c0)  # the cell the last move leads to, in the next tile
         path = np.concatenate(parts)
         z = self.source.values_at(path, self.layout.tile)
         dx, dy = self.source.cell_size

@@ -15,7 +15,7 @@ from ..base import checks
 from ..base.errors import OffroadError
 from ..base.text import show
 from ..base.limits import PLAN_BYTES_PER_CELL, check_tiled_cells, limits
-from ..terrain.crs import crs_label, to_crs
+from ..terrain.crs import to_crs
 from ..terrain.model import OBSTACLE_CODES, Georeferenced, Terrain
 from ..terrain.raster import EARTH_ELEVATION_RANGE_M
 
@@ -58,18 +58,8 @@ class _Source(Georeferenced):
     def summary(self) -> dict:
         """A JSON-ready description, as ``Terrain.summary()`` without what needs the whole grid (elevation range,
         obstacle counts)."""
-        rows, cols = self.shape
-        out = {"source": self.source, "shape": [rows, cols], "crs": crs_label(self.crs),
-               "cell_size_m": [round(v, 6) for v in self.cell_size],
-               "map_cell_size": [float(v) for v in self.map_cell_size], "origin": list(self.origin),
-               "bounds": list(self.bounds), "extent_m": [cols * self.cell_size[0], rows * self.cell_size[1]],
-               "read": "window by window (tiled solve)", "warnings": list(getattr(self, "warnings", ()))}
-        if self.crs is not None:
-            try:
-                lon, lat = self.lonlat_of((rows - 1) / 2, (cols - 1) / 2)
-                out["centre_lonlat"] = [float(lon), float(lat)]
-            except Exception:  # noqa: BLE001 - an odd CRS must not stop a summary
-                pass
+        out = self.geo_summary()
+        out.update(read="window by window (tiled solve)", warnings=list(getattr(self, "warnings", ())))
         return out
 
     def values_at(self, cells: np.ndarray, tile: int) -> np.ndarray:
