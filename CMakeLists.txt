@@ -82,6 +82,7 @@ add_library(offroad
   cpp/src/tiled.cpp
   cpp/src/trajectory.cpp
   cpp/src/value_iteration.cpp
+  cpp/src/vector_rows.cpp
   cpp/src/vehicle.cpp
 )
 add_library(offroad::offroad ALIAS offroad)

@@ -16,9 +16,13 @@
 // policy; should it change something, the changed cells are swept again.
 
 #include "detail/bellman.hpp"
+#include "detail/vector_rows.hpp"
 #include "offroad/threads.hpp"
 
 #include <algorithm>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
 #include <functional>
 #include <limits>
 #include <atomic>
@@ -34,6 +38,27 @@ namespace offroad::detail {
 namespace {
 constexpr Index kTileRows = 32;  // tile columns: one 64-bit word of marks
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// How many marked cells make a row worth updating whole in vector lanes: measured on the reference
+// problem (bench/bench_route.py) for each kernel; OFFROAD_DENSE_ROWS=n sets it (1: every marked row,
+// 65: none), for the tests.
+int dense_row_threshold() {
+  static const int threshold = [] {
+    if (const char* env = std::getenv("OFFROAD_DENSE_ROWS"); env != nullptr && *env != '\0') {
+      char* end = nullptr;
+      const long n = std::strtol(env, &end, 10);
+      if (*end != '\0' || n < 1 || n > 65)
+        throw std::invalid_argument(std::string("OFFROAD_DENSE_ROWS='") + env + "': expected a whole number from 1 to 65");
+      return static_cast<int>(n);
+    }
+    switch (simd_level()) {
+      case SimdLevel::avx512: return 8;
+      case SimdLevel::avx2: return 12;
+      default: return 24;
+    }
+  }();
+  return threshold;
+}
 
 // The Bellman update of cell (r, c) in place. Returns the moves towards the
 // neighbours whose own update this change lowers (bit k for action k + 1; 0
@@ -67,7 +92,8 @@ class TileSweeps {
         marks_(new std::atomic<std::uint64_t>[static_cast<std::size_t>(rows_ * words_)]),
         queued_key_(static_cast<std::size_t>(tile_rows_ * words_), kInf),
         queued_from_(static_cast<std::size_t>(tile_rows_ * words_), 3),
-        busy_(static_cast<std::size_t>(tile_rows_ * words_), 0) {
+        busy_(static_cast<std::size_t>(tile_rows_ * words_), 0), dense_(dense_row_threshold()),
+        update_row_(update_row_kernel()) {
     for (Index i = 0; i < rows_ * words_; ++i) marks_[static_cast<std::size_t>(i)].store(0, std::memory_order_relaxed);
   }
 
@@ -158,6 +184,50 @@ class TileSweeps {
     }
   }
 
+  // Marks `bits` of word column wc of row `row`, waking its tile if it is not `tile`.
+  void mark_word(Index tile, Index row, Index wc, std::uint64_t bits, double key, unsigned from,
+                 std::vector<Wake>& wakes) {
+    if (bits == 0 || wc < 0 || wc >= words_) return;
+    const Index word = row * words_ + wc, t = (row / kTileRows) * words_ + wc;
+    if (t == tile) {
+      mark_own(word, bits);
+    } else {
+      marks_[static_cast<std::size_t>(word)].fetch_or(bits, std::memory_order_relaxed);
+      wakes.push_back({t, key, from});
+    }
+  }
+
+  // The interior cells of row r of the tile (columns [c0, c1), 0 < r < rows - 1) updated at once by the
+  // vector kernel, marked or not (an update of any cell is a Bellman update); their marks are cleared and
+  // the neighbours whose update they lower are marked. The grid's edge columns keep their marks for the
+  // cell-by-cell updates.
+  void dense_row(Index tile, Index r, Index c0, Index c1, std::vector<Wake>& wakes, std::int64_t& updates) {
+    const Index lo = std::max<Index>(c0, 1), hi = std::min<Index>(c1, cols_ - 1);
+    if (hi <= lo) return;
+    const int n = static_cast<int>(hi - lo), bit0 = static_cast<int>(lo - c0);
+    const std::uint64_t covered = (n == 64 ? ~std::uint64_t{0} : ((std::uint64_t{1} << n) - 1)) << bit0;
+    std::atomic<std::uint64_t>& marks = marks_[static_cast<std::size_t>(r * words_ + (c0 >> 6))];
+    const std::uint64_t marked = marks.load(std::memory_order_relaxed);
+    marks.store(marked & ~covered, std::memory_order_relaxed);
+    RowUpdate u;
+    updates += update_row_(mc_, v_, r, lo, n, bit0, marked, u);
+    if (u.changed == 0) return;
+    // Actions E=1 NE=2 N=3 NW=4 W=5 SW=6 S=7 SE=8, lowered[k] for action k + 1; bit b is column c0 + b.
+    const std::uint64_t* l = u.lowered;
+    const Index w = c0 >> 6;
+    const double key = u.least;
+    // from: bit 0, the change came from above (the marked row is not above r); bit 1, from the left
+    mark_word(tile, r - 1, w, (l[1] << 1) | l[2] | (l[3] >> 1), key, 2u, wakes);
+    mark_word(tile, r - 1, w + 1, l[1] >> 63, key, 2u, wakes);
+    mark_word(tile, r - 1, w - 1, (l[3] & 1u) << 63, key, 0u, wakes);
+    mark_word(tile, r, w, (l[0] << 1) | (l[4] >> 1), key, 3u, wakes);
+    mark_word(tile, r, w + 1, l[0] >> 63, key, 3u, wakes);
+    mark_word(tile, r, w - 1, (l[4] & 1u) << 63, key, 1u, wakes);
+    mark_word(tile, r + 1, w, (l[7] << 1) | l[6] | (l[5] >> 1), key, 3u, wakes);
+    mark_word(tile, r + 1, w + 1, l[7] >> 63, key, 3u, wakes);
+    mark_word(tile, r + 1, w - 1, (l[5] & 1u) << 63, key, 1u, wakes);
+  }
+
   void sweep(Index tile, unsigned from, std::vector<Wake>& wakes, std::int64_t& updates, std::int64_t& swept) {
     const Index r0 = (tile / words_) * kTileRows, r1 = std::min(rows_, r0 + kTileRows);
     const Index w = tile % words_, c0 = w * 64;
@@ -178,6 +248,11 @@ class TileSweeps {
       for (Index rr = 0; rr < r1 - r0; ++rr) {
         const Index r = down ? r0 + rr : r1 - 1 - rr;
         std::atomic<std::uint64_t>& marks = word(r);
+        if constexpr (!General) {
+          // A row with many marked cells: all its interior cells at once, in vector lanes.
+          if (r > 0 && r + 1 < rows_ && popcount64(marks.load(std::memory_order_relaxed)) >= dense_)
+            dense_row(tile, r, c0, std::min(cols_, c0 + 64), wakes, updates);
+        }
         // Marked cells of this row in sweep order; cells marked behind the
         // sweep wait for the next pass, cells marked ahead are taken now.
         if (right) {
@@ -260,6 +335,8 @@ class TileSweeps {
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> awake_;
   int running_{0};
   std::int64_t updates_{0}, swept_{0};
+  const int dense_;  // a row with this many marked cells is updated whole, in vector lanes
+  const UpdateRow update_row_;
 };
 
 }  // namespace
@@ -321,74 +398,6 @@ void value_iteration(const MoveCosts& mc, const std::vector<Index>& goals, const
 }
 
 namespace {
-
-// Bellman values and greedy actions of cells [c0, c1) of interior row r
-// (0 < r < rows - 1, 0 < c0, c1 < cols): best_move's operations, one cell per
-// vector lane (every neighbour exists, so every V is read).
-// General: the general kernels without the side bits (interior_row_general
-// redoes the cells that have any). Inlined into each vector clone.
-template <bool General>
-__attribute__((always_inline)) inline void interior_row_body(const MoveCosts& mc, const double* v, Index r, Index c0,
-                                                             Index c1, double* __restrict best,
-                                                             double* __restrict action) {
-  const Index n = c1 - c0;
-  const double* zc = mc.zp + mc.padded(r, c0);
-  const double* vc = v + r * mc.cols + c0;
-  const double* zn[8];
-  const double* vn[8];
-  double limit[8], slope_cost[8], distance_cost[8], descent_limit[8], descent_cost[8];
-  for (int k = 0; k < 8; ++k) {
-    const auto kk = static_cast<std::size_t>(k);
-    zn[k] = zc + mc.padded_offset[kk];
-    vn[k] = vc + mc.offset[kk];
-    limit[k] = mc.rise_limit[kk];
-    slope_cost[k] = mc.slope_cost[kk];
-    distance_cost[k] = mc.distance_cost[kk];
-    descent_limit[k] = mc.descent_limit[kk];
-    descent_cost[k] = mc.descent_cost[kk];
-  }
-  for (Index c = 0; c < n; ++c) {
-    double cand[8];
-    for (int k = 0; k < 8; ++k) {
-      MoveEval e;
-      if constexpr (General) {
-        e = evaluate_general_move(zc[c], zn[k][c], limit[k], descent_limit[k], true, slope_cost[k], descent_cost[k],
-                                  distance_cost[k]);
-      } else {
-        e = evaluate_move(zc[c], zn[k][c], limit[k], slope_cost[k], distance_cost[k]);
-      }
-      cand[k] = candidate(e.cost, next_value(e, vn[k][c]));
-    }
-    const double b = min8(cand);
-    best[c] = b;
-    action[c] = lowest_action<double>(cand, b);
-  }
-}
-
-OFFROAD_VECTOR_CLONES
-void interior_row(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* __restrict best,
-                  double* __restrict action) {
-  interior_row_body<false>(mc, v, r, c0, c1, best, action);
-}
-
-OFFROAD_VECTOR_CLONES
-void interior_row_general(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* __restrict best,
-                          double* __restrict action) {
-  interior_row_body<true>(mc, v, r, c0, c1, best, action);
-  if (mc.side == nullptr) return;
-  // Without the side bits the minimum is over a superset of the allowed moves. Where the action it picks (the
-  // lowest reaching it) is allowed by its side slope, it is the answer with them too: no allowed move does
-  // better, and none with a lower number ties. Elsewhere the cell is done again with its side bits (the same
-  // operations, one cell at a time; a loop with the bits does not vectorise).
-  const std::uint8_t* side = mc.side + r * mc.cols;
-  for (Index c = c0; c < c1; ++c) {
-    const int picked = static_cast<int>(action[c - c0]);
-    if (picked == 0 || ((side[c] >> (picked - 1)) & 1u)) continue;
-    std::uint8_t a;
-    best[c - c0] = best_move<true>(mc, v, r, c, a);
-    action[c - c0] = a;
-  }
-}
 
 // The policy of rows [r0, r1), and the cells a move would still improve.
 void policy_rows(const MoveCosts& mc, const double* v, std::uint8_t* policy, Index r0, Index r1,

@@ -34,4 +34,13 @@ inline double select(bool take, double a, double b) {
   return out;
 }
 
+/// The set bits of x, inline (the baseline x86-64 has no popcnt instruction, and
+/// __builtin_popcountll would call into libgcc).
+inline int popcount64(std::uint64_t x) {
+  x = x - ((x >> 1) & 0x5555555555555555ull);
+  x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+  x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Full;
+  return static_cast<int>((x * 0x0101010101010101ull) >> 56);
+}
+
 }  // namespace offroad::detail

@@ -1,0 +1,285 @@
+// The vector kernels (detail/vector_rows.hpp), built three times: for
+// AVX-512, for AVX2 and portably, each inside its own namespace and `#pragma
+// GCC target`, so that no inline function of one instruction set can stand in
+// for another's at link time. x86-64 only for the first two; elsewhere the
+// portable kernels are the only ones.
+
+#include "detail/vector_rows.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define OFFROAD_X86_KERNELS 1
+#include <immintrin.h>
+#endif
+
+// GCC 12's AVX-512 headers trip -Wmaybe-uninitialized on their own undefined vectors.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+namespace offroad::detail {
+
+namespace {
+
+// The moves' constants of a row, in the order the kernels read them.
+struct RowConstants {
+  Index offset[8], padded_offset[8];
+  double limit[8], slope_cost[8], distance_cost[8];
+  explicit RowConstants(const MoveCosts& mc) {
+    for (int k = 0; k < 8; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      offset[k] = mc.offset[kk];
+      padded_offset[k] = mc.padded_offset[kk];
+      limit[k] = mc.rise_limit[kk];
+      slope_cost[k] = mc.slope_cost[kk];
+      distance_cost[k] = mc.distance_cost[kk];
+    }
+  }
+};
+
+// update_row's working rows (64 cells at most).
+struct RowScratch {
+  alignas(64) double cost[8][64];  // each move's cost, +inf where it is not allowed
+  alignas(64) double old[64];      // the values before
+  alignas(64) double base[64];     // step 1: the Bellman update, or the old value if lower
+  alignas(64) double left[64], right[64];
+  double final[66];                // the values after, with the cells either side of the row
+};
+
+// One lane: the portable kernels, and the tail of a row in the others.
+struct Single {
+  using D = double;
+  using M = bool;
+  static constexpr int W = 1;
+  static D load(const double* p) { return *p; }
+  static void store(double* p, D x) { *p = x; }
+  static D set1(double x) { return x; }
+  static D sub(D a, D b) { return a - b; }
+  static D abs(D a) { return std::abs(a); }
+  static D mul(D a, D b) { return a * b; }
+  static D add(D a, D b) { return a + b; }
+  static M le(D a, D b) { return a <= b; }
+  static M lt(D a, D b) { return a < b; }
+  static D blend(M m, D a, D b) { return select(m, a, b); }
+  static D min(D a, D b) { return std::min(a, b); }
+  static M both(M a, M b) { return a & b; }
+  static bool any(M m) { return m; }
+  static unsigned bits(M m) { return m; }
+  static double least(D a) { return a; }
+};
+
+// The policy pass's rows, one cell per lane: best_move's operations (every neighbour exists, so every V is read).
+// General: the general kernels without the side bits (interior_row_general redoes the cells that have any).
+template <bool General>
+__attribute__((always_inline)) inline void interior_row_body(const MoveCosts& mc, const double* v, Index r, Index c0,
+                                                             Index c1, double* __restrict best,
+                                                             double* __restrict action) {
+  const Index n = c1 - c0;
+  const double* zc = mc.zp + mc.padded(r, c0);
+  const double* vc = v + r * mc.cols + c0;
+  const double* zn[8];
+  const double* vn[8];
+  double limit[8], slope_cost[8], distance_cost[8], descent_limit[8], descent_cost[8];
+  for (int k = 0; k < 8; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    zn[k] = zc + mc.padded_offset[kk];
+    vn[k] = vc + mc.offset[kk];
+    limit[k] = mc.rise_limit[kk];
+    slope_cost[k] = mc.slope_cost[kk];
+    distance_cost[k] = mc.distance_cost[kk];
+    descent_limit[k] = mc.descent_limit[kk];
+    descent_cost[k] = mc.descent_cost[kk];
+  }
+  for (Index c = 0; c < n; ++c) {
+    double cand[8];
+    for (int k = 0; k < 8; ++k) {
+      MoveEval e;
+      if constexpr (General) {
+        e = evaluate_general_move(zc[c], zn[k][c], limit[k], descent_limit[k], true, slope_cost[k], descent_cost[k],
+                                  distance_cost[k]);
+      } else {
+        e = evaluate_move(zc[c], zn[k][c], limit[k], slope_cost[k], distance_cost[k]);
+      }
+      cand[k] = candidate(e.cost, next_value(e, vn[k][c]));
+    }
+    const double b = min8(cand);
+    best[c] = b;
+    action[c] = lowest_action<double>(cand, b);
+  }
+}
+
+}  // namespace
+
+// ---- portable ----------------------------------------------------------------
+namespace kernels_portable {
+namespace {
+using Lanes = Single;
+#include "detail/vector_row_kernel.inc"
+}  // namespace
+}  // namespace kernels_portable
+
+#ifdef OFFROAD_X86_KERNELS
+// ---- AVX2 --------------------------------------------------------------------
+#pragma GCC push_options
+#pragma GCC target("avx2")
+namespace kernels_avx2 {
+namespace {
+struct Lanes {
+  using D = __m256d;
+  using M = __m256d;  // all ones in the lanes where true
+  static constexpr int W = 4;
+  static D load(const double* p) { return _mm256_loadu_pd(p); }
+  static void store(double* p, D x) { _mm256_storeu_pd(p, x); }
+  static D set1(double x) { return _mm256_set1_pd(x); }
+  static D sub(D a, D b) { return _mm256_sub_pd(a, b); }
+  static D abs(D a) { return _mm256_andnot_pd(_mm256_set1_pd(-0.0), a); }
+  static D mul(D a, D b) { return _mm256_mul_pd(a, b); }
+  static D add(D a, D b) { return _mm256_add_pd(a, b); }
+  static M le(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_LE_OQ); }
+  static M lt(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
+  static D blend(M m, D a, D b) { return _mm256_blendv_pd(b, a, m); }
+  static D min(D a, D b) { return _mm256_min_pd(a, b); }  // no NaN here: min is exact either way
+  static M both(M a, M b) { return _mm256_and_pd(a, b); }
+  static bool any(M m) { return _mm256_movemask_pd(m) != 0; }
+  static unsigned bits(M m) { return static_cast<unsigned>(_mm256_movemask_pd(m)); }
+  static double least(D a) {
+    const __m128d h = _mm_min_pd(_mm256_castpd256_pd128(a), _mm256_extractf128_pd(a, 1));
+    return _mm_cvtsd_f64(_mm_min_sd(h, _mm_unpackhi_pd(h, h)));
+  }
+};
+#include "detail/vector_row_kernel.inc"
+}  // namespace
+}  // namespace kernels_avx2
+#pragma GCC pop_options
+
+// ---- AVX-512 -----------------------------------------------------------------
+#pragma GCC push_options
+#pragma GCC target("avx512f,avx512dq,avx512vl,avx512bw")
+namespace kernels_avx512 {
+namespace {
+struct Lanes {
+  using D = __m512d;
+  using M = __mmask8;
+  static constexpr int W = 8;
+  static D load(const double* p) { return _mm512_loadu_pd(p); }
+  static void store(double* p, D x) { _mm512_storeu_pd(p, x); }
+  static D set1(double x) { return _mm512_set1_pd(x); }
+  static D sub(D a, D b) { return _mm512_sub_pd(a, b); }
+  static D abs(D a) { return _mm512_abs_pd(a); }
+  static D mul(D a, D b) { return _mm512_mul_pd(a, b); }
+  static D add(D a, D b) { return _mm512_add_pd(a, b); }
+  static M le(D a, D b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
+  static M lt(D a, D b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
+  static D blend(M m, D a, D b) { return _mm512_mask_blend_pd(m, b, a); }
+  static D min(D a, D b) { return _mm512_min_pd(a, b); }
+  static M both(M a, M b) { return static_cast<M>(a & b); }
+  static bool any(M m) { return m != 0; }
+  static unsigned bits(M m) { return m; }
+  static double least(D a) { return _mm512_reduce_min_pd(a); }
+};
+#include "detail/vector_row_kernel.inc"
+}  // namespace
+}  // namespace kernels_avx512
+#pragma GCC pop_options
+#endif
+
+// ---- dispatch ----------------------------------------------------------------
+SimdLevel simd_supported() {
+  static const SimdLevel level = [] {
+#ifdef OFFROAD_X86_KERNELS
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+        __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw"))
+      return SimdLevel::avx512;
+    if (__builtin_cpu_supports("avx2")) return SimdLevel::avx2;
+#endif
+    return SimdLevel::portable;
+  }();
+  return level;
+}
+
+const char* simd_name(SimdLevel level) {
+  switch (level) {
+    case SimdLevel::avx512: return "avx512";
+    case SimdLevel::avx2: return "avx2";
+    default: return "portable";
+  }
+}
+
+SimdLevel simd_level() {
+  static const SimdLevel level = [] {
+    const SimdLevel best = simd_supported();
+    const char* env = std::getenv("OFFROAD_SIMD");
+    if (env == nullptr || *env == '\0') return best;
+    const std::string s(env);
+    SimdLevel asked;
+    if (s == "portable")
+      asked = SimdLevel::portable;
+    else if (s == "avx2")
+      asked = SimdLevel::avx2;
+    else if (s == "avx512")
+      asked = SimdLevel::avx512;
+    else
+      throw std::invalid_argument("OFFROAD_SIMD='" + s + "': expected portable, avx2 or avx512");
+    return std::min(asked, best);
+  }();
+  return level;
+}
+
+UpdateRow update_row_kernel() {
+#ifdef OFFROAD_X86_KERNELS
+  switch (simd_level()) {
+    case SimdLevel::avx512: return &kernels_avx512::update_row_lanes;
+    case SimdLevel::avx2: return &kernels_avx2::update_row_lanes;
+    default: break;
+  }
+#endif
+  return &kernels_portable::update_row_lanes;
+}
+
+int update_row(const MoveCosts& mc, double* v, Index r, Index c0, int n, int bit0, std::uint64_t marked,
+               RowUpdate& out) {
+  return update_row_kernel()(mc, v, r, c0, n, bit0, marked, out);
+}
+
+void interior_row(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* best, double* action) {
+#ifdef OFFROAD_X86_KERNELS
+  switch (simd_level()) {
+    case SimdLevel::avx512: return kernels_avx512::interior_row_lanes(mc, v, r, c0, c1, best, action);
+    case SimdLevel::avx2: return kernels_avx2::interior_row_lanes(mc, v, r, c0, c1, best, action);
+    default: break;
+  }
+#endif
+  kernels_portable::interior_row_lanes(mc, v, r, c0, c1, best, action);
+}
+
+void interior_row_general(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* best,
+                          double* action) {
+#ifdef OFFROAD_X86_KERNELS
+  switch (simd_level()) {
+    case SimdLevel::avx512: kernels_avx512::interior_row_general_lanes(mc, v, r, c0, c1, best, action); break;
+    case SimdLevel::avx2: kernels_avx2::interior_row_general_lanes(mc, v, r, c0, c1, best, action); break;
+    default: kernels_portable::interior_row_general_lanes(mc, v, r, c0, c1, best, action); break;
+  }
+#else
+  kernels_portable::interior_row_general_lanes(mc, v, r, c0, c1, best, action);
+#endif
+  if (mc.side == nullptr) return;
+  // Without the side bits the minimum is over a superset of the allowed moves. Where the action it picks (the
+  // lowest reaching it) is allowed by its side slope, it is the answer with them too: no allowed move does
+  // better, and none with a lower number ties. Elsewhere the cell is done again with its side bits (the same
+  // operations, one cell at a time; a loop with the bits does not vectorise).
+  const std::uint8_t* side = mc.side + r * mc.cols;
+  for (Index c = c0; c < c1; ++c) {
+    const int picked = static_cast<int>(action[c - c0]);
+    if (picked == 0 || ((side[c] >> (picked - 1)) & 1u)) continue;
+    std::uint8_t a;
+    best[c - c0] = best_move<true>(mc, v, r, c, a);
+    action[c - c0] = a;
+  }
+}
+
+}  // namespace offroad::detail
