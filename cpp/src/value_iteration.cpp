@@ -93,7 +93,7 @@ class TileSweeps {
         queued_key_(static_cast<std::size_t>(tile_rows_ * words_), kInf),
         queued_from_(static_cast<std::size_t>(tile_rows_ * words_), 3),
         busy_(static_cast<std::size_t>(tile_rows_ * words_), 0), dense_(dense_row_threshold()),
-        update_row_(update_row_kernel()) {
+        update_row_(update_row_kernel(General)) {
     for (Index i = 0; i < rows_ * words_; ++i) marks_[static_cast<std::size_t>(i)].store(0, std::memory_order_relaxed);
   }
 
@@ -248,11 +248,9 @@ class TileSweeps {
       for (Index rr = 0; rr < r1 - r0; ++rr) {
         const Index r = down ? r0 + rr : r1 - 1 - rr;
         std::atomic<std::uint64_t>& marks = word(r);
-        if constexpr (!General) {
-          // A row with many marked cells: all its interior cells at once, in vector lanes.
-          if (r > 0 && r + 1 < rows_ && popcount64(marks.load(std::memory_order_relaxed)) >= dense_)
-            dense_row(tile, r, c0, std::min(cols_, c0 + 64), wakes, updates);
-        }
+        // A row with many marked cells: all its interior cells at once, in vector lanes.
+        if (r > 0 && r + 1 < rows_ && popcount64(marks.load(std::memory_order_relaxed)) >= dense_)
+          dense_row(tile, r, c0, std::min(cols_, c0 + 64), wakes, updates);
         // Marked cells of this row in sweep order; cells marked behind the
         // sweep wait for the next pass, cells marked ahead are taken now.
         if (right) {

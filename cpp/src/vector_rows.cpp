@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -27,7 +28,7 @@ namespace {
 // The moves' constants of a row, in the order the kernels read them.
 struct RowConstants {
   Index offset[8], padded_offset[8];
-  double limit[8], slope_cost[8], distance_cost[8];
+  double limit[8], slope_cost[8], distance_cost[8], descent_limit[8], descent_cost[8];
   explicit RowConstants(const MoveCosts& mc) {
     for (int k = 0; k < 8; ++k) {
       const auto kk = static_cast<std::size_t>(k);
@@ -36,9 +37,18 @@ struct RowConstants {
       limit[k] = mc.rise_limit[kk];
       slope_cost[k] = mc.slope_cost[kk];
       distance_cost[k] = mc.distance_cost[kk];
+      descent_limit[k] = mc.descent_limit[kk];
+      descent_cost[k] = mc.descent_cost[kk];
     }
   }
 };
+
+// The side-slope bits of a row without a side limit: every move.
+alignas(64) constexpr std::uint8_t kAllMoves[64] = {
+    0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF,
+    0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF,
+    0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF,
+    0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF};
 
 // update_row's working rows (64 cells at most).
 struct RowScratch {
@@ -53,6 +63,7 @@ struct RowScratch {
 struct Single {
   using D = double;
   using M = bool;
+  using S = unsigned;  // the cell's side-slope bits
   static constexpr int W = 1;
   static D load(const double* p) { return *p; }
   static void store(double* p, D x) { *p = x; }
@@ -63,53 +74,16 @@ struct Single {
   static D add(D a, D b) { return a + b; }
   static M le(D a, D b) { return a <= b; }
   static M lt(D a, D b) { return a < b; }
+  static M eq(D a, D b) { return a == b; }
   static D blend(M m, D a, D b) { return select(m, a, b); }
   static D min(D a, D b) { return std::min(a, b); }
   static M both(M a, M b) { return a & b; }
   static bool any(M m) { return m; }
   static unsigned bits(M m) { return m; }
   static double least(D a) { return a; }
+  static S side_load(const std::uint8_t* p) { return *p; }
+  static M side_bit(S s, int k) { return ((s >> k) & 1u) != 0; }
 };
-
-// The policy pass's rows, one cell per lane: best_move's operations (every neighbour exists, so every V is read).
-// General: the general kernels without the side bits (interior_row_general redoes the cells that have any).
-template <bool General>
-__attribute__((always_inline)) inline void interior_row_body(const MoveCosts& mc, const double* v, Index r, Index c0,
-                                                             Index c1, double* __restrict best,
-                                                             double* __restrict action) {
-  const Index n = c1 - c0;
-  const double* zc = mc.zp + mc.padded(r, c0);
-  const double* vc = v + r * mc.cols + c0;
-  const double* zn[8];
-  const double* vn[8];
-  double limit[8], slope_cost[8], distance_cost[8], descent_limit[8], descent_cost[8];
-  for (int k = 0; k < 8; ++k) {
-    const auto kk = static_cast<std::size_t>(k);
-    zn[k] = zc + mc.padded_offset[kk];
-    vn[k] = vc + mc.offset[kk];
-    limit[k] = mc.rise_limit[kk];
-    slope_cost[k] = mc.slope_cost[kk];
-    distance_cost[k] = mc.distance_cost[kk];
-    descent_limit[k] = mc.descent_limit[kk];
-    descent_cost[k] = mc.descent_cost[kk];
-  }
-  for (Index c = 0; c < n; ++c) {
-    double cand[8];
-    for (int k = 0; k < 8; ++k) {
-      MoveEval e;
-      if constexpr (General) {
-        e = evaluate_general_move(zc[c], zn[k][c], limit[k], descent_limit[k], true, slope_cost[k], descent_cost[k],
-                                  distance_cost[k]);
-      } else {
-        e = evaluate_move(zc[c], zn[k][c], limit[k], slope_cost[k], distance_cost[k]);
-      }
-      cand[k] = candidate(e.cost, next_value(e, vn[k][c]));
-    }
-    const double b = min8(cand);
-    best[c] = b;
-    action[c] = lowest_action<double>(cand, b);
-  }
-}
 
 }  // namespace
 
@@ -130,6 +104,7 @@ namespace {
 struct Lanes {
   using D = __m256d;
   using M = __m256d;  // all ones in the lanes where true
+  using S = __m256i;  // the cells' side-slope bits, one per 64-bit lane
   static constexpr int W = 4;
   static D load(const double* p) { return _mm256_loadu_pd(p); }
   static void store(double* p, D x) { _mm256_storeu_pd(p, x); }
@@ -140,6 +115,7 @@ struct Lanes {
   static D add(D a, D b) { return _mm256_add_pd(a, b); }
   static M le(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_LE_OQ); }
   static M lt(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
+  static M eq(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_EQ_OQ); }
   static D blend(M m, D a, D b) { return _mm256_blendv_pd(b, a, m); }
   static D min(D a, D b) { return _mm256_min_pd(a, b); }  // no NaN here: min is exact either way
   static M both(M a, M b) { return _mm256_and_pd(a, b); }
@@ -148,6 +124,15 @@ struct Lanes {
   static double least(D a) {
     const __m128d h = _mm_min_pd(_mm256_castpd256_pd128(a), _mm256_extractf128_pd(a, 1));
     return _mm_cvtsd_f64(_mm_min_sd(h, _mm_unpackhi_pd(h, h)));
+  }
+  static S side_load(const std::uint8_t* p) {
+    int four;
+    std::memcpy(&four, p, sizeof four);
+    return _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(four));
+  }
+  static M side_bit(S s, int k) {
+    const __m256i bit = _mm256_set1_epi64x(std::int64_t{1} << k);
+    return _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(s, bit), bit));
   }
 };
 #include "detail/vector_row_kernel.inc"
@@ -163,6 +148,7 @@ namespace {
 struct Lanes {
   using D = __m512d;
   using M = __mmask8;
+  using S = __m512i;
   static constexpr int W = 8;
   static D load(const double* p) { return _mm512_loadu_pd(p); }
   static void store(double* p, D x) { _mm512_storeu_pd(p, x); }
@@ -173,12 +159,17 @@ struct Lanes {
   static D add(D a, D b) { return _mm512_add_pd(a, b); }
   static M le(D a, D b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
   static M lt(D a, D b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
+  static M eq(D a, D b) { return _mm512_cmp_pd_mask(a, b, _CMP_EQ_OQ); }
   static D blend(M m, D a, D b) { return _mm512_mask_blend_pd(m, b, a); }
   static D min(D a, D b) { return _mm512_min_pd(a, b); }
   static M both(M a, M b) { return static_cast<M>(a & b); }
   static bool any(M m) { return m != 0; }
   static unsigned bits(M m) { return m; }
   static double least(D a) { return _mm512_reduce_min_pd(a); }
+  static S side_load(const std::uint8_t* p) {
+    return _mm512_cvtepu8_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p)));
+  }
+  static M side_bit(S s, int k) { return _mm512_test_epi64_mask(s, _mm512_set1_epi64(std::int64_t{1} << k)); }
 };
 #include "detail/vector_row_kernel.inc"
 }  // namespace
@@ -229,20 +220,21 @@ SimdLevel simd_level() {
   return level;
 }
 
-UpdateRow update_row_kernel() {
+UpdateRow update_row_kernel(bool general) {
 #ifdef OFFROAD_X86_KERNELS
   switch (simd_level()) {
-    case SimdLevel::avx512: return &kernels_avx512::update_row_lanes;
-    case SimdLevel::avx2: return &kernels_avx2::update_row_lanes;
+    case SimdLevel::avx512:
+      return general ? &kernels_avx512::update_row_general : &kernels_avx512::update_row_symmetric;
+    case SimdLevel::avx2: return general ? &kernels_avx2::update_row_general : &kernels_avx2::update_row_symmetric;
     default: break;
   }
 #endif
-  return &kernels_portable::update_row_lanes;
+  return general ? &kernels_portable::update_row_general : &kernels_portable::update_row_symmetric;
 }
 
 int update_row(const MoveCosts& mc, double* v, Index r, Index c0, int n, int bit0, std::uint64_t marked,
                RowUpdate& out) {
-  return update_row_kernel()(mc, v, r, c0, n, bit0, marked, out);
+  return update_row_kernel(mc.general)(mc, v, r, c0, n, bit0, marked, out);
 }
 
 void interior_row(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* best, double* action) {
@@ -260,26 +252,12 @@ void interior_row_general(const MoveCosts& mc, const double* v, Index r, Index c
                           double* action) {
 #ifdef OFFROAD_X86_KERNELS
   switch (simd_level()) {
-    case SimdLevel::avx512: kernels_avx512::interior_row_general_lanes(mc, v, r, c0, c1, best, action); break;
-    case SimdLevel::avx2: kernels_avx2::interior_row_general_lanes(mc, v, r, c0, c1, best, action); break;
-    default: kernels_portable::interior_row_general_lanes(mc, v, r, c0, c1, best, action); break;
+    case SimdLevel::avx512: return kernels_avx512::interior_row_general_lanes(mc, v, r, c0, c1, best, action);
+    case SimdLevel::avx2: return kernels_avx2::interior_row_general_lanes(mc, v, r, c0, c1, best, action);
+    default: break;
   }
-#else
-  kernels_portable::interior_row_general_lanes(mc, v, r, c0, c1, best, action);
 #endif
-  if (mc.side == nullptr) return;
-  // Without the side bits the minimum is over a superset of the allowed moves. Where the action it picks (the
-  // lowest reaching it) is allowed by its side slope, it is the answer with them too: no allowed move does
-  // better, and none with a lower number ties. Elsewhere the cell is done again with its side bits (the same
-  // operations, one cell at a time; a loop with the bits does not vectorise).
-  const std::uint8_t* side = mc.side + r * mc.cols;
-  for (Index c = c0; c < c1; ++c) {
-    const int picked = static_cast<int>(action[c - c0]);
-    if (picked == 0 || ((side[c] >> (picked - 1)) & 1u)) continue;
-    std::uint8_t a;
-    best[c - c0] = best_move<true>(mc, v, r, c, a);
-    action[c - c0] = a;
-  }
+  kernels_portable::interior_row_general_lanes(mc, v, r, c0, c1, best, action);
 }
 
 }  // namespace offroad::detail

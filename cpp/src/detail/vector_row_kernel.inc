@@ -1,19 +1,53 @@
 // The row kernels, included once per instruction set by vector_rows.cpp,
 // inside a namespace that defines `Lanes` (the vector width's operations) and
 // under that instruction set's `#pragma GCC target`; `Single` (one lane, the
-// tail of a row), RowScratch and interior_row_body come from the file. Not a
+// tail of a row), RowScratch, RowConstants and kAllMoves come from the file. Not a
 // header.
 
-// The cost of move k of the X::W cells at j (elevation z), +inf where it is
-// not allowed (evaluate_move's operations). With the cost +inf there, cost + V
-// is the candidate bit for bit: C + V where the move is allowed, and +inf = 0 +
-// inf where not (V is never -inf or NaN).
-template <class X>
+// The cost of move k of the X::W cells at j (elevation z, side-slope bits
+// `side`), +inf where it is not allowed: evaluate_move's operations, or
+// evaluate_general_move's (a climb, dz > 0, within the climb limit at the
+// climb cost, any other move within the descent limit at the descent cost,
+// and the side bit). With the cost +inf there, cost + V is the candidate bit
+// for bit: C + V where the move is allowed, and +inf = 0 + inf where not (V is
+// never -inf or NaN).
+template <class X, bool General>
 __attribute__((always_inline)) inline typename X::D row_move_cost(const RowConstants& rc, const double* zc,
-                                                                  typename X::D z, int j, int k) {
-  const typename X::D rise = X::abs(X::sub(X::load(zc + j + rc.padded_offset[k]), z));
-  return X::blend(X::le(rise, X::set1(rc.limit[k])),
-                  X::add(X::mul(rise, X::set1(rc.slope_cost[k])), X::set1(rc.distance_cost[k])),
+                                                                  typename X::D z, typename X::S side, int j, int k) {
+  using D = typename X::D;
+  if constexpr (General) {
+    const D dz = X::sub(X::load(zc + j + rc.padded_offset[k]), z), rise = X::abs(dz);
+    const typename X::M up = X::lt(X::set1(0.0), dz);
+    const typename X::M ok =
+        X::both(X::side_bit(side, k), X::le(rise, X::blend(up, X::set1(rc.limit[k]), X::set1(rc.descent_limit[k]))));
+    return X::blend(
+        ok, X::add(X::mul(rise, X::blend(up, X::set1(rc.slope_cost[k]), X::set1(rc.descent_cost[k]))),
+                   X::set1(rc.distance_cost[k])),
+        X::set1(kInfinity));
+  } else {
+    (void)side;
+    const D rise = X::abs(X::sub(X::load(zc + j + rc.padded_offset[k]), z));
+    return X::blend(X::le(rise, X::set1(rc.limit[k])),
+                    X::add(X::mul(rise, X::set1(rc.slope_cost[k])), X::set1(rc.distance_cost[k])),
+                    X::set1(kInfinity));
+  }
+}
+
+// The general kernels' move back: the cost of the neighbour across move k
+// moving to the cell, +inf where not allowed. evaluate_general_move(zn, z):
+// its dz is z - zn = -(zn - z) exactly, so it climbs where zn - z < 0, with
+// the same rise, and the side slope of the move.
+template <class X>
+__attribute__((always_inline)) inline typename X::D row_back_cost(const RowConstants& rc, const double* zc,
+                                                                  typename X::D z, typename X::S side, int j, int k) {
+  using D = typename X::D;
+  const D dz = X::sub(X::load(zc + j + rc.padded_offset[k]), z), rise = X::abs(dz);
+  const typename X::M up = X::lt(dz, X::set1(0.0));
+  const typename X::M ok =
+      X::both(X::side_bit(side, k), X::le(rise, X::blend(up, X::set1(rc.limit[k]), X::set1(rc.descent_limit[k]))));
+  return X::blend(ok,
+                  X::add(X::mul(rise, X::blend(up, X::set1(rc.slope_cost[k]), X::set1(rc.descent_cost[k]))),
+                         X::set1(rc.distance_cost[k])),
                   X::set1(kInfinity));
 }
 
@@ -21,23 +55,24 @@ __attribute__((always_inline)) inline typename X::D row_move_cost(const RowConst
 // the Bellman update of each from the values as they are; otherwise (light)
 // only the costs of their east and west moves, for step 2, their value staying
 // as it is. The moves' costs are kept (+inf where a move is not allowed).
-template <class X>
+template <class X, bool General>
 __attribute__((always_inline)) inline void row_bellman(const RowConstants& rc, const double* zc, const double* vc,
-                                                       int j, bool full, RowScratch& s) {
+                                                       const std::uint8_t* side, int j, bool full, RowScratch& s) {
   using D = typename X::D;
   const D z = X::load(zc + j);
+  const typename X::S sb = X::side_load(side + j);
   const D old = X::load(vc + j);
   X::store(s.old + j, old);
   if (!full) {
-    X::store(s.cost[0] + j, row_move_cost<X>(rc, zc, z, j, 0));
-    X::store(s.cost[4] + j, row_move_cost<X>(rc, zc, z, j, 4));
+    X::store(s.cost[0] + j, row_move_cost<X, General>(rc, zc, z, sb, j, 0));
+    X::store(s.cost[4] + j, row_move_cost<X, General>(rc, zc, z, sb, j, 4));
     X::store(s.base + j, old);
     return;
   }
   D cand[8];
 #pragma GCC unroll 8
   for (int k = 0; k < 8; ++k) {
-    const D cost = row_move_cost<X>(rc, zc, z, j, k);
+    const D cost = row_move_cost<X, General>(rc, zc, z, sb, j, k);
     cand[k] = X::add(cost, X::load(vc + j + rc.offset[k]));
     X::store(s.cost[k] + j, cost);
   }
@@ -48,20 +83,26 @@ __attribute__((always_inline)) inline void row_bellman(const RowConstants& rc, c
 
 // Step 3 for the X::W cells at j: the row's final values, the cells that
 // dropped and the neighbours whose update that lowers.
-template <class X>
-__attribute__((always_inline)) inline void row_marks(const RowConstants& rc, const double* zc, double* vc, int j,
-                                                     int bit, bool full, RowScratch& s, RowUpdate& out) {
+template <class X, bool General>
+__attribute__((always_inline)) inline void row_marks(const RowConstants& rc, const double* zc, double* vc,
+                                                     const std::uint8_t* side, int j, int bit, bool full,
+                                                     RowScratch& s, RowUpdate& out) {
   using D = typename X::D;
   using M = typename X::M;
   const D value = X::min(X::load(s.left + j), X::load(s.right + j));
   const D old = X::load(s.old + j);
   const M dropped = X::lt(value, old);
   if (!X::any(dropped)) return;
-  if (!full) {  // a light group that step 2 lowered: the costs of its other moves now
-    const D z = X::load(zc + j);
+  const D z = X::load(zc + j);
+  const typename X::S sb = X::side_load(side + j);
+  if constexpr (General) {
+    // the moves back, whose costs the neighbours' own updates form
+#pragma GCC unroll 8
+    for (int k = 0; k < 8; ++k) X::store(s.cost[k] + j, row_back_cost<X>(rc, zc, z, sb, j, k));
+  } else if (!full) {  // a light group that step 2 lowered: the costs of its other moves now (symmetric: the moves back)
 #pragma GCC unroll 8
     for (int k = 0; k < 8; ++k)
-      if (k != 0 && k != 4) X::store(s.cost[k] + j, row_move_cost<X>(rc, zc, z, j, k));
+      if (k != 0 && k != 4) X::store(s.cost[k] + j, row_move_cost<X, false>(rc, zc, z, sb, j, k));
   }
   X::store(vc + j, X::blend(dropped, value, old));
   X::store(s.final + 1 + j, value);
@@ -69,8 +110,9 @@ __attribute__((always_inline)) inline void row_marks(const RowConstants& rc, con
   out.least = std::min(out.least, X::least(X::blend(dropped, value, X::set1(kInfinity))));
 #pragma GCC unroll 8
   for (int k = 0; k < 8; ++k) {
-    if (k == 0 || k == 4) continue;  // along the row: after step 2 (see update_row_lanes)
-    // lowered_neighbours: cost + V < V(next), for an allowed move (cost +inf otherwise) of a cell that dropped
+    if (k == 0 || k == 4) continue;  // along the row: below
+    // lowered_neighbours: cost back + V < V(next), for an allowed move back (cost +inf otherwise) of a cell that
+    // dropped; symmetric, the move back costs what the move does
     const M low = X::both(dropped, X::lt(X::add(X::load(s.cost[k] + j), value), X::load(vc + j + rc.offset[k])));
     out.lowered[k] |= std::uint64_t{X::bits(low)} << bit;
   }
@@ -78,7 +120,8 @@ __attribute__((always_inline)) inline void row_marks(const RowConstants& rc, con
 
 // Step 3 along the row, for the X::W cells at j: the east and west
 // neighbours' values are the row's final ones (s.final, with the cells either
-// side of the row at its ends).
+// side of the row at its ends). s.cost[0] and [4] are the moves back there
+// (row_marks put the general kernels' there).
 template <class X>
 __attribute__((always_inline)) inline void row_marks_along(int j, int bit, const RowScratch& s, std::uint64_t changed,
                                                            RowUpdate& out) {
@@ -152,9 +195,12 @@ inline void along_scans(RowScratch& s, int east_from, int n, int west_from) {
   }
 }
 
+template <bool General>
 int update_row_lanes(const MoveCosts& mc, double* v, Index r, Index c0, int n, int bit0, std::uint64_t marked,
                      RowUpdate& out) {
   const RowConstants rc(mc);
+  // the side-slope bits of the row's cells; every move passes without a side limit
+  const std::uint8_t* side = General && mc.side != nullptr ? mc.side + r * mc.cols + c0 : kAllMoves;
   const double* zc = mc.zp + mc.padded(r, c0);
   double* vc = v + r * mc.cols + c0;
   RowScratch s;
@@ -162,8 +208,8 @@ int update_row_lanes(const MoveCosts& mc, double* v, Index r, Index c0, int n, i
   int j = 0;
   // full: whether the cells at j (k of them) have a mark
   auto full = [&](int j, int k) { return ((marked >> (bit0 + j)) & ((std::uint64_t{1} << k) - 1)) != 0; };
-  for (; j + Lanes::W <= n; j += Lanes::W) row_bellman<Lanes>(rc, zc, vc, j, full(j, Lanes::W), s);
-  for (; j < n; ++j) row_bellman<Single>(rc, zc, vc, j, full(j, 1), s);
+  for (; j + Lanes::W <= n; j += Lanes::W) row_bellman<Lanes, General>(rc, zc, vc, side, j, full(j, Lanes::W), s);
+  for (; j < n; ++j) row_bellman<Single, General>(rc, zc, vc, side, j, full(j, 1), s);
   // 2. Along the row: the cheapest way to each cell from the others by east and west moves, as two scans,
   // eastwards (left) and westwards (right), run side by side. Each step is a move's candidate, cost + V, the
   // Bellman update's operations; a route along the row runs one way only, every move costing more than
@@ -183,8 +229,9 @@ int update_row_lanes(const MoveCosts& mc, double* v, Index r, Index c0, int n, i
   s.final[0] = vc[-1];
   s.final[n + 1] = vc[n];
   for (int i = 0; i < n; ++i) s.final[1 + i] = s.old[i];
-  for (j = 0; j + Lanes::W <= n; j += Lanes::W) row_marks<Lanes>(rc, zc, vc, j, bit0 + j, full(j, Lanes::W), s, out);
-  for (; j < n; ++j) row_marks<Single>(rc, zc, vc, j, bit0 + j, full(j, 1), s, out);
+  for (j = 0; j + Lanes::W <= n; j += Lanes::W)
+    row_marks<Lanes, General>(rc, zc, vc, side, j, bit0 + j, full(j, Lanes::W), s, out);
+  for (; j < n; ++j) row_marks<Single, General>(rc, zc, vc, side, j, bit0 + j, full(j, 1), s, out);
   const std::uint64_t changed = out.changed & ~before;
   if (changed != 0) {
     for (j = 0; j + Lanes::W <= n; j += Lanes::W) row_marks_along<Lanes>(j, bit0 + j, s, changed, out);
@@ -193,12 +240,60 @@ int update_row_lanes(const MoveCosts& mc, double* v, Index r, Index c0, int n, i
   return n;
 }
 
+int update_row_symmetric(const MoveCosts& mc, double* v, Index r, Index c0, int n, int bit0, std::uint64_t marked,
+                         RowUpdate& out) {
+  return update_row_lanes<false>(mc, v, r, c0, n, bit0, marked, out);
+}
+int update_row_general(const MoveCosts& mc, double* v, Index r, Index c0, int n, int bit0, std::uint64_t marked,
+                       RowUpdate& out) {
+  return update_row_lanes<true>(mc, v, r, c0, n, bit0, marked, out);
+}
+
+// The policy pass's Bellman update of the X::W cells at j: the smallest
+// candidate and its action (the lowest reaching it; 0 where it is +inf), as
+// best_move gives them, every move's side bit included.
+template <class X, bool General>
+__attribute__((always_inline)) inline void policy_group(const RowConstants& rc, const double* zc, const double* vc,
+                                                        const std::uint8_t* side_j, int j, double* best,
+                                                        double* action) {
+  using D = typename X::D;
+  const D z = X::load(zc + j);
+  const typename X::S sb = X::side_load(side_j);
+  D cand[8];
+#pragma GCC unroll 8
+  for (int k = 0; k < 8; ++k) cand[k] = X::add(row_move_cost<X, General>(rc, zc, z, sb, j, k), X::load(vc + j + rc.offset[k]));
+  const D b = X::min(X::min(X::min(cand[0], cand[1]), X::min(cand[2], cand[3])),
+                     X::min(X::min(cand[4], cand[5]), X::min(cand[6], cand[7])));
+  D a = X::set1(0.0);
+#pragma GCC unroll 8
+  for (int k = 7; k >= 0; --k) a = X::blend(X::eq(cand[k], b), X::set1(k + 1.0), a);
+  X::store(best + j, b);
+  X::store(action + j, X::blend(X::eq(b, X::set1(kInfinity)), X::set1(0.0), a));
+}
+
+template <bool General>
+void policy_row_lanes(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* __restrict best,
+                      double* __restrict action) {
+  const RowConstants rc(mc);
+  const Index n = c1 - c0;
+  const double* zc = mc.zp + mc.padded(r, c0);
+  const double* vc = v + r * mc.cols + c0;
+  const std::uint8_t* side = General && mc.side != nullptr ? mc.side + r * mc.cols + c0 : nullptr;
+  Index j = 0;
+  for (; j + Lanes::W <= n; j += Lanes::W)
+    policy_group<Lanes, General>(rc, zc, vc, side != nullptr ? side + j : kAllMoves, static_cast<int>(j), best, action);
+  for (; j < n; ++j) {
+    const std::uint8_t one = side != nullptr ? side[j] : 0xFF;
+    policy_group<Single, General>(rc, zc + j, vc + j, &one, 0, best + j, action + j);
+  }
+}
+
 void interior_row_lanes(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* __restrict best,
                         double* __restrict action) {
-  interior_row_body<false>(mc, v, r, c0, c1, best, action);
+  policy_row_lanes<false>(mc, v, r, c0, c1, best, action);
 }
 
 void interior_row_general_lanes(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1,
                                 double* __restrict best, double* __restrict action) {
-  interior_row_body<true>(mc, v, r, c0, c1, best, action);
+  policy_row_lanes<true>(mc, v, r, c0, c1, best, action);
 }

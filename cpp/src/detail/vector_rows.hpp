@@ -35,7 +35,7 @@ struct RowUpdate {
 
 /// The Bellman updates, in place, of the n cells (r, c0 + j), j < n, of an
 /// interior row (0 < r < rows - 1) whose cells are all interior (0 < c0,
-/// c0 + n < cols), with the symmetric kernels. Cell c0 + j is bit bit0 + j
+/// c0 + n < cols), with the kernels mc.general names. Cell c0 + j is bit bit0 + j
 /// of `marked` and of `out` (bit0 + n <= 64); `out` is added to.
 ///  1. Each group of the vector width with a cell set in `marked` takes its
 ///     Bellman update from the values as they are (a group without one keeps
@@ -44,15 +44,16 @@ struct RowUpdate {
 ///  2. then every cell takes the cheapest of that and the routes along the
 ///     row by east and west moves (two scans);
 ///  3. the cells that dropped are written, and the neighbours whose update
-///     that lowers are marked as update_cell marks them: cost + V below the
-///     neighbour's value, for an allowed move.
+///     that lowers are marked as update_cell marks them: the cost of the
+///     neighbour's move back + V below the neighbour's value, for an allowed
+///     move back.
 /// Every step forms a candidate cost + V with the Bellman update's
 /// operations. Returns the cells updated (n).
 int update_row(const MoveCosts& mc, double* v, Index r, Index c0, int n, int bit0, std::uint64_t marked,
                RowUpdate& out);
-/// update_row of the level in use, to call without the dispatch.
+/// update_row of the level in use for the symmetric or the general kernels, to call without the dispatch.
 using UpdateRow = int (*)(const MoveCosts&, double*, Index, Index, int, int, std::uint64_t, RowUpdate&);
-UpdateRow update_row_kernel();
+UpdateRow update_row_kernel(bool general);
 
 /// The policy pass's interior rows: best_move of each cell (r, c), c0 <= c <
 /// c1, 0 < r < rows - 1, 0 < c0, c1 < cols; the action as a double.
