@@ -20,9 +20,6 @@
 #include "offroad/threads.hpp"
 
 #include <algorithm>
-#include <cstdlib>
-#include <stdexcept>
-#include <string>
 #include <functional>
 #include <limits>
 #include <atomic>
@@ -39,26 +36,6 @@ namespace {
 constexpr Index kTileRows = 32;  // tile columns: one 64-bit word of marks
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// How many marked cells make a row worth updating whole in vector lanes: measured on the reference
-// problem (bench/bench_route.py) for each kernel; OFFROAD_DENSE_ROWS=n sets it (1: every marked row,
-// 65: none), for the tests.
-int dense_row_threshold() {
-  static const int threshold = [] {
-    if (const char* env = std::getenv("OFFROAD_DENSE_ROWS"); env != nullptr && *env != '\0') {
-      char* end = nullptr;
-      const long n = std::strtol(env, &end, 10);
-      if (*end != '\0' || n < 1 || n > 65)
-        throw std::invalid_argument(std::string("OFFROAD_DENSE_ROWS='") + env + "': expected a whole number from 1 to 65");
-      return static_cast<int>(n);
-    }
-    switch (simd_level()) {
-      case SimdLevel::avx512: return 8;
-      case SimdLevel::avx2: return 12;
-      default: return 24;
-    }
-  }();
-  return threshold;
-}
 
 // The Bellman update of cell (r, c) in place. Returns the moves towards the
 // neighbours whose own update this change lowers (bit k for action k + 1; 0
@@ -92,7 +69,7 @@ class TileSweeps {
         marks_(new std::atomic<std::uint64_t>[static_cast<std::size_t>(rows_ * words_)]),
         queued_key_(static_cast<std::size_t>(tile_rows_ * words_), kInf),
         queued_from_(static_cast<std::size_t>(tile_rows_ * words_), 3),
-        busy_(static_cast<std::size_t>(tile_rows_ * words_), 0), dense_(dense_row_threshold()),
+        busy_(static_cast<std::size_t>(tile_rows_ * words_), 0), dense_(dense_rows()),
         update_row_(update_row_kernel(General)) {
     for (Index i = 0; i < rows_ * words_; ++i) marks_[static_cast<std::size_t>(i)].store(0, std::memory_order_relaxed);
   }

@@ -6,7 +6,10 @@
 
 #include "detail/vector_rows.hpp"
 
+#include "offroad/build_info.hpp"
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -200,24 +203,52 @@ const char* simd_name(SimdLevel level) {
   }
 }
 
+namespace {
+std::atomic<int> g_simd_set{-1};   // set_kernels(): a level, or -1 for the environment's
+std::atomic<int> g_dense_set{0};   // set_kernels(): a threshold, or 0 for the default
+
+SimdLevel parse_level(const std::string& s, const char* what) {
+  if (s == "portable") return SimdLevel::portable;
+  if (s == "avx2") return SimdLevel::avx2;
+  if (s == "avx512") return SimdLevel::avx512;
+  throw std::invalid_argument(std::string(what) + "'" + s + "': expected portable, avx2 or avx512");
+}
+
+int parse_dense(long n, const std::string& text, const char* what) {
+  if (n < 1 || n > 65)
+    throw std::invalid_argument(std::string(what) + "'" + text + "': expected a whole number from 1 to 65");
+  return static_cast<int>(n);
+}
+}  // namespace
+
 SimdLevel simd_level() {
+  const int set = g_simd_set.load(std::memory_order_relaxed);
+  if (set >= 0) return std::min(static_cast<SimdLevel>(set), simd_supported());
   static const SimdLevel level = [] {
-    const SimdLevel best = simd_supported();
     const char* env = std::getenv("OFFROAD_SIMD");
-    if (env == nullptr || *env == '\0') return best;
-    const std::string s(env);
-    SimdLevel asked;
-    if (s == "portable")
-      asked = SimdLevel::portable;
-    else if (s == "avx2")
-      asked = SimdLevel::avx2;
-    else if (s == "avx512")
-      asked = SimdLevel::avx512;
-    else
-      throw std::invalid_argument("OFFROAD_SIMD='" + s + "': expected portable, avx2 or avx512");
-    return std::min(asked, best);
+    if (env == nullptr || *env == '\0') return simd_supported();
+    return std::min(parse_level(env, "OFFROAD_SIMD="), simd_supported());
   }();
   return level;
+}
+
+int dense_rows() {
+  const int set = g_dense_set.load(std::memory_order_relaxed);
+  if (set > 0) return set;
+  static const int from_env = [] {
+    const char* env = std::getenv("OFFROAD_DENSE_ROWS");
+    if (env == nullptr || *env == '\0') return 0;
+    char* end = nullptr;
+    const long n = std::strtol(env, &end, 10);
+    return parse_dense(*end == '\0' ? n : 0, env, "OFFROAD_DENSE_ROWS=");
+  }();
+  if (from_env > 0) return from_env;
+  // measured on the reference problem (bench/bench_route.py --kernels)
+  switch (simd_level()) {
+    case SimdLevel::avx512: return 8;
+    case SimdLevel::avx2: return 8;
+    default: return 16;
+  }
 }
 
 UpdateRow update_row_kernel(bool general) {
@@ -261,3 +292,17 @@ void interior_row_general(const MoveCosts& mc, const double* v, Index r, Index c
 }
 
 }  // namespace offroad::detail
+
+namespace offroad {
+
+std::string simd_level() { return detail::simd_name(detail::simd_level()); }
+std::string simd_supported() { return detail::simd_name(detail::simd_supported()); }
+
+void set_kernels(const std::string& simd, int dense_rows) {
+  const int level = simd.empty() ? -1 : static_cast<int>(detail::parse_level(simd, "simd="));
+  const int dense = dense_rows == 0 ? 0 : detail::parse_dense(dense_rows, std::to_string(dense_rows), "dense_rows=");
+  detail::g_simd_set.store(level, std::memory_order_relaxed);
+  detail::g_dense_set.store(dense, std::memory_order_relaxed);
+}
+
+}  // namespace offroad

@@ -17,7 +17,7 @@ checks it): :mod:`.base` (errors, constants, checks, limits, grid frames) ->
 (command line, studies, demo). A module
 imports only from its own layer or the layers before it.
 """
-from ._core import Surface, __version__, eigen_version, sundials_version
+from ._core import Surface, __version__, eigen_version, set_kernels, simd_level, simd_supported, sundials_version
 from .base.constants import DRY_SLOPE_LIMIT, WET_SLOPE_LIMIT
 from .base.errors import OffroadError, OffroadWarning
 from .base.limits import limits
@@ -90,6 +90,9 @@ __all__ = [
     "plan_local_path",
     "plan_route",
     "route_waypoints",
+    "set_kernels",
+    "simd_level",
+    "simd_supported",
     "solve_grid",
     "sundials_version",
     "trajectory_from_route",

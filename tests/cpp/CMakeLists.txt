@@ -27,6 +27,15 @@ doctest_discover_tests(offroad_tests)
 add_test(NAME "solvers_with_dijkstra_heap"
          COMMAND offroad_tests "--source-file=*test_route_planner.cpp,*test_asymmetric.cpp,*test_replanner.cpp,*test_tiled.cpp")
 set_tests_properties("solvers_with_dijkstra_heap" PROPERTIES ENVIRONMENT "OFFROAD_DIJKSTRA=heap")
+# And with each vector kernel of value iteration (issue 17), the portable one included, every marked tile row
+# updated whole, and none (the cell-by-cell updates alone): all give the same values bit for bit.
+foreach(variant "OFFROAD_SIMD=portable" "OFFROAD_SIMD=avx2" "OFFROAD_DENSE_ROWS=1" "OFFROAD_DENSE_ROWS=65")
+  string(REPLACE "=" "_" variant_name "${variant}")
+  string(TOLOWER "${variant_name}" variant_name)
+  add_test(NAME "solvers_with_${variant_name}"
+           COMMAND offroad_tests "--source-file=*test_route_planner.cpp,*test_asymmetric.cpp,*test_replanner.cpp,*test_tiled.cpp")
+  set_tests_properties("solvers_with_${variant_name}" PROPERTIES ENVIRONMENT "${variant}")
+endforeach()
 
 # Reeds-Shepp against OMPL (Debian libompl-dev): a test oracle only, built when
 # OMPL is found; the library itself does not depend on it.

@@ -25,6 +25,10 @@ SimdLevel simd_supported();
 SimdLevel simd_level();
 /// "portable", "avx2" or "avx512".
 const char* simd_name(SimdLevel level);
+/// How many marked cells make a tile row be updated whole by update_row: set
+/// by set_kernels() or OFFROAD_DENSE_ROWS (1 to 65, 65: never), else measured
+/// per level on the reference problem (bench/bench_route.py).
+int dense_rows();
 
 /// What update_row did.
 struct RowUpdate {
