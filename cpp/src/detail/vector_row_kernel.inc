@@ -4,6 +4,12 @@
 // tail of a row), RowScratch, RowConstants and kAllMoves come from the file. Not a
 // header.
 
+// The neighbour across move k of the cells a row pointer points at, from the
+// pointers of rows r - 1, r and r + 1: constant offsets once k is.
+inline const double* across(const double* const* rows, int k) {
+  return rows[1 + kMoveRow[static_cast<std::size_t>(k)]] + kMoveCol[static_cast<std::size_t>(k)];
+}
+
 // The cost of move k of the X::W cells at j (elevation z, side-slope bits
 // `side`), +inf where it is not allowed: evaluate_move's operations, or
 // evaluate_general_move's (a climb, dz > 0, within the climb limit at the
@@ -12,11 +18,11 @@
 // for bit: C + V where the move is allowed, and +inf = 0 + inf where not (V is
 // never -inf or NaN).
 template <class X, bool General>
-__attribute__((always_inline)) inline typename X::D row_move_cost(const RowConstants& rc, const double* zc,
+__attribute__((always_inline)) inline typename X::D row_move_cost(const RowConstants& rc, const double* const* zr,
                                                                   typename X::D z, typename X::S side, int j, int k) {
   using D = typename X::D;
   if constexpr (General) {
-    const D dz = X::sub(X::load(zc + j + rc.padded_offset[k]), z), rise = X::abs(dz);
+    const D dz = X::sub(X::load(across(zr, k) + j), z), rise = X::abs(dz);
     const typename X::M up = X::lt(X::set1(0.0), dz);
     const typename X::M ok =
         X::both(X::side_bit(side, k), X::le(rise, X::blend(up, X::set1(rc.limit[k]), X::set1(rc.descent_limit[k]))));
@@ -26,7 +32,7 @@ __attribute__((always_inline)) inline typename X::D row_move_cost(const RowConst
         X::set1(kInfinity));
   } else {
     (void)side;
-    const D rise = X::abs(X::sub(X::load(zc + j + rc.padded_offset[k]), z));
+    const D rise = X::abs(X::sub(X::load(across(zr, k) + j), z));
     return X::blend(X::le(rise, X::set1(rc.limit[k])),
                     X::add(X::mul(rise, X::set1(rc.slope_cost[k])), X::set1(rc.distance_cost[k])),
                     X::set1(kInfinity));
@@ -38,10 +44,10 @@ __attribute__((always_inline)) inline typename X::D row_move_cost(const RowConst
 // its dz is z - zn = -(zn - z) exactly, so it climbs where zn - z < 0, with
 // the same rise, and the side slope of the move.
 template <class X>
-__attribute__((always_inline)) inline typename X::D row_back_cost(const RowConstants& rc, const double* zc,
+__attribute__((always_inline)) inline typename X::D row_back_cost(const RowConstants& rc, const double* const* zr,
                                                                   typename X::D z, typename X::S side, int j, int k) {
   using D = typename X::D;
-  const D dz = X::sub(X::load(zc + j + rc.padded_offset[k]), z), rise = X::abs(dz);
+  const D dz = X::sub(X::load(across(zr, k) + j), z), rise = X::abs(dz);
   const typename X::M up = X::lt(dz, X::set1(0.0));
   const typename X::M ok =
       X::both(X::side_bit(side, k), X::le(rise, X::blend(up, X::set1(rc.limit[k]), X::set1(rc.descent_limit[k]))));
@@ -56,24 +62,26 @@ __attribute__((always_inline)) inline typename X::D row_back_cost(const RowConst
 // only the costs of their east and west moves, for step 2, their value staying
 // as it is. The moves' costs are kept (+inf where a move is not allowed).
 template <class X, bool General>
-__attribute__((always_inline)) inline void row_bellman(const RowConstants& rc, const double* zc, const double* vc,
-                                                       const std::uint8_t* side, int j, bool full, RowScratch& s) {
+__attribute__((always_inline)) inline void row_bellman(const RowConstants& rc, const double* const* zr,
+                                                       const double* const* vr, const std::uint8_t* side, int j,
+                                                       bool full, RowScratch& s) {
   using D = typename X::D;
-  const D z = X::load(zc + j);
+  const double* vc = vr[1];
+  const D z = X::load(zr[1] + j);
   const typename X::S sb = X::side_load(side + j);
   const D old = X::load(vc + j);
   X::store(s.old + j, old);
   if (!full) {
-    X::store(s.cost[0] + j, row_move_cost<X, General>(rc, zc, z, sb, j, 0));
-    X::store(s.cost[4] + j, row_move_cost<X, General>(rc, zc, z, sb, j, 4));
+    X::store(s.cost[0] + j, row_move_cost<X, General>(rc, zr, z, sb, j, 0));
+    X::store(s.cost[4] + j, row_move_cost<X, General>(rc, zr, z, sb, j, 4));
     X::store(s.base + j, old);
     return;
   }
   D cand[8];
 #pragma GCC unroll 8
   for (int k = 0; k < 8; ++k) {
-    const D cost = row_move_cost<X, General>(rc, zc, z, sb, j, k);
-    cand[k] = X::add(cost, X::load(vc + j + rc.offset[k]));
+    const D cost = row_move_cost<X, General>(rc, zr, z, sb, j, k);
+    cand[k] = X::add(cost, X::load(across(vr, k) + j));
     X::store(s.cost[k] + j, cost);
   }
   const D best = X::min(X::min(X::min(cand[0], cand[1]), X::min(cand[2], cand[3])),
@@ -84,25 +92,25 @@ __attribute__((always_inline)) inline void row_bellman(const RowConstants& rc, c
 // Step 3 for the X::W cells at j: the row's final values, the cells that
 // dropped and the neighbours whose update that lowers.
 template <class X, bool General>
-__attribute__((always_inline)) inline void row_marks(const RowConstants& rc, const double* zc, double* vc,
-                                                     const std::uint8_t* side, int j, int bit, bool full,
-                                                     RowScratch& s, RowUpdate& out) {
+__attribute__((always_inline)) inline void row_marks(const RowConstants& rc, const double* const* zr,
+                                                     const double* const* vr, double* vc, const std::uint8_t* side,
+                                                     int j, int bit, bool full, RowScratch& s, RowUpdate& out) {
   using D = typename X::D;
   using M = typename X::M;
   const D value = X::min(X::load(s.left + j), X::load(s.right + j));
   const D old = X::load(s.old + j);
   const M dropped = X::lt(value, old);
   if (!X::any(dropped)) return;
-  const D z = X::load(zc + j);
+  const D z = X::load(zr[1] + j);
   const typename X::S sb = X::side_load(side + j);
   if constexpr (General) {
     // the moves back, whose costs the neighbours' own updates form
 #pragma GCC unroll 8
-    for (int k = 0; k < 8; ++k) X::store(s.cost[k] + j, row_back_cost<X>(rc, zc, z, sb, j, k));
+    for (int k = 0; k < 8; ++k) X::store(s.cost[k] + j, row_back_cost<X>(rc, zr, z, sb, j, k));
   } else if (!full) {  // a light group that step 2 lowered: the costs of its other moves now (symmetric: the moves back)
 #pragma GCC unroll 8
     for (int k = 0; k < 8; ++k)
-      if (k != 0 && k != 4) X::store(s.cost[k] + j, row_move_cost<X, false>(rc, zc, z, sb, j, k));
+      if (k != 0 && k != 4) X::store(s.cost[k] + j, row_move_cost<X, false>(rc, zr, z, sb, j, k));
   }
   X::store(vc + j, X::blend(dropped, value, old));
   X::store(s.final + 1 + j, value);
@@ -113,7 +121,7 @@ __attribute__((always_inline)) inline void row_marks(const RowConstants& rc, con
     if (k == 0 || k == 4) continue;  // along the row: below
     // lowered_neighbours: cost back + V < V(next), for an allowed move back (cost +inf otherwise) of a cell that
     // dropped; symmetric, the move back costs what the move does
-    const M low = X::both(dropped, X::lt(X::add(X::load(s.cost[k] + j), value), X::load(vc + j + rc.offset[k])));
+    const M low = X::both(dropped, X::lt(X::add(X::load(s.cost[k] + j), value), X::load(across(vr, k) + j)));
     out.lowered[k] |= std::uint64_t{X::bits(low)} << bit;
   }
 }
@@ -203,13 +211,17 @@ int update_row_lanes(const MoveCosts& mc, double* v, Index r, Index c0, int n, i
   const std::uint8_t* side = General && mc.side != nullptr ? mc.side + r * mc.cols + c0 : kAllMoves;
   const double* zc = mc.zp + mc.padded(r, c0);
   double* vc = v + r * mc.cols + c0;
+  // rows r - 1, r and r + 1 (the neighbours at constant offsets from three pointers)
+  const double* const zr[3] = {zc - mc.padded_cols, zc, zc + mc.padded_cols};
+  const double* const vr[3] = {vc - mc.cols, vc, vc + mc.cols};
+  RowUpdate acc;  // this row's, kept in registers
   RowScratch s;
   // 1. The Bellman update of every cell from the values as they are.
   int j = 0;
   // full: whether the cells at j (k of them) have a mark
   auto full = [&](int j, int k) { return ((marked >> (bit0 + j)) & ((std::uint64_t{1} << k) - 1)) != 0; };
-  for (; j + Lanes::W <= n; j += Lanes::W) row_bellman<Lanes, General>(rc, zc, vc, side, j, full(j, Lanes::W), s);
-  for (; j < n; ++j) row_bellman<Single, General>(rc, zc, vc, side, j, full(j, 1), s);
+  for (; j + Lanes::W <= n; j += Lanes::W) row_bellman<Lanes, General>(rc, zr, vr, side, j, full(j, Lanes::W), s);
+  for (; j < n; ++j) row_bellman<Single, General>(rc, zr, vr, side, j, full(j, 1), s);
   // 2. Along the row: the cheapest way to each cell from the others by east and west moves, as two scans,
   // eastwards (left) and westwards (right), run side by side. Each step is a move's candidate, cost + V, the
   // Bellman update's operations; a route along the row runs one way only, every move costing more than
@@ -225,18 +237,19 @@ int update_row_lanes(const MoveCosts& mc, double* v, Index r, Index c0, int n, i
   const int from_east = west != 0 ? 64 - __builtin_clzll(west) : 0;  // scan west over [0, from_east]
   along_scans(s, from_west, n, from_east);
   // 3. Write the values that dropped, and mark the neighbours that lowers.
-  const std::uint64_t before = out.changed;
   s.final[0] = vc[-1];
   s.final[n + 1] = vc[n];
   for (int i = 0; i < n; ++i) s.final[1 + i] = s.old[i];
   for (j = 0; j + Lanes::W <= n; j += Lanes::W)
-    row_marks<Lanes, General>(rc, zc, vc, side, j, bit0 + j, full(j, Lanes::W), s, out);
-  for (; j < n; ++j) row_marks<Single, General>(rc, zc, vc, side, j, bit0 + j, full(j, 1), s, out);
-  const std::uint64_t changed = out.changed & ~before;
-  if (changed != 0) {
-    for (j = 0; j + Lanes::W <= n; j += Lanes::W) row_marks_along<Lanes>(j, bit0 + j, s, changed, out);
-    for (; j < n; ++j) row_marks_along<Single>(j, bit0 + j, s, changed, out);
+    row_marks<Lanes, General>(rc, zr, vr, vc, side, j, bit0 + j, full(j, Lanes::W), s, acc);
+  for (; j < n; ++j) row_marks<Single, General>(rc, zr, vr, vc, side, j, bit0 + j, full(j, 1), s, acc);
+  if (acc.changed != 0) {
+    for (j = 0; j + Lanes::W <= n; j += Lanes::W) row_marks_along<Lanes>(j, bit0 + j, s, acc.changed, acc);
+    for (; j < n; ++j) row_marks_along<Single>(j, bit0 + j, s, acc.changed, acc);
   }
+  out.changed |= acc.changed;
+  for (int k = 0; k < 8; ++k) out.lowered[k] |= acc.lowered[k];
+  out.least = std::min(out.least, acc.least);
   return n;
 }
 
@@ -253,15 +266,16 @@ int update_row_general(const MoveCosts& mc, double* v, Index r, Index c0, int n,
 // candidate and its action (the lowest reaching it; 0 where it is +inf), as
 // best_move gives them, every move's side bit included.
 template <class X, bool General>
-__attribute__((always_inline)) inline void policy_group(const RowConstants& rc, const double* zc, const double* vc,
+__attribute__((always_inline)) inline void policy_group(const RowConstants& rc, const double* const* zr,
+                                                        const double* const* vr,
                                                         const std::uint8_t* side_j, int j, double* best,
                                                         double* action) {
   using D = typename X::D;
-  const D z = X::load(zc + j);
+  const D z = X::load(zr[1] + j);
   const typename X::S sb = X::side_load(side_j);
   D cand[8];
 #pragma GCC unroll 8
-  for (int k = 0; k < 8; ++k) cand[k] = X::add(row_move_cost<X, General>(rc, zc, z, sb, j, k), X::load(vc + j + rc.offset[k]));
+  for (int k = 0; k < 8; ++k) cand[k] = X::add(row_move_cost<X, General>(rc, zr, z, sb, j, k), X::load(across(vr, k) + j));
   const D b = X::min(X::min(X::min(cand[0], cand[1]), X::min(cand[2], cand[3])),
                      X::min(X::min(cand[4], cand[5]), X::min(cand[6], cand[7])));
   D a = X::set1(0.0);
@@ -278,13 +292,17 @@ void policy_row_lanes(const MoveCosts& mc, const double* v, Index r, Index c0, I
   const Index n = c1 - c0;
   const double* zc = mc.zp + mc.padded(r, c0);
   const double* vc = v + r * mc.cols + c0;
+  const double* const zr[3] = {zc - mc.padded_cols, zc, zc + mc.padded_cols};
+  const double* const vr[3] = {vc - mc.cols, vc, vc + mc.cols};
   const std::uint8_t* side = General && mc.side != nullptr ? mc.side + r * mc.cols + c0 : nullptr;
   Index j = 0;
   for (; j + Lanes::W <= n; j += Lanes::W)
-    policy_group<Lanes, General>(rc, zc, vc, side != nullptr ? side + j : kAllMoves, static_cast<int>(j), best, action);
+    policy_group<Lanes, General>(rc, zr, vr, side != nullptr ? side + j : kAllMoves, static_cast<int>(j), best, action);
   for (; j < n; ++j) {
     const std::uint8_t one = side != nullptr ? side[j] : 0xFF;
-    policy_group<Single, General>(rc, zc + j, vc + j, &one, 0, best + j, action + j);
+    const double* const zj[3] = {zr[0] + j, zr[1] + j, zr[2] + j};
+    const double* const vj[3] = {vr[0] + j, vr[1] + j, vr[2] + j};
+    policy_group<Single, General>(rc, zj, vj, &one, 0, best + j, action + j);
   }
 }
 
