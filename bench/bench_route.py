@@ -28,8 +28,16 @@ the inf pattern of scipy's and a max relative difference on finite cells of at
 most 1e-12, or the script exits with code 1 (after printing the report).
 offroad's Dijkstra and the numpy peer are compared too, for information.
 
-Targets (per limit): offroad_vi / scipy_dijkstra_solve <= 0.25 and
-offroad_vi / scipy_pipeline <= 0.05.
+Targets (per limit, issue 17): offroad_vi / scipy_dijkstra_solve <= 0.10 and
+offroad_vi / scipy_pipeline <= 0.05.  The report gives value iteration's
+updates per cell and ns per update (the time over the updates, whole-row
+vector lanes counted one update per cell) and the vector kernels in use
+(offroad.simd_level()).
+
+``--kernels`` also times value iteration on the reference problem with each
+vector kernel level the CPU runs (portable, avx2, avx512) and thresholds of
+marked cells for a whole-row update (offroad.set_kernels; 65 = cell by cell
+only), round robin in one run, dry and wet.
 
 The general kernels (issue 16) are timed on the same grid and goal against
 the symmetric solve, timed round robin with them (one run of each per round,
@@ -80,7 +88,7 @@ import numpy as np
 
 from _common import DEFAULT_PEERS, REPO, peers_or_none, write_report  # noqa: E402
 REL_TOL = 1e-12
-TARGET_VS_SOLVE = 0.25
+TARGET_VS_SOLVE = 0.10  # issue 17 (issue 7 had 0.25)
 TARGET_VS_PIPELINE = 0.05
 TARGET_GENERAL = 1.5  # issue 16: an asymmetric or side-slope solve / the symmetric solve
 
@@ -215,6 +223,9 @@ def bench_limit(peers, offroad, z, goal, limit_name, repeat, numpy_vi):
             "iterations": int(sol_vi.iterations),
             "cell_updates": int(sol_vi.cell_updates),
             "cell_updates_per_cell": float(sol_vi.cell_updates / cells),
+            "ns_per_update": 1e9 * t_vi / max(1, int(sol_vi.cell_updates)),
+            "ns_per_cell": 1e9 * t_vi / cells,
+            "simd_level": offroad.simd_level(),
         },
         offroad_dijkstra={
             "iterations": int(sol_dj.iterations),
@@ -351,6 +362,45 @@ def bench_scaling(peers, offroad, sizes, repeat):
     return out
 
 
+def bench_kernels(peers, offroad, n, repeat):
+    """Value iteration on the reference problem with each vector kernel level and whole-row threshold
+    (offroad.set_kernels), timed round robin (one run of each per round, medians), dry and wet."""
+    z = peers.terrain(n)
+    goal = (n // 2, n // 2)
+    levels = ["portable", "avx2", "avx512"]
+    best = levels.index(offroad.simd_supported())
+    configs = [(lv, d) for lv in levels[:best + 1] for d in (0, 1, 4, 8, 16, 65)]
+    out = []
+    try:
+        for name, limit in (("dry", offroad.DRY_SLOPE_LIMIT), ("wet", offroad.WET_SLOPE_LIMIT)):
+            times = {c: [] for c in configs}
+            updates = {}
+            digests = set()
+            for _ in range(max(3, repeat)):
+                for c in configs:
+                    offroad.set_kernels(*c)
+                    t0 = time.perf_counter()
+                    sol = offroad.solve_grid(z, peers.H, goal, slope_limit=limit, weights="paper",
+                                             method="value_iteration")
+                    times[c].append(time.perf_counter() - t0)
+                    updates[c] = float(sol.cell_updates) / z.size
+                    digests.add(hash(sol.values.tobytes()))
+                    del sol
+            base = float(np.median(times[(levels[best], 0)]))
+            for c in configs:
+                t = float(np.median(times[c]))
+                out.append({"limit": name, "simd": c[0], "dense_rows": c[1] or "default", "time_s": t,
+                            "over_default": t / base, "updates_per_cell": updates[c]})
+                print(f"  [kernels] {name} {c[0]:<8} dense_rows={c[1] or 'default':<7} {t * 1e3:7.1f} ms "
+                      f"x{t / base:.2f}  {updates[c]:.2f} updates/cell", file=sys.stderr, flush=True)
+            out.append({"limit": name, "same_values_everywhere": len(digests) == 1})
+            if len(digests) != 1:
+                print(f"  [kernels] {name}: the kernels' values DIFFER", file=sys.stderr)
+    finally:
+        offroad.set_kernels("", 0)
+    return out
+
+
 def bench_memory(peers_path: Path, N: int):
     import resource
 
@@ -393,7 +443,8 @@ def table(res):
         for k in row:
             lines.append(f"    {k:<22} {t[k]:10.4f} s")
         vi = r["offroad_vi"]
-        lines.append(f"    offroad VI: {vi['iterations']} iterations, {vi['cell_updates_per_cell']:.2f} updates/cell")
+        lines.append(f"    offroad VI: {vi['iterations']} iterations, {vi['cell_updates_per_cell']:.2f} updates/cell, "
+                     f"{vi['ns_per_update']:.2f} ns/update, {vi['ns_per_cell']:.2f} ns/cell ({vi['simd_level']} kernels)")
         for k, g in r.get("general_kernels", {}).items():
             if not isinstance(g, dict):
                 continue
@@ -431,6 +482,8 @@ def main(argv=None):
     ap.add_argument("--scaling", type=int, nargs="+", metavar="N",
                     help="also time value iteration and Dijkstra at these sizes (e.g. 2000 4000 8000 16000): ns per "
                          "cell, updates per cell, ns per update, against a copy of the values array")
+    ap.add_argument("--kernels", action="store_true",
+                    help="also time value iteration with each vector kernel level and whole-row threshold")
     a = ap.parse_args(argv)
 
     peers = peers_or_none(a.peers, "bench_route", "the reference problem and the peer baselines")
@@ -478,13 +531,16 @@ def main(argv=None):
     del mcp
 
     res["limits"] = [bench_limit(peers, offroad, z, goal, lim, a.repeat, a.numpy_vi) for lim in ("dry", "wet")]
+    if a.kernels:
+        res["kernels"] = bench_kernels(peers, offroad, n, a.repeat)
     if a.scaling:
         res["scaling"] = bench_scaling(peers, offroad, a.scaling, min(a.repeat, 3))
     del z
     if memory is not None:
         res["memory"] = memory
 
-    values_ok = all(r["check_offroad_vi_vs_scipy"]["ok"] for r in res["limits"])
+    values_ok = all(r["check_offroad_vi_vs_scipy"]["ok"] for r in res["limits"]) and all(
+        k.get("same_values_everywhere", True) for k in res.get("kernels", []))
     res["values_ok"] = values_ok
     res["targets_met"] = all(t["met"] for r in res["limits"] for t in r["targets"].values())
     res["general_targets_met"] = all(g["met"] for r in res["limits"] for g in r["general_kernels"].values()
