@@ -34,6 +34,7 @@ namespace offroad::detail {
 
 namespace {
 constexpr Index kTileRows = 32;  // tile columns: one 64-bit word of marks
+constexpr Index kReach = 8;      // a whole-row update covers this many cells either side of its marked ones
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 
@@ -179,12 +180,16 @@ class TileSweeps {
   // the neighbours whose update they lower are marked. The grid's edge columns keep their marks for the
   // cell-by-cell updates.
   void dense_row(Index tile, Index r, Index c0, Index c1, std::vector<Wake>& wakes, std::int64_t& updates) {
-    const Index lo = std::max<Index>(c0, 1), hi = std::min<Index>(c1, cols_ - 1);
+    std::atomic<std::uint64_t>& marks = marks_[static_cast<std::size_t>(r * words_ + (c0 >> 6))];
+    const std::uint64_t marked = marks.load(std::memory_order_relaxed);
+    if (marked == 0) return;
+    // the interior cells from a group before the first marked cell to a group after the last: the scans'
+    // reach beyond them is marked for the cell-by-cell updates
+    const Index first = c0 + __builtin_ctzll(marked), last = c0 + 63 - __builtin_clzll(marked);
+    const Index lo = std::max<Index>({c0, 1, first - kReach}), hi = std::min<Index>({c1, cols_ - 1, last + 1 + kReach});
     if (hi <= lo) return;
     const int n = static_cast<int>(hi - lo), bit0 = static_cast<int>(lo - c0);
     const std::uint64_t covered = (n == 64 ? ~std::uint64_t{0} : ((std::uint64_t{1} << n) - 1)) << bit0;
-    std::atomic<std::uint64_t>& marks = marks_[static_cast<std::size_t>(r * words_ + (c0 >> 6))];
-    const std::uint64_t marked = marks.load(std::memory_order_relaxed);
     marks.store(marked & ~covered, std::memory_order_relaxed);
     RowUpdate u;
     updates += update_row_(mc_, v_, r, lo, n, bit0, marked, u);
