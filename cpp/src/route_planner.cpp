@@ -309,9 +309,14 @@ Solution solve(const GridGraph& graph, const std::vector<Cell>& goals, const Cos
 
   const detail::MoveCosts mc(graph, weights);
   Solution s;
-  s.values.setConstant(graph.rows(), graph.cols(), kInf);
+  // huge pages for the grid-sized results, asked for before they are first written
+  s.values.resize(graph.rows(), graph.cols());
+  advise_huge_pages(s.values.data(), sizeof(double) * static_cast<std::size_t>(s.values.size()));
+  s.values.setConstant(kInf);
   for (Index i : g) s.values.data()[i] = 0.0;
-  s.policy.setZero(graph.rows(), graph.cols());
+  s.policy.resize(graph.rows(), graph.cols());
+  advise_huge_pages(s.policy.data(), static_cast<std::size_t>(s.policy.size()));
+  s.policy.setZero();
   double* values = s.values.data();
   std::uint8_t* policy = s.policy.data();
   if (method == Method::ValueIteration) {

@@ -17,7 +17,8 @@ add_executable(offroad_tests
   test_threads.cpp
   test_tiled.cpp
   test_asymmetric.cpp
-  test_join_search.cpp)
+  test_join_search.cpp
+  test_memory.cpp)
 target_link_libraries(offroad_tests PRIVATE offroad::offroad doctest::doctest)
 target_compile_options(offroad_tests PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 offroad_sanitize(offroad_tests)

@@ -5,6 +5,7 @@
 /// blocked cells and a one-cell border set to NaN, and decides each move from
 /// the two elevations when it is needed.
 
+#include "offroad/memory.hpp"
 #include "offroad/terrain_grid.hpp"
 
 #include <array>
@@ -136,14 +137,14 @@ class GridGraph {
   double dx_{1.0}, dy_{1.0};
   SlopeLimits limits_{};
   bool general_{false};
-  std::vector<double> z_;  // (rows + 2) x (cols + 2), NaN on the border and on blocked cells
+  std::vector<double, HugePageAllocator<double>> z_;  // (rows + 2) x (cols + 2), NaN on the border and on blocked cells
   std::vector<std::uint8_t> obstacle_;
   std::array<Index, 8> offset_{}, padded_offset_{};  // per action - 1, in the grid and in z_
   // per action - 1: the move's length, and the largest |dz| it allows (|dz| <= rise_limit
   // exactly when the rounded |dz| / d <= slope_limit)
   std::array<double, 8> length_{}, rise_limit_{};
   std::array<double, 8> descent_rise_limit_{};  // the largest drop of a move (= rise_limit_ when symmetric)
-  std::vector<std::uint8_t> side_ok_;  // per cell, bit k: move k within the side limit (empty: no side limit)
+  std::vector<std::uint8_t, HugePageAllocator<std::uint8_t>> side_ok_;  // per cell, bit k: move k within the side limit (empty: no side limit)
   std::vector<std::uint8_t> side_rows_;  // per row, bit k: some cell's move k may be side-blocked (conservative)
   EdgeStats stats_;
   bool stats_current_{true};

@@ -1,0 +1,54 @@
+#pragma once
+/// \file memory.hpp
+/// Memory for grid-sized arrays.
+
+#include <cstddef>
+#include <cstdint>
+#include <new>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
+namespace offroad {
+
+/// Asks Linux to back the 2 MiB pages inside [p, p + bytes) with transparent
+/// huge pages (the "madvise" setting of /sys/kernel/mm/transparent_hugepage),
+/// for memory not yet touched: a solve's random reads of a grid of millions of
+/// cells then miss the TLB far less (one entry per 2 MiB, not per 4 KiB).
+/// Arrays under 8 MiB are left alone; elsewhere, or if the kernel declines,
+/// nothing changes.
+inline void advise_huge_pages(void* p, std::size_t bytes) noexcept {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  if (p == nullptr || bytes < 4 * kHuge) return;
+  const auto start = reinterpret_cast<std::uintptr_t>(p);
+  const std::uintptr_t b = (start + kHuge - 1) & ~(kHuge - 1), e = (start + bytes) & ~(kHuge - 1);
+  if (e > b) (void)madvise(reinterpret_cast<void*>(b), e - b, MADV_HUGEPAGE);
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
+
+/// A std::allocator that advises huge pages for large arrays (advise_huge_pages)
+/// before their elements are first written.
+template <class T>
+struct HugePageAllocator {
+  using value_type = T;
+  HugePageAllocator() noexcept = default;
+  template <class U>
+  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}  // NOLINT(google-explicit-constructor)
+  T* allocate(std::size_t n) {
+    void* p = ::operator new(n * sizeof(T));
+    advise_huge_pages(p, n * sizeof(T));
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t) noexcept { ::operator delete(p); }
+  template <class U>
+  bool operator==(const HugePageAllocator<U>&) const noexcept { return true; }
+  template <class U>
+  bool operator!=(const HugePageAllocator<U>&) const noexcept { return false; }
+};
+
+}  // namespace offroad
