@@ -26,6 +26,18 @@ def max_threads() -> int:
 def set_max_threads(n: int) -> None:
     """Sets the most threads a solve may use (n >= 1), or back to the environment's default with n = 0."""
 
+def simd_level() -> str:
+    """The vector kernels value iteration runs: 'avx512', 'avx2' or 'portable' (every level gives the same
+    values bit for bit)."""
+
+def simd_supported() -> str:
+    """The widest vector kernels this CPU runs."""
+
+def set_kernels(simd: str = "", dense_rows: int = 0) -> None:
+    """For tests and benchmarks: the vector kernels of the solves that follow ('portable', 'avx2', 'avx512';
+    '' for the environment's choice), and how many marked cells make a tile row be updated whole (1 to 65,
+    65 never; 0 for the default)."""
+
 class Route:
     """A route from a start cell to the goal along the optimal policy, with the paper's Table I metrics."""
 
