@@ -17,7 +17,8 @@ namespace offroad {
 /// huge pages (the "madvise" setting of /sys/kernel/mm/transparent_hugepage),
 /// for memory not yet touched: a solve's random reads of a grid of millions of
 /// cells then miss the TLB far less (one entry per 2 MiB, not per 4 KiB).
-/// Arrays under 8 MiB are left alone, and OFFROAD_HUGE_PAGES=0 (read once)
+/// Arrays under 32 MiB (4 million doubles; at 1000 x 1000 the advice showed
+/// no gain) are left alone, and OFFROAD_HUGE_PAGES=0 (read once)
 /// turns the advice off; elsewhere, or if the kernel declines, nothing changes.
 inline void advise_huge_pages(void* p, std::size_t bytes) noexcept {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
@@ -26,7 +27,7 @@ inline void advise_huge_pages(void* p, std::size_t bytes) noexcept {
     const char* e = std::getenv("OFFROAD_HUGE_PAGES");
     return e != nullptr && e[0] == '0' && e[1] == '\0';
   }();
-  if (off || p == nullptr || bytes < 4 * kHuge) return;
+  if (off || p == nullptr || bytes < 16 * kHuge) return;
   const auto start = reinterpret_cast<std::uintptr_t>(p);
   const std::uintptr_t b = (start + kHuge - 1) & ~(kHuge - 1), e = (start + bytes) & ~(kHuge - 1);
   if (e > b) (void)madvise(reinterpret_cast<void*>(b), e - b, MADV_HUGEPAGE);
