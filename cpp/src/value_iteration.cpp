@@ -14,6 +14,10 @@
 // this is (asynchronous, Gauss-Seidel) value iteration. It ends with a full
 // (Jacobi) pass over the grid that must change nothing, and reads off the
 // policy; should it change something, the changed cells are swept again.
+//
+// A tile row with many marked cells is updated at once by the vector kernels
+// (detail/vector_rows.hpp: AVX-512, AVX2 or portable), and so are the full
+// pass's rows; rows with few marks, and the grid's edge cells, cell by cell.
 
 #include "detail/bellman.hpp"
 #include "detail/vector_rows.hpp"
@@ -36,7 +40,6 @@ namespace {
 constexpr Index kTileRows = 32;  // tile columns: one 64-bit word of marks
 constexpr Index kReach = 8;      // a whole-row update covers this many cells either side of its marked ones
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
 
 // The Bellman update of cell (r, c) in place. Returns the moves towards the
 // neighbours whose own update this change lowers (bit k for action k + 1; 0
@@ -175,10 +178,10 @@ class TileSweeps {
     }
   }
 
-  // The interior cells of row r of the tile (columns [c0, c1), 0 < r < rows - 1) updated at once by the
-  // vector kernel, marked or not (an update of any cell is a Bellman update); their marks are cleared and
-  // the neighbours whose update they lower are marked. The grid's edge columns keep their marks for the
-  // cell-by-cell updates.
+  // The interior cells of row r of the tile (columns [c0, c1), 0 < r < rows - 1) from kReach cells
+  // before its first marked cell to kReach after its last, updated at once by the vector kernel, marked
+  // or not (an update of any cell is a Bellman update); their marks are cleared and the neighbours whose
+  // update they lower are marked. The grid's edge columns keep their marks for the cell-by-cell updates.
   void dense_row(Index tile, Index r, Index c0, Index c1, std::vector<Wake>& wakes, std::int64_t& updates) {
     std::atomic<std::uint64_t>& marks = marks_[static_cast<std::size_t>(r * words_ + (c0 >> 6))];
     const std::uint64_t marked = marks.load(std::memory_order_relaxed);

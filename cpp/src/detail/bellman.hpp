@@ -1,9 +1,9 @@
 #pragma once
 // Pieces shared by the two Bellman solvers, the replanner and the route
-// metrics. Every move is evaluated with detail/move.hpp's evaluate_move (the
-// interior rows of the closing pass call it per lane, everything else through
-// evaluate_moves below), so the solvers agree to the last bit wherever they
-// pick the same optimal route.
+// metrics. Every move is evaluated with detail/move.hpp's operations (here
+// through evaluate_moves below; the vector kernels of detail/vector_rows.hpp
+// lane by lane), so the solvers agree to the last bit wherever they pick the
+// same optimal route.
 
 #include "offroad/route_planner.hpp"
 

@@ -1,12 +1,12 @@
 #pragma once
 // The one evaluation of a grid move, shared by everything that tests or
 // prices a move: the graph's allowed() and edge statistics, both Bellman
-// solvers (the scalar per-cell updates and the vectorised interior rows of
-// the closing pass), the replanner's repair and the route metrics. Each
-// function is one expression, inlined into the loops that use it, so every
-// caller performs the same floating-point operations in the same order and
-// the solvers agree to the last bit wherever they pick the same optimal
-// route.
+// solvers' per-cell updates, the replanner's repair and the route metrics.
+// Each function is one expression, inlined into the loops that use it, so
+// every caller performs the same floating-point operations in the same order
+// and the solvers agree to the last bit wherever they pick the same optimal
+// route. The vector kernels (detail/vector_row_kernel.inc) repeat these
+// operations lane by lane with intrinsics, in the same order.
 //
 // Move k (= action - 1) from a cell at elevation z to its neighbour at zn:
 //   rise       |dz| = |zn - z|                  (NaN when either cell is blocked or off the grid)
