@@ -26,7 +26,7 @@ WAIT_S = 60.0
 @pytest.fixture(scope="module")
 def case(tmp_path_factory):
     """A sweep slow enough to kill a worker or interrupt it in the middle (1.25 m cells: 720 x 960, and ten
-    vehicles: 120 solves, about 1 s on two workers with the vector kernels), and its serial rows."""
+    vehicles: 120 solves, about 1 s on two workers), and its serial rows."""
     folder = tmp_path_factory.mktemp("cluster")
     vehicles = "".join(f'[[vehicles]]\nname = "v{k}"\ndry_slope_deg = {6.0 + 0.5 * k}\nwet_slope_deg = {2.5 + 0.25 * k}\n\n'
                        for k in range(10))
@@ -169,8 +169,11 @@ def test_a_local_worker_killed_mid_sweep_is_restarted_by_its_nanny_and_the_rows_
 def test_ctrl_c_during_a_cli_sweep_publishes_nothing_and_leaves_no_worker(case, tmp_path):
     spec, _ = case
     out = tmp_path / "out"
+    # SIGINT's default action in the child even when this process was started with it ignored (a background
+    # job of a shell without job control): Python then raises KeyboardInterrupt on Ctrl-C, as at a terminal
     p = subprocess.Popen([sys.executable, "-m", "offroad", "sweep", str(spec), "--out", str(out), "--workers", "2"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         t0 = time.monotonic()
         seen = ""
