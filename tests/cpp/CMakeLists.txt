@@ -29,8 +29,13 @@ add_test(NAME "solvers_with_dijkstra_heap"
          COMMAND offroad_tests "--source-file=*test_route_planner.cpp,*test_asymmetric.cpp,*test_replanner.cpp,*test_tiled.cpp")
 set_tests_properties("solvers_with_dijkstra_heap" PROPERTIES ENVIRONMENT "OFFROAD_DIJKSTRA=heap")
 # And with each vector kernel of value iteration (issue 17), the portable one included, every marked tile row
-# updated whole, and none (the cell-by-cell updates alone): all give the same values bit for bit.
-foreach(variant "OFFROAD_SIMD=portable" "OFFROAD_SIMD=avx2" "OFFROAD_DENSE_ROWS=1" "OFFROAD_DENSE_ROWS=65")
+# updated whole, and none (the cell-by-cell updates alone): all give the same values bit for bit. The
+# sanitizer builds run the portable kernel and every row whole (the default run has the widest kernel).
+set(OFFROAD_KERNEL_VARIANTS "OFFROAD_SIMD=portable" "OFFROAD_DENSE_ROWS=1")
+if(NOT OFFROAD_SANITIZE)
+  list(APPEND OFFROAD_KERNEL_VARIANTS "OFFROAD_SIMD=avx2" "OFFROAD_DENSE_ROWS=65")
+endif()
+foreach(variant IN LISTS OFFROAD_KERNEL_VARIANTS)
   string(REPLACE "=" "_" variant_name "${variant}")
   string(TOLOWER "${variant_name}" variant_name)
   add_test(NAME "solvers_with_${variant_name}"

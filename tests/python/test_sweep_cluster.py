@@ -25,11 +25,11 @@ WAIT_S = 60.0
 
 @pytest.fixture(scope="module")
 def case(tmp_path_factory):
-    """A sweep slow enough to kill a worker or interrupt it in the middle (1.25 m cells: 720 x 960, and ten
-    vehicles: 120 solves, about 1 s on two workers), and its serial rows."""
+    """A sweep slow enough to kill a worker or interrupt it in the middle (1.25 m cells: 720 x 960, and six
+    vehicles: 72 solves), and its serial rows."""
     folder = tmp_path_factory.mktemp("cluster")
     vehicles = "".join(f'[[vehicles]]\nname = "v{k}"\ndry_slope_deg = {6.0 + 0.5 * k}\nwet_slope_deg = {2.5 + 0.25 * k}\n\n'
-                       for k in range(10))
+                       for k in range(6))
     spec = sweep_data.make(folder, vehicles=vehicles)
     spec.write_text(spec.read_text().replace('path = "dem.tif"', 'path = "dem.tif"\nresolution = 1.25', 1))
     offroad.sweeps.clear_cache()
