@@ -72,6 +72,7 @@ add_library(offroad
   cpp/src/grid_graph.cpp
   cpp/src/join_search.cpp
   cpp/src/local_path.cpp
+  cpp/src/memory.cpp
   cpp/src/reeds_shepp.cpp
   cpp/src/replanner.cpp
   cpp/src/route_planner.cpp

@@ -386,14 +386,10 @@ namespace {
 void policy_rows(const MoveCosts& mc, const double* v, std::uint8_t* policy, Index r0, Index r1,
                  std::vector<std::pair<Index, double>>& improvements) {
   std::vector<double> best(static_cast<std::size_t>(mc.cols)), action(static_cast<std::size_t>(mc.cols));
+  const PolicyRow interior_row = policy_row_kernel(mc.general);
   for (Index r = r0; r < r1; ++r) {
     const bool interior = r > 0 && r + 1 < mc.rows && mc.cols > 2;
-    if (interior) {
-      if (mc.general)
-        interior_row_general(mc, v, r, 1, mc.cols - 1, best.data() + 1, action.data() + 1);
-      else
-        interior_row(mc, v, r, 1, mc.cols - 1, best.data() + 1, action.data() + 1);
-    }
+    if (interior) interior_row(mc, v, r, 1, mc.cols - 1, best.data() + 1, action.data() + 1);
     for (Index c = 0; c < mc.cols; ++c) {
       if (!interior || c == 0 || c + 1 == mc.cols) {
         std::uint8_t a;

@@ -244,52 +244,37 @@ int dense_rows() {
   }();
   if (from_env > 0) return from_env;
   // measured on the reference problem (bench/bench_route.py --kernels)
-  switch (simd_level()) {
-    case SimdLevel::avx512: return 8;
-    case SimdLevel::avx2: return 8;
-    default: return 16;
-  }
+  return simd_level() == SimdLevel::portable ? 16 : 8;
 }
 
-UpdateRow update_row_kernel(bool general) {
+namespace {
+// Each level's kernels, [0] symmetric and [1] general.
+struct RowKernels {
+  UpdateRow update[2];
+  PolicyRow policy[2];
+};
+const RowKernels& row_kernels() {
 #ifdef OFFROAD_X86_KERNELS
+  static const RowKernels avx512{
+      {&kernels_avx512::update_row_symmetric, &kernels_avx512::update_row_general},
+      {&kernels_avx512::interior_row_lanes, &kernels_avx512::interior_row_general_lanes}};
+  static const RowKernels avx2{{&kernels_avx2::update_row_symmetric, &kernels_avx2::update_row_general},
+                               {&kernels_avx2::interior_row_lanes, &kernels_avx2::interior_row_general_lanes}};
   switch (simd_level()) {
-    case SimdLevel::avx512:
-      return general ? &kernels_avx512::update_row_general : &kernels_avx512::update_row_symmetric;
-    case SimdLevel::avx2: return general ? &kernels_avx2::update_row_general : &kernels_avx2::update_row_symmetric;
+    case SimdLevel::avx512: return avx512;
+    case SimdLevel::avx2: return avx2;
     default: break;
   }
 #endif
-  return general ? &kernels_portable::update_row_general : &kernels_portable::update_row_symmetric;
+  static const RowKernels portable{
+      {&kernels_portable::update_row_symmetric, &kernels_portable::update_row_general},
+      {&kernels_portable::interior_row_lanes, &kernels_portable::interior_row_general_lanes}};
+  return portable;
 }
+}  // namespace
 
-int update_row(const MoveCosts& mc, double* v, Index r, Index c0, int n, int bit0, std::uint64_t marked,
-               RowUpdate& out) {
-  return update_row_kernel(mc.general)(mc, v, r, c0, n, bit0, marked, out);
-}
-
-void interior_row(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* best, double* action) {
-#ifdef OFFROAD_X86_KERNELS
-  switch (simd_level()) {
-    case SimdLevel::avx512: return kernels_avx512::interior_row_lanes(mc, v, r, c0, c1, best, action);
-    case SimdLevel::avx2: return kernels_avx2::interior_row_lanes(mc, v, r, c0, c1, best, action);
-    default: break;
-  }
-#endif
-  kernels_portable::interior_row_lanes(mc, v, r, c0, c1, best, action);
-}
-
-void interior_row_general(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* best,
-                          double* action) {
-#ifdef OFFROAD_X86_KERNELS
-  switch (simd_level()) {
-    case SimdLevel::avx512: return kernels_avx512::interior_row_general_lanes(mc, v, r, c0, c1, best, action);
-    case SimdLevel::avx2: return kernels_avx2::interior_row_general_lanes(mc, v, r, c0, c1, best, action);
-    default: break;
-  }
-#endif
-  kernels_portable::interior_row_general_lanes(mc, v, r, c0, c1, best, action);
-}
+UpdateRow update_row_kernel(bool general) { return row_kernels().update[general ? 1 : 0]; }
+PolicyRow policy_row_kernel(bool general) { return row_kernels().policy[general ? 1 : 0]; }
 
 }  // namespace offroad::detail
 

@@ -146,8 +146,8 @@ print(json.dumps([offroad.simd_level(), hashlib.sha256(s.values.tobytes() + s.po
 
 
 def _child(env_extra):
-    env = dict(os.environ, **env_extra)
-    env.pop("OFFROAD_SIMD", None) if "OFFROAD_SIMD" not in env_extra else None
+    env = {k: v for k, v in os.environ.items() if k not in ("OFFROAD_SIMD", "OFFROAD_DENSE_ROWS")}
+    env.update(env_extra)
     return subprocess.run([sys.executable, "-c", _CHILD, os.path.dirname(__file__)], env=env, capture_output=True,
                           text=True)
 

@@ -3,13 +3,7 @@
 /// Memory for grid-sized arrays.
 
 #include <cstddef>
-#include <cstdint>
-#include <cstdlib>
 #include <new>
-
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
 
 namespace offroad {
 
@@ -20,22 +14,7 @@ namespace offroad {
 /// Arrays under 32 MiB (4 million doubles; at 1000 x 1000 the advice showed
 /// no gain) are left alone, and OFFROAD_HUGE_PAGES=0 (read once)
 /// turns the advice off; elsewhere, or if the kernel declines, nothing changes.
-inline void advise_huge_pages(void* p, std::size_t bytes) noexcept {
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
-  static const bool off = [] {
-    const char* e = std::getenv("OFFROAD_HUGE_PAGES");
-    return e != nullptr && e[0] == '0' && e[1] == '\0';
-  }();
-  if (off || p == nullptr || bytes < 16 * kHuge) return;
-  const auto start = reinterpret_cast<std::uintptr_t>(p);
-  const std::uintptr_t b = (start + kHuge - 1) & ~(kHuge - 1), e = (start + bytes) & ~(kHuge - 1);
-  if (e > b) (void)madvise(reinterpret_cast<void*>(b), e - b, MADV_HUGEPAGE);
-#else
-  (void)p;
-  (void)bytes;
-#endif
-}
+void advise_huge_pages(void* p, std::size_t bytes) noexcept;
 
 /// A std::allocator that advises huge pages for large arrays (advise_huge_pages)
 /// before their elements are first written.

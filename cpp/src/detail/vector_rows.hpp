@@ -37,7 +37,7 @@ struct RowUpdate {
   double least{kInfinity};      ///< the lowest value a cell dropped to
 };
 
-/// The Bellman updates, in place, of the n cells (r, c0 + j), j < n, of an
+/// update_row: the Bellman updates, in place, of the n cells (r, c0 + j), j < n, of an
 /// interior row (0 < r < rows - 1) whose cells are all interior (0 < c0,
 /// c0 + n < cols), with the kernels mc.general names. Cell c0 + j is bit bit0 + j
 /// of `marked` and of `out` (bit0 + n <= 64); `out` is added to.
@@ -52,18 +52,18 @@ struct RowUpdate {
 ///     neighbour's move back + V below the neighbour's value, for an allowed
 ///     move back.
 /// Every step forms a candidate cost + V with the Bellman update's
-/// operations. Returns the cells updated (n).
-int update_row(const MoveCosts& mc, double* v, Index r, Index c0, int n, int bit0, std::uint64_t marked,
-               RowUpdate& out);
-/// update_row of the level in use for the symmetric or the general kernels, to call without the dispatch.
+/// operations. Returns the cells updated (n). Called as
+/// update_row(mc, v, r, c0, n, bit0, marked, out).
 using UpdateRow = int (*)(const MoveCosts&, double*, Index, Index, int, int, std::uint64_t, RowUpdate&);
+/// The row update of the level in use, with the symmetric or the general kernels.
 UpdateRow update_row_kernel(bool general);
 
 /// The policy pass's interior rows: best_move of each cell (r, c), c0 <= c <
-/// c1, 0 < r < rows - 1, 0 < c0, c1 < cols; the action as a double.
-void interior_row(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* best, double* action);
-/// The same with the general kernels.
-void interior_row_general(const MoveCosts& mc, const double* v, Index r, Index c0, Index c1, double* best,
-                          double* action);
+/// c1, 0 < r < rows - 1, 0 < c0, c1 < cols, written to best[c - c0] and, the
+/// action as a double, action[c - c0]. Called as
+/// policy_row(mc, v, r, c0, c1, best, action).
+using PolicyRow = void (*)(const MoveCosts&, const double*, Index, Index, Index, double*, double*);
+/// The policy row of the level in use, with the symmetric or the general kernels.
+PolicyRow policy_row_kernel(bool general);
 
 }  // namespace offroad::detail
